@@ -1,0 +1,251 @@
+"""Design + object -> mujoco.MjSpec -> compiled model.
+
+The gripper (palm, two mirrored three-phalanx fingers, joint circles, pulleys,
+tendons and the actuator) is built by :func:`add_gripper`; the scene
+(:func:`build_spec`) adds the object and the contact pairs. Every joint is at
+q = 0 in the rest pose (straight finger tilted outward by theta), which is
+also every spring's rest position.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .design_space import Design, to_si
+from .geometry import FingerLayout, finger_layout
+from .numerics import Numerics, default_config
+from .scenes import GraspObject, get_object, start_height
+
+FINGER_DEPTH = 0.015  # m, out-of-plane depth of phalanges and palm (the prototype's 15 mm)
+PALM_THICKNESS = 0.010  # m, the palm spans z in [-10 mm, 0]
+PHALANX_DENSITY = 1200.0  # kg/m³, printed plastic; gravity is off, so only dynamics see it
+SIDES = {"R": +1, "L": -1}
+
+_INTEGRATORS = {
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+    "discrete": mujoco.mjtIntegrator.mjINT_DISCRETE,
+}
+
+
+def _quat_y(angle: float) -> list[float]:
+    return [math.cos(angle / 2), 0.0, math.sin(angle / 2), 0.0]
+
+
+_WRAP_QUAT = [math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0]  # cylinder z-axis -> world y
+
+
+def _add_defaults(spec: mujoco.MjSpec, num: Numerics) -> dict[str, mujoco.MjsDefault]:
+    """One default class per role."""
+    d = {}
+    d["phalanx"] = spec.add_default("phalanx", spec.default)
+    d["phalanx"].geom.type = mujoco.mjtGeom.mjGEOM_BOX
+    d["phalanx"].geom.contype = 0  # contacts come only from the explicit pairs
+    d["phalanx"].geom.conaffinity = 0
+    d["phalanx"].geom.density = PHALANX_DENSITY
+    d["phalanx"].geom.rgba = [0.85, 0.2, 0.2, 1.0]
+    d["joint_circle"] = spec.add_default("joint_circle", spec.default)
+    d["joint_circle"].geom.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+    d["joint_circle"].geom.contype = 0
+    d["joint_circle"].geom.conaffinity = 0
+    d["joint_circle"].geom.mass = 0.0  # wrapping surfaces carry no mass
+    d["joint_circle"].geom.density = 0.0
+    d["joint_circle"].geom.group = 1
+    d["joint_circle"].geom.rgba = [0.8, 0.2, 0.8, 0.6]
+    d["pulley"] = spec.add_default("pulley", spec.default)
+    d["pulley"].site.size = [0.0008, 0, 0]
+    d["pulley"].site.rgba = [0.1, 0.7, 0.1, 1.0]
+    d["finger_joint"] = spec.add_default("finger_joint", spec.default)
+    j = d["finger_joint"].joint
+    j.type = mujoco.mjtJoint.mjJNT_HINGE
+    j.damping = [num.joint_damping, 0.0, 0.0]
+    j.armature = num.joint_armature
+    j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+    j.solref_limit = list(num.limit_solref)
+    j.solimp_limit = list(num.limit_solimp)
+    d["contact"] = spec.add_default("contact", spec.default)
+    d["contact"].pair.condim = 1  # frictionless: normal force only
+    d["contact"].pair.solref = list(num.contact_solref)
+    d["contact"].pair.solimp = list(num.contact_solimp)
+    return d
+
+
+def add_gripper(spec: mujoco.MjSpec, layout: FingerLayout, stiffness, num: Numerics, defaults) -> None:
+    """Adds the palm, both fingers, both tendons and the actuators to ``spec``."""
+    palm = spec.worldbody.add_body(name="palm")
+    palm.add_geom(
+        default=defaults["phalanx"], name="palm", size=[layout.palm_half, FINGER_DEPTH / 2, PALM_THICKNESS / 2],
+        pos=[0, 0, -PALM_THICKNESS / 2], rgba=[0.5, 0.5, 0.55, 1.0],
+    )
+    w2 = layout.width / 2
+    for side_name, s in SIDES.items():
+        # Joint 1's circle belongs to the palm (model-conventions.md).
+        palm.add_geom(default=defaults["joint_circle"], name=f"{side_name}_circle1",
+                      size=[layout.radii[0], FINGER_DEPTH / 2, 0], pos=[s * layout.palm_half, 0, 0], quat=_WRAP_QUAT)
+        # Side site on the inner (flexor) side of the circle, outside it (mujoco 4: the tendon goes
+        # around the circle on the side of its side site).
+        palm.add_site(default=defaults["pulley"], name=f"{side_name}_side1",
+                      pos=[s * (layout.palm_half - 1.5 * layout.radii[0]), 0, 0])
+        ex, ez = layout.tendon_exit
+        palm.add_site(default=defaults["pulley"], name=f"{side_name}_exit", pos=[s * ex, 0, ez])
+        parent = palm
+        pos = [s * layout.palm_half, 0.0, 0.0]
+        quat = _quat_y(s * layout.theta)
+        for i, ph in enumerate(layout.phalanges, start=1):
+            body = parent.add_body(name=f"{side_name}_phalanx{i}", pos=pos, quat=quat)
+            body.add_joint(default=defaults["finger_joint"], name=f"{side_name}_joint{i}", axis=[0, -s, 0],
+                           range=[0.0, layout.q_max[i - 1]], stiffness=[float(stiffness[i - 1]), 0.0, 0.0], springref=0.0)
+            # local frame: z along the finger, x_local = -s * n (n toward the inner side)
+            half = (ph.u1 - ph.u0) / 2
+            body.add_geom(default=defaults["phalanx"], name=f"{side_name}_phalanx{i}",
+                          size=[w2, FINGER_DEPTH / 2, half], pos=[-s * ph.n_centre, 0, ph.u0 + half])
+            body.add_site(default=defaults["pulley"], name=f"{side_name}_p{i}a", pos=[-s * ph.n_pulley, 0, ph.u0])
+            body.add_site(default=defaults["pulley"], name=f"{side_name}_p{i}b", pos=[-s * ph.n_pulley, 0, ph.u1])
+            if i > 1:
+                r = layout.radii[i - 1]
+                body.add_geom(default=defaults["joint_circle"], name=f"{side_name}_circle{i}",
+                              size=[r, FINGER_DEPTH / 2, 0], pos=[0, 0, 0], quat=_WRAP_QUAT)
+                body.add_site(default=defaults["pulley"], name=f"{side_name}_side{i}", pos=[-s * 1.5 * r, 0, 0])
+            if ph.next_joint is not None:
+                pos = [-s * ph.next_joint[1], 0.0, ph.next_joint[0]]
+                quat = [1.0, 0.0, 0.0, 0.0]
+            parent = body
+        # The tendon, from the fingertip pulley down to the palm exit, wrapping each joint
+        # circle on its inner side when the straight line would cut it.
+        ten = spec.add_tendon(name=f"{side_name}_tendon")
+        ten.wrap_site(f"{side_name}_p3b")
+        ten.wrap_site(f"{side_name}_p3a")
+        ten.wrap_geom(f"{side_name}_circle3", f"{side_name}_side3")
+        ten.wrap_site(f"{side_name}_p2b")
+        ten.wrap_site(f"{side_name}_p2a")
+        ten.wrap_geom(f"{side_name}_circle2", f"{side_name}_side2")
+        ten.wrap_site(f"{side_name}_p1b")
+        ten.wrap_site(f"{side_name}_p1a")
+        ten.wrap_geom(f"{side_name}_circle1", f"{side_name}_side1")
+        ten.wrap_site(f"{side_name}_exit")
+        ten.width = 0.0006
+        ten.rgba = [0.1, 0.8, 0.1, 1.0]
+        # The linear actuator pulls both tendons with the same tension F_A = ctrl (N).
+        # Gear -1: a positive command shortens the tendon.
+        spec.add_actuator(name=f"{side_name}_pull", trntype=mujoco.mjtTrn.mjTRN_TENDON, target=f"{side_name}_tendon",
+                          gear=[-1, 0, 0, 0, 0, 0], ctrllimited=mujoco.mjtLimited.mjLIMITED_FALSE)
+
+
+def add_object(spec: mujoco.MjSpec, obj: GraspObject, z0: float, num: Numerics, defaults) -> None:
+    body = spec.worldbody.add_body(name="object", pos=[0, 0, z0])
+    body.add_joint(name="object_z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1], damping=[num.object_damping, 0.0, 0.0])
+    rgba = [0.2, 0.45, 0.85, 1.0]
+    if obj.shape == "cylinder":
+        # A capsule along y whose straight part is longer than the fingers are deep: in the
+        # contact region it is exactly the 40 mm cylinder, and capsule-box collision is analytic.
+        body.add_geom(name="object", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[obj.radius, obj.depth / 2, 0],
+                      quat=_WRAP_QUAT, contype=0, conaffinity=0, mass=obj.mass, rgba=rgba)
+    else:
+        body.add_geom(name="object", type=mujoco.mjtGeom.mjGEOM_BOX, size=[obj.half_x, obj.depth / 2, obj.half_z],
+                      contype=0, conaffinity=0, mass=obj.mass, rgba=rgba)
+    spec.add_pair(default=defaults["contact"], name="object_palm", geomname1="object", geomname2="palm")
+    for side in SIDES:
+        for i in (1, 2, 3):
+            spec.add_pair(default=defaults["contact"], name=f"object_{side}{i}", geomname1="object",
+                          geomname2=f"{side}_phalanx{i}")
+
+
+def add_finger_contacts(spec: mujoco.MjSpec, defaults) -> None:
+    """Finger-finger contact is real (model-conventions.md) but not part of F."""
+    for i in (1, 2, 3):
+        for j in (1, 2, 3):
+            spec.add_pair(default=defaults["contact"], name=f"fingers_L{i}_R{j}", geomname1=f"L_phalanx{i}",
+                          geomname2=f"R_phalanx{j}")
+
+
+def build_spec(design: Design, obj: GraspObject | str | None, *, numerics: Numerics | None = None) -> mujoco.MjSpec:
+    """The MjSpec of the gripper with ``obj`` (or no object) at its start height."""
+    num = numerics or default_config()
+    if isinstance(obj, str):
+        obj = get_object(obj)
+    si = to_si(design, obj.name if obj is not None else "cylinder")
+    layout = finger_layout(si)
+    spec = mujoco.MjSpec()
+    spec.modelname = f"gripperopt_{obj.name if obj else 'gripper'}"
+    spec.option.timestep = num.timestep
+    spec.option.integrator = _INTEGRATORS[num.integrator]
+    spec.option.gravity = [0, 0, 0]
+    spec.option.tolerance = num.solver_tolerance
+    spec.option.iterations = num.solver_iterations
+    spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
+    spec.compiler.degree = False
+    spec.stat.extent = 0.25
+    spec.stat.center = [0, 0, 0.05]
+    defaults = _add_defaults(spec, num)
+    add_gripper(spec, layout, si.S, num, defaults)
+    add_finger_contacts(spec, defaults)
+    if obj is not None:
+        add_object(spec, obj, start_height(obj, layout), num, defaults)
+    spec.worldbody.add_light(name="key", pos=[0, -0.4, 0.4], dir=[0, 1, -1])
+    spec.worldbody.add_camera(name="front", pos=[0, -0.45, 0.06], xyaxes=[1, 0, 0, 0, 0, 1])
+    return spec
+
+
+@dataclasses.dataclass(frozen=True)
+class GraspModel:
+    """A compiled scene and the indices the grasp simulation reads."""
+
+    model: mujoco.MjModel
+    obj: GraspObject | None
+    layout: FingerLayout
+    stiffness: tuple[float, float, float]
+    start_z: float
+    palm_geom: int
+    object_geom: int  # -1 without an object
+    phalanx_geoms: np.ndarray  # (2, 3): rows L, R
+    finger_qadr: np.ndarray  # (2, 3) qpos addresses, rows L, R
+    finger_dofs: np.ndarray  # (2, 3) dof addresses
+    object_qadr: int  # -1 without an object
+    object_dof: int
+    tendons: np.ndarray  # (2,) L, R
+    actuators: np.ndarray  # (2,)
+
+
+def compile_grasp_model(design: Design, obj: GraspObject | str | None, *, numerics: Numerics | None = None) -> GraspModel:
+    if isinstance(obj, str):
+        obj = get_object(obj)
+    spec = build_spec(design, obj, numerics=numerics)
+    m = spec.compile()
+    si = to_si(design, obj.name if obj is not None else "cylinder")
+    name = lambda t, n: mujoco.mj_name2id(m, t, n)  # noqa: E731
+    G, J, T, A = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_TENDON, mujoco.mjtObj.mjOBJ_ACTUATOR
+    joints = np.array([[name(J, f"{s}_joint{i}") for i in (1, 2, 3)] for s in ("L", "R")])
+    has_obj = obj is not None
+    ojnt = name(J, "object_z") if has_obj else -1
+    return GraspModel(
+        model=m,
+        obj=obj,
+        layout=finger_layout(si),
+        stiffness=si.S,
+        start_z=float(m.body_pos[name(mujoco.mjtObj.mjOBJ_BODY, "object")][2]) if has_obj else float("nan"),
+        palm_geom=name(G, "palm"),
+        object_geom=name(G, "object") if has_obj else -1,
+        phalanx_geoms=np.array([[name(G, f"{s}_phalanx{i}") for i in (1, 2, 3)] for s in ("L", "R")]),
+        finger_qadr=m.jnt_qposadr[joints],
+        finger_dofs=m.jnt_dofadr[joints],
+        object_qadr=int(m.jnt_qposadr[ojnt]) if has_obj else -1,
+        object_dof=int(m.jnt_dofadr[ojnt]) if has_obj else -1,
+        tendons=np.array([name(T, "L_tendon"), name(T, "R_tendon")]),
+        actuators=np.array([name(A, "L_pull"), name(A, "R_pull")]),
+    )
+
+
+def export_mjcf(design: Design, obj: GraspObject | str | None, path: str | Path, *, numerics: Numerics | None = None) -> Path:
+    """Writes the scene as MJCF that opens in ``python -m mujoco.viewer``."""
+    spec = build_spec(design, obj, numerics=numerics)
+    spec.compile()
+    path = Path(path)
+    path.write_text(spec.to_xml())
+    return path

@@ -1,0 +1,284 @@
+"""The design space: named parameters with units and bounds, and design <-> vector.
+
+A design is kept in the paper's units (mm, N·m/rad, degrees). Conversion to SI
+happens in exactly one place, :func:`to_si`, which the model builder calls.
+
+Two modes exist (paper Section II-A):
+
+* ``fixed``: one stiffness per joint, ``S1..S3``, used for both grasps
+  (21 parameters with ``W``).
+* ``variable``: ``SE1..SE3`` for the enveloping (cylinder) grasp and
+  ``SP1..SP3`` for the pinch (box) grasp (24 parameters with ``W``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+MODES = ("fixed", "variable")
+L_FINGER_MAX_MM = 120.0  # paper eq. (7)
+
+
+class DesignError(ValueError):
+    """A design that is not in the design space. The message is one line."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Parameter:
+    """One design parameter: its name, unit, Table I bounds and meaning."""
+
+    name: str
+    unit: str
+    lower: float
+    upper: float
+    doc: str
+
+    def check(self, value: Any) -> float:
+        """Returns ``value`` as float, or raises :class:`DesignError`."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise DesignError(
+                f"design field '{self.name}' = {value!r} is not a number; "
+                f"allowed: {_fmt_range(self)}"
+            )
+        v = float(value)
+        if not math.isfinite(v):
+            raise DesignError(
+                f"design field '{self.name}' = {v} is not finite; allowed: {_fmt_range(self)}"
+            )
+        if v < self.lower or v > self.upper:
+            raise DesignError(
+                f"design field '{self.name}' = {v:g} {self.unit} is outside the bounds; "
+                f"allowed: {_fmt_range(self)}"
+            )
+        return v
+
+
+def _fmt_range(p: Parameter) -> str:
+    return f"[{p.lower:g}, {p.upper:g}] {p.unit}"
+
+
+def _p(name, unit, lo, hi, doc) -> Parameter:
+    return Parameter(name, unit, float(lo), float(hi), doc)
+
+
+# Table I of the paper. Order follows the paper's vector x, with W last.
+_GEOMETRY_HEAD = (
+    _p("L0", "mm", 10, 40, "half-length of the palm"),
+    _p("L1", "mm", 5, 10, "joint 1 rotation point to phalanx 1"),
+    _p("L2", "mm", 5, 20, "half-length of phalanx 1"),
+    _p("L3", "mm", 5, 10, "phalanx 1 to joint 2 (and joint 2 to phalanx 2)"),
+    _p("L4", "mm", 5, 20, "half-length of phalanx 2"),
+    _p("L5", "mm", 5, 10, "phalanx 2 to joint 3 (and joint 3 to phalanx 3)"),
+    _p("L6", "mm", 5, 20, "half-length of phalanx 3"),
+    _p("R1", "mm", 3, 5, "radius of joint 1's circle"),
+    _p("R2", "mm", 3, 5, "radius of joint 2's circle"),
+    _p("R3", "mm", 3, 5, "radius of joint 3's circle"),
+    _p("H1", "mm", -4.5, 4.5, "joint 1 offset from the centre line, + toward the inner side"),
+    _p("H2", "mm", -4.5, 4.5, "joint 2 offset from the centre line, + toward the inner side"),
+    _p("H3", "mm", -4.5, 4.5, "joint 3 offset from the centre line, + toward the inner side"),
+)
+_GEOMETRY_TAIL = (
+    _p("K1", "mm", -5.5, 5.5, "tendon pulley offset on phalanx 1, + toward the inner side"),
+    _p("K2", "mm", -5.5, 5.5, "tendon pulley offset on phalanx 2, + toward the inner side"),
+    _p("K3", "mm", -5.5, 5.5, "tendon pulley offset on phalanx 3, + toward the inner side"),
+    _p("theta", "deg", 0, 45, "rest angle of joint 1, finger tilted outward from the palm normal"),
+    _p("W", "mm", 15, 15, "phalanx width (fixed by Table I)"),
+)
+_S_FIXED = tuple(_p(f"S{i}", "N·m/rad", 0, 2, f"stiffness of joint {i}, both grasps") for i in (1, 2, 3))
+_S_ENV = tuple(_p(f"SE{i}", "N·m/rad", 0, 2, f"stiffness of joint {i}, enveloping grasp") for i in (1, 2, 3))
+_S_PINCH = tuple(_p(f"SP{i}", "N·m/rad", 0, 2, f"stiffness of joint {i}, pinch grasp") for i in (1, 2, 3))
+
+SPACES: dict[str, tuple[Parameter, ...]] = {
+    "fixed": _GEOMETRY_HEAD + _S_FIXED + _GEOMETRY_TAIL,
+    "variable": _GEOMETRY_HEAD + _S_ENV + _S_PINCH + _GEOMETRY_TAIL,
+}
+GEOMETRY_NAMES = tuple(p.name for p in _GEOMETRY_HEAD + _GEOMETRY_TAIL)
+
+
+def parameters(mode: str) -> tuple[Parameter, ...]:
+    """The parameters of ``mode`` in vector order (21 for fixed, 24 for variable)."""
+    return SPACES[check_mode(mode)]
+
+
+def check_mode(mode: str) -> str:
+    if mode not in SPACES:
+        raise DesignError(f"mode '{mode}' is not known; available: {', '.join(MODES)}")
+    return mode
+
+
+def bounds(mode: str) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds, each of shape (n,), in the paper's units."""
+    ps = parameters(mode)
+    return (np.array([p.lower for p in ps]), np.array([p.upper for p in ps]))
+
+
+@dataclasses.dataclass(frozen=True)
+class Design:
+    """A gripper design in the paper's units.
+
+    ``values`` maps every parameter name of ``mode`` to its value. Use
+    :func:`design_from_dict` or :func:`design_from_vector` to make one: they
+    check the bounds.
+    """
+
+    mode: str
+    values: Mapping[str, float]
+
+    def __getitem__(self, name: str) -> float:
+        return self.values[name]
+
+    def stiffness(self, obj: str) -> tuple[float, float, float]:
+        """Joint stiffnesses (N·m/rad) used when grasping ``obj`` ('box' or 'cylinder')."""
+        if self.mode == "fixed":
+            return tuple(self.values[f"S{i}"] for i in (1, 2, 3))
+        prefix = {"cylinder": "SE", "box": "SP"}[obj]
+        return tuple(self.values[f"{prefix}{i}"] for i in (1, 2, 3))
+
+    def with_values(self, **changes: float) -> "Design":
+        """A copy with some values changed, checked against the bounds."""
+        return design_from_dict({"mode": self.mode, **self.values, **changes})
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"mode": self.mode, **{p.name: self.values[p.name] for p in parameters(self.mode)}}
+
+
+def finger_length_mm(design: Design) -> float:
+    """L_F = L1 + 2 L2 + 2 L3 + 2 L4 + 2 L5 + 2 L6 in mm (paper eq. 2)."""
+    v = design.values
+    return v["L1"] + 2 * (v["L2"] + v["L3"] + v["L4"] + v["L5"] + v["L6"])
+
+
+def design_from_dict(data: Mapping[str, Any], *, check_bounds: bool = True) -> Design:
+    """A design from a mapping of names to values in the paper's units.
+
+    ``mode`` may be given; otherwise it is ``fixed`` when ``S1..S3`` are
+    present and ``variable`` when ``SE1..SE3``/``SP1..SP3`` are. Unknown or
+    missing fields, non-numbers, NaN and out-of-bound values raise
+    :class:`DesignError`. ``check_bounds=False`` is for tests that need
+    designs outside Table I (for example a nearly rigid joint).
+    """
+    if not isinstance(data, Mapping):
+        raise DesignError(f"a design must be a JSON object of parameters, got {type(data).__name__}")
+    data = dict(data)
+    mode = data.pop("mode", None)
+    if mode is None:
+        mode = "fixed" if "S1" in data else "variable"
+    if not isinstance(mode, str):
+        raise DesignError(f"design field 'mode' = {mode!r} is not known; available: {', '.join(MODES)}")
+    ps = parameters(mode)
+    names = {p.name for p in ps}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise DesignError(
+            f"design field '{unknown[0]}' is not a parameter of mode '{mode}'; "
+            f"allowed: {', '.join(p.name for p in ps)}"
+        )
+    values = {}
+    for p in ps:
+        if p.name not in data:
+            raise DesignError(f"design field '{p.name}' is missing; allowed: {_fmt_range(p)}")
+        if check_bounds:
+            values[p.name] = p.check(data[p.name])
+        else:
+            values[p.name] = float(data[p.name])
+    return Design(mode=mode, values=_FrozenValues(values))
+
+
+class _FrozenValues(dict):
+    """A read-only dict, so that a frozen Design cannot be changed in place."""
+
+    def _ro(self, *a, **k):
+        raise TypeError("design values are read-only; use Design.with_values")
+
+    __setitem__ = __delitem__ = update = pop = popitem = clear = setdefault = _ro
+
+    def __hash__(self):
+        return hash(tuple(sorted(self.items())))
+
+
+def design_from_vector(x: Sequence[float], mode: str, *, check_bounds: bool = True) -> Design:
+    """A design from a vector of shape (n,) in the order of :func:`parameters`."""
+    ps = parameters(mode)
+    x = np.asarray(x, dtype=float)
+    if x.shape != (len(ps),):
+        raise DesignError(f"a {mode} design vector has shape ({len(ps)},), got {x.shape}")
+    return design_from_dict({"mode": mode, **{p.name: float(v) for p, v in zip(ps, x)}}, check_bounds=check_bounds)
+
+
+def design_to_vector(design: Design) -> np.ndarray:
+    """The design as a vector of shape (n,) in the order of :func:`parameters`."""
+    return np.array([design.values[p.name] for p in parameters(design.mode)], dtype=float)
+
+
+def as_variable(design: Design) -> Design:
+    """A fixed-stiffness design written in the variable view (SE = SP = S)."""
+    if design.mode == "variable":
+        return design
+    v = dict(design.values)
+    for i in (1, 2, 3):
+        s = v.pop(f"S{i}")
+        v[f"SE{i}"] = s
+        v[f"SP{i}"] = s
+    return design_from_dict({"mode": "variable", **v})
+
+
+def load_design(path: str | Path) -> Design:
+    """Reads a design from a JSON file (paper units). Raises DesignError on bad input."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise DesignError(f"cannot read design file '{path}': {e.strerror}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise DesignError(f"design file '{path}' is not valid JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
+    if isinstance(data, dict) and "design" in data and isinstance(data["design"], dict):
+        data = data["design"]  # accept the output of `gripperopt evaluate --json`
+    return design_from_dict(data)
+
+
+def save_design(design: Design, path: str | Path) -> None:
+    """Writes a design as JSON in the paper's units."""
+    Path(path).write_text(json.dumps(design.to_dict(), indent=2) + "\n")
+
+
+@dataclasses.dataclass(frozen=True)
+class DesignSI:
+    """The geometry and stiffness of one grasp, in SI units (m, rad, N·m/rad)."""
+
+    L: tuple[float, ...]  # L0..L6
+    R: tuple[float, float, float]
+    H: tuple[float, float, float]
+    K: tuple[float, float, float]
+    S: tuple[float, float, float]
+    theta: float
+    W: float
+
+
+def to_si(design: Design, obj: str) -> DesignSI:
+    """The one place where paper units become SI: mm -> m, deg -> rad."""
+    v = design.values
+    mm = 1e-3
+    return DesignSI(
+        L=tuple(v[f"L{i}"] * mm for i in range(7)),
+        R=tuple(v[f"R{i}"] * mm for i in (1, 2, 3)),
+        H=tuple(v[f"H{i}"] * mm for i in (1, 2, 3)),
+        K=tuple(v[f"K{i}"] * mm for i in (1, 2, 3)),
+        S=tuple(float(s) for s in design.stiffness(obj)),
+        theta=math.radians(v["theta"]),
+        W=v["W"] * mm,
+    )
+
+
+def random_designs(n: int, mode: str, *, seed: int) -> list[Design]:
+    """``n`` designs drawn uniformly within the bounds with a seeded generator."""
+    lo, hi = bounds(mode)
+    rng = np.random.default_rng(seed)
+    return [design_from_vector(lo + rng.random(lo.shape) * (hi - lo), mode) for _ in range(n)]

@@ -1,0 +1,149 @@
+"""Planar finger geometry, in SI, shared by the model builder, the scenes and the drawing.
+
+Every point of a phalanx is given in that phalanx's frame as (u, n): u along
+the finger axis measured from the phalanx's proximal joint rotation point, n
+across the finger toward the inner (flexor, object-facing) side, measured from
+that joint's rotation point. Following ``model-conventions.md``:
+
+* phalanx i spans u in [L_{2i-1}, L_{2i-1} + 2 L_{2i}] of its own frame;
+* the phalanges share one centre line in the straight pose, and joint i's
+  rotation point sits H_i off it toward the inner side, so in joint i's frame
+  the centre line is at n = -H_i and the inner face at n = W/2 - H_i;
+* the tendon pulleys of phalanx i sit at both ends of the phalanx, K_i off the
+  centre line (n = K_i - H_i);
+* joint i+1 sits L_{2i+1} beyond the end of phalanx i, at n = H_{i+1} - H_i.
+
+World frame: x across the palm, z along the palm normal. The right finger's
+joint 1 is at (+L0, 0); the left finger is its mirror image. A finger whose
+joint angles are q (flexion positive) has its phalanx i axis at the angle
+phi_i = theta - (q_1 + ... + q_i) from +z, outward positive.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .design_space import DesignSI
+
+
+@dataclasses.dataclass(frozen=True)
+class PhalanxLayout:
+    """Phalanx i in its own joint frame (u, n), metres."""
+
+    u0: float  # proximal end
+    u1: float  # distal end
+    n_centre: float  # centre line
+    n_pulley: float  # both pulleys
+    next_joint: tuple[float, float] | None  # (u, n) of joint i+1, None for phalanx 3
+
+
+@dataclasses.dataclass(frozen=True)
+class FingerLayout:
+    """One finger of a design: phalanges, joint circles, limits, palm exit (SI)."""
+
+    phalanges: tuple[PhalanxLayout, PhalanxLayout, PhalanxLayout]
+    radii: tuple[float, float, float]
+    q_max: tuple[float, float, float]  # flexion limits, rad
+    width: float
+    palm_half: float
+    theta: float
+    tendon_exit: tuple[float, float]  # (x, z) in the world, right finger
+
+
+# The tendon leaves joint 1's circle downward into the palm, tangent to the
+# circle's inner side, and runs to the actuator below. 20 mm below the palm
+# top is deep enough that the last straight segment is vertical for every
+# design in the bounds (the pulley of phalanx 1 is at most 10 mm from joint 1).
+TENDON_EXIT_DEPTH = 0.020
+
+
+def finger_layout(d: DesignSI) -> FingerLayout:
+    L, H, K, W = d.L, d.H, d.K, d.W
+    phalanges = []
+    for i in range(3):
+        gap, half = L[2 * i + 1], L[2 * i + 2]
+        nxt = None
+        if i < 2:
+            nxt = (gap + 2 * half + L[2 * i + 3], H[i + 1] - H[i])
+        phalanges.append(PhalanxLayout(u0=gap, u1=gap + 2 * half, n_centre=-H[i], n_pulley=K[i] - H[i], next_joint=nxt))
+    # Flexion limits from the geometry (derivation in docs/model.md):
+    # joint 1: phalanx 1's inner proximal corner (u = L1, n = W/2 - H1) reaches the palm top
+    # (z = 0): tan(phi) = -L1 / (W/2 - H1), and q1 = theta - phi.
+    # joints 2, 3: the inner faces of the two phalanges, each at n = W/2 - H and a gap L
+    # from the joint, meet at their corners when tan(q/2) = L / (W/2 - H).
+    a = [W / 2 - h for h in H]  # inner face offset from each joint, > 0 for all designs
+    q1 = d.theta + math.atan2(L[1], a[0])
+    q2 = 2 * math.atan2(L[3], a[1])
+    q3 = 2 * math.atan2(L[5], a[2])
+    return FingerLayout(
+        phalanges=tuple(phalanges),
+        radii=tuple(d.R),
+        q_max=(q1, q2, q3),
+        width=W,
+        palm_half=L[0],
+        theta=d.theta,
+        tendon_exit=(L[0] - d.R[0], -TENDON_EXIT_DEPTH),
+    )
+
+
+def phalanx_frames(layout: FingerLayout, q, side: int = +1) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """World (x, z) frames of the three phalanges: [(origin, u_dir, n_dir)] each of shape (2,).
+
+    ``side`` is +1 for the right finger and -1 for the left one.
+    """
+    origin = np.array([side * layout.palm_half, 0.0])
+    phi = layout.theta
+    frames = []
+    for i, ph in enumerate(layout.phalanges):
+        phi = phi - q[i]
+        u_dir = np.array([side * math.sin(phi), math.cos(phi)])
+        n_dir = np.array([-side * math.cos(phi), math.sin(phi)])
+        frames.append((origin.copy(), u_dir, n_dir))
+        if ph.next_joint is not None:
+            origin = origin + ph.next_joint[0] * u_dir + ph.next_joint[1] * n_dir
+    return frames
+
+
+def phalanx_corners(layout: FingerLayout, q, side: int = +1) -> np.ndarray:
+    """Corners of the three phalanx rectangles in the world, shape (3, 4, 2)."""
+    out = np.zeros((3, 4, 2))
+    half_w = layout.width / 2
+    for i, ((o, u, n), ph) in enumerate(zip(phalanx_frames(layout, q, side), layout.phalanges)):
+        for j, (uu, nn) in enumerate(((ph.u0, -half_w), (ph.u1, -half_w), (ph.u1, half_w), (ph.u0, half_w))):
+            out[i, j] = o + uu * u + (ph.n_centre + nn) * n
+    return out
+
+
+def _rect_axes(corners: np.ndarray) -> np.ndarray:
+    e = np.diff(np.vstack([corners, corners[:1]]), axis=0)[:2]
+    return e / np.linalg.norm(e, axis=1, keepdims=True)
+
+
+def rect_rect_gap(a: np.ndarray, b: np.ndarray) -> float:
+    """Separating-axis gap between two convex quads (4, 2): > 0 apart, <= 0 touching."""
+    axes = np.vstack([_rect_axes(a), _rect_axes(b)])
+    pa, pb = a @ axes.T, b @ axes.T
+    gaps = np.maximum(pb.min(0) - pa.max(0), pa.min(0) - pb.max(0))
+    return float(gaps.max())
+
+
+def circle_rect_gap(centre: np.ndarray, radius: float, rect: np.ndarray) -> float:
+    """Distance from a circle to a convex quad (4, 2): > 0 apart, <= 0 overlapping."""
+    o = rect[0]
+    e1, e3 = rect[1] - o, rect[3] - o
+    l1, l3 = np.linalg.norm(e1), np.linalg.norm(e3)
+    p = centre - o
+    s = np.clip(p @ e1 / l1, 0, l1)
+    t = np.clip(p @ e3 / l3, 0, l3)
+    closest = o + s * e1 / l1 + t * e3 / l3
+    dist = float(np.linalg.norm(centre - closest))
+    inside = 0 < p @ e1 / l1 < l1 and 0 < p @ e3 / l3 < l3
+    return -dist - radius if inside else dist - radius
+
+
+def fingertip_height(layout: FingerLayout) -> float:
+    """Highest z of the rest-pose finger, metres."""
+    return float(phalanx_corners(layout, (0.0, 0.0, 0.0))[:, :, 1].max())

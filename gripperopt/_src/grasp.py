@@ -1,0 +1,288 @@
+"""The grasp simulation: a compiled scene -> the tendon tension at |F| = F_C and the forces.
+
+Protocol (reasons and measurements in docs/model.md):
+
+1. The hand starts open, at rest, the object at its start height.
+2. For a tension F_A, the dynamics (damped, frictionless) runs until every
+   velocity is small, then a static solve (Newton on the net generalized
+   force at zero velocity) finds the equilibrium exactly. Only such settled
+   states are ever measured.
+3. The tension is searched for |F|(F_A) = F_C: extrapolation until the target
+   is bracketed by settled states on both sides, then Illinois regula falsi.
+   Each new tension starts from the last settled state.
+4. At the answer, the grasp is settled again from the open hand with the
+   final tension applied at once; if that lands on a different equilibrium,
+   the design has more than one settled state and is infeasible.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+
+from .builder import GraspModel
+from .numerics import Numerics, default_config
+
+
+@dataclasses.dataclass(frozen=True)
+class GraspResult:
+    """The outcome of one grasp. Forces in N, angles in rad, lengths in m."""
+
+    object: str
+    feasible: bool
+    reason: str  # '' when feasible
+    violation: float  # N, how far |F| is from reaching F_C (0 when feasible)
+    F_A: float  # tension in each tendon at the reported state
+    forces: dict[str, float]  # F0, FL1..FL3, FR1..FR3 (normal forces)
+    norm: float  # |F| of (F0, FL1, FL2, FL3)
+    std: float  # population standard deviation of (F0, FL1, FL2, FL3)
+    q: tuple[tuple[float, ...], tuple[float, ...]]  # settled joint angles, (left, right) x (1, 2, 3)
+    object_z: float  # settled object centre height
+    penetration: float  # deepest contact penetration at the reported state
+    steps: int  # mj_step calls
+    forwards: int  # mj_forward calls (static solves, measurement)
+
+    @property
+    def F_total_actuator(self) -> float:
+        """The actuator's total force: it pulls two tendons of tension F_A."""
+        return 2.0 * self.F_A
+
+    @property
+    def force_vector(self) -> np.ndarray:
+        """F = (F0, FL1, FL2, FL3), shape (4,)."""
+        return np.array([self.forces[k] for k in ("F0", "FL1", "FL2", "FL3")])
+
+
+FORCE_KEYS = ("F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3")
+
+
+class _Failure(Exception):
+    def __init__(self, reason: str):
+        super().__init__(reason)
+        self.reason = reason
+
+
+@dataclasses.dataclass
+class _State:
+    F_A: float
+    qpos: np.ndarray
+    forces: np.ndarray  # (7,) in FORCE_KEYS order
+    norm: float
+    penetration: float
+
+
+class GraspSimulator:
+    """Runs the grasp protocol on one compiled scene, reusing its MjData."""
+
+    def __init__(self, gm: GraspModel, *, numerics: Numerics | None = None):
+        if gm.obj is None:
+            raise ValueError("a grasp needs a scene with an object")
+        self.gm = gm
+        self.num = numerics or default_config()
+        self.m = gm.model
+        self.d = mujoco.MjData(self.m)
+        self.steps = 0
+        self.forwards = 0
+        m = self.m
+        nv = m.nv
+        # geom id -> slot in FORCE_KEYS (-1: not part of F, e.g. finger-finger contact)
+        slot = -np.ones(m.ngeom, dtype=int)
+        self._slot = slot
+        ph = gm.phalanx_geoms
+        slot[gm.palm_geom] = 0
+        slot[ph[0]] = [1, 2, 3]
+        slot[ph[1]] = [4, 5, 6]
+        self._nv = nv
+        self._qrest = m.qpos0.copy()
+        # The object is out of reach when its lowest point is above every point a finger can
+        # reach: farther than the finger's diagonal from joint 1 (which is at z = 0).
+        lay = gm.layout
+        reach = math.hypot(lay.phalanges[2].u1 + 0.01, lay.width / 2 + 0.0045 + 0.0055)
+        self._z_escape = gm.obj.bottom_offset + reach
+
+    # -- low-level -------------------------------------------------------------------------
+    def reset(self) -> None:
+        mujoco.mj_resetData(self.m, self.d)
+
+    def _set_tension(self, F_A: float) -> None:
+        self.d.ctrl[self.gm.actuators] = F_A
+
+    def _check_finite(self) -> None:
+        if not (np.all(np.isfinite(self.d.qpos)) and np.all(np.isfinite(self.d.qvel))):
+            raise _Failure("simulation unstable: NaN or Inf in the state")
+
+    def settle(self, F_A: float, max_steps: int | None = None) -> bool:
+        """Runs the dynamics at tension F_A until every |qvel| < settle_qvel. True if settled."""
+        num, m, d = self.num, self.m, self.d
+        self._set_tension(F_A)
+        limit = max_steps or num.settle_max_steps
+        taken = 0
+        z_escape = self._z_escape
+        while taken < limit:
+            mujoco.mj_step(m, d, nstep=num.settle_chunk)
+            taken += num.settle_chunk
+            self.steps += num.settle_chunk
+            self._check_finite()
+            if self.gm.start_z + d.qpos[self.gm.object_qadr] > z_escape:
+                raise _Failure("object ejected: the fingers push it out of the hand")
+            if np.max(np.abs(d.qvel)) < num.settle_qvel:
+                return True
+        return False
+
+    def residual(self, qpos: np.ndarray) -> np.ndarray:
+        """Net generalized force at qpos and zero velocity, shape (nv,): N·m for joints, N for z."""
+        d = self.d
+        d.qpos[:] = qpos
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(self.m, d)
+        self.forwards += 1
+        return d.qfrc_smooth + d.qfrc_constraint
+
+    def static_solve(self) -> bool:
+        """Newton on the net generalized force from the current state. True if converged."""
+        num = self.num
+        q = self.d.qpos.copy()
+        r = self.residual(q)
+        nv = self._nv
+        J = np.empty((nv, nv))
+        for _ in range(num.static_max_iter):
+            rn = np.max(np.abs(r))
+            if not math.isfinite(rn):
+                raise _Failure("simulation unstable: NaN in the static solve")
+            if rn < num.static_tol:
+                self.residual(q)  # leave d at the solution
+                return True
+            for k in range(nv):
+                qk = q.copy()
+                qk[k] += num.fd_eps
+                J[:, k] = (self.residual(qk) - r) / num.fd_eps
+            dq = -np.linalg.lstsq(J, r, rcond=1e-10)[0]
+            step = 1.0
+            for _ls in range(8):
+                q_new = q + step * dq
+                r_new = self.residual(q_new)
+                if np.max(np.abs(r_new)) < rn:
+                    break
+                step *= 0.5
+            else:
+                self.residual(q)
+                return False
+            q, r = q_new, r_new
+        self.residual(q)
+        return np.max(np.abs(r)) < num.static_tol
+
+    def measure(self, F_A: float) -> _State:
+        """Normal forces per sensor at the current (already forwarded) state."""
+        d = self.d
+        forces = np.zeros(7)
+        pen = 0.0
+        n = d.ncon
+        if n:
+            con = d.contact
+            geoms = con.geom[:n]
+            adr = con.efc_address[:n]
+            active = adr >= 0  # contacts beyond their margin carry no constraint row
+            f = np.where(active, d.efc_force[np.maximum(adr, 0)] if d.nefc else 0.0, 0.0)
+            obj = self.gm.object_geom
+            with_obj = active & ((geoms[:, 0] == obj) | (geoms[:, 1] == obj))
+            other = np.where(geoms[:, 0] == obj, geoms[:, 1], geoms[:, 0])
+            slots = self._slot[other]
+            sel = with_obj & (slots >= 0)
+            np.add.at(forces, slots[sel], f[sel])
+            pen = float(max(0.0, -np.min(con.dist[:n][active]))) if active.any() else 0.0
+        norm = float(np.linalg.norm(forces[:4]))
+        return _State(F_A=F_A, qpos=d.qpos.copy(), forces=forces, norm=norm, penetration=pen)
+
+    def equilibrium_at(self, F_A: float) -> _State:
+        """Settles at F_A from the current state and solves statically. Raises _Failure."""
+        self._set_tension(F_A)
+        for _attempt in range(3):
+            settled = self.settle(F_A)
+            if settled and self.static_solve():
+                return self.measure(F_A)
+        raise _Failure(f"no settled state at F_A = {F_A:.4g} N (the grasp keeps moving)")
+
+    # -- the protocol ------------------------------------------------------------------------
+    def solve(self) -> GraspResult:
+        num = self.num
+        self.steps = 0
+        self.forwards = 0
+        self.reset()
+        target, tol = num.force_target, num.force_tol
+        best: _State | None = None
+        try:
+            lo: _State | None = None
+            hi: _State | None = None
+            glo = ghi = 0.0
+            last = ""
+            F = num.tension_start
+            found: _State | None = None
+            for _ in range(num.search_max_iter):
+                st = self.equilibrium_at(F)
+                if best is None or abs(st.norm - target) < abs(best.norm - target):
+                    best = st
+                g = st.norm - target
+                if abs(g) < tol:
+                    found = st
+                    break
+                # Illinois: when the same end of the bracket moves twice, halve the other's g.
+                if g < 0:
+                    lo, glo = st, g
+                    if last == "lo" and hi is not None:
+                        ghi *= 0.5
+                    last = "lo"
+                else:
+                    hi, ghi = st, g
+                    if last == "hi" and lo is not None:
+                        glo *= 0.5
+                    last = "hi"
+                if lo is not None and hi is not None:
+                    F = (lo.F_A * ghi - hi.F_A * glo) / (ghi - glo)
+                elif hi is None:  # still below the target: extrapolate through the origin
+                    if F >= num.tension_max:
+                        raise _Failure(
+                            f"|F| never reaches {target:g} N: {st.norm:.3g} N at F_A = {F:.4g} N"
+                        )
+                    ratio = target / st.norm if st.norm > 1e-3 else 4.0
+                    F = min(num.tension_max, F * min(4.0, max(1.25, ratio * 1.02)))
+                else:  # above the target from the first tension: come down
+                    F = F * max(0.25, min(0.8, target / st.norm * 0.98))
+                    if F < 1e-3:
+                        raise _Failure("|F| exceeds the target at any tension")
+            if found is None:
+                raise _Failure(f"the tension search did not converge in {num.search_max_iter} settled states")
+            if num.check_unique:
+                self.reset()
+                other = self.equilibrium_at(found.F_A)
+                dq = np.max(np.abs(other.qpos - found.qpos))
+                if dq > 1e-4 or abs(other.norm - found.norm) > 10 * tol:
+                    raise _Failure(
+                        f"more than one settled state at F_A = {found.F_A:.4g} N: "
+                        f"|F| = {found.norm:.4g} N loading gradually, {other.norm:.4g} N loading at once"
+                    )
+                found = other
+            return self._result(found, feasible=True, reason="", violation=0.0)
+        except _Failure as e:
+            # How far from feasible: the gap between F_C and the closest |F| of a settled state,
+            # never below the tolerance so that a failed grasp always counts as violated.
+            gap = abs(target - best.norm) if best is not None else target
+            return self._result(best, feasible=False, reason=e.reason, violation=float(max(gap, tol)))
+
+    def _result(self, st: _State | None, *, feasible: bool, reason: str, violation: float) -> GraspResult:
+        gm = self.gm
+        if st is None:
+            forces = {k: 0.0 for k in FORCE_KEYS}
+            q = ((math.nan,) * 3, (math.nan,) * 3)
+            return GraspResult(gm.obj.name, feasible, reason, violation, math.nan, forces, 0.0, 0.0, q,
+                               math.nan, 0.0, self.steps, self.forwards)
+        F = st.forces
+        q = (tuple(float(v) for v in st.qpos[gm.finger_qadr[0]]), tuple(float(v) for v in st.qpos[gm.finger_qadr[1]]))
+        z = float(gm.start_z + st.qpos[gm.object_qadr])
+        return GraspResult(
+            object=gm.obj.name, feasible=feasible, reason=reason, violation=violation, F_A=float(st.F_A),
+            forces={k: float(v) for k, v in zip(FORCE_KEYS, F)}, norm=st.norm, std=float(np.std(F[:4])),
+            q=q, object_z=z, penetration=st.penetration, steps=self.steps, forwards=self.forwards,
+        )

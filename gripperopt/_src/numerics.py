@@ -1,0 +1,59 @@
+"""Numerical settings of the grasp simulation: one frozen dataclass, one default.
+
+None of these settings is physics: they are chosen for speed, and the tests
+show that the answer (F_A at |F| = 2 N) does not move by more than 0.5 % when
+the time step is halved and the tolerances are made 10x tighter
+(:func:`tight_config`). The reasons for each value are in docs/model.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+
+@dataclasses.dataclass(frozen=True)
+class Numerics:
+    # -- dynamics used to reach the basin of the settled state --
+    timestep: float = 2e-3  # s
+    integrator: str = "implicitfast"
+    joint_damping: float = 2e-3  # N·m·s/rad
+    joint_armature: float = 1e-4  # kg·m²; bounds the spring frequency, see docs/model.md
+    object_damping: float = 0.5  # N·s/m on the object's z slide
+    # -- contact and limit softness (static answer depends on these, not on dt) --
+    contact_solref: tuple[float, float] = (0.01, 1.0)  # time constant (>= 2 dt), damping ratio
+    contact_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 1e-4, 0.5, 2.0)
+    limit_solref: tuple[float, float] = (0.01, 1.0)
+    limit_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 1e-4, 0.5, 2.0)
+    solver_tolerance: float = 1e-12
+    solver_iterations: int = 200
+    # -- settling and the static solve --
+    settle_chunk: int = 10  # steps between settle checks
+    settle_max_steps: int = 600  # per load level
+    settle_qvel: float = 0.05  # rad/s (and m/s): the dynamics has reached the basin
+    static_tol: float = 1e-9  # N·m / N, max |net generalized force| at the static solution
+    static_max_iter: int = 25
+    fd_eps: float = 1e-7  # rad / m, finite-difference step of the static solve
+    # -- the search for F_A --
+    force_target: float = 2.0  # N, F_C
+    force_tol: float = 2e-3  # N, eps: ||F| - F_C| < force_tol (0.1 % of F_C)
+    tension_start: float = 8.0  # N, first tension tried
+    tension_max: float = 300.0  # N; a design that needs more is infeasible
+    search_max_iter: int = 30
+    check_unique: bool = True  # re-settle from the rest pose at the answer
+
+
+def default_config() -> Numerics:
+    return Numerics()
+
+
+def tight_config(base: Numerics | None = None) -> Numerics:
+    """Half the time step, 10x tighter settle, static and force tolerances."""
+    b = base or Numerics()
+    return dataclasses.replace(
+        b,
+        timestep=b.timestep / 2,
+        settle_max_steps=b.settle_max_steps * 2,
+        settle_qvel=b.settle_qvel / 10,
+        static_tol=b.static_tol / 10,
+        force_tol=b.force_tol / 10,
+    )
