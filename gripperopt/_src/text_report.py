@@ -1,0 +1,39 @@
+"""Plain-text tables of an evaluation, for the terminal."""
+
+from __future__ import annotations
+
+from typing import Any
+
+_FORCE_ORDER = ("F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3")
+
+
+def _f(v: Any, fmt: str = "{:.3f}") -> str:
+    return "-" if v is None else fmt.format(v)
+
+
+def evaluation_table(out: dict[str, Any]) -> str:
+    """The JSON form of an evaluation (``Evaluation.to_dict()``) as aligned text."""
+    d = out["design"]
+    lines = [f"design ({d['mode']} stiffness): " + ", ".join(f"{k}={v:g}" for k, v in d.items() if k != "mode"), ""]
+    grasps = out["grasps"]
+    names = list(grasps)
+    lines.append(f"{'grasp':<22}" + "".join(f"{n:>14}" for n in names))
+    rows = [("F_A per tendon (N)", "F_A"), ("actuator total (N)", "F_total_actuator"), ("|F| (N)", "norm"),
+            ("sigma(F) (N)", "std"), ("steps", "steps")]
+    for label, key in rows:
+        fmt = "{:d}" if key == "steps" else "{:.3f}"
+        lines.append(f"{label:<22}" + "".join(f"{_f(grasps[n][key], fmt):>14}" for n in names))
+    for k in _FORCE_ORDER:
+        lines.append(f"{k + ' (N)':<22}" + "".join(f"{_f(grasps[n]['forces'][k]):>14}" for n in names))
+    lines.append(f"{'feasible':<22}" + "".join(f"{str(grasps[n]['feasible']):>14}" for n in names))
+    for n in names:
+        if grasps[n]["reason"]:
+            lines.append(f"  {n}: {grasps[n]['reason']}")
+    if "objectives" in out:
+        lines.append("")
+        lines.append("objectives (N): " + ", ".join(f"{k}={_f(v)}" for k, v in out["objectives"].items()))
+        lines.append("constraints (g <= 0 satisfied):")
+        for k, v in out["constraints"].items():
+            lines.append(f"  {k:<16}{v:>10.3f}  {'ok' if v <= 0 else 'VIOLATED'}")
+        lines.append(f"feasible: {out['feasible']}" + (f" ({out['reason']})" if out["reason"] else ""))
+    return "\n".join(lines)
