@@ -158,11 +158,36 @@ def add_object(spec: mujoco.MjSpec, obj: GraspObject, z0: float, num: Numerics, 
 
 
 def add_finger_contacts(spec: mujoco.MjSpec, defaults) -> None:
-    """Finger-finger contact is real (model-conventions.md) but not part of F."""
+    """Finger-finger contact is real (model-conventions.md) but not part of F.
+
+    The fingers are coupled to move as mirror images (:func:`add_symmetry`), so
+    the left and right fingers touch exactly on the symmetry plane x = 0 and the
+    force between them is normal to it. Each finger therefore collides with a
+    frictionless wall at x = 0: the same force as the mutual contact, without the
+    box-box collider's one-sided normal (measured: a normal 8.4 deg off x, and
+    1.1 % left/right force mismatch with the mutual boxes).
+    """
+    for side, s in SIDES.items():
+        # A plane's normal is its local z: rotate z onto -s x (toward the finger's own side... of x = 0).
+        spec.worldbody.add_geom(name=f"mirror_{side}", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1],
+                                quat=_quat_y(s * math.pi / 2), contype=0, conaffinity=0, rgba=[0, 0, 0, 0], group=3)
+        for i in (1, 2, 3):
+            spec.add_pair(default=defaults["contact"], name=f"mirror_{side}{i}", geomname1=f"mirror_{side}",
+                          geomname2=f"{side}_phalanx{i}")
+
+
+def add_symmetry(spec: mujoco.MjSpec, num: Numerics) -> None:
+    """Couples each left joint to its right twin (q_L,i = q_R,i).
+
+    The paper's model and constraints assume the two fingers act alike; without
+    the coupling, a frictionless finger chain can snap to an asymmetric branch
+    (measured: 14.3 N on one side, 1.0 N on the other). At a symmetric
+    equilibrium the coupling carries no force.
+    """
     for i in (1, 2, 3):
-        for j in (1, 2, 3):
-            spec.add_pair(default=defaults["contact"], name=f"fingers_L{i}_R{j}", geomname1=f"L_phalanx{i}",
-                          geomname2=f"R_phalanx{j}")
+        spec.add_equality(name=f"symmetry{i}", type=mujoco.mjtEq.mjEQ_JOINT, objtype=mujoco.mjtObj.mjOBJ_JOINT,
+                          name1=f"L_joint{i}", name2=f"R_joint{i}", data=[0, 1] + [0] * 10,
+                          solref=list(num.limit_solref), solimp=list(num.limit_solimp))
 
 
 def build_spec(design: Design, obj: GraspObject | str | None, *, numerics: Numerics | None = None) -> mujoco.MjSpec:
@@ -186,6 +211,8 @@ def build_spec(design: Design, obj: GraspObject | str | None, *, numerics: Numer
     defaults = _add_defaults(spec, num)
     add_gripper(spec, layout, si.S, num, defaults)
     add_finger_contacts(spec, defaults)
+    if num.enforce_symmetry:
+        add_symmetry(spec, num)
     if obj is not None:
         add_object(spec, obj, start_height(obj, layout), num, defaults)
     spec.worldbody.add_light(name="key", pos=[0, -0.4, 0.4], dir=[0, 1, -1])

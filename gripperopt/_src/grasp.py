@@ -240,6 +240,11 @@ class GraspSimulator:
                         glo *= 0.5
                     last = "hi"
                 if lo is not None and hi is not None:
+                    if abs(hi.F_A - lo.F_A) < 1e-6 * max(hi.F_A, lo.F_A):
+                        raise _Failure(
+                            f"|F| jumps from {lo.norm:.3g} to {hi.norm:.3g} N at F_A = {hi.F_A:.4g} N "
+                            f"(snap-through): no settled state has |F| = {target:g} N"
+                        )
                     F = (lo.F_A * ghi - hi.F_A * glo) / (ghi - glo)
                 elif hi is None:  # still below the target: extrapolate through the origin
                     if F >= num.tension_max:

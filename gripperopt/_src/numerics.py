@@ -24,6 +24,7 @@ class Numerics:
     contact_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 1e-4, 0.5, 2.0)
     limit_solref: tuple[float, float] = (0.01, 1.0)
     limit_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 1e-4, 0.5, 2.0)
+    enforce_symmetry: bool = True  # couple left and right joints (see builder.add_symmetry)
     solver_tolerance: float = 1e-12
     solver_iterations: int = 200
     # -- settling and the static solve --

@@ -1,0 +1,223 @@
+"""The gripper design problem as a pymoo ``Problem``, evaluated a population at a time.
+
+The optimiser's vector leaves out every parameter whose bounds are equal (today only
+``W``, fixed at 15 mm by Table I): pymoo's SBX and PM divide by ``xu - xl`` and would
+produce NaN for such a variable. :func:`full_vector` puts the fixed values back before a
+:class:`~gripperopt._src.design_space.Design` is made, so a stored design always has all
+21 (fixed) or 24 (variable) parameters.
+
+How a population is evaluated is passed in: a *runner* (see ``runners.py``) maps a
+``(n, n_full)`` array of full design vectors to ``n`` result rows (plain dicts, see
+:func:`evaluate_rows`) in order. The problem turns rows into pymoo's ``F`` (n, 4) and
+``G`` (n, len(CONSTRAINT_NAMES)).
+
+Penalties. A grasp that fails has NaN objectives (for example no ``F_A`` when the
+object is ejected). NSGA-II's non-dominated sorting cannot order NaN, so every
+non-finite objective is replaced by :data:`PENALTY` (1e4 N, far above any actuation
+force the grasp search tries, 300 N). Such designs are always infeasible, and pymoo
+ranks infeasible designs by their constraint violation first, so the penalty only
+breaks ties between designs that are equally infeasible. A non-finite constraint value
+is replaced by :data:`PENALTY` too. A design whose evaluation raised (which
+``evaluate`` promises not to do, but a worker may still hit a bug) is infeasible with
+every objective and constraint at :data:`PENALTY` and ``reason`` holding the error; the
+run goes on.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from typing import Any, Protocol, Sequence
+
+import numpy as np
+from pymoo.core.problem import Problem
+
+from .design_space import bounds, design_from_vector, parameters
+
+PENALTY = 1.0e4  # N (objectives) and constraint units; see the module docstring
+OBJECTS = ("box", "cylinder")
+FORCE_KEYS = ("F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3")
+OBJECTIVE_NAMES = ("f1", "f2", "f3", "f4")
+
+
+def constraint_names() -> tuple[str, ...]:
+    from .evaluate import CONSTRAINT_NAMES
+
+    return tuple(CONSTRAINT_NAMES)
+
+
+def constraint_column(name: str) -> str:
+    """The Parquet column of a constraint: ``g_`` + name with dots replaced by ``_``."""
+    return "g_" + name.replace(".", "_")
+
+
+def free_mask(mode: str) -> np.ndarray:
+    """Boolean mask of shape (n_full,): True for parameters the optimiser varies."""
+    lo, hi = bounds(mode)
+    return hi > lo
+
+
+def optimiser_bounds(mode: str) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the optimiser's vector, each of shape (n_var,) (W and other fixed ones left out)."""
+    lo, hi = bounds(mode)
+    m = hi > lo
+    return lo[m], hi[m]
+
+
+def full_vector(X: np.ndarray, mode: str) -> np.ndarray:
+    """Optimiser vectors (n, n_var) -> full design vectors (n, n_full) with fixed values put back."""
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    lo, _ = bounds(mode)
+    m = free_mask(mode)
+    out = np.tile(lo, (X.shape[0], 1))
+    out[:, m] = X
+    return out
+
+
+class Runner(Protocol):
+    """Evaluates full design vectors; results in input order. See ``runners.py``."""
+
+    def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1) -> list[dict]: ...
+
+
+# --------------------------------------------------------------------------------------
+# What a worker runs
+# --------------------------------------------------------------------------------------
+
+
+def _test_hook(generation: int, index: int) -> None:
+    """Test only: ``GRIPPEROPT_TEST_WORKER_EXIT=FLAG:GEN:INDEX`` makes the worker process
+    evaluating design INDEX of generation GEN exit hard, once (FLAG is created first)."""
+    spec = os.environ.get("GRIPPEROPT_TEST_WORKER_EXIT")
+    if not spec:
+        return
+    flag, gen, idx = spec.rsplit(":", 2)
+    if int(gen) != generation or int(idx) != index:
+        return
+    try:
+        fd = os.open(flag, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        return
+    os.close(fd)
+    os._exit(17)
+
+
+def _f(v: Any) -> float:
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        return math.nan
+    return v
+
+
+def evaluate_rows(vectors: np.ndarray, mode: str, *, generation: int = -1, start: int = 0) -> list[dict]:
+    """Evaluates full design vectors (k, n_full) of ``mode``; one row dict per design.
+
+    A row holds the parameters, ``f1..f4``, ``g_<constraint>``, ``cv``, ``feasible``,
+    ``reason``, the per-object grasp fields and ``eval_time_s`` (see ``store.py`` for the
+    column list). Never raises: a failure becomes an infeasible row. ``start`` is the
+    index of the first vector within its generation (used only by the test hook).
+    """
+    from .evaluate import evaluate
+
+    names = [p.name for p in parameters(mode)]
+    cons = constraint_names()
+    rows = []
+    for k, x in enumerate(np.asarray(vectors, dtype=float)):
+        _test_hook(generation, start + k)
+        t0 = time.perf_counter()
+        row: dict[str, Any] = {n: float(v) for n, v in zip(names, x)}
+        try:
+            ev = evaluate(design_from_vector(x, mode))
+            row.update({o: _f(ev.objectives[o]) for o in OBJECTIVE_NAMES})
+            row.update({constraint_column(c): _f(ev.constraints[c]) for c in cons})
+            row["cv"] = float(ev.violation)
+            row["feasible"] = bool(ev.feasible)
+            row["reason"] = str(ev.reason)
+            for o in OBJECTS:
+                g = ev.grasps[o]
+                row[f"{o}_F_A"] = _f(g.F_A)
+                row[f"{o}_norm"] = _f(g.norm)
+                row[f"{o}_std"] = _f(g.std)
+                row[f"{o}_feasible"] = bool(g.feasible)
+                row[f"{o}_reason"] = str(g.reason)
+                row[f"{o}_steps"] = int(g.steps)
+                forces = g.forces
+                for fk in FORCE_KEYS:
+                    row[f"{o}_{fk}"] = _f(forces[fk])
+        except Exception as e:  # noqa: BLE001 - a failed evaluation is an infeasible design
+            row.update(failed_row_fields(f"evaluation failed: {type(e).__name__}: {e}".splitlines()[0]))
+        row["eval_time_s"] = time.perf_counter() - t0
+        rows.append(row)
+    return rows
+
+
+def failed_row_fields(reason: str) -> dict[str, Any]:
+    """The non-parameter fields of a design whose evaluation failed."""
+    row: dict[str, Any] = {o: math.nan for o in OBJECTIVE_NAMES}
+    row.update({constraint_column(c): math.nan for c in constraint_names()})
+    row["cv"] = math.inf
+    row["feasible"] = False
+    row["reason"] = reason
+    for o in OBJECTS:
+        row.update({f"{o}_F_A": math.nan, f"{o}_norm": math.nan, f"{o}_std": math.nan,
+                    f"{o}_feasible": False, f"{o}_reason": reason, f"{o}_steps": -1})
+        row.update({f"{o}_{fk}": math.nan for fk in FORCE_KEYS})
+    return row
+
+
+def rows_to_FG(rows: Sequence[dict]) -> tuple[np.ndarray, np.ndarray]:
+    """Rows -> (F (n, 4), G (n, n_constr)) for pymoo, penalties applied (module docstring)."""
+    cons = constraint_names()
+    n = len(rows)
+    F = np.empty((n, len(OBJECTIVE_NAMES)))
+    G = np.empty((n, len(cons)))
+    for i, r in enumerate(rows):
+        F[i] = [r[o] for o in OBJECTIVE_NAMES]
+        G[i] = [r[constraint_column(c)] for c in cons]
+        bad = not np.all(np.isfinite(F[i])) or not np.all(np.isfinite(G[i]))
+        if not r["feasible"] and np.all(np.isfinite(G[i])) and np.all(G[i] <= 0):
+            # infeasible for a reason no constraint carries (e.g. a grasp with violation 0):
+            # put one unit on the norm constraint of the failing grasp so pymoo sees it
+            j = next((cons.index(f"{o}.norm") for o in OBJECTS
+                      if not r.get(f"{o}_feasible", True) and f"{o}.norm" in cons), 0)
+            G[i, j] = 1.0
+        if r["feasible"] and bad:
+            G[i, 0] = max(G[i, 0], 1.0) if np.isfinite(G[i, 0]) else PENALTY  # no numbers: not usable
+    F[~np.isfinite(F)] = PENALTY
+    G[~np.isfinite(G)] = PENALTY
+    return F, G
+
+
+class GripperProblem(Problem):
+    """NSGA-II's view of one mode: ``n_var`` free parameters, 4 objectives, the constraints.
+
+    ``_evaluate`` gets ``X`` of shape (n, n_var), evaluates all n through ``runner`` as
+    one batch and keeps the rows of the last batch in :attr:`last_rows` (in order) for the
+    run store. The runner is not pickled with the problem (a checkpoint holds the problem
+    inside the algorithm); set :attr:`runner` again after loading.
+    """
+
+    def __init__(self, mode: str, *, runner: Runner | None):
+        xl, xu = optimiser_bounds(mode)
+        super().__init__(n_var=len(xl), n_obj=len(OBJECTIVE_NAMES), n_ieq_constr=len(constraint_names()), xl=xl, xu=xu)
+        self.mode = mode
+        self.runner = runner
+        self.generation = -1
+        self.last_rows: list[dict] = []
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["runner"] = None
+        state["last_rows"] = []
+        return state
+
+    def _evaluate(self, X, out, *args, **kwargs):
+        if self.runner is None:
+            raise RuntimeError("GripperProblem has no runner; set problem.runner first")
+        rows = self.runner.evaluate(full_vector(X, self.mode), self.mode, generation=self.generation)
+        if len(rows) != len(X):
+            raise RuntimeError(f"runner returned {len(rows)} rows for {len(X)} designs")
+        self.last_rows = list(rows)
+        out["F"], out["G"] = rows_to_FG(rows)
