@@ -1,0 +1,198 @@
+"""Offscreen renderings of a settled grasp (paper Fig. 7) with ``mujoco.Renderer``.
+
+MuJoCo picks its OpenGL backend once, when the ``mujoco`` package is first
+imported, from the environment variable ``MUJOCO_GL``. This module sets
+``MUJOCO_GL=egl`` (unless the user set it, e.g. to ``osmesa``) *before* it
+imports mujoco, so import it before anything else imports mujoco in the
+process (the report CLI does). If mujoco was already imported with a backend
+that needs a display and there is none, :func:`render_grasp` renders in a
+fresh subprocess instead (``python -m gripperopt._src.render``), so callers
+never have to care.
+
+Headless rendering needs the system's EGL (Debian: ``libegl1``,
+``libegl-mesa0``, ``libgl1-mesa-dri``) or OSMesa (``libosmesa6``, then
+``MUJOCO_GL=osmesa``).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import io  # noqa: E402
+import subprocess  # noqa: E402
+import tempfile  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .builder import compile_grasp_model  # noqa: E402
+from .design_space import Design, design_from_dict  # noqa: E402
+from .grasp import GraspResult, GraspSimulator  # noqa: E402
+
+OBJECT_RGB = (0.2, 0.45, 0.85)  # the object's colour in the builder
+HEADLESS_BACKENDS = ("egl", "osmesa")
+DEFAULT_SIZE = (480, 640)  # (height, width) in pixels
+
+
+class RenderError(RuntimeError):
+    """Rendering is not possible here (no OpenGL). The message is one line."""
+
+
+def _backend_in_process() -> str:
+    """The MUJOCO_GL value mujoco read when it was imported in this process."""
+    try:
+        from mujoco.rendering.classic import gl_context
+    except ImportError:  # other layouts of the bindings
+        return os.environ.get("MUJOCO_GL", "").lower()
+    return getattr(gl_context, "_MUJOCO_GL", os.environ.get("MUJOCO_GL", "")).lower()
+
+
+def _in_process_ok() -> bool:
+    return _backend_in_process() in HEADLESS_BACKENDS or bool(os.environ.get("DISPLAY"))
+
+
+def settled_data(design: Design, obj: str) -> tuple[mujoco.MjModel, mujoco.MjData, GraspResult]:
+    """Solves the grasp of ``design`` on ``obj`` and returns (model, data at the settled pose, result)."""
+    gm = compile_grasp_model(design, obj)
+    res = GraspSimulator(gm).solve()
+    m = gm.model
+    d = mujoco.MjData(m)
+    q = np.asarray(res.q, dtype=float)  # (2, 3) rows L, R
+    if q.shape == (2, 3) and np.all(np.isfinite(q)):
+        d.qpos[gm.finger_qadr.ravel()] = q.ravel()
+    if gm.object_qadr >= 0 and np.isfinite(res.object_z):
+        d.qpos[gm.object_qadr] = res.object_z - gm.start_z
+    mujoco.mj_forward(m, d)
+    return m, d, res
+
+
+def _render_array(design: Design, obj: str, height: int, width: int) -> np.ndarray:
+    m, d, _ = settled_data(design, obj)
+    m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), width)
+    m.vis.global_.offheight = max(int(m.vis.global_.offheight), height)
+    opt = mujoco.MjvOption()
+    opt.geomgroup[:] = 1  # show the joint circles (group 1) too
+    try:
+        r = mujoco.Renderer(m, height, width)
+    except Exception as e:  # missing libEGL / libOSMesa, no display, ...
+        raise RenderError(
+            f"cannot open an OpenGL context with MUJOCO_GL={_backend_in_process() or '(unset)'}: "
+            f"{str(e).splitlines()[0] if str(e) else type(e).__name__}; install libegl1 libegl-mesa0 "
+            "libgl1-mesa-dri (egl) or libosmesa6 (MUJOCO_GL=osmesa)"
+        ) from None
+    try:
+        r.update_scene(d, camera=_framing_camera(m, d, height, width), scene_option=opt)
+        return r.render().copy()
+    finally:
+        r.close()
+
+
+def _framing_camera(m: mujoco.MjModel, d: mujoco.MjData, height: int, width: int) -> mujoco.MjvCamera:
+    """A free camera looking along +y, like the model's "front" camera, framing every geom."""
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for g in range(m.ngeom):
+        r = float(m.geom_rbound[g])
+        if r <= 0 or r > 0.2:  # skip planes / unbounded
+            continue
+        lo = np.minimum(lo, d.geom_xpos[g] - r)
+        hi = np.maximum(hi, d.geom_xpos[g] + r)
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.lookat[:] = (lo + hi) / 2
+    cam.azimuth = 90.0  # forward = +y
+    cam.elevation = 0.0
+    half_h = max((hi[2] - lo[2]) / 2, (hi[0] - lo[0]) / 2 * height / width) * 1.1
+    # orthographic, so that the object (deeper than the 15 mm fingers) is not magnified;
+    # for an orthographic free camera, vis.global.fovy is the view height in metres
+    cam.orthographic = 1
+    m.vis.global_.fovy = float(2 * half_h)
+    cam.distance = 0.5
+    return cam
+
+
+def _png_bytes(img: np.ndarray) -> bytes:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.image as mpimg
+
+    buf = io.BytesIO()
+    mpimg.imsave(buf, img, format="png")
+    return buf.getvalue()
+
+
+def render_grasp(design: Design, obj: str, *, height: int = DEFAULT_SIZE[0], width: int = DEFAULT_SIZE[1]) -> np.ndarray:
+    """RGB image of shape (height, width, 3), uint8, of ``design`` holding ``obj`` ('box'|'cylinder')
+    in its settled grasp, seen by the model's "front" camera (along +y)."""
+    if obj not in ("box", "cylinder"):
+        raise ValueError(f"object '{obj}' is not known; available: box, cylinder")
+    if _in_process_ok():
+        return _render_array(design, obj, height, width)
+    return _render_subprocess(design, obj, height, width)
+
+
+def _render_subprocess(design: Design, obj: str, height: int, width: int) -> np.ndarray:
+    import json
+
+    env = dict(os.environ)
+    if env.get("MUJOCO_GL", "").lower() not in HEADLESS_BACKENDS:
+        env["MUJOCO_GL"] = "egl"
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "img.npy"
+        args = [sys.executable, "-m", "gripperopt._src.render", json.dumps(design.to_dict()), obj,
+                str(height), str(width), str(out)]
+        p = subprocess.run(args, env=env, capture_output=True, text=True)
+        if p.returncode != 0:
+            last = (p.stderr.strip().splitlines() or ["unknown error"])[-1]
+            raise RenderError(f"rendering subprocess failed: {last}")
+        return np.load(out)
+
+
+def render_grasp_png(design: Design, obj: str, path: str | Path | None = None, *,
+                     height: int = DEFAULT_SIZE[0], width: int = DEFAULT_SIZE[1]) -> bytes:
+    """The rendering of :func:`render_grasp` as PNG bytes; also written to ``path`` when given."""
+    data = _png_bytes(render_grasp(design, obj, height=height, width=width))
+    if path is not None:
+        Path(path).write_bytes(data)
+    return data
+
+
+def object_pixel_fraction(img: np.ndarray, *, tol: float = 0.12) -> float:
+    """Share of pixels of ``img`` (h, w, 3) that have the object's colour (blue), in [0, 1].
+
+    Lighting and specular highlights scale and whiten the colour, so a pixel
+    counts when it is ordered like the object's rgba (0.2, 0.45, 0.85):
+    blue > green > red, with blue ahead of red by at least ``tol`` of full
+    scale and blue itself above ``tol`` (not near-black). No other part of
+    the scene (red phalanges, grey palm, green tendons, magenta joints) is.
+    """
+    x = img[..., :3].astype(float) / 255.0
+    r, g, b = x[..., 0], x[..., 1], x[..., 2]
+    blue = (b > g) & (g > r) & (b - r > tol) & (b > tol)
+    return float(np.mean(blue))
+
+
+def _main(argv: list[str]) -> int:
+    import json
+
+    design_json, obj, h, w, out = argv
+    design = design_from_dict(json.loads(design_json))
+    try:
+        img = _render_array(design, obj, int(h), int(w))
+    except RenderError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    np.save(out, img)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_main(sys.argv[1:]))
+
+
+__all__ = ["render_grasp", "render_grasp_png", "settled_data", "object_pixel_fraction", "RenderError", "OBJECT_RGB"]
