@@ -1,0 +1,310 @@
+"""Optimisation runs: NSGA-II over the grasp simulator, checkpointed every generation.
+
+The loop is pymoo's ask-and-tell: ``ask()`` gives the generation's new designs (the
+initial population in generation 0), the runner evaluates them as one batch, ``tell()``
+lets NSGA-II choose the survivors. Then, in this order and each atomically: the
+evaluations and the population Parquet files, the checkpoint, status.json.
+
+"Generation g" counts batches of evaluations: generation 0 is the random initial
+population, so ``n_gen = 500`` means 500 batches of ``pop_size`` designs, which is
+pymoo's own meaning of ``("n_gen", 500)``.
+
+Reproducibility. pymoo 0.6.2 draws every random number from ``algorithm.random_state``
+(a ``numpy.random.Generator`` seeded from ``seed`` in ``setup``), not from numpy's global
+state; that Generator is pickled with the algorithm. The checkpoint also saves
+``np.random.get_state()`` and resume restores it, in case an operator ever uses the
+global state. Evaluation is deterministic, so a resumed run ends identical to an
+uninterrupted one, and the runner (serial, pool, Dask, any number of workers) does not
+change the result. Only ``eval_time_s`` differs between runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import time
+import tomllib
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .algorithm import CROWDING_FUNCS, PRESETS, AlgorithmSettings, best_design_index, make_algorithm
+from .design_space import MODES, design_from_dict, parameters, save_design
+from .problem import PENALTY, GripperProblem
+from . import store
+
+
+class ConfigError(ValueError):
+    """A bad run setting (one line naming the field, the value and what is allowed)."""
+
+
+class RunExistsError(ConfigError):
+    """The output folder already holds a run."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RunConfig:
+    """Everything that decides a run's result."""
+
+    mode: str
+    preset: str = "quick"
+    seed: int = 1
+    algorithm: AlgorithmSettings = PRESETS["quick"]
+
+    @property
+    def pop_size(self) -> int:
+        return self.algorithm.pop_size
+
+    @property
+    def n_gen(self) -> int:
+        return self.algorithm.n_gen
+
+
+_ALG_FIELDS = {f.name: f for f in dataclasses.fields(AlgorithmSettings)}
+_TOP_KEYS = {"mode", "preset", "pop_size", "n_gen", "seed", "algorithm"}
+_IGNORED_KEYS = {"created", "runner", "versions", "penalty", "generation_meaning"}  # written by a run
+
+
+def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None, n_gen: int | None = None,
+                seed: int | None = None, algorithm: Mapping[str, Any] | None = None) -> RunConfig:
+    """A checked :class:`RunConfig`; raises :class:`ConfigError` (one line)."""
+    if mode not in MODES:
+        raise ConfigError(f"mode = '{mode}' is not known; allowed: {', '.join(MODES)}")
+    if preset not in PRESETS:
+        raise ConfigError(f"preset = '{preset}' is not known; allowed: {', '.join(PRESETS)}")
+    alg = dataclasses.asdict(PRESETS[preset])
+    for k, v in (algorithm or {}).items():
+        if k not in _ALG_FIELDS:
+            raise ConfigError(f"algorithm.{k} is not a known setting; allowed: {', '.join(_ALG_FIELDS)}")
+        if k == "pm_prob_var" and v == "1/n_var":
+            v = None
+        alg[k] = v
+    if pop_size is not None:
+        alg["pop_size"] = pop_size
+    if n_gen is not None:
+        alg["n_gen"] = n_gen
+    _check_int("pop_size", alg["pop_size"], 4)
+    _check_int("n_gen", alg["n_gen"], 1)
+    for k in ("sbx_prob", "sbx_prob_var"):
+        _check_float(k, alg[k], 0.0, 1.0)
+    for k in ("sbx_eta", "pm_eta"):
+        _check_float(k, alg[k], 1e-9, 1e3)
+    if alg["pm_prob_var"] is not None:
+        _check_float("pm_prob_var", alg["pm_prob_var"], 0.0, 1.0)
+    if alg["crowding_func"] not in CROWDING_FUNCS:
+        raise ConfigError(f"crowding_func = '{alg['crowding_func']}' is not known; allowed: {', '.join(CROWDING_FUNCS)}")
+    if not isinstance(alg["eliminate_duplicates"], bool):
+        raise ConfigError(f"eliminate_duplicates = {alg['eliminate_duplicates']!r} is not allowed; it must be true or false")
+    seed = 1 if seed is None else seed
+    _check_int("seed", seed, 0)
+    return RunConfig(mode=mode, preset=preset, seed=int(seed), algorithm=AlgorithmSettings(**alg))
+
+
+def _check_int(name, v, lo):
+    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+        raise ConfigError(f"{name} = {v!r} is not allowed; it must be an integer >= {lo}")
+
+
+def _check_float(name, v, lo, hi):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (lo <= v <= hi):
+        raise ConfigError(f"{name} = {v!r} is not allowed; it must be a number in [{lo:g}, {hi:g}]")
+
+
+def read_config_file(path: str | Path) -> dict[str, Any]:
+    """The settings of a RUN.toml (a run's own config.toml is accepted too), checked for unknown keys."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"--config '{path}' does not exist") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"--config '{path}' is not valid TOML: {e}") from None
+    for k in data:
+        if k not in _TOP_KEYS | _IGNORED_KEYS:
+            raise ConfigError(f"'{path}': key '{k}' is not known; allowed: {', '.join(sorted(_TOP_KEYS))}")
+    out = {k: v for k, v in data.items() if k in _TOP_KEYS}
+    if "algorithm" in out and not isinstance(out["algorithm"], dict):
+        raise ConfigError(f"'{path}': 'algorithm' must be a table; allowed keys: {', '.join(_ALG_FIELDS)}")
+    return out
+
+
+def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
+    import mujoco
+    import pymoo
+
+    try:
+        from importlib.metadata import version
+
+        gv = version("gripperopt")
+    except Exception:  # noqa: BLE001
+        gv = "unknown"
+    return {
+        "mode": config.mode,
+        "preset": config.preset,
+        "pop_size": config.pop_size,
+        "n_gen": config.n_gen,
+        "seed": config.seed,
+        "runner": runner,
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "penalty": PENALTY,
+        "generation_meaning": "generation 0 is the random initial population; n_gen batches of pop_size designs",
+        "algorithm": config.algorithm.to_dict(),
+        "versions": {"gripperopt": gv, "mujoco": mujoco.__version__, "pymoo": pymoo.__version__, "numpy": np.__version__},
+    }
+
+
+def config_from_run(run: Path) -> RunConfig:
+    d = store.read_config(run)
+    return make_config(mode=d["mode"], preset=d.get("preset", "quick"), pop_size=d["pop_size"], n_gen=d["n_gen"],
+                       seed=d["seed"], algorithm=d.get("algorithm"))
+
+
+# --------------------------------------------------------------------------------------
+# the loop
+# --------------------------------------------------------------------------------------
+
+
+def check_out_dir(out_dir: str | Path) -> Path:
+    out = Path(out_dir)
+    if store.is_run(out):
+        raise RunExistsError(f"--out '{out}' already holds a run; allowed: a new or empty folder (or use --resume '{out}')")
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out '{out}' is a file; allowed: a new or empty folder")
+    if out.is_dir() and any(out.iterdir()):
+        raise ConfigError(f"--out '{out}' is not empty; allowed: a new or empty folder")
+    return out
+
+
+def run_optimization(config: RunConfig, out_dir: str | Path, *, runner, progress: bool = True) -> Path:
+    """Runs NSGA-II for ``config`` into the run folder ``out_dir`` (new or empty); returns it."""
+    out = check_out_dir(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    store.write_config(out, config_to_dict(config, runner=getattr(runner, "name", type(runner).__name__)))
+    store.log_event(out, f"started: mode {config.mode}, pop {config.pop_size} x {config.n_gen}, seed {config.seed}, "
+                         f"runner {getattr(runner, 'name', runner)}")
+    return _start_and_loop(out, config, runner, progress=progress)
+
+
+def _start_and_loop(out: Path, config: RunConfig, runner, *, progress: bool) -> Path:
+    np.random.seed(config.seed)  # pymoo 0.6.2 uses algorithm.random_state, this is belt and braces
+    problem = GripperProblem(config.mode, runner=runner)
+    algorithm = make_algorithm(config.algorithm)
+    algorithm.setup(problem, termination=("n_gen", config.n_gen), seed=config.seed, verbose=False)
+    store.write_status(out, _status(config, -1, False, 0.0, 0))
+    return _loop(out, config, algorithm, start=0, elapsed=0.0, evaluations=0, progress=progress)
+
+
+def resume(out_dir: str | Path, *, runner, progress: bool = True) -> Path:
+    """Continues the run in ``out_dir`` from its last complete generation."""
+    out = Path(out_dir)
+    info = store.open_run(out)
+    config = config_from_run(out)
+    if info.finished:
+        store.log_event(out, "resume asked for a finished run: nothing to do")
+        return out
+    state = store.read_checkpoint(out)
+    if state is None:
+        store.log_event(out, f"resumed with no checkpoint: starting again from generation 0 (runner {getattr(runner, 'name', runner)})")
+        return _start_and_loop(out, config, runner, progress=progress)
+    algorithm = state["algorithm"]
+    algorithm.problem.runner = runner
+    np.random.set_state(state["np_random_state"])
+    g = int(state["generation"])
+    store.log_event(out, f"resumed from generation {g} (runner {getattr(runner, 'name', runner)})")
+    return _loop(out, config, algorithm, start=g + 1, elapsed=float(state["elapsed_s"]),
+                 evaluations=int(state["evaluations"]), progress=progress)
+
+
+def _status(config: RunConfig, generation: int, finished: bool, elapsed: float, evaluations: int) -> dict:
+    return {"mode": config.mode, "generation": generation, "n_gen": config.n_gen, "pop_size": config.pop_size,
+            "finished": finished, "elapsed_s": round(elapsed, 3), "evaluations": evaluations}
+
+
+def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float, evaluations: int,
+          progress: bool) -> Path:
+    problem: GripperProblem = algorithm.problem
+    runner = problem.runner
+    if hasattr(runner, "log") and getattr(runner, "log", None) is None:
+        runner.log = lambda msg: store.log_event(out, msg)
+    gen_times: list[float] = []
+    for gen in range(start, config.n_gen):
+        t0 = time.perf_counter()
+        problem.generation = gen
+        infills = algorithm.ask()
+        algorithm.evaluator.eval(problem, infills)
+        rows = problem.last_rows
+        if len(rows) != len(infills):
+            raise RuntimeError(f"generation {gen}: {len(rows)} rows for {len(infills)} designs")
+        t_eval = time.perf_counter() - t0
+        infills.set("row", rows)
+        algorithm.tell(infills=infills)
+        survivors = [ind.get("row") for ind in algorithm.pop]
+        evaluations += len(rows)
+        store.write_table_atomic(store.gen_file(out, "evaluations", gen), store.rows_to_table(rows, config.mode, gen))
+        store.write_table_atomic(store.gen_file(out, "population", gen), store.rows_to_table(survivors, config.mode, gen))
+        dt = time.perf_counter() - t0
+        elapsed += dt
+        store.write_checkpoint(out, {"algorithm": algorithm, "np_random_state": np.random.get_state(),
+                                     "generation": gen, "elapsed_s": elapsed, "evaluations": evaluations})
+        store.write_status(out, _status(config, gen, False, elapsed, evaluations))
+        gen_times.append(dt)
+        if progress:
+            _progress(gen, config, rows, survivors, t_eval, gen_times)
+    finish(out, config, [ind.get("row") for ind in algorithm.pop])
+    store.write_status(out, _status(config, config.n_gen - 1, True, elapsed, evaluations))
+    store.log_event(out, f"finished: {evaluations} evaluations, {elapsed:.1f} s")
+    return out
+
+
+def _progress(gen, config, rows, survivors, t_eval, gen_times) -> None:
+    feas = np.array([r["feasible"] for r in survivors], dtype=bool)
+    F = np.array([[r[f"f{i}"] for i in (1, 2, 3, 4)] for r in survivors], dtype=float)
+    b = best_design_index(F, feas)
+    best = f"{F[b, 0] + F[b, 1]:.2f} N" if b is not None else "-"
+    recent = gen_times[-5:]
+    left = (config.n_gen - gen - 1) * (sum(recent) / len(recent))
+    print(f"[{config.mode}] gen {gen + 1}/{config.n_gen}  {len(rows) / max(t_eval, 1e-9):.0f} designs/s  "
+          f"feasible {feas.mean() * 100:.0f}%  best f1+f2 (f3,f4<0.3) {best}  left {_hms(left)}",
+          file=sys.stderr, flush=True)
+
+
+def _hms(s: float) -> str:
+    s = int(round(s))
+    return f"{s // 3600:d}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+def pareto_rows(rows: list[dict], mode: str) -> list[dict]:
+    """The non-dominated feasible rows (finite objectives), duplicate designs dropped."""
+    from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
+
+    cand = [r for r in rows if r["feasible"] and all(math.isfinite(r[f"f{i}"]) for i in (1, 2, 3, 4))]
+    if not cand:
+        return []
+    F = np.array([[r[f"f{i}"] for i in (1, 2, 3, 4)] for r in cand])
+    front = NonDominatedSorting().do(F, only_non_dominated_front=True)
+    names = [p.name for p in parameters(mode)]
+    seen, out = set(), []
+    for i in sorted(int(k) for k in front):
+        key = tuple(cand[i][n] for n in names)
+        if key not in seen:
+            seen.add(key)
+            out.append(cand[i])
+    return out
+
+
+def finish(out: Path, config: RunConfig, final_rows: list[dict]) -> None:
+    """Writes pareto/design_NNN.json and pareto/pareto.parquet from the final population."""
+    pdir = out / "pareto"
+    pdir.mkdir(exist_ok=True)
+    for old in pdir.glob("design_*.json"):
+        old.unlink()
+    prows = pareto_rows(final_rows, config.mode)
+    names = [p.name for p in parameters(config.mode)]
+    for k, r in enumerate(prows):
+        d = design_from_dict({"mode": config.mode, **{n: r[n] for n in names}})
+        tmp = pdir / f".design_{k:03d}.json.tmp"
+        save_design(d, tmp)
+        tmp.replace(pdir / f"design_{k:03d}.json")
+    store.write_table_atomic(pdir / "pareto.parquet", store.rows_to_table(prows, config.mode, config.n_gen - 1))

@@ -1,0 +1,170 @@
+"""Runners: how a batch of designs is evaluated (in this process, a local pool, Dask).
+
+Every runner has ``evaluate(vectors, mode, *, generation) -> list[dict]``: ``vectors``
+of shape (n, n_full) (full design vectors, W included) -> n result rows (see
+``problem.evaluate_rows``) in input order. Evaluation is deterministic, so all runners
+give identical rows apart from ``eval_time_s``.
+
+The batch is split into contiguous chunks (about four per worker, so a slow chunk does
+not leave the other workers idle for long); each chunk is one task.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing as mp
+import os
+from typing import Callable
+
+import numpy as np
+
+from .problem import evaluate_rows
+
+LogFn = Callable[[str], None]
+
+
+def _chunks(n: int, n_chunks: int) -> list[tuple[int, int]]:
+    n_chunks = max(1, min(n, n_chunks))
+    edges = np.linspace(0, n, n_chunks + 1).round().astype(int)
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+
+
+def _eval_chunk(vectors: np.ndarray, mode: str, generation: int, start: int) -> list[dict]:
+    return evaluate_rows(vectors, mode, generation=generation, start=start)
+
+
+class SerialRunner:
+    """Evaluates in this process, one design after another."""
+
+    name = "serial"
+
+    def __init__(self, *, log: LogFn | None = None):
+        self.log = log
+
+    def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1) -> list[dict]:
+        return evaluate_rows(vectors, mode, generation=generation, start=0)
+
+    def describe(self) -> str:
+        return "serial"
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class LocalPoolRunner(SerialRunner):
+    """A pool of ``workers`` processes (spawn start method) on this machine.
+
+    A worker that dies mid-batch (``BrokenProcessPool``) is handled by rebuilding the
+    pool and evaluating again the chunks that had not come back; the event goes to
+    ``log`` (the run's log.txt). After ``max_rebuilds`` rebuilds in one batch the error
+    is raised.
+    """
+
+    def __init__(self, workers: int | None = None, *, log: LogFn | None = None, chunks_per_worker: int = 4,
+                 max_rebuilds: int = 3):
+        super().__init__(log=log)
+        self.workers = int(workers or os.cpu_count() or 1)
+        if self.workers < 1:
+            raise ValueError(f"workers = {workers} is not allowed; it must be at least 1")
+        self.chunks_per_worker = chunks_per_worker
+        self.max_rebuilds = max_rebuilds
+        self.rebuilds = 0
+        self._pool: cf.ProcessPoolExecutor | None = None
+
+    @property
+    def name(self) -> str:  # type: ignore[override]
+        return f"local:{self.workers}"
+
+    def describe(self) -> str:
+        return f"local pool, {self.workers} worker processes"
+
+    def _get_pool(self) -> cf.ProcessPoolExecutor:
+        if self._pool is None:
+            self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"))
+        return self._pool
+
+    def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1) -> list[dict]:
+        vectors = np.asarray(vectors, dtype=float)
+        spans = _chunks(len(vectors), self.workers * self.chunks_per_worker)
+        done: dict[int, list[dict]] = {}
+        attempts = 0
+        while len(done) < len(spans):
+            pool = self._get_pool()
+            todo = [k for k in range(len(spans)) if k not in done]
+            futs = {pool.submit(_eval_chunk, vectors[a:b], mode, generation, a): k
+                    for k in todo for (a, b) in [spans[k]]}
+            try:
+                for fut in cf.as_completed(futs):
+                    done[futs[fut]] = fut.result()
+            except cf.process.BrokenProcessPool:
+                attempts += 1
+                self.rebuilds += 1
+                lost = len(spans) - len(done)
+                msg = (f"worker process died in generation {generation}; pool rebuilt, "
+                       f"{lost} of {len(spans)} chunks evaluated again")
+                if self.log:
+                    self.log(msg)
+                self._pool.shutdown(wait=False, cancel_futures=True)
+                self._pool = None
+                if attempts > self.max_rebuilds:
+                    raise RuntimeError(f"{msg}; gave up after {self.max_rebuilds} rebuilds") from None
+        return [row for k in range(len(spans)) for row in done[k]]
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+class DaskRunner(SerialRunner):
+    """A Dask cluster at ``address`` (``tcp://HOST:PORT``), or a ``Client`` passed in.
+
+    One ``client.map`` over the chunks of a batch, then ``client.gather``; Dask
+    re-runs the tasks of a worker that dies.
+    """
+
+    def __init__(self, address=None, *, client=None, log: LogFn | None = None, chunks_per_worker: int = 4):
+        super().__init__(log=log)
+        from dask.distributed import Client
+
+        self.address = address
+        self._own = client is None
+        self.client = client if client is not None else Client(address)
+        self.chunks_per_worker = chunks_per_worker
+
+    @property
+    def name(self) -> str:  # type: ignore[override]
+        return f"dask:{self.address or self.client.scheduler.address}"
+
+    def describe(self) -> str:
+        return f"dask scheduler {self.address or self.client.scheduler.address}"
+
+    def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1) -> list[dict]:
+        vectors = np.asarray(vectors, dtype=float)
+        n_workers = max(1, sum(w.get("nthreads", 1) for w in self.client.scheduler_info()["workers"].values()))
+        spans = _chunks(len(vectors), n_workers * self.chunks_per_worker)
+        futs = self.client.map(_eval_chunk, [vectors[a:b] for a, b in spans], [mode] * len(spans),
+                               [generation] * len(spans), [a for a, _ in spans], pure=False)
+        parts = self.client.gather(futs)
+        return [row for part in parts for row in part]
+
+    def close(self) -> None:
+        if self._own:
+            self.client.close()
+
+
+def make_runner(spec: str, *, log: LogFn | None = None):
+    """A runner from its name: ``serial``, ``local:N`` or ``dask:tcp://HOST:PORT``."""
+    if spec == "serial":
+        return SerialRunner(log=log)
+    if spec.startswith("local:"):
+        return LocalPoolRunner(int(spec.split(":", 1)[1]), log=log)
+    if spec.startswith("dask:"):
+        return DaskRunner(spec.split(":", 1)[1], log=log)
+    raise ValueError(f"runner '{spec}' is not known; allowed: serial, local:N, dask:tcp://HOST:PORT")
