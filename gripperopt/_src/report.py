@@ -1,0 +1,239 @@
+"""The report of one or more stored runs: figures, tables, schematics and renderings,
+written as ``report.html`` (self-contained, images base64-embedded) and
+``report.md`` (images under ``figures/``), with the tables also as CSV.
+
+Everything comes from the run folders; the only simulation is for the
+renderings of the best designs (skipped with ``render=False``).
+"""
+
+from __future__ import annotations
+
+import base64
+import dataclasses
+import datetime as _dt
+import html
+import json
+from pathlib import Path
+from typing import Sequence
+
+from . import figures, tables
+from .summary import Run, RunError, best_member, load_run, parameter_stats, reductions, STD_LIMIT_N
+
+
+@dataclasses.dataclass
+class Figure:
+    name: str  # file stem under figures/
+    caption: str
+    png: bytes
+
+
+@dataclasses.dataclass
+class ReportResult:
+    html_path: Path
+    md_path: Path
+    figures: list[Figure]
+    notes: list[str]
+
+
+def _run_settings(run: Run) -> list[tuple[str, str]]:
+    c, s = run.config, run.status
+    elapsed = s.get("elapsed_s")
+    rows = [
+        ("folder", str(run.path)),
+        ("mode", run.mode),
+        ("preset", str(c.get("preset", "-"))),
+        ("population size", str(c.get("pop_size", s.get("pop_size", "-")))),
+        ("generations asked", str(c.get("n_gen", s.get("n_gen", "-")))),
+        ("seed", str(c.get("seed", "-"))),
+        ("created", str(c.get("created", "-"))),
+        ("progress", run.progress_text()),
+        ("run time", f"{float(elapsed):.1f} s ({float(elapsed) / 3600:.2f} h)" if elapsed is not None else "-"),
+        ("last update", str(s.get("updated", "-"))),
+    ]
+    versions = c.get("versions", {})
+    if isinstance(versions, dict):
+        rows += [(f"version of {k}", str(v)) for k, v in versions.items()]
+    # any other scalar settings of config.toml
+    shown = {"preset", "pop_size", "n_gen", "seed", "created", "versions", "mode"}
+    rows += [(k, str(v)) for k, v in c.items() if k not in shown and not isinstance(v, (dict, list))]
+    return rows
+
+
+def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render: bool = True) -> ReportResult:
+    """Writes the report of ``run_dirs`` into ``out_dir``; raises RunError (one line) for a non-run folder."""
+    runs = [load_run(p) for p in run_dirs]
+    if not runs:
+        raise RunError("give at least one run folder")
+    out = Path(out_dir)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    (out / "tables").mkdir(parents=True, exist_ok=True)
+    figs: list[Figure] = []
+    notes: list[str] = []
+    md: list[str] = ["# Gripper design optimisation report", "",
+                     f"Generated {_dt.datetime.now().isoformat(timespec='seconds')} from {len(runs)} run(s).", ""]
+    hb: list[str] = []  # html body parts
+
+    def section(title):
+        md.extend([f"## {title}", ""])
+        hb.append(f"<h2>{html.escape(title)}</h2>")
+
+    def para(text):
+        md.extend([text, ""])
+        hb.append(f"<p>{html.escape(text)}</p>")
+
+    def table(t, csv_name=None):
+        md.append(tables.to_markdown(t))
+        hb.append(tables.to_html(t))
+        if csv_name:
+            (out / "tables" / f"{csv_name}.csv").write_text(tables.to_csv(t))
+            (out / "tables" / f"{csv_name}.md").write_text(tables.to_markdown(t))
+
+    def figure(name, caption, data):
+        f = Figure(name, caption, data)
+        figs.append(f)
+        (out / "figures" / f"{name}.png").write_bytes(data)
+        md.extend([f"![{caption}](figures/{name}.png)", "", f"*{caption}*", ""])
+        b64 = base64.b64encode(data).decode("ascii")
+        hb.append(f'<figure><img alt="{html.escape(name)}" src="data:image/png;base64,{b64}">'
+                  f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+
+    labels = _unique_labels(runs)
+
+    section("Runs")
+    for run in runs:
+        md.extend([f"### {labels[id(run)]}", ""])
+        hb.append(f"<h3>{html.escape(labels[id(run)])}</h3>")
+        if not run.finished:
+            para(f"Note: this run is incomplete; {run.progress_text()}. The figures and tables use the last "
+                 f"stored population (generation {run.last_generation if run.population else 'none'}).")
+        table(tables.simple_table(["setting", "value"], _run_settings(run)))
+
+    with_pop = [r for r in runs if r.population]
+    for r in runs:
+        if not r.population:
+            notes.append(f"{labels[id(r)]}: no generation stored yet; it appears only in the settings")
+            para(f"{labels[id(r)]}: no generation has been stored yet, so it has no figures or tables.")
+    if with_pop:
+        section("Constraint violation (Fig. 3)")
+        figure("fig3_constraints", "Constraint violation over generations: mean and max cv of the population, "
+               "max cv of the offspring evaluated, and the feasible share. Zero means feasible.",
+               figures.constraint_figure(with_pop))
+        section("Objectives over generations (Figs 4, 5)")
+        for r in with_pop:
+            figure(f"fig_objectives_{_slug(labels[id(r)])}",
+                   f"Objectives over generations, {labels[id(r)]}: min, median and inter-quartile band "
+                   "over the feasible members of the population.", figures.objectives_figure(r))
+        section("Last population (Fig. 6)")
+        figure("fig6_pareto", "Pairwise objectives of the last population: fixed stiffness cyan, variable "
+               "magenta (open circles: infeasible); best design red star (fixed) / blue square (variable).",
+               figures.pareto_figure(with_pop))
+
+    section("Best designs")
+    para(f"Rule (paper Section III-A): among feasible members of the last population with f3 < {STD_LIMIT_N} N "
+         f"and f4 < {STD_LIMIT_N} N, the smallest f1 + f2.")
+    bests = {}
+    rows = []
+    for r in with_pop:
+        b = best_member(r.last_population(), r.mode)
+        bests[id(r)] = b
+        if b is None:
+            rows.append([labels[id(r)], "none feasible", float("nan"), float("nan"), float("nan"), float("nan")])
+            continue
+        rule = "yes" if b.by_rule else "no: no member meets the std limits; least f1 + f2 of the feasible"
+        rows.append([labels[id(r)], rule, *(b.objectives[k] for k in ("f1", "f2", "f3", "f4"))])
+        slug = _slug(labels[id(r)])
+        (out / f"best_{slug}.json").write_text(json.dumps(b.design.to_dict(), indent=2) + "\n")
+        if not b.by_rule:
+            notes.append(f"{labels[id(r)]}: no member meets f3, f4 < {STD_LIMIT_N} N")
+    table(tables.simple_table(["run", "by the rule", "f1 (N)", "f2 (N)", "f3 (N)", "f4 (N)"], rows), "best_designs")
+
+    fixed = [r for r in with_pop if r.mode == "fixed"]
+    variable = [r for r in with_pop if r.mode == "variable"]
+    if len(fixed) == 1 and len(variable) == 1:
+        red = reductions(fixed[0], variable[0])
+        if red:
+            section("Variable vs fixed stiffness")
+            para("Reduction = (fixed - variable) / fixed. The paper reports best f1 18.5 -> 16.2 N, "
+                 "best f2 11.7 -> 10.0 N and a mean f2 of the last population 14.83 % lower.")
+            table(tables.simple_table(["quantity", "fixed", "variable", "reduction (%)"],
+                                      [[k, v["fixed"], v["variable"], v["reduction_pct"]] for k, v in red.items()]),
+                  "reductions")
+
+    section("Parameters of the last population (Tables II-V)")
+    para("Average and StdDev over all members of the last population (StdDev is the population standard "
+         "deviation, ddof = 0); Best is the best design above.")
+    for r in with_pop:
+        st = parameter_stats(r.last_population(), r.mode, bests[id(r)])
+        tabs = tables.parameter_tables(st, r.mode)
+        slug = _slug(labels[id(r)])
+        for key, title in (("joints", "joint parameters"), ("lengths", "lengths and starting angle")):
+            md.extend([f"### {labels[id(r)]}: {title}", ""])
+            hb.append(f"<h3>{html.escape(labels[id(r)])}: {html.escape(title)}</h3>")
+            table(tabs[key], f"params_{key}_{slug}")
+
+    drawn = [(r, bests[id(r)]) for r in with_pop if bests.get(id(r)) is not None]
+    if drawn:
+        from .draw import design_png
+
+        section("Best designs drawn and simulated (Figs 1, 7)")
+        for r, b in drawn:
+            slug = _slug(labels[id(r)])
+            figure(f"schematic_{slug}", f"Schematic of the best design of {labels[id(r)]}, to scale (rest pose).",
+                   design_png(b.design, title=f"best design, {labels[id(r)]}"))
+            if not render:
+                continue
+            for obj in ("cylinder", "box"):
+                try:
+                    from .render import render_grasp_png
+
+                    data = render_grasp_png(b.design, obj)
+                except Exception as e:  # RenderError, or a design the simulator cannot settle
+                    msg = f"rendering of {labels[id(r)]} with the {obj} skipped: {str(e).splitlines()[0]}"
+                    notes.append(msg)
+                    para(msg)
+                    continue
+                figure(f"render_{slug}_{obj}", f"Best design of {labels[id(r)]} grasping the {obj} (simulation).",
+                       data)
+
+    if notes:
+        section("Notes")
+        md.extend(f"- {n}" for n in notes)
+        md.append("")
+        hb.append("<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
+
+    md_path = out / "report.md"
+    md_path.write_text("\n".join(md))
+    html_path = out / "report.html"
+    html_path.write_text(_HTML.format(body="\n".join(hb), n=len(runs)))
+    return ReportResult(html_path=html_path, md_path=md_path, figures=figs, notes=notes)
+
+
+def _slug(s: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in s).strip("_")
+
+
+def _unique_labels(runs: Sequence[Run]) -> dict[int, str]:
+    """'fixed', 'variable', or 'mode (folder)' when a mode occurs more than once."""
+    counts = {}
+    for r in runs:
+        counts[r.mode] = counts.get(r.mode, 0) + 1
+    return {id(r): (r.mode if counts[r.mode] == 1 else f"{r.mode} ({r.path.name})") for r in runs}
+
+
+_HTML = """<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>Gripper design optimisation report</title>
+<style>
+body {{ font-family: sans-serif; max-width: 1200px; margin: 2em auto; color: #222; }}
+table {{ border-collapse: collapse; margin: 0.5em 0 1.5em; font-size: 0.85em; }}
+th, td {{ border: 1px solid #bbb; padding: 2px 6px; text-align: right; }}
+th:first-child, td:first-child {{ text-align: left; }}
+figure {{ margin: 1em 0; }} img {{ max-width: 100%; }}
+figcaption {{ font-size: 0.85em; color: #555; }}
+</style></head><body>
+<h1>Gripper design optimisation report</h1>
+<p>{n} run(s).</p>
+{body}
+</body></html>
+"""
+
+__all__ = ["build_report", "ReportResult", "RunError"]

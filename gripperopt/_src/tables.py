@@ -1,0 +1,80 @@
+"""Tables II-V (mean, population std and best value of every parameter) as Markdown, CSV and HTML."""
+
+from __future__ import annotations
+
+import csv
+import html
+import io
+import math
+from typing import Sequence
+
+from .design_space import parameters
+
+Table = tuple[list[str], list[list[str]]]  # (header, rows), all cells already formatted
+
+
+def _joint_names(mode: str) -> list[str]:
+    s = ["S{i}"] if mode == "fixed" else ["SE{i}", "SP{i}"]
+    return [n.format(i=i) for i in (1, 2, 3) for n in ("R{i}", "H{i}", *s, "K{i}")]
+
+
+def _length_names(mode: str) -> list[str]:
+    return [f"L{i}" for i in range(7)] + ["W", "theta"]
+
+
+def _fmt(v: float, name: str) -> str:
+    if not math.isfinite(v):
+        return "n/a"
+    return f"{v:.3f}" if name.startswith("S") else f"{v:.2f}"
+
+
+def parameter_tables(stats: dict[str, dict[str, float]], mode: str) -> dict[str, Table]:
+    """Two tables like the paper's: 'joints' (Table II / IV) and 'lengths' (Table III / V).
+
+    Header: 'statistic' then 'name (unit)' per parameter; rows Average, StdDev, Best.
+    """
+    units = {p.name: p.unit for p in parameters(mode)}
+    out = {}
+    for key, names in (("joints", _joint_names(mode)), ("lengths", _length_names(mode))):
+        header = ["statistic"] + [f"{n} ({units[n]})" for n in names]
+        rows = []
+        for label, k in (("Average", "mean"), ("StdDev", "std"), ("Best", "best")):
+            rows.append([label] + [_fmt(stats[n][k], n) for n in names])
+        out[key] = (header, rows)
+    return out
+
+
+def to_markdown(table: Table) -> str:
+    header, rows = table
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+def to_csv(table: Table) -> str:
+    header, rows = table
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    w.writerows(rows)
+    return buf.getvalue()
+
+
+def to_html(table: Table) -> str:
+    header, rows = table
+    h = "".join(f"<th>{html.escape(c)}</th>" for c in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows)
+    return f"<table><thead><tr>{h}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def simple_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> Table:
+    """A table of arbitrary cells, formatted with str() (floats with 4 significant digits)."""
+    def cell(v):
+        if isinstance(v, float):
+            return "n/a" if not math.isfinite(v) else f"{v:.4g}"
+        return str(v)
+
+    return list(header), [[cell(v) for v in r] for r in rows]
+
+
+__all__ = ["parameter_tables", "to_markdown", "to_csv", "to_html", "simple_table"]
