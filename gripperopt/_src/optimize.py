@@ -201,6 +201,8 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True) -> Path:
     out = Path(out_dir)
     info = store.open_run(out)
     config = config_from_run(out)
+    for stale in list(out.rglob(".*.tmp")):  # left by a kill between mkstemp and os.replace
+        stale.unlink()
     if info.finished:
         store.log_event(out, "resume asked for a finished run: nothing to do")
         return out

@@ -1,0 +1,127 @@
+"""``gripperopt optimize`` and ``gripperopt runs``. Every setting is checked before any work."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+
+def _user_error(msg: str):
+    from .cli import UserError
+
+    return UserError(msg)
+
+
+def _runner_spec(workers: Optional[int], scheduler: Optional[str]) -> str:
+    if workers is not None and scheduler is not None:
+        raise _user_error("give --workers N or --scheduler tcp://HOST:PORT, not both")
+    if scheduler is not None:
+        if not scheduler.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
+            raise _user_error(f"--scheduler = '{scheduler}' is not an address; allowed: tcp://HOST:PORT")
+        return f"dask:{scheduler}"
+    if workers is not None and workers < 1:
+        raise _user_error(f"--workers = {workers} is not allowed; it must be at least 1")
+    import os
+
+    n = workers if workers is not None else (os.cpu_count() or 1)
+    return "serial" if n == 1 else f"local:{n}"
+
+
+def _make_runner(spec: str, out: Path):
+    from . import store
+    from .runners import make_runner
+
+    try:
+        return make_runner(spec, log=lambda m: store.log_event(out, m))
+    except OSError as e:
+        raise _user_error(f"--scheduler '{spec[5:]}' cannot be reached: {e}") from None
+
+
+def register(app: typer.Typer) -> None:
+    @app.command()
+    def optimize(
+        mode: Optional[str] = typer.Option(None, "--mode", help="fixed, variable or both"),
+        out: Optional[Path] = typer.Option(None, "--out", help="run folder to write (both: DIR/fixed and DIR/variable)"),
+        preset: Optional[str] = typer.Option(None, "--preset", help="paper (1000 x 500) or quick (100 x 40)"),
+        pop: Optional[int] = typer.Option(None, "--pop", help="population size (>= 4)"),
+        gens: Optional[int] = typer.Option(None, "--gens", help="generations (>= 1; generation 0 is the initial population)"),
+        seed: Optional[int] = typer.Option(None, "--seed", help="random seed (>= 0)"),
+        workers: Optional[int] = typer.Option(None, "--workers", help="local worker processes (default: one per core)"),
+        scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler tcp://HOST:PORT"),
+        config: Optional[Path] = typer.Option(None, "--config", help="RUN.toml with mode, preset, pop_size, n_gen, seed, [algorithm]"),
+        resume_dir: Optional[Path] = typer.Option(None, "--resume", help="continue the run in this folder"),
+        quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
+    ) -> None:
+        """Run NSGA-II over the grasp simulator (checkpointed every generation, resumable)."""
+        from .optimize import ConfigError, check_out_dir, make_config, read_config_file, resume, run_optimization
+        from . import store
+
+        spec = _runner_spec(workers, scheduler)
+        if resume_dir is not None:
+            given = {"--mode": mode, "--out": out, "--preset": preset, "--pop": pop, "--gens": gens, "--seed": seed,
+                     "--config": config}
+            extra = [k for k, v in given.items() if v is not None]
+            if extra:
+                raise _user_error(f"{extra[0]} cannot be combined with --resume (the run's config.toml decides); "
+                                  f"allowed with --resume: --workers, --scheduler, --quiet")
+            try:
+                info = store.open_run(resume_dir)
+            except store.NotARunError as e:
+                raise _user_error(f"--resume: {e}") from None
+            if info.finished:
+                typer.echo(f"{resume_dir}: already finished ({info.n_gen} generations)")
+                return
+            with _make_runner(spec, resume_dir) as runner:
+                resume(resume_dir, runner=runner, progress=not quiet)
+            typer.echo(f"finished {resume_dir}")
+            return
+
+        try:
+            file_cfg = read_config_file(config) if config is not None else {}
+        except ConfigError as e:
+            raise _user_error(str(e)) from None
+        mode = mode if mode is not None else file_cfg.get("mode")
+        if mode is None:
+            raise _user_error("--mode is missing; allowed: fixed, variable, both")
+        allowed = ("fixed", "variable", "both")
+        if mode not in allowed:
+            raise _user_error(f"--mode = '{mode}' is not known; allowed: {', '.join(allowed)}")
+        if out is None:
+            raise _user_error("--out DIR is missing (a new or empty folder)")
+        modes = ("fixed", "variable") if mode == "both" else (mode,)
+        try:
+            cfgs = [make_config(mode=m, preset=preset or file_cfg.get("preset", "quick"),
+                                pop_size=pop if pop is not None else file_cfg.get("pop_size"),
+                                n_gen=gens if gens is not None else file_cfg.get("n_gen"),
+                                seed=seed if seed is not None else file_cfg.get("seed"),
+                                algorithm=file_cfg.get("algorithm")) for m in modes]
+            outs = [out / m for m in modes] if mode == "both" else [out]
+            if mode == "both" and store.is_run(out):
+                raise ConfigError(f"--out '{out}' already holds a run; allowed: a new or empty folder")
+            for o in outs:
+                check_out_dir(o)
+        except ConfigError as e:
+            raise _user_error(str(e)) from None
+        for c, o in zip(cfgs, outs):
+            o.mkdir(parents=True, exist_ok=True)
+            with _make_runner(spec, o) as runner:
+                run_optimization(c, o, runner=runner, progress=not quiet)
+            typer.echo(f"finished {o}: {store.open_run(o).n_pareto} Pareto designs in {o / 'pareto'}")
+
+    @app.command()
+    def runs(path: Path = typer.Argument(..., help="a run folder, or a folder of run folders (optimize --mode both)")) -> None:
+        """List what a run folder holds and how far it got."""
+        from . import store
+
+        if not path.is_dir():
+            raise _user_error(f"'{path}' is not a run folder: no such directory")
+        folders = [path] if store.is_run(path) else sorted(p for p in path.iterdir() if store.is_run(p))
+        if not folders:
+            raise _user_error(f"'{path}' is not a run folder: it has no config.toml, nor do its subfolders")
+        for f in folders:
+            try:
+                typer.echo(store.open_run(f).summary())
+            except store.NotARunError as e:
+                raise _user_error(str(e)) from None
