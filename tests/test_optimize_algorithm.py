@@ -1,0 +1,82 @@
+"""The configured NSGA-II on synthetic problems (no simulator)."""
+
+import numpy as np
+from pymoo.core.problem import Problem
+
+from gripperopt._src.algorithm import PRESETS, AtLeastOnePM, AlgorithmSettings, best_design_index, make_algorithm
+from gripperopt._src.problem import full_vector, optimiser_bounds, rows_to_FG, PENALTY, failed_row_fields
+
+
+C = np.array([0.2, 0.7, 0.4, 0.9, 0.55])  # planted optimum inside the feasible region
+
+
+class Planted(Problem):
+    """4 objectives w_i * |x - C|^2 (+ a tiny tilt) with one constraint x0 <= 0.8: the
+    Pareto set is the single point C."""
+
+    def __init__(self):
+        super().__init__(n_var=5, n_obj=4, n_ieq_constr=1, xl=np.zeros(5), xu=np.ones(5))
+
+    def _evaluate(self, X, out, *args, **kwargs):
+        d2 = ((X - C) ** 2)
+        out["F"] = np.stack([d2.sum(1), (2 * d2).sum(1), (d2 * [1, 2, 3, 4, 5]).sum(1), (d2 * [5, 4, 3, 2, 1]).sum(1)], 1)
+        out["G"] = (X[:, 0] - 0.8)[:, None]
+
+
+def test_planted_optimum_found():
+    problem = Planted()
+    alg = make_algorithm(AlgorithmSettings(pop_size=40, n_gen=60))
+    alg.setup(problem, termination=("n_gen", 60), seed=7, verbose=False)
+    for _ in range(60):  # the same ask / evaluate-as-a-batch / tell path as optimize.py
+        pop = alg.ask()
+        alg.evaluator.eval(problem, pop)
+        alg.tell(infills=pop)
+    X = alg.pop.get("X")
+    best = X[np.argmin(alg.pop.get("F")[:, 0])]
+    assert np.max(np.abs(best - C)) < 0.02, best
+    assert np.median(np.max(np.abs(X - C), axis=1)) < 0.05
+
+
+def test_at_least_one_variable_mutates():
+    problem = Planted()
+    from pymoo.core.population import Population
+
+    rng = np.random.default_rng(0)
+    X = rng.random((2000, 5))
+    pop = Population.new(X=X.copy())
+    out = AtLeastOnePM(eta=20).do(problem, pop, random_state=np.random.default_rng(1)).get("X")
+    changed = np.sum(out != X, axis=1)
+    assert changed.min() >= 1
+    assert abs(changed.mean() - (5 * 0.2 + 0.8 ** 5)) < 0.1  # E = n p + (1-p)^n ~ 1.33 with p = 1/n
+
+
+def test_paper_preset_is_the_paper():
+    p = PRESETS["paper"]
+    assert (p.pop_size, p.n_gen, p.sbx_prob, p.crowding_func) == (1000, 500, 0.5, "mnn")
+    alg = make_algorithm(p)
+    assert type(alg.mating.selection).__name__ == "RandomSelection"
+    assert type(alg.initialization.sampling).__name__ == "FloatRandomSampling"
+    assert alg.mating.mutation.at_least_once and float(alg.mating.mutation.prob.value) == 1.0
+    assert float(alg.mating.crossover.prob.value) == 0.5 and type(alg.survival).__name__ == "RankAndCrowding"
+
+
+def test_w_left_out_and_put_back():
+    for mode, n in (("fixed", 20), ("variable", 23)):
+        lo, hi = optimiser_bounds(mode)
+        assert len(lo) == n and np.all(hi > lo)
+        full = full_vector(lo[None, :], mode)
+        assert full.shape == (1, n + 1)
+        from gripperopt._src.design_space import design_from_vector
+
+        assert design_from_vector(full[0], mode)["W"] == 15.0
+
+
+def test_penalties_are_finite_and_failures_infeasible():
+    row = failed_row_fields("evaluation failed: boom")
+    F, G = rows_to_FG([row])
+    assert np.all(F == PENALTY) and np.all(G == PENALTY)
+
+
+def test_best_design_rule():
+    F = np.array([[10, 10, 0.1, 0.1], [5, 5, 0.4, 0.1], [8, 9, 0.2, 0.29], [1, 1, 0.1, 0.1]])
+    assert best_design_index(F, np.array([True, True, True, False])) == 2
