@@ -100,16 +100,16 @@ def load_run(path: str | Path) -> Run:
     if not path.is_dir():
         raise RunError(f"run folder '{path}' does not exist or is not a folder")
     cfg_file, status_file = path / "config.toml", path / "status.json"
-    missing = [f.name for f in (cfg_file, status_file) if not f.is_file()]
-    if missing:
-        raise RunError(f"'{path}' is not a run folder: {' and '.join(missing)} missing "
+    if not cfg_file.is_file():
+        raise RunError(f"'{path}' is not a run folder: config.toml missing "
                        "(a run folder holds config.toml, status.json, population/, evaluations/)")
     try:
         config = tomllib.loads(cfg_file.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise RunError(f"'{cfg_file}' is not valid TOML: {e}") from None
     try:
-        status = json.loads(status_file.read_text())
+        # a run that has not finished its first generation may have no status yet
+        status = json.loads(status_file.read_text()) if status_file.is_file() else {"generation": -1, "finished": False}
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise RunError(f"'{status_file}' is not valid JSON: {e}") from None
     if not isinstance(status, dict):
@@ -117,9 +117,12 @@ def load_run(path: str | Path) -> Run:
     mode = status.get("mode", config.get("mode"))
     if mode not in ("fixed", "variable"):
         raise RunError(f"run '{path}' has mode {mode!r}; allowed: fixed, variable")
-    return Run(path=path, mode=mode, config=config, status=status,
-               population=_load_generations(path, "population"),
-               evaluations=_load_generations(path, "evaluations"))
+    # files of a generation later than the status (killed between the writes) are ignored:
+    # the store writes them again on resume
+    last = int(status.get("generation", -1))
+    pop = {g: c for g, c in _load_generations(path, "population").items() if g <= last}
+    ev = {g: c for g, c in _load_generations(path, "evaluations").items() if g <= last}
+    return Run(path=path, mode=mode, config=config, status=status, population=pop, evaluations=ev)
 
 
 # ---------------------------------------------------------------- statistics
