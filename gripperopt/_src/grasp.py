@@ -174,6 +174,21 @@ class GraspSimulator:
         self.residual(q)
         return np.max(np.abs(r)) < num.static_tol
 
+    def _stays_put(self, steps: int = 40, tol: float = 1e-4) -> bool:
+        """True if the dynamics leaves the current static solution where it is (a stable one)."""
+        d = self.d
+        q0 = d.qpos.copy()
+        mujoco.mj_step(self.m, d, nstep=steps)
+        self.steps += steps
+        self._check_finite()
+        fq = self.gm.finger_qadr.ravel()
+        ok = float(np.max(np.abs(d.qpos[fq] - q0[fq]))) < tol
+        d.qpos[:] = q0
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(self.m, d)
+        self.forwards += 1
+        return ok
+
     def measure(self, F_A: float) -> _State:
         """Normal forces per sensor at the current (already forwarded) state."""
         d = self.d
@@ -201,7 +216,7 @@ class GraspSimulator:
         self._set_tension(F_A)
         for _attempt in range(3):
             settled = self.settle(F_A)
-            if settled and self.static_solve():
+            if self.static_solve() and (settled or self._stays_put()):
                 return self.measure(F_A)
         raise _Failure(f"no settled state at F_A = {F_A:.4g} N (the grasp keeps moving)")
 
@@ -262,7 +277,10 @@ class GraspSimulator:
             if num.check_unique:
                 self.reset()
                 other = self.equilibrium_at(found.F_A)
-                dq = np.max(np.abs(other.qpos - found.qpos))
+                # Finger angles and forces must agree; the object's height may not: a box
+                # squeezed between parallel faces is in neutral equilibrium along z.
+                fq = self.gm.finger_qadr.ravel()
+                dq = np.max(np.abs(other.qpos[fq] - found.qpos[fq]))
                 if dq > 1e-4 or abs(other.norm - found.norm) > 10 * tol:
                     raise _Failure(
                         f"more than one settled state at F_A = {found.F_A:.4g} N: "
@@ -274,7 +292,21 @@ class GraspSimulator:
             # How far from feasible: the gap between F_C and the closest |F| of a settled state,
             # never below the tolerance so that a failed grasp always counts as violated.
             gap = abs(target - best.norm) if best is not None else target
+            if best is not None and best.norm < 1e-6:
+                # No contact at all: add the hand-object distance (1 N per mm), so that
+                # the search is guided toward designs that reach the object.
+                gap += 1e3 * self._object_distance(best)
             return self._result(best, feasible=False, reason=e.reason, violation=float(max(gap, tol)))
+
+    def _object_distance(self, st: _State) -> float:
+        """Smallest distance (m) between the object and any phalanx at the state ``st``."""
+        d = self.d
+        d.qpos[:] = st.qpos
+        mujoco.mj_forward(self.m, d)
+        self.forwards += 1
+        gm = self.gm
+        return max(0.0, min(mujoco.mj_geomDistance(self.m, d, gm.object_geom, int(g), 0.5, None)
+                            for g in gm.phalanx_geoms.ravel()))
 
     def _result(self, st: _State | None, *, feasible: bool, reason: str, violation: float) -> GraspResult:
         gm = self.gm

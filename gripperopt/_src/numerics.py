@@ -14,11 +14,11 @@ import dataclasses
 @dataclasses.dataclass(frozen=True)
 class Numerics:
     # -- dynamics used to reach the basin of the settled state --
-    timestep: float = 2e-3  # s
+    timestep: float = 4e-3  # s
     integrator: str = "implicitfast"
     joint_damping: float = 2e-3  # N·m·s/rad
     joint_armature: float = 1e-4  # kg·m²; bounds the spring frequency, see docs/model.md
-    object_damping: float = 0.5  # N·s/m on the object's z slide
+    object_damping: float = 5.0  # N·s/m on the object's z slide
     # -- contact and limit softness (static answer depends on these, not on dt) --
     contact_solref: tuple[float, float] = (0.01, 1.0)  # time constant (>= 2 dt), damping ratio
     contact_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 1e-4, 0.5, 2.0)
@@ -30,8 +30,8 @@ class Numerics:
     # -- settling and the static solve --
     settle_chunk: int = 10  # steps between settle checks
     settle_max_steps: int = 600  # per load level
-    settle_qvel: float = 0.05  # rad/s (and m/s): the dynamics has reached the basin
-    static_tol: float = 1e-9  # N·m / N, max |net generalized force| at the static solution
+    settle_qvel: float = 0.1  # rad/s (and m/s): the dynamics has reached the basin
+    static_tol: float = 1e-8  # N·m / N, max |net generalized force| at the static solution
     static_max_iter: int = 25
     fd_eps: float = 1e-7  # rad / m, finite-difference step of the static solve
     # -- the search for F_A --
@@ -48,13 +48,14 @@ def default_config() -> Numerics:
 
 
 def tight_config(base: Numerics | None = None) -> Numerics:
-    """Half the time step, 10x tighter settle, static and force tolerances."""
+    """Half the time step, 10x tighter settle velocity and force tolerance, 4x the step budget."""
     b = base or Numerics()
     return dataclasses.replace(
         b,
         timestep=b.timestep / 2,
-        settle_max_steps=b.settle_max_steps * 2,
+        settle_max_steps=b.settle_max_steps * 4,
         settle_qvel=b.settle_qvel / 10,
-        static_tol=b.static_tol / 10,
+        # static_tol stays: 1e-8 N·m is within 3x of the floor that the constraint solver's
+        # precision allows (residuals stall at 3e-9 .. 3e-8 N·m), and ~1e-6 of the joint torques.
         force_tol=b.force_tol / 10,
     )

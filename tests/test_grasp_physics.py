@@ -1,0 +1,176 @@
+"""Known-answer and balance checks of the grasp simulation, with named tolerances."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import mujoco
+import numpy as np
+import pytest
+
+from gripperopt._src.builder import compile_grasp_model
+from gripperopt._src.design_space import design_from_dict, random_designs
+from gripperopt._src.grasp import GraspSimulator
+from gripperopt._src.numerics import default_config, tight_config
+from gripperopt._src.presets import preset
+from physics_checks import joint_balance, object_z_balance
+
+BALANCE_REL_TOL = 0.01  # joint torque and object force balance: 1 % of the largest term
+SYMMETRY_REL_TOL = 0.01  # left vs right finger forces: 1 %
+SYMMETRY_ABS_TOL = 1e-4  # N, for forces that are zero on both sides
+CONVERGENCE_REL_TOL = 0.005  # F_A under a halved time step and 10x tighter tolerances: 0.5 %
+PENETRATION_MAX = 0.2e-3  # m, at |F| = 2 N
+FORCE_TARGET_TOL = 0.02  # N, ||F| - 2 N| <= eps (the configured eps is 0.002 N)
+
+
+@functools.lru_cache(maxsize=None)
+def feasible_grasps(n: int, seed: int = 11) -> tuple:
+    """The first n grasps (design, object) that reach |F| = 2 N among seeded random designs."""
+    out = []
+    for d in random_designs(400, "variable", seed=seed):
+        for obj in ("box", "cylinder"):
+            sim = GraspSimulator(compile_grasp_model(d, obj))
+            r = sim.solve()
+            if r.feasible:
+                out.append((d, obj))
+                if len(out) == n:
+                    return tuple(out)
+    return tuple(out)
+
+
+def _solved(design, obj, numerics=None):
+    sim = GraspSimulator(compile_grasp_model(design, obj, numerics=numerics), numerics=numerics)
+    return sim, sim.solve()
+
+
+def _cases():
+    cases = [(preset("paper-fixed-best"), "box"), (preset("paper-fixed-best"), "cylinder"),
+             (preset("paper-variable-best"), "box")]
+    return cases + list(feasible_grasps(12))
+
+
+def test_random_feasible_sample_is_large_enough():
+    got = len(feasible_grasps(30))
+    assert got == 30, f"expected 30 feasible grasps among 400 random designs, got {got}"
+
+
+@pytest.mark.parametrize("case", range(15))
+def test_joint_torque_balance(case):
+    design, obj = _cases()[case]
+    sim, r = _solved(design, obj)
+    assert r.feasible, r.reason
+    for side in (0, 1):
+        for i, t in enumerate(joint_balance(sim, r.F_A, side=side)):
+            terms = [t["tendon"], t["spring"], t["contact"], t["limit"], t["coupling"]]
+            scale = max(abs(v) for v in terms)
+            resid = sum(terms)
+            assert abs(resid) <= BALANCE_REL_TOL * scale, (
+                f"{obj} side {side} joint {i + 1}: expected tendon + spring + contact + limit = 0 "
+                f"within {BALANCE_REL_TOL:.0%} of {scale:.4g} N·m, got residual {resid:.3g} N·m ({t})"
+            )
+            # the mirror coupling must not carry load at a symmetric equilibrium
+            assert abs(t["coupling"]) <= BALANCE_REL_TOL * scale, f"coupling torque {t['coupling']:.3g} N·m"
+
+
+@pytest.mark.parametrize("case", range(15))
+def test_object_force_balance_and_symmetry(case):
+    design, obj = _cases()[case]
+    sim, r = _solved(design, obj)
+    net, biggest = object_z_balance(sim)
+    assert abs(net) <= BALANCE_REL_TOL * max(biggest, 1e-9), (
+        f"object z-force: expected 0 within {BALANCE_REL_TOL:.0%} of {biggest:.4g} N, got {net:.3g} N")
+    for i in (1, 2, 3):
+        fl, fr = r.forces[f"FL{i}"], r.forces[f"FR{i}"]
+        tol = max(SYMMETRY_ABS_TOL, SYMMETRY_REL_TOL * max(fl, fr))
+        assert abs(fl - fr) <= tol, f"phalanx {i}: expected FL = FR within {tol:.3g} N, got {fl:.4f} vs {fr:.4f} N"
+    assert abs(r.norm - 2.0) <= FORCE_TARGET_TOL, f"expected |F| = 2.00 ± {FORCE_TARGET_TOL} N, got {r.norm:.4f} N"
+    assert r.penetration < PENETRATION_MAX, (
+        f"expected penetration < {PENETRATION_MAX * 1e3:.1f} mm, got {r.penetration * 1e3:.4f} mm")
+
+
+def test_convergence_under_halved_timestep_and_tight_tolerances():
+    tight = tight_config()
+    worst, worst_case = 0.0, None
+    for design, obj in feasible_grasps(30):
+        _, a = _solved(design, obj)
+        _, b = _solved(design, obj, numerics=tight)
+        assert b.feasible, f"{obj}: feasible at default settings but not tight: {b.reason}"
+        rel = abs(a.F_A - b.F_A) / b.F_A
+        if rel > worst:
+            worst, worst_case = rel, (obj, a.F_A, b.F_A)
+    print(f"worst F_A change over 30 grasps: {worst:.3%} {worst_case}")
+    assert worst <= CONVERGENCE_REL_TOL, (
+        f"expected F_A within {CONVERGENCE_REL_TOL:.1%} under dt/2 and 10x tighter tolerances, "
+        f"worst {worst:.3%} ({worst_case})")
+
+
+def _hand_check_design(**changes):
+    base = dict(mode="fixed", L0=25, L1=8, L2=10, L3=8, L4=10, L5=8, L6=10, R1=4, R2=3.5, R3=3,
+                H1=0, H2=0, H3=0, K1=0, K2=0, K3=0, S1=0.5, S2=0.8, S3=1.2, theta=20, W=15)
+    base.update(changes)
+    return design_from_dict(base)
+
+
+def test_hand_check_tendon_wraps_every_circle():
+    """K = H = 0: the tendon runs along the centre line through every joint, so it wraps
+    each joint circle on its inner side and the moment arm is exactly R_i. With no
+    object, each joint then rests where F_A R_i = S_i q_i, i.e. q_i = F_A R_i / S_i."""
+    design = _hand_check_design()
+    gm = compile_grasp_model(design, "box")
+    sim = GraspSimulator(gm)
+    F_A = 10.0  # N: q = 10 * 0.004 / 0.5 = 0.08 rad, 10 * 0.0035 / 0.8 = 0.04375 rad, 10 * 0.003 / 1.2 = 0.025 rad
+    expected = np.array([F_A * 0.004 / 0.5, F_A * 0.0035 / 0.8, F_A * 0.003 / 1.2])
+    sim.reset()
+    # keep the box out of the way: this check is about the free finger
+    sim.d.qpos[gm.object_qadr] = 0.5
+    assert sim.settle(F_A) and sim.static_solve()
+    q = sim.d.qpos[gm.finger_qadr[1]]
+    from physics_checks import tendon_moment_arms_fd
+
+    arms = tendon_moment_arms_fd(sim, side=1)
+    ANGLE_TOL = 1e-3  # rad
+    ARM_TOL = 1e-6  # m
+    assert np.allclose(arms, [0.004, 0.0035, 0.003], atol=ARM_TOL), f"expected arms R = 4, 3.5, 3 mm, got {arms * 1e3} mm"
+    assert np.allclose(q, expected, atol=ANGLE_TOL), f"expected q = {expected} rad (F_A R / S), got {q} rad"
+
+
+def test_hand_check_straight_tendon_moment_arm():
+    """K2 - H2 = 5 mm > R2 = 3 mm: at rest the tendon passes joint 2 in a straight line
+    5 mm inside its centre, without wrapping, so the moment arm is 5 mm; with the
+    spring S2, q2 = F_A * 5 mm / S2 to first order (the arm changes little for 0.05 rad)."""
+    design = _hand_check_design(K1=2.5, K2=2.5, H2=-2.5, R2=3.0, S2=1.0)
+    gm = compile_grasp_model(design, "box")
+    sim = GraspSimulator(gm)
+    sim.reset()
+    sim.d.qpos[gm.object_qadr] = 0.5
+    mujoco.mj_forward(sim.m, sim.d)
+    from physics_checks import tendon_moment_arms_fd
+
+    arm = tendon_moment_arms_fd(sim, side=1)[1]
+    ARM_TOL = 1e-6  # m
+    assert abs(arm - 0.005) < ARM_TOL, f"expected joint-2 moment arm 5.000 mm, got {arm * 1e3:.4f} mm"
+
+
+def test_paper_presets_reach_the_target():
+    for name in ("paper-fixed-best", "paper-variable-best"):
+        _, r = _solved(preset(name), "box")
+        assert r.feasible, f"{name} box: {r.reason}"
+        assert abs(r.norm - 2.0) <= FORCE_TARGET_TOL
+        assert 0.5 < r.F_A < 100, f"{name} box F_A = {r.F_A} N"
+
+
+def test_no_mujoco_warnings_under_noise():
+    """Menagerie-style: every model steps under a noisy actuator without any MuJoCo warning."""
+    rng = np.random.default_rng(3)
+    for design in random_designs(12, "variable", seed=5):
+        for obj in ("box", "cylinder"):
+            gm = compile_grasp_model(design, obj)
+            m = gm.model
+            d = mujoco.MjData(m)
+            for _ in range(200):
+                d.ctrl[:] = rng.uniform(0, 40)
+                mujoco.mj_step(m, d)
+            counts = {mujoco.mjtWarning(i).name: int(d.warning[i].number) for i in range(len(d.warning)) if d.warning[i].number}
+            assert not counts, f"MuJoCo warnings for {obj}: {counts}"
+            assert np.all(np.isfinite(d.qpos))
