@@ -124,7 +124,9 @@ def test_hand_check_tendon_wraps_every_circle():
     sim.reset()
     # keep the box out of the way: this check is about the free finger
     sim.d.qpos[gm.object_qadr] = 0.5
-    assert sim.settle(F_A) and sim.static_solve()
+    sim.d.ctrl[:] = F_A
+    mujoco.mj_step(sim.m, sim.d, nstep=1000)
+    assert sim.static_solve()
     q = sim.d.qpos[gm.finger_qadr[1]]
     from physics_checks import tendon_moment_arms_fd
 

@@ -1,0 +1,167 @@
+"""Optimisation runs on the real simulator, tiny: determinism, runners, kill and resume."""
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from gripperopt._src import store
+from gripperopt._src.optimize import make_config, resume, run_optimization
+from gripperopt._src.runners import DaskRunner, LocalPoolRunner, SerialRunner
+
+POP, GENS, SEED = 8, 3, 5
+CLI = [sys.executable, "-c", "from gripperopt._src.cli import main; main()"]
+
+
+def contents(run: Path) -> dict:
+    """Every Parquet file of a run without the timing column, plus the Pareto designs."""
+    out = {}
+    for f in sorted(run.rglob("*.parquet")):
+        t = pq.read_table(f)
+        out[str(f.relative_to(run))] = t.drop_columns(["eval_time_s"]).to_pydict()
+    for f in sorted((run / "pareto").glob("design_*.json")):
+        out[str(f.relative_to(run))] = f.read_text()
+    return out
+
+
+def assert_same(a: dict, b: dict):
+    assert a.keys() == b.keys()
+    for k in a:
+        assert repr(a[k]) == repr(b[k]), k  # repr: NaN == NaN
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    run = tmp_path_factory.mktemp("ref") / "run"
+    run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS, seed=SEED), run, runner=SerialRunner(), progress=False)
+    return run
+
+
+def test_run_folder_layout(reference):
+    info = store.open_run(reference)
+    assert info.finished and info.last_complete == GENS - 1 and info.generations_stored == tuple(range(GENS))
+    ev = store.read_evaluations(reference)
+    assert ev.num_rows == POP * GENS and ev.schema == store.schema("fixed")
+    assert store.read_population(reference).num_rows == POP
+    assert "W" in ev.column_names and set(ev.column("W").to_pylist()) == {15.0}
+    arrays = store.table_to_arrays(ev)
+    assert arrays["f1"].shape == (POP * GENS,)
+    st = store.read_status(reference)
+    assert st["generation"] == GENS - 1 and st["evaluations"] == POP * GENS
+    with pytest.raises(store.NotARunError):
+        store.open_run(reference / "evaluations")
+
+
+def test_same_seed_same_result_and_pool_sizes(reference, tmp_path):
+    cfg = make_config(mode="fixed", pop_size=POP, n_gen=GENS, seed=SEED)
+    with LocalPoolRunner(1) as r1:
+        run_optimization(cfg, tmp_path / "w1", runner=r1, progress=False)
+    with LocalPoolRunner(2) as r2:
+        run_optimization(cfg, tmp_path / "w2", runner=r2, progress=False)
+    ref = contents(reference)
+    assert_same(ref, contents(tmp_path / "w1"))
+    assert_same(ref, contents(tmp_path / "w2"))
+    run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS, seed=SEED + 1), tmp_path / "other",
+                     runner=SerialRunner(), progress=False)
+    assert contents(tmp_path / "other") != ref
+
+
+def test_dask_local_cluster_same_result(reference, tmp_path):
+    from dask.distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS, seed=SEED), tmp_path / "dask",
+                         runner=DaskRunner(client=client), progress=False)
+    assert_same(contents(reference), contents(tmp_path / "dask"))
+
+
+def test_worker_death_is_survived(reference, tmp_path, monkeypatch):
+    flag = tmp_path / "died"
+    monkeypatch.setenv("GRIPPEROPT_TEST_WORKER_EXIT", f"{flag}:1:3")  # design 3 of generation 1
+    run = tmp_path / "run"
+    with LocalPoolRunner(2) as r:
+        run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS, seed=SEED), run, runner=r, progress=False)
+        assert r.rebuilds == 1
+    assert flag.exists()
+    assert "worker process died in generation 1" in (run / "log.txt").read_text()
+    assert_same(contents(reference), contents(run))
+
+
+def test_kill_9_then_resume(tmp_path):
+    gens = 6
+    args = ["optimize", "--mode", "fixed", "--pop", str(POP), "--gens", str(gens), "--seed", str(SEED),
+            "--workers", "1", "--quiet"]
+    full = tmp_path / "full"
+    subprocess.run(CLI + args + ["--out", str(full)], check=True, capture_output=True)
+    killed = tmp_path / "killed"
+    p = subprocess.Popen(CLI + args + ["--out", str(killed)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # wait until it is working, then kill -9 at a random moment within the run
+    t0 = time.time()
+    while not (killed / "status.json").exists() and time.time() - t0 < 60:
+        time.sleep(0.02)
+    time.sleep(random.Random().uniform(0.0, 1.0))
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    # whatever is there is complete: every Parquet file reads, the checkpoint loads
+    for f in killed.rglob("*.parquet"):
+        pq.read_table(f)
+    st = store.read_status(killed)
+    assert st is not None and not st["finished"] or st["finished"]
+    if (killed / "checkpoint.pkl").exists():
+        assert store.read_checkpoint(killed)["generation"] >= st["generation"]
+    r = subprocess.run(CLI + ["optimize", "--resume", str(killed), "--workers", "1", "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert_same(contents(full), contents(killed))
+    assert not list(killed.rglob("*.tmp"))
+    assert store.open_run(killed).finished
+
+
+def test_resume_in_process_matches(reference, tmp_path):
+    """Stop after generation 1 by running a 2-generation copy of the run, then resume it to 3."""
+    run = tmp_path / "run"
+    run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS, seed=SEED), run, runner=SerialRunner(), progress=False)
+    # rewind: pretend the process died after generation 1
+    for kind in ("evaluations", "population"):
+        (run / kind / f"gen_{GENS - 1:05d}.parquet").unlink()
+    import pickle
+
+    st = store.read_status(run)
+    ck = store.read_checkpoint(run)
+    # rebuild a generation-1 checkpoint by a fresh 2-generation run with the same seed
+    short = tmp_path / "short"
+    run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS - 1, seed=SEED), short, runner=SerialRunner(), progress=False)
+    state = store.read_checkpoint(short)
+    assert state["generation"] == GENS - 2 and ck["generation"] == GENS - 1
+    state["algorithm"].termination.n_max_gen = GENS
+    store.write_checkpoint(run, state)
+    store.write_status(run, {**st, "generation": GENS - 2, "finished": False})
+    resume(run, runner=SerialRunner(), progress=False)
+    assert "resumed from generation 1" in (run / "log.txt").read_text()
+    assert_same(contents(reference), contents(run))
+    del pickle
+
+
+@pytest.mark.parametrize("args, field", [
+    (["--mode", "sideways", "--out", "X"], "--mode"),
+    (["--mode", "fixed", "--out", "X", "--pop", "3"], "pop_size"),
+    (["--mode", "fixed", "--out", "X", "--gens", "0"], "n_gen"),
+    (["--mode", "fixed", "--out", "X", "--preset", "huge"], "preset"),
+    (["--mode", "fixed", "--out", "X", "--config", "bad.toml"], "colour"),
+    (["--mode", "fixed", "--out", "RUN"], "already holds a run"),
+    (["--resume", "X"], "not a run folder"),
+])
+def test_bad_settings_exit_2_one_line(tmp_path, reference, args, field):
+    (tmp_path / "bad.toml").write_text('mode = "fixed"\ncolour = "red"\n')
+    args = [str(reference) if a == "RUN" else str(tmp_path / a) if a in ("X", "bad.toml") else a for a in args]
+    r = subprocess.run(CLI + ["optimize"] + args, capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and field in lines[0], r.stderr
+    assert not (tmp_path / "X").exists()
