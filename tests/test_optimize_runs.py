@@ -113,8 +113,8 @@ def test_kill_9_then_resume(tmp_path):
     for f in killed.rglob("*.parquet"):
         pq.read_table(f)
     st = store.read_status(killed)
-    assert st is not None and not st["finished"] or st["finished"]
-    if (killed / "checkpoint.pkl").exists():
+    assert st is not None
+    if (killed / "checkpoint.pkl").exists():  # written before status.json
         assert store.read_checkpoint(killed)["generation"] >= st["generation"]
     r = subprocess.run(CLI + ["optimize", "--resume", str(killed), "--workers", "1", "--quiet"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
@@ -130,8 +130,6 @@ def test_resume_in_process_matches(reference, tmp_path):
     # rewind: pretend the process died after generation 1
     for kind in ("evaluations", "population"):
         (run / kind / f"gen_{GENS - 1:05d}.parquet").unlink()
-    import pickle
-
     st = store.read_status(run)
     ck = store.read_checkpoint(run)
     # rebuild a generation-1 checkpoint by a fresh 2-generation run with the same seed
@@ -145,7 +143,6 @@ def test_resume_in_process_matches(reference, tmp_path):
     resume(run, runner=SerialRunner(), progress=False)
     assert "resumed from generation 1" in (run / "log.txt").read_text()
     assert_same(contents(reference), contents(run))
-    del pickle
 
 
 @pytest.mark.parametrize("args, field", [
