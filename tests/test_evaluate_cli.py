@@ -1,0 +1,137 @@
+"""Determinism, robustness over the design space, the JSON schema and one-line CLI errors."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+
+from gripperopt._src.design_space import (DesignError, bounds, design_from_dict, design_from_vector, design_to_vector,
+                                          finger_length_mm, load_design, parameters, random_designs, save_design)
+from gripperopt._src.evaluate import CONSTRAINT_NAMES, evaluate
+from gripperopt._src.presets import preset
+
+CLI = [sys.executable, "-c", "from gripperopt._src.cli import main; main()"]
+
+
+def run_cli(*args, **kw):
+    return subprocess.run([*CLI, *args], capture_output=True, text=True, **kw)
+
+
+def test_vector_roundtrip_and_finger_length():
+    for mode, n in (("fixed", 21), ("variable", 24)):
+        assert len(parameters(mode)) == n
+        d = random_designs(1, mode, seed=2)[0]
+        assert design_from_vector(design_to_vector(d), mode) == d
+    d = preset("paper-fixed-best")
+    # eq. (2): 10 + 2 (7.7 + 7.5 + 5 + 9.5 + 18.5) = 106.4 mm
+    assert math.isclose(finger_length_mm(d), 106.4, abs_tol=1e-9)
+
+
+def test_json_roundtrip(tmp_path):
+    d = preset("paper-variable-best")
+    save_design(d, tmp_path / "d.json")
+    assert load_design(tmp_path / "d.json") == d
+
+
+def test_same_design_same_numbers_in_process_and_in_another_process():
+    d = preset("paper-fixed-best")
+    a, b = evaluate(d).to_dict(), evaluate(d).to_dict()
+    assert a == b
+    out = run_cli("evaluate", "--preset", "paper-fixed-best", "--json")
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout) == json.loads(json.dumps(a)), "another process gave different numbers"
+
+
+def test_thousand_random_designs_and_corners_never_raise():
+    lo, hi = bounds("variable")
+    rng = np.random.default_rng(7)
+    corners = [lo, hi] + [np.where(rng.random(lo.shape) < 0.5, lo, hi) for _ in range(30)]
+    designs = random_designs(1000, "variable", seed=123) + [design_from_vector(c, "variable") for c in corners]
+    n_feasible_grasps = 0
+    for d in designs:
+        ev = evaluate(d)
+        assert set(ev.constraints) == set(CONSTRAINT_NAMES)
+        for name, g in ev.grasps.items():
+            n_feasible_grasps += g.feasible
+            if not g.feasible:
+                assert g.reason, f"infeasible {name} grasp without a reason"
+                assert g.violation > 0
+        if not ev.feasible:
+            assert ev.reason and ev.violation > 0
+    assert n_feasible_grasps > 100, f"only {n_feasible_grasps} grasps reached 2 N"
+
+
+@pytest.mark.parametrize("content, field", [
+    ('{"mode": "fixed", "L0": 45}', "L0"),
+    ('not json', "JSON"),
+    ('[1, 2]', "JSON object"),
+])
+def test_bad_design_files_are_refused_with_one_line(tmp_path, content, field):
+    p = tmp_path / "bad.json"
+    p.write_text(content)
+    out = run_cli("evaluate", str(p))
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0], out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def _full(**changes):
+    d = preset("paper-fixed-best").to_dict()
+    d.update(changes)
+    return d
+
+
+@pytest.mark.parametrize("data, msg", [
+    (_full(L0=45.0), "'L0' = 45 mm is outside the bounds; allowed: [10, 40] mm"),
+    (_full(theta=float("nan")), "'theta' = nan is not finite"),
+    (_full(Q9=1.0), "'Q9' is not a parameter"),
+    ({k: v for k, v in _full().items() if k != "K2"}, "'K2' is missing; allowed: [-5.5, 5.5] mm"),
+    (_full(S1="soft"), "'S1' = 'soft' is not a number"),
+    (_full(mode="elastic"), "mode 'elastic' is not known; available: fixed, variable"),
+])
+def test_design_errors_name_field_value_and_range(data, msg):
+    with pytest.raises(DesignError) as e:
+        design_from_dict(data)
+    assert msg in str(e.value)
+    assert "\n" not in str(e.value)
+
+
+def test_cli_errors_exit_2(tmp_path):
+    p = tmp_path / "nan.json"
+    p.write_text(json.dumps(_full()).replace("44.5", "NaN"))
+    for args, text in [(("evaluate", str(p)), "not finite"), (("evaluate", "--preset", "sphre"), "available"),
+                       (("evaluate", "--preset", "paper-fixed-best", "--object", "ball"), "available: box, cylinder, all"),
+                       (("evaluate",), "give a DESIGN.json or --preset")]:
+        out = run_cli(*args)
+        assert out.returncode == 2, (args, out.stderr)
+        assert len(out.stderr.strip().splitlines()) == 1 and text in out.stderr, out.stderr
+
+
+def test_export_mjcf_opens_and_matches(tmp_path):
+    f = tmp_path / "m.xml"
+    out = run_cli("export-mjcf", "--preset", "paper-variable-best", "--object", "cylinder", "-o", str(f))
+    assert out.returncode == 0, out.stderr
+    m = mujoco.MjModel.from_xml_path(str(f))
+    assert (m.nq, m.ntendon, m.nu) == (7, 2, 2)
+    d = mujoco.MjData(m)
+    d.ctrl[:] = 10
+    mujoco.mj_step(m, d, nstep=100)
+    assert np.all(np.isfinite(d.qpos))
+
+
+def test_evaluate_json_schema():
+    out = run_cli("evaluate", "--preset", "paper-fixed-best", "--json")
+    data = json.loads(out.stdout)
+    assert set(data) >= {"design", "grasps", "objectives", "constraints"}
+    for obj in ("box", "cylinder"):
+        g = data["grasps"][obj]
+        assert set(g) >= {"F_A", "F_total_actuator", "forces", "norm", "std", "feasible", "reason", "steps"}
+        assert set(g["forces"]) == {"F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3"}
+    assert set(data["objectives"]) == {"f1", "f2", "f3", "f4"}
