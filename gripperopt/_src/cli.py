@@ -102,7 +102,7 @@ def _register_optional_commands() -> None:
     """Commands that live in their own modules (optimisation, report)."""
     import importlib
 
-    for mod in ("cli_optimize", "cli_report"):
+    for mod in ("cli_optimize", "cli_report", "cli_study"):
         try:
             m = importlib.import_module(f"{__package__}.{mod}")
         except ModuleNotFoundError as e:

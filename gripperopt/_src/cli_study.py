@@ -1,0 +1,73 @@
+"""``gripperopt study``: both stiffness modes, then the report. Resumes an interrupted study."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    from .cli import UserError
+
+    @app.command()
+    def study(
+        out: Path = typer.Option(..., "--out", help="study folder: DIR/fixed, DIR/variable, DIR/report"),
+        preset: str = typer.Option("quick", "--preset", help="quick (minutes on 2 cores) or paper (1000 x 500)"),
+        seed: int = typer.Option(1, "--seed", help="random seed (>= 0)"),
+        workers: Optional[int] = typer.Option(None, "--workers", help="local worker processes (default: one per core)"),
+        scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler tcp://HOST:PORT"),
+        no_render: bool = typer.Option(False, "--no-render", help="skip the renderings in the report"),
+        quiet: bool = typer.Option(False, "--quiet"),
+    ) -> None:
+        """Optimise fixed and variable stiffness with the same settings, then write the report.
+
+        Run it again on the same folder after an interruption: finished runs are kept,
+        unfinished ones resume from their last complete generation."""
+        from . import store
+        from .cli_optimize import _make_runner, _runner_spec
+        from .optimize import ConfigError, check_out_dir, make_config, resume, run_optimization
+
+        if not no_render:
+            from . import render as _render  # noqa: F401  (headless GL before mujoco loads)
+        from .report import build_report
+        from .summary import RunError
+
+        spec = _runner_spec(workers, scheduler)
+        t0 = time.perf_counter()
+        try:
+            configs = {m: make_config(mode=m, preset=preset, seed=seed) for m in ("fixed", "variable")}
+        except ConfigError as e:
+            raise UserError(str(e).replace("preset =", "--preset =")) from None
+        if store.is_run(out):
+            raise UserError(f"--out '{out}' holds a single run; allowed: a new folder or a study folder")
+        runs = []
+        for mode, cfg in configs.items():
+            run = out / mode
+            if store.is_run(run):
+                info = store.open_run(run)
+                if info.finished:
+                    typer.echo(f"{run}: already finished, kept")
+                else:
+                    typer.echo(f"{run}: resuming after generation {info.generation}")
+                    with _make_runner(spec, run) as runner:
+                        resume(run, runner=runner, progress=not quiet)
+            else:
+                try:
+                    check_out_dir(run)
+                except ConfigError as e:
+                    raise UserError(str(e)) from None
+                run.mkdir(parents=True, exist_ok=True)
+                typer.echo(f"{mode} stiffness: population {cfg.algorithm.pop_size}, {cfg.n_gen} generations, seed {seed}")
+                with _make_runner(spec, run) as runner:
+                    run_optimization(cfg, run, runner=runner, progress=not quiet)
+            runs.append(run)
+        try:
+            res = build_report(runs, out / "report", render=not no_render)
+        except RunError as e:
+            raise UserError(str(e)) from None
+        typer.echo(f"study finished in {time.perf_counter() - t0:.0f} s: {res.html_path}")
+        for n in res.notes:
+            typer.echo(f"note: {n}")
