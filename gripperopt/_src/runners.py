@@ -33,6 +33,12 @@ def _eval_chunk(vectors: np.ndarray, mode: str, generation: int, start: int) -> 
     return evaluate_rows(vectors, mode, generation=generation, start=start)
 
 
+def _warm() -> int:
+    from . import evaluate  # noqa: F401  (imports mujoco and the model builder)
+
+    return os.getpid()
+
+
 class SerialRunner:
     """Evaluates in this process, one design after another."""
 
@@ -88,6 +94,12 @@ class LocalPoolRunner(SerialRunner):
         if self._pool is None:
             self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"))
         return self._pool
+
+    def warm_up(self) -> None:
+        """Starts the worker processes and imports the simulator in them (for timing)."""
+        pool = self._get_pool()
+        for f in [pool.submit(_warm) for _ in range(self.workers)]:
+            f.result()
 
     def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1) -> list[dict]:
         vectors = np.asarray(vectors, dtype=float)
