@@ -23,6 +23,11 @@ from .numerics import Numerics, default_config
 
 OBJECT_NAMES = ("box", "cylinder")
 F_MIN_CONTACT = 0.4  # N, paper Section II-B
+# A contact constraint whose surface does not touch the object at all adds this much
+# violation per metre of gap (1 N per mm), so that the search sees a slope toward contact
+# instead of a flat 0.4 N. It is zero whenever the surface touches, so it never changes
+# which designs are feasible.
+GAP_PENALTY = 1e3  # N/m
 OBJECTIVE_NAMES = ("f1", "f2", "f3", "f4")
 CONSTRAINT_NAMES = (
     "L_F",  # (7)  L_F - 120 mm
@@ -77,6 +82,7 @@ def grasp_to_dict(g: GraspResult) -> dict[str, Any]:
         "q_left_rad": [_num(v) for v in g.q[0]],
         "q_right_rad": [_num(v) for v in g.q[1]],
         "object_z_mm": _num(g.object_z * 1e3),
+        "gaps_mm": {k: _num(v * 1e3) for k, v in g.gaps.items()},
         "penetration_mm": _num(g.penetration * 1e3),
     }
 
@@ -106,13 +112,16 @@ def objectives_and_constraints(design: Design, grasps: dict[str, GraspResult], n
     x = design_to_vector(design)
     span = np.where(hi > lo, hi - lo, 1.0)
     excess = float(np.max(np.maximum(lo - x, x - hi) / span))
+    def contact_g(g: GraspResult, key: str) -> float:
+        return F_MIN_CONTACT - g.forces[key] + GAP_PENALTY * g.gaps.get(key, 0.0)
+
     con = {
         "L_F": finger_length_mm(design) - L_FINGER_MAX_MM,
-        "box.FL2": F_MIN_CONTACT - box.forces["FL2"],
-        "box.FL3": F_MIN_CONTACT - box.forces["FL3"],
-        "cylinder.FL2": F_MIN_CONTACT - cyl.forces["FL2"],
-        "cylinder.FL3": F_MIN_CONTACT - cyl.forces["FL3"],
-        "cylinder.F0": F_MIN_CONTACT - cyl.forces["F0"],
+        "box.FL2": contact_g(box, "FL2"),
+        "box.FL3": contact_g(box, "FL3"),
+        "cylinder.FL2": contact_g(cyl, "FL2"),
+        "cylinder.FL3": contact_g(cyl, "FL3"),
+        "cylinder.F0": contact_g(cyl, "F0"),
         "box.norm": norm_g(box),
         "cylinder.norm": norm_g(cyl),
         "bounds": excess,

@@ -44,6 +44,7 @@ class GraspResult:
     penetration: float  # deepest contact penetration at the reported state
     steps: int  # mj_step calls
     forwards: int  # mj_forward calls (static solves, measurement)
+    gaps: dict[str, float] = dataclasses.field(default_factory=dict)  # m, object to palm ('F0') / left phalanx ('FL1'..)
 
     @property
     def F_total_actuator(self) -> float:
@@ -298,15 +299,23 @@ class GraspSimulator:
                 gap += 1e3 * self._object_distance(best)
             return self._result(best, feasible=False, reason=e.reason, violation=float(max(gap, tol)))
 
+    def _gaps(self, st: _State) -> dict[str, float]:
+        """Distances (m, >= 0) from the object to the palm and to each left phalanx at ``st``."""
+        d, gm = self.d, self.gm
+        if not np.array_equal(d.qpos, st.qpos):
+            d.qpos[:] = st.qpos
+            d.qvel[:] = 0.0
+            mujoco.mj_forward(self.m, d)
+            self.forwards += 1
+        geoms = {"F0": gm.palm_geom, "FL1": gm.phalanx_geoms[0, 0], "FL2": gm.phalanx_geoms[0, 1],
+                 "FL3": gm.phalanx_geoms[0, 2]}
+        return {k: max(0.0, float(mujoco.mj_geomDistance(self.m, d, gm.object_geom, int(g), 0.5, None)))
+                for k, g in geoms.items()}
+
     def _object_distance(self, st: _State) -> float:
-        """Smallest distance (m) between the object and any phalanx at the state ``st``."""
-        d = self.d
-        d.qpos[:] = st.qpos
-        mujoco.mj_forward(self.m, d)
-        self.forwards += 1
-        gm = self.gm
-        return max(0.0, min(mujoco.mj_geomDistance(self.m, d, gm.object_geom, int(g), 0.5, None)
-                            for g in gm.phalanx_geoms.ravel()))
+        """Smallest distance (m) between the object and any left phalanx at the state ``st``."""
+        g = self._gaps(st)
+        return min(g["FL1"], g["FL2"], g["FL3"])
 
     def _result(self, st: _State | None, *, feasible: bool, reason: str, violation: float) -> GraspResult:
         gm = self.gm
@@ -316,10 +325,11 @@ class GraspSimulator:
             return GraspResult(gm.obj.name, feasible, reason, violation, math.nan, forces, 0.0, 0.0, q,
                                math.nan, 0.0, self.steps, self.forwards)
         F = st.forces
+        gaps = self._gaps(st)
         q = (tuple(float(v) for v in st.qpos[gm.finger_qadr[0]]), tuple(float(v) for v in st.qpos[gm.finger_qadr[1]]))
         z = float(gm.start_z + st.qpos[gm.object_qadr])
         return GraspResult(
             object=gm.obj.name, feasible=feasible, reason=reason, violation=violation, F_A=float(st.F_A),
             forces={k: float(v) for k, v in zip(FORCE_KEYS, F)}, norm=st.norm, std=float(np.std(F[:4])),
-            q=q, object_z=z, penetration=st.penetration, steps=self.steps, forwards=self.forwards,
+            q=q, object_z=z, penetration=st.penetration, steps=self.steps, forwards=self.forwards, gaps=gaps,
         )

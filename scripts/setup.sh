@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# One-time set-up on a fresh machine: headless OpenGL for the renderings (Debian packages),
+# then a virtual environment with the package and its test dependencies.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if command -v apt-get >/dev/null 2>&1; then
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 >/dev/null
+fi
+python3 -m venv .venv
+. .venv/bin/activate
+python -m pip install -q --upgrade pip
+python -m pip install -q -e ".[test]"
+echo "set-up done: . .venv/bin/activate"
