@@ -103,7 +103,11 @@ def register(app: typer.Typer) -> None:
             for o in outs:
                 check_out_dir(o)
         except ConfigError as e:
-            raise _user_error(str(e)) from None
+            msg = str(e)
+            for field, flag in (("pop_size", "--pop"), ("n_gen", "--gens"), ("seed", "--seed"), ("preset", "--preset")):
+                if msg.startswith(f"{field} = "):
+                    msg = f"{flag} ({field}){msg[len(field):]}"
+            raise _user_error(msg) from None
         for c, o in zip(cfgs, outs):
             o.mkdir(parents=True, exist_ok=True)
             with _make_runner(spec, o) as runner:
