@@ -320,10 +320,15 @@ class GraspSimulator:
     def _result(self, st: _State | None, *, feasible: bool, reason: str, violation: float) -> GraspResult:
         gm = self.gm
         if st is None:
+            # No settled state at all: report the gaps of the open hand, so that the contact
+            # constraints still slope toward designs whose hand reaches the object.
+            self.reset()
+            mujoco.mj_forward(self.m, self.d)
             forces = {k: 0.0 for k in FORCE_KEYS}
             q = ((math.nan,) * 3, (math.nan,) * 3)
+            gaps = self._gaps(self.measure(math.nan))
             return GraspResult(gm.obj.name, feasible, reason, violation, math.nan, forces, 0.0, 0.0, q,
-                               math.nan, 0.0, self.steps, self.forwards)
+                               math.nan, 0.0, self.steps, self.forwards, gaps)
         F = st.forces
         gaps = self._gaps(st)
         q = (tuple(float(v) for v in st.qpos[gm.finger_qadr[0]]), tuple(float(v) for v in st.qpos[gm.finger_qadr[1]]))
