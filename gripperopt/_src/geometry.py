@@ -147,3 +147,28 @@ def circle_rect_gap(centre: np.ndarray, radius: float, rect: np.ndarray) -> floa
 def fingertip_height(layout: FingerLayout) -> float:
     """Highest z of the rest-pose finger, metres."""
     return float(phalanx_corners(layout, (0.0, 0.0, 0.0))[:, :, 1].max())
+
+
+def circle_rect_gaps(centres: np.ndarray, radius: float, rect: np.ndarray) -> np.ndarray:
+    """:func:`circle_rect_gap` for many centres at once: centres (K, 2) -> gaps (K,)."""
+    o = rect[0]
+    e1, e3 = rect[1] - o, rect[3] - o
+    l1, l3 = np.linalg.norm(e1), np.linalg.norm(e3)
+    a1, a3 = e1 / l1, e3 / l3
+    p = centres - o
+    s_raw, t_raw = p @ a1, p @ a3
+    s, t = np.clip(s_raw, 0, l1), np.clip(t_raw, 0, l3)
+    closest = o + s[:, None] * a1 + t[:, None] * a3
+    dist = np.linalg.norm(centres - closest, axis=1)
+    inside = (s_raw > 0) & (s_raw < l1) & (t_raw > 0) & (t_raw < l3)
+    return np.where(inside, -dist - radius, dist - radius)
+
+
+def rect_rect_gaps(a: np.ndarray, shifts: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:func:`rect_rect_gap` of quad ``a`` moved by each row of ``shifts`` (K, 2) against ``b``: (K,)."""
+    axes = np.vstack([_rect_axes(a), _rect_axes(b)])  # (4, 2); a moved keeps its axes
+    pa = a @ axes.T  # (4 corners, 4 axes)
+    pb = b @ axes.T
+    off = shifts @ axes.T  # (K, 4)
+    gaps = np.maximum(pb.min(0) - (pa.max(0) + off), (pa.min(0) + off) - pb.max(0))
+    return gaps.max(axis=1)

@@ -16,7 +16,7 @@ class Numerics:
     # -- dynamics used to reach the basin of the settled state --
     timestep: float = 4e-3  # s
     integrator: str = "implicitfast"
-    joint_damping: float = 2e-3  # N·m·s/rad
+    joint_damping: float = 4e-3  # N·m·s/rad
     joint_armature: float = 1e-4  # kg·m²; bounds the spring frequency, see docs/model.md
     object_damping: float = 5.0  # N·s/m on the object's z slide
     # -- contact and limit softness (static answer depends on these, not on dt) --
