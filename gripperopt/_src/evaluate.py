@@ -16,7 +16,7 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from .builder import compile_grasp_model
+from .scene_cache import SceneCache
 from .design_space import L_FINGER_MAX_MM, Design, bounds, design_to_vector, finger_length_mm
 from .grasp import FORCE_KEYS, GraspResult, GraspSimulator
 from .numerics import Numerics, default_config
@@ -91,11 +91,17 @@ def _num(v: float) -> float | None:
     return float(v) if math.isfinite(v) else None
 
 
+_SCENES: dict[tuple[str, Numerics], SceneCache] = {}  # one compiled scene per object and settings, per process
+
+
 def grasp(design: Design, obj: str, *, numerics: Numerics | None = None) -> GraspResult:
-    """Builds the scene of ``design`` with ``obj`` and runs the grasp protocol."""
+    """Loads ``design`` into this process's compiled scene of ``obj`` and runs the grasp protocol."""
     num = numerics or default_config()
-    gm = compile_grasp_model(design, obj, numerics=num)
-    return GraspSimulator(gm, numerics=num).solve()
+    scene = _SCENES.get((obj, num))
+    if scene is None:
+        scene = _SCENES[(obj, num)] = SceneCache(obj, numerics=num)
+    gm = scene.load(design)
+    return GraspSimulator(gm, numerics=num, data=scene.data).solve()
 
 
 def objectives_and_constraints(design: Design, grasps: dict[str, GraspResult], numerics: Numerics) -> tuple[dict, dict]:

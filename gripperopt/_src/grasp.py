@@ -78,13 +78,13 @@ class _State:
 class GraspSimulator:
     """Runs the grasp protocol on one compiled scene, reusing its MjData."""
 
-    def __init__(self, gm: GraspModel, *, numerics: Numerics | None = None):
+    def __init__(self, gm: GraspModel, *, numerics: Numerics | None = None, data: mujoco.MjData | None = None):
         if gm.obj is None:
             raise ValueError("a grasp needs a scene with an object")
         self.gm = gm
         self.num = numerics or default_config()
         self.m = gm.model
-        self.d = mujoco.MjData(self.m)
+        self.d = data if data is not None else mujoco.MjData(self.m)
         self.steps = 0
         self.forwards = 0
         m = self.m
