@@ -143,23 +143,30 @@ class GraspSimulator:
         return d.qfrc_smooth + d.qfrc_constraint
 
     def static_solve(self) -> bool:
-        """Newton on the net generalized force from the current state. True if converged."""
+        """Newton on the net generalized force from the current state. True if converged.
+
+        The finite-difference Jacobian is kept while it keeps the residual falling fast
+        (chord steps) and rebuilt when it does not. On success ``d`` is at the solution.
+        """
         num = self.num
         q = self.d.qpos.copy()
         r = self.residual(q)
         nv = self._nv
         J = np.empty((nv, nv))
+        fresh = False
+        have_J = False
         for _ in range(num.static_max_iter):
             rn = np.max(np.abs(r))
             if not math.isfinite(rn):
                 raise _Failure("simulation unstable: NaN in the static solve")
             if rn < num.static_tol:
-                self.residual(q)  # leave d at the solution
                 return True
-            for k in range(nv):
-                qk = q.copy()
-                qk[k] += num.fd_eps
-                J[:, k] = (self.residual(qk) - r) / num.fd_eps
+            if not have_J:
+                for k in range(nv):
+                    qk = q.copy()
+                    qk[k] += num.fd_eps
+                    J[:, k] = (self.residual(qk) - r) / num.fd_eps
+                have_J = fresh = True
             dq = -np.linalg.lstsq(J, r, rcond=1e-10)[0]
             step = 1.0
             for _ls in range(8):
@@ -169,10 +176,16 @@ class GraspSimulator:
                     break
                 step *= 0.5
             else:
+                if fresh:
+                    self.residual(q)
+                    return False
+                have_J = False  # a stale Jacobian: rebuild it and try again from q
                 self.residual(q)
-                return False
+                continue
+            if np.max(np.abs(r_new)) > 0.25 * rn:
+                have_J = False
+            fresh = False
             q, r = q_new, r_new
-        self.residual(q)
         return np.max(np.abs(r)) < num.static_tol
 
     def _stays_put(self, steps: int = 40, tol: float = 1e-4) -> bool:
