@@ -56,11 +56,12 @@ class AlgorithmSettings:
 PRESETS: dict[str, AlgorithmSettings] = {
     # the paper: 1000 x 500
     "paper": AlgorithmSettings(),
-    # a smoke-size run: 100 x 40 = 4000 evaluations per mode, about 100 core-seconds at
-    # 25 ms, so both modes take ~2 minutes on 2 cores and leave most of a 10-minute budget
-    # to slow designs, spawning workers and the report. 100 is pymoo's default population
-    # and enough for 4-objective mnn crowding to keep a spread front.
-    "quick": AlgorithmSettings(pop_size=100, n_gen=40),
+    # the README's main job: 200 x 100 = 20 000 evaluations per mode. At ~10 ms per
+    # evaluation (feasible populations, measured) and ~180 designs/s on 2 workers, both
+    # modes take ~4 minutes on 2 cores, well inside the 15-minute budget with the report.
+    # A 100 x 40 run was all-feasible only from generation ~35 and had not yet spread its
+    # front; 100 generations give the search time past that.
+    "quick": AlgorithmSettings(pop_size=200, n_gen=100),
 }
 
 

@@ -44,7 +44,7 @@ def register(app: typer.Typer) -> None:
     def optimize(
         mode: Optional[str] = typer.Option(None, "--mode", help="fixed, variable or both"),
         out: Optional[Path] = typer.Option(None, "--out", help="run folder to write (both: DIR/fixed and DIR/variable)"),
-        preset: Optional[str] = typer.Option(None, "--preset", help="paper (1000 x 500) or quick (100 x 40)"),
+        preset: Optional[str] = typer.Option(None, "--preset", help="paper (1000 x 500) or quick (200 x 100)"),
         pop: Optional[int] = typer.Option(None, "--pop", help="population size (>= 4)"),
         gens: Optional[int] = typer.Option(None, "--gens", help="generations (>= 1; generation 0 is the initial population)"),
         seed: Optional[int] = typer.Option(None, "--seed", help="random seed (>= 0)"),
