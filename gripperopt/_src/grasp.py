@@ -57,6 +57,7 @@ class GraspResult:
         return np.array([self.forces[k] for k in ("F0", "FL1", "FL2", "FL3")])
 
 
+SEARCH_GAP_SLOPE = 1e3  # N/m, slope of the search function below contact onset
 FORCE_KEYS = ("F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3")
 
 
@@ -73,6 +74,7 @@ class _State:
     forces: np.ndarray  # (7,) in FORCE_KEYS order
     norm: float
     penetration: float
+    gap: float | None = None  # m, object to the nearest phalanx; only computed without contact
 
 
 class GraspSimulator:
@@ -188,6 +190,17 @@ class GraspSimulator:
             q, r = q_new, r_new
         return np.max(np.abs(r)) < num.static_tol
 
+    def _search_value(self, st: _State) -> float:
+        """The function whose root the tension search finds, N: |F| - F_C in contact, and below
+        contact onset -(F_C + 1 N per mm of hand-object gap), so that it keeps a slope where
+        |F| is flat at zero and meets |F| - F_C continuously when the gap closes."""
+        target = self.num.force_target
+        if st.norm > 0.0:
+            return st.norm - target
+        if st.gap is None:
+            st.gap = self._object_distance(st)
+        return -(target + SEARCH_GAP_SLOPE * st.gap)
+
     def _stays_put(self, steps: int = 40, tol: float = 1e-4) -> bool:
         """True if the dynamics leaves the current static solution where it is (a stable one)."""
         d = self.d
@@ -249,11 +262,15 @@ class GraspSimulator:
             last = ""
             F = num.tension_start
             found: _State | None = None
+            prev: _State | None = None
+            prev_g = 0.0
             for _ in range(num.search_max_iter):
+                if lo is not None and hi is None:
+                    prev, prev_g = lo, glo
                 st = self.equilibrium_at(F)
                 if best is None or abs(st.norm - target) < abs(best.norm - target):
                     best = st
-                g = st.norm - target
+                g = self._search_value(st)
                 if abs(g) < tol:
                     found = st
                     break
@@ -275,13 +292,18 @@ class GraspSimulator:
                             f"(snap-through): no settled state has |F| = {target:g} N"
                         )
                     F = (lo.F_A * ghi - hi.F_A * glo) / (ghi - glo)
-                elif hi is None:  # still below the target: extrapolate through the origin
+                elif hi is None:  # still below the target: extrapolate
                     if F >= num.tension_max:
                         raise _Failure(
                             f"|F| never reaches {target:g} N: {st.norm:.3g} N at F_A = {F:.4g} N"
                         )
-                    ratio = target / st.norm if st.norm > 1e-3 else 4.0
-                    F = min(num.tension_max, F * min(4.0, max(1.25, ratio * 1.02)))
+                    if prev is not None and g > prev_g:  # secant through the last two states
+                        F_new = F + (F - prev.F_A) * (-g) / (g - prev_g)
+                    elif st.norm > 1e-3:  # through the origin
+                        F_new = F * target / st.norm
+                    else:
+                        F_new = 4.0 * F
+                    F = min(num.tension_max, min(4.0 * F, max(1.25 * F, 1.02 * F_new)))
                 else:  # above the target from the first tension: come down
                     F = F * max(0.25, min(0.8, target / st.norm * 0.98))
                     if F < 1e-3:
