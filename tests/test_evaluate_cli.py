@@ -126,9 +126,11 @@ def test_export_mjcf_opens_and_matches(tmp_path):
     assert np.all(np.isfinite(d.qpos))
 
 
-def test_evaluate_json_schema():
-    out = run_cli("evaluate", "--preset", "paper-fixed-best", "--json")
-    data = json.loads(out.stdout)
+@pytest.mark.parametrize("name", ["paper-fixed-best", "paper-variable-best"])
+def test_evaluate_json_schema(name):
+    out = run_cli("evaluate", "--preset", name, "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)  # strict JSON: a failed grasp's F_A is null, not NaN
     assert set(data) >= {"design", "grasps", "objectives", "constraints"}
     for obj in ("box", "cylinder"):
         g = data["grasps"][obj]

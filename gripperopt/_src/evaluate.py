@@ -61,8 +61,8 @@ class Evaluation:
         return {
             "design": self.design.to_dict(),
             "grasps": {name: grasp_to_dict(g) for name, g in self.grasps.items()},
-            "objectives": dict(self.objectives),
-            "constraints": dict(self.constraints),
+            "objectives": {k: _num(v) for k, v in self.objectives.items()},  # null: the grasp failed
+            "constraints": {k: _num(v) for k, v in self.constraints.items()},
             "feasible": self.feasible,
             "reason": self.reason,
         }
@@ -106,7 +106,10 @@ def grasp(design: Design, obj: str, *, numerics: Numerics | None = None) -> Gras
 
 def objectives_and_constraints(design: Design, grasps: dict[str, GraspResult], numerics: Numerics) -> tuple[dict, dict]:
     box, cyl = grasps["box"], grasps["cylinder"]
-    obj = {"f1": box.F_A, "f2": cyl.F_A, "f3": box.std, "f4": cyl.std}
+    # A failed grasp has no F_A at |F| = F_C and so no objectives: NaN (null in JSON).
+    nan = math.nan
+    obj = {"f1": box.F_A if box.feasible else nan, "f2": cyl.F_A if cyl.feasible else nan,
+           "f3": box.std if box.feasible else nan, "f4": cyl.std if cyl.feasible else nan}
     eps = numerics.force_tol
 
     def norm_g(g: GraspResult) -> float:
