@@ -36,9 +36,9 @@ from pymoo.core.problem import Problem
 from .design_space import bounds, design_from_vector, parameters
 
 PENALTY = 1.0e4  # N (objectives) and constraint units; see the module docstring
-OBJECTS = ("box", "cylinder")
-FORCE_KEYS = ("F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3")
-OBJECTIVE_NAMES = ("f1", "f2", "f3", "f4")
+from .evaluate import OBJECT_NAMES as OBJECTS  # noqa: E402  (one definition of each name list)
+from .evaluate import OBJECTIVE_NAMES  # noqa: E402
+from .grasp import FORCE_KEYS  # noqa: E402
 
 
 def constraint_names() -> tuple[str, ...]:
