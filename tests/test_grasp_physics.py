@@ -176,3 +176,38 @@ def test_no_mujoco_warnings_under_noise():
             counts = {mujoco.mjtWarning(i).name: int(d.warning[i].number) for i in range(len(d.warning)) if d.warning[i].number}
             assert not counts, f"MuJoCo warnings for {obj}: {counts}"
             assert np.all(np.isfinite(d.qpos))
+
+
+def test_hand_check_rigid_finger_pinching_the_box_corner():
+    """A finger that is rigid above joint 1 (S2 = S3 = 200 N·m/rad, outside Table I on
+    purpose), with S1 = 0 and K = H = 0, closes about joint 1 until its inner face (7.5 mm
+    inside joint 1) meets the box's top corner C = (15, 50) mm. By hand, with J1 = (30, 0) mm
+    and theta = 0:
+      the face touches C when 15 cos q - 50 sin q = 7.5      -> q = 8.44 deg,
+      the contact's lever along the face is 15 sin q + 50 cos q = 51.66 mm (on phalanx 2),
+      the normal force F_n is along the face normal, so the palm carries F0 = 2 F_n sin q,
+      |F| = F_n sqrt(1 + 4 sin^2 q) = 2 N,
+      joint 1: F_A R1 = F_n * lever (the tendon wraps joint 1's circle: moment arm R1 = 4 mm),
+    so F_A = 2 * 51.66 / (4 * sqrt(1 + 4 sin^2 q)) = 24.78 N."""
+    import math
+
+    design = design_from_dict(dict(mode="fixed", L0=30, L1=5, L2=10, L3=5, L4=10, L5=5, L6=10, R1=4, R2=4, R3=4,
+                                   H1=0, H2=0, H3=0, K1=0, K2=0, K3=0, S1=0.0, S2=200.0, S3=200.0, theta=0, W=15),
+                              check_bounds=False)
+    # heavier joints keep the 200 N·m/rad springs stable at the default step; gravity is off,
+    # so inertia does not enter the static answer
+    num = dataclasses.replace(default_config(), joint_armature=1e-2, settle_max_steps=4000)
+    c = (15.0, 50.0)
+    a = 7.5
+    r = math.hypot(*c)
+    q = math.acos(a / r) - math.atan2(c[1], c[0])
+    lever = c[0] * math.sin(q) + c[1] * math.cos(q)
+    expected = 2 * lever / (4.0 * math.sqrt(1 + 4 * math.sin(q) ** 2))
+    sim, res = _solved(design, "box", numerics=num)
+    assert res.feasible, res.reason
+    F_A_REL_TOL = 0.01
+    assert abs(res.F_A - expected) <= F_A_REL_TOL * expected, (
+        f"expected F_A = {expected:.3f} N ± {F_A_REL_TOL:.0%} (hand calculation), got {res.F_A:.3f} N")
+    ANGLE_TOL = math.radians(0.1)
+    assert abs(res.q[1][0] - q) < ANGLE_TOL, f"expected q1 = {math.degrees(q):.3f} deg, got {math.degrees(res.q[1][0]):.3f} deg"
+    assert res.forces["FL2"] > 0 and res.forces["FL1"] == 0 and res.forces["FL3"] == 0, res.forces
