@@ -211,3 +211,24 @@ def test_hand_check_rigid_finger_pinching_the_box_corner():
     ANGLE_TOL = math.radians(0.1)
     assert abs(res.q[1][0] - q) < ANGLE_TOL, f"expected q1 = {math.degrees(q):.3f} deg, got {math.degrees(res.q[1][0]):.3f} deg"
     assert res.forces["FL2"] > 0 and res.forces["FL1"] == 0 and res.forces["FL3"] == 0, res.forces
+
+
+@pytest.mark.parametrize("case", range(15))
+def test_model_force_sensors_agree_with_contact_sums(case):
+    """The model's contact sensors (net force object-palm and object-phalanx, shown in the
+    viewer) agree with the normal forces the simulation sums from the contact list."""
+    design, obj = _cases()[case]
+    sim, r = _solved(design, obj)
+    m, d = sim.m, sim.d
+    m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+    try:
+        mujoco.mj_forward(m, d)
+        SENSOR_REL_TOL = 0.01
+        for k in ("F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3"):
+            sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, k)
+            got = float(np.linalg.norm(d.sensordata[m.sensor_adr[sid]:m.sensor_adr[sid] + 3]))
+            want = r.forces[k]
+            assert abs(got - want) <= max(1e-6, SENSOR_REL_TOL * want), (
+                f"{obj} sensor {k}: expected {want:.4f} N ± {SENSOR_REL_TOL:.0%}, got {got:.4f} N")
+    finally:
+        m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)

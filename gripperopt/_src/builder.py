@@ -25,6 +25,8 @@ FINGER_DEPTH = 0.015  # m, out-of-plane depth of phalanges and palm (the prototy
 PALM_THICKNESS = 0.010  # m, the palm spans z in [-10 mm, 0]
 PHALANX_DENSITY = 1200.0  # kg/m³, printed plastic; gravity is off, so only dynamics see it
 SIDES = {"R": +1, "L": -1}
+CONTACT_SENSOR_FORCE = 2  # contact sensor data bit: force (MJCF data="force")
+CONTACT_SENSOR_NETFORCE = 3  # contact sensor reduction: net force (MJCF reduce="netforce")
 
 _INTEGRATORS = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,
@@ -155,6 +157,13 @@ def add_object(spec: mujoco.MjSpec, obj: GraspObject, z0: float, num: Numerics, 
         for i in (1, 2, 3):
             spec.add_pair(default=defaults["contact"], name=f"object_{side}{i}", geomname1="object",
                           geomname2=f"{side}_phalanx{i}")
+    # Force sensors for the viewer and for a cross-check (tests/test_grasp_physics.py): the net
+    # contact force between the object and the palm / each phalanx. The grasp simulation
+    # itself sums normal forces from the contact list and runs with sensors disabled.
+    for name, geom in [("F0", "palm")] + [(f"F{side}{i}", f"{side}_phalanx{i}") for side in ("L", "R") for i in (1, 2, 3)]:
+        spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj.mjOBJ_GEOM,
+                        objname="object", reftype=mujoco.mjtObj.mjOBJ_GEOM, refname=geom,
+                        intprm=[CONTACT_SENSOR_FORCE, CONTACT_SENSOR_NETFORCE, 1])
 
 
 def add_finger_contacts(spec: mujoco.MjSpec, defaults) -> None:
@@ -245,6 +254,7 @@ def compile_grasp_model(design: Design, obj: GraspObject | str | None, *, numeri
         obj = get_object(obj)
     spec = build_spec(design, obj, numerics=numerics)
     m = spec.compile()
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR  # see add_object: forces come from the contact list
     si = to_si(design, obj.name if obj is not None else "cylinder")
     name = lambda t, n: mujoco.mj_name2id(m, t, n)  # noqa: E731
     G, J, T, A = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_TENDON, mujoco.mjtObj.mjOBJ_ACTUATOR
