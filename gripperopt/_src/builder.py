@@ -135,9 +135,11 @@ def add_gripper(spec: mujoco.MjSpec, layout: FingerLayout, stiffness, num: Numer
         ten.width = 0.0006
         ten.rgba = [0.1, 0.8, 0.1, 1.0]
         # The linear actuator pulls both tendons with the same tension F_A = ctrl (N).
-        # Gear -1: a positive command shortens the tendon.
+        # Gear -1: a positive command shortens the tendon. The range is the search's own limit
+        # (Numerics.tension_max), which the search never exceeds, so nothing is clamped.
         spec.add_actuator(name=f"{side_name}_pull", trntype=mujoco.mjtTrn.mjTRN_TENDON, target=f"{side_name}_tendon",
-                          gear=[-1, 0, 0, 0, 0, 0], ctrllimited=mujoco.mjtLimited.mjLIMITED_FALSE)
+                          gear=[-1, 0, 0, 0, 0, 0], ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                          ctrlrange=[0.0, num.tension_max])
 
 
 def add_object(spec: mujoco.MjSpec, obj: GraspObject, z0: float, num: Numerics, defaults) -> None:
