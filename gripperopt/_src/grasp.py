@@ -322,7 +322,12 @@ class GraspSimulator:
                         f"more than one settled state at F_A = {found.F_A:.4g} N: "
                         f"|F| = {found.norm:.4g} N loading gradually, {other.norm:.4g} N loading at once"
                     )
-                found = other
+                # report the search's state (it meets ||F| - F_C| < eps) and leave d there
+                self.d.qpos[:] = found.qpos
+                self.d.qvel[:] = 0.0
+                self._set_tension(found.F_A)
+                mujoco.mj_forward(self.m, self.d)
+                self.forwards += 1
             return self._result(found, feasible=True, reason="", violation=0.0)
         except _Failure as e:
             # How far from feasible: the gap between F_C and the closest |F| of a settled state,
@@ -331,7 +336,7 @@ class GraspSimulator:
             if best is not None and best.norm < 1e-6:
                 # No contact at all: add the hand-object distance (1 N per mm), so that
                 # the search is guided toward designs that reach the object.
-                gap += 1e3 * self._object_distance(best)
+                gap += SEARCH_GAP_SLOPE * self._object_distance(best)
             return self._result(best, feasible=False, reason=e.reason, violation=float(max(gap, tol)))
 
     def _gaps(self, st: _State) -> dict[str, float]:
