@@ -232,3 +232,14 @@ def test_model_force_sensors_agree_with_contact_sums(case):
                 f"{obj} sensor {k}: expected {want:.4f} N ± {SENSOR_REL_TOL:.0%}, got {got:.4f} N")
     finally:
         m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+
+
+def test_an_unstable_simulation_is_a_failed_grasp_not_a_crash():
+    """A 50 ms step with stiff springs and almost no joint inertia diverges; MuJoCo resets the
+    state and counts a warning, and the grasp must report that, not a settled open hand."""
+    design = preset("paper-variable-best").with_values(SP1=2.0, SP2=2.0, SP3=2.0)
+    num = dataclasses.replace(default_config(), timestep=0.05, joint_armature=1e-6,
+                              contact_solref=(0.1, 1.0), limit_solref=(0.1, 1.0))
+    _, r = _solved(design, "box", numerics=num)
+    assert not r.feasible and "unstable" in r.reason, r.reason
+    assert r.violation > 0

@@ -57,6 +57,9 @@ class GraspResult:
         return np.array([self.forces[k] for k in ("F0", "FL1", "FL2", "FL3")])
 
 
+_BADQPOS = int(mujoco.mjtWarning.mjWARN_BADQPOS)
+_BADQVEL = int(mujoco.mjtWarning.mjWARN_BADQVEL)
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 SEARCH_GAP_SLOPE = 1e3  # N/m, slope of the search function below contact onset
 FORCE_KEYS = ("F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3")
 
@@ -114,8 +117,12 @@ class GraspSimulator:
         self.d.ctrl[self.gm.actuators] = F_A
 
     def _check_finite(self) -> None:
-        if not (np.all(np.isfinite(self.d.qpos)) and np.all(np.isfinite(self.d.qvel))):
-            raise _Failure("simulation unstable: NaN or Inf in the state")
+        """MuJoCo resets the state itself when qpos, qvel or qacc go bad and only counts a
+        warning, so a diverged simulation would look like the open hand: check the counts."""
+        w = self.d.warning
+        bad = w[_BADQPOS].number + w[_BADQVEL].number + w[_BADQACC].number
+        if bad:
+            raise _Failure("simulation unstable: MuJoCo reset a NaN or huge state")
 
     def settle(self, F_A: float, max_steps: int | None = None) -> bool:
         """Runs the dynamics at tension F_A until every |qvel| < settle_qvel. True if settled."""
