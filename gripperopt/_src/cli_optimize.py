@@ -58,10 +58,10 @@ def register(app: typer.Typer) -> None:
         from .optimize import ConfigError, check_out_dir, make_config, read_config_file, resume, run_optimization
         from . import store
 
-        spec = _runner_spec(workers, scheduler)
         if resume_dir is not None:
             given = {"--mode": mode, "--out": out, "--preset": preset, "--pop": pop, "--gens": gens, "--seed": seed,
                      "--config": config}
+            spec = _runner_spec(workers, scheduler)
             extra = [k for k, v in given.items() if v is not None]
             if extra:
                 raise _user_error(f"{extra[0]} cannot be combined with --resume (the run's config.toml decides); "
@@ -82,6 +82,13 @@ def register(app: typer.Typer) -> None:
             file_cfg = read_config_file(config) if config is not None else {}
         except ConfigError as e:
             raise _user_error(str(e)) from None
+        if workers is None and scheduler is None:
+            workers, scheduler = file_cfg.get("workers"), file_cfg.get("scheduler")
+        if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)):
+            raise _user_error(f"workers = {workers!r} is not allowed; it must be an integer >= 1")
+        if scheduler is not None and not isinstance(scheduler, str):
+            raise _user_error(f"scheduler = {scheduler!r} is not allowed; it must be an address tcp://HOST:PORT")
+        spec = _runner_spec(workers, scheduler)
         mode = mode if mode is not None else file_cfg.get("mode")
         if mode is None:
             raise _user_error("--mode is missing; allowed: fixed, variable, both")

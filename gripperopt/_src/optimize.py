@@ -64,6 +64,7 @@ class RunConfig:
 
 _ALG_FIELDS = {f.name: f for f in dataclasses.fields(AlgorithmSettings)}
 _TOP_KEYS = {"mode", "preset", "pop_size", "n_gen", "seed", "algorithm"}
+_RUNNER_KEYS = {"workers", "scheduler"}  # where to evaluate; results do not depend on them
 _IGNORED_KEYS = {"created", "runner", "versions", "penalty", "generation_meaning"}  # written by a run
 
 
@@ -122,9 +123,9 @@ def read_config_file(path: str | Path) -> dict[str, Any]:
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"--config '{path}' is not valid TOML: {e}") from None
     for k in data:
-        if k not in _TOP_KEYS | _IGNORED_KEYS:
-            raise ConfigError(f"'{path}': key '{k}' is not known; allowed: {', '.join(sorted(_TOP_KEYS))}")
-    out = {k: v for k, v in data.items() if k in _TOP_KEYS}
+        if k not in _TOP_KEYS | _RUNNER_KEYS | _IGNORED_KEYS:
+            raise ConfigError(f"'{path}': key '{k}' is not known; allowed: {', '.join(sorted(_TOP_KEYS | _RUNNER_KEYS))}")
+    out = {k: v for k, v in data.items() if k in _TOP_KEYS | _RUNNER_KEYS}
     if "algorithm" in out and not isinstance(out["algorithm"], dict):
         raise ConfigError(f"'{path}': 'algorithm' must be a table; allowed keys: {', '.join(_ALG_FIELDS)}")
     return out
