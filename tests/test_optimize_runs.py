@@ -162,3 +162,18 @@ def test_bad_settings_exit_2_one_line(tmp_path, reference, args, field):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error:") and field in lines[0], r.stderr
     assert not (tmp_path / "X").exists()
+
+
+def test_run_file_sets_the_runner(tmp_path, reference):
+    """workers / scheduler may come from the run file; the results do not depend on them."""
+    (tmp_path / "run.toml").write_text(f'mode = "fixed"\npreset = "quick"\npop_size = {POP}\nn_gen = {GENS}\n'
+                                       f'seed = {SEED}\nworkers = 2\n')
+    r = subprocess.run(CLI + ["optimize", "--out", str(tmp_path / "r"), "--config", str(tmp_path / "run.toml"),
+                              "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert 'runner = "local:2"' in (tmp_path / "r" / "config.toml").read_text()
+    assert_same(contents(reference), contents(tmp_path / "r"))
+    (tmp_path / "bad.toml").write_text('mode = "fixed"\nscheduler = 8786\n')
+    r = subprocess.run(CLI + ["optimize", "--out", str(tmp_path / "b"), "--config", str(tmp_path / "bad.toml")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "scheduler = 8786 is not allowed" in r.stderr, r.stderr
