@@ -1,6 +1,5 @@
 """Optimisation runs on the real simulator, tiny: determinism, runners, kill and resume."""
 
-import os
 import random
 import signal
 import subprocess

@@ -79,45 +79,77 @@ def _add_defaults(spec: mujoco.MjSpec, num: Numerics) -> dict[str, mujoco.MjsDef
     return d
 
 
-def add_gripper(spec: mujoco.MjSpec, layout: FingerLayout, stiffness, num: Numerics, defaults) -> None:
-    """Adds the palm, both fingers, both tendons and the actuators to ``spec``."""
-    palm = spec.worldbody.add_body(name="palm")
-    palm.add_geom(
-        default=defaults["phalanx"], name="palm", size=[layout.palm_half, FINGER_DEPTH / 2, PALM_THICKNESS / 2],
-        pos=[0, 0, -PALM_THICKNESS / 2], rgba=[0.5, 0.5, 0.55, 1.0],
-    )
-    w2 = layout.width / 2
-    for side_name, s in SIDES.items():
-        # Joint 1's circle belongs to the palm (model-conventions.md).
-        palm.add_geom(default=defaults["joint_circle"], name=f"{side_name}_circle1",
-                      size=[layout.radii[0], FINGER_DEPTH / 2, 0], pos=[s * layout.palm_half, 0, 0], quat=_WRAP_QUAT)
-        # Side site on the inner (flexor) side of the circle, outside it (mujoco 4: the tendon goes
-        # around the circle on the side of its side site).
-        palm.add_site(default=defaults["pulley"], name=f"{side_name}_side1",
-                      pos=[s * (layout.palm_half - 1.5 * layout.radii[0]), 0, 0])
-        ex, ez = layout.tendon_exit
-        palm.add_site(default=defaults["pulley"], name=f"{side_name}_exit", pos=[s * ex, 0, ez])
-        parent = palm
-        pos = [s * layout.palm_half, 0.0, 0.0]
-        quat = _quat_y(s * layout.theta)
+@dataclasses.dataclass(frozen=True)
+class GripperNumbers:
+    """Every design-dependent number of the gripper's elements, by element name (SI).
+
+    One source for both the MjSpec (:func:`add_gripper`) and the in-place rewrite of a
+    compiled model (``scene_cache.py``), so the two cannot drift apart.
+    """
+
+    bodies: dict[str, tuple[list[float], list[float]]]  # name -> (pos, quat) in the parent frame
+    geoms: dict[str, tuple[list[float], list[float]]]  # name -> (size, pos)
+    sites: dict[str, list[float]]  # name -> pos
+    joints: dict[str, tuple[list[float], float]]  # name -> (range, stiffness)
+
+
+def gripper_numbers(layout: FingerLayout, stiffness) -> GripperNumbers:
+    """The numbers of ``layout`` with joint ``stiffness`` (3,). Local finger frames: z along
+    the finger, x_local = -s n (n toward the inner side, s = +1 right, -1 left)."""
+    hd = FINGER_DEPTH / 2
+    bodies, geoms, sites, joints = {}, {}, {}, {}
+    geoms["palm"] = ([layout.palm_half, hd, PALM_THICKNESS / 2], [0, 0, -PALM_THICKNESS / 2])
+    ex, ez = layout.tendon_exit
+    for side, s in SIDES.items():
+        r1 = layout.radii[0]
+        geoms[f"{side}_circle1"] = ([r1, hd, 0], [s * layout.palm_half, 0, 0])  # joint 1's circle is the palm's
+        # side sites 1.5 R inside each circle (mujoco 4 wraps on the side of the side site)
+        sites[f"{side}_side1"] = [s * (layout.palm_half - 1.5 * r1), 0, 0]
+        sites[f"{side}_exit"] = [s * ex, 0, ez]
+        pos, quat = [s * layout.palm_half, 0.0, 0.0], _quat_y(s * layout.theta)
         for i, ph in enumerate(layout.phalanges, start=1):
-            body = parent.add_body(name=f"{side_name}_phalanx{i}", pos=pos, quat=quat)
-            body.add_joint(default=defaults["finger_joint"], name=f"{side_name}_joint{i}", axis=[0, -s, 0],
-                           range=[0.0, layout.q_max[i - 1]], stiffness=[float(stiffness[i - 1]), 0.0, 0.0], springref=0.0)
-            # local frame: z along the finger, x_local = -s * n (n toward the inner side)
+            bodies[f"{side}_phalanx{i}"] = (pos, quat)
+            joints[f"{side}_joint{i}"] = ([0.0, layout.q_max[i - 1]], float(stiffness[i - 1]))
             half = (ph.u1 - ph.u0) / 2
-            body.add_geom(default=defaults["phalanx"], name=f"{side_name}_phalanx{i}",
-                          size=[w2, FINGER_DEPTH / 2, half], pos=[-s * ph.n_centre, 0, ph.u0 + half])
-            body.add_site(default=defaults["pulley"], name=f"{side_name}_p{i}a", pos=[-s * ph.n_pulley, 0, ph.u0])
-            body.add_site(default=defaults["pulley"], name=f"{side_name}_p{i}b", pos=[-s * ph.n_pulley, 0, ph.u1])
+            geoms[f"{side}_phalanx{i}"] = ([layout.width / 2, hd, half], [-s * ph.n_centre, 0, ph.u0 + half])
+            sites[f"{side}_p{i}a"] = [-s * ph.n_pulley, 0, ph.u0]
+            sites[f"{side}_p{i}b"] = [-s * ph.n_pulley, 0, ph.u1]
             if i > 1:
                 r = layout.radii[i - 1]
-                body.add_geom(default=defaults["joint_circle"], name=f"{side_name}_circle{i}",
-                              size=[r, FINGER_DEPTH / 2, 0], pos=[0, 0, 0], quat=_WRAP_QUAT)
-                body.add_site(default=defaults["pulley"], name=f"{side_name}_side{i}", pos=[-s * 1.5 * r, 0, 0])
+                geoms[f"{side}_circle{i}"] = ([r, hd, 0], [0, 0, 0])
+                sites[f"{side}_side{i}"] = [-s * 1.5 * r, 0, 0]
             if ph.next_joint is not None:
-                pos = [-s * ph.next_joint[1], 0.0, ph.next_joint[0]]
-                quat = [1.0, 0.0, 0.0, 0.0]
+                pos, quat = [-s * ph.next_joint[1], 0.0, ph.next_joint[0]], [1.0, 0.0, 0.0, 0.0]
+    return GripperNumbers(bodies=bodies, geoms=geoms, sites=sites, joints=joints)
+
+
+def add_gripper(spec: mujoco.MjSpec, layout: FingerLayout, stiffness, num: Numerics, defaults) -> None:
+    """Adds the palm, both fingers, both tendons and the actuators to ``spec``."""
+    nums = gripper_numbers(layout, stiffness)
+    palm = spec.worldbody.add_body(name="palm")
+    size, pos = nums.geoms["palm"]
+    palm.add_geom(default=defaults["phalanx"], name="palm", size=size, pos=pos, rgba=[0.5, 0.5, 0.55, 1.0])
+    for side_name, s in SIDES.items():
+        size, pos = nums.geoms[f"{side_name}_circle1"]
+        palm.add_geom(default=defaults["joint_circle"], name=f"{side_name}_circle1", size=size, pos=pos, quat=_WRAP_QUAT)
+        for site in ("side1", "exit"):
+            palm.add_site(default=defaults["pulley"], name=f"{side_name}_{site}", pos=nums.sites[f"{side_name}_{site}"])
+        parent = palm
+        for i in (1, 2, 3):
+            pos, quat = nums.bodies[f"{side_name}_phalanx{i}"]
+            body = parent.add_body(name=f"{side_name}_phalanx{i}", pos=pos, quat=quat)
+            rng, stiff = nums.joints[f"{side_name}_joint{i}"]
+            body.add_joint(default=defaults["finger_joint"], name=f"{side_name}_joint{i}", axis=[0, -s, 0],
+                           range=rng, stiffness=[stiff, 0.0, 0.0], springref=0.0)
+            size, pos = nums.geoms[f"{side_name}_phalanx{i}"]
+            body.add_geom(default=defaults["phalanx"], name=f"{side_name}_phalanx{i}", size=size, pos=pos)
+            for end in ("a", "b"):
+                body.add_site(default=defaults["pulley"], name=f"{side_name}_p{i}{end}", pos=nums.sites[f"{side_name}_p{i}{end}"])
+            if i > 1:
+                size, pos = nums.geoms[f"{side_name}_circle{i}"]
+                body.add_geom(default=defaults["joint_circle"], name=f"{side_name}_circle{i}", size=size, pos=pos,
+                              quat=_WRAP_QUAT)
+                body.add_site(default=defaults["pulley"], name=f"{side_name}_side{i}", pos=nums.sites[f"{side_name}_side{i}"])
             parent = body
         # The tendon, from the fingertip pulley down to the palm exit, wrapping each joint
         # circle on its inner side when the straight line would cut it.

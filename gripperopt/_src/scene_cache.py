@@ -17,9 +17,8 @@ import dataclasses
 import math
 
 import mujoco
-import numpy as np
 
-from .builder import FINGER_DEPTH, PALM_THICKNESS, PHALANX_DENSITY, SIDES, GraspModel, _quat_y, compile_grasp_model
+from .builder import PHALANX_DENSITY, GraspModel, compile_grasp_model, gripper_numbers
 from .design_space import Design, to_si
 from .geometry import finger_layout
 from .numerics import Numerics, default_config
@@ -50,67 +49,52 @@ class SceneCache:
     # -- ids of everything that is rewritten ----------------------------------------------
     def _index(self) -> None:
         m = self._gm.model
+        nums = gripper_numbers(self._gm.layout, self._gm.stiffness)
 
-        def i(kind, name):
-            k = mujoco.mj_name2id(m, kind, name)
-            if k < 0:  # pragma: no cover - the builder names every element
-                raise KeyError(name)
-            return k
+        def ids(kind, names):
+            out = {n: mujoco.mj_name2id(m, kind, n) for n in names}
+            missing = [n for n, k in out.items() if k < 0]
+            if missing:  # pragma: no cover - the builder names every element
+                raise KeyError(missing)
+            return out
 
-        B, G, S, J = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_SITE, mujoco.mjtObj.mjOBJ_JOINT
-        self._palm_geom = i(G, "palm")
-        self._palm_body = i(B, "palm")
-        self._object_body = i(B, "object")
-        self._ids = {}
-        for side in SIDES:
-            self._ids[side] = {
-                "body": [i(B, f"{side}_phalanx{k}") for k in (1, 2, 3)],
-                "geom": [i(G, f"{side}_phalanx{k}") for k in (1, 2, 3)],
-                "circle": [i(G, f"{side}_circle{k}") for k in (1, 2, 3)],
-                "side": [i(S, f"{side}_side{k}") for k in (1, 2, 3)],
-                "pa": [i(S, f"{side}_p{k}a") for k in (1, 2, 3)],
-                "pb": [i(S, f"{side}_p{k}b") for k in (1, 2, 3)],
-                "exit": i(S, f"{side}_exit"),
-                "joint": [i(J, f"{side}_joint{k}") for k in (1, 2, 3)],
-            }
+        self._bodies = ids(mujoco.mjtObj.mjOBJ_BODY, nums.bodies)
+        self._geoms = ids(mujoco.mjtObj.mjOBJ_GEOM, nums.geoms)
+        self._sites = ids(mujoco.mjtObj.mjOBJ_SITE, nums.sites)
+        self._joints = ids(mujoco.mjtObj.mjOBJ_JOINT, nums.joints)
+        # bodies whose one massive geom is the box of the same name
+        self._massive = {self._bodies[n]: self._geoms[n] for n in nums.bodies}
+        self._massive[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "palm")] = self._geoms["palm"]
+        self._object_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")
 
-    # -- the numbers of one design (mirrors builder.add_gripper) ----------------------------
+    # -- the numbers of one design ----------------------------------------------------------
     def _write(self, design: Design) -> GraspModel:
         m, d = self._gm.model, self.data
         si = to_si(design, self.obj.name)
         lay = finger_layout(si)
-        hd = FINGER_DEPTH / 2
-        _set_box(m, self._palm_geom, [lay.palm_half, hd, PALM_THICKNESS / 2], [0, 0, -PALM_THICKNESS / 2])
-        _set_inertia(m, self._palm_body, self._palm_geom)
-        for side, s in SIDES.items():
-            ids = self._ids[side]
-            r1 = lay.radii[0]
-            _set_cylinder(m, ids["circle"][0], r1, hd, [s * lay.palm_half, 0, 0])
-            m.site_pos[ids["side"][0]] = [s * (lay.palm_half - 1.5 * r1), 0, 0]
-            ex, ez = lay.tendon_exit
-            m.site_pos[ids["exit"]] = [s * ex, 0, ez]
-            pos = [s * lay.palm_half, 0.0, 0.0]
-            quat = _quat_y(s * lay.theta)
-            for k, ph in enumerate(lay.phalanges):
-                b = ids["body"][k]
-                m.body_pos[b] = pos
-                m.body_quat[b] = quat
-                jid = ids["joint"][k]
-                m.jnt_range[jid] = [0.0, lay.q_max[k]]
-                m.jnt_stiffness[jid] = si.S[k]
-                half = (ph.u1 - ph.u0) / 2
-                g = ids["geom"][k]
-                _set_box(m, g, [lay.width / 2, hd, half], [-s * ph.n_centre, 0, ph.u0 + half])
-                _set_inertia(m, b, g)
-                m.site_pos[ids["pa"][k]] = [-s * ph.n_pulley, 0, ph.u0]
-                m.site_pos[ids["pb"][k]] = [-s * ph.n_pulley, 0, ph.u1]
-                if k > 0:
-                    r = lay.radii[k]
-                    _set_cylinder(m, ids["circle"][k], r, hd, [0, 0, 0])
-                    m.site_pos[ids["side"][k]] = [-s * 1.5 * r, 0, 0]
-                if ph.next_joint is not None:
-                    pos = [-s * ph.next_joint[1], 0.0, ph.next_joint[0]]
-                    quat = [1.0, 0.0, 0.0, 0.0]
+        nums = gripper_numbers(lay, si.S)
+        for name, (pos, quat) in nums.bodies.items():
+            b = self._bodies[name]
+            m.body_pos[b] = pos
+            m.body_quat[b] = quat
+        for name, (size, pos) in nums.geoms.items():
+            g = self._geoms[name]
+            m.geom_size[g] = size
+            m.geom_pos[g] = pos
+            if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
+                m.geom_rbound[g] = math.sqrt(size[0] ** 2 + size[1] ** 2 + size[2] ** 2)
+                m.geom_aabb[g] = [0, 0, 0, *size]
+            else:  # the joint circles: cylinders of radius size[0] and half-length size[1]
+                m.geom_rbound[g] = math.hypot(size[0], size[1])
+                m.geom_aabb[g] = [0, 0, 0, size[0], size[0], size[1]]
+        for name, pos in nums.sites.items():
+            m.site_pos[self._sites[name]] = pos
+        for name, (rng, stiff) in nums.joints.items():
+            j = self._joints[name]
+            m.jnt_range[j] = rng
+            m.jnt_stiffness[j] = stiff
+        for b, g in self._massive.items():
+            _set_inertia(m, b, g)
         z0 = start_height(self.obj, lay)
         m.body_pos[self._object_body] = [0, 0, z0]
         mujoco.mj_setConst(m, d)
@@ -118,20 +102,6 @@ class SceneCache:
         # length as the compiler does, so that the model matches a fresh compile.
         m.tendon_lengthspring[:] = m.tendon_length0[:, None]
         return dataclasses.replace(self._gm, layout=lay, stiffness=si.S, start_z=float(z0))
-
-
-def _set_box(m: mujoco.MjModel, g: int, size, pos) -> None:
-    m.geom_size[g] = size
-    m.geom_pos[g] = pos
-    m.geom_rbound[g] = math.sqrt(size[0] ** 2 + size[1] ** 2 + size[2] ** 2)
-    m.geom_aabb[g] = [0, 0, 0, *size]
-
-
-def _set_cylinder(m: mujoco.MjModel, g: int, r: float, half: float, pos) -> None:
-    m.geom_size[g] = [r, half, 0]
-    m.geom_pos[g] = pos
-    m.geom_rbound[g] = math.sqrt(r * r + half * half)
-    m.geom_aabb[g] = [0, 0, 0, r, r, half]
 
 
 def _set_inertia(m: mujoco.MjModel, b: int, g: int) -> None:
