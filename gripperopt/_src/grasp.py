@@ -77,7 +77,7 @@ class _State:
     forces: np.ndarray  # (7,) in FORCE_KEYS order
     norm: float
     penetration: float
-    gap: float | None = None  # m, object to the nearest phalanx; only computed without contact
+    gaps: dict[str, float] | None = None  # m, object to palm / left phalanges; computed on demand
 
 
 class GraspSimulator:
@@ -204,9 +204,7 @@ class GraspSimulator:
         target = self.num.force_target
         if st.norm > 0.0:
             return st.norm - target
-        if st.gap is None:
-            st.gap = self._object_distance(st)
-        return -(target + SEARCH_GAP_SLOPE * st.gap)
+        return -(target + SEARCH_GAP_SLOPE * self._object_distance(st))
 
     def _stays_put(self, steps: int = 40, tol: float = 1e-4) -> bool:
         """True if the dynamics leaves the current static solution where it is (a stable one)."""
@@ -347,7 +345,10 @@ class GraspSimulator:
             return self._result(best, feasible=False, reason=e.reason, violation=float(max(gap, tol)))
 
     def _gaps(self, st: _State) -> dict[str, float]:
-        """Distances (m, >= 0) from the object to the palm and to each left phalanx at ``st``."""
+        """Distances (m, >= 0) from the object to the palm and to each left phalanx at ``st``
+        (computed once per state)."""
+        if st.gaps is not None:
+            return st.gaps
         d, gm = self.d, self.gm
         if not np.array_equal(d.qpos, st.qpos):
             d.qpos[:] = st.qpos
@@ -356,8 +357,9 @@ class GraspSimulator:
             self.forwards += 1
         geoms = {"F0": gm.palm_geom, "FL1": gm.phalanx_geoms[0, 0], "FL2": gm.phalanx_geoms[0, 1],
                  "FL3": gm.phalanx_geoms[0, 2]}
-        return {k: max(0.0, float(mujoco.mj_geomDistance(self.m, d, gm.object_geom, int(g), 0.5, None)))
-                for k, g in geoms.items()}
+        st.gaps = {k: max(0.0, float(mujoco.mj_geomDistance(self.m, d, gm.object_geom, int(g), 0.5, None)))
+                   for k, g in geoms.items()}
+        return st.gaps
 
     def _object_distance(self, st: _State) -> float:
         """Smallest distance (m) between the object and any left phalanx at the state ``st``."""
