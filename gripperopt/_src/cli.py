@@ -19,11 +19,6 @@ class UserError(Exception):
     """A user's mistake: printed as one line, exit code 2."""
 
 
-def fail(message: str) -> None:
-    typer.echo(f"error: {message}", err=True)
-    raise typer.Exit(code=2)
-
-
 def resolve_design(design: Optional[Path], preset_name: Optional[str]) -> Design:
     """The design named on the command line: a JSON file or a preset, not both."""
     if (design is None) == (preset_name is None):

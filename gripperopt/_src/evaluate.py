@@ -12,22 +12,17 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 
 from .scene_cache import SceneCache
 from .design_space import L_FINGER_MAX_MM, Design, bounds, design_to_vector, finger_length_mm
-from .grasp import FORCE_KEYS, GraspResult, GraspSimulator
+from .grasp import FORCE_KEYS, GAP_SLOPE, GraspResult, GraspSimulator
 from .numerics import Numerics, default_config
 
 OBJECT_NAMES = ("box", "cylinder")
 F_MIN_CONTACT = 0.4  # N, paper Section II-B
-# A contact constraint whose surface does not touch the object at all adds this much
-# violation per metre of gap (1 N per mm), so that the search sees a slope toward contact
-# instead of a flat 0.4 N. It is zero whenever the surface touches, so it never changes
-# which designs are feasible.
-GAP_PENALTY = 1e3  # N/m
 OBJECTIVE_NAMES = ("f1", "f2", "f3", "f4")
 CONSTRAINT_NAMES = (
     "L_F",  # (7)  L_F - 120 mm
@@ -122,7 +117,9 @@ def objectives_and_constraints(design: Design, grasps: dict[str, GraspResult], n
     span = np.where(hi > lo, hi - lo, 1.0)
     excess = float(np.max(np.maximum(lo - x, x - hi) / span))
     def contact_g(g: GraspResult, key: str) -> float:
-        return F_MIN_CONTACT - g.forces[key] + GAP_PENALTY * g.gaps.get(key, 0.0)
+        # A surface that does not touch at all adds GAP_SLOPE per metre of gap, so the search sees
+        # a slope toward contact instead of a flat 0.4 N; zero whenever it touches.
+        return F_MIN_CONTACT - g.forces[key] + GAP_SLOPE * g.gaps.get(key, 0.0)
 
     con = {
         "L_F": finger_length_mm(design) - L_FINGER_MAX_MM,
@@ -157,8 +154,4 @@ def evaluate(design: Design, *, numerics: Numerics | None = None) -> Evaluation:
     )
 
 
-def evaluate_many(designs: Iterable[Design], *, numerics: Numerics | None = None) -> list[Evaluation]:
-    return [evaluate(d, numerics=numerics) for d in designs]
-
-
-__all__ = ["Evaluation", "evaluate", "evaluate_many", "grasp", "FORCE_KEYS", "CONSTRAINT_NAMES", "OBJECTIVE_NAMES"]
+__all__ = ["Evaluation", "evaluate", "grasp", "FORCE_KEYS", "CONSTRAINT_NAMES", "OBJECTIVE_NAMES"]

@@ -60,7 +60,9 @@ class GraspResult:
 _BADQPOS = int(mujoco.mjtWarning.mjWARN_BADQPOS)
 _BADQVEL = int(mujoco.mjtWarning.mjWARN_BADQVEL)
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
-SEARCH_GAP_SLOPE = 1e3  # N/m, slope of the search function below contact onset
+# N/m: 1 N per mm of hand-object gap. The slope of the tension search below contact onset, of a
+# failed grasp's violation and of the contact constraints (evaluate.py) where nothing touches.
+GAP_SLOPE = 1e3
 FORCE_KEYS = ("F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3")
 
 
@@ -204,7 +206,7 @@ class GraspSimulator:
         target = self.num.force_target
         if st.norm > 0.0:
             return st.norm - target
-        return -(target + SEARCH_GAP_SLOPE * self._object_distance(st))
+        return -(target + GAP_SLOPE * self._object_distance(st))
 
     def _stays_put(self, steps: int = 40, tol: float = 1e-4) -> bool:
         """True if the dynamics leaves the current static solution where it is (a stable one)."""
@@ -341,7 +343,7 @@ class GraspSimulator:
             if best is not None and best.norm < 1e-6:
                 # No contact at all: add the hand-object distance (1 N per mm), so that
                 # the search is guided toward designs that reach the object.
-                gap += SEARCH_GAP_SLOPE * self._object_distance(best)
+                gap += GAP_SLOPE * self._object_distance(best)
             return self._result(best, feasible=False, reason=e.reason, violation=float(max(gap, tol)))
 
     def _gaps(self, st: _State) -> dict[str, float]:
