@@ -122,35 +122,9 @@ def _rect_axes(corners: np.ndarray) -> np.ndarray:
     return e / np.linalg.norm(e, axis=1, keepdims=True)
 
 
-def rect_rect_gap(a: np.ndarray, b: np.ndarray) -> float:
-    """Separating-axis gap between two convex quads (4, 2): > 0 apart, <= 0 touching."""
-    axes = np.vstack([_rect_axes(a), _rect_axes(b)])
-    pa, pb = a @ axes.T, b @ axes.T
-    gaps = np.maximum(pb.min(0) - pa.max(0), pa.min(0) - pb.max(0))
-    return float(gaps.max())
-
-
-def circle_rect_gap(centre: np.ndarray, radius: float, rect: np.ndarray) -> float:
-    """Distance from a circle to a convex quad (4, 2): > 0 apart, <= 0 overlapping."""
-    o = rect[0]
-    e1, e3 = rect[1] - o, rect[3] - o
-    l1, l3 = np.linalg.norm(e1), np.linalg.norm(e3)
-    p = centre - o
-    s = np.clip(p @ e1 / l1, 0, l1)
-    t = np.clip(p @ e3 / l3, 0, l3)
-    closest = o + s * e1 / l1 + t * e3 / l3
-    dist = float(np.linalg.norm(centre - closest))
-    inside = 0 < p @ e1 / l1 < l1 and 0 < p @ e3 / l3 < l3
-    return -dist - radius if inside else dist - radius
-
-
-def fingertip_height(layout: FingerLayout) -> float:
-    """Highest z of the rest-pose finger, metres."""
-    return float(phalanx_corners(layout, (0.0, 0.0, 0.0))[:, :, 1].max())
-
-
 def circle_rect_gaps(centres: np.ndarray, radius: float, rect: np.ndarray) -> np.ndarray:
-    """:func:`circle_rect_gap` for many centres at once: centres (K, 2) -> gaps (K,)."""
+    """Distances from circles of ``radius`` at ``centres`` (K, 2) to a convex quad ``rect`` (4, 2),
+    shape (K,): > 0 apart, <= 0 overlapping (minus the centre's depth inside the quad)."""
     o = rect[0]
     e1, e3 = rect[1] - o, rect[3] - o
     l1, l3 = np.linalg.norm(e1), np.linalg.norm(e3)
@@ -165,7 +139,8 @@ def circle_rect_gaps(centres: np.ndarray, radius: float, rect: np.ndarray) -> np
 
 
 def rect_rect_gaps(a: np.ndarray, shifts: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """:func:`rect_rect_gap` of quad ``a`` moved by each row of ``shifts`` (K, 2) against ``b``: (K,)."""
+    """Separating-axis gaps between quad ``a`` (4, 2) moved by each row of ``shifts`` (K, 2) and
+    quad ``b`` (4, 2), shape (K,): > 0 apart, <= 0 touching or overlapping."""
     axes = np.vstack([_rect_axes(a), _rect_axes(b)])  # (4, 2); a moved keeps its axes
     pa = a @ axes.T  # (4 corners, 4 axes)
     pb = b @ axes.T

@@ -71,11 +71,6 @@ def object_gaps(obj: GraspObject, layout: FingerLayout, z: np.ndarray) -> np.nda
     return np.min([rect_rect_gaps(quad, shifts, r) for r in rects], axis=0)
 
 
-def object_gap(obj: GraspObject, layout: FingerLayout, z: float) -> float:
-    """Smallest gap (m) between the object centred at (0, z) and the rest-pose hand."""
-    return float(object_gaps(obj, layout, np.array([z]))[0])
-
-
 def start_height(obj: GraspObject, layout: FingerLayout) -> float:
     """The lowest centre height z (m) at which the object clears the open hand.
 
