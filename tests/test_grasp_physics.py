@@ -138,10 +138,11 @@ def test_hand_check_tendon_wraps_every_circle():
 
 
 def test_hand_check_straight_tendon_moment_arm():
-    """K2 - H2 = 5 mm > R2 = 3 mm: at rest the tendon passes joint 2 in a straight line
-    5 mm inside its centre, without wrapping, so the moment arm is 5 mm; with the
-    spring S2, q2 = F_A * 5 mm / S2 to first order (the arm changes little for 0.05 rad)."""
-    design = _hand_check_design(K1=2.5, K2=2.5, H2=-2.5, R2=3.0, S2=1.0)
+    """H2 + K2 = 5 mm > R2 = 3 mm: phalanx 2's pulleys sit 5 mm inside joint 2's rotation point,
+    and phalanx 1's distal pulley too (H1 + K1 = 2.5 mm from joint 1, whose centre line is
+    H2 - H1 = 2.5 mm outside joint 2's). At rest the tendon passes joint 2 in a straight
+    line 5 mm inside its centre, without wrapping, so the moment arm is 5 mm."""
+    design = _hand_check_design(K1=2.5, K2=2.5, H2=2.5, R2=3.0, S2=1.0)
     gm = compile_grasp_model(design, "box")
     sim = GraspSimulator(gm)
     sim.reset()
@@ -178,7 +179,8 @@ def test_no_mujoco_warnings_under_noise():
             assert np.all(np.isfinite(d.qpos))
 
 
-def test_hand_check_rigid_finger_pinching_the_box_corner():
+@pytest.mark.parametrize("force_norm", ["total", "euclidean"])
+def test_hand_check_rigid_finger_pinching_the_box_corner(force_norm):
     """A finger that is rigid above joint 1 (S2 = S3 = 200 N·m/rad, outside Table I on
     purpose), with S1 = 0 and K = H = 0, closes about joint 1 until its inner face (7.5 mm
     inside joint 1) meets the box's top corner C = (15, 50) mm. By hand, with J1 = (30, 0) mm
@@ -186,9 +188,10 @@ def test_hand_check_rigid_finger_pinching_the_box_corner():
       the face touches C when 15 cos q - 50 sin q = 7.5      -> q = 8.44 deg,
       the contact's lever along the face is 15 sin q + 50 cos q = 51.66 mm (on phalanx 2),
       the normal force F_n is along the face normal, so the palm carries F0 = 2 F_n sin q,
-      |F| = F_n sqrt(1 + 4 sin^2 q) = 2 N,
+      |F| = F0 + F_L2 = F_n (1 + 2 sin q) = 2 N (the total contact force),
       joint 1: F_A R1 = F_n * lever (the tendon wraps joint 1's circle: moment arm R1 = 4 mm),
-    so F_A = 2 * 51.66 / (4 * sqrt(1 + 4 sin^2 q)) = 24.78 N."""
+    so F_A = 2 * 51.66 / (4 (1 + 2 sin q)) = 19.97 N. With the Euclidean norm (the option
+    force_norm = "euclidean"), |F| = F_n sqrt(1 + 4 sin^2 q) = 2 N and F_A = 24.78 N."""
     import math
 
     design = design_from_dict(dict(mode="fixed", L0=30, L1=5, L2=10, L3=5, L4=10, L5=5, L6=10, R1=4, R2=4, R3=4,
@@ -196,13 +199,14 @@ def test_hand_check_rigid_finger_pinching_the_box_corner():
                               check_bounds=False)
     # heavier joints keep the 200 N·m/rad springs stable at the default step; gravity is off,
     # so inertia does not enter the static answer
-    num = dataclasses.replace(default_config(), joint_armature=1e-2, settle_max_steps=4000)
+    num = dataclasses.replace(default_config(), joint_armature=1e-2, settle_max_steps=4000, force_norm=force_norm)
     c = (15.0, 50.0)
     a = 7.5
     r = math.hypot(*c)
     q = math.acos(a / r) - math.atan2(c[1], c[0])
     lever = c[0] * math.sin(q) + c[1] * math.cos(q)
-    expected = 2 * lever / (4.0 * math.sqrt(1 + 4 * math.sin(q) ** 2))
+    norm_per_Fn = 1 + 2 * math.sin(q) if force_norm == "total" else math.sqrt(1 + 4 * math.sin(q) ** 2)
+    expected = 2 * lever / (4.0 * norm_per_Fn)
     sim, res = _solved(design, "box", numerics=num)
     assert res.feasible, res.reason
     F_A_REL_TOL = 0.01

@@ -6,12 +6,14 @@ across the finger toward the inner (flexor, object-facing) side, measured from
 that joint's rotation point. Following ``model-conventions.md``:
 
 * phalanx i spans u in [L_{2i-1}, L_{2i-1} + 2 L_{2i}] of its own frame;
-* the phalanges share one centre line in the straight pose, and joint i's
-  rotation point sits H_i off it toward the inner side, so in joint i's frame
-  the centre line is at n = -H_i and the inner face at n = W/2 - H_i;
+* the phalanges share one centre line in the straight pose, which sits at
+  n = +H_i from joint i's rotation point (H_i < 0: the rotation point lies on
+  the inner side of the centre line), so the inner face is at n = W/2 + H_i;
 * the tendon pulleys of phalanx i sit at both ends of the phalanx, K_i off the
-  centre line (n = K_i - H_i);
-* joint i+1 sits L_{2i+1} beyond the end of phalanx i, at n = H_{i+1} - H_i.
+  centre line toward the inner side (n = H_i + K_i);
+* joint i+1 sits L_{2i+1} beyond the end of phalanx i, at n = H_i - H_{i+1}.
+
+(H's sign was the opposite before 2026-12-14; see docs/model.md.)
 
 World frame: x across the palm, z along the palm normal. The right finger's
 joint 1 is at (+L0, 0); the left finger is its mirror image. A finger whose
@@ -52,6 +54,18 @@ class FingerLayout:
     theta: float
     tendon_exit: tuple[float, float]  # (x, z) in the world, right finger
 
+    @property
+    def reach(self) -> float:
+        """An upper bound (m) on the distance from joint 1 to any point of the finger, in any pose:
+        the joint-to-joint distances up to a phalanx plus that phalanx's farthest corner."""
+        best = along = 0.0
+        for ph in self.phalanges:
+            corner = math.hypot(max(abs(ph.u0), abs(ph.u1)), abs(ph.n_centre) + self.width / 2)
+            best = max(best, along + corner)
+            if ph.next_joint is not None:
+                along += math.hypot(*ph.next_joint)
+        return best
+
 
 # The tendon leaves joint 1's circle downward into the palm, tangent to the
 # circle's inner side, and runs to the actuator below. 20 mm below the palm
@@ -67,14 +81,14 @@ def finger_layout(d: DesignSI) -> FingerLayout:
         gap, half = L[2 * i + 1], L[2 * i + 2]
         nxt = None
         if i < 2:
-            nxt = (gap + 2 * half + L[2 * i + 3], H[i + 1] - H[i])
-        phalanges.append(PhalanxLayout(u0=gap, u1=gap + 2 * half, n_centre=-H[i], n_pulley=K[i] - H[i], next_joint=nxt))
+            nxt = (gap + 2 * half + L[2 * i + 3], H[i] - H[i + 1])
+        phalanges.append(PhalanxLayout(u0=gap, u1=gap + 2 * half, n_centre=H[i], n_pulley=H[i] + K[i], next_joint=nxt))
     # Flexion limits from the geometry (derivation in docs/model.md):
-    # joint 1: phalanx 1's inner proximal corner (u = L1, n = W/2 - H1) reaches the palm top
-    # (z = 0): tan(phi) = -L1 / (W/2 - H1), and q1 = theta - phi.
-    # joints 2, 3: the inner faces of the two phalanges, each at n = W/2 - H and a gap L
-    # from the joint, meet at their corners when tan(q/2) = L / (W/2 - H).
-    a = [W / 2 - h for h in H]  # inner face offset from each joint, > 0 for all designs
+    # joint 1: phalanx 1's inner proximal corner (u = L1, n = W/2 + H1) reaches the palm top
+    # (z = 0): tan(phi) = -L1 / (W/2 + H1), and q1 = theta - phi.
+    # joints 2, 3: the inner faces of the two phalanges, each at n = W/2 + H and a gap L
+    # from the joint, meet at their corners when tan(q/2) = L / (W/2 + H).
+    a = [W / 2 + h for h in H]  # inner face offset from each joint, >= 3 mm for all designs
     q1 = d.theta + math.atan2(L[1], a[0])
     q2 = 2 * math.atan2(L[3], a[1])
     q3 = 2 * math.atan2(L[5], a[2])

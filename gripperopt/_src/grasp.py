@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 
 from .builder import GraspModel
-from .numerics import Numerics, default_config
+from .numerics import Numerics, contact_force_norm, default_config
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,7 +37,7 @@ class GraspResult:
     violation: float  # N, how far |F| is from reaching F_C (0 when feasible)
     F_A: float  # tension in each tendon at the reported state
     forces: dict[str, float]  # F0, FL1..FL3, FR1..FR3 (normal forces)
-    norm: float  # |F| of (F0, FL1, FL2, FL3)
+    norm: float  # |F| of (F0, FL1, FL2, FL3): their sum by default (Numerics.force_norm)
     std: float  # population standard deviation of (F0, FL1, FL2, FL3)
     q: tuple[tuple[float, ...], tuple[float, ...]]  # settled joint angles, (left, right) x (1, 2, 3)
     object_z: float  # settled object centre height
@@ -106,10 +106,8 @@ class GraspSimulator:
         self._nv = nv
         self._qrest = m.qpos0.copy()
         # The object is out of reach when its lowest point is above every point a finger can
-        # reach: farther than the finger's diagonal from joint 1 (which is at z = 0).
-        lay = gm.layout
-        reach = math.hypot(lay.phalanges[2].u1 + 0.01, lay.width / 2 + 0.0045 + 0.0055)
-        self._z_escape = gm.obj.bottom_offset + reach
+        # reach from joint 1 (which is at z = 0), with 1 mm to spare.
+        self._z_escape = gm.obj.bottom_offset + gm.layout.reach + 1e-3
 
     # -- low-level -------------------------------------------------------------------------
     def reset(self) -> None:
@@ -242,7 +240,7 @@ class GraspSimulator:
             sel = with_obj & (slots >= 0)
             np.add.at(forces, slots[sel], f[sel])
             pen = float(max(0.0, -np.min(con.dist[:n][active]))) if active.any() else 0.0
-        norm = float(np.linalg.norm(forces[:4]))
+        norm = contact_force_norm(forces[:4], self.num.force_norm)
         return _State(F_A=F_A, qpos=d.qpos.copy(), forces=forces, norm=norm, penetration=pen)
 
     def equilibrium_at(self, F_A: float) -> _State:

@@ -9,6 +9,7 @@ the time step is halved and the tolerances are made 10x tighter
 from __future__ import annotations
 
 import dataclasses
+import math
 
 
 @dataclasses.dataclass(frozen=True)
@@ -35,12 +36,27 @@ class Numerics:
     static_max_iter: int = 25
     fd_eps: float = 1e-7  # rad / m, finite-difference step of the static solve
     # -- the search for F_A --
+    # |F|: "total" is F0 + FL1 + FL2 + FL3 (model-conventions.md since 2026-12-14); "euclidean"
+    # is the norm of (F0, FL1, FL2, FL3), the earlier reading, kept as an option.
+    force_norm: str = "total"
     force_target: float = 2.0  # N, F_C
     force_tol: float = 2e-3  # N, eps: ||F| - F_C| < force_tol (0.1 % of F_C)
     tension_start: float = 8.0  # N, first tension tried
     tension_max: float = 300.0  # N; a design that needs more is infeasible
     search_max_iter: int = 30
     check_unique: bool = True  # re-settle from the rest pose at the answer
+
+
+FORCE_NORMS = ("total", "euclidean")
+
+
+def contact_force_norm(forces, kind: str) -> float:
+    """|F| of F = (F0, FL1, FL2, FL3) (N): their sum ("total") or their Euclidean norm."""
+    if kind == "total":
+        return float(sum(forces))
+    if kind == "euclidean":
+        return float(math.sqrt(sum(f * f for f in forces)))
+    raise ValueError(f"force_norm = '{kind}' is not known; allowed: {', '.join(FORCE_NORMS)}")
 
 
 def default_config() -> Numerics:
