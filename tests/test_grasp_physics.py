@@ -199,7 +199,7 @@ def test_hand_check_rigid_finger_pinching_the_box_corner(force_norm):
                               check_bounds=False)
     # heavier joints keep the 200 N·m/rad springs stable at the default step; gravity is off,
     # so inertia does not enter the static answer
-    num = dataclasses.replace(default_config(), joint_armature=1e-2, settle_max_steps=4000, force_norm=force_norm)
+    num = dataclasses.replace(default_config(), joint_armature=1e-2, settle_max_time=16.0, force_norm=force_norm)
     c = (15.0, 50.0)
     a = 7.5
     r = math.hypot(*c)
@@ -247,3 +247,54 @@ def test_an_unstable_simulation_is_a_failed_grasp_not_a_crash():
     _, r = _solved(design, "box", numerics=num)
     assert not r.feasible and "unstable" in r.reason, r.reason
     assert r.violation > 0
+
+
+# Two seeded random designs (random_designs(150, "variable", seed=11), numbers 110 and 9).
+_TWO_HEIGHTS = dict(mode="variable", L0=39.17446977598629, L1=5.247881061311269, L2=19.278185333847723,
+                    L3=8.301502748744877, L4=6.97894957748694, L5=9.156497718463172, L6=6.787809338941279,
+                    R1=3.7681570727079823, R2=3.4771960994005155, R3=3.7687070893554373, H1=-3.1886310543595147,
+                    H2=-1.089870301016949, H3=0.6194929273245773, SE1=0.92845741168834, SE2=1.0431408529629236,
+                    SE3=1.7865494744025887, SP1=1.7032203968983035, SP2=0.2256767282085923, SP3=1.469884144165028,
+                    K1=3.257560055837125, K2=4.501882003956487, K3=-1.1788994906379093, theta=41.5418026511543, W=15.0)
+_NEUTRAL_BOX = dict(mode="variable", L0=12.026958902898132, L1=7.298978515675504, L2=19.61678080537396,
+                    L3=5.221184494937614, L4=19.863942701092174, L5=7.680265411217066, L6=6.802104079151404,
+                    R1=3.837078750035462, R2=3.414720140888554, R3=4.428302936189587, H1=0.37362321419032885,
+                    H2=-1.9083604304607342, H3=-2.2011962696690297, SE1=1.7339537460733248, SE2=1.532484048089864,
+                    SE3=0.8723700841496815, SP1=0.8110224668056367, SP2=1.4749458127312753, SP3=1.9414692579115818,
+                    K1=-4.624481052105819, K2=-3.7500802192504197, K3=-1.5144063019390446, theta=22.847165718382787, W=15.0)
+
+
+def test_an_equilibrium_at_another_object_height_is_found():
+    """The box rests on the palm (z = 25 mm, F = (0.08, 0, 0, 1.92) N) at the answer's tension;
+    moved up 0.6 mm at the same tension it settles 16 mm higher with |F| = 1.66 N. Loading at
+    once from the open hand lands on the first state again, so only the height probe sees it."""
+    design = design_from_dict(_TWO_HEIGHTS)
+    no_probe = dataclasses.replace(default_config(), check_unique=False)
+    sim, r = _solved(design, "box", numerics=no_probe)
+    assert r.feasible and abs(r.object_z - 0.025) < 1e-5, (r.reason, r.object_z)
+    _, r = _solved(design, "box")
+    assert not r.feasible, "expected a second equilibrium at another height to make the grasp infeasible"
+    assert "more than one settled state" in r.reason and "object moved +0.6 mm" in r.reason, r.reason
+
+
+def test_a_box_in_neutral_equilibrium_along_z_is_one_answer():
+    """Squeezed between parallel faces of phalanx 2, the box has the same forces at any height:
+    the height probe finds no dependence and the grasp stays feasible."""
+    sim, r = _solved(design_from_dict(_NEUTRAL_BOX), "box")
+    assert r.feasible, r.reason
+    assert r.forces["FL2"] > 1.99 and r.forces["F0"] == 0.0, r.forces
+    st = sim.measure(r.F_A)
+    assert not sim._forces_depend_on_height(st)
+
+
+def test_the_settle_budget_is_simulated_time():
+    """At a 1 ms step the settle gets the same 2.4 s of simulated time as at 4 ms (4x the steps),
+    so the fixed best design's grasps reach the same answer, within 0.5 %."""
+    fine = dataclasses.replace(default_config(), timestep=1e-3)
+    for obj in ("box", "cylinder"):
+        sim, r = _solved(preset("paper-fixed-best"), obj, numerics=fine)
+        assert sim._settle_limit == 2400, sim._settle_limit
+        _, ref = _solved(preset("paper-fixed-best"), obj)
+        assert r.feasible and ref.feasible, (r.reason, ref.reason)
+        assert abs(r.F_A - ref.F_A) <= CONVERGENCE_REL_TOL * ref.F_A, (
+            f"{obj}: expected F_A = {ref.F_A:.4f} N ± {CONVERGENCE_REL_TOL:.1%} at 1 ms, got {r.F_A:.4f} N")

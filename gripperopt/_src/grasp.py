@@ -64,6 +64,16 @@ _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 # failed grasp's violation and of the contact constraints (evaluate.py) where nothing touches.
 GAP_SLOPE = 1e3
 FORCE_KEYS = ("F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3")
+# The uniqueness check (GraspSimulator._second_equilibrium). HEIGHT_PROBE: how far the object is
+# moved to look for an equilibrium at another height, 3x the deepest contact penetration at 2 N
+# (< 0.2 mm) and small against the objects; UNIQUE_Q_TOL: the same finger angles.
+HEIGHT_PROBE = 0.6e-3  # m
+UNIQUE_Q_TOL = 1e-4  # rad
+
+
+def _steps(duration: float, timestep: float) -> int:
+    """The number of steps of ``timestep`` that cover ``duration`` (s), at least one."""
+    return max(1, int(round(duration / timestep)))
 
 
 class _Failure(Exception):
@@ -108,6 +118,10 @@ class GraspSimulator:
         # The object is out of reach when its lowest point is above every point a finger can
         # reach from joint 1 (which is at z = 0), with 1 mm to spare.
         self._z_escape = gm.obj.bottom_offset + gm.layout.reach + 1e-3
+        # Budgets are simulated time, not steps, so that a smaller time step gets as long to settle.
+        self._settle_chunk = _steps(self.num.settle_check_time, self.m.opt.timestep)
+        self._settle_limit = _steps(self.num.settle_max_time, self.m.opt.timestep)
+        self._stays_put_steps = _steps(self.num.stays_put_time, self.m.opt.timestep)
 
     # -- low-level -------------------------------------------------------------------------
     def reset(self) -> None:
@@ -124,17 +138,18 @@ class GraspSimulator:
         if bad:
             raise _Failure("simulation unstable: MuJoCo reset a NaN or huge state")
 
-    def settle(self, F_A: float, max_steps: int | None = None) -> bool:
-        """Runs the dynamics at tension F_A until every |qvel| < settle_qvel. True if settled."""
+    def settle(self, F_A: float) -> bool:
+        """Runs the dynamics at tension F_A until every |qvel| < settle_qvel, for at most
+        settle_max_time of simulated time. True if settled."""
         num, m, d = self.num, self.m, self.d
         self._set_tension(F_A)
-        limit = max_steps or num.settle_max_steps
+        limit, chunk = self._settle_limit, self._settle_chunk
         taken = 0
         z_escape = self._z_escape
         while taken < limit:
-            mujoco.mj_step(m, d, nstep=num.settle_chunk)
-            taken += num.settle_chunk
-            self.steps += num.settle_chunk
+            mujoco.mj_step(m, d, nstep=chunk)
+            taken += chunk
+            self.steps += chunk
             self._check_finite()
             if self.gm.start_z + d.qpos[self.gm.object_qadr] > z_escape:
                 raise _Failure("object ejected: the fingers push it out of the hand")
@@ -206,9 +221,10 @@ class GraspSimulator:
             return st.norm - target
         return -(target + GAP_SLOPE * self._object_distance(st))
 
-    def _stays_put(self, steps: int = 40, tol: float = 1e-4) -> bool:
+    def _stays_put(self, tol: float = UNIQUE_Q_TOL) -> bool:
         """True if the dynamics leaves the current static solution where it is (a stable one)."""
         d = self.d
+        steps = self._stays_put_steps
         q0 = d.qpos.copy()
         mujoco.mj_step(self.m, d, nstep=steps)
         self.steps += steps
@@ -316,17 +332,9 @@ class GraspSimulator:
             if found is None:
                 raise _Failure(f"the tension search did not converge in {num.search_max_iter} settled states")
             if num.check_unique:
-                self.reset()
-                other = self.equilibrium_at(found.F_A)
-                # Finger angles and forces must agree; the object's height may not: a box
-                # squeezed between parallel faces is in neutral equilibrium along z.
-                fq = self.gm.finger_qadr.ravel()
-                dq = np.max(np.abs(other.qpos[fq] - found.qpos[fq]))
-                if dq > 1e-4 or abs(other.norm - found.norm) > 10 * tol:
-                    raise _Failure(
-                        f"more than one settled state at F_A = {found.F_A:.4g} N: "
-                        f"|F| = {found.norm:.4g} N loading gradually, {other.norm:.4g} N loading at once"
-                    )
+                second = self._second_equilibrium(found)
+                if second:
+                    raise _Failure(second)
                 # report the search's state (it meets ||F| - F_C| < eps) and leave d there
                 self.d.qpos[:] = found.qpos
                 self.d.qvel[:] = 0.0
@@ -343,6 +351,64 @@ class GraspSimulator:
                 # the search is guided toward designs that reach the object.
                 gap += GAP_SLOPE * self._object_distance(best)
             return self._result(best, feasible=False, reason=e.reason, violation=float(max(gap, tol)))
+
+    def _height_of(self, st: _State) -> float:
+        return float(self.gm.start_z + st.qpos[self.gm.object_qadr])
+
+    def _forces_depend_on_height(self, found: _State) -> bool:
+        """True if moving the object by +-HEIGHT_PROBE at fixed finger angles changes |F|.
+
+        False for a box squeezed between parallel faces: it is in neutral equilibrium along z
+        and any height gives the same forces."""
+        d, z = self.d, self.gm.object_qadr
+        tol = 10 * self.num.force_tol
+        try:
+            for dz in (-HEIGHT_PROBE, HEIGHT_PROBE):
+                d.qpos[:] = found.qpos
+                d.qpos[z] += dz
+                d.qvel[:] = 0.0
+                mujoco.mj_forward(self.m, d)
+                self.forwards += 1
+                if abs(self.measure(found.F_A).norm - found.norm) > tol:
+                    return True
+            return False
+        finally:
+            d.qpos[:] = found.qpos
+
+    def _second_equilibrium(self, found: _State) -> str:
+        """Looks for another settled state at the answer's tension; '' if none, else the reason.
+
+        Three other starts, each settled and solved at found.F_A: the open hand with the final
+        tension applied at once, and (only where the forces depend on the object's height) the
+        answer with the object moved down and up by HEIGHT_PROBE. Each must land on the same
+        finger angles (within UNIQUE_Q_TOL) and the same forces (each within 10 eps). A state
+        at another height with the same forces and angles is the same answer (a box resting on
+        the palm with F0 = 0, or squeezed between parallel faces, is neutral along z)."""
+        tol = 10 * self.num.force_tol
+        fq = self.gm.finger_qadr.ravel()
+        z_found = self._height_of(found)
+        starts = [("loading at once from the open hand", None)]
+        height_matters = self._forces_depend_on_height(found)
+        if height_matters:
+            starts += [(f"object moved {dz * 1e3:+.1f} mm", dz) for dz in (-HEIGHT_PROBE, HEIGHT_PROBE)]
+        for label, dz in starts:
+            if dz is None:
+                self.reset()
+            else:
+                self.d.qpos[:] = found.qpos
+                self.d.qpos[self.gm.object_qadr] += dz
+                self.d.qvel[:] = 0.0
+            try:
+                other = self.equilibrium_at(found.F_A)
+            except _Failure as e:
+                return f"more than one outcome at F_A = {found.F_A:.4g} N: from {label}, {e.reason}"
+            dq = float(np.max(np.abs(other.qpos[fq] - found.qpos[fq])))
+            df = float(np.max(np.abs(other.forces - found.forces)))
+            if dq > UNIQUE_Q_TOL or df > tol:
+                return (f"more than one settled state at F_A = {found.F_A:.4g} N: |F| = {found.norm:.4g} N "
+                        f"with the object at z = {z_found * 1e3:.2f} mm loading gradually, {other.norm:.4g} N "
+                        f"at z = {self._height_of(other) * 1e3:.2f} mm from {label}")
+        return ""
 
     def _gaps(self, st: _State) -> dict[str, float]:
         """Distances (m, >= 0) from the object to the palm and to each left phalanx at ``st``

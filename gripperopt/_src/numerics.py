@@ -29,8 +29,11 @@ class Numerics:
     solver_tolerance: float = 1e-12
     solver_iterations: int = 200
     # -- settling and the static solve --
-    settle_chunk: int = 10  # steps between settle checks
-    settle_max_steps: int = 600  # per load level
+    # Budgets in simulated time, so that they mean the same at any time step (a step budget
+    # would give a halved step half the time to settle).
+    settle_check_time: float = 0.04  # s between settle checks (10 steps at 4 ms)
+    settle_max_time: float = 2.4  # s of dynamics per load level (600 steps at 4 ms)
+    stays_put_time: float = 0.16  # s of dynamics that must leave an unsettled static solution in place
     settle_qvel: float = 0.1  # rad/s (and m/s): the dynamics has reached the basin
     static_tol: float = 1e-8  # N·m / N, max |net generalized force| at the static solution
     static_max_iter: int = 25
@@ -64,12 +67,13 @@ def default_config() -> Numerics:
 
 
 def tight_config(base: Numerics | None = None) -> Numerics:
-    """Half the time step, 10x tighter settle velocity and force tolerance, 4x the step budget."""
+    """Half the time step, 10x tighter settle velocity and force tolerance, twice the settle time
+    (reaching a 10x smaller velocity takes longer)."""
     b = base or Numerics()
     return dataclasses.replace(
         b,
         timestep=b.timestep / 2,
-        settle_max_steps=b.settle_max_steps * 4,
+        settle_max_time=b.settle_max_time * 2,
         settle_qvel=b.settle_qvel / 10,
         # static_tol stays: 1e-8 N·m is within 3x of the floor that the constraint solver's
         # precision allows (residuals stall at 3e-9 .. 3e-8 N·m), and ~1e-6 of the joint torques.
