@@ -249,13 +249,14 @@ def test_an_unstable_simulation_is_a_failed_grasp_not_a_crash():
     assert r.violation > 0
 
 
-# Two seeded random designs (random_designs(150, "variable", seed=11), numbers 110 and 9).
-_TWO_HEIGHTS = dict(mode="variable", L0=39.17446977598629, L1=5.247881061311269, L2=19.278185333847723,
-                    L3=8.301502748744877, L4=6.97894957748694, L5=9.156497718463172, L6=6.787809338941279,
-                    R1=3.7681570727079823, R2=3.4771960994005155, R3=3.7687070893554373, H1=-3.1886310543595147,
-                    H2=-1.089870301016949, H3=0.6194929273245773, SE1=0.92845741168834, SE2=1.0431408529629236,
-                    SE3=1.7865494744025887, SP1=1.7032203968983035, SP2=0.2256767282085923, SP3=1.469884144165028,
-                    K1=3.257560055837125, K2=4.501882003956487, K3=-1.1788994906379093, theta=41.5418026511543, W=15.0)
+# Two seeded random designs: random_designs(200, "variable", seed=11)[163] and
+# random_designs(150, "variable", seed=11)[9].
+_TWO_HEIGHTS = dict(mode="variable", L0=27.776356431946446, L1=5.101221105523875, L2=5.04670781933865,
+                    L3=9.689907612009044, L4=15.352118531469392, L5=5.918238617040287, L6=15.39812301261215,
+                    R1=4.851720193955726, R2=4.6738425498982235, R3=4.283204818246788, H1=0.2255056319059081,
+                    H2=1.103033209515492, H3=-2.85867282787208, SE1=0.8921847670374012, SE2=1.7516172315931637,
+                    SE3=0.726102644601355, SP1=0.5353438249982132, SP2=1.0414231250006927, SP3=1.625415193755424,
+                    K1=4.201591057765269, K2=5.4856077149276175, K3=5.107147649053834, theta=4.855954333878659, W=15.0)
 _NEUTRAL_BOX = dict(mode="variable", L0=12.026958902898132, L1=7.298978515675504, L2=19.61678080537396,
                     L3=5.221184494937614, L4=19.863942701092174, L5=7.680265411217066, L6=6.802104079151404,
                     R1=3.837078750035462, R2=3.414720140888554, R3=4.428302936189587, H1=0.37362321419032885,
@@ -265,9 +266,10 @@ _NEUTRAL_BOX = dict(mode="variable", L0=12.026958902898132, L1=7.298978515675504
 
 
 def test_an_equilibrium_at_another_object_height_is_found():
-    """The box rests on the palm (z = 25 mm, F = (0.08, 0, 0, 1.92) N) at the answer's tension;
-    moved up 0.6 mm at the same tension it settles 16 mm higher with |F| = 1.66 N. Loading at
-    once from the open hand lands on the first state again, so only the height probe sees it."""
+    """The box rests on the palm (z = 25 mm, F = (0.50, 0, 1.50, 0) N) at the answer's tension,
+    28.3 N; moved up 0.6 mm at the same tension it settles 25 mm higher with |F| = 1.42 N.
+    Loading at once from the open hand lands on the first state again, so only the height
+    probe sees it."""
     design = design_from_dict(_TWO_HEIGHTS)
     no_probe = dataclasses.replace(default_config(), check_unique=False)
     sim, r = _solved(design, "box", numerics=no_probe)

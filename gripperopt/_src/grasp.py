@@ -68,6 +68,7 @@ FORCE_KEYS = ("F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3")
 # moved to look for an equilibrium at another height, 3x the deepest contact penetration at 2 N
 # (< 0.2 mm) and small against the objects; UNIQUE_Q_TOL: the same finger angles.
 HEIGHT_PROBE = 0.6e-3  # m
+SETTLE_LEVER = 0.05  # m: 0.1 rad/s of a joint ~ 5 mm/s of the object
 UNIQUE_Q_TOL = 1e-4  # rad
 
 
@@ -119,9 +120,12 @@ class GraspSimulator:
         # reach from joint 1 (which is at z = 0), with 1 mm to spare.
         self._z_escape = gm.obj.bottom_offset + gm.layout.reach + 1e-3
         # Budgets are simulated time, not steps, so that a smaller time step gets as long to settle.
-        self._settle_chunk = _steps(self.num.settle_check_time, self.m.opt.timestep)
-        self._settle_limit = _steps(self.num.settle_max_time, self.m.opt.timestep)
-        self._stays_put_steps = _steps(self.num.stays_put_time, self.m.opt.timestep)
+        self._dt = float(self.m.opt.timestep)
+        # The settle test compares joint velocities (rad/s) and the object's velocity over a
+        # finger-sized lever (m/s / SETTLE_LEVER) with one threshold.
+        self._vel_scale = np.ones(self.m.nv)
+        self._vel_scale[gm.object_dof] = 1.0 / SETTLE_LEVER
+        self._set_budgets(self._dt)
 
     # -- low-level -------------------------------------------------------------------------
     def reset(self) -> None:
@@ -138,22 +142,24 @@ class GraspSimulator:
         if bad:
             raise _Failure("simulation unstable: MuJoCo reset a NaN or huge state")
 
-    def settle(self, F_A: float) -> bool:
-        """Runs the dynamics at tension F_A until every |qvel| < settle_qvel, for at most
-        settle_max_time of simulated time. True if settled."""
-        num, m, d = self.num, self.m, self.d
+    def _advance(self, nstep: int) -> None:
+        mujoco.mj_step(self.m, self.d, nstep=nstep)
+        self.steps += nstep
+        self._check_finite()
+        if self.gm.start_z + self.d.qpos[self.gm.object_qadr] > self._z_escape:
+            raise _Failure("object ejected: the fingers push it out of the hand")
+
+    def settle(self, F_A: float, qvel: float | None = None) -> bool:
+        """Runs the dynamics at tension F_A until every |qvel| < ``qvel`` (default settle_qvel),
+        for at most settle_max_time of simulated time. True if settled."""
+        qvel = self.num.settle_qvel if qvel is None else qvel
         self._set_tension(F_A)
         limit, chunk = self._settle_limit, self._settle_chunk
         taken = 0
-        z_escape = self._z_escape
         while taken < limit:
-            mujoco.mj_step(m, d, nstep=chunk)
+            self._advance(chunk)
             taken += chunk
-            self.steps += chunk
-            self._check_finite()
-            if self.gm.start_z + d.qpos[self.gm.object_qadr] > z_escape:
-                raise _Failure("object ejected: the fingers push it out of the hand")
-            if np.max(np.abs(d.qvel)) < num.settle_qvel:
+            if np.max(np.abs(self.d.qvel) * self._vel_scale) < qvel:
                 return True
         return False
 
@@ -260,13 +266,34 @@ class GraspSimulator:
         return _State(F_A=F_A, qpos=d.qpos.copy(), forces=forces, norm=norm, penetration=pen)
 
     def equilibrium_at(self, F_A: float) -> _State:
-        """Settles at F_A from the current state and solves statically. Raises _Failure."""
+        """Settles at F_A from the current state and solves statically. Raises _Failure.
+
+        If the static solve does not converge from where the dynamics stopped (too far from the
+        equilibrium, or a limit cycle of a stiff contact at a large step), the dynamics goes on
+        at half the step and a 10x smaller velocity threshold, then at a quarter and 100x,
+        each with the same budget of simulated time."""
         self._set_tension(F_A)
-        for _attempt in range(3):
-            settled = self.settle(F_A)
-            if self.static_solve() and (settled or self._stays_put()):
-                return self.measure(F_A)
+        dt = self._dt
+        try:
+            for attempt in range(3):
+                self._set_timestep(dt / 2 ** attempt)
+                settled = self.settle(F_A, self.num.settle_qvel / 10 ** attempt)
+                if self.static_solve() and (settled or self._stays_put()):
+                    return self.measure(F_A)
+        finally:
+            self._set_timestep(dt)
         raise _Failure(f"no settled state at F_A = {F_A:.4g} N (the grasp keeps moving)")
+
+    def _set_timestep(self, dt: float) -> None:
+        if self.m.opt.timestep != dt:
+            self.m.opt.timestep = dt
+            self._set_budgets(dt)
+
+    def _set_budgets(self, dt: float) -> None:
+        """The step counts of the time budgets at the time step ``dt``."""
+        self._settle_chunk = _steps(self.num.settle_check_time, dt)
+        self._settle_limit = _steps(self.num.settle_max_time, dt)
+        self._stays_put_steps = _steps(self.num.stays_put_time, dt)
 
     # -- the protocol ------------------------------------------------------------------------
     def solve(self) -> GraspResult:
