@@ -176,3 +176,29 @@ def test_run_file_sets_the_runner(tmp_path, reference):
     r = subprocess.run(CLI + ["optimize", "--out", str(tmp_path / "b"), "--config", str(tmp_path / "bad.toml")],
                        capture_output=True, text=True)
     assert r.returncode == 2 and "scheduler = 8786 is not allowed" in r.stderr, r.stderr
+
+
+def test_the_euclidean_force_norm_is_a_recorded_run_setting(reference, tmp_path):
+    """|F| is the total contact force by default; a run may ask for the Euclidean norm instead.
+    The run records it, resume reads it back, and the simulated forces obey it."""
+    import math
+
+    import tomllib
+
+    from gripperopt._src.optimize import ConfigError, config_from_run
+
+    assert tomllib.loads((reference / "config.toml").read_text())["force_norm"] == "total"
+    run = tmp_path / "euclid"
+    run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=1, seed=SEED, force_norm="euclidean"), run,
+                     runner=SerialRunner(), progress=False)
+    assert config_from_run(run).force_norm == "euclidean"
+    rows = store.read_evaluations(run).to_pylist()
+    touched = [(r, o) for r in rows for o in ("box", "cylinder")
+               if sum(r[f"{o}_{k}"] for k in ("F0", "FL1", "FL2", "FL3")) > 0.1]
+    assert touched, "expected some grasp with contact forces"
+    for r, o in touched:
+        F = [r[f"{o}_{k}"] for k in ("F0", "FL1", "FL2", "FL3")]
+        assert abs(r[f"{o}_norm"] - math.sqrt(sum(f * f for f in F))) < 1e-9, (o, r[f"{o}_norm"], F)
+        assert F.count(0.0) == 4 or r[f"{o}_norm"] < sum(F) - 1e-6 or sum(f > 0 for f in F) == 1
+    with pytest.raises(ConfigError, match="force_norm = 'l2' is not known; allowed: total, euclidean"):
+        make_config(mode="fixed", force_norm="l2")

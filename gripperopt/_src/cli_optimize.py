@@ -103,7 +103,8 @@ def register(app: typer.Typer) -> None:
                                 pop_size=pop if pop is not None else file_cfg.get("pop_size"),
                                 n_gen=gens if gens is not None else file_cfg.get("n_gen"),
                                 seed=seed if seed is not None else file_cfg.get("seed"),
-                                algorithm=file_cfg.get("algorithm")) for m in modes]
+                                algorithm=file_cfg.get("algorithm"), force_norm=file_cfg.get("force_norm"))
+                    for m in modes]
             outs = [out / m for m in modes] if mode == "both" else [out]
             if mode == "both" and store.is_run(out):
                 raise ConfigError(f"--out '{out}' already holds a run; allowed: a new or empty folder")

@@ -32,6 +32,7 @@ import numpy as np
 
 from .algorithm import CROWDING_FUNCS, PRESETS, AlgorithmSettings, best_design_index, make_algorithm
 from .design_space import MODES, design_from_dict, parameters, save_design
+from .numerics import FORCE_NORMS, Numerics, default_config
 from .problem import PENALTY, GripperProblem
 from . import store
 
@@ -52,6 +53,12 @@ class RunConfig:
     preset: str = "quick"
     seed: int = 1
     algorithm: AlgorithmSettings = PRESETS["quick"]
+    force_norm: str = "total"  # |F|: Numerics.force_norm ("total" or "euclidean")
+
+    @property
+    def numerics(self) -> Numerics:
+        """The grasp simulation's settings for this run (the defaults, with the run's |F|)."""
+        return dataclasses.replace(default_config(), force_norm=self.force_norm)
 
     @property
     def pop_size(self) -> int:
@@ -63,13 +70,14 @@ class RunConfig:
 
 
 _ALG_FIELDS = {f.name: f for f in dataclasses.fields(AlgorithmSettings)}
-_TOP_KEYS = {"mode", "preset", "pop_size", "n_gen", "seed", "algorithm"}
+_TOP_KEYS = {"mode", "preset", "pop_size", "n_gen", "seed", "algorithm", "force_norm"}
 _RUNNER_KEYS = {"workers", "scheduler"}  # where to evaluate; results do not depend on them
 _IGNORED_KEYS = {"created", "runner", "versions", "penalty", "generation_meaning"}  # written by a run
 
 
 def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None, n_gen: int | None = None,
-                seed: int | None = None, algorithm: Mapping[str, Any] | None = None) -> RunConfig:
+                seed: int | None = None, algorithm: Mapping[str, Any] | None = None,
+                force_norm: str | None = None) -> RunConfig:
     """A checked :class:`RunConfig`; raises :class:`ConfigError` (one line)."""
     if mode not in MODES:
         raise ConfigError(f"mode = '{mode}' is not known; allowed: {', '.join(MODES)}")
@@ -100,7 +108,11 @@ def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None
         raise ConfigError(f"eliminate_duplicates = {alg['eliminate_duplicates']!r} is not allowed; it must be true or false")
     seed = 1 if seed is None else seed
     _check_int("seed", seed, 0)
-    return RunConfig(mode=mode, preset=preset, seed=int(seed), algorithm=AlgorithmSettings(**alg))
+    force_norm = "total" if force_norm is None else force_norm
+    if force_norm not in FORCE_NORMS:
+        raise ConfigError(f"force_norm = {force_norm!r} is not known; allowed: {', '.join(FORCE_NORMS)}")
+    return RunConfig(mode=mode, preset=preset, seed=int(seed), algorithm=AlgorithmSettings(**alg),
+                     force_norm=force_norm)
 
 
 def _check_int(name, v, lo):
@@ -147,6 +159,7 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
         "pop_size": config.pop_size,
         "n_gen": config.n_gen,
         "seed": config.seed,
+        "force_norm": config.force_norm,
         "runner": runner,
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "penalty": PENALTY,
@@ -159,7 +172,7 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
 def config_from_run(run: Path) -> RunConfig:
     d = store.read_config(run)
     return make_config(mode=d["mode"], preset=d.get("preset", "quick"), pop_size=d["pop_size"], n_gen=d["n_gen"],
-                       seed=d["seed"], algorithm=d.get("algorithm"))
+                       seed=d["seed"], algorithm=d.get("algorithm"), force_norm=d.get("force_norm"))
 
 
 # --------------------------------------------------------------------------------------
@@ -190,7 +203,7 @@ def run_optimization(config: RunConfig, out_dir: str | Path, *, runner, progress
 
 def _start_and_loop(out: Path, config: RunConfig, runner, *, progress: bool) -> Path:
     np.random.seed(config.seed)  # pymoo 0.6.2 uses algorithm.random_state, this is belt and braces
-    problem = GripperProblem(config.mode, runner=runner)
+    problem = GripperProblem(config.mode, runner=runner, numerics=config.numerics)
     algorithm = make_algorithm(config.algorithm)
     algorithm.setup(problem, termination=("n_gen", config.n_gen), seed=config.seed, verbose=False)
     store.write_status(out, _status(config, -1, False, 0.0, 0))

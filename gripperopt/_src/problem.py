@@ -34,6 +34,7 @@ import numpy as np
 from pymoo.core.problem import Problem
 
 from .design_space import bounds, design_from_vector, parameters
+from .numerics import Numerics
 
 PENALTY = 1.0e4  # N (objectives) and constraint units; see the module docstring
 from .evaluate import OBJECT_NAMES as OBJECTS  # noqa: E402  (one definition of each name list)
@@ -78,7 +79,8 @@ def full_vector(X: np.ndarray, mode: str) -> np.ndarray:
 class Runner(Protocol):
     """Evaluates full design vectors; results in input order. See ``runners.py``."""
 
-    def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1) -> list[dict]: ...
+    def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1,
+                 numerics: Numerics | None = None) -> list[dict]: ...
 
 
 # --------------------------------------------------------------------------------------
@@ -111,7 +113,8 @@ def _f(v: Any) -> float:
     return v
 
 
-def evaluate_rows(vectors: np.ndarray, mode: str, *, generation: int = -1, start: int = 0) -> list[dict]:
+def evaluate_rows(vectors: np.ndarray, mode: str, *, generation: int = -1, start: int = 0,
+                  numerics: Numerics | None = None) -> list[dict]:
     """Evaluates full design vectors (k, n_full) of ``mode``; one row dict per design.
 
     A row holds the parameters, ``f1..f4``, ``g_<constraint>``, ``cv``, ``feasible``,
@@ -129,7 +132,7 @@ def evaluate_rows(vectors: np.ndarray, mode: str, *, generation: int = -1, start
         t0 = time.perf_counter()
         row: dict[str, Any] = {n: float(v) for n, v in zip(names, x)}
         try:
-            ev = evaluate(design_from_vector(x, mode))
+            ev = evaluate(design_from_vector(x, mode), numerics=numerics)
             row.update({o: _f(ev.objectives[o]) for o in OBJECTIVE_NAMES})
             row.update({constraint_column(c): _f(ev.constraints[c]) for c in cons})
             row["cv"] = float(ev.violation)
@@ -199,11 +202,12 @@ class GripperProblem(Problem):
     inside the algorithm); set :attr:`runner` again after loading.
     """
 
-    def __init__(self, mode: str, *, runner: Runner | None):
+    def __init__(self, mode: str, *, runner: Runner | None, numerics: Numerics | None = None):
         xl, xu = optimiser_bounds(mode)
         super().__init__(n_var=len(xl), n_obj=len(OBJECTIVE_NAMES), n_ieq_constr=len(constraint_names()), xl=xl, xu=xu)
         self.mode = mode
         self.runner = runner
+        self.numerics = numerics  # None: default_config()
         self.generation = -1
         self.last_rows: list[dict] = []
 
@@ -216,7 +220,8 @@ class GripperProblem(Problem):
     def _evaluate(self, X, out, *args, **kwargs):
         if self.runner is None:
             raise RuntimeError("GripperProblem has no runner; set problem.runner first")
-        rows = self.runner.evaluate(full_vector(X, self.mode), self.mode, generation=self.generation)
+        rows = self.runner.evaluate(full_vector(X, self.mode), self.mode, generation=self.generation,
+                                    numerics=self.numerics)
         if len(rows) != len(X):
             raise RuntimeError(f"runner returned {len(rows)} rows for {len(X)} designs")
         self.last_rows = list(rows)
