@@ -18,7 +18,7 @@ def evaluation_table(out: dict[str, Any]) -> str:
     grasps = out["grasps"]
     names = list(grasps)
     lines.append(f"{'grasp':<22}" + "".join(f"{n:>14}" for n in names))
-    rows = [("F_A per tendon (N)", "F_A"), ("actuator total (N)", "F_total_actuator"), ("|F| (N)", "norm"),
+    rows = [("F_A per tendon (N)", "F_A"), ("actuator total (N)", "F_total_actuator"), ("|F| total contact force (N)", "norm"),
             ("sigma(F) (N)", "std"), ("steps", "steps")]
     for label, key in rows:
         fmt = "{:d}" if key == "steps" else "{:.3f}"
