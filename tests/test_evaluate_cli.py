@@ -137,3 +137,52 @@ def test_evaluate_json_schema(name):
         assert set(g) >= {"F_A", "F_total_actuator", "forces", "norm", "std", "feasible", "reason", "steps"}
         assert set(g["forces"]) == {"F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3"}
     assert set(data["objectives"]) == {"f1", "f2", "f3", "f4"}
+
+
+@pytest.fixture(scope="module")
+def fixed_best_evaluation():
+    return evaluate(preset("paper-fixed-best"))
+
+
+def _sensor_forces(m, d) -> dict[str, float]:
+    out = {}
+    for k in ("F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3"):
+        sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, k)
+        out[k] = float(np.linalg.norm(d.sensordata[m.sensor_adr[sid]:m.sensor_adr[sid] + 3]))
+    return out
+
+
+@pytest.mark.parametrize("writer", ["mujoco", "patched"])
+@pytest.mark.parametrize("obj", ["cylinder", "box"])
+def test_exported_mjcf_reproduces_evaluate(tmp_path, monkeypatch, fixed_best_evaluation, obj, writer):
+    """The exported file itself, loaded as a user would, held at the state and tension that
+    ``evaluate`` reports, reads every contact force that ``evaluate`` reports (within 1 %), and
+    stays there under its own dynamics. Compared with whatever the current model computes."""
+    from gripperopt._src import builder
+
+    if writer == "patched":  # a MuJoCo without its exact-number switch: the builder's own fallback
+        monkeypatch.setattr(builder, "_xml_precision_setter", lambda: None)
+    g = fixed_best_evaluation.grasps[obj]
+    assert g.feasible, g.reason
+    f = tmp_path / "m.xml"
+    builder.export_mjcf(preset("paper-fixed-best"), obj, f)
+    m = mujoco.MjModel.from_xml_path(str(f))
+    d = mujoco.MjData(m)
+
+    def qadr(joint):
+        return m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint)]
+
+    for side, q in zip("LR", g.q):
+        for i in range(3):
+            d.qpos[qadr(f"{side}_joint{i + 1}")] = q[i]
+    z0 = m.body_pos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")][2]
+    d.qpos[qadr("object_z")] = g.object_z - z0
+    d.ctrl[:] = g.F_A
+    mujoco.mj_forward(m, d)
+    at_state = _sensor_forces(m, d)
+    mujoco.mj_step(m, d, nstep=1000)  # 4 s at the same tension: it is an equilibrium of the file too
+    settled = _sensor_forces(m, d)
+    for k, want in g.forces.items():
+        for when, got in (("at the reported state", at_state[k]), ("after 1000 steps", settled[k])):
+            assert abs(got - want) <= max(1e-6, 0.01 * want), (
+                f"{obj} {k} {when}: evaluate reports {want:.4f} N, the exported file reads {got:.4f} N")

@@ -314,9 +314,75 @@ def compile_grasp_model(design: Design, obj: GraspObject | str | None, *, numeri
 
 
 def export_mjcf(design: Design, obj: GraspObject | str | None, path: str | Path, *, numerics: Numerics | None = None) -> Path:
-    """Writes the scene as MJCF that opens in ``python -m mujoco.viewer``."""
+    """Writes the scene as MJCF that opens in ``python -m mujoco.viewer``.
+
+    Every number is written exactly (the shortest text that reads back as the same double), so
+    the file loads as the model the grasp simulation uses: MuJoCo's writer rounds to 6
+    significant digits by default, and a body quaternion rounded so changes how many contact
+    points a phalanx has (measured: FL1 1.61 N instead of 1.23 N on paper-fixed-best).
+    """
     spec = build_spec(design, obj, numerics=numerics)
     spec.compile()
     path = Path(path)
-    path.write_text(spec.to_xml())
+    path.write_text(_exact_xml(spec))
     return path
+
+
+def _xml_precision_setter():
+    """MuJoCo's own switch of its XML writer's number format (``_mjPRIVATE__set_xml_precision``,
+    exported by the libmujoco the Python package ships; 0 = shortest exact text), or None."""
+    import ctypes
+
+    libs = sorted(Path(mujoco.__file__).parent.glob("libmujoco*"))
+    for lib in libs:
+        try:
+            handle = ctypes.CDLL(str(lib))
+            get, put = handle._mjPRIVATE__get_xml_precision, handle._mjPRIVATE__set_xml_precision
+        except (OSError, AttributeError):
+            continue
+        get.restype, get.argtypes = ctypes.c_int, []
+        put.restype, put.argtypes = None, [ctypes.c_int]
+        return get, put
+    return None
+
+
+def _exact_xml(spec: mujoco.MjSpec) -> str:
+    """``spec.to_xml()`` with every number exact."""
+    setter = _xml_precision_setter()
+    if setter is not None:
+        get, put = setter
+        before = get()  # thread-local in MuJoCo, as is this call
+        put(0)
+        try:
+            return spec.to_xml()
+        finally:
+            put(before)
+    return _patch_numbers(spec, spec.to_xml())
+
+
+def _exact(v: float) -> str:
+    """The shortest text that reads back as ``v`` ("0", "0.0221", "0.9255405040175664")."""
+    text = repr(float(v))
+    return text[:-2] if text.endswith(".0") else text
+
+
+def _patch_numbers(spec: mujoco.MjSpec, xml: str) -> str:
+    """Without MuJoCo's switch: the rounded positions, orientations and sizes of bodies, geoms
+    and sites written again from the spec's own doubles (repr reads back exactly)."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(xml)
+    kinds = {"body": (spec.bodies, ("pos", "quat")), "geom": (spec.geoms, ("pos", "quat", "size")),
+             "site": (spec.sites, ("pos", "quat", "size"))}
+    for tag, (elements, attrs) in kinds.items():
+        by_name = {e.name: e for e in elements if e.name}
+        for node in root.iter(tag):
+            el = by_name.get(node.get("name"))
+            if el is None:
+                continue
+            for a in attrs:
+                if node.get(a) is not None:
+                    n = len(node.get(a).split())
+                    node.set(a, " ".join(_exact(v) for v in np.asarray(getattr(el, a), dtype=float)[:n]))
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode") + "\n"
