@@ -12,11 +12,52 @@ import typer
 from .design_space import Design, DesignError, load_design
 from .presets import preset, preset_names
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, help="Design underactuated tendon-driven grippers by simulation.")
+# Plain help (no rich markup): brackets in help texts stay as written, no type noise for flags.
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
+                  pretty_exceptions_enable=False, help="Design underactuated tendon-driven grippers by simulation.")
+
+PRESET_HELP = f"named design instead of a file: {', '.join(preset_names())}"
 
 
 class UserError(Exception):
     """A user's mistake: printed as one line, exit code 2."""
+
+
+def version_text() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    def v(name):
+        try:
+            return version(name)
+        except PackageNotFoundError:
+            return "unknown"
+
+    return f"gripperopt {v('gripperopt')} (mujoco {v('mujoco')}, pymoo {v('pymoo')}, Python {sys.version.split()[0]})"
+
+
+def _show_version(value: bool) -> None:
+    if value:
+        typer.echo(version_text())
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(False, "--version", is_eager=True, callback=_show_version,
+                                 help="print the version (and those of MuJoCo, pymoo, Python) and exit"),
+) -> None:
+    """Design underactuated tendon-driven grippers by simulation."""
+
+
+def check_out_file(path: Path, flag: str = "-o/--out") -> Path:
+    """``path`` is a file that can be written: its folder exists and it is not a folder itself."""
+    path = Path(path)
+    if path.is_dir():
+        raise UserError(f"{flag} '{path}' is a folder; allowed: a file name (in an existing folder)")
+    parent = path.parent
+    if not parent.is_dir():
+        raise UserError(f"{flag} '{path}': the folder '{parent}' does not exist; allowed: a file in an existing folder")
+    return path
 
 
 def resolve_design(design: Optional[Path], preset_name: Optional[str]) -> Design:
@@ -35,12 +76,12 @@ def _objects(obj: str) -> tuple[str, ...]:
     return ("box", "cylinder") if obj == "all" else (obj,)
 
 
-@app.command()
+@app.command(short_help="Simulate both grasps of a design: forces, F_A, objectives, constraints.")
 def evaluate(
-    design: Optional[Path] = typer.Argument(None, help="design JSON file (paper units)"),
-    preset_name: Optional[str] = typer.Option(None, "--preset", help=f"named design: {', '.join(preset_names())}"),
-    obj: str = typer.Option("all", "--object", help="box, cylinder or all"),
-    as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+    design: Optional[Path] = typer.Argument(None, metavar="DESIGN.json", help="design JSON file (paper units)"),
+    preset_name: Optional[str] = typer.Option(None, "--preset", metavar="NAME", help=PRESET_HELP),
+    obj: str = typer.Option("all", "--object", metavar="OBJECT", help="box, cylinder or all"),
+    as_json: bool = typer.Option(False, "--json", help="print one JSON object instead of the table"),
 ) -> None:
     """Simulate the grasps of a design and print forces, objectives and constraints."""
     from .evaluate import evaluate as run_eval, grasp, grasp_to_dict
@@ -61,12 +102,12 @@ def evaluate(
     typer.echo(evaluation_table(out))
 
 
-@app.command("export-mjcf")
+@app.command("export-mjcf", short_help="Write a design's scene as MJCF for the MuJoCo viewer.")
 def export_mjcf_cmd(
-    design: Optional[Path] = typer.Argument(None, help="design JSON file (paper units)"),
-    preset_name: Optional[str] = typer.Option(None, "--preset"),
-    obj: str = typer.Option("cylinder", "--object", help="box or cylinder"),
-    out: Path = typer.Option(..., "-o", "--out", help="MJCF file to write"),
+    design: Optional[Path] = typer.Argument(None, metavar="DESIGN.json", help="design JSON file (paper units)"),
+    preset_name: Optional[str] = typer.Option(None, "--preset", metavar="NAME", help=PRESET_HELP),
+    obj: str = typer.Option("cylinder", "--object", metavar="OBJECT", help="box or cylinder"),
+    out: Path = typer.Option(..., "-o", "--out", metavar="FILE.xml", help="MJCF file to write (its folder must exist)"),
 ) -> None:
     """Write the scene of a design as MJCF (open it with `python -m mujoco.viewer --mjcf FILE`)."""
     from .builder import export_mjcf
@@ -74,15 +115,19 @@ def export_mjcf_cmd(
     d = resolve_design(design, preset_name)
     if obj not in ("box", "cylinder"):
         raise UserError(f"--object '{obj}' is not known; available: box, cylinder")
-    export_mjcf(d, obj, out)
+    check_out_file(out)
+    try:
+        export_mjcf(d, obj, out)
+    except OSError as e:
+        raise UserError(f"-o/--out '{out}' cannot be written: {e.strerror or e}") from None
     typer.echo(f"wrote {out}")
 
 
-@app.command()
+@app.command(short_help="Time the evaluation of N random designs on one core.")
 def bench(
-    designs: int = typer.Option(200, "--designs", help="number of random designs (seeded)"),
-    seed: int = typer.Option(0, "--seed"),
-    as_json: bool = typer.Option(False, "--json"),
+    designs: int = typer.Option(200, "--designs", metavar="N", help="number of random designs (seeded, >= 1)"),
+    seed: int = typer.Option(0, "--seed", metavar="N", help="random seed of the designs"),
+    as_json: bool = typer.Option(False, "--json", help="print one JSON object instead of the table"),
 ) -> None:
     """Time the evaluation of N random designs (both grasps) on one core."""
     from .bench import run_bench, format_bench
@@ -110,9 +155,84 @@ def _register_optional_commands() -> None:
 _register_optional_commands()
 
 
-def main() -> None:
+def _param_flag(param) -> str:
+    opts = list(getattr(param, "opts", []) or [])
+    if getattr(param, "param_type_name", "") == "argument":
+        return (getattr(param, "metavar", None) or param.name).strip("[]").upper() if opts else "argument"
+    return "/".join(opts) or str(getattr(param, "name", "?"))
+
+
+def _given_value(param, argv: list[str]) -> str | None:
+    """The text given on the command line for ``param``'s flag, if it is there."""
+    for i, tok in enumerate(argv):
+        for opt in getattr(param, "opts", []) or []:
+            if not opt.startswith("-"):
+                continue
+            if tok == opt and i + 1 < len(argv):
+                return argv[i + 1]
+            if tok.startswith(opt + "="):
+                return tok[len(opt) + 1:]
+    return None
+
+
+_TYPE_WORDS = {"<int>": "an integer", "<float>": "a number", "<path>": "a path", "<str>": "a text"}
+
+
+def usage_error_line(e: Exception, argv: list[str]) -> str:
+    """One line for a command-line usage error of the parser: the flag, the value, what is allowed."""
+    ctx = getattr(e, "ctx", None)
+    where = ctx.command_path if ctx is not None else "gripperopt"
+    kind = type(e).__name__
+    message = e.format_message() if hasattr(e, "format_message") else str(e)
+    see = f"see '{where} --help'"
+    if kind == "NoSuchOption":
+        names = []
+        if ctx is not None:
+            for p in ctx.command.get_params(ctx):
+                if getattr(p, "param_type_name", "") == "option":
+                    names.append("/".join(p.opts))
+        allowed = f"allowed: {', '.join(names)}" if names else see
+        return f"{where}: {e.option_name} is not an option; {allowed}"
+    if kind == "MissingParameter" and getattr(e, "param", None) is not None:
+        p = e.param
+        help_text = f" ({p.help})" if getattr(p, "help", None) else ""
+        return f"{where}: {_param_flag(p)} is missing{help_text}; it is required"
+    if kind == "BadParameter" and getattr(e, "param", None) is not None:
+        p = e.param
+        value = _given_value(p, argv)
+        try:
+            wanted = _TYPE_WORDS.get(p.display_type(ctx)) if ctx is not None else None
+        except Exception:  # noqa: BLE001  (other typer versions)
+            wanted = None
+        what = f"it must be {wanted}" if wanted else (getattr(e, "message", "") or message)
+        shown = f" = {value!r}" if value is not None else ""
+        return f"{where}: {_param_flag(p)}{shown} is not allowed; {what}"
+    if message.startswith("No such command") and ctx is not None and hasattr(ctx.command, "list_commands"):
+        name = message.split("'")[1] if "'" in message else message
+        return f"'{name}' is not a command of {where}; allowed: {', '.join(ctx.command.list_commands(ctx))}"
+    return f"{where}: {message.rstrip('.')}; {see}"
+
+
+def _parser_errors() -> tuple[type, ...]:
+    """The usage-error base classes of the click that typer runs on (vendored or not)."""
+    out = []
+    for mod in ("typer._click.exceptions", "click.exceptions"):
+        try:
+            import importlib
+
+            out.append(importlib.import_module(mod).ClickException)
+        except (ImportError, AttributeError):
+            pass
+    return tuple(out)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """The ``gripperopt`` command. Exit codes: 0 done (also bare ``gripperopt``, which prints the
+    help), 1 a failed render (image still written), 2 a user's mistake (one line on stderr),
+    130 interrupted (Ctrl-C)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        app(standalone_mode=False)
+        rc = app(args=argv, prog_name="gripperopt", standalone_mode=False)
     except (UserError, DesignError) as e:
         typer.echo(f"error: {e}", err=True)
         sys.exit(2)
@@ -124,10 +244,10 @@ def main() -> None:
     except KeyboardInterrupt:
         typer.echo("interrupted", err=True)
         sys.exit(130)
-    except Exception as e:  # click usage errors
-        import click
-
-        if isinstance(e, click.exceptions.ClickException):
-            typer.echo(f"error: {e.format_message()}", err=True)
-            sys.exit(2)
-        raise
+    except _parser_errors() as e:
+        if type(e).__name__ == "NoArgsIsHelpError":  # bare `gripperopt` (or a bare group): its help, exit 0
+            typer.echo(e.ctx.get_help())
+            sys.exit(0)
+        typer.echo(f"error: {usage_error_line(e, argv)}", err=True)
+        sys.exit(2)
+    sys.exit(rc if isinstance(rc, int) else 0)

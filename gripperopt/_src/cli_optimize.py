@@ -40,18 +40,29 @@ def _make_runner(spec: str, out: Path):
 
 
 def register(app: typer.Typer) -> None:
-    @app.command()
+    @app.command(short_help="Run NSGA-II over the grasp simulator (checkpointed, resumable).")
     def optimize(
-        mode: Optional[str] = typer.Option(None, "--mode", help="fixed, variable or both"),
-        out: Optional[Path] = typer.Option(None, "--out", help="run folder to write (both: DIR/fixed and DIR/variable)"),
-        preset: Optional[str] = typer.Option(None, "--preset", help="paper (1000 x 500) or quick (200 x 100)"),
-        pop: Optional[int] = typer.Option(None, "--pop", help="population size (>= 4)"),
-        gens: Optional[int] = typer.Option(None, "--gens", help="generations (>= 1; generation 0 is the initial population)"),
-        seed: Optional[int] = typer.Option(None, "--seed", help="random seed (>= 0)"),
-        workers: Optional[int] = typer.Option(None, "--workers", help="local worker processes (default: one per core)"),
-        scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler tcp://HOST:PORT"),
-        config: Optional[Path] = typer.Option(None, "--config", help="RUN.toml with mode, preset, pop_size, n_gen, seed, [algorithm]"),
-        resume_dir: Optional[Path] = typer.Option(None, "--resume", help="continue the run in this folder"),
+        mode: Optional[str] = typer.Option(None, "--mode", metavar="MODE",
+                                           help="fixed, variable or both (required unless --config sets it)"),
+        out: Optional[Path] = typer.Option(None, "--out", metavar="DIR",
+                                           help="run folder to write, new or empty (both: DIR/fixed and DIR/variable)"),
+        preset: Optional[str] = typer.Option(None, "--preset", metavar="NAME",
+                                             help="paper (1000 x 500) or quick (200 x 100); default: quick"),
+        pop: Optional[int] = typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's"),
+        gens: Optional[int] = typer.Option(None, "--gens", metavar="N",
+                                           help="generations (>= 1; generation 0 is the initial population); default: "
+                                                "the preset's. With --resume: extend a run to N generations"),
+        seed: Optional[int] = typer.Option(None, "--seed", metavar="N", help="random seed (>= 0); default: 1"),
+        workers: Optional[int] = typer.Option(None, "--workers", metavar="N",
+                                              help="local worker processes (>= 1); default: one per core"),
+        scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
+                                                help="Dask scheduler tcp://HOST:PORT instead of local workers"),
+        config: Optional[Path] = typer.Option(None, "--config", metavar="RUN.toml",
+                                              help="run file with mode, preset, pop_size, n_gen, seed, workers or "
+                                                   "scheduler, and an [algorithm] table; flags given win over it"),
+        resume_dir: Optional[Path] = typer.Option(None, "--resume", metavar="DIR",
+                                                  help="continue the run in this folder from its last complete "
+                                                       "generation"),
         quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
     ) -> None:
         """Run NSGA-II over the grasp simulator (checkpointed every generation, resumable)."""
@@ -121,8 +132,9 @@ def register(app: typer.Typer) -> None:
                 run_optimization(c, o, runner=runner, progress=not quiet)
             typer.echo(f"finished {o}: {store.open_run(o).n_pareto} Pareto designs in {o / 'pareto'}")
 
-    @app.command()
-    def runs(path: Path = typer.Argument(..., help="a run folder, or a folder of run folders (optimize --mode both)")) -> None:
+    @app.command(short_help="List what a run folder holds and how far it got.")
+    def runs(path: Path = typer.Argument(..., metavar="DIR",
+                                         help="a run folder, or a folder of run folders (optimize --mode both)")) -> None:
         """List what a run folder holds and how far it got."""
         from . import store
 

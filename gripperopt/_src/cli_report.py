@@ -10,13 +10,14 @@ import typer
 
 
 def register(app: typer.Typer) -> None:
-    from .cli import UserError, resolve_design
-    from .presets import preset_names
+    from .cli import PRESET_HELP, UserError, check_out_file, resolve_design
 
-    @app.command()
+    @app.command(short_help="Write the report (HTML and Markdown) of stored runs.")
     def report(
-        run_dirs: List[Path] = typer.Argument(..., help="one or more run folders (e.g. a fixed and a variable run)"),
-        out: Path = typer.Option(..., "--out", help="folder to write report.html, report.md, figures/, tables/"),
+        run_dirs: List[Path] = typer.Argument(..., metavar="RUN_DIR",
+                                              help="one or more run folders (e.g. a fixed and a variable run)"),
+        out: Path = typer.Option(..., "--out", metavar="DIR",
+                                 help="folder to write report.html, report.md, figures/, tables/ (created if needed)"),
         no_render: bool = typer.Option(False, "--no-render", help="skip the MuJoCo renderings of the best designs"),
     ) -> None:
         """Figures, tables and renderings of stored runs as report.html (self-contained) and report.md."""
@@ -35,14 +36,14 @@ def register(app: typer.Typer) -> None:
         for n in res.notes:
             typer.echo(f"note: {n}")
 
-    @app.command("render")
+    @app.command("render", short_help="Render the settled grasp of a design to a PNG.")
     def render_cmd(
-        design: Optional[Path] = typer.Argument(None, help="design JSON file (paper units)"),
-        preset_name: Optional[str] = typer.Option(None, "--preset", help=f"named design: {', '.join(preset_names())}"),
-        obj: str = typer.Option("cylinder", "--object", help="box or cylinder"),
-        out: Path = typer.Option(..., "-o", "--out", help="PNG file to write"),
-        width: int = typer.Option(640, "--width"),
-        height: int = typer.Option(480, "--height"),
+        design: Optional[Path] = typer.Argument(None, metavar="DESIGN.json", help="design JSON file (paper units)"),
+        preset_name: Optional[str] = typer.Option(None, "--preset", metavar="NAME", help=PRESET_HELP),
+        obj: str = typer.Option("cylinder", "--object", metavar="OBJECT", help="box or cylinder"),
+        out: Path = typer.Option(..., "-o", "--out", metavar="FILE.png", help="PNG file to write (its folder must exist)"),
+        width: int = typer.Option(640, "--width", metavar="PIXELS", help="image width, 16 to 4096"),
+        height: int = typer.Option(480, "--height", metavar="PIXELS", help="image height, 16 to 4096"),
     ) -> None:
         """Render the settled grasp of a design offscreen (MuJoCo, EGL or OSMesa) to a PNG."""
         from .render import RenderError, render_grasp_png
@@ -53,21 +54,26 @@ def register(app: typer.Typer) -> None:
         for name, v in (("--width", width), ("--height", height)):
             if not 16 <= v <= 4096:
                 raise UserError(f"{name} = {v} is not allowed; it must be in [16, 4096] pixels")
+        check_out_file(out)
         try:
             render_grasp_png(d, obj, out, height=height, width=width)
         except RenderError as e:
             raise UserError(str(e)) from None
         typer.echo(f"wrote {out}")
 
-    @app.command()
+    @app.command(short_help="Draw a to-scale schematic of a design (paper Fig. 1) to a PNG.")
     def draw(
-        design: Optional[Path] = typer.Argument(None, help="design JSON file (paper units)"),
-        preset_name: Optional[str] = typer.Option(None, "--preset", help=f"named design: {', '.join(preset_names())}"),
-        out: Path = typer.Option(..., "-o", "--out", help="PNG file to write"),
+        design: Optional[Path] = typer.Argument(None, metavar="DESIGN.json", help="design JSON file (paper units)"),
+        preset_name: Optional[str] = typer.Option(None, "--preset", metavar="NAME", help=PRESET_HELP),
+        out: Path = typer.Option(..., "-o", "--out", metavar="FILE.png", help="PNG file to write (its folder must exist)"),
     ) -> None:
         """Draw a to-scale 2-D schematic of a design (paper Fig. 1) to a PNG."""
         from .draw import design_png
 
         d = resolve_design(design, preset_name)
-        design_png(d, out)
+        check_out_file(out)
+        try:
+            design_png(d, out)
+        except OSError as e:
+            raise UserError(f"-o/--out '{out}' cannot be written: {e.strerror or e}") from None
         typer.echo(f"wrote {out}")

@@ -12,15 +12,18 @@ import typer
 def register(app: typer.Typer) -> None:
     from .cli import UserError
 
-    @app.command()
+    @app.command(short_help="Optimise fixed and variable stiffness, then write the report (resumable).")
     def study(
-        out: Path = typer.Option(..., "--out", help="study folder: DIR/fixed, DIR/variable, DIR/report"),
-        preset: str = typer.Option("quick", "--preset", help="quick (minutes on 2 cores) or paper (1000 x 500)"),
-        seed: int = typer.Option(1, "--seed", help="random seed (>= 0)"),
-        workers: Optional[int] = typer.Option(None, "--workers", help="local worker processes (default: one per core)"),
-        scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler tcp://HOST:PORT"),
+        out: Path = typer.Option(..., "--out", metavar="DIR", help="study folder: DIR/fixed, DIR/variable, DIR/report"),
+        preset: str = typer.Option("quick", "--preset", metavar="NAME",
+                                   help="quick (200 x 100, minutes on 2 cores) or paper (1000 x 500)"),
+        seed: int = typer.Option(1, "--seed", metavar="N", help="random seed (>= 0)"),
+        workers: Optional[int] = typer.Option(None, "--workers", metavar="N",
+                                              help="local worker processes (>= 1); default: one per core"),
+        scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
+                                                help="Dask scheduler tcp://HOST:PORT instead of local workers"),
         no_render: bool = typer.Option(False, "--no-render", help="skip the renderings in the report"),
-        quiet: bool = typer.Option(False, "--quiet"),
+        quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
     ) -> None:
         """Optimise fixed and variable stiffness with the same settings, then write the report.
 
