@@ -70,6 +70,6 @@ def make_run(root: Path, mode: str, *, n_gen: int = 3, pop: int = 12, seed: int 
         write_gen(run, "evaluations", g, population_columns(mode, pop, g, rng))
         write_gen(run, "population", g, population_columns(mode, pop, g, rng))
     (run / "status.json").write_text(json.dumps({
-        "mode": mode, "generation": done - 1, "n_gen": n_gen, "pop_size": pop, "finished": done == n_gen,
+        "mode": mode, "generations_done": done, "n_gen": n_gen, "pop_size": pop, "finished": done == n_gen,
         "elapsed_s": 12.5 * done, "evaluations": pop * done, "updated": "2024-01-01T00:01:00"}))
     return run

@@ -52,7 +52,7 @@ def test_run_folder_layout(reference):
     arrays = store.table_to_arrays(ev)
     assert arrays["f1"].shape == (POP * GENS,)
     st = store.read_status(reference)
-    assert st["generation"] == GENS - 1 and st["evaluations"] == POP * GENS
+    assert st["generations_done"] == GENS and st["evaluations"] == POP * GENS
     with pytest.raises(store.NotARunError):
         store.open_run(reference / "evaluations")
 
@@ -114,7 +114,7 @@ def test_kill_9_then_resume(tmp_path):
     st = store.read_status(killed)
     assert st is not None
     if (killed / "checkpoint.pkl").exists():  # written before status.json
-        assert store.read_checkpoint(killed)["generation"] >= st["generation"]
+        assert store.read_checkpoint(killed)["generation"] + 1 >= st["generations_done"]
     r = subprocess.run(CLI + ["optimize", "--resume", str(killed), "--workers", "1", "--quiet"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert_same(contents(full), contents(killed))
@@ -138,9 +138,9 @@ def test_resume_in_process_matches(reference, tmp_path):
     assert state["generation"] == GENS - 2 and ck["generation"] == GENS - 1
     state["algorithm"].termination.n_max_gen = GENS
     store.write_checkpoint(run, state)
-    store.write_status(run, {**st, "generation": GENS - 2, "finished": False})
+    store.write_status(run, {**st, "generations_done": GENS - 1, "finished": False})
     resume(run, runner=SerialRunner(), progress=False)
-    assert "resumed from generation 1" in (run / "log.txt").read_text()
+    assert f"resumed after generation {GENS - 1} of {GENS}" in (run / "log.txt").read_text()
     assert_same(contents(reference), contents(run))
 
 
@@ -176,3 +176,150 @@ def test_run_file_sets_the_runner(tmp_path, reference):
     r = subprocess.run(CLI + ["optimize", "--out", str(tmp_path / "b"), "--config", str(tmp_path / "bad.toml")],
                        capture_output=True, text=True)
     assert r.returncode == 2 and "scheduler = 8786 is not allowed" in r.stderr, r.stderr
+
+
+# ---------------------------------------------------------------- generations done, Ctrl-C, extend, study
+
+def test_status_and_runs_agree_on_generations_done(reference, tmp_path):
+    """status.json, `gripperopt runs` and the report's reader count complete generations alike."""
+    from gripperopt._src import summary
+
+    def runs_line(run):
+        r = subprocess.run(CLI + ["runs", str(run)], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        return r.stdout
+
+    st = store.read_status(reference)
+    assert st["generations_done"] == GENS and store.open_run(reference).generations_done == GENS
+    assert f"progress: {GENS} of {GENS} generations complete (finished)" in runs_line(reference)
+    assert f"{GENS} of {GENS} generations complete" in summary.load_run(reference).progress_text()
+    # a status written before generations_done existed: "generation" was the last one's number
+    old = tmp_path / "old"
+    old.mkdir()
+    for f in ("config.toml",):
+        (old / f).write_text((reference / f).read_text())
+    legacy = {k: v for k, v in st.items() if k != "generations_done"}
+    (old / "status.json").write_text(__import__("json").dumps({**legacy, "generation": 1, "finished": False}))
+    assert store.open_run(old).generations_done == 2 and store.open_run(old).last_complete == 1
+    assert f"progress: 2 of {GENS} generations complete" in runs_line(old)
+
+
+def _interrupt_after_first_generation(monkeypatch):
+    """Ctrl-C as it lands right after generation 1 is stored (in this process)."""
+    from gripperopt._src import optimize
+
+    def progress(gen, *a, **k):
+        if gen == 0:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(optimize, "_progress", progress)
+
+
+def test_interrupted_run_logs_and_resumes(reference, tmp_path, monkeypatch):
+    from gripperopt._src.optimize import Interrupted
+
+    run = tmp_path / "run"
+    _interrupt_after_first_generation(monkeypatch)
+    with pytest.raises(Interrupted) as e:
+        run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS, seed=SEED), run, runner=SerialRunner())
+    assert (e.value.done, e.value.n_gen) == (1, GENS)
+    assert str(e.value) == f"interrupted after generation 1 of {GENS}; resume with: gripperopt optimize --resume {run}"
+    assert f"interrupted after generation 1 of {GENS}" in (run / "log.txt").read_text()
+    assert store.read_status(run)["generations_done"] == 1 and not store.open_run(run).finished
+    monkeypatch.undo()
+    resume(run, runner=SerialRunner(), progress=False)
+    assert_same(contents(reference), contents(run))
+
+
+INT_GENS = 20
+
+
+@pytest.fixture(scope="module")
+def long_reference(tmp_path_factory):
+    run = tmp_path_factory.mktemp("long") / "run"
+    run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=INT_GENS, seed=SEED), run, runner=SerialRunner(),
+                     progress=False)
+    return run
+
+
+@pytest.mark.parametrize("target, workers", [("group", 2), ("process", 1)])
+def test_sigint_exits_130_with_one_line_and_resumes(long_reference, tmp_path, target, workers):
+    """Ctrl-C (SIGINT to the process group, as a terminal sends it, or to the process alone):
+    exit 130, one line naming the generation and the resume command, a log entry, no
+    tracebacks from the workers; resuming ends identical to an uninterrupted run."""
+    import json
+    import os
+
+    run = tmp_path / "run"
+    args = ["optimize", "--mode", "fixed", "--pop", str(POP), "--gens", str(INT_GENS), "--seed", str(SEED),
+            "--workers", str(workers), "--out", str(run)]
+    p = subprocess.Popen(CLI + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    t0 = time.time()
+    while time.time() - t0 < 60:
+        try:
+            if json.loads((run / "status.json").read_text())["generations_done"] >= 1:
+                break
+        except (FileNotFoundError, ValueError, KeyError):
+            pass
+        time.sleep(0.01)
+    if target == "group":
+        os.killpg(p.pid, signal.SIGINT)
+    else:
+        p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 130, (p.returncode, err)
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    done = store.read_status(run)["generations_done"]
+    assert 1 <= done < INT_GENS
+    line = f"interrupted after generation {done} of {INT_GENS}; resume with: gripperopt optimize --resume {run}"
+    # the progress lines of each finished generation come before it, then exactly this line
+    assert err.strip().splitlines()[-1] == line, err
+    assert all(ln.startswith("[fixed] gen ") for ln in err.strip().splitlines()[:-1]), err
+    assert line in (run / "log.txt").read_text()
+    assert store.read_checkpoint(run)["generation"] == done - 1
+    for f in run.rglob("*.parquet"):
+        pq.read_table(f)
+    r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--workers", "1", "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert_same(contents(long_reference), contents(run))
+
+
+def test_extend_a_finished_run(reference, tmp_path):
+    """`optimize --resume DIR --gens N` continues a finished run to N generations, identical to
+    a run asked for N from the start."""
+    run = tmp_path / "run"
+    run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS - 1, seed=SEED), run, runner=SerialRunner(),
+                     progress=False)
+    assert store.open_run(run).finished
+    r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--gens", str(GENS - 2)], capture_output=True, text=True)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert f"--gens (n_gen) = {GENS - 2} is not allowed" in r.stderr and f"at least its n_gen = {GENS - 1}" in r.stderr
+    r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--gens", str(GENS), "--workers", "1", "--quiet"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    info = store.open_run(run)
+    assert info.finished and info.n_gen == GENS and info.generations_done == GENS
+    assert f"extended from {GENS - 1} to {GENS} generations" in (run / "log.txt").read_text()
+    assert_same(contents(reference), contents(run))
+    final = store.read_population(run).drop_columns(["eval_time_s"]).to_pydict()
+    assert repr(final) == repr(store.read_population(reference).drop_columns(["eval_time_s"]).to_pydict())
+
+
+def test_study_again_resumes_an_unfinished_run(reference, tmp_path, monkeypatch):
+    """`gripperopt study` on a folder with an unfinished run resumes it (it crashed reading
+    RunInfo.generation) and keeps the finished one."""
+    study = tmp_path / "study"
+    _interrupt_after_first_generation(monkeypatch)
+    with pytest.raises(KeyboardInterrupt):
+        run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS, seed=SEED), study / "fixed",
+                         runner=SerialRunner())
+    monkeypatch.undo()
+    run_optimization(make_config(mode="variable", pop_size=POP, n_gen=2, seed=SEED), study / "variable",
+                     runner=SerialRunner(), progress=False)
+    r = subprocess.run(CLI + ["study", "--out", str(study), "--no-render", "--workers", "1", "--quiet"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert f"{study / 'fixed'}: resuming after generation 1 of {GENS}" in r.stdout
+    assert f"{study / 'variable'}: already finished, kept" in r.stdout
+    assert store.open_run(study / "fixed").finished and (study / "report" / "report.html").is_file()
+    assert_same(contents(reference), contents(study / "fixed"))

@@ -23,6 +23,14 @@ class UserError(Exception):
     """A user's mistake: printed as one line, exit code 2."""
 
 
+class Stopped(Exception):
+    """A command that ends early, not by a mistake (Ctrl-C: exit 130): one line on stderr."""
+
+    def __init__(self, line: str, code: int):
+        super().__init__(line)
+        self.code = code
+
+
 def version_text() -> str:
     from importlib.metadata import PackageNotFoundError, version
 
@@ -236,6 +244,9 @@ def main(argv: list[str] | None = None) -> None:
     except (UserError, DesignError) as e:
         typer.echo(f"error: {e}", err=True)
         sys.exit(2)
+    except Stopped as e:
+        typer.echo(str(e), err=True)
+        sys.exit(e.code)
     except typer.Exit as e:
         sys.exit(e.exit_code)
     except typer.Abort:

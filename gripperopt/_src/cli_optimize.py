@@ -39,6 +39,53 @@ def _make_runner(spec: str, out: Path):
         raise _user_error(f"--scheduler '{spec[5:]}' cannot be reached: {e}") from None
 
 
+def _flag_message(msg: str) -> str:
+    """A run setting's message with the flag that sets it ("--pop (pop_size) = 3 ...")."""
+    for field, flag in (("pop_size", "--pop"), ("n_gen", "--gens"), ("seed", "--seed"), ("preset", "--preset")):
+        if msg.startswith(f"{field} = "):
+            return f"{flag} ({field}){msg[len(field):]}"
+    return msg
+
+
+def _run_folders(path: Path, flag: str) -> list[Path]:
+    """``path`` if it is a run folder, else the run folders in it (a --mode both folder)."""
+    from . import store
+
+    if not path.is_dir():
+        raise _user_error(f"{flag} '{path}' is not a run folder: no such directory")
+    folders = [path] if store.is_run(path) else sorted(p for p in path.iterdir() if store.is_run(p))
+    if not folders:
+        raise _user_error(f"{flag} '{path}' is not a run folder: it has no config.toml, nor do its subfolders")
+    return folders
+
+
+def run_or_resume(folder: Path, spec: str, quiet: bool, *, resume_command: str) -> None:
+    """Runs (a prepared run) or resumes the run in ``folder``; Ctrl-C becomes one line, exit 130."""
+    from .cli import Stopped
+    from .optimize import Interrupted, interrupted_message, resume
+
+    try:
+        with _make_runner(spec, folder) as runner:  # on Ctrl-C the runner stops its workers at once
+            resume(folder, runner=runner, progress=not quiet)
+    except Interrupted as e:
+        raise Stopped(interrupted_message(e.run, e.done, e.n_gen, resume_command), 130) from None
+
+
+def _run_all(folders: list[Path], spec: str, quiet: bool, *, resume_command: str) -> None:
+    from . import store
+
+    for f in folders:
+        try:
+            info = store.open_run(f)
+        except store.NotARunError as e:
+            raise _user_error(f"--resume: {e}") from None
+        if info.finished:
+            typer.echo(f"{f}: already finished ({info.n_gen} generations)")
+            continue
+        run_or_resume(f, spec, quiet, resume_command=resume_command)
+        typer.echo(f"finished {f}: {store.open_run(f).n_pareto} Pareto designs in {f / 'pareto'}")
+
+
 def register(app: typer.Typer) -> None:
     @app.command(short_help="Run NSGA-II over the grasp simulator (checkpointed, resumable).")
     def optimize(
@@ -61,32 +108,32 @@ def register(app: typer.Typer) -> None:
                                               help="run file with mode, preset, pop_size, n_gen, seed, workers or "
                                                    "scheduler, and an [algorithm] table; flags given win over it"),
         resume_dir: Optional[Path] = typer.Option(None, "--resume", metavar="DIR",
-                                                  help="continue the run in this folder from its last complete "
-                                                       "generation"),
+                                                  help="continue the run in this folder (or the runs of a --mode both "
+                                                       "folder) from the last complete generation"),
         quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
     ) -> None:
-        """Run NSGA-II over the grasp simulator (checkpointed every generation, resumable)."""
-        from .optimize import ConfigError, check_out_dir, make_config, read_config_file, resume, run_optimization
+        """Run NSGA-II over the grasp simulator (checkpointed every generation, resumable).
+
+        Ctrl-C stops a run after its last complete generation (exit code 130); --resume DIR
+        continues it, and with --gens N extends a finished run to N generations."""
+        from .optimize import ConfigError, check_out_dir, extend, make_config, prepare_run, read_config_file
         from . import store
 
         if resume_dir is not None:
-            given = {"--mode": mode, "--out": out, "--preset": preset, "--pop": pop, "--gens": gens, "--seed": seed,
-                     "--config": config}
+            given = {"--mode": mode, "--out": out, "--preset": preset, "--pop": pop, "--seed": seed, "--config": config}
             spec = _runner_spec(workers, scheduler)
             extra = [k for k, v in given.items() if v is not None]
             if extra:
                 raise _user_error(f"{extra[0]} cannot be combined with --resume (the run's config.toml decides); "
-                                  f"allowed with --resume: --workers, --scheduler, --quiet")
-            try:
-                info = store.open_run(resume_dir)
-            except store.NotARunError as e:
-                raise _user_error(f"--resume: {e}") from None
-            if info.finished:
-                typer.echo(f"{resume_dir}: already finished ({info.n_gen} generations)")
-                return
-            with _make_runner(spec, resume_dir) as runner:
-                resume(resume_dir, runner=runner, progress=not quiet)
-            typer.echo(f"finished {resume_dir}")
+                                  f"allowed with --resume: --gens, --workers, --scheduler, --quiet")
+            folders = _run_folders(resume_dir, "--resume")
+            if gens is not None:
+                try:
+                    for f in folders:
+                        extend(f, gens)
+                except ConfigError as e:
+                    raise _user_error(_flag_message(str(e))) from None
+            _run_all(folders, spec, quiet, resume_command=f"gripperopt optimize --resume {resume_dir}")
             return
 
         try:
@@ -121,16 +168,11 @@ def register(app: typer.Typer) -> None:
             for o in outs:
                 check_out_dir(o)
         except ConfigError as e:
-            msg = str(e)
-            for field, flag in (("pop_size", "--pop"), ("n_gen", "--gens"), ("seed", "--seed"), ("preset", "--preset")):
-                if msg.startswith(f"{field} = "):
-                    msg = f"{flag} ({field}){msg[len(field):]}"
-            raise _user_error(msg) from None
+            raise _user_error(_flag_message(str(e))) from None
+        # Every run folder is created first, so that `--resume OUT` finds them all after a Ctrl-C.
         for c, o in zip(cfgs, outs):
-            o.mkdir(parents=True, exist_ok=True)
-            with _make_runner(spec, o) as runner:
-                run_optimization(c, o, runner=runner, progress=not quiet)
-            typer.echo(f"finished {o}: {store.open_run(o).n_pareto} Pareto designs in {o / 'pareto'}")
+            prepare_run(c, o, runner_name=spec)
+        _run_all(outs, spec, quiet, resume_command=f"gripperopt optimize --resume {out}")
 
     @app.command(short_help="List what a run folder holds and how far it got.")
     def runs(path: Path = typer.Argument(..., metavar="DIR",

@@ -30,8 +30,8 @@ def register(app: typer.Typer) -> None:
         Run it again on the same folder after an interruption: finished runs are kept,
         unfinished ones resume from their last complete generation."""
         from . import store
-        from .cli_optimize import _make_runner, _runner_spec
-        from .optimize import ConfigError, check_out_dir, make_config, resume, run_optimization
+        from .cli_optimize import _runner_spec, run_or_resume
+        from .optimize import ConfigError, check_out_dir, make_config, prepare_run
 
         if not no_render:
             from . import render as _render  # noqa: F401  (headless GL before mujoco loads)
@@ -46,27 +46,25 @@ def register(app: typer.Typer) -> None:
             raise UserError(str(e).replace("preset =", "--preset =")) from None
         if store.is_run(out):
             raise UserError(f"--out '{out}' holds a single run; allowed: a new folder or a study folder")
-        runs = []
-        for mode, cfg in configs.items():
-            run = out / mode
-            if store.is_run(run):
-                info = store.open_run(run)
-                if info.finished:
-                    typer.echo(f"{run}: already finished, kept")
-                else:
-                    typer.echo(f"{run}: resuming after generation {info.generation}")
-                    with _make_runner(spec, run) as runner:
-                        resume(run, runner=runner, progress=not quiet)
-            else:
+        runs = [out / mode for mode in configs]
+        # Both run folders are created first, each with its settings, so that running the study
+        # again after a Ctrl-C resumes both, whatever flags are given then.
+        for (mode, cfg), run in zip(configs.items(), runs):
+            if not store.is_run(run):
                 try:
                     check_out_dir(run)
                 except ConfigError as e:
                     raise UserError(str(e)) from None
-                run.mkdir(parents=True, exist_ok=True)
+                prepare_run(cfg, run, runner_name=spec)
                 typer.echo(f"{mode} stiffness: population {cfg.algorithm.pop_size}, {cfg.n_gen} generations, seed {seed}")
-                with _make_runner(spec, run) as runner:
-                    run_optimization(cfg, run, runner=runner, progress=not quiet)
-            runs.append(run)
+        for run in runs:
+            info = store.open_run(run)
+            if info.finished:
+                typer.echo(f"{run}: already finished, kept")
+                continue
+            if info.status is not None:
+                typer.echo(f"{run}: resuming after generation {info.generations_done} of {info.n_gen}")
+            run_or_resume(run, spec, quiet, resume_command=f"gripperopt study --out {out}")
         try:
             res = build_report(runs, out / "report", render=not no_render)
         except RunError as e:

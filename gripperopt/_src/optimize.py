@@ -178,27 +178,72 @@ def check_out_dir(out_dir: str | Path) -> Path:
     return out
 
 
-def run_optimization(config: RunConfig, out_dir: str | Path, *, runner, progress: bool = True) -> Path:
-    """Runs NSGA-II for ``config`` into the run folder ``out_dir`` (new or empty); returns it."""
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C (SIGINT) stopped a run. The folder holds every generation up to ``done`` and
+    resumes like one killed with kill -9; the event is in its log.txt."""
+
+    def __init__(self, run: Path, done: int, n_gen: int):
+        super().__init__(interrupted_message(run, done, n_gen))
+        self.run, self.done, self.n_gen = Path(run), done, n_gen
+
+
+def interrupted_message(run: Path, done: int, n_gen: int, resume_command: str | None = None) -> str:
+    """The one line shown (and logged) when a run is interrupted after ``done`` generations."""
+    where = f"after generation {done} of {n_gen}" if done > 0 else f"before generation 1 of {n_gen} was complete"
+    return f"interrupted {where}; resume with: {resume_command or f'gripperopt optimize --resume {run}'}"
+
+
+def prepare_run(config: RunConfig, out_dir: str | Path, *, runner_name: str) -> Path:
+    """Creates the run folder ``out_dir`` (new or empty) with its config.toml; nothing runs yet.
+    :func:`resume` starts a prepared run from generation 0."""
     out = check_out_dir(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    store.write_config(out, config_to_dict(config, runner=getattr(runner, "name", type(runner).__name__)))
-    store.log_event(out, f"started: mode {config.mode}, pop {config.pop_size} x {config.n_gen}, seed {config.seed}, "
-                         f"runner {getattr(runner, 'name', runner)}")
+    store.write_config(out, config_to_dict(config, runner=runner_name))
+    return out
+
+
+def run_optimization(config: RunConfig, out_dir: str | Path, *, runner, progress: bool = True) -> Path:
+    """Runs NSGA-II for ``config`` into the run folder ``out_dir`` (new or empty); returns it.
+    Raises :class:`Interrupted` on Ctrl-C (the folder is then resumable)."""
+    out = prepare_run(config, out_dir, runner_name=getattr(runner, "name", type(runner).__name__))
     return _start_and_loop(out, config, runner, progress=progress)
 
 
-def _start_and_loop(out: Path, config: RunConfig, runner, *, progress: bool) -> Path:
+def _start_and_loop(out: Path, config: RunConfig, runner, *, progress: bool, event: str = "started") -> Path:
+    store.log_event(out, f"{event}: mode {config.mode}, pop {config.pop_size} x {config.n_gen}, seed {config.seed}, "
+                         f"runner {getattr(runner, 'name', runner)}")
     np.random.seed(config.seed)  # pymoo 0.6.2 uses algorithm.random_state, this is belt and braces
     problem = GripperProblem(config.mode, runner=runner)
     algorithm = make_algorithm(config.algorithm)
     algorithm.setup(problem, termination=("n_gen", config.n_gen), seed=config.seed, verbose=False)
-    store.write_status(out, _status(config, -1, False, 0.0, 0))
+    store.write_status(out, _status(config, 0, False, 0.0, 0))
     return _loop(out, config, algorithm, start=0, elapsed=0.0, evaluations=0, progress=progress)
 
 
+def extend(out_dir: str | Path, n_gen: int) -> Path:
+    """Sets the run in ``out_dir`` (finished or not) to ``n_gen`` generations, at least its
+    own; :func:`resume` then continues it to ``n_gen``, ending identical to a run asked for
+    ``n_gen`` from the start. Raises :class:`ConfigError`."""
+    out = Path(out_dir)
+    info = store.open_run(out)
+    _check_int("n_gen", n_gen, 1)
+    if n_gen < info.n_gen:
+        raise ConfigError(f"n_gen = {n_gen} is not allowed for the run '{out}'; it must be at least its "
+                          f"n_gen = {info.n_gen} (a run can be extended, not shortened)")
+    if n_gen == info.n_gen:
+        return out
+    cfg = store.read_config(out)
+    store.write_config(out, {**cfg, "n_gen": n_gen})
+    st = info.status or {}
+    store.write_status(out, {**_status(config_from_run(out), info.generations_done, False, float(st.get("elapsed_s", 0.0)),
+                                       int(st.get("evaluations", 0)))})
+    store.log_event(out, f"extended from {info.n_gen} to {n_gen} generations")
+    return out
+
+
 def resume(out_dir: str | Path, *, runner, progress: bool = True) -> Path:
-    """Continues the run in ``out_dir`` from its last complete generation."""
+    """Continues the run in ``out_dir`` from its last complete generation (a prepared run
+    starts). Raises :class:`Interrupted` on Ctrl-C."""
     out = Path(out_dir)
     info = store.open_run(out)
     config = config_from_run(out)
@@ -208,20 +253,22 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True) -> Path:
         store.log_event(out, "resume asked for a finished run: nothing to do")
         return out
     state = store.read_checkpoint(out)
+    name = getattr(runner, "name", runner)
     if state is None:
-        store.log_event(out, f"resumed with no checkpoint: starting again from generation 0 (runner {getattr(runner, 'name', runner)})")
-        return _start_and_loop(out, config, runner, progress=progress)
+        event = "started" if info.status is None else "resumed with no checkpoint: starting again from generation 0"
+        return _start_and_loop(out, config, runner, progress=progress, event=event)
     algorithm = state["algorithm"]
     algorithm.problem.runner = runner
+    algorithm.termination.n_max_gen = config.n_gen  # the config decides (an extended run asks for more)
     np.random.set_state(state["np_random_state"])
-    g = int(state["generation"])
-    store.log_event(out, f"resumed from generation {g} (runner {getattr(runner, 'name', runner)})")
-    return _loop(out, config, algorithm, start=g + 1, elapsed=float(state["elapsed_s"]),
+    done = int(state["generation"]) + 1
+    store.log_event(out, f"resumed after generation {done} of {config.n_gen} (runner {name})")
+    return _loop(out, config, algorithm, start=done, elapsed=float(state["elapsed_s"]),
                  evaluations=int(state["evaluations"]), progress=progress)
 
 
-def _status(config: RunConfig, generation: int, finished: bool, elapsed: float, evaluations: int) -> dict:
-    return {"mode": config.mode, "generation": generation, "n_gen": config.n_gen, "pop_size": config.pop_size,
+def _status(config: RunConfig, done: int, finished: bool, elapsed: float, evaluations: int) -> dict:
+    return {"mode": config.mode, "generations_done": done, "n_gen": config.n_gen, "pop_size": config.pop_size,
             "finished": finished, "elapsed_s": round(elapsed, 3), "evaluations": evaluations}
 
 
@@ -232,31 +279,41 @@ def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float
     if hasattr(runner, "log") and getattr(runner, "log", None) is None:
         runner.log = lambda msg: store.log_event(out, msg)
     gen_times: list[float] = []
-    for gen in range(start, config.n_gen):
-        t0 = time.perf_counter()
-        problem.generation = gen
-        infills = algorithm.ask()
-        algorithm.evaluator.eval(problem, infills)
-        rows = problem.last_rows
-        if len(rows) != len(infills):
-            raise RuntimeError(f"generation {gen}: {len(rows)} rows for {len(infills)} designs")
-        t_eval = time.perf_counter() - t0
-        infills.set("row", rows)
-        algorithm.tell(infills=infills)
-        survivors = [ind.get("row") for ind in algorithm.pop]
-        evaluations += len(rows)
-        store.write_table_atomic(store.gen_file(out, "evaluations", gen), store.rows_to_table(rows, config.mode, gen))
-        store.write_table_atomic(store.gen_file(out, "population", gen), store.rows_to_table(survivors, config.mode, gen))
-        dt = time.perf_counter() - t0
-        elapsed += dt
-        store.write_checkpoint(out, {"algorithm": algorithm, "np_random_state": np.random.get_state(),
-                                     "generation": gen, "elapsed_s": elapsed, "evaluations": evaluations})
-        store.write_status(out, _status(config, gen, False, elapsed, evaluations))
-        gen_times.append(dt)
-        if progress:
-            _progress(gen, config, rows, survivors, t_eval, gen_times)
-    finish(out, config, [ind.get("row") for ind in algorithm.pop])
-    store.write_status(out, _status(config, config.n_gen - 1, True, elapsed, evaluations))
+    done = start  # generations complete on disk (checkpoint written)
+    saved = (elapsed, evaluations)  # their run time and evaluations
+    try:
+        for gen in range(start, config.n_gen):
+            t0 = time.perf_counter()
+            problem.generation = gen
+            infills = algorithm.ask()
+            algorithm.evaluator.eval(problem, infills)
+            rows = problem.last_rows
+            if len(rows) != len(infills):
+                raise RuntimeError(f"generation {gen}: {len(rows)} rows for {len(infills)} designs")
+            t_eval = time.perf_counter() - t0
+            infills.set("row", rows)
+            algorithm.tell(infills=infills)
+            survivors = [ind.get("row") for ind in algorithm.pop]
+            evaluations += len(rows)
+            store.write_table_atomic(store.gen_file(out, "evaluations", gen), store.rows_to_table(rows, config.mode, gen))
+            store.write_table_atomic(store.gen_file(out, "population", gen), store.rows_to_table(survivors, config.mode, gen))
+            dt = time.perf_counter() - t0
+            elapsed += dt
+            store.write_checkpoint(out, {"algorithm": algorithm, "np_random_state": np.random.get_state(),
+                                         "generation": gen, "elapsed_s": elapsed, "evaluations": evaluations})
+            done, saved = gen + 1, (elapsed, evaluations)
+            store.write_status(out, _status(config, done, False, elapsed, evaluations))
+            gen_times.append(dt)
+            if progress:
+                _progress(gen, config, rows, survivors, t_eval, gen_times)
+        finish(out, config, [ind.get("row") for ind in algorithm.pop])
+        store.write_status(out, _status(config, config.n_gen, True, elapsed, evaluations))
+    except KeyboardInterrupt:
+        # The generation in progress is dropped, as after kill -9; the status is made to agree
+        # with the checkpoint (a Ctrl-C may land between the two writes).
+        store.write_status(out, _status(config, done, False, *saved))
+        store.log_event(out, f"{interrupted_message(out, done, config.n_gen)} (SIGINT)")
+        raise Interrupted(out, done, config.n_gen) from None
     store.log_event(out, f"finished: {evaluations} evaluations, {elapsed:.1f} s")
     return out
 

@@ -12,8 +12,10 @@ not leave the other workers idle for long); each chunk is one task.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import multiprocessing as mp
 import os
+import signal
 from typing import Callable
 
 import numpy as np
@@ -31,6 +33,35 @@ def _chunks(n: int, n_chunks: int) -> list[tuple[int, int]]:
 
 def _eval_chunk(vectors: np.ndarray, mode: str, generation: int, start: int) -> list[dict]:
     return evaluate_rows(vectors, mode, generation=generation, start=start)
+
+
+def _worker_init() -> None:
+    """Pool workers ignore SIGINT: a Ctrl-C reaches the whole process group, and the main
+    process, not each worker, decides what happens (it stops the workers)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
+@contextlib.contextmanager
+def _sigint_held():
+    """SIGINT blocked in this thread while worker processes may be started: they inherit the
+    mask, so a Ctrl-C during their start-up stays pending until :func:`_worker_init` ignores
+    it (no KeyboardInterrupt traceback from a starting worker). Here the signal is delivered
+    when the block ends, so nothing is lost."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    # multiprocessing's resource tracker, started with the pool's first lock, unblocks SIGINT
+    # after starting itself: start it before blocking
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _warm() -> int:
@@ -59,7 +90,14 @@ class SerialRunner:
     def __enter__(self):
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None and issubclass(exc_type, KeyboardInterrupt):
+            self.abort()
+        else:
+            self.close()
+
+    def abort(self) -> None:
+        """Stops at once (Ctrl-C): work in flight is dropped."""
         self.close()
 
 
@@ -92,13 +130,16 @@ class LocalPoolRunner(SerialRunner):
 
     def _get_pool(self) -> cf.ProcessPoolExecutor:
         if self._pool is None:
-            self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"))
+            self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
+                                                initializer=_worker_init)
         return self._pool
 
     def warm_up(self) -> None:
         """Starts the worker processes and imports the simulator in them (for timing)."""
-        pool = self._get_pool()
-        for f in [pool.submit(_warm) for _ in range(self.workers)]:
+        with _sigint_held():
+            pool = self._get_pool()
+            futs = [pool.submit(_warm) for _ in range(self.workers)]
+        for f in futs:
             f.result()
 
     def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1) -> list[dict]:
@@ -107,10 +148,11 @@ class LocalPoolRunner(SerialRunner):
         done: dict[int, list[dict]] = {}
         attempts = 0
         while len(done) < len(spans):
-            pool = self._get_pool()
             todo = [k for k in range(len(spans)) if k not in done]
-            futs = {pool.submit(_eval_chunk, vectors[a:b], mode, generation, a): k
-                    for k in todo for (a, b) in [spans[k]]}
+            with _sigint_held():  # submit() starts the worker processes
+                pool = self._get_pool()
+                futs = {pool.submit(_eval_chunk, vectors[a:b], mode, generation, a): k
+                        for k in todo for (a, b) in [spans[k]]}
             try:
                 for fut in cf.as_completed(futs):
                     done[futs[fut]] = fut.result()
@@ -132,6 +174,18 @@ class LocalPoolRunner(SerialRunner):
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+
+    def abort(self) -> None:
+        """Stops the workers at once: they ignore SIGINT and would finish their chunks first."""
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            proc.terminate()
+        for proc in procs:
+            proc.join(timeout=10)
 
 
 class DaskRunner(SerialRunner):

@@ -4,7 +4,7 @@
 
     RUN/
       config.toml                  resolved settings, runner, package versions, created time
-      status.json                  {"mode", "generation", "n_gen", "pop_size", "finished",
+      status.json                  {"mode", "generations_done", "n_gen", "pop_size", "finished",
                                     "elapsed_s", "evaluations", "updated"}
       evaluations/gen_00000.parquet  every design evaluated in that generation (0 = initial)
       population/gen_00000.parquet   the population surviving that generation
@@ -12,6 +12,13 @@
       pareto/design_000.json ...   final non-dominated feasible designs (design JSON)
       pareto/pareto.parquet        the same designs with all columns
       log.txt                      events: started, resumed, worker died, finished
+
+Generations are numbered from 0 (generation 0 is the random initial population; its files
+are ``gen_00000``). "Generations done" counts the complete ones: after generation g it is
+g + 1, and it is what status.json (``generations_done``), ``gripperopt runs``, the report,
+the progress line ("gen 3/10") and the messages ("interrupted after generation 3 of 10")
+all say; :func:`generations_done` is the one definition. Status files written before
+``generations_done`` existed hold the index ``generation`` of the last complete one.
 
 Every file is written atomically (a temporary file in the same folder, then
 ``os.replace``), in the order Parquet -> checkpoint -> status, so a run killed at any
@@ -171,6 +178,15 @@ def read_status(run: Path) -> dict[str, Any] | None:
         return None
 
 
+def generations_done(status: dict[str, Any] | None) -> int:
+    """How many generations of a run are complete (0 .. n_gen), from its status."""
+    if not status:
+        return 0
+    if "generations_done" in status:
+        return int(status["generations_done"])
+    return int(status.get("generation", -1)) + 1  # status files written before generations_done
+
+
 def log_event(run: Path, message: str) -> None:
     """Appends a time-stamped line to log.txt (one write; lines are short)."""
     line = f"{time.strftime('%Y-%m-%dT%H:%M:%S')} {message}\n"
@@ -201,18 +217,23 @@ class RunInfo:
     n_gen: int
     pop_size: int
     generations_stored: tuple[int, ...]  # generations with an evaluations Parquet file
-    last_complete: int  # last checkpointed generation, -1 none
+    generations_done: int  # complete generations (see the module docstring), 0 none
     finished: bool
     has_checkpoint: bool
     n_pareto: int
 
+    @property
+    def last_complete(self) -> int:
+        """The number of the last complete generation, -1 none."""
+        return self.generations_done - 1
+
     def summary(self) -> str:
         st = self.status or {}
-        state = "finished" if self.finished else ("not started" if self.last_complete < 0 else "interrupted or running")
+        state = "finished" if self.finished else ("not started" if self.generations_done == 0 else "interrupted or running")
         lines = [
             f"run {self.path}: mode {self.mode}, preset {self.config.get('preset', '?')}, "
             f"pop {self.pop_size} x {self.n_gen} generations, seed {self.config.get('seed', '?')}",
-            f"  progress: generation {self.last_complete + 1} of {self.n_gen} complete ({state}); "
+            f"  progress: {self.generations_done} of {self.n_gen} generations complete ({state}); "
             f"{st.get('evaluations', 0)} evaluations, {st.get('elapsed_s', 0.0):.1f} s",
             f"  files: {len(self.generations_stored)} evaluation files, checkpoint {'yes' if self.has_checkpoint else 'no'}, "
             f"{self.n_pareto} Pareto designs",
@@ -235,7 +256,7 @@ def open_run(run: str | Path) -> RunInfo:
     return RunInfo(
         path=run, config=cfg, status=st, mode=mode, n_gen=n_gen, pop_size=pop,
         generations_stored=gens,
-        last_complete=int(st["generation"]) if st else -1,
+        generations_done=generations_done(st),
         finished=bool(st and st.get("finished")),
         has_checkpoint=(run / CHECKPOINT).is_file(),
         n_pareto=len(list((run / "pareto").glob("design_*.json"))),

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from .design_space import Design, design_from_dict, parameters
+from .store import generations_done
 
 OBJECTIVES = ("f1", "f2", "f3", "f4")
 STD_LIMIT_N = 0.3  # paper Section III-A: f3 and f4 below 0.3 N
@@ -87,7 +88,7 @@ class Run:
     def progress_text(self) -> str:
         """One line: how far the run got."""
         n_gen = self.status.get("n_gen", self.config.get("n_gen"))
-        done = int(self.status.get("generation", -1)) + 1
+        done = generations_done(self.status)
         state = "finished" if self.finished else "incomplete (not finished)"
         total = f" of {n_gen}" if n_gen is not None else ""
         pct = f" ({100.0 * done / n_gen:.0f} %)" if n_gen else ""
@@ -109,7 +110,7 @@ def load_run(path: str | Path) -> Run:
         raise RunError(f"'{cfg_file}' is not valid TOML: {e}") from None
     try:
         # a run that has not finished its first generation may have no status yet
-        status = json.loads(status_file.read_text()) if status_file.is_file() else {"generation": -1, "finished": False}
+        status = json.loads(status_file.read_text()) if status_file.is_file() else {"generations_done": 0, "finished": False}
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise RunError(f"'{status_file}' is not valid JSON: {e}") from None
     if not isinstance(status, dict):
@@ -119,7 +120,7 @@ def load_run(path: str | Path) -> Run:
         raise RunError(f"run '{path}' has mode {mode!r}; allowed: fixed, variable")
     # files of a generation later than the status (killed between the writes) are ignored:
     # the store writes them again on resume
-    last = int(status.get("generation", -1))
+    last = generations_done(status) - 1
     pop = {g: c for g, c in _load_generations(path, "population").items() if g <= last}
     ev = {g: c for g, c in _load_generations(path, "evaluations").items() if g <= last}
     return Run(path=path, mode=mode, config=config, status=status, population=pop, evaluations=ev)
