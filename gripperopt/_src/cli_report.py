@@ -45,8 +45,14 @@ def register(app: typer.Typer) -> None:
         width: int = typer.Option(640, "--width", metavar="PIXELS", help="image width, 16 to 4096"),
         height: int = typer.Option(480, "--height", metavar="PIXELS", help="image height, 16 to 4096"),
     ) -> None:
-        """Render the settled grasp of a design offscreen (MuJoCo, EGL or OSMesa) to a PNG."""
-        from .render import RenderError, render_grasp_png
+        """Render the settled grasp of a design offscreen (MuJoCo, EGL or OSMesa) to a PNG.
+
+        The image is annotated with the design, the object, F_A, the forces F0, FL1, FL2, FL3 and
+        a 10 mm scale bar. When the grasp fails (e.g. the object is ejected) the image is still
+        written, marked as failed with the reason, the reason goes to stderr, and the exit code
+        is 1."""
+        from .cli import Stopped
+        from .render import RenderError, render_grasp_annotated
 
         d = resolve_design(design, preset_name)
         if obj not in ("box", "cylinder"):
@@ -55,11 +61,18 @@ def register(app: typer.Typer) -> None:
             if not 16 <= v <= 4096:
                 raise UserError(f"{name} = {v} is not allowed; it must be in [16, 4096] pixels")
         check_out_file(out)
+        title = preset_name if preset_name is not None else design.stem
         try:
-            render_grasp_png(d, obj, out, height=height, width=width)
+            r = render_grasp_annotated(d, obj, title=title, height=height, width=width)
         except RenderError as e:
             raise UserError(str(e)) from None
+        try:
+            out.write_bytes(r.png)
+        except OSError as e:
+            raise UserError(f"-o/--out '{out}' cannot be written: {e.strerror or e}") from None
         typer.echo(f"wrote {out}")
+        if not r.feasible:
+            raise Stopped(f"{title}, {obj}: {r.failure_line()} (the image shows the last settled state)", 1)
 
     @app.command(short_help="Draw a to-scale schematic of a design (paper Fig. 1) to a PNG.")
     def draw(

@@ -21,7 +21,9 @@ import sys
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import dataclasses  # noqa: E402
 import io  # noqa: E402
+import math  # noqa: E402
 import subprocess  # noqa: E402
 import tempfile  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -70,8 +72,31 @@ def settled_data(design: Design, obj: str) -> tuple[mujoco.MjModel, mujoco.MjDat
     return m, d, res
 
 
-def _render_array(design: Design, obj: str, height: int, width: int) -> np.ndarray:
-    m, d, _ = settled_data(design, obj)
+@dataclasses.dataclass(frozen=True)
+class Rendering:
+    """An annotated rendering of a grasp and what it shows."""
+
+    png: bytes  # the annotated image: title, F_A, F0 and FL1..FL3, a 10 mm scale bar
+    image: np.ndarray  # (height, width, 3) uint8, the bare MuJoCo rendering
+    feasible: bool  # False: the grasp failed, the image shows its last settled state (if any)
+    reason: str  # why it failed ('' when feasible)
+    F_A: float  # N, the tendon tension of the state shown (NaN: no settled state)
+    forces: dict[str, float]  # F0, FL1..FR3 (N) of the state shown
+    mm_per_pixel: float
+
+    def failure_line(self) -> str:
+        """One line saying that and why the grasp failed ('' when it did not)."""
+        return "" if self.feasible else f"the grasp failed: {self.reason}"
+
+
+def _meta(res: GraspResult, m: mujoco.MjModel, height: int) -> dict:
+    return {"feasible": bool(res.feasible), "reason": res.reason, "F_A": float(res.F_A),
+            "forces": {k: float(v) for k, v in res.forces.items()},
+            "mm_per_pixel": float(m.vis.global_.fovy) * 1e3 / height}
+
+
+def _render_array(design: Design, obj: str, height: int, width: int) -> tuple[np.ndarray, dict]:
+    m, d, res = settled_data(design, obj)
     m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), width)
     m.vis.global_.offheight = max(int(m.vis.global_.offheight), height)
     opt = mujoco.MjvOption()
@@ -86,7 +111,7 @@ def _render_array(design: Design, obj: str, height: int, width: int) -> np.ndarr
         ) from None
     try:
         r.update_scene(d, camera=_framing_camera(m, d, height, width), scene_option=opt)
-        return r.render().copy()
+        return r.render().copy(), _meta(res, m, height)
     finally:
         r.close()
 
@@ -115,20 +140,13 @@ def _framing_camera(m: mujoco.MjModel, d: mujoco.MjData, height: int, width: int
     return cam
 
 
-def _png_bytes(img: np.ndarray) -> bytes:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.image as mpimg
-
-    buf = io.BytesIO()
-    mpimg.imsave(buf, img, format="png")
-    return buf.getvalue()
-
-
 def render_grasp(design: Design, obj: str, *, height: int = DEFAULT_SIZE[0], width: int = DEFAULT_SIZE[1]) -> np.ndarray:
     """RGB image of shape (height, width, 3), uint8, of ``design`` holding ``obj`` ('box'|'cylinder')
     in its settled grasp, seen by the model's "front" camera (along +y)."""
+    return _render(design, obj, height, width)[0]
+
+
+def _render(design: Design, obj: str, height: int, width: int) -> tuple[np.ndarray, dict]:
     if obj not in ("box", "cylinder"):
         raise ValueError(f"object '{obj}' is not known; available: box, cylinder")
     if _in_process_ok():
@@ -136,7 +154,7 @@ def render_grasp(design: Design, obj: str, *, height: int = DEFAULT_SIZE[0], wid
     return _render_subprocess(design, obj, height, width)
 
 
-def _render_subprocess(design: Design, obj: str, height: int, width: int) -> np.ndarray:
+def _render_subprocess(design: Design, obj: str, height: int, width: int) -> tuple[np.ndarray, dict]:
     import json
 
     env = dict(os.environ)
@@ -150,13 +168,66 @@ def _render_subprocess(design: Design, obj: str, height: int, width: int) -> np.
         if p.returncode != 0:
             last = (p.stderr.strip().splitlines() or ["unknown error"])[-1]
             raise RenderError(f"rendering subprocess failed: {last}")
-        return np.load(out)
+        return np.load(out), json.loads(out.with_suffix(".json").read_text())
 
 
-def render_grasp_png(design: Design, obj: str, path: str | Path | None = None, *,
+def _fmt_N(v: float) -> str:
+    return f"{v:.2f} N" if math.isfinite(v) else "n/a"
+
+
+def annotate(img: np.ndarray, meta: dict, *, title: str, obj: str) -> bytes:
+    """The rendering as PNG with a header (title, object, F_A; F0, FL1, FL2, FL3; the failure and
+    its reason when the grasp failed) and a 10 mm scale bar in the image."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    h, w = img.shape[:2]
+    header = 64
+    dpi = 100
+    fig = plt.figure(figsize=(w / dpi, (h + header) / dpi), dpi=dpi)
+    ax = fig.add_axes((0.0, 0.0, 1.0, h / (h + header)))
+    ax.imshow(img, interpolation="nearest")
+    ax.set_xlim(-0.5, w - 0.5)
+    ax.set_ylim(h - 0.5, -0.5)
+    ax.axis("off")
+    F = meta["forces"]
+    ok = meta["feasible"]
+    state = "" if ok else " (grasp failed)"
+    fig.text(0.012, 1 - 6 / (h + header), f"{title}, {obj}: F_A = {_fmt_N(meta['F_A'])} per tendon{state}",
+             fontsize=11, va="top", ha="left", color="k" if ok else "#b00000", weight="bold")
+    forces = "   ".join(f"{k} = {_fmt_N(F.get(k, math.nan))}" for k in ("F0", "FL1", "FL2", "FL3"))
+    fig.text(0.012, 1 - 34 / (h + header), f"{forces}   (FR1..FR3 mirror FL1..FL3)" if ok else
+             f"last settled state: {forces}", fontsize=9.5, va="top", ha="left")
+    if not ok:
+        ax.text(w / 2, 0.08 * h, f"GRASP FAILED: {meta['reason']}", color="white", fontsize=11, ha="center", va="top",
+                wrap=True, bbox=dict(boxstyle="round", fc="#b00000", ec="none", alpha=0.9))
+    # 10 mm scale bar, bottom left (orthographic camera: the same scale everywhere in the plane)
+    px = 10.0 / meta["mm_per_pixel"]
+    x0, y0 = 0.04 * w, 0.93 * h
+    ax.plot([x0, x0 + px], [y0, y0], color="white", lw=3, solid_capstyle="butt")
+    ax.text(x0 + px / 2, y0 - 0.015 * h, "10 mm", color="white", fontsize=10, ha="center", va="bottom")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def render_grasp_annotated(design: Design, obj: str, *, title: str | None = None, height: int = DEFAULT_SIZE[0],
+                           width: int = DEFAULT_SIZE[1]) -> Rendering:
+    """The settled grasp of ``design`` on ``obj``, rendered and annotated (see :class:`Rendering`)."""
+    img, meta = _render(design, obj, height, width)
+    png = annotate(img, meta, title=title or f"{design.mode} stiffness design", obj=obj)
+    return Rendering(png=png, image=img, feasible=meta["feasible"], reason=meta["reason"], F_A=meta["F_A"],
+                     forces=meta["forces"], mm_per_pixel=meta["mm_per_pixel"])
+
+
+def render_grasp_png(design: Design, obj: str, path: str | Path | None = None, *, title: str | None = None,
                      height: int = DEFAULT_SIZE[0], width: int = DEFAULT_SIZE[1]) -> bytes:
-    """The rendering of :func:`render_grasp` as PNG bytes; also written to ``path`` when given."""
-    data = _png_bytes(render_grasp(design, obj, height=height, width=width))
+    """The annotated rendering of :func:`render_grasp_annotated` as PNG bytes; also written to
+    ``path`` when given."""
+    data = render_grasp_annotated(design, obj, title=title, height=height, width=width).png
     if path is not None:
         Path(path).write_bytes(data)
     return data
@@ -183,11 +254,12 @@ def _main(argv: list[str]) -> int:
     design_json, obj, h, w, out = argv
     design = design_from_dict(json.loads(design_json))
     try:
-        img = _render_array(design, obj, int(h), int(w))
+        img, meta = _render_array(design, obj, int(h), int(w))
     except RenderError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     np.save(out, img)
+    Path(out).with_suffix(".json").write_text(json.dumps(meta))
     return 0
 
 
@@ -195,4 +267,4 @@ if __name__ == "__main__":
     sys.exit(_main(sys.argv[1:]))
 
 
-__all__ = ["render_grasp", "render_grasp_png", "settled_data", "object_pixel_fraction", "RenderError", "OBJECT_RGB"]
+__all__ = ["render_grasp", "render_grasp_png", "render_grasp_annotated", "Rendering", "annotate", "settled_data", "object_pixel_fraction", "RenderError", "OBJECT_RGB"]
