@@ -101,10 +101,14 @@ def test_rendering_shows_the_object():
 
 @needs_gl
 def test_cli_render_and_report_with_renderings(tmp_path):
+    from gripperopt._src.evaluate import grasp
+    from gripperopt._src.presets import preset
+
     out = tmp_path / "g.png"
     p = subprocess.run(CLI + ["render", "--preset", "paper-variable-best", "--object", "cylinder", "-o", str(out)],
                        capture_output=True, text=True)
-    assert p.returncode == 0, p.stderr
+    held = grasp(preset("paper-variable-best"), "cylinder").feasible  # whatever the current model computes
+    assert p.returncode == (0 if held else 1), p.stderr
     assert out.read_bytes()[:4] == b"\x89PNG"
     run = make_run(tmp_path, "fixed", seed=3)
     p = subprocess.run(CLI + ["report", str(run), "--out", str(tmp_path / "rep")], capture_output=True, text=True)
@@ -113,3 +117,199 @@ def test_cli_render_and_report_with_renderings(tmp_path):
     # fig3, objectives, fig6, schematic, 2 renderings (unless the random best design cannot be rendered)
     n = html.count("data:image/png;base64,")
     assert n == 6 or "rendering of" in html
+
+
+def _label_boxes(fig):
+    import matplotlib.text
+
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    ticks = {id(t) for ax in fig.axes for t in ax.get_xticklabels() + ax.get_yticklabels()}
+    for ax in fig.axes:
+        assert all(t.get_fontsize() >= 9 for t in ax.get_xticklabels() + ax.get_yticklabels())
+    out = []
+    for t in fig.findobj(matplotlib.text.Text):
+        if t.get_visible() and t.get_text().strip() and id(t) not in ticks:
+            # the text alone (an Annotation's own extent includes its leader line)
+            out.append((t.get_text(), t.get_fontsize(), matplotlib.text.Text.get_window_extent(t, r)))
+    return out
+
+
+def test_schematic_labels_are_legible_and_do_not_overlap():
+    """Every text of the schematic is >= 9 pt and no two overlap, for the paper's designs and
+    random ones of both modes (labels used to be 6 pt and to overlap around joint 3)."""
+    import matplotlib.pyplot as plt
+
+    from gripperopt._src.design_space import random_designs
+    from gripperopt._src.draw import draw_design
+    from gripperopt._src.presets import preset
+
+    designs = [preset("paper-fixed-best"), preset("paper-variable-best")]
+    designs += random_designs(4, "fixed", seed=3) + random_designs(4, "variable", seed=4)
+    for d in designs:
+        fig = draw_design(d)
+        boxes = _label_boxes(fig)
+        names = " ".join(t for t, _, _ in boxes)
+        for p in ("L0", "L1", "2L2", "L3", "2L4", "L5", "2L6", "θ", "R1", "R3", "H1", "H3", "K1", "K3"):
+            assert p in names, (p, names)
+        for text, size, _ in boxes:
+            assert size >= 9, f"'{text}' is {size} pt"
+        for i in range(len(boxes)):
+            for j in range(i + 1, len(boxes)):
+                a, b = boxes[i][2], boxes[j][2]
+                assert not a.overlaps(b), f"'{boxes[i][0]}' overlaps '{boxes[j][0]}' ({d.to_dict()})"
+        plt.close(fig)
+
+
+def _failing_design(obj: str):
+    """A design whose grasp of ``obj`` fails in the current model (searched, not assumed)."""
+    from gripperopt._src.design_space import random_designs
+    from gripperopt._src.evaluate import grasp
+
+    for d in random_designs(40, "fixed", seed=11):
+        g = grasp(d, obj)
+        if not g.feasible:
+            return d, g
+    pytest.skip("no failing grasp among 40 random designs")
+
+
+@needs_gl
+def test_render_of_a_failed_grasp_says_so_and_still_writes(tmp_path):
+    from gripperopt._src.design_space import save_design
+
+    d, g = _failing_design("cylinder")
+    save_design(d, tmp_path / "bad.json")
+    out = tmp_path / "bad.png"
+    p = subprocess.run(CLI + ["render", str(tmp_path / "bad.json"), "--object", "cylinder", "-o", str(out)],
+                       capture_output=True, text=True)
+    assert p.returncode == 1, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "the grasp failed" in lines[0] and g.reason in lines[0], p.stderr
+    assert "Traceback" not in p.stderr and out.read_bytes()[:4] == b"\x89PNG"
+
+
+@needs_gl
+def test_rendering_is_annotated_with_forces_and_a_true_scale():
+    import numpy as np
+
+    from gripperopt._src.evaluate import grasp
+    from gripperopt._src.presets import preset
+    from gripperopt._src.render import annotate, object_pixel_fraction, render_grasp_annotated
+
+    d = preset("paper-fixed-best")
+    r = render_grasp_annotated(d, "cylinder", title="paper-fixed-best", height=240, width=320)
+    g = grasp(d, "cylinder")
+    assert r.feasible == g.feasible and r.reason == g.reason
+    if g.feasible:
+        assert r.F_A == pytest.approx(g.F_A) and r.forces == pytest.approx(g.forces)
+    # the scale: the 80 mm wide cylinder (radius 40 mm) spans 80 / mm_per_pixel pixels
+    x = r.image[..., :3].astype(float) / 255.0
+    blue = (x[..., 2] > x[..., 1]) & (x[..., 1] > x[..., 0]) & (x[..., 2] - x[..., 0] > 0.12)
+    cols = np.flatnonzero(blue.any(axis=0))
+    assert object_pixel_fraction(r.image) > 0.01
+    assert (cols[-1] - cols[0] + 1) * r.mm_per_pixel == pytest.approx(80.0, rel=0.05)
+    # the annotation: a header above the rendering; drawn text found by matplotlib
+    import matplotlib.pyplot as plt
+
+    captured = {}
+    orig = plt.Figure.savefig
+
+    def grab(self, *a, **k):
+        captured["texts"] = [t.get_text() for t in self.findobj(plt.Text)]
+        return orig(self, *a, **k)
+
+    meta = {"feasible": False, "reason": "object ejected: test", "F_A": float("nan"), "forces": r.forces,
+            "mm_per_pixel": r.mm_per_pixel}
+    plt.Figure.savefig = grab
+    try:
+        for m in ({"feasible": r.feasible, "reason": r.reason, "F_A": r.F_A, "forces": r.forces,
+                   "mm_per_pixel": r.mm_per_pixel}, meta):
+            annotate(r.image, m, title="paper-fixed-best", obj="cylinder")
+            text = " | ".join(captured["texts"])
+            assert "paper-fixed-best, cylinder: F_A = " in text and "10 mm" in text
+            for k in ("F0 = ", "FL1 = ", "FL2 = ", "FL3 = "):
+                assert k in text
+            assert ("GRASP FAILED: object ejected: test" in text) == (not m["feasible"])
+    finally:
+        plt.Figure.savefig = orig
+
+
+@pytest.fixture(scope="module")
+def study_report(tmp_path_factory):
+    """A study-shaped pair of runs (STUDY/fixed, STUDY/variable); in the variable run no member
+    of the last population meets the rule's f3, f4 < 0.3 N, so its best design is a fallback."""
+    import pyarrow.parquet as pq
+
+    root = tmp_path_factory.mktemp("study")
+    runs = []
+    for mode, seed in (("fixed", 1), ("variable", 2)):
+        r = make_run(root, mode, seed=seed)
+        runs.append(r.rename(root / mode))
+    last = sorted((root / "variable" / "population").glob("gen_*.parquet"))[-1]
+    t = pq.read_table(last).to_pydict()
+    t["f3"] = [0.5] * len(t["f3"])
+    import pyarrow as pa
+
+    pq.write_table(pa.Table.from_pydict(t), last)
+    return runs, build_report(runs, root / "report", render=False)
+
+
+def test_fallback_values_are_marked_in_the_table(study_report):
+    _, res = study_report
+    csv = (res.md_path.parent / "tables" / "reductions.csv").read_text().splitlines()
+    assert csv[0] == "quantity,fixed,variable,reduction (%),values from"
+    best = [ln for ln in csv if ln.startswith("best f")]
+    assert len(best) == 2
+    for ln in best:
+        cells = ln.split(",")
+        assert not cells[1].endswith("(fallback)") and cells[2].endswith("(fallback)"), ln
+        assert "variable: fallback, no member meets the rule" in ln
+    mean = next(ln for ln in csv if ln.startswith("mean f2"))
+    assert "(fallback)" not in mean
+    md = res.md_path.read_text()
+    assert "(fallback)" in md and "compares a fallback design" in md
+
+
+def test_names_are_not_doubled_and_the_html_says_where_it_comes_from(study_report):
+    runs, res = study_report
+    md, page = res.md_path.read_text(), res.html_path.read_text()
+    for text in (md, page):
+        assert "fixed (fixed)" not in text and "variable (variable)" not in text
+        assert "Generated " in text and all(str(r) in text for r in runs)
+    assert "Objectives over generations, fixed:" in md
+    from gripperopt._src.summary import load_run
+
+    assert load_run(runs[0]).label == "fixed"
+
+
+def test_best_designs_grasp_table(study_report):
+    import csv as csvmod
+
+    from gripperopt._src.summary import best_member, load_run
+
+    runs, res = study_report
+    rows = list(csvmod.reader((res.md_path.parent / "tables" / "best_grasps.csv").read_text().splitlines()))
+    assert rows[0][:7] == ["run", "object", "F_A (N)", "F0 (N)", "FL1 (N)", "FL2 (N)", "FL3 (N)"]
+    run = load_run(runs[0])
+    pop = run.last_population()
+    b = best_member(pop, "fixed")
+    got = {r[1]: r for r in rows[1:] if r[0] == "fixed"}
+    for obj in ("box", "cylinder"):
+        assert float(got[obj][2]) == pytest.approx(pop[f"{obj}_F_A"][b.row], rel=1e-3)
+        assert float(got[obj][4]) == pytest.approx(pop[f"{obj}_FL1"][b.row], rel=1e-3)
+
+
+def test_fig3_has_units_and_the_offspring_on_its_own_log_panel(study_report, monkeypatch):
+    from gripperopt._src import figures
+    from gripperopt._src.summary import load_run
+
+    runs, _ = study_report
+    monkeypatch.setattr(figures, "png", lambda fig: fig)
+    fig = figures.constraint_figure([load_run(r) for r in runs])
+    axes = [a for a in fig.axes if a.get_ylabel()]
+    cv = [a for a in axes if a.get_ylabel().startswith("constraint violation cv")]
+    off = [a for a in axes if a.get_ylabel().startswith("offspring cv")]
+    assert len(cv) == 2 and all("N and mm" in a.get_ylabel() for a in cv)
+    assert len(off) == 2 and all(a.get_yscale() == "log" for a in off)
+    for a in cv:  # the population's panel holds no offspring line
+        assert not any("offspring" in (ln.get_label() or "") for ln in a.get_lines())

@@ -33,32 +33,57 @@ def png(fig) -> bytes:
     return buf.getvalue()
 
 
-def constraint_figure(runs: Sequence[Run]) -> bytes:
-    """Fig. 3: mean and max constraint violation and feasible share per generation, one panel per run."""
-    fig, axes = plt.subplots(1, len(runs), figsize=(5.2 * len(runs), 3.6), squeeze=False)
-    for ax, run, letter in zip(axes[0], runs, "abcdefgh"):
+CV_LABEL = "constraint violation cv\n(sum of N and mm terms)"
+
+
+def _label(run: Run, labels: dict[int, str] | None) -> str:
+    return (labels or {}).get(id(run), run.label)
+
+
+def constraint_figure(runs: Sequence[Run], labels: dict[int, str] | None = None) -> bytes:
+    """Fig. 3, one column per run: the population's mean and max constraint violation and its
+    feasible share per generation (top), and the max and mean violation of the offspring
+    evaluated in each generation on a log scale (bottom, its own panel: it is orders of
+    magnitude larger and would flatten the population's curves).
+
+    cv is pymoo's sum of the positive constraint values: N for the force constraints (8)-(10),
+    mm for the finger length (7) and a share of the range for the bounds (11)."""
+    fig, axes = plt.subplots(2, len(runs), figsize=(5.4 * len(runs), 6.4), squeeze=False, sharex="col",
+                             gridspec_kw={"height_ratios": [3, 2]})
+    for col, (run, letter) in enumerate(zip(runs, "abcdefgh")):
+        ax, axo = axes[0, col], axes[1, col]
         pop = generation_stats(run.population)
         ev = generation_stats(run.evaluations) if run.evaluations else None
         g = pop["generation"]
         ax.plot(g, pop["cv_mean"], "b-", label="population mean cv")
         ax.plot(g, pop["cv_max"], "b:", label="population max cv")
-        if ev is not None and len(ev["generation"]):
-            ax.plot(ev["generation"], ev["cv_max"], "k--", lw=0.8, label="offspring max cv")
-        ax.set_xlabel("generation")
-        ax.set_ylabel("constraint violation cv")
-        ax.set_title(f"({letter}) {run.label}", fontsize=9)
+        ax.set_ylabel(CV_LABEL, fontsize=9)
+        ax.set_title(f"({letter}) {_label(run, labels)}", fontsize=10)
+        ax.grid(True, lw=0.3)
         ax2 = ax.twinx()
         ax2.plot(g, 100 * pop["feasible_share"], "g-", alpha=0.6, label="feasible share (%)")
         ax2.set_ylim(-5, 105)
-        ax2.set_ylabel("feasible members (%)", color="g")
+        ax2.set_ylabel("feasible members (%)", color="g", fontsize=9)
         h1, l1 = ax.get_legend_handles_labels()
         h2, l2 = ax2.get_legend_handles_labels()
-        ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper right")
+        ax.legend(h1 + h2, l1 + l2, fontsize=8, loc="best")
+        if ev is not None and len(ev["generation"]):
+            for key, style, name in (("cv_max", "k--", "offspring max cv"), ("cv_mean", "k-", "offspring mean cv")):
+                v = np.asarray(ev[key], dtype=float)
+                axo.plot(ev["generation"], np.where(v > 0, v, np.nan), style, lw=0.9, label=name)
+            if np.any(np.asarray(ev["cv_max"]) > 0):
+                axo.set_yscale("log")
+            axo.legend(fontsize=8, loc="upper right")
+        else:
+            axo.text(0.5, 0.5, "no offspring stored", transform=axo.transAxes, ha="center", va="center")
+        axo.set_ylabel("offspring cv (log)\n(zero: not drawn)", fontsize=9)
+        axo.set_xlabel("generation")
+        axo.grid(True, lw=0.3, which="both")
     fig.tight_layout()
     return png(fig)
 
 
-def objectives_figure(run: Run) -> bytes:
+def objectives_figure(run: Run, label: str | None = None) -> bytes:
     """Figs 4/5: min, median and inter-quartile band of f1..f4 over the feasible population per generation."""
     st = generation_stats(run.population)
     g = st["generation"]
@@ -67,17 +92,17 @@ def objectives_figure(run: Run) -> bytes:
         ax.fill_between(g, st[f"{f}_q25"], st[f"{f}_q75"], color="0.75", label="IQR")
         ax.plot(g, st[f"{f}_median"], "k-", label="median")
         ax.plot(g, st[f"{f}_min"], "b-", label="min")
-        ax.set_ylabel(OBJECTIVE_LABELS[f], fontsize=8)
+        ax.set_ylabel(OBJECTIVE_LABELS[f], fontsize=9)
         ax.grid(True, lw=0.3)
     for ax in axes[1]:
         ax.set_xlabel("generation")
-    axes[0, 0].legend(fontsize=7)
-    fig.suptitle(f"objectives over generations, {run.label} (feasible members)", fontsize=10)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(f"Objectives over generations, {label or run.label} (feasible members)", fontsize=11)
     fig.tight_layout()
     return png(fig)
 
 
-def pareto_figure(runs: Sequence[Run]) -> bytes:
+def pareto_figure(runs: Sequence[Run], labels: dict[int, str] | None = None) -> bytes:
     """Fig. 6: pairwise scatter of f1..f4 of the last population of each run, best designs marked."""
     pairs = list(itertools.combinations(OBJECTIVES, 2))
     fig, axes = plt.subplots(2, 3, figsize=(12, 7.2))
@@ -89,10 +114,10 @@ def pareto_figure(runs: Sequence[Run]) -> bytes:
         best = best_member(pop, run.mode)
         for ax, (a, b) in zip(axes.ravel(), pairs):
             x, y = np.asarray(pop[a], dtype=float), np.asarray(pop[b], dtype=float)
-            ax.scatter(x[feas], y[feas], s=9, c=MODE_COLOUR.get(run.mode, "k"), alpha=0.7, label=f"{run.label}")
+            ax.scatter(x[feas], y[feas], s=9, c=MODE_COLOUR.get(run.mode, "k"), alpha=0.7, label=_label(run, labels))
             if (~feas).any():
                 ax.scatter(x[~feas], y[~feas], s=9, facecolors="none", edgecolors=MODE_COLOUR.get(run.mode, "k"),
-                           alpha=0.5, label=f"{run.label}, infeasible")
+                           alpha=0.5, label=f"{_label(run, labels)}, infeasible")
             if best is not None:
                 ax.scatter([best.objectives[a]], [best.objectives[b]], zorder=5, edgecolors="k", linewidths=0.5,
                            label=f"best {run.mode}", **BEST_MARKER.get(run.mode, dict(marker="D", color="k", s=60)))

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Sequence
 
 from . import figures, tables
-from .summary import Run, RunError, best_member, load_run, parameter_stats, reductions, STD_LIMIT_N
+from .summary import Run, RunError, best_grasps, best_member, load_run, parameter_stats, reductions, STD_LIMIT_N
 
 
 @dataclasses.dataclass
@@ -69,9 +69,10 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
     (out / "tables").mkdir(parents=True, exist_ok=True)
     figs: list[Figure] = []
     notes: list[str] = []
-    md: list[str] = ["# Gripper design optimisation report", "",
-                     f"Generated {_dt.datetime.now().isoformat(timespec='seconds')} from {len(runs)} run(s).", ""]
-    hb: list[str] = []  # html body parts
+    generated = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
+    provenance = f"Generated {generated} from {len(runs)} run(s): " + ", ".join(str(r.path) for r in runs) + "."
+    md: list[str] = ["# Gripper design optimisation report", "", provenance, ""]
+    hb: list[str] = [f'<p class="provenance">{html.escape(provenance)}</p>']  # html body parts
 
     def section(title):
         md.extend([f"## {title}", ""])
@@ -115,18 +116,20 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
             para(f"{labels[id(r)]}: no generation has been stored yet, so it has no figures or tables.")
     if with_pop:
         section("Constraint violation (Fig. 3)")
-        figure("fig3_constraints", "Constraint violation over generations: mean and max cv of the population, "
-               "max cv of the offspring evaluated, and the feasible share. Zero means feasible.",
-               figures.constraint_figure(with_pop))
+        figure("fig3_constraints", "Constraint violation over generations. cv is the sum of the positive "
+               "constraint values, in N for the force constraints (8)-(10) plus mm for the finger length (7) "
+               "(and the bounds' excess as a share of the range); zero means feasible. Top: mean and max cv of the "
+               "population and its feasible share; bottom, on its own log scale: max and mean cv of the offspring "
+               "evaluated in each generation.", figures.constraint_figure(with_pop, labels))
         section("Objectives over generations (Figs 4, 5)")
         for r in with_pop:
             figure(f"fig_objectives_{_slug(labels[id(r)])}",
                    f"Objectives over generations, {labels[id(r)]}: min, median and inter-quartile band "
-                   "over the feasible members of the population.", figures.objectives_figure(r))
+                   "over the feasible members of the population.", figures.objectives_figure(r, labels[id(r)]))
         section("Last population (Fig. 6)")
         figure("fig6_pareto", "Pairwise objectives of the last population: fixed stiffness cyan, variable "
                "magenta (open circles: infeasible); best design red star (fixed) / blue square (variable).",
-               figures.pareto_figure(with_pop))
+               figures.pareto_figure(with_pop, labels))
 
     section("Best designs")
     para(f"Rule (paper Section III-A): among feasible members of the last population with f3 < {STD_LIMIT_N} N "
@@ -146,6 +149,19 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
         if not b.by_rule:
             notes.append(f"{labels[id(r)]}: no member meets f3, f4 < {STD_LIMIT_N} N")
     table(tables.simple_table(["run", "by the rule", "f1 (N)", "f2 (N)", "f3 (N)", "f4 (N)"], rows), "best_designs")
+    grasp_rows = []
+    for r in with_pop:
+        b = bests[id(r)]
+        if b is None:
+            continue
+        for obj, g in best_grasps(r.last_population(), b).items():
+            grasp_rows.append([labels[id(r)], obj, g["F_A"], g["F0"], g["FL1"], g["FL2"], g["FL3"], g["norm"], g["std"],
+                               "yes" if g["feasible"] else f"no: {g['reason']}"])
+    if grasp_rows:
+        para("The grasps of the best designs as stored by the run: the tendon tension F_A at |F| = 2 N and the "
+             "contact forces on the palm (F0) and the left phalanges (FL1..FL3; the right ones mirror them).")
+        table(tables.simple_table(["run", "object", "F_A (N)", "F0 (N)", "FL1 (N)", "FL2 (N)", "FL3 (N)", "‖F‖ (N)",
+                                   "σ(F) (N)", "grasp held"], grasp_rows), "best_grasps")
 
     fixed = [r for r in with_pop if r.mode == "fixed"]
     variable = [r for r in with_pop if r.mode == "variable"]
@@ -154,9 +170,17 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
         if red:
             section("Variable vs fixed stiffness")
             para("Reduction = (fixed - variable) / fixed. The paper reports best f1 18.5 -> 16.2 N, "
-                 "best f2 11.7 -> 10.0 N and a mean f2 of the last population 14.83 % lower.")
-            table(tables.simple_table(["quantity", "fixed", "variable", "reduction (%)"],
-                                      [[k, v["fixed"], v["variable"], v["reduction_pct"]] for k, v in red.items()]),
+                 "best f2 11.7 -> 10.0 N and a mean f2 of the last population 14.83 % lower. A value marked "
+                 "\"(fallback)\" is not from a design the paper's rule selects: no member of that run meets "
+                 f"f3, f4 < {STD_LIMIT_N} N, so it is the feasible member with the least f1 + f2.")
+            red_rows = []
+            for k, v in red.items():
+                how = [f"{m}: {_SOURCE[v[f'{m}_source']]}" for m in ("fixed", "variable")]
+                red_rows.append([k, _marked(v["fixed"], v["fixed_source"]), _marked(v["variable"], v["variable_source"]),
+                                 v["reduction_pct"], "; ".join(how)])
+                if "fallback" in (v["fixed_source"], v["variable_source"]):
+                    notes.append(f"variable vs fixed, {k}: compares a fallback design, not one the paper's rule selects")
+            table(tables.simple_table(["quantity", "fixed", "variable", "reduction (%)", "values from"], red_rows),
                   "reductions")
 
     section("Parameters of the last population (Tables II-V)")
@@ -184,16 +208,20 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
                 continue
             for obj in ("cylinder", "box"):
                 try:
-                    from .render import render_grasp_png
+                    from .render import render_grasp_annotated
 
-                    data = render_grasp_png(b.design, obj)
+                    rd = render_grasp_annotated(b.design, obj, title=f"best design, {labels[id(r)]}")
                 except Exception as e:  # RenderError, or a design the simulator cannot settle
                     msg = f"rendering of {labels[id(r)]} with the {obj} skipped: {str(e).splitlines()[0]}"
                     notes.append(msg)
                     para(msg)
                     continue
-                figure(f"render_{slug}_{obj}", f"Best design of {labels[id(r)]} grasping the {obj} (simulation).",
-                       data)
+                caption = (f"Best design of {labels[id(r)]} grasping the {obj} (simulation; F_A and the forces "
+                           "in the header, 10 mm scale bar).")
+                if not rd.feasible:
+                    caption += f" The grasp failed: {rd.reason}; the image shows its last settled state."
+                    notes.append(f"{labels[id(r)]} with the {obj}: {rd.failure_line()}")
+                figure(f"render_{slug}_{obj}", caption, rd.png)
 
     if notes:
         section("Notes")
@@ -204,8 +232,18 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
     md_path = out / "report.md"
     md_path.write_text("\n".join(md))
     html_path = out / "report.html"
-    html_path.write_text(_HTML.format(body="\n".join(hb), n=len(runs)))
+    html_path.write_text(_HTML.format(body="\n".join(hb)))
     return ReportResult(html_path=html_path, md_path=md_path, figures=figs, notes=notes)
+
+
+_SOURCE = {"rule": "best by the rule", "fallback": "fallback, no member meets the rule",
+           "none": "no feasible member", "population": "mean of the feasible members"}
+
+
+def _marked(v: float, source: str) -> str:
+    """A value of the fixed-vs-variable table, marked when it comes from a fallback."""
+    text = tables.simple_table(["v"], [[v]])[1][0][0]
+    return f"{text} (fallback)" if source == "fallback" else text
 
 
 def _slug(s: str) -> str:
@@ -213,11 +251,24 @@ def _slug(s: str) -> str:
 
 
 def _unique_labels(runs: Sequence[Run]) -> dict[int, str]:
-    """'fixed', 'variable', or 'mode (folder)' when a mode occurs more than once."""
-    counts = {}
+    """'fixed', 'variable'; when a mode occurs more than once, 'mode (folder)', with as much of
+    the folder's path as it takes to tell the runs apart (never 'fixed (fixed)')."""
+    counts: dict[str, int] = {}
     for r in runs:
         counts[r.mode] = counts.get(r.mode, 0) + 1
-    return {id(r): (r.mode if counts[r.mode] == 1 else f"{r.mode} ({r.path.name})") for r in runs}
+    out = {}
+    for r in runs:
+        if counts[r.mode] == 1:
+            out[id(r)] = r.mode
+            continue
+        same = [o for o in runs if o.mode == r.mode]
+        parts = r.path.resolve().parts
+        for n in range(1, len(parts) + 1):
+            tail = "/".join(parts[-n:])
+            if sum("/".join(o.path.resolve().parts[-n:]) == tail for o in same) == 1:
+                break
+        out[id(r)] = f"{r.mode} ({tail})"
+    return out
 
 
 _HTML = """<!DOCTYPE html>
@@ -229,9 +280,9 @@ th, td {{ border: 1px solid #bbb; padding: 2px 6px; text-align: right; }}
 th:first-child, td:first-child {{ text-align: left; }}
 figure {{ margin: 1em 0; }} img {{ max-width: 100%; }}
 figcaption {{ font-size: 0.85em; color: #555; }}
+.provenance {{ color: #555; }}
 </style></head><body>
 <h1>Gripper design optimisation report</h1>
-<p>{n} run(s).</p>
 {body}
 </body></html>
 """

@@ -67,7 +67,8 @@ class Run:
 
     @property
     def label(self) -> str:
-        return f"{self.mode} ({self.path.name})"
+        """The mode, and the folder's name when that is not the mode's ("fixed", "variable (v2)")."""
+        return self.mode if self.path.name == self.mode else f"{self.mode} ({self.path.name})"
 
     @property
     def finished(self) -> bool:
@@ -202,11 +203,14 @@ def parameter_stats(pop: Columns, mode: str, best: Best | None) -> dict[str, dic
     return out
 
 
-def reductions(fixed: Run, variable: Run) -> dict[str, dict[str, float]] | None:
+def reductions(fixed: Run, variable: Run) -> dict[str, dict[str, Any]] | None:
     """Variable vs fixed on the last populations: best f1, best f2 and the mean f2 (feasible members).
 
-    ``{key: {'fixed', 'variable', 'reduction_pct'}}`` with reduction = (fixed - variable) / fixed * 100;
-    None when either run has no population.
+    ``{key: {'fixed', 'variable', 'reduction_pct', 'fixed_source', 'variable_source'}}`` with
+    reduction = (fixed - variable) / fixed * 100. A source says where a value comes from:
+    'rule' (the best design by the paper's rule), 'fallback' (no member meets the rule's std
+    limits: the feasible member with the least f1 + f2), 'none' (no feasible member) or
+    'population' (the mean over the feasible members). None when either run has no population.
     """
     pf, pv = fixed.last_population(), variable.last_population()
     if pf is None or pv is None:
@@ -214,22 +218,39 @@ def reductions(fixed: Run, variable: Run) -> dict[str, dict[str, float]] | None:
     bf, bv = best_member(pf, "fixed"), best_member(pv, "variable")
     out = {}
 
-    def add(key, a, b):
+    def add(key, a, b, sa, sb):
         out[key] = {"fixed": a, "variable": b,
-                    "reduction_pct": 100.0 * (a - b) / a if np.isfinite(a) and np.isfinite(b) and a != 0 else float("nan")}
+                    "reduction_pct": 100.0 * (a - b) / a if np.isfinite(a) and np.isfinite(b) and a != 0 else float("nan"),
+                    "fixed_source": sa, "variable_source": sb}
+
+    def source(b):
+        return "none" if b is None else ("rule" if b.by_rule else "fallback")
 
     nan = float("nan")
-    add("best f1 (N)", bf.objectives["f1"] if bf else nan, bv.objectives["f1"] if bv else nan)
-    add("best f2 (N)", bf.objectives["f2"] if bf else nan, bv.objectives["f2"] if bv else nan)
+    for f in ("f1", "f2"):
+        add(f"best {f} (N)", bf.objectives[f] if bf else nan, bv.objectives[f] if bv else nan, source(bf), source(bv))
 
     def mean_f2(pop):
         feas = np.asarray(pop["feasible"], dtype=bool)
         v = np.asarray(pop["f2"], dtype=float)[feas]
         return float(np.mean(v)) if len(v) else nan
 
-    add("mean f2 of the last population (N)", mean_f2(pf), mean_f2(pv))
+    add("mean f2 of the last population (N)", mean_f2(pf), mean_f2(pv), "population", "population")
+    return out
+
+
+def best_grasps(pop: Columns, best: Best) -> dict[str, dict[str, float | bool | str]]:
+    """The stored grasps of the best design: ``{object: {'F_A', 'F0', 'FL1', 'FL2', 'FL3', 'FR1'..,
+    'norm', 'std', 'feasible', 'reason'}}`` from the population columns (no simulation)."""
+    out = {}
+    for o in ("box", "cylinder"):
+        g = {k: float(pop[f"{o}_{k}"][best.row]) for k in ("F_A", "F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3",
+                                                           "norm", "std")}
+        g["feasible"] = bool(pop[f"{o}_feasible"][best.row])
+        g["reason"] = str(pop[f"{o}_reason"][best.row])
+        out[o] = g
     return out
 
 
 __all__ = ["Run", "RunError", "load_run", "generation_stats", "best_member", "Best", "parameter_stats",
-           "reductions", "OBJECTIVES", "STD_LIMIT_N"]
+           "reductions", "best_grasps", "OBJECTIVES", "STD_LIMIT_N"]
