@@ -12,23 +12,26 @@ import typer
 def register(app: typer.Typer) -> None:
     from .cli import UserError
 
-    @app.command()
+    @app.command(short_help="Optimise fixed and variable stiffness, then write the report (resumable).")
     def study(
-        out: Path = typer.Option(..., "--out", help="study folder: DIR/fixed, DIR/variable, DIR/report"),
-        preset: str = typer.Option("quick", "--preset", help="quick (minutes on 2 cores) or paper (1000 x 500)"),
-        seed: int = typer.Option(1, "--seed", help="random seed (>= 0)"),
-        workers: Optional[int] = typer.Option(None, "--workers", help="local worker processes (default: one per core)"),
-        scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler tcp://HOST:PORT"),
+        out: Path = typer.Option(..., "--out", metavar="DIR", help="study folder: DIR/fixed, DIR/variable, DIR/report"),
+        preset: str = typer.Option("quick", "--preset", metavar="NAME",
+                                   help="quick (200 x 100, minutes on 2 cores) or paper (1000 x 500)"),
+        seed: int = typer.Option(1, "--seed", metavar="N", help="random seed (>= 0)"),
+        workers: Optional[int] = typer.Option(None, "--workers", metavar="N",
+                                              help="local worker processes (>= 1); default: one per core"),
+        scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
+                                                help="Dask scheduler tcp://HOST:PORT instead of local workers"),
         no_render: bool = typer.Option(False, "--no-render", help="skip the renderings in the report"),
-        quiet: bool = typer.Option(False, "--quiet"),
+        quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
     ) -> None:
         """Optimise fixed and variable stiffness with the same settings, then write the report.
 
         Run it again on the same folder after an interruption: finished runs are kept,
         unfinished ones resume from their last complete generation."""
         from . import store
-        from .cli_optimize import _make_runner, _runner_spec
-        from .optimize import ConfigError, check_out_dir, make_config, resume, run_optimization
+        from .cli_optimize import _runner_spec, run_or_resume
+        from .optimize import ConfigError, check_out_dir, make_config, prepare_run
 
         if not no_render:
             from . import render as _render  # noqa: F401  (headless GL before mujoco loads)
@@ -43,27 +46,25 @@ def register(app: typer.Typer) -> None:
             raise UserError(str(e).replace("preset =", "--preset =")) from None
         if store.is_run(out):
             raise UserError(f"--out '{out}' holds a single run; allowed: a new folder or a study folder")
-        runs = []
-        for mode, cfg in configs.items():
-            run = out / mode
-            if store.is_run(run):
-                info = store.open_run(run)
-                if info.finished:
-                    typer.echo(f"{run}: already finished, kept")
-                else:
-                    typer.echo(f"{run}: resuming after generation {info.generation}")
-                    with _make_runner(spec, run) as runner:
-                        resume(run, runner=runner, progress=not quiet)
-            else:
+        runs = [out / mode for mode in configs]
+        # Both run folders are created first, each with its settings, so that running the study
+        # again after a Ctrl-C resumes both, whatever flags are given then.
+        for (mode, cfg), run in zip(configs.items(), runs):
+            if not store.is_run(run):
                 try:
                     check_out_dir(run)
                 except ConfigError as e:
                     raise UserError(str(e)) from None
-                run.mkdir(parents=True, exist_ok=True)
+                prepare_run(cfg, run, runner_name=spec)
                 typer.echo(f"{mode} stiffness: population {cfg.algorithm.pop_size}, {cfg.n_gen} generations, seed {seed}")
-                with _make_runner(spec, run) as runner:
-                    run_optimization(cfg, run, runner=runner, progress=not quiet)
-            runs.append(run)
+        for run in runs:
+            info = store.open_run(run)
+            if info.finished:
+                typer.echo(f"{run}: already finished, kept")
+                continue
+            if info.status is not None:
+                typer.echo(f"{run}: resuming after generation {info.generations_done} of {info.n_gen}")
+            run_or_resume(run, spec, quiet, resume_command=f"gripperopt study --out {out}")
         try:
             res = build_report(runs, out / "report", render=not no_render)
         except RunError as e:
