@@ -196,8 +196,11 @@ class GraspSimulator:
                     qk = q.copy()
                     qk[k] += num.fd_eps
                     J[:, k] = (self.residual(qk) - r) / num.fd_eps
+                # the least-squares (minimum-norm) step of lstsq(J, r, rcond=1e-10), kept as
+                # J's pseudo-inverse so that chord steps cost a matrix-vector product
+                J_pinv = np.linalg.pinv(J, rcond=1e-10)
                 have_J = fresh = True
-            dq = -np.linalg.lstsq(J, r, rcond=1e-10)[0]
+            dq = -(J_pinv @ r)
             step = 1.0
             for _ls in range(8):
                 q_new = q + step * dq
