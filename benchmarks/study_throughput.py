@@ -6,7 +6,7 @@ Prints JSON (see gripperopt/_src/study_bench.py for what each number means).
 import argparse
 import json
 
-from gripperopt._src.study_bench import run_study_bench
+from gripperopt._src.opt.study_bench import run_study_bench
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()

@@ -11,28 +11,28 @@ import os as _os
 if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
     _os.environ["MUJOCO_GL"] = "egl"
 
-from gripperopt._src.builder import build_spec
-from gripperopt._src.builder import compile_grasp_model
-from gripperopt._src.builder import export_mjcf
-from gripperopt._src.design_space import Design
-from gripperopt._src.design_space import DesignError
-from gripperopt._src.design_space import Parameter
-from gripperopt._src.design_space import bounds
-from gripperopt._src.design_space import design_from_dict
-from gripperopt._src.design_space import design_from_vector
-from gripperopt._src.design_space import design_to_vector
-from gripperopt._src.design_space import finger_length_mm
-from gripperopt._src.design_space import load_design
-from gripperopt._src.design_space import parameters
-from gripperopt._src.design_space import save_design
-from gripperopt._src.evaluate import Evaluation
-from gripperopt._src.evaluate import evaluate
-from gripperopt._src.evaluate import grasp
-from gripperopt._src.grasp import GraspResult
-from gripperopt._src.grasp import GraspSimulator
-from gripperopt._src.numerics import Numerics
-from gripperopt._src.numerics import default_config
-from gripperopt._src.presets import preset
-from gripperopt._src.presets import preset_names
+from gripperopt._src.sim.builder import build_spec
+from gripperopt._src.sim.builder import compile_grasp_model
+from gripperopt._src.sim.builder import export_mjcf
+from gripperopt._src.sim.design_space import Design
+from gripperopt._src.sim.design_space import DesignError
+from gripperopt._src.sim.design_space import Parameter
+from gripperopt._src.sim.design_space import bounds
+from gripperopt._src.sim.design_space import design_from_dict
+from gripperopt._src.sim.design_space import design_from_vector
+from gripperopt._src.sim.design_space import design_to_vector
+from gripperopt._src.sim.design_space import finger_length_mm
+from gripperopt._src.sim.design_space import load_design
+from gripperopt._src.sim.design_space import parameters
+from gripperopt._src.sim.design_space import save_design
+from gripperopt._src.sim.evaluate import Evaluation
+from gripperopt._src.sim.evaluate import evaluate
+from gripperopt._src.sim.evaluate import grasp
+from gripperopt._src.sim.grasp import GraspResult
+from gripperopt._src.sim.grasp import GraspSimulator
+from gripperopt._src.sim.numerics import Numerics
+from gripperopt._src.sim.numerics import default_config
+from gripperopt._src.sim.presets import preset
+from gripperopt._src.sim.presets import preset_names
 
 __version__ = "0.1.0"

@@ -9,7 +9,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from gripperopt._src.design_space import bounds, parameters
+from gripperopt._src.sim.design_space import bounds, parameters
 
 CONSTRAINTS = ("L_F", "box_FL2", "box_FL3", "cylinder_FL2", "cylinder_FL3", "cylinder_F0", "box_norm",
                "cylinder_norm", "bounds")

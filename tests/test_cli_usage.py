@@ -8,9 +8,9 @@ import sys
 import pytest
 import typer
 
-from gripperopt._src.cli import app, main
+from gripperopt._src.cli.main import app, main
 
-CLI = [sys.executable, "-c", "from gripperopt._src.cli import main; main()"]
+CLI = [sys.executable, "-c", "from gripperopt._src.cli.main import main; main()"]
 
 
 def call(capsys, *args) -> tuple[int, str, str]:

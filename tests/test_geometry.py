@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from gripperopt._src.design_space import to_si
-from gripperopt._src.geometry import finger_layout
-from gripperopt._src.presets import preset
-from gripperopt._src.scenes import START_CLEARANCE, get_object, object_gaps, start_height
+from gripperopt._src.sim.design_space import to_si
+from gripperopt._src.sim.geometry import finger_layout
+from gripperopt._src.sim.presets import preset
+from gripperopt._src.sim.scenes import START_CLEARANCE, get_object, object_gaps, start_height
 
 GAP_TOL = 1e-6  # m
 

@@ -3,8 +3,8 @@
 import numpy as np
 from pymoo.core.problem import Problem
 
-from gripperopt._src.algorithm import PRESETS, AtLeastOnePM, AlgorithmSettings, best_design_index, make_algorithm
-from gripperopt._src.problem import full_vector, optimiser_bounds, rows_to_FG, PENALTY, failed_row_fields
+from gripperopt._src.opt.algorithm import PRESETS, AtLeastOnePM, AlgorithmSettings, best_design_index, make_algorithm
+from gripperopt._src.opt.problem import full_vector, optimiser_bounds, rows_to_FG, PENALTY, failed_row_fields
 
 
 C = np.array([0.2, 0.7, 0.4, 0.9, 0.55])  # planted optimum inside the feasible region
@@ -66,7 +66,7 @@ def test_w_left_out_and_put_back():
         assert len(lo) == n and np.all(hi > lo)
         full = full_vector(lo[None, :], mode)
         assert full.shape == (1, n + 1)
-        from gripperopt._src.design_space import design_from_vector
+        from gripperopt._src.sim.design_space import design_from_vector
 
         assert design_from_vector(full[0], mode)["W"] == 15.0
 

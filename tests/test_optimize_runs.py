@@ -10,12 +10,12 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from gripperopt._src import store
-from gripperopt._src.optimize import make_config, resume, run_optimization
-from gripperopt._src.runners import DaskRunner, LocalPoolRunner, SerialRunner
+from gripperopt._src.opt import store
+from gripperopt._src.opt.optimize import make_config, resume, run_optimization
+from gripperopt._src.opt.runners import DaskRunner, LocalPoolRunner, SerialRunner
 
 POP, GENS, SEED = 8, 3, 5
-CLI = [sys.executable, "-c", "from gripperopt._src.cli import main; main()"]
+CLI = [sys.executable, "-c", "from gripperopt._src.cli.main import main; main()"]
 
 
 def contents(run: Path) -> dict:
@@ -185,7 +185,7 @@ def test_the_euclidean_force_norm_is_a_recorded_run_setting(reference, tmp_path)
 
     import tomllib
 
-    from gripperopt._src.optimize import ConfigError, config_from_run
+    from gripperopt._src.opt.optimize import ConfigError, config_from_run
 
     assert tomllib.loads((reference / "config.toml").read_text())["force_norm"] == "total"
     run = tmp_path / "euclid"
@@ -208,7 +208,7 @@ def test_the_euclidean_force_norm_is_a_recorded_run_setting(reference, tmp_path)
 
 def test_status_and_runs_agree_on_generations_done(reference, tmp_path):
     """status.json, `gripperopt runs` and the report's reader count complete generations alike."""
-    from gripperopt._src import summary
+    from gripperopt._src.report import summary
 
     def runs_line(run):
         r = subprocess.run(CLI + ["runs", str(run)], capture_output=True, text=True)
@@ -232,7 +232,7 @@ def test_status_and_runs_agree_on_generations_done(reference, tmp_path):
 
 def _interrupt_after_first_generation(monkeypatch):
     """Ctrl-C as it lands right after generation 1 is stored (in this process)."""
-    from gripperopt._src import optimize
+    from gripperopt._src.opt import optimize
 
     def progress(gen, *a, **k):
         if gen == 0:
@@ -242,7 +242,7 @@ def _interrupt_after_first_generation(monkeypatch):
 
 
 def test_interrupted_run_logs_and_resumes(reference, tmp_path, monkeypatch):
-    from gripperopt._src.optimize import Interrupted
+    from gripperopt._src.opt.optimize import Interrupted
 
     run = tmp_path / "run"
     _interrupt_after_first_generation(monkeypatch)

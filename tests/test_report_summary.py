@@ -9,8 +9,8 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 from report_fixtures import make_run, population_columns  # noqa: E402
 
-from gripperopt._src import summary, tables  # noqa: E402
-from gripperopt._src.design_space import parameters  # noqa: E402
+from gripperopt._src.report import summary, tables  # noqa: E402
+from gripperopt._src.sim.design_space import parameters  # noqa: E402
 
 
 def hand_population():

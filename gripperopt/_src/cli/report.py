@@ -1,4 +1,4 @@
-"""CLI commands `report`, `render` and `draw` (registered by gripperopt._src.cli)."""
+"""CLI commands `report`, `render` and `draw` (registered by gripperopt._src.cli.main)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import typer
 
 
 def register(app: typer.Typer) -> None:
-    from .cli import PRESET_HELP, UserError, check_out_file, resolve_design
+    from .main import PRESET_HELP, UserError, check_out_file, resolve_design
 
     @app.command(short_help="Write the report (HTML and Markdown) of stored runs.")
     def report(
@@ -22,9 +22,9 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Figures, tables and renderings of stored runs as report.html (self-contained) and report.md."""
         if not no_render:
-            from . import render as _render  # noqa: F401  (selects the headless GL backend before mujoco loads)
-        from .report import build_report
-        from .summary import RunError
+            from ..report import render as _render  # noqa: F401  (selects the headless GL backend before mujoco loads)
+        from ..report.document import build_report
+        from ..report.summary import RunError
 
         t0 = time.perf_counter()
         try:
@@ -51,8 +51,8 @@ def register(app: typer.Typer) -> None:
         a 10 mm scale bar. When the grasp fails (e.g. the object is ejected) the image is still
         written, marked as failed with the reason, the reason goes to stderr, and the exit code
         is 1."""
-        from .cli import Stopped
-        from .render import RenderError, render_grasp_annotated
+        from .main import Stopped
+        from ..report.render import RenderError, render_grasp_annotated
 
         d = resolve_design(design, preset_name)
         if obj not in ("box", "cylinder"):
@@ -81,7 +81,7 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(..., "-o", "--out", metavar="FILE.png", help="PNG file to write (its folder must exist)"),
     ) -> None:
         """Draw a to-scale 2-D schematic of a design (paper Fig. 1) to a PNG."""
-        from .draw import design_png
+        from ..report.draw import design_png
 
         d = resolve_design(design, preset_name)
         check_out_file(out)

@@ -9,8 +9,8 @@ from typing import Optional
 
 import typer
 
-from .design_space import Design, DesignError, load_design
-from .presets import preset, preset_names
+from ..sim.design_space import Design, DesignError, load_design
+from ..sim.presets import preset, preset_names
 
 # Plain help (no rich markup): brackets in help texts stay as written, no type noise for flags.
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
@@ -92,7 +92,7 @@ def evaluate(
     as_json: bool = typer.Option(False, "--json", help="print one JSON object instead of the table"),
 ) -> None:
     """Simulate the grasps of a design and print forces, objectives and constraints."""
-    from .evaluate import evaluate as run_eval, grasp, grasp_to_dict
+    from ..sim.evaluate import evaluate as run_eval, grasp, grasp_to_dict
 
     d = resolve_design(design, preset_name)
     objects = _objects(obj)
@@ -105,7 +105,7 @@ def evaluate(
     if as_json:
         typer.echo(json.dumps(out, indent=2, allow_nan=False))
         return
-    from .text_report import evaluation_table
+    from ..report.text_report import evaluation_table
 
     typer.echo(evaluation_table(out))
 
@@ -118,7 +118,7 @@ def export_mjcf_cmd(
     out: Path = typer.Option(..., "-o", "--out", metavar="FILE.xml", help="MJCF file to write (its folder must exist)"),
 ) -> None:
     """Write the scene of a design as MJCF (open it with `python -m mujoco.viewer --mjcf FILE`)."""
-    from .builder import export_mjcf
+    from ..sim.builder import export_mjcf
 
     d = resolve_design(design, preset_name)
     if obj not in ("box", "cylinder"):
@@ -138,7 +138,7 @@ def bench(
     as_json: bool = typer.Option(False, "--json", help="print one JSON object instead of the table"),
 ) -> None:
     """Time the evaluation of N random designs (both grasps) on one core."""
-    from .bench import run_bench, format_bench
+    from ..sim.bench import run_bench, format_bench
 
     if designs < 1:
         raise UserError(f"--designs = {designs} is not allowed; it must be at least 1")
@@ -150,7 +150,7 @@ def _register_optional_commands() -> None:
     """Commands that live in their own modules (optimisation, report)."""
     import importlib
 
-    for mod in ("cli_optimize", "cli_report", "cli_study"):
+    for mod in ("optimize", "report", "study"):
         try:
             m = importlib.import_module(f"{__package__}.{mod}")
         except ModuleNotFoundError as e:

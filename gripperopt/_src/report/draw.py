@@ -7,7 +7,7 @@ The right finger carries the lengths (L0..L6, theta), the left one the joint
 parameters (R, H, K), each label in a column beside the drawing with a leader.
 
 Everything is drawn in millimetres in the world x-z plane of
-:mod:`gripperopt._src.geometry` (x across the palm, z up, palm top at z = 0).
+:mod:`gripperopt._src.sim.geometry` (x across the palm, z up, palm top at z = 0).
 Only the Agg backend of matplotlib is used, so this works without a display.
 """
 
@@ -26,8 +26,8 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Arc, Circle, Polygon, Rectangle  # noqa: E402
 
-from .design_space import Design, to_si  # noqa: E402
-from .geometry import FingerLayout, finger_layout, phalanx_corners, phalanx_frames  # noqa: E402
+from ..sim.design_space import Design, to_si  # noqa: E402
+from ..sim.geometry import FingerLayout, finger_layout, phalanx_corners, phalanx_frames  # noqa: E402
 
 MM = 1e3  # m -> mm
 PHALANX_RED = "#d62728"

@@ -8,7 +8,7 @@ import io
 import math
 from typing import Sequence
 
-from .design_space import parameters
+from ..sim.design_space import parameters
 
 Table = tuple[list[str], list[list[str]]]  # (header, rows), all cells already formatted
 

@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from .design_space import Design, design_from_dict, parameters
-from .store import generations_done
+from ..sim.design_space import Design, design_from_dict, parameters
+from ..opt.store import generations_done
 
 OBJECTIVES = ("f1", "f2", "f3", "f4")
 STD_LIMIT_N = 0.3  # paper Section III-A: f3 and f4 below 0.3 N

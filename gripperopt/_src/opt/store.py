@@ -53,7 +53,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .design_space import parameters
+from ..sim.design_space import parameters
 from .problem import FORCE_KEYS, OBJECTIVE_NAMES, OBJECTS, constraint_column, constraint_names
 
 CONFIG = "config.toml"

@@ -10,7 +10,7 @@ import typer
 
 
 def register(app: typer.Typer) -> None:
-    from .cli import UserError
+    from .main import UserError
 
     @app.command(short_help="Optimise fixed and variable stiffness, then write the report (resumable).")
     def study(
@@ -29,14 +29,14 @@ def register(app: typer.Typer) -> None:
 
         Run it again on the same folder after an interruption: finished runs are kept,
         unfinished ones resume from their last complete generation."""
-        from . import store
-        from .cli_optimize import _runner_spec, run_or_resume
-        from .optimize import ConfigError, check_out_dir, make_config, prepare_run
+        from ..opt import store
+        from .optimize import _runner_spec, run_or_resume
+        from ..opt.optimize import ConfigError, check_out_dir, make_config, prepare_run
 
         if not no_render:
-            from . import render as _render  # noqa: F401  (headless GL before mujoco loads)
-        from .report import build_report
-        from .summary import RunError
+            from ..report import render as _render  # noqa: F401  (headless GL before mujoco loads)
+        from ..report.document import build_report
+        from ..report.summary import RunError
 
         spec = _runner_spec(workers, scheduler)
         t0 = time.perf_counter()

@@ -9,7 +9,7 @@ import typer
 
 
 def _user_error(msg: str):
-    from .cli import UserError
+    from .main import UserError
 
     return UserError(msg)
 
@@ -30,8 +30,8 @@ def _runner_spec(workers: Optional[int], scheduler: Optional[str]) -> str:
 
 
 def _make_runner(spec: str, out: Path):
-    from . import store
-    from .runners import make_runner
+    from ..opt import store
+    from ..opt.runners import make_runner
 
     try:
         return make_runner(spec, log=lambda m: store.log_event(out, m))
@@ -49,7 +49,7 @@ def _flag_message(msg: str) -> str:
 
 def _run_folders(path: Path, flag: str) -> list[Path]:
     """``path`` if it is a run folder, else the run folders in it (a --mode both folder)."""
-    from . import store
+    from ..opt import store
 
     if not path.is_dir():
         raise _user_error(f"{flag} '{path}' is not a run folder: no such directory")
@@ -61,8 +61,8 @@ def _run_folders(path: Path, flag: str) -> list[Path]:
 
 def run_or_resume(folder: Path, spec: str, quiet: bool, *, resume_command: str) -> None:
     """Runs (a prepared run) or resumes the run in ``folder``; Ctrl-C becomes one line, exit 130."""
-    from .cli import Stopped
-    from .optimize import Interrupted, interrupted_message, resume
+    from .main import Stopped
+    from ..opt.optimize import Interrupted, interrupted_message, resume
 
     try:
         with _make_runner(spec, folder) as runner:  # on Ctrl-C the runner stops its workers at once
@@ -72,7 +72,7 @@ def run_or_resume(folder: Path, spec: str, quiet: bool, *, resume_command: str) 
 
 
 def _run_all(folders: list[Path], spec: str, quiet: bool, *, resume_command: str) -> None:
-    from . import store
+    from ..opt import store
 
     for f in folders:
         try:
@@ -116,8 +116,8 @@ def register(app: typer.Typer) -> None:
 
         Ctrl-C stops a run after its last complete generation (exit code 130); --resume DIR
         continues it, and with --gens N extends a finished run to N generations."""
-        from .optimize import ConfigError, check_out_dir, extend, make_config, prepare_run, read_config_file
-        from . import store
+        from ..opt.optimize import ConfigError, check_out_dir, extend, make_config, prepare_run, read_config_file
+        from ..opt import store
 
         if resume_dir is not None:
             given = {"--mode": mode, "--out": out, "--preset": preset, "--pop": pop, "--seed": seed, "--config": config}
@@ -179,7 +179,7 @@ def register(app: typer.Typer) -> None:
     def runs(path: Path = typer.Argument(..., metavar="DIR",
                                          help="a run folder, or a folder of run folders (optimize --mode both)")) -> None:
         """List what a run folder holds and how far it got."""
-        from . import store
+        from ..opt import store
 
         if not path.is_dir():
             raise _user_error(f"'{path}' is not a run folder: no such directory")

@@ -6,7 +6,7 @@ imported, from the environment variable ``MUJOCO_GL``. This module sets
 imports mujoco, so import it before anything else imports mujoco in the
 process (the report CLI does). If mujoco was already imported with a backend
 that needs a display and there is none, :func:`render_grasp` renders in a
-fresh subprocess instead (``python -m gripperopt._src.render``), so callers
+fresh subprocess instead (``python -m gripperopt._src.report.render``), so callers
 never have to care.
 
 Headless rendering needs the system's EGL (Debian: ``libegl1``,
@@ -31,9 +31,9 @@ from pathlib import Path  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .builder import compile_grasp_model  # noqa: E402
-from .design_space import Design, design_from_dict  # noqa: E402
-from .grasp import GraspResult, GraspSimulator  # noqa: E402
+from ..sim.builder import compile_grasp_model  # noqa: E402
+from ..sim.design_space import Design, design_from_dict  # noqa: E402
+from ..sim.grasp import GraspResult, GraspSimulator  # noqa: E402
 
 OBJECT_RGB = (0.2, 0.45, 0.85)  # the object's colour in the builder
 HEADLESS_BACKENDS = ("egl", "osmesa")
@@ -162,7 +162,7 @@ def _render_subprocess(design: Design, obj: str, height: int, width: int) -> tup
         env["MUJOCO_GL"] = "egl"
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "img.npy"
-        args = [sys.executable, "-m", "gripperopt._src.render", json.dumps(design.to_dict()), obj,
+        args = [sys.executable, "-m", "gripperopt._src.report.render", json.dumps(design.to_dict()), obj,
                 str(height), str(width), str(out)]
         p = subprocess.run(args, env=env, capture_output=True, text=True)
         if p.returncode != 0:

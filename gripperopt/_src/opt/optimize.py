@@ -31,8 +31,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from .algorithm import CROWDING_FUNCS, PRESETS, AlgorithmSettings, best_design_index, make_algorithm
-from .design_space import MODES, design_from_dict, parameters, save_design
-from .numerics import FORCE_NORMS, Numerics, default_config
+from ..sim.design_space import MODES, design_from_dict, parameters, save_design
+from ..sim.numerics import FORCE_NORMS, Numerics, default_config
 from .problem import PENALTY, GripperProblem
 from . import store
 

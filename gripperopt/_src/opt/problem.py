@@ -3,7 +3,7 @@
 The optimiser's vector leaves out every parameter whose bounds are equal (today only
 ``W``, fixed at 15 mm by Table I): pymoo's SBX and PM divide by ``xu - xl`` and would
 produce NaN for such a variable. :func:`full_vector` puts the fixed values back before a
-:class:`~gripperopt._src.design_space.Design` is made, so a stored design always has all
+:class:`~gripperopt._src.sim.design_space.Design` is made, so a stored design always has all
 21 (fixed) or 24 (variable) parameters.
 
 How a population is evaluated is passed in: a *runner* (see ``runners.py``) maps a
@@ -33,17 +33,17 @@ from typing import Any, Protocol, Sequence
 import numpy as np
 from pymoo.core.problem import Problem
 
-from .design_space import bounds, design_from_vector, parameters
-from .numerics import Numerics
+from ..sim.design_space import bounds, design_from_vector, parameters
+from ..sim.numerics import Numerics
 
 PENALTY = 1.0e4  # N (objectives) and constraint units; see the module docstring
-from .evaluate import OBJECT_NAMES as OBJECTS  # noqa: E402  (one definition of each name list)
-from .evaluate import OBJECTIVE_NAMES  # noqa: E402
-from .grasp import FORCE_KEYS  # noqa: E402
+from ..sim.evaluate import OBJECT_NAMES as OBJECTS  # noqa: E402  (one definition of each name list)
+from ..sim.evaluate import OBJECTIVE_NAMES  # noqa: E402
+from ..sim.grasp import FORCE_KEYS  # noqa: E402
 
 
 def constraint_names() -> tuple[str, ...]:
-    from .evaluate import CONSTRAINT_NAMES
+    from ..sim.evaluate import CONSTRAINT_NAMES
 
     return tuple(CONSTRAINT_NAMES)
 
@@ -122,7 +122,7 @@ def evaluate_rows(vectors: np.ndarray, mode: str, *, generation: int = -1, start
     column list). Never raises: a failure becomes an infeasible row. ``start`` is the
     index of the first vector within its generation (used only by the test hook).
     """
-    from .evaluate import evaluate
+    from ..sim.evaluate import evaluate
 
     names = [p.name for p in parameters(mode)]
     cons = constraint_names()

@@ -65,7 +65,7 @@ def _sigint_held():
 
 
 def _warm() -> int:
-    from . import evaluate  # noqa: F401  (imports mujoco and the model builder)
+    from ..sim import evaluate  # noqa: F401  (imports mujoco and the model builder)
 
     return os.getpid()
 
