@@ -121,6 +121,19 @@ class GraspSimulator:
         self._z_escape = gm.obj.bottom_offset + gm.layout.reach + 1e-3
         # Budgets are simulated time, not steps, so that a smaller time step gets as long to settle.
         self._dt = float(self.m.opt.timestep)
+        # Directions of the static solve's finite differences, (nv, k): every coordinate, or,
+        # with the fingers coupled as mirror images, each joint pair moved together and the
+        # object (4 instead of 7 forward passes per Jacobian; the coupled fingers never leave
+        # the mirror-symmetric subspace, where the residual's antisymmetric part is zero).
+        if m.nq != nv:  # pragma: no cover - the scene has only hinge and slide joints
+            raise ValueError("the static solve assumes nq == nv")
+        if self.num.enforce_symmetry:
+            self._fd_basis = np.zeros((nv, 4))
+            for i in range(3):
+                self._fd_basis[gm.finger_dofs[:, i], i] = 1.0
+            self._fd_basis[gm.object_dof, 3] = 1.0
+        else:
+            self._fd_basis = np.eye(nv)
         # The settle test compares joint velocities (rad/s) and the object's velocity over a
         # finger-sized lever (m/s / SETTLE_LEVER) with one threshold.
         self._vel_scale = np.ones(self.m.nv)
@@ -181,8 +194,8 @@ class GraspSimulator:
         num = self.num
         q = self.d.qpos.copy()
         r = self.residual(q)
-        nv = self._nv
-        J = np.empty((nv, nv))
+        basis = self._fd_basis
+        J = np.empty((self._nv, basis.shape[1]))
         fresh = False
         have_J = False
         for _ in range(num.static_max_iter):
@@ -192,13 +205,11 @@ class GraspSimulator:
             if rn < num.static_tol:
                 return True
             if not have_J:
-                for k in range(nv):
-                    qk = q.copy()
-                    qk[k] += num.fd_eps
-                    J[:, k] = (self.residual(qk) - r) / num.fd_eps
+                for k in range(basis.shape[1]):
+                    J[:, k] = (self.residual(q + num.fd_eps * basis[:, k]) - r) / num.fd_eps
                 # the least-squares (minimum-norm) step of lstsq(J, r, rcond=1e-10), kept as
                 # J's pseudo-inverse so that chord steps cost a matrix-vector product
-                J_pinv = np.linalg.pinv(J, rcond=1e-10)
+                J_pinv = basis @ np.linalg.pinv(J, rcond=1e-10)
                 have_J = fresh = True
             dq = -(J_pinv @ r)
             step = 1.0
