@@ -136,13 +136,15 @@ def bench(
     designs: int = typer.Option(200, "--designs", metavar="N", help="number of random designs (seeded, >= 1)"),
     seed: int = typer.Option(0, "--seed", metavar="N", help="random seed of the designs"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object instead of the table"),
+    feasible: bool = typer.Option(False, "--feasible", help="time designs of a converged feasible population "
+                                  "(the shipped set of 100) instead of random ones"),
 ) -> None:
     """Time the evaluation of N random designs (both grasps) on one core."""
     from ..sim.bench import run_bench, format_bench
 
     if designs < 1:
         raise UserError(f"--designs = {designs} is not allowed; it must be at least 1")
-    res = run_bench(designs, seed=seed, progress=not as_json)
+    res = run_bench(designs, seed=seed, feasible=feasible, progress=not as_json)
     typer.echo(json.dumps(res, indent=2) if as_json else format_bench(res))
 
 
