@@ -29,10 +29,17 @@ def tendon_moment_arms_fd(sim: GraspSimulator, side: int = 1, eps: float = 1e-7)
     return arms
 
 
+def spring_torque(S: float, q: float, torque_max: float | None) -> float:
+    """Eq. (1), tau = -S q, saturated at +-torque_max (N·m) when a limit is set."""
+    tau = -S * q
+    return tau if torque_max is None else float(np.clip(tau, -torque_max, torque_max))
+
+
 def joint_balance(sim: GraspSimulator, F_A: float, side: int = 1) -> list[dict]:
     """Torque terms about each joint of one finger at the current state, N·m.
 
-    tendon: F_A times the finite-difference moment arm; spring: -S q; contact:
+    tendon: F_A times the finite-difference moment arm; spring: -S q (saturated at the run's
+    spring torque limit, if any); contact:
     sum of (p - joint) x f over every contact on the joint's distal bodies,
     with contact positions, normals and forces from the contact list; limit and
     coupling: the constraint rows of joint limits and of the mirror coupling.
@@ -69,7 +76,7 @@ def joint_balance(sim: GraspSimulator, F_A: float, side: int = 1) -> list[dict]:
         q = d.qpos[gm.finger_qadr[side, i]]
         out.append({
             "tendon": F_A * arms[i],
-            "spring": -gm.stiffness[i] * q,
+            "spring": spring_torque(gm.stiffness[i], q, sim.num.spring_torque_max),
             "contact": tau_c,
             "limit": float(tau_lim),
             "coupling": float(tau_eq),

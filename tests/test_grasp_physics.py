@@ -300,3 +300,63 @@ def test_the_settle_budget_is_simulated_time():
         assert r.feasible and ref.feasible, (r.reason, ref.reason)
         assert abs(r.F_A - ref.F_A) <= CONVERGENCE_REL_TOL * ref.F_A, (
             f"{obj}: expected F_A = {ref.F_A:.4f} N ± {CONVERGENCE_REL_TOL:.1%} at 1 ms, got {r.F_A:.4f} N")
+
+
+SPRING_TORQUE_MAX = 0.037  # N·m, between the tendon torques F_A R2 = 0.035 and F_A R3 = 0.040 N·m
+
+
+def test_hand_check_a_saturated_spring_lets_its_joint_close_to_the_limit():
+    """K = H = 0 and R = (3, 3.5, 4) mm: the tendon wraps every circle, so at F_A = 10 N the
+    tendon torques are F_A R = 0.030, 0.035, 0.040 N·m. With springs saturating at 0.037 N·m,
+    joints 1 and 2 rest where S q = F_A R (q = 0.06 and 0.04375 rad), while joint 3's spring
+    gives at most 0.037 N·m: the joint closes to its flexion limit, q3 = 2 atan(L5 / a3) =
+    2 atan(8 / 7.5) = 93.7 deg. There the pulleys on both sides of joint 3, on the centre line
+    L5 = 8 mm from it, are joined by a straight line at 8 sin(q3 / 2) = 5.84 mm > R3 from the
+    joint (the tendon no longer wraps the circle), so the tendon torque is F_A * 5.84 mm and the
+    limit carries the rest, 0.0584 - 0.037 = 0.0214 N·m."""
+    import math
+
+    design = _hand_check_design(R1=3.0, R2=3.5, R3=4.0)
+    num = dataclasses.replace(default_config(), spring_torque_max=SPRING_TORQUE_MAX)
+    gm = compile_grasp_model(design, "box", numerics=num)
+    sim = GraspSimulator(gm, numerics=num)
+    sim.reset()
+    sim.d.qpos[gm.object_qadr] = 0.5  # the box out of the way: this is about the free finger
+    F_A = 10.0
+    sim.d.ctrl[gm.actuators] = F_A
+    mujoco.mj_step(sim.m, sim.d, nstep=2000)
+    assert sim.static_solve()
+    q = sim.d.qpos[gm.finger_qadr[1]]
+    ANGLE_TOL = 1e-3  # rad
+    want = [F_A * 0.003 / 0.5, F_A * 0.0035 / 0.8, 2 * math.atan2(8.0, 7.5)]
+    assert np.allclose(q, want, atol=ANGLE_TOL), f"expected q = {want} rad, got {q} rad"
+    t = joint_balance(sim, F_A, side=1)[2]
+    TORQUE_REL_TOL = 0.01
+    assert abs(t["spring"] + SPRING_TORQUE_MAX) < 1e-12
+    want_limit = F_A * 0.008 * math.sin(want[2] / 2) - SPRING_TORQUE_MAX
+    assert abs(-t["limit"] - want_limit) <= TORQUE_REL_TOL * want_limit, (
+        f"expected the joint-3 limit to carry {want_limit:.4f} N·m ± 1 %, got {-t['limit']:.4f} N·m")
+    # the model's spring actuators say the same: joint 3's is at its force limit, the others not
+    forces = {mujoco.mj_id2name(sim.m, mujoco.mjtObj.mjOBJ_ACTUATOR, a): sim.d.actuator_force[a] for a in range(sim.m.nu)}
+    assert abs(forces["R_spring3"] + SPRING_TORQUE_MAX) < 1e-12 and abs(forces["R_spring1"]) < SPRING_TORQUE_MAX, forces
+
+
+def test_joint_torque_balance_with_saturating_springs():
+    """Balance within 1 % at the reported state with every spring limited to 0.02 N·m, on the
+    balance cases that still reach 2 N (at least 8 of 15, some with a saturated spring)."""
+    num = dataclasses.replace(default_config(), spring_torque_max=0.02)
+    checked = saturated = 0
+    for design, obj in _cases():
+        sim, r = _solved(design, obj, numerics=num)
+        if not r.feasible:
+            continue
+        checked += 1
+        for side in (0, 1):
+            for i, t in enumerate(joint_balance(sim, r.F_A, side=side)):
+                saturated += abs(t["spring"]) >= 0.02 - 1e-12
+                terms = [t["tendon"], t["spring"], t["contact"], t["limit"], t["coupling"]]
+                scale = max(abs(v) for v in terms)
+                assert abs(sum(terms)) <= BALANCE_REL_TOL * scale, (
+                    f"{obj} side {side} joint {i + 1}: residual {sum(terms):.3g} N·m of {scale:.4g} N·m ({t})")
+    assert checked >= 8, f"expected at least 8 of the 15 balance cases to reach 2 N, got {checked}"
+    assert saturated > 0, "expected some spring at its torque limit"

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
+import pytest
 
 from gripperopt._src.sim.builder import compile_grasp_model
 from gripperopt._src.sim.design_space import random_designs
 from gripperopt._src.sim.grasp import GraspSimulator
+from gripperopt._src.sim.numerics import default_config
 from gripperopt._src.sim.scene_cache import SceneCache
 
 FRESH_RTOL = 1e-9  # relative, against a fresh compile (mj_setConst vs the compiler's own arithmetic)
@@ -22,15 +26,17 @@ def _float_arrays(m):
     return out
 
 
-def test_model_does_not_depend_on_history_and_matches_fresh_compile():
+@pytest.mark.parametrize("numerics", [default_config(), dataclasses.replace(default_config(), spring_torque_max=0.05)],
+                         ids=["linear springs", "saturating springs"])
+def test_model_does_not_depend_on_history_and_matches_fresh_compile(numerics):
     designs = random_designs(8, "variable", seed=21)
     for obj in ("box", "cylinder"):
-        a, b = SceneCache(obj), SceneCache(obj)
+        a, b = SceneCache(obj, numerics=numerics), SceneCache(obj, numerics=numerics)
         a.load(designs[0])
         b.load(designs[1])
         for d in designs[2:]:
             ma, mb = _float_arrays(a.load(d).model), _float_arrays(b.load(d).model)
-            mf = _float_arrays(compile_grasp_model(d, obj).model)
+            mf = _float_arrays(compile_grasp_model(d, obj, numerics=numerics).model)
             for name in ma:
                 assert np.array_equal(ma[name], mb[name]), f"{obj}: {name} depends on the previous design"
                 assert np.allclose(ma[name], mf[name], rtol=FRESH_RTOL, atol=1e-12), (

@@ -123,6 +123,18 @@ def gripper_numbers(layout: FingerLayout, stiffness) -> GripperNumbers:
     return GripperNumbers(bodies=bodies, geoms=geoms, sites=sites, joints=joints)
 
 
+def spring_split(stiffness: float, num: Numerics) -> tuple[float, float]:
+    """(joint stiffness, spring actuator gain) of a joint spring of ``stiffness`` N·m/rad.
+
+    A linear spring is the joint's own stiffness. A spring whose torque saturates at
+    ``num.spring_torque_max`` is a position actuator at the rest angle with gain ``stiffness``
+    and force range +-spring_torque_max (its force is -S q, clamped), and the joint keeps none.
+    """
+    if num.spring_torque_max is None:
+        return stiffness, 0.0
+    return 0.0, stiffness
+
+
 def add_gripper(spec: mujoco.MjSpec, layout: FingerLayout, stiffness, num: Numerics, defaults) -> None:
     """Adds the palm, both fingers, both tendons and the actuators to ``spec``."""
     nums = gripper_numbers(layout, stiffness)
@@ -139,8 +151,16 @@ def add_gripper(spec: mujoco.MjSpec, layout: FingerLayout, stiffness, num: Numer
             pos, quat = nums.bodies[f"{side_name}_phalanx{i}"]
             body = parent.add_body(name=f"{side_name}_phalanx{i}", pos=pos, quat=quat)
             rng, stiff = nums.joints[f"{side_name}_joint{i}"]
+            joint_stiff, spring_gain = spring_split(stiff, num)
             body.add_joint(default=defaults["finger_joint"], name=f"{side_name}_joint{i}", axis=[0, -s, 0],
-                           range=rng, stiffness=[stiff, 0.0, 0.0], springref=0.0)
+                           range=rng, stiffness=[joint_stiff, 0.0, 0.0], springref=0.0)
+            if num.spring_torque_max is not None:
+                spring = spec.add_actuator(name=f"{side_name}_spring{i}", trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                                           target=f"{side_name}_joint{i}")
+                spring.set_to_position(kp=spring_gain)
+                spring.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE  # ctrl stays 0: the rest angle
+                spring.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+                spring.forcerange = [-num.spring_torque_max, num.spring_torque_max]
             size, pos = nums.geoms[f"{side_name}_phalanx{i}"]
             body.add_geom(default=defaults["phalanx"], name=f"{side_name}_phalanx{i}", size=size, pos=pos)
             for end in ("a", "b"):

@@ -42,6 +42,9 @@ class Numerics:
     # |F|: "total" is F0 + FL1 + FL2 + FL3 (model-conventions.md since 2026-12-14); "euclidean"
     # is the norm of (F0, FL1, FL2, FL3), the earlier reading, kept as an option.
     force_norm: str = "total"
+    # -- physics options, off by default (limitations the paper names) --
+    # Each joint spring's torque saturates at this value (N·m); None: linear at any angle (eq. 1).
+    spring_torque_max: float | None = None
     force_target: float = 2.0  # N, F_C
     force_tol: float = 2e-3  # N, eps: ||F| - F_C| < force_tol (0.1 % of F_C)
     tension_start: float = 8.0  # N, first tension tried

@@ -18,7 +18,7 @@ import math
 
 import mujoco
 
-from .builder import PHALANX_DENSITY, GraspModel, compile_grasp_model, gripper_numbers
+from .builder import PHALANX_DENSITY, GraspModel, compile_grasp_model, gripper_numbers, spring_split
 from .design_space import Design, to_si
 from .geometry import finger_layout
 from .numerics import Numerics, default_config
@@ -62,6 +62,9 @@ class SceneCache:
         self._geoms = ids(mujoco.mjtObj.mjOBJ_GEOM, nums.geoms)
         self._sites = ids(mujoco.mjtObj.mjOBJ_SITE, nums.sites)
         self._joints = ids(mujoco.mjtObj.mjOBJ_JOINT, nums.joints)
+        if self.num.spring_torque_max is not None:  # the saturating springs' actuators, by joint name
+            self._springs = {j: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, j.replace("_joint", "_spring"))
+                             for j in nums.joints}
         # bodies whose one massive geom is the box of the same name
         self._massive = {self._bodies[n]: self._geoms[n] for n in nums.bodies}
         self._massive[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "palm")] = self._geoms["palm"]
@@ -92,7 +95,12 @@ class SceneCache:
         for name, (rng, stiff) in nums.joints.items():
             j = self._joints[name]
             m.jnt_range[j] = rng
-            m.jnt_stiffness[j] = stiff
+            joint_stiff, spring_gain = spring_split(stiff, self.num)
+            m.jnt_stiffness[j] = joint_stiff
+            if self.num.spring_torque_max is not None:
+                a = self._springs[name]
+                m.actuator_gainprm[a, 0] = spring_gain
+                m.actuator_biasprm[a, 1] = -spring_gain
         for b, g in self._massive.items():
             _set_inertia(m, b, g)
         z0 = start_height(self.obj, lay)
