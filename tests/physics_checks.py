@@ -38,7 +38,8 @@ def spring_torque(S: float, q: float, torque_max: float | None) -> float:
 def joint_balance(sim: GraspSimulator, F_A: float, side: int = 1) -> list[dict]:
     """Torque terms about each joint of one finger at the current state, N·m.
 
-    tendon: F_A times the finite-difference moment arm; spring: -S q (saturated at the run's
+    tendon: the tension (F_A, or with tendon friction the tension of the part crossing the
+    joint) times the finite-difference moment arm; spring: -S q (saturated at the run's
     spring torque limit, if any); contact:
     sum of (p - joint) x f over every contact on the joint's distal bodies,
     with contact positions, normals and forces from the contact list; limit and
@@ -46,6 +47,8 @@ def joint_balance(sim: GraspSimulator, F_A: float, side: int = 1) -> list[dict]:
     """
     m, d, gm = sim.m, sim.d, sim.gm
     arms = tendon_moment_arms_fd(sim, side)
+    # with tendon friction, the part crossing joint i pulls with its own tension (the model's)
+    tension = sim.d.ctrl[gm.actuators[side]] if gm.actuators.ndim == 2 else np.full(3, F_A)
     s = +1 if side == 1 else -1
     axis = np.array([0.0, -s, 0.0])
     jids = [int(np.flatnonzero(m.jnt_qposadr == a)[0]) for a in gm.finger_qadr[side]]
@@ -75,7 +78,7 @@ def joint_balance(sim: GraspSimulator, F_A: float, side: int = 1) -> list[dict]:
                 tau_eq += d.efc_force[r] * efc_J[r, dof]
         q = d.qpos[gm.finger_qadr[side, i]]
         out.append({
-            "tendon": F_A * arms[i],
+            "tendon": tension[i] * arms[i],
             "spring": spring_torque(gm.stiffness[i], q, sim.num.spring_torque_max),
             "contact": tau_c,
             "limit": float(tau_lim),

@@ -360,3 +360,65 @@ def test_joint_torque_balance_with_saturating_springs():
                     f"{obj} side {side} joint {i + 1}: residual {sum(terms):.3g} N·m of {scale:.4g} N·m ({t})")
     assert checked >= 8, f"expected at least 8 of the 15 balance cases to reach 2 N, got {checked}"
     assert saturated > 0, "expected some spring at its torque limit"
+
+
+CAPSTAN_REL_TOL = 1e-3
+
+
+def test_hand_check_capstan_law_over_the_first_circles():
+    """theta = 0, K = H = 0, R1 = 4 mm, L1 = L3 = 8 mm, no object in reach. The tendon rises
+    vertically from the palm exit (directly below the inner side of joint 1's circle), wraps
+    the circle and leaves it tangent toward phalanx 1's first pulley, L1 away on the centre
+    line: it turns by asin(R1 / L1) - q1 = 30 deg - q1 before the part that pulls phalanx 1, so
+    T1 = F_A e^(-mu (pi/6 - q1)). At that pulley it turns back onto the centre line (another
+    asin(R1 / L1)), and at phalanx 1's last pulley toward joint 2's circle by asin(R2 / L3), so
+    T2 = F_A e^(-mu (pi/3 - q1 + asin(3.5 / 8))). The free finger rests where S_i q_i = T_i R_i
+    (the tendon wraps both circles), which gives T_i from q_i."""
+    import math
+
+    mu = 0.3
+    design = _hand_check_design(theta=0)
+    num = dataclasses.replace(default_config(), tendon_friction=mu)
+    gm = compile_grasp_model(design, "box", numerics=num)
+    sim = GraspSimulator(gm, numerics=num)
+    # the box out of reach: its lowest point 0.5 mm above anything the finger can reach
+    out_of_reach = gm.obj.bottom_offset + gm.layout.reach + 0.5e-3 - gm.start_z
+    sim.reset()
+    sim.d.qpos[gm.object_qadr] = out_of_reach
+    F_A = 10.0
+    sim.equilibrium_at(F_A)
+    q = sim.d.qpos[gm.finger_qadr[1]]
+    S, R = (0.5, 0.8), (0.004, 0.0035)
+    got = [S[i] * q[i] / R[i] / F_A for i in (0, 1)]
+    want = [math.exp(-mu * (math.pi / 6 - q[0])),
+            math.exp(-mu * (math.pi / 3 - q[0] + math.asin(3.5 / 8)))]
+    for i in (0, 1):
+        assert abs(got[i] - want[i]) <= CAPSTAN_REL_TOL * want[i], (
+            f"joint {i + 1}: expected T/F_A = {want[i]:.5f} (capstan, by hand), got {got[i]:.5f}")
+    # and without friction the same finger carries F_A at every joint
+    sim0 = GraspSimulator(compile_grasp_model(design, "box"))
+    sim0.reset()
+    sim0.d.qpos[sim0.gm.object_qadr] = out_of_reach
+    sim0.equilibrium_at(F_A)
+    q0 = sim0.d.qpos[sim0.gm.finger_qadr[1]]
+    assert abs(S[0] * q0[0] / R[0] / F_A - 1) <= CAPSTAN_REL_TOL
+
+
+def test_joint_torque_balance_with_tendon_friction():
+    """Balance within 1 % at the reported state with tendon friction mu = 0.1, each joint's tendon
+    term being the tension of the part crossing it, on the balance cases that still reach 2 N."""
+    num = dataclasses.replace(default_config(), tendon_friction=0.1)
+    checked = 0
+    for design, obj in _cases():
+        sim, r = _solved(design, obj, numerics=num)
+        if not r.feasible:
+            continue
+        checked += 1
+        assert np.all(np.diff(sim.d.ctrl[sim.gm.actuators[1]]) < 0), "tension must fall toward the fingertip"
+        for side in (0, 1):
+            for i, t in enumerate(joint_balance(sim, r.F_A, side=side)):
+                terms = [t["tendon"], t["spring"], t["contact"], t["limit"], t["coupling"]]
+                scale = max(abs(v) for v in terms)
+                assert abs(sum(terms)) <= BALANCE_REL_TOL * scale, (
+                    f"{obj} side {side} joint {i + 1}: residual {sum(terms):.3g} N·m of {scale:.4g} N·m ({t})")
+    assert checked >= 8, f"expected at least 8 of the 15 balance cases to reach 2 N, got {checked}"

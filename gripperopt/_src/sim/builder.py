@@ -189,7 +189,33 @@ def add_gripper(spec: mujoco.MjSpec, layout: FingerLayout, stiffness, num: Numer
         # The linear actuator pulls both tendons with the same tension F_A = ctrl (N).
         # Gear -1: a positive command shortens the tendon. The range is the search's own limit
         # (Numerics.tension_max), which the search never exceeds, so nothing is clamped.
-        spec.add_actuator(name=f"{side_name}_pull", trntype=mujoco.mjtTrn.mjTRN_TENDON, target=f"{side_name}_tendon",
+        if num.tendon_friction == 0.0:
+            spec.add_actuator(name=f"{side_name}_pull", trntype=mujoco.mjtTrn.mjTRN_TENDON,
+                              target=f"{side_name}_tendon", gear=[-1, 0, 0, 0, 0, 0],
+                              ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE, ctrlrange=[0.0, num.tension_max])
+        else:
+            add_tendon_segments(spec, side_name, num)
+
+
+TENDON_SEGMENTS = (("exit", 1, "p1a"), ("p1b", 2, "p2a"), ("p2b", 3, "p3a"))  # (from, joint circle, to)
+
+
+def add_tendon_segments(spec: mujoco.MjSpec, side_name: str, num: Numerics) -> None:
+    """With tendon friction: the part of the tendon that crosses joint j as a tendon of its own,
+    ``{side}_seg{j}``, pulled by ``{side}_pull{j}`` with that part's tension.
+
+    Only the part between the last pulley before joint j and the first after it changes length
+    with q_j (the tendon inside a phalanx runs between two of its own pulleys), so the three
+    parts with tension F_A each act as the whole tendon does; with friction each gets its own
+    tension, set by the grasp simulation from the capstan law (GraspSimulator.segment_tensions).
+    The whole tendon stays in the model to give the path (and for the viewer), unactuated."""
+    for j, (start, circle, end) in enumerate(TENDON_SEGMENTS, start=1):
+        seg = spec.add_tendon(name=f"{side_name}_seg{j}")
+        seg.wrap_site(f"{side_name}_{start}")
+        seg.wrap_geom(f"{side_name}_circle{circle}", f"{side_name}_side{circle}")
+        seg.wrap_site(f"{side_name}_{end}")
+        seg.rgba = [0, 0, 0, 0]
+        spec.add_actuator(name=f"{side_name}_pull{j}", trntype=mujoco.mjtTrn.mjTRN_TENDON, target=f"{side_name}_seg{j}",
                           gear=[-1, 0, 0, 0, 0, 0], ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
                           ctrlrange=[0.0, num.tension_max])
 
@@ -300,7 +326,7 @@ class GraspModel:
     object_qadr: int  # -1 without an object
     object_dof: int
     tendons: np.ndarray  # (2,) L, R
-    actuators: np.ndarray  # (2,)
+    actuators: np.ndarray  # (2,) the tendon actuators, or (2, 3) the segments' with tendon friction
 
 
 def compile_grasp_model(design: Design, obj: GraspObject | str | None, *, numerics: Numerics | None = None) -> GraspModel:
@@ -329,7 +355,8 @@ def compile_grasp_model(design: Design, obj: GraspObject | str | None, *, numeri
         object_qadr=int(m.jnt_qposadr[ojnt]) if has_obj else -1,
         object_dof=int(m.jnt_dofadr[ojnt]) if has_obj else -1,
         tendons=np.array([name(T, "L_tendon"), name(T, "R_tendon")]),
-        actuators=np.array([name(A, "L_pull"), name(A, "R_pull")]),
+        actuators=(np.array([name(A, "L_pull"), name(A, "R_pull")]) if name(A, "L_pull") >= 0 else
+                   np.array([[name(A, f"{s}_pull{j}") for j in (1, 2, 3)] for s in ("L", "R")])),
     )
 
 

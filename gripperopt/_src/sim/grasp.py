@@ -121,6 +121,8 @@ class GraspSimulator:
         self._z_escape = gm.obj.bottom_offset + gm.layout.reach + 1e-3
         # Budgets are simulated time, not steps, so that a smaller time step gets as long to settle.
         self._dt = float(self.m.opt.timestep)
+        self._friction = self.num.tendon_friction > 0.0
+        self._F_A = 0.0
         # Directions of the static solve's finite differences, (nv, k): every coordinate, or,
         # with the fingers coupled as mirror images, each joint pair moved together and the
         # object (4 instead of 7 forward passes per Jacobian; the coupled fingers never leave
@@ -145,7 +147,56 @@ class GraspSimulator:
         mujoco.mj_resetData(self.m, self.d)
 
     def _set_tension(self, F_A: float) -> None:
-        self.d.ctrl[self.gm.actuators] = F_A
+        """Applies the actuator tension F_A; with tendon friction, each segment's tension from the
+        path at the current positions (computed here if the caller has not)."""
+        self._F_A = F_A
+        if self._friction:
+            mujoco.mj_fwdPosition(self.m, self.d)
+            self.d.ctrl[self.gm.actuators] = self.segment_tensions(F_A)
+        else:
+            self.d.ctrl[self.gm.actuators] = F_A
+
+    def _update_friction(self) -> None:
+        """Segment tensions from the path as it is now (the last kinematics computed)."""
+        self.d.ctrl[self.gm.actuators] = self.segment_tensions(self._F_A)
+
+    def tendon_turns(self, side: int) -> np.ndarray:
+        """Phi_j (rad), shape (3,): how much the tendon of ``side`` (0 left, 1 right) turns between
+        the actuator and the part that crosses joint j (over the palm exit, the joint circles and
+        the pulleys before it), from the path MuJoCo computed at the last kinematics.
+
+        The actuator pulls straight down from the palm exit. A wrap around a circle turns the
+        tendon by the angle between the straight parts before and after it."""
+        m, d = self.m, self.d
+        t = int(self.gm.tendons[side])
+        adr, num = int(d.ten_wrapadr[t]), int(d.ten_wrapnum[t])
+        # (the bindings shape these (nwrap, 2 x ...); ten_wrapadr indexes the flat arrays)
+        pts = d.wrap_xpos.reshape(-1, 3)[adr:adr + num][::-1][:, [0, 2]]  # actuator -> fingertip, (x, z)
+        objs = d.wrap_obj.reshape(-1)[adr:adr + num][::-1]
+        # the path's sites, actuator -> fingertip: exit, p1a, p1b, p2a, p2b, p3a, p3b; the
+        # others are tangent points on circles (wrap_obj = the geom id)
+        site_at = np.flatnonzero(objs == -1)
+        dirs = [np.array([0.0, 1.0])]  # from the actuator up into the palm exit
+        turn_to = np.zeros(len(pts))  # turning accumulated on arriving at each point and leaving it
+        total = 0.0
+        for k in range(len(pts) - 1):
+            if objs[k] >= 0 and objs[k + 1] == objs[k]:  # an arc on a circle: no straight part
+                turn_to[k + 1] = total
+                continue
+            v = pts[k + 1] - pts[k]
+            v = v / np.linalg.norm(v)
+            a = dirs[-1]
+            total += math.atan2(abs(a[0] * v[1] - a[1] * v[0]), float(a @ v))
+            turn_to[k] = total
+            dirs.append(v)
+        # the part crossing joint 1 starts at the point before p1a; joint 2's at p1b, joint 3's at p2b
+        p1a, p1b, p2b = site_at[1], site_at[2], site_at[4]
+        return np.array([turn_to[p1a - 1], turn_to[p1b], turn_to[p2b]])
+
+    def segment_tensions(self, F_A: float) -> np.ndarray:
+        """Tension of each tendon part crossing joint j (N), shape (2, 3): F_A e^(-mu Phi_j)."""
+        mu = self.num.tendon_friction
+        return np.array([F_A * np.exp(-mu * self.tendon_turns(side)) for side in (0, 1)])
 
     def _check_finite(self) -> None:
         """MuJoCo resets the state itself when qpos, qvel or qacc go bad and only counts a
@@ -171,6 +222,8 @@ class GraspSimulator:
         taken = 0
         while taken < limit:
             self._advance(chunk)
+            if self._friction:
+                self._update_friction()
             taken += chunk
             if np.max(np.abs(self.d.qvel) * self._vel_scale) < qvel:
                 return True
@@ -183,6 +236,9 @@ class GraspSimulator:
         d.qvel[:] = 0.0
         mujoco.mj_forward(self.m, d)
         self.forwards += 1
+        if self._friction:  # the tensions at this path, then the forces again
+            self._update_friction()
+            mujoco.mj_forwardSkip(self.m, d, mujoco.mjtStage.mjSTAGE_VEL, 0)
         return d.qfrc_smooth + d.qfrc_constraint
 
     def static_solve(self) -> bool:

@@ -45,6 +45,9 @@ class Numerics:
     # -- physics options, off by default (limitations the paper names) --
     # Each joint spring's torque saturates at this value (N·m); None: linear at any angle (eq. 1).
     spring_torque_max: float | None = None
+    # Coulomb friction coefficient of the tendon on every pulley and joint circle (capstan law:
+    # the tension falls by e^(-mu phi) over a turn of phi from the actuator toward the fingertip).
+    tendon_friction: float = 0.0
     force_target: float = 2.0  # N, F_C
     force_tol: float = 2e-3  # N, eps: ||F| - F_C| < force_tol (0.1 % of F_C)
     tension_start: float = 8.0  # N, first tension tried
