@@ -6,13 +6,11 @@ import json
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
 import pyarrow.parquet as pq
 
+from gripperopt._src.opt import record
 from gripperopt._src.sim.design_space import bounds, parameters
 
-CONSTRAINTS = ("L_F", "box_FL2", "box_FL3", "cylinder_FL2", "cylinder_FL3", "cylinder_F0", "box_norm",
-               "cylinder_norm", "bounds")
 
 
 def population_columns(mode: str, n: int, generation: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
@@ -31,29 +29,32 @@ def population_columns(mode: str, n: int, generation: int, rng: np.random.Genera
     cols["f2"] = scale * rng.uniform(8, 20, n)
     cols["f3"] = rng.uniform(0.05, 0.6, n)
     cols["f4"] = rng.uniform(0.05, 0.6, n)
-    g = rng.normal(-0.5, 0.5, (n, len(CONSTRAINTS))) - 0.3 * generation
-    for j, c in enumerate(CONSTRAINTS):
-        cols[f"g_{c}"] = g[:, j]
+    g = rng.normal(-0.5, 0.5, (n, len(record.CONSTRAINTS))) - 0.3 * generation
+    for j, c in enumerate(record.CONSTRAINTS):
+        cols[record.constraint_column(c)] = g[:, j]
     cols["cv"] = np.maximum(g, 0).sum(axis=1)
     cols["feasible"] = cols["cv"] == 0
     cols["reason"] = np.array(["" if f else "constraint violated" for f in cols["feasible"]], dtype=object)
-    for o in ("box", "cylinder"):
+    for o in record.OBJECTS:
         cols[f"{o}_F_A"] = cols["f1" if o == "box" else "f2"]
         cols[f"{o}_norm"] = rng.uniform(1.9, 2.1, n)
         cols[f"{o}_std"] = cols["f3" if o == "box" else "f4"]
         cols[f"{o}_feasible"] = np.ones(n, dtype=bool)
         cols[f"{o}_reason"] = np.array([""] * n, dtype=object)
         cols[f"{o}_steps"] = rng.integers(100, 1000, n).astype(np.int32)
-        for k in ("F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3"):
+        for k in record.FORCE_KEYS:
             cols[f"{o}_{k}"] = rng.uniform(0, 1.5, n)
     cols["eval_time_s"] = rng.uniform(0.1, 0.5, n)
     return cols
 
 
 def write_gen(run: Path, kind: str, generation: int, cols: dict[str, np.ndarray]) -> None:
+    """Writes the columns as the store does: rows of the result record, through its schema."""
     (run / kind).mkdir(parents=True, exist_ok=True)
-    pq.write_table(pa.Table.from_pydict({k: list(v) if v.dtype == object else v for k, v in cols.items()}),
-                   run / kind / f"gen_{generation:05d}.parquet")
+    n = len(cols["generation"])
+    rows = [{k: v[i].item() if hasattr(v[i], "item") else v[i] for k, v in cols.items()} for i in range(n)]
+    mode = str(cols["mode"][0])
+    pq.write_table(record.rows_to_table(rows, mode, generation), run / kind / f"gen_{generation:05d}.parquet")
 
 
 def make_run(root: Path, mode: str, *, n_gen: int = 3, pop: int = 12, seed: int = 0,

@@ -3,7 +3,8 @@
 import numpy as np
 from pymoo.core.problem import Problem
 
-from gripperopt._src.opt.algorithm import PRESETS, AtLeastOnePM, AlgorithmSettings, best_design_index, make_algorithm
+from gripperopt._src.opt.algorithm import PRESETS, AtLeastOnePM, AlgorithmSettings, make_algorithm
+from gripperopt._src.opt.record import best_row
 from gripperopt._src.opt.problem import full_vector, optimiser_bounds, rows_to_FG, PENALTY, failed_row_fields
 
 
@@ -79,4 +80,4 @@ def test_penalties_are_finite_and_failures_infeasible():
 
 def test_best_design_rule():
     F = np.array([[10, 10, 0.1, 0.1], [5, 5, 0.4, 0.1], [8, 9, 0.2, 0.29], [1, 1, 0.1, 0.1]])
-    assert best_design_index(F, np.array([True, True, True, False])) == 2
+    assert best_row(F, np.array([True, True, True, False]), fallback=False) == (2, True)

@@ -1,5 +1,7 @@
 """Optimisation runs on the real simulator, tiny: determinism, runners, kill and resume."""
 
+import dataclasses
+import json
 import random
 import signal
 import subprocess
@@ -52,8 +54,8 @@ def test_run_folder_layout(reference):
     arrays = store.table_to_arrays(ev)
     assert arrays["f1"].shape == (POP * GENS,)
     st = store.read_status(reference)
-    assert st["generations_done"] == GENS and st["evaluations"] == POP * GENS
-    with pytest.raises(store.NotARunError):
+    assert st.generations_done == GENS and st.evaluations == POP * GENS
+    with pytest.raises(store.RunError):
         store.open_run(reference / "evaluations")
 
 
@@ -114,7 +116,7 @@ def test_kill_9_then_resume(tmp_path):
     st = store.read_status(killed)
     assert st is not None
     if (killed / "checkpoint.pkl").exists():  # written before status.json
-        assert store.read_checkpoint(killed)["generation"] + 1 >= st["generations_done"]
+        assert store.read_checkpoint(killed)["generation"] + 1 >= st.generations_done
     r = subprocess.run(CLI + ["optimize", "--resume", str(killed), "--workers", "1", "--quiet"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert_same(contents(full), contents(killed))
@@ -138,7 +140,7 @@ def test_resume_in_process_matches(reference, tmp_path):
     assert state["generation"] == GENS - 2 and ck["generation"] == GENS - 1
     state["algorithm"].termination.n_max_gen = GENS
     store.write_checkpoint(run, state)
-    store.write_status(run, {**st, "generations_done": GENS - 1, "finished": False})
+    store.write_status(run, dataclasses.replace(st, generations_done=GENS - 1, finished=False))
     resume(run, runner=SerialRunner(), progress=False)
     assert f"resumed after generation {GENS - 1} of {GENS}" in (run / "log.txt").read_text()
     assert_same(contents(reference), contents(run))
@@ -208,7 +210,6 @@ def test_the_euclidean_force_norm_is_a_recorded_run_setting(reference, tmp_path)
 
 def test_status_and_runs_agree_on_generations_done(reference, tmp_path):
     """status.json, `gripperopt runs` and the report's reader count complete generations alike."""
-    from gripperopt._src.report import summary
 
     def runs_line(run):
         r = subprocess.run(CLI + ["runs", str(run)], capture_output=True, text=True)
@@ -216,15 +217,15 @@ def test_status_and_runs_agree_on_generations_done(reference, tmp_path):
         return r.stdout
 
     st = store.read_status(reference)
-    assert st["generations_done"] == GENS and store.open_run(reference).generations_done == GENS
+    assert st.generations_done == GENS and store.open_run(reference).generations_done == GENS
     assert f"progress: {GENS} of {GENS} generations complete (finished)" in runs_line(reference)
-    assert f"{GENS} of {GENS} generations complete" in summary.load_run(reference).progress_text()
+    assert f"{GENS} of {GENS} generations complete" in store.read_run(reference).progress_text()
     # a status written before generations_done existed: "generation" was the last one's number
     old = tmp_path / "old"
     old.mkdir()
     for f in ("config.toml",):
         (old / f).write_text((reference / f).read_text())
-    legacy = {k: v for k, v in st.items() if k != "generations_done"}
+    legacy = {k: v for k, v in json.loads((reference / "status.json").read_text()).items() if k != "generations_done"}
     (old / "status.json").write_text(__import__("json").dumps({**legacy, "generation": 1, "finished": False}))
     assert store.open_run(old).generations_done == 2 and store.open_run(old).last_complete == 1
     assert f"progress: 2 of {GENS} generations complete" in runs_line(old)
@@ -251,7 +252,7 @@ def test_interrupted_run_logs_and_resumes(reference, tmp_path, monkeypatch):
     assert (e.value.done, e.value.n_gen) == (1, GENS)
     assert str(e.value) == f"interrupted after generation 1 of {GENS}; resume with: gripperopt optimize --resume {run}"
     assert f"interrupted after generation 1 of {GENS}" in (run / "log.txt").read_text()
-    assert store.read_status(run)["generations_done"] == 1 and not store.open_run(run).finished
+    assert store.read_status(run).generations_done == 1 and not store.open_run(run).finished
     monkeypatch.undo()
     resume(run, runner=SerialRunner(), progress=False)
     assert_same(contents(reference), contents(run))
@@ -295,7 +296,7 @@ def test_sigint_exits_130_with_one_line_and_resumes(long_reference, tmp_path, ta
     out, err = p.communicate(timeout=60)
     assert p.returncode == 130, (p.returncode, err)
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
-    done = store.read_status(run)["generations_done"]
+    done = store.read_status(run).generations_done
     assert 1 <= done < INT_GENS
     line = f"interrupted after generation {done} of {INT_GENS}; resume with: gripperopt optimize --resume {run}"
     # the progress lines of each finished generation come before it, then exactly this line

@@ -277,7 +277,7 @@ def test_names_are_not_doubled_and_the_html_says_where_it_comes_from(study_repor
         assert "fixed (fixed)" not in text and "variable (variable)" not in text
         assert "Generated " in text and all(str(r) in text for r in runs)
     assert "Objectives over generations, fixed:" in md
-    from gripperopt._src.report.summary import load_run
+    from gripperopt._src.opt.store import read_run as load_run
 
     assert load_run(runs[0]).label == "fixed"
 
@@ -285,7 +285,8 @@ def test_names_are_not_doubled_and_the_html_says_where_it_comes_from(study_repor
 def test_best_designs_grasp_table(study_report):
     import csv as csvmod
 
-    from gripperopt._src.report.summary import best_member, load_run
+    from gripperopt._src.opt.store import read_run as load_run
+    from gripperopt._src.report.summary import best_member
 
     runs, res = study_report
     rows = list(csvmod.reader((res.md_path.parent / "tables" / "best_grasps.csv").read_text().splitlines()))
@@ -301,7 +302,7 @@ def test_best_designs_grasp_table(study_report):
 
 def test_fig3_has_units_and_the_offspring_on_its_own_log_panel(study_report, monkeypatch):
     from gripperopt._src.report import figures
-    from gripperopt._src.report.summary import load_run
+    from gripperopt._src.opt.store import read_run as load_run
 
     runs, _ = study_report
     monkeypatch.setattr(figures, "png", lambda fig: fig)

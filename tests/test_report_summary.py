@@ -9,6 +9,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 from report_fixtures import make_run, population_columns  # noqa: E402
 
+from gripperopt._src.opt import store  # noqa: E402
 from gripperopt._src.report import summary, tables  # noqa: E402
 from gripperopt._src.sim.design_space import parameters  # noqa: E402
 
@@ -41,7 +42,7 @@ def test_best_rule_fallback_and_none():
 
 
 def test_parameter_stats_match_numpy(tmp_path):
-    run = summary.load_run(make_run(tmp_path, "variable"))
+    run = store.read_run(make_run(tmp_path, "variable"))
     pop = run.last_population()
     best = summary.best_member(pop, "variable")
     st = summary.parameter_stats(pop, "variable", best)
@@ -62,8 +63,8 @@ def test_parameter_stats_match_numpy(tmp_path):
 
 
 def test_generation_stats_and_reductions(tmp_path):
-    fixed = summary.load_run(make_run(tmp_path, "fixed", seed=1))
-    var = summary.load_run(make_run(tmp_path, "variable", seed=2))
+    fixed = store.read_run(make_run(tmp_path, "fixed", seed=1))
+    var = store.read_run(make_run(tmp_path, "variable", seed=2))
     st = summary.generation_stats(fixed.population)
     assert list(st["generation"]) == [0, 1, 2]
     c = fixed.population[1]
@@ -82,14 +83,14 @@ def test_generation_stats_and_reductions(tmp_path):
 
 
 def test_incomplete_run_and_not_a_run(tmp_path):
-    run = summary.load_run(make_run(tmp_path, "fixed", n_gen=5, done=2))
+    run = store.read_run(make_run(tmp_path, "fixed", n_gen=5, done=2))
     assert not run.finished and run.last_generation == 1
     assert "incomplete" in run.progress_text() and "2 of 5" in run.progress_text()
     (tmp_path / "empty").mkdir()
-    with pytest.raises(summary.RunError, match="not a run folder"):
-        summary.load_run(tmp_path / "empty")
-    with pytest.raises(summary.RunError, match="does not exist"):
-        summary.load_run(tmp_path / "nope")
+    with pytest.raises(store.RunError, match="not a run folder"):
+        store.read_run(tmp_path / "empty")
+    with pytest.raises(store.RunError, match="does not exist"):
+        store.read_run(tmp_path / "nope")
 
 
 def test_files_beyond_status_are_ignored(tmp_path):
@@ -97,4 +98,4 @@ def test_files_beyond_status_are_ignored(tmp_path):
     import shutil
 
     shutil.copy(p / "population" / "gen_00001.parquet", p / "population" / "gen_00002.parquet")
-    assert summary.load_run(p).last_generation == 1
+    assert store.read_run(p).last_generation == 1

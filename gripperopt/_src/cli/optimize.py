@@ -77,7 +77,7 @@ def _run_all(folders: list[Path], spec: str, quiet: bool, *, resume_command: str
     for f in folders:
         try:
             info = store.open_run(f)
-        except store.NotARunError as e:
+        except store.RunError as e:
             raise _user_error(f"--resume: {e}") from None
         if info.finished:
             typer.echo(f"{f}: already finished ({info.n_gen} generations)")
@@ -189,5 +189,5 @@ def register(app: typer.Typer) -> None:
         for f in folders:
             try:
                 typer.echo(store.open_run(f).summary())
-            except store.NotARunError as e:
+            except store.RunError as e:
                 raise _user_error(str(e)) from None

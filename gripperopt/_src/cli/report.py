@@ -24,7 +24,7 @@ def register(app: typer.Typer) -> None:
         if not no_render:
             from ..report import render as _render  # noqa: F401  (selects the headless GL backend before mujoco loads)
         from ..report.document import build_report
-        from ..report.summary import RunError
+        from ..opt.store import RunError
 
         t0 = time.perf_counter()
         try:

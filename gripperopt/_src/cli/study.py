@@ -36,7 +36,7 @@ def register(app: typer.Typer) -> None:
         if not no_render:
             from ..report import render as _render  # noqa: F401  (headless GL before mujoco loads)
         from ..report.document import build_report
-        from ..report.summary import RunError
+        from ..opt.store import RunError
 
         spec = _runner_spec(workers, scheduler)
         t0 = time.perf_counter()

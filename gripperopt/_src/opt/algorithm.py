@@ -21,7 +21,6 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-import numpy as np
 from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.operators.crossover.sbx import SBX
 from pymoo.operators.mutation.pm import PM
@@ -96,16 +95,3 @@ def make_algorithm(settings: AlgorithmSettings) -> NSGA2:
         survival=RankAndCrowding(crowding_func=settings.crowding_func),
         eliminate_duplicates=settings.eliminate_duplicates,
     )
-
-
-def best_design_index(F: np.ndarray, feasible: np.ndarray, *, std_max: float = 0.3) -> int | None:
-    """Paper's pick: among feasible rows with f3, f4 < ``std_max`` N, the smallest f1 + f2.
-
-    ``F`` has shape (n, 4), ``feasible`` (n,). Returns a row index or None.
-    """
-    F = np.asarray(F, dtype=float)
-    ok = np.asarray(feasible, dtype=bool) & (F[:, 2] < std_max) & (F[:, 3] < std_max) & np.all(np.isfinite(F), axis=1)
-    if not ok.any():
-        return None
-    s = np.where(ok, F[:, 0] + F[:, 1], np.inf)
-    return int(np.argmin(s))

@@ -30,10 +30,11 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .algorithm import CROWDING_FUNCS, PRESETS, AlgorithmSettings, best_design_index, make_algorithm
+from .algorithm import CROWDING_FUNCS, PRESETS, AlgorithmSettings, make_algorithm
 from ..sim.design_space import MODES, design_from_dict, parameters, save_design
 from ..sim.numerics import FORCE_NORMS, Numerics, default_config
 from .problem import PENALTY, GripperProblem
+from .record import OBJECTIVES, STD_LIMIT_N, best_row, rows_to_table
 from . import store
 
 
@@ -247,9 +248,9 @@ def extend(out_dir: str | Path, n_gen: int) -> Path:
         return out
     cfg = store.read_config(out)
     store.write_config(out, {**cfg, "n_gen": n_gen})
-    st = info.status or {}
-    store.write_status(out, {**_status(config_from_run(out), info.generations_done, False, float(st.get("elapsed_s", 0.0)),
-                                       int(st.get("evaluations", 0)))})
+    st = info.status or store.Status()
+    store.write_status(out, _status(config_from_run(out), info.generations_done, False, float(st.elapsed_s or 0.0),
+                                    int(st.evaluations or 0)))
     store.log_event(out, f"extended from {info.n_gen} to {n_gen} generations")
     return out
 
@@ -280,9 +281,9 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True) -> Path:
                  evaluations=int(state["evaluations"]), progress=progress)
 
 
-def _status(config: RunConfig, done: int, finished: bool, elapsed: float, evaluations: int) -> dict:
-    return {"mode": config.mode, "generations_done": done, "n_gen": config.n_gen, "pop_size": config.pop_size,
-            "finished": finished, "elapsed_s": round(elapsed, 3), "evaluations": evaluations}
+def _status(config: RunConfig, done: int, finished: bool, elapsed: float, evaluations: int) -> store.Status:
+    return store.Status(mode=config.mode, generations_done=done, n_gen=config.n_gen, pop_size=config.pop_size,
+                        finished=finished, elapsed_s=round(elapsed, 3), evaluations=evaluations)
 
 
 def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float, evaluations: int,
@@ -308,8 +309,8 @@ def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float
             algorithm.tell(infills=infills)
             survivors = [ind.get("row") for ind in algorithm.pop]
             evaluations += len(rows)
-            store.write_table_atomic(store.gen_file(out, "evaluations", gen), store.rows_to_table(rows, config.mode, gen))
-            store.write_table_atomic(store.gen_file(out, "population", gen), store.rows_to_table(survivors, config.mode, gen))
+            store.write_table_atomic(store.gen_file(out, "evaluations", gen), rows_to_table(rows, config.mode, gen))
+            store.write_table_atomic(store.gen_file(out, "population", gen), rows_to_table(survivors, config.mode, gen))
             dt = time.perf_counter() - t0
             elapsed += dt
             store.write_checkpoint(out, {"algorithm": algorithm, "np_random_state": np.random.get_state(),
@@ -333,13 +334,13 @@ def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float
 
 def _progress(gen, config, rows, survivors, t_eval, gen_times) -> None:
     feas = np.array([r["feasible"] for r in survivors], dtype=bool)
-    F = np.array([[r[f"f{i}"] for i in (1, 2, 3, 4)] for r in survivors], dtype=float)
-    b = best_design_index(F, feas)
-    best = f"{F[b, 0] + F[b, 1]:.2f} N" if b is not None else "-"
+    F = np.array([[r[o] for o in OBJECTIVES] for r in survivors], dtype=float)
+    found = best_row(F, feas, fallback=False)
+    best = f"{F[found[0], 0] + F[found[0], 1]:.2f} N" if found is not None else "-"
     recent = gen_times[-5:]
     left = (config.n_gen - gen - 1) * (sum(recent) / len(recent))
     print(f"[{config.mode}] gen {gen + 1}/{config.n_gen}  {len(rows) / max(t_eval, 1e-9):.0f} designs/s  "
-          f"feasible {feas.mean() * 100:.0f}%  best f1+f2 (f3,f4<0.3) {best}  left {_hms(left)}",
+          f"feasible {feas.mean() * 100:.0f}%  best f1+f2 (f3,f4<{STD_LIMIT_N:g}) {best}  left {_hms(left)}",
           file=sys.stderr, flush=True)
 
 
@@ -380,4 +381,4 @@ def finish(out: Path, config: RunConfig, final_rows: list[dict]) -> None:
         tmp = pdir / f".design_{k:03d}.json.tmp"
         save_design(d, tmp)
         tmp.replace(pdir / f"design_{k:03d}.json")
-    store.write_table_atomic(pdir / "pareto.parquet", store.rows_to_table(prows, config.mode, config.n_gen - 1))
+    store.write_table_atomic(pdir / "pareto.parquet", rows_to_table(prows, config.mode, config.n_gen - 1))

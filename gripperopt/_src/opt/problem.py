@@ -25,7 +25,6 @@ run goes on.
 
 from __future__ import annotations
 
-import math
 import os
 import time
 from typing import Any, Protocol, Sequence
@@ -35,22 +34,9 @@ from pymoo.core.problem import Problem
 
 from ..sim.design_space import bounds, design_from_vector, parameters
 from ..sim.numerics import Numerics
+from .record import CONSTRAINTS, OBJECTIVES, OBJECTS, constraint_column, evaluation_fields, failed_row_fields
 
 PENALTY = 1.0e4  # N (objectives) and constraint units; see the module docstring
-from ..sim.evaluate import OBJECT_NAMES as OBJECTS  # noqa: E402  (one definition of each name list)
-from ..sim.evaluate import OBJECTIVE_NAMES  # noqa: E402
-from ..sim.grasp import FORCE_KEYS  # noqa: E402
-
-
-def constraint_names() -> tuple[str, ...]:
-    from ..sim.evaluate import CONSTRAINT_NAMES
-
-    return tuple(CONSTRAINT_NAMES)
-
-
-def constraint_column(name: str) -> str:
-    """The Parquet column of a constraint: ``g_`` + name with dots replaced by ``_``."""
-    return "g_" + name.replace(".", "_")
 
 
 def free_mask(mode: str) -> np.ndarray:
@@ -105,50 +91,25 @@ def _test_hook(generation: int, index: int) -> None:
     os._exit(17)
 
 
-def _f(v: Any) -> float:
-    try:
-        v = float(v)
-    except (TypeError, ValueError):
-        return math.nan
-    return v
-
-
 def evaluate_rows(vectors: np.ndarray, mode: str, *, generation: int = -1, start: int = 0,
                   numerics: Numerics | None = None) -> list[dict]:
     """Evaluates full design vectors (k, n_full) of ``mode``; one row dict per design.
 
     A row holds the parameters, ``f1..f4``, ``g_<constraint>``, ``cv``, ``feasible``,
-    ``reason``, the per-object grasp fields and ``eval_time_s`` (see ``store.py`` for the
-    column list). Never raises: a failure becomes an infeasible row. ``start`` is the
+    ``reason``, the per-object grasp fields and ``eval_time_s`` (see ``record.py`` for the
+    field list). Never raises: a failure becomes an infeasible row. ``start`` is the
     index of the first vector within its generation (used only by the test hook).
     """
     from ..sim.evaluate import evaluate
 
     names = [p.name for p in parameters(mode)]
-    cons = constraint_names()
     rows = []
     for k, x in enumerate(np.asarray(vectors, dtype=float)):
         _test_hook(generation, start + k)
         t0 = time.perf_counter()
         row: dict[str, Any] = {n: float(v) for n, v in zip(names, x)}
         try:
-            ev = evaluate(design_from_vector(x, mode), numerics=numerics)
-            row.update({o: _f(ev.objectives[o]) for o in OBJECTIVE_NAMES})
-            row.update({constraint_column(c): _f(ev.constraints[c]) for c in cons})
-            row["cv"] = float(ev.violation)
-            row["feasible"] = bool(ev.feasible)
-            row["reason"] = str(ev.reason)
-            for o in OBJECTS:
-                g = ev.grasps[o]
-                row[f"{o}_F_A"] = _f(g.F_A)
-                row[f"{o}_norm"] = _f(g.norm)
-                row[f"{o}_std"] = _f(g.std)
-                row[f"{o}_feasible"] = bool(g.feasible)
-                row[f"{o}_reason"] = str(g.reason)
-                row[f"{o}_steps"] = int(g.steps)
-                forces = g.forces
-                for fk in FORCE_KEYS:
-                    row[f"{o}_{fk}"] = _f(forces[fk])
+            row.update(evaluation_fields(evaluate(design_from_vector(x, mode), numerics=numerics)))
         except Exception as e:  # noqa: BLE001 - a failed evaluation is an infeasible design
             row.update(failed_row_fields(f"evaluation failed: {type(e).__name__}: {e}".splitlines()[0]))
         row["eval_time_s"] = time.perf_counter() - t0
@@ -156,28 +117,14 @@ def evaluate_rows(vectors: np.ndarray, mode: str, *, generation: int = -1, start
     return rows
 
 
-def failed_row_fields(reason: str) -> dict[str, Any]:
-    """The non-parameter fields of a design whose evaluation failed."""
-    row: dict[str, Any] = {o: math.nan for o in OBJECTIVE_NAMES}
-    row.update({constraint_column(c): math.nan for c in constraint_names()})
-    row["cv"] = math.inf
-    row["feasible"] = False
-    row["reason"] = reason
-    for o in OBJECTS:
-        row.update({f"{o}_F_A": math.nan, f"{o}_norm": math.nan, f"{o}_std": math.nan,
-                    f"{o}_feasible": False, f"{o}_reason": reason, f"{o}_steps": -1})
-        row.update({f"{o}_{fk}": math.nan for fk in FORCE_KEYS})
-    return row
-
-
 def rows_to_FG(rows: Sequence[dict]) -> tuple[np.ndarray, np.ndarray]:
     """Rows -> (F (n, 4), G (n, n_constr)) for pymoo, penalties applied (module docstring)."""
-    cons = constraint_names()
+    cons = CONSTRAINTS
     n = len(rows)
-    F = np.empty((n, len(OBJECTIVE_NAMES)))
+    F = np.empty((n, len(OBJECTIVES)))
     G = np.empty((n, len(cons)))
     for i, r in enumerate(rows):
-        F[i] = [r[o] for o in OBJECTIVE_NAMES]
+        F[i] = [r[o] for o in OBJECTIVES]
         G[i] = [r[constraint_column(c)] for c in cons]
         bad = not np.all(np.isfinite(F[i])) or not np.all(np.isfinite(G[i]))
         if not r["feasible"] and np.all(np.isfinite(G[i])) and np.all(G[i] <= 0):
@@ -204,7 +151,7 @@ class GripperProblem(Problem):
 
     def __init__(self, mode: str, *, runner: Runner | None, numerics: Numerics | None = None):
         xl, xu = optimiser_bounds(mode)
-        super().__init__(n_var=len(xl), n_obj=len(OBJECTIVE_NAMES), n_ieq_constr=len(constraint_names()), xl=xl, xu=xu)
+        super().__init__(n_var=len(xl), n_obj=len(OBJECTIVES), n_ieq_constr=len(CONSTRAINTS), xl=xl, xu=xu)
         self.mode = mode
         self.runner = runner
         self.numerics = numerics  # None: default_config()

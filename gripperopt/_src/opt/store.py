@@ -26,13 +26,9 @@ moment leaves complete files only, and the checkpoint never refers to a generati
 whose Parquet files are missing. A Parquet file of a generation later than the
 checkpoint (killed between the two) is simply written again on resume.
 
-Parquet columns (one row per design): ``generation`` int32, ``index`` int32, ``mode``
-string, one float64 column per parameter (paper units, ``W`` included), ``f1..f4``,
-``g_<constraint>`` (dots -> ``_``), ``cv``, ``feasible`` bool, ``reason`` string, for o in
-(box, cylinder): ``{o}_F_A``, ``{o}_norm``, ``{o}_std``, ``{o}_feasible``,
-``{o}_reason``, ``{o}_steps`` (int32), ``{o}_F0``, ``{o}_FL1..3``, ``{o}_FR1..3``; and
-``eval_time_s``. Objective values are as evaluated (NaN kept); the penalties pymoo sees
-are not stored.
+Parquet columns (one row per design): the result record, :mod:`.record` (its
+:func:`~.record.schema`). Objective values are as evaluated (NaN kept); the penalties pymoo
+sees are not stored.
 
 Reading needs pyarrow only (no pandas).
 """
@@ -47,14 +43,14 @@ import tempfile
 import time
 import tomllib
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..sim.design_space import parameters
-from .problem import FORCE_KEYS, OBJECTIVE_NAMES, OBJECTS, constraint_column, constraint_names
+from ..sim.design_space import MODES
+from .record import schema
 
 CONFIG = "config.toml"
 STATUS = "status.json"
@@ -62,23 +58,11 @@ CHECKPOINT = "checkpoint.pkl"
 LOG = "log.txt"
 
 
-class NotARunError(Exception):
-    """The folder is not a run folder (one-line message)."""
+class RunError(ValueError):
+    """A folder that is not a readable run folder (one-line message)."""
 
 
-def schema(mode: str) -> pa.Schema:
-    """The Parquet schema of ``mode``'s evaluations and populations."""
-    f = [pa.field("generation", pa.int32()), pa.field("index", pa.int32()), pa.field("mode", pa.string())]
-    f += [pa.field(p.name, pa.float64()) for p in parameters(mode)]
-    f += [pa.field(o, pa.float64()) for o in OBJECTIVE_NAMES]
-    f += [pa.field(constraint_column(c), pa.float64()) for c in constraint_names()]
-    f += [pa.field("cv", pa.float64()), pa.field("feasible", pa.bool_()), pa.field("reason", pa.string())]
-    for o in OBJECTS:
-        f += [pa.field(f"{o}_F_A", pa.float64()), pa.field(f"{o}_norm", pa.float64()), pa.field(f"{o}_std", pa.float64()),
-              pa.field(f"{o}_feasible", pa.bool_()), pa.field(f"{o}_reason", pa.string()), pa.field(f"{o}_steps", pa.int32())]
-        f += [pa.field(f"{o}_{k}", pa.float64()) for k in FORCE_KEYS]
-    f += [pa.field("eval_time_s", pa.float64())]
-    return pa.schema(f)
+Columns = dict[str, np.ndarray]  # column name -> array of shape (n_members,)
 
 
 # --------------------------------------------------------------------------------------
@@ -109,22 +93,6 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
 
 def write_text_atomic(path: Path, text: str) -> None:
     write_bytes_atomic(path, text.encode())
-
-
-def rows_to_table(rows: Sequence[dict], mode: str, generation: int) -> pa.Table:
-    """Result rows (dicts) -> a Table with :func:`schema` (``index`` = position in ``rows``)."""
-    sch = schema(mode)
-    cols: dict[str, list] = {}
-    for name in sch.names:
-        if name == "generation":
-            cols[name] = [generation] * len(rows)
-        elif name == "index":
-            cols[name] = list(range(len(rows)))
-        elif name == "mode":
-            cols[name] = [mode] * len(rows)
-        else:
-            cols[name] = [r[name] for r in rows]
-    return pa.Table.from_pydict(cols, schema=sch)
 
 
 def write_table_atomic(path: Path, table: pa.Table) -> None:
@@ -161,30 +129,53 @@ def read_config(run: Path) -> dict[str, Any]:
     try:
         return tomllib.loads(p.read_text())
     except FileNotFoundError:
-        raise NotARunError(f"'{run}' is not a run folder: it has no {CONFIG}") from None
-    except tomllib.TOMLDecodeError as e:
-        raise NotARunError(f"'{p}' is not valid TOML: {e}") from None
+        raise RunError(f"'{run}' is not a run folder: it has no {CONFIG} "
+                       "(a run folder holds config.toml, status.json, population/, evaluations/)") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise RunError(f"'{p}' is not valid TOML: {e}") from None
 
 
-def write_status(run: Path, status: dict[str, Any]) -> None:
-    status = {**status, "updated": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
-    write_text_atomic(Path(run) / STATUS, json.dumps(status, indent=2) + "\n")
+@dataclasses.dataclass(frozen=True)
+class Status:
+    """status.json: how far a run got (see the module docstring for "generations done")."""
+
+    mode: str | None = None
+    generations_done: int = 0
+    n_gen: int | None = None
+    pop_size: int | None = None
+    finished: bool = False
+    elapsed_s: float | None = None
+    evaluations: int | None = None
+    updated: str | None = None
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "Status":
+        if "generations_done" in d:
+            done = int(d["generations_done"])
+        else:  # status files written before generations_done hold the last complete index
+            done = int(d.get("generation", -1)) + 1
+        return cls(mode=d.get("mode"), generations_done=done, n_gen=d.get("n_gen"), pop_size=d.get("pop_size"),
+                   finished=bool(d.get("finished", False)), elapsed_s=d.get("elapsed_s"),
+                   evaluations=d.get("evaluations"), updated=d.get("updated"))
 
 
-def read_status(run: Path) -> dict[str, Any] | None:
+def write_status(run: Path, status: Status) -> None:
+    d = {**dataclasses.asdict(status), "updated": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    write_text_atomic(Path(run) / STATUS, json.dumps(d, indent=2) + "\n")
+
+
+def read_status(run: Path) -> Status | None:
+    """The run's status; None before its first status was written. Raises :class:`RunError`."""
+    p = Path(run) / STATUS
     try:
-        return json.loads((Path(run) / STATUS).read_text())
+        d = json.loads(p.read_text())
     except FileNotFoundError:
         return None
-
-
-def generations_done(status: dict[str, Any] | None) -> int:
-    """How many generations of a run are complete (0 .. n_gen), from its status."""
-    if not status:
-        return 0
-    if "generations_done" in status:
-        return int(status["generations_done"])
-    return int(status.get("generation", -1)) + 1  # status files written before generations_done
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise RunError(f"'{p}' is not valid JSON: {e}") from None
+    if not isinstance(d, dict):
+        raise RunError(f"'{p}' must hold a JSON object")
+    return Status.from_dict(d)
 
 
 def log_event(run: Path, message: str) -> None:
@@ -208,11 +199,11 @@ def read_checkpoint(run: Path) -> dict[str, Any] | None:
 
 @dataclasses.dataclass(frozen=True)
 class RunInfo:
-    """What a run folder holds and how far it got."""
+    """What a run folder holds and how far it got (config and status; no Parquet read)."""
 
     path: Path
     config: dict[str, Any]
-    status: dict[str, Any] | None
+    status: Status | None  # None: no generation started yet
     mode: str
     n_gen: int
     pop_size: int
@@ -228,13 +219,13 @@ class RunInfo:
         return self.generations_done - 1
 
     def summary(self) -> str:
-        st = self.status or {}
+        st = self.status or Status()
         state = "finished" if self.finished else ("not started" if self.generations_done == 0 else "interrupted or running")
         lines = [
             f"run {self.path}: mode {self.mode}, preset {self.config.get('preset', '?')}, "
             f"pop {self.pop_size} x {self.n_gen} generations, seed {self.config.get('seed', '?')}",
             f"  progress: {self.generations_done} of {self.n_gen} generations complete ({state}); "
-            f"{st.get('evaluations', 0)} evaluations, {st.get('elapsed_s', 0.0):.1f} s",
+            f"{st.evaluations or 0} evaluations, {st.elapsed_s or 0.0:.1f} s",
             f"  files: {len(self.generations_stored)} evaluation files, checkpoint {'yes' if self.has_checkpoint else 'no'}, "
             f"{self.n_pareto} Pareto designs",
         ]
@@ -242,44 +233,68 @@ class RunInfo:
 
 
 def open_run(run: str | Path) -> RunInfo:
-    """Reads a run folder's config and status. Raises :class:`NotARunError`."""
+    """Reads a run folder's config and status. Raises :class:`RunError`."""
     run = Path(run)
     if not run.is_dir():
-        raise NotARunError(f"'{run}' is not a run folder: no such directory")
+        raise RunError(f"'{run}' is not a run folder: it does not exist or is not a folder")
     cfg = read_config(run)
     st = read_status(run)
-    gens = tuple(sorted(int(p.stem.split("_")[1]) for p in (run / "evaluations").glob("gen_*.parquet")))
+    gens = tuple(g for g, _ in _gen_files(run, "evaluations"))
     try:
         mode, n_gen, pop = cfg["mode"], int(cfg["n_gen"]), int(cfg["pop_size"])
     except KeyError as e:
-        raise NotARunError(f"'{run / CONFIG}' lacks the field {e.args[0]!r}") from None
+        raise RunError(f"'{run / CONFIG}' lacks the field {e.args[0]!r}") from None
+    if mode not in MODES:
+        raise RunError(f"run '{run}' has mode {mode!r}; allowed: {', '.join(MODES)}")
     return RunInfo(
         path=run, config=cfg, status=st, mode=mode, n_gen=n_gen, pop_size=pop,
         generations_stored=gens,
-        generations_done=generations_done(st),
-        finished=bool(st and st.get("finished")),
+        generations_done=st.generations_done if st else 0,
+        finished=bool(st and st.finished),
         has_checkpoint=(run / CHECKPOINT).is_file(),
         n_pareto=len(list((run / "pareto").glob("design_*.json"))),
     )
 
 
+def _gen_files(run: Path, kind: str) -> list[tuple[int, Path]]:
+    """``[(generation, file)]`` of ``run/kind/gen_NNNNN.parquet``, in generation order."""
+    out = []
+    for f in (Path(run) / kind).glob("gen_*.parquet"):
+        try:
+            out.append((int(f.stem.split("_")[1]), f))
+        except (IndexError, ValueError):
+            continue
+    return sorted(out)
+
+
+def _read_table(f: Path) -> pa.Table:
+    try:
+        return pq.read_table(f)
+    except Exception as e:  # truncated file of a killed run, etc.
+        raise RunError(f"cannot read '{f}': {str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
+
+
+def _complete_tables(info: RunInfo, kind: str) -> dict[int, pa.Table]:
+    """The tables of the complete generations. A file of a generation later than the status
+    (killed between the writes) is left out: the store writes it again on resume."""
+    return {g: _read_table(f) for g, f in _gen_files(info.path, kind) if g <= info.last_complete}
+
+
 def _read_gens(run: Path, kind: str, generation: int | None) -> pa.Table:
     info = open_run(run)
     if generation is None:
-        files = sorted((Path(run) / kind).glob("gen_*.parquet"))
-        if not files:
-            return schema(info.mode).empty_table()
-        return pa.concat_tables([pq.read_table(f) for f in files])
+        tables = list(_complete_tables(info, kind).values())
+        return pa.concat_tables(tables) if tables else schema(info.mode).empty_table()
     if generation < 0:
         generation = info.last_complete
     f = gen_file(run, kind, generation)
     if not f.is_file():
-        raise NotARunError(f"run '{run}' has no {kind} file for generation {generation}")
-    return pq.read_table(f)
+        raise RunError(f"run '{run}' has no {kind} file for generation {generation}")
+    return _read_table(f)
 
 
 def read_evaluations(run: str | Path, generation: int | None = None) -> pa.Table:
-    """Every evaluated design (all generations, or one), as a pyarrow Table."""
+    """Every evaluated design (all complete generations, or one), as a pyarrow Table."""
     return _read_gens(Path(run), "evaluations", generation)
 
 
@@ -288,6 +303,58 @@ def read_population(run: str | Path, generation: int | None = None) -> pa.Table:
     return _read_gens(Path(run), "population", -1 if generation is None else generation)
 
 
-def table_to_arrays(table: pa.Table) -> dict[str, np.ndarray]:
+def table_to_arrays(table: pa.Table) -> Columns:
     """A Table as a dict of numpy arrays, each of shape (n_rows,)."""
     return {name: table.column(name).to_numpy(zero_copy_only=False) for name in table.column_names}
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    """One stored run read into memory: its :class:`RunInfo` and the columns of every complete
+    generation's population and evaluations (:func:`read_run`)."""
+
+    info: RunInfo
+    population: dict[int, Columns]  # generation -> survivors
+    evaluations: dict[int, Columns]  # generation -> every evaluated design
+
+    path = property(lambda self: self.info.path)
+    mode = property(lambda self: self.info.mode)
+    config = property(lambda self: self.info.config)
+    status = property(lambda self: self.info.status or Status())
+    finished = property(lambda self: self.info.finished)
+
+    @property
+    def label(self) -> str:
+        """The mode, and the folder's name when that is not the mode's ("fixed", "variable (v2)")."""
+        return self.mode if self.path.name == self.mode else f"{self.mode} ({self.path.name})"
+
+    @property
+    def generations(self) -> list[int]:
+        return sorted(self.population)
+
+    @property
+    def last_generation(self) -> int | None:
+        return max(self.population) if self.population else None
+
+    def last_population(self) -> Columns | None:
+        g = self.last_generation
+        return None if g is None else self.population[g]
+
+    def progress_text(self) -> str:
+        """One line: how far the run got."""
+        st = self.status
+        n_gen = st.n_gen if st.n_gen is not None else self.config.get("n_gen")
+        done = self.info.generations_done
+        state = "finished" if self.finished else "incomplete (not finished)"
+        total = f" of {n_gen}" if n_gen is not None else ""
+        pct = f" ({100.0 * done / n_gen:.0f} %)" if n_gen else ""
+        evals = st.evaluations if st.evaluations is not None else "?"
+        return f"{state}: {done}{total} generations complete{pct}, {evals} evaluations"
+
+
+def read_run(run: str | Path) -> Run:
+    """Reads a run folder with the columns of its complete generations. Raises :class:`RunError`."""
+    info = open_run(run)
+    return Run(info=info,
+               population={g: table_to_arrays(t) for g, t in _complete_tables(info, "population").items()},
+               evaluations={g: table_to_arrays(t) for g, t in _complete_tables(info, "evaluations").items()})

@@ -17,7 +17,10 @@ from pathlib import Path
 from typing import Sequence
 
 from . import figures, tables
-from .summary import Run, RunError, best_grasps, best_member, load_run, parameter_stats, reductions, STD_LIMIT_N
+from ..sim.presets import PAPER_MEAN_F2_REDUCTION_PCT, PAPER_REPORTED
+from ..opt.record import STD_LIMIT_N
+from ..opt.store import Run, RunError, read_run
+from .summary import best_grasps, best_member, parameter_stats, reductions
 
 
 @dataclasses.dataclass
@@ -37,18 +40,18 @@ class ReportResult:
 
 def _run_settings(run: Run) -> list[tuple[str, str]]:
     c, s = run.config, run.status
-    elapsed = s.get("elapsed_s")
+    elapsed = s.elapsed_s
     rows = [
         ("folder", str(run.path)),
         ("mode", run.mode),
         ("preset", str(c.get("preset", "-"))),
-        ("population size", str(c.get("pop_size", s.get("pop_size", "-")))),
-        ("generations asked", str(c.get("n_gen", s.get("n_gen", "-")))),
+        ("population size", str(c.get("pop_size", s.pop_size if s.pop_size is not None else "-"))),
+        ("generations asked", str(c.get("n_gen", s.n_gen if s.n_gen is not None else "-"))),
         ("seed", str(c.get("seed", "-"))),
         ("created", str(c.get("created", "-"))),
         ("progress", run.progress_text()),
         ("run time", f"{float(elapsed):.1f} s ({float(elapsed) / 3600:.2f} h)" if elapsed is not None else "-"),
-        ("last update", str(s.get("updated", "-"))),
+        ("last update", str(s.updated if s.updated is not None else "-")),
     ]
     versions = c.get("versions", {})
     if isinstance(versions, dict):
@@ -61,7 +64,7 @@ def _run_settings(run: Run) -> list[tuple[str, str]]:
 
 def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render: bool = True) -> ReportResult:
     """Writes the report of ``run_dirs`` into ``out_dir``; raises RunError (one line) for a non-run folder."""
-    runs = [load_run(p) for p in run_dirs]
+    runs = [read_run(p) for p in run_dirs]
     if not runs:
         raise RunError("give at least one run folder")
     out = Path(out_dir)
@@ -169,8 +172,10 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
         red = reductions(fixed[0], variable[0])
         if red:
             section("Variable vs fixed stiffness")
-            para("Reduction = (fixed - variable) / fixed. The paper reports best f1 18.5 -> 16.2 N, "
-                 "best f2 11.7 -> 10.0 N and a mean f2 of the last population 14.83 % lower. A value marked "
+            pf, pv = PAPER_REPORTED["paper-fixed-best"], PAPER_REPORTED["paper-variable-best"]
+            para(f"Reduction = (fixed - variable) / fixed. The paper reports best f1 {pf['f1']} -> {pv['f1']} N, "
+                 f"best f2 {pf['f2']} -> {pv['f2']} N and a mean f2 of the last population "
+                 f"{PAPER_MEAN_F2_REDUCTION_PCT} % lower. A value marked "
                  "\"(fallback)\" is not from a design the paper's rule selects: no member of that run meets "
                  f"f3, f4 < {STD_LIMIT_N} N, so it is the feasible member with the least f1 + f2.")
             red_rows = []

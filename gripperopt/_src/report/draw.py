@@ -26,6 +26,7 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Arc, Circle, Polygon, Rectangle  # noqa: E402
 
+from ..sim.builder import PALM_THICKNESS  # noqa: E402
 from ..sim.design_space import Design, to_si  # noqa: E402
 from ..sim.geometry import FingerLayout, finger_layout, phalanx_corners, phalanx_frames  # noqa: E402
 
@@ -34,7 +35,7 @@ PHALANX_RED = "#d62728"
 JOINT_MAGENTA = "#e377c2"
 TENDON_GREEN = "#2ca02c"
 PALM_GREY = "#8c8c8c"
-PALM_THICKNESS_MM = 10.0  # as in the model builder
+PALM_THICKNESS_MM = PALM_THICKNESS * MM  # as in the model builder
 
 
 def _tangent_points(p: np.ndarray, c: np.ndarray, r: float) -> list[np.ndarray]:

@@ -12,7 +12,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .summary import OBJECTIVES, Run, best_member, generation_stats  # noqa: E402
+from ..opt.record import OBJECTIVES  # noqa: E402
+from ..opt.store import Run  # noqa: E402
+from .summary import best_member, generation_stats  # noqa: E402
 
 OBJECTIVE_LABELS = {
     "f1": "f1 = F_A(box) (N)",

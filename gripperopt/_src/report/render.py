@@ -31,11 +31,11 @@ from pathlib import Path  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..sim.builder import compile_grasp_model  # noqa: E402
+from ..sim.builder import OBJECT_RGBA, compile_grasp_model  # noqa: E402
 from ..sim.design_space import Design, design_from_dict  # noqa: E402
 from ..sim.grasp import GraspResult, GraspSimulator  # noqa: E402
 
-OBJECT_RGB = (0.2, 0.45, 0.85)  # the object's colour in the builder
+OBJECT_RGB = OBJECT_RGBA[:3]  # the object's colour in the builder
 HEADLESS_BACKENDS = ("egl", "osmesa")
 DEFAULT_SIZE = (480, 640)  # (height, width) in pixels
 

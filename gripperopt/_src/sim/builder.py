@@ -23,6 +23,7 @@ from .scenes import GraspObject, get_object, start_height
 
 FINGER_DEPTH = 0.015  # m, out-of-plane depth of phalanges and palm (the prototype's 15 mm)
 PALM_THICKNESS = 0.010  # m, the palm spans z in [-10 mm, 0]
+OBJECT_RGBA = (0.2, 0.45, 0.85, 1.0)  # the grasped object's colour (the renderings find it by it)
 PHALANX_DENSITY = 1200.0  # kg/m³, printed plastic; gravity is off, so only dynamics see it
 SIDES = {"R": +1, "L": -1}
 CONTACT_SENSOR_FORCE = 2  # contact sensor data bit: force (MJCF data="force")
@@ -177,7 +178,7 @@ def add_gripper(spec: mujoco.MjSpec, layout: FingerLayout, stiffness, num: Numer
 def add_object(spec: mujoco.MjSpec, obj: GraspObject, z0: float, num: Numerics, defaults) -> None:
     body = spec.worldbody.add_body(name="object", pos=[0, 0, z0])
     body.add_joint(name="object_z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1], damping=[num.object_damping, 0.0, 0.0])
-    rgba = [0.2, 0.45, 0.85, 1.0]
+    rgba = list(OBJECT_RGBA)
     if obj.shape == "cylinder":
         # A capsule along y whose straight part is longer than the fingers are deep: in the
         # contact region it is exactly the 40 mm cylinder, and capsule-box collision is analytic.

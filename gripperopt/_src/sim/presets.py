@@ -38,6 +38,7 @@ PAPER_REPORTED = {
     "paper-fixed-best": {"f1": 18.5, "f2": 11.7},
     "paper-variable-best": {"f1": 16.2, "f2": 10.0},
 }
+PAPER_MEAN_F2_REDUCTION_PCT = 14.83  # the last populations' mean f2, variable vs fixed (Section III-A)
 
 
 def preset_names() -> tuple[str, ...]:
