@@ -7,8 +7,7 @@ from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-from report_fixtures import make_run  # noqa: E402
+from report_fixtures import make_run
 
 from gripperopt._src.report.document import build_report  # noqa: E402
 

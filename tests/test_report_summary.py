@@ -1,13 +1,9 @@
 """Run reading, the best-design rule, parameter statistics, reductions, tables."""
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-from report_fixtures import make_run, population_columns  # noqa: E402
+from report_fixtures import make_run, population_columns
 
 from gripperopt._src.opt import store  # noqa: E402
 from gripperopt._src.report import summary, tables  # noqa: E402

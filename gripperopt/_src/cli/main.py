@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 import sys
 from pathlib import Path
@@ -9,27 +10,15 @@ from typing import Optional
 
 import typer
 
-from ..sim.design_space import Design, DesignError, load_design
-from ..sim.presets import preset, preset_names
+from ..errors import GripperoptError
+from .common import PRESET_HELP, Stopped, UserError, check_out_file, resolve_design
+from .optimize import register as register_optimize
+from .report import register as register_report
+from .study import register as register_study
 
 # Plain help (no rich markup): brackets in help texts stay as written, no type noise for flags.
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                   pretty_exceptions_enable=False, help="Design underactuated tendon-driven grippers by simulation.")
-
-PRESET_HELP = f"named design instead of a file: {', '.join(preset_names())}"
-
-
-class UserError(Exception):
-    """A user's mistake: printed as one line, exit code 2."""
-
-
-class Stopped(Exception):
-    """A command that ends early, not by a mistake (Ctrl-C: exit 130): one line on stderr."""
-
-    def __init__(self, line: str, code: int):
-        super().__init__(line)
-        self.code = code
-
 
 def version_text() -> str:
     from importlib.metadata import PackageNotFoundError, version
@@ -55,26 +44,6 @@ def _root(
                                  help="print the version (and those of MuJoCo, pymoo, Python) and exit"),
 ) -> None:
     """Design underactuated tendon-driven grippers by simulation."""
-
-
-def check_out_file(path: Path, flag: str = "-o/--out") -> Path:
-    """``path`` is a file that can be written: its folder exists and it is not a folder itself."""
-    path = Path(path)
-    if path.is_dir():
-        raise UserError(f"{flag} '{path}' is a folder; allowed: a file name (in an existing folder)")
-    parent = path.parent
-    if not parent.is_dir():
-        raise UserError(f"{flag} '{path}': the folder '{parent}' does not exist; allowed: a file in an existing folder")
-    return path
-
-
-def resolve_design(design: Optional[Path], preset_name: Optional[str]) -> Design:
-    """The design named on the command line: a JSON file or a preset, not both."""
-    if (design is None) == (preset_name is None):
-        raise UserError(f"give a DESIGN.json or --preset NAME (one of: {', '.join(preset_names())})")
-    if preset_name is not None:
-        return preset(preset_name)
-    return load_design(design)
 
 
 def _objects(obj: str) -> tuple[str, ...]:
@@ -146,21 +115,9 @@ def bench(
     typer.echo(json.dumps(res, indent=2) if as_json else format_bench(res))
 
 
-def _register_optional_commands() -> None:
-    """Commands that live in their own modules (optimisation, report)."""
-    import importlib
-
-    for mod in ("optimize", "report", "study"):
-        try:
-            m = importlib.import_module(f"{__package__}.{mod}")
-        except ModuleNotFoundError as e:
-            if e.name == f"{__package__}.{mod}":
-                continue
-            raise
-        m.register(app)
-
-
-_register_optional_commands()
+register_optimize(app)
+register_report(app)
+register_study(app)
 
 
 def _param_flag(param) -> str:
@@ -226,8 +183,6 @@ def _parser_errors() -> tuple[type, ...]:
     out = []
     for mod in ("typer._click.exceptions", "click.exceptions"):
         try:
-            import importlib
-
             out.append(importlib.import_module(mod).ClickException)
         except (ImportError, AttributeError):
             pass
@@ -241,7 +196,7 @@ def main(argv: list[str] | None = None) -> None:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         rc = app(args=argv, prog_name="gripperopt", standalone_mode=False)
-    except (UserError, DesignError) as e:
+    except GripperoptError as e:
         typer.echo(f"error: {e}", err=True)
         sys.exit(2)
     except Stopped as e:

@@ -7,44 +7,11 @@ from typing import Optional
 
 import typer
 
-
-def _user_error(msg: str):
-    from .main import UserError
-
-    return UserError(msg)
+from .common import UserError, flags, run_or_resume, runner_spec
 
 
-def _runner_spec(workers: Optional[int], scheduler: Optional[str]) -> str:
-    if workers is not None and scheduler is not None:
-        raise _user_error("give --workers N or --scheduler tcp://HOST:PORT, not both")
-    if scheduler is not None:
-        if not scheduler.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
-            raise _user_error(f"--scheduler = '{scheduler}' is not an address; allowed: tcp://HOST:PORT")
-        return f"dask:{scheduler}"
-    if workers is not None and workers < 1:
-        raise _user_error(f"--workers = {workers} is not allowed; it must be at least 1")
-    import os
-
-    n = workers if workers is not None else (os.cpu_count() or 1)
-    return "serial" if n == 1 else f"local:{n}"
-
-
-def _make_runner(spec: str, out: Path):
-    from ..opt import store
-    from ..opt.runners import make_runner
-
-    try:
-        return make_runner(spec, log=lambda m: store.log_event(out, m))
-    except OSError as e:
-        raise _user_error(f"--scheduler '{spec[5:]}' cannot be reached: {e}") from None
-
-
-def _flag_message(msg: str) -> str:
-    """A run setting's message with the flag that sets it ("--pop (pop_size) = 3 ...")."""
-    for field, flag in (("pop_size", "--pop"), ("n_gen", "--gens"), ("seed", "--seed"), ("preset", "--preset")):
-        if msg.startswith(f"{field} = "):
-            return f"{flag} ({field}){msg[len(field):]}"
-    return msg
+# the flags of the run settings (the messages of a bad setting name them)
+SETTING_FLAGS = {"pop_size": "--pop", "n_gen": "--gens", "seed": "--seed", "preset": "--preset"}
 
 
 def _run_folders(path: Path, flag: str) -> list[Path]:
@@ -52,23 +19,11 @@ def _run_folders(path: Path, flag: str) -> list[Path]:
     from ..opt import store
 
     if not path.is_dir():
-        raise _user_error(f"{flag} '{path}' is not a run folder: no such directory")
+        raise UserError(f"{flag} '{path}' is not a run folder: no such directory")
     folders = [path] if store.is_run(path) else sorted(p for p in path.iterdir() if store.is_run(p))
     if not folders:
-        raise _user_error(f"{flag} '{path}' is not a run folder: it has no config.toml, nor do its subfolders")
+        raise UserError(f"{flag} '{path}' is not a run folder: it has no config.toml, nor do its subfolders")
     return folders
-
-
-def run_or_resume(folder: Path, spec: str, quiet: bool, *, resume_command: str) -> None:
-    """Runs (a prepared run) or resumes the run in ``folder``; Ctrl-C becomes one line, exit 130."""
-    from .main import Stopped
-    from ..opt.optimize import Interrupted, interrupted_message, resume
-
-    try:
-        with _make_runner(spec, folder) as runner:  # on Ctrl-C the runner stops its workers at once
-            resume(folder, runner=runner, progress=not quiet)
-    except Interrupted as e:
-        raise Stopped(interrupted_message(e.run, e.done, e.n_gen, resume_command), 130) from None
 
 
 def _run_all(folders: list[Path], spec: str, quiet: bool, *, resume_command: str) -> None:
@@ -78,7 +33,8 @@ def _run_all(folders: list[Path], spec: str, quiet: bool, *, resume_command: str
         try:
             info = store.open_run(f)
         except store.RunError as e:
-            raise _user_error(f"--resume: {e}") from None
+            e.flag = "--resume"
+            raise
         if info.finished:
             typer.echo(f"{f}: already finished ({info.n_gen} generations)")
             continue
@@ -116,47 +72,42 @@ def register(app: typer.Typer) -> None:
 
         Ctrl-C stops a run after its last complete generation (exit code 130); --resume DIR
         continues it, and with --gens N extends a finished run to N generations."""
-        from ..opt.optimize import ConfigError, check_out_dir, extend, make_config, prepare_run, read_config_file
+        from ..opt.optimize import ConfigError, check_out_dir, extend, make_config, prepare_run, read_config_file  # noqa: F401
         from ..opt import store
 
         if resume_dir is not None:
             given = {"--mode": mode, "--out": out, "--preset": preset, "--pop": pop, "--seed": seed, "--config": config}
-            spec = _runner_spec(workers, scheduler)
+            spec = runner_spec(workers, scheduler)
             extra = [k for k, v in given.items() if v is not None]
             if extra:
-                raise _user_error(f"{extra[0]} cannot be combined with --resume (the run's config.toml decides); "
+                raise UserError(f"{extra[0]} cannot be combined with --resume (the run's config.toml decides); "
                                   f"allowed with --resume: --gens, --workers, --scheduler, --quiet")
             folders = _run_folders(resume_dir, "--resume")
             if gens is not None:
-                try:
+                with flags(SETTING_FLAGS):
                     for f in folders:
                         extend(f, gens)
-                except ConfigError as e:
-                    raise _user_error(_flag_message(str(e))) from None
             _run_all(folders, spec, quiet, resume_command=f"gripperopt optimize --resume {resume_dir}")
             return
 
-        try:
-            file_cfg = read_config_file(config) if config is not None else {}
-        except ConfigError as e:
-            raise _user_error(str(e)) from None
+        file_cfg = read_config_file(config) if config is not None else {}
         if workers is None and scheduler is None:
             workers, scheduler = file_cfg.get("workers"), file_cfg.get("scheduler")
         if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)):
-            raise _user_error(f"workers = {workers!r} is not allowed; it must be an integer >= 1")
+            raise UserError(f"workers = {workers!r} is not allowed; it must be an integer >= 1")
         if scheduler is not None and not isinstance(scheduler, str):
-            raise _user_error(f"scheduler = {scheduler!r} is not allowed; it must be an address tcp://HOST:PORT")
-        spec = _runner_spec(workers, scheduler)
+            raise UserError(f"scheduler = {scheduler!r} is not allowed; it must be an address tcp://HOST:PORT")
+        spec = runner_spec(workers, scheduler)
         mode = mode if mode is not None else file_cfg.get("mode")
         if mode is None:
-            raise _user_error("--mode is missing; allowed: fixed, variable, both")
+            raise UserError("--mode is missing; allowed: fixed, variable, both")
         allowed = ("fixed", "variable", "both")
         if mode not in allowed:
-            raise _user_error(f"--mode = '{mode}' is not known; allowed: {', '.join(allowed)}")
+            raise UserError(f"--mode = '{mode}' is not known; allowed: {', '.join(allowed)}")
         if out is None:
-            raise _user_error("--out DIR is missing (a new or empty folder)")
+            raise UserError("--out DIR is missing (a new or empty folder)")
         modes = ("fixed", "variable") if mode == "both" else (mode,)
-        try:
+        with flags(SETTING_FLAGS):
             cfgs = [make_config(mode=m, preset=preset or file_cfg.get("preset", "quick"),
                                 pop_size=pop if pop is not None else file_cfg.get("pop_size"),
                                 n_gen=gens if gens is not None else file_cfg.get("n_gen"),
@@ -168,8 +119,6 @@ def register(app: typer.Typer) -> None:
                 raise ConfigError(f"--out '{out}' already holds a run; allowed: a new or empty folder")
             for o in outs:
                 check_out_dir(o)
-        except ConfigError as e:
-            raise _user_error(_flag_message(str(e))) from None
         # Every run folder is created first, so that `--resume OUT` finds them all after a Ctrl-C.
         for c, o in zip(cfgs, outs):
             prepare_run(c, o, runner_name=spec)
@@ -182,12 +131,9 @@ def register(app: typer.Typer) -> None:
         from ..opt import store
 
         if not path.is_dir():
-            raise _user_error(f"'{path}' is not a run folder: no such directory")
+            raise UserError(f"'{path}' is not a run folder: no such directory")
         folders = [path] if store.is_run(path) else sorted(p for p in path.iterdir() if store.is_run(p))
         if not folders:
-            raise _user_error(f"'{path}' is not a run folder: it has no config.toml, nor do its subfolders")
+            raise UserError(f"'{path}' is not a run folder: it has no config.toml, nor do its subfolders")
         for f in folders:
-            try:
-                typer.echo(store.open_run(f).summary())
-            except store.RunError as e:
-                raise _user_error(str(e)) from None
+            typer.echo(store.open_run(f).summary())

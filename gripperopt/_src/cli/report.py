@@ -1,4 +1,4 @@
-"""CLI commands `report`, `render` and `draw` (registered by gripperopt._src.cli.main)."""
+"""CLI commands `report`, `render` and `draw` (registered by main.py)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,10 @@ from typing import List, Optional
 
 import typer
 
+from .common import PRESET_HELP, Stopped, UserError, check_out_file, resolve_design
+
 
 def register(app: typer.Typer) -> None:
-    from .main import PRESET_HELP, UserError, check_out_file, resolve_design
 
     @app.command(short_help="Write the report (HTML and Markdown) of stored runs.")
     def report(
@@ -21,16 +22,10 @@ def register(app: typer.Typer) -> None:
         no_render: bool = typer.Option(False, "--no-render", help="skip the MuJoCo renderings of the best designs"),
     ) -> None:
         """Figures, tables and renderings of stored runs as report.html (self-contained) and report.md."""
-        if not no_render:
-            from ..report import render as _render  # noqa: F401  (selects the headless GL backend before mujoco loads)
         from ..report.document import build_report
-        from ..opt.store import RunError
 
         t0 = time.perf_counter()
-        try:
-            res = build_report(run_dirs, out, render=not no_render)
-        except RunError as e:
-            raise UserError(str(e)) from None
+        res = build_report(run_dirs, out, render=not no_render)
         typer.echo(f"wrote {res.html_path} and {res.md_path} ({len(res.figures)} figures, "
                    f"{time.perf_counter() - t0:.1f} s)")
         for n in res.notes:
@@ -51,8 +46,7 @@ def register(app: typer.Typer) -> None:
         a 10 mm scale bar. When the grasp fails (e.g. the object is ejected) the image is still
         written, marked as failed with the reason, the reason goes to stderr, and the exit code
         is 1."""
-        from .main import Stopped
-        from ..report.render import RenderError, render_grasp_annotated
+        from ..report.render import render_grasp_annotated
 
         d = resolve_design(design, preset_name)
         if obj not in ("box", "cylinder"):
@@ -62,10 +56,7 @@ def register(app: typer.Typer) -> None:
                 raise UserError(f"{name} = {v} is not allowed; it must be in [16, 4096] pixels")
         check_out_file(out)
         title = preset_name if preset_name is not None else design.stem
-        try:
-            r = render_grasp_annotated(d, obj, title=title, height=height, width=width)
-        except RenderError as e:
-            raise UserError(str(e)) from None
+        r = render_grasp_annotated(d, obj, title=title, height=height, width=width)
         try:
             out.write_bytes(r.png)
         except OSError as e:

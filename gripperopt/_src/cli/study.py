@@ -8,9 +8,10 @@ from typing import Optional
 
 import typer
 
+from .common import UserError, flags, run_or_resume, runner_spec
+
 
 def register(app: typer.Typer) -> None:
-    from .main import UserError
 
     @app.command(short_help="Optimise fixed and variable stiffness, then write the report (resumable).")
     def study(
@@ -30,20 +31,14 @@ def register(app: typer.Typer) -> None:
         Run it again on the same folder after an interruption: finished runs are kept,
         unfinished ones resume from their last complete generation."""
         from ..opt import store
-        from .optimize import _runner_spec, run_or_resume
-        from ..opt.optimize import ConfigError, check_out_dir, make_config, prepare_run
+        from ..opt.optimize import check_out_dir, make_config, prepare_run
 
-        if not no_render:
-            from ..report import render as _render  # noqa: F401  (headless GL before mujoco loads)
         from ..report.document import build_report
-        from ..opt.store import RunError
 
-        spec = _runner_spec(workers, scheduler)
+        spec = runner_spec(workers, scheduler)
         t0 = time.perf_counter()
-        try:
+        with flags({"preset": "--preset", "seed": "--seed"}):
             configs = {m: make_config(mode=m, preset=preset, seed=seed) for m in ("fixed", "variable")}
-        except ConfigError as e:
-            raise UserError(str(e).replace("preset =", "--preset =")) from None
         if store.is_run(out):
             raise UserError(f"--out '{out}' holds a single run; allowed: a new folder or a study folder")
         runs = [out / mode for mode in configs]
@@ -51,10 +46,7 @@ def register(app: typer.Typer) -> None:
         # again after a Ctrl-C resumes both, whatever flags are given then.
         for (mode, cfg), run in zip(configs.items(), runs):
             if not store.is_run(run):
-                try:
-                    check_out_dir(run)
-                except ConfigError as e:
-                    raise UserError(str(e)) from None
+                check_out_dir(run)
                 prepare_run(cfg, run, runner_name=spec)
                 typer.echo(f"{mode} stiffness: population {cfg.algorithm.pop_size}, {cfg.n_gen} generations, seed {seed}")
         for run in runs:
@@ -65,10 +57,7 @@ def register(app: typer.Typer) -> None:
             if info.status is not None:
                 typer.echo(f"{run}: resuming after generation {info.generations_done} of {info.n_gen}")
             run_or_resume(run, spec, quiet, resume_command=f"gripperopt study --out {out}")
-        try:
-            res = build_report(runs, out / "report", render=not no_render)
-        except RunError as e:
-            raise UserError(str(e)) from None
+        res = build_report(runs, out / "report", render=not no_render)
         typer.echo(f"study finished in {time.perf_counter() - t0:.0f} s: {res.html_path}")
         for n in res.notes:
             typer.echo(f"note: {n}")

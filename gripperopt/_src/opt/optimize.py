@@ -30,6 +30,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..errors import GripperoptError
 from .algorithm import CROWDING_FUNCS, PRESETS, AlgorithmSettings, make_algorithm
 from ..sim.design_space import MODES, design_from_dict, parameters, save_design
 from ..sim.numerics import FORCE_NORMS, Numerics, default_config
@@ -38,12 +39,8 @@ from .record import OBJECTIVES, STD_LIMIT_N, best_row, rows_to_table
 from . import store
 
 
-class ConfigError(ValueError):
+class ConfigError(GripperoptError, ValueError):
     """A bad run setting (one line naming the field, the value and what is allowed)."""
-
-
-class RunExistsError(ConfigError):
-    """The output folder already holds a run."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,7 +80,7 @@ def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None
     if mode not in MODES:
         raise ConfigError(f"mode = '{mode}' is not known; allowed: {', '.join(MODES)}")
     if preset not in PRESETS:
-        raise ConfigError(f"preset = '{preset}' is not known; allowed: {', '.join(PRESETS)}")
+        raise ConfigError(f"preset = '{preset}' is not known; allowed: {', '.join(PRESETS)}", setting="preset")
     alg = dataclasses.asdict(PRESETS[preset])
     for k, v in (algorithm or {}).items():
         if k not in _ALG_FIELDS:
@@ -118,12 +115,12 @@ def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None
 
 def _check_int(name, v, lo):
     if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-        raise ConfigError(f"{name} = {v!r} is not allowed; it must be an integer >= {lo}")
+        raise ConfigError(f"{name} = {v!r} is not allowed; it must be an integer >= {lo}", setting=name)
 
 
 def _check_float(name, v, lo, hi):
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not (lo <= v <= hi):
-        raise ConfigError(f"{name} = {v!r} is not allowed; it must be a number in [{lo:g}, {hi:g}]")
+        raise ConfigError(f"{name} = {v!r} is not allowed; it must be a number in [{lo:g}, {hi:g}]", setting=name)
 
 
 def read_config_file(path: str | Path) -> dict[str, Any]:
@@ -184,7 +181,7 @@ def config_from_run(run: Path) -> RunConfig:
 def check_out_dir(out_dir: str | Path) -> Path:
     out = Path(out_dir)
     if store.is_run(out):
-        raise RunExistsError(f"--out '{out}' already holds a run; allowed: a new or empty folder (or use --resume '{out}')")
+        raise ConfigError(f"--out '{out}' already holds a run; allowed: a new or empty folder (or use --resume '{out}')")
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out '{out}' is a file; allowed: a new or empty folder")
     if out.is_dir() and any(out.iterdir()):
@@ -243,7 +240,7 @@ def extend(out_dir: str | Path, n_gen: int) -> Path:
     _check_int("n_gen", n_gen, 1)
     if n_gen < info.n_gen:
         raise ConfigError(f"n_gen = {n_gen} is not allowed for the run '{out}'; it must be at least its "
-                          f"n_gen = {info.n_gen} (a run can be extended, not shortened)")
+                          f"n_gen = {info.n_gen} (a run can be extended, not shortened)", setting="n_gen")
     if n_gen == info.n_gen:
         return out
     cfg = store.read_config(out)

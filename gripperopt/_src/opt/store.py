@@ -49,6 +49,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from ..errors import GripperoptError
 from ..sim.design_space import MODES
 from .record import schema
 
@@ -58,7 +59,7 @@ CHECKPOINT = "checkpoint.pkl"
 LOG = "log.txt"
 
 
-class RunError(ValueError):
+class RunError(GripperoptError, ValueError):
     """A folder that is not a readable run folder (one-line message)."""
 
 

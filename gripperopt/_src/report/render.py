@@ -1,13 +1,12 @@
 """Offscreen renderings of a settled grasp (paper Fig. 7) with ``mujoco.Renderer``.
 
 MuJoCo picks its OpenGL backend once, when the ``mujoco`` package is first
-imported, from the environment variable ``MUJOCO_GL``. This module sets
-``MUJOCO_GL=egl`` (unless the user set it, e.g. to ``osmesa``) *before* it
-imports mujoco, so import it before anything else imports mujoco in the
-process (the report CLI does). If mujoco was already imported with a backend
-that needs a display and there is none, :func:`render_grasp` renders in a
-fresh subprocess instead (``python -m gripperopt._src.report.render``), so callers
-never have to care.
+imported, from the environment variable ``MUJOCO_GL``. ``gripperopt/__init__.py``
+sets ``MUJOCO_GL=egl`` on a machine without a display (unless the user set it,
+e.g. to ``osmesa``) before anything imports mujoco. If mujoco was already
+imported with a backend that needs a display and there is none, :func:`render_grasp`
+renders in a fresh subprocess instead (``python -m gripperopt._src.report.render``),
+so callers never have to care.
 
 Headless rendering needs the system's EGL (Debian: ``libegl1``,
 ``libegl-mesa0``, ``libgl1-mesa-dri``) or OSMesa (``libosmesa6``, then
@@ -16,31 +15,29 @@ Headless rendering needs the system's EGL (Debian: ``libegl1``,
 
 from __future__ import annotations
 
+import dataclasses
+import io
+import math
 import os
+import subprocess
 import sys
+import tempfile
+from pathlib import Path
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+import mujoco
+import numpy as np
 
-import dataclasses  # noqa: E402
-import io  # noqa: E402
-import math  # noqa: E402
-import subprocess  # noqa: E402
-import tempfile  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..sim.builder import OBJECT_RGBA, compile_grasp_model  # noqa: E402
-from ..sim.design_space import Design, design_from_dict  # noqa: E402
-from ..sim.grasp import GraspResult, GraspSimulator  # noqa: E402
+from ..errors import GripperoptError
+from ..sim.builder import OBJECT_RGBA, compile_grasp_model
+from ..sim.design_space import Design, design_from_dict
+from ..sim.grasp import GraspResult, GraspSimulator
 
 OBJECT_RGB = OBJECT_RGBA[:3]  # the object's colour in the builder
 HEADLESS_BACKENDS = ("egl", "osmesa")
 DEFAULT_SIZE = (480, 640)  # (height, width) in pixels
 
 
-class RenderError(RuntimeError):
+class RenderError(GripperoptError, RuntimeError):
     """Rendering is not possible here (no OpenGL). The message is one line."""
 
 

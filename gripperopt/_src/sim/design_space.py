@@ -21,11 +21,13 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from ..errors import GripperoptError
+
 MODES = ("fixed", "variable")
 L_FINGER_MAX_MM = 120.0  # paper eq. (7)
 
 
-class DesignError(ValueError):
+class DesignError(GripperoptError, ValueError):
     """A design that is not in the design space. The message is one line."""
 
 
@@ -98,7 +100,6 @@ SPACES: dict[str, tuple[Parameter, ...]] = {
     "fixed": _GEOMETRY_HEAD + _S_FIXED + _GEOMETRY_TAIL,
     "variable": _GEOMETRY_HEAD + _S_ENV + _S_PINCH + _GEOMETRY_TAIL,
 }
-GEOMETRY_NAMES = tuple(p.name for p in _GEOMETRY_HEAD + _GEOMETRY_TAIL)
 
 
 def parameters(mode: str) -> tuple[Parameter, ...]:
@@ -214,18 +215,6 @@ def design_from_vector(x: Sequence[float], mode: str, *, check_bounds: bool = Tr
 def design_to_vector(design: Design) -> np.ndarray:
     """The design as a vector of shape (n,) in the order of :func:`parameters`."""
     return np.array([design.values[p.name] for p in parameters(design.mode)], dtype=float)
-
-
-def as_variable(design: Design) -> Design:
-    """A fixed-stiffness design written in the variable view (SE = SP = S)."""
-    if design.mode == "variable":
-        return design
-    v = dict(design.values)
-    for i in (1, 2, 3):
-        s = v.pop(f"S{i}")
-        v[f"SE{i}"] = s
-        v[f"SP{i}"] = s
-    return design_from_dict({"mode": "variable", **v})
 
 
 def load_design(path: str | Path) -> Design:

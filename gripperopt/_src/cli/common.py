@@ -1,0 +1,94 @@
+"""What the commands share: the user's-mistake error, the early stop, the design and output
+file arguments, the runner flags, and naming the flag a bad setting came from."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from pathlib import Path
+from typing import Iterator, Mapping, Optional
+
+from ..errors import GripperoptError
+from ..sim.design_space import Design, load_design
+from ..sim.presets import preset, preset_names
+
+PRESET_HELP = f"named design instead of a file: {', '.join(preset_names())}"
+
+
+class UserError(GripperoptError):
+    """A mistake on the command line itself: printed as one line, exit code 2."""
+
+
+class Stopped(Exception):
+    """A command that ends early, not by a mistake (Ctrl-C: exit 130): one line on stderr."""
+
+    def __init__(self, line: str, code: int):
+        super().__init__(line)
+        self.code = code
+
+
+@contextlib.contextmanager
+def flags(setting_flags: Mapping[str, str]) -> Iterator[None]:
+    """Names the command-line flag of a bad setting: a :class:`GripperoptError` about a
+    setting in ``setting_flags`` (setting -> flag) gets that flag; it then goes on to ``main``."""
+    try:
+        yield
+    except GripperoptError as e:
+        if e.flag is None and e.setting in setting_flags:
+            e.flag = setting_flags[e.setting]
+        raise
+
+
+def check_out_file(path: Path, flag: str = "-o/--out") -> Path:
+    """``path`` is a file that can be written: its folder exists and it is not a folder itself."""
+    path = Path(path)
+    if path.is_dir():
+        raise UserError(f"{flag} '{path}' is a folder; allowed: a file name (in an existing folder)")
+    parent = path.parent
+    if not parent.is_dir():
+        raise UserError(f"{flag} '{path}': the folder '{parent}' does not exist; allowed: a file in an existing folder")
+    return path
+
+
+def resolve_design(design: Optional[Path], preset_name: Optional[str]) -> Design:
+    """The design named on the command line: a JSON file or a preset, not both."""
+    if (design is None) == (preset_name is None):
+        raise UserError(f"give a DESIGN.json or --preset NAME (one of: {', '.join(preset_names())})")
+    if preset_name is not None:
+        return preset(preset_name)
+    return load_design(design)
+
+
+def runner_spec(workers: Optional[int], scheduler: Optional[str]) -> str:
+    """The runner that --workers / --scheduler ask for ("serial", "local:N", "dask:ADDRESS")."""
+    if workers is not None and scheduler is not None:
+        raise UserError("give --workers N or --scheduler tcp://HOST:PORT, not both")
+    if scheduler is not None:
+        if not scheduler.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
+            raise UserError(f"--scheduler = '{scheduler}' is not an address; allowed: tcp://HOST:PORT")
+        return f"dask:{scheduler}"
+    if workers is not None and workers < 1:
+        raise UserError(f"--workers = {workers} is not allowed; it must be at least 1")
+    n = workers if workers is not None else (os.cpu_count() or 1)
+    return "serial" if n == 1 else f"local:{n}"
+
+
+def _make_runner(spec: str, out: Path):
+    from ..opt import store
+    from ..opt.runners import make_runner
+
+    try:
+        return make_runner(spec, log=lambda m: store.log_event(out, m))
+    except OSError as e:
+        raise UserError(f"--scheduler '{spec[5:]}' cannot be reached: {e}") from None
+
+
+def run_or_resume(folder: Path, spec: str, quiet: bool, *, resume_command: str) -> None:
+    """Runs (a prepared run) or resumes the run in ``folder``; Ctrl-C becomes one line, exit 130."""
+    from ..opt.optimize import Interrupted, interrupted_message, resume
+
+    try:
+        with _make_runner(spec, folder) as runner:  # on Ctrl-C the runner stops its workers at once
+            resume(folder, runner=runner, progress=not quiet)
+    except Interrupted as e:
+        raise Stopped(interrupted_message(e.run, e.done, e.n_gen, resume_command), 130) from None
