@@ -1,12 +1,13 @@
 """Study throughput on this machine: `python benchmarks/study_throughput.py [--pop N --gens G --workers 1,2]`.
 
-Prints JSON (see gripperopt/_src/study_bench.py for what each number means).
+Prints JSON (see `gripperopt.study_bench`, opt/study_bench.py in docs/architecture.md, for what
+each number means).
 """
 
 import argparse
 import json
 
-from gripperopt._src.opt.study_bench import run_study_bench
+from gripperopt import study_bench
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
@@ -15,4 +16,4 @@ if __name__ == "__main__":
     ap.add_argument("--workers", default="1,2")
     ap.add_argument("--mode", default="fixed")
     a = ap.parse_args()
-    print(json.dumps(run_study_bench(pop=a.pop, gens=a.gens, workers=[int(w) for w in a.workers.split(",")], mode=a.mode), indent=2))
+    print(json.dumps(study_bench.run_study_bench(pop=a.pop, gens=a.gens, workers=[int(w) for w in a.workers.split(",")], mode=a.mode), indent=2))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from gripperopt._src.sim.grasp import GraspSimulator
+from gripperopt import GraspSimulator
 
 
 def tendon_moment_arms_fd(sim: GraspSimulator, side: int = 1, eps: float = 1e-7) -> np.ndarray:

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 
-from gripperopt._src.opt import record
-from gripperopt._src.sim.design_space import bounds, parameters
+from gripperopt import record
+from gripperopt import bounds, parameters
 
 
 

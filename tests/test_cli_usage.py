@@ -8,9 +8,11 @@ import sys
 import pytest
 import typer
 
-from gripperopt._src.cli.main import app, main
+from gripperopt import cli
 
-CLI = [sys.executable, "-c", "from gripperopt._src.cli.main import main; main()"]
+app, main = cli.app, cli.main
+
+CLI = [sys.executable, "-m", "gripperopt"]
 
 
 def call(capsys, *args) -> tuple[int, str, str]:

@@ -11,12 +11,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from gripperopt._src.sim.design_space import (DesignError, bounds, design_from_dict, design_from_vector, design_to_vector,
-                                          finger_length_mm, load_design, parameters, random_designs, save_design)
-from gripperopt._src.sim.evaluate import CONSTRAINT_NAMES, evaluate
-from gripperopt._src.sim.presets import preset
+from gripperopt import (DesignError, bounds, design_from_dict, design_from_vector, design_to_vector,
+                        finger_length_mm, load_design, parameters, random_designs, save_design)
+from gripperopt import CONSTRAINTS as CONSTRAINT_NAMES, evaluate
+from gripperopt import preset
 
-CLI = [sys.executable, "-c", "from gripperopt._src.cli.main import main; main()"]
+CLI = [sys.executable, "-m", "gripperopt"]
 
 
 def run_cli(*args, **kw):
@@ -158,7 +158,7 @@ def test_exported_mjcf_reproduces_evaluate(tmp_path, monkeypatch, fixed_best_eva
     """The exported file itself, loaded as a user would, held at the state and tension that
     ``evaluate`` reports, reads every contact force that ``evaluate`` reports (within 1 %), and
     stays there under its own dynamics. Compared with whatever the current model computes."""
-    from gripperopt._src.sim import builder
+    from gripperopt import builder
 
     if writer == "patched":  # a MuJoCo without its exact-number switch: the builder's own fallback
         monkeypatch.setattr(builder, "_xml_precision_setter", lambda: None)

@@ -7,10 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from gripperopt._src.sim.design_space import to_si
-from gripperopt._src.sim.geometry import finger_layout
-from gripperopt._src.sim.presets import preset
-from gripperopt._src.sim.scenes import START_CLEARANCE, get_object, object_gaps, start_height
+from gripperopt import to_si
+from gripperopt import geometry, scenes
+from gripperopt import preset
+
+finger_layout = geometry.finger_layout
+START_CLEARANCE, get_object, object_gaps, start_height = (scenes.START_CLEARANCE, scenes.get_object, scenes.object_gaps,
+                                                        scenes.start_height)
 
 GAP_TOL = 1e-6  # m
 

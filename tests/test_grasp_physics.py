@@ -9,11 +9,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from gripperopt._src.sim.builder import compile_grasp_model
-from gripperopt._src.sim.design_space import design_from_dict, random_designs
-from gripperopt._src.sim.grasp import GraspSimulator
-from gripperopt._src.sim.numerics import default_config, tight_config
-from gripperopt._src.sim.presets import preset
+from gripperopt import compile_grasp_model
+from gripperopt import design_from_dict, random_designs
+from gripperopt import GraspSimulator
+from gripperopt import default_config, tight_config
+from gripperopt import preset
 from physics_checks import joint_balance, object_z_balance
 
 BALANCE_REL_TOL = 0.01  # joint torque and object force balance: 1 % of the largest term

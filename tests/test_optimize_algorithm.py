@@ -3,9 +3,13 @@
 import numpy as np
 from pymoo.core.problem import Problem
 
-from gripperopt._src.opt.algorithm import PRESETS, AtLeastOnePM, AlgorithmSettings, make_algorithm
-from gripperopt._src.opt.record import best_row
-from gripperopt._src.opt.problem import full_vector, optimiser_bounds, rows_to_FG, PENALTY, failed_row_fields
+from gripperopt import algorithm, best_row, problem, record
+
+PRESETS, AtLeastOnePM, AlgorithmSettings, make_algorithm = (algorithm.PRESETS, algorithm.AtLeastOnePM,
+                                                            algorithm.AlgorithmSettings, algorithm.make_algorithm)
+full_vector, optimiser_bounds, rows_to_FG, PENALTY = (problem.full_vector, problem.optimiser_bounds, problem.rows_to_FG,
+                                                      problem.PENALTY)
+failed_row_fields = record.failed_row_fields
 
 
 C = np.array([0.2, 0.7, 0.4, 0.9, 0.55])  # planted optimum inside the feasible region
@@ -67,7 +71,7 @@ def test_w_left_out_and_put_back():
         assert len(lo) == n and np.all(hi > lo)
         full = full_vector(lo[None, :], mode)
         assert full.shape == (1, n + 1)
-        from gripperopt._src.sim.design_space import design_from_vector
+        from gripperopt import design_from_vector
 
         assert design_from_vector(full[0], mode)["W"] == 15.0
 

@@ -12,12 +12,12 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from gripperopt._src.opt import store
-from gripperopt._src.opt.optimize import make_config, resume, run_optimization
-from gripperopt._src.opt.runners import DaskRunner, LocalPoolRunner, SerialRunner
+from gripperopt import store
+from gripperopt import make_config, resume, run_optimization
+from gripperopt import DaskRunner, LocalPoolRunner, SerialRunner
 
 POP, GENS, SEED = 8, 3, 5
-CLI = [sys.executable, "-c", "from gripperopt._src.cli.main import main; main()"]
+CLI = [sys.executable, "-m", "gripperopt"]
 
 
 def contents(run: Path) -> dict:
@@ -187,7 +187,7 @@ def test_the_euclidean_force_norm_is_a_recorded_run_setting(reference, tmp_path)
 
     import tomllib
 
-    from gripperopt._src.opt.optimize import ConfigError, config_from_run
+    from gripperopt import ConfigError, config_from_run
 
     assert tomllib.loads((reference / "config.toml").read_text())["force_norm"] == "total"
     run = tmp_path / "euclid"
@@ -233,7 +233,7 @@ def test_status_and_runs_agree_on_generations_done(reference, tmp_path):
 
 def _interrupt_after_first_generation(monkeypatch):
     """Ctrl-C as it lands right after generation 1 is stored (in this process)."""
-    from gripperopt._src.opt import optimize
+    from gripperopt import optimize
 
     def progress(gen, *a, **k):
         if gen == 0:
@@ -243,7 +243,7 @@ def _interrupt_after_first_generation(monkeypatch):
 
 
 def test_interrupted_run_logs_and_resumes(reference, tmp_path, monkeypatch):
-    from gripperopt._src.opt.optimize import Interrupted
+    from gripperopt import Interrupted
 
     run = tmp_path / "run"
     _interrupt_after_first_generation(monkeypatch)

@@ -9,9 +9,9 @@ import pytest
 
 from report_fixtures import make_run
 
-from gripperopt._src.report.document import build_report  # noqa: E402
+from gripperopt import build_report  # noqa: E402
 
-CLI = [sys.executable, "-c", "from gripperopt._src.cli.main import main; main()"]
+CLI = [sys.executable, "-m", "gripperopt"]
 
 
 @pytest.fixture(scope="module")
@@ -87,8 +87,10 @@ needs_gl = pytest.mark.skipif(not _can_render(), reason="no headless OpenGL (ins
 def test_rendering_shows_the_object():
     import numpy as np
 
-    from gripperopt._src.sim.presets import preset
-    from gripperopt._src.report.render import object_pixel_fraction, render_grasp
+    from gripperopt import preset
+    from gripperopt import render
+
+    object_pixel_fraction, render_grasp = render.object_pixel_fraction, render.render_grasp
 
     img = render_grasp(preset("paper-fixed-best"), "box", height=240, width=320)
     assert img.shape == (240, 320, 3) and img.dtype == np.uint8
@@ -100,8 +102,8 @@ def test_rendering_shows_the_object():
 
 @needs_gl
 def test_cli_render_and_report_with_renderings(tmp_path):
-    from gripperopt._src.sim.evaluate import grasp
-    from gripperopt._src.sim.presets import preset
+    from gripperopt import grasp
+    from gripperopt import preset
 
     out = tmp_path / "g.png"
     p = subprocess.run(CLI + ["render", "--preset", "paper-variable-best", "--object", "cylinder", "-o", str(out)],
@@ -139,9 +141,11 @@ def test_schematic_labels_are_legible_and_do_not_overlap():
     random ones of both modes (labels used to be 6 pt and to overlap around joint 3)."""
     import matplotlib.pyplot as plt
 
-    from gripperopt._src.sim.design_space import random_designs
-    from gripperopt._src.report.draw import draw_design
-    from gripperopt._src.sim.presets import preset
+    from gripperopt import random_designs
+    from gripperopt import draw
+
+    draw_design = draw.draw_design
+    from gripperopt import preset
 
     designs = [preset("paper-fixed-best"), preset("paper-variable-best")]
     designs += random_designs(4, "fixed", seed=3) + random_designs(4, "variable", seed=4)
@@ -162,8 +166,8 @@ def test_schematic_labels_are_legible_and_do_not_overlap():
 
 def _failing_design(obj: str):
     """A design whose grasp of ``obj`` fails in the current model (searched, not assumed)."""
-    from gripperopt._src.sim.design_space import random_designs
-    from gripperopt._src.sim.evaluate import grasp
+    from gripperopt import random_designs
+    from gripperopt import grasp
 
     for d in random_designs(40, "fixed", seed=11):
         g = grasp(d, obj)
@@ -174,7 +178,7 @@ def _failing_design(obj: str):
 
 @needs_gl
 def test_render_of_a_failed_grasp_says_so_and_still_writes(tmp_path):
-    from gripperopt._src.sim.design_space import save_design
+    from gripperopt import save_design
 
     d, g = _failing_design("cylinder")
     save_design(d, tmp_path / "bad.json")
@@ -191,9 +195,12 @@ def test_render_of_a_failed_grasp_says_so_and_still_writes(tmp_path):
 def test_rendering_is_annotated_with_forces_and_a_true_scale():
     import numpy as np
 
-    from gripperopt._src.sim.evaluate import grasp
-    from gripperopt._src.sim.presets import preset
-    from gripperopt._src.report.render import annotate, object_pixel_fraction, render_grasp_annotated
+    from gripperopt import grasp
+    from gripperopt import preset
+    from gripperopt import render
+
+    annotate, object_pixel_fraction = render.annotate, render.object_pixel_fraction
+    render_grasp_annotated = render.render_grasp_annotated
 
     d = preset("paper-fixed-best")
     r = render_grasp_annotated(d, "cylinder", title="paper-fixed-best", height=240, width=320)
@@ -276,7 +283,7 @@ def test_names_are_not_doubled_and_the_html_says_where_it_comes_from(study_repor
         assert "fixed (fixed)" not in text and "variable (variable)" not in text
         assert "Generated " in text and all(str(r) in text for r in runs)
     assert "Objectives over generations, fixed:" in md
-    from gripperopt._src.opt.store import read_run as load_run
+    from gripperopt import read_run as load_run
 
     assert load_run(runs[0]).label == "fixed"
 
@@ -284,8 +291,8 @@ def test_names_are_not_doubled_and_the_html_says_where_it_comes_from(study_repor
 def test_best_designs_grasp_table(study_report):
     import csv as csvmod
 
-    from gripperopt._src.opt.store import read_run as load_run
-    from gripperopt._src.report.summary import best_member
+    from gripperopt import read_run as load_run
+    from gripperopt import best_member
 
     runs, res = study_report
     rows = list(csvmod.reader((res.md_path.parent / "tables" / "best_grasps.csv").read_text().splitlines()))
@@ -300,8 +307,8 @@ def test_best_designs_grasp_table(study_report):
 
 
 def test_fig3_has_units_and_the_offspring_on_its_own_log_panel(study_report, monkeypatch):
-    from gripperopt._src.report import figures
-    from gripperopt._src.opt.store import read_run as load_run
+    from gripperopt import figures
+    from gripperopt import read_run as load_run
 
     runs, _ = study_report
     monkeypatch.setattr(figures, "png", lambda fig: fig)

@@ -5,9 +5,9 @@ import pytest
 
 from report_fixtures import make_run, population_columns
 
-from gripperopt._src.opt import store  # noqa: E402
-from gripperopt._src.report import summary, tables  # noqa: E402
-from gripperopt._src.sim.design_space import parameters  # noqa: E402
+from gripperopt import store  # noqa: E402
+from gripperopt import summary, tables  # noqa: E402
+from gripperopt import parameters  # noqa: E402
 
 
 def hand_population():

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from gripperopt._src.sim.builder import compile_grasp_model
-from gripperopt._src.sim.design_space import random_designs
-from gripperopt._src.sim.grasp import GraspSimulator
-from gripperopt._src.sim.scene_cache import SceneCache
+from gripperopt import compile_grasp_model
+from gripperopt import random_designs
+from gripperopt import GraspSimulator
+from gripperopt import SceneCache
 
 FRESH_RTOL = 1e-9  # relative, against a fresh compile (mj_setConst vs the compiler's own arithmetic)
 

@@ -8,11 +8,11 @@ import sys
 import numpy as np
 import pytest
 
-from gripperopt._src.opt import store
+from gripperopt import store
 
 pytestmark = pytest.mark.slow
 
-CLI = [sys.executable, "-c", "from gripperopt._src.cli.main import main; main()"]
+CLI = [sys.executable, "-m", "gripperopt"]
 
 
 def test_quick_study_reaches_feasible_designs_and_reports(tmp_path):
