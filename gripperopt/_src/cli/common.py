@@ -15,6 +15,43 @@ from ..sim.presets import preset, preset_names
 PRESET_HELP = f"named design instead of a file: {', '.join(preset_names())}"
 
 
+def design_argument():
+    """The DESIGN.json argument of the commands that take one design (with :func:`preset_option`)."""
+    import typer
+
+    return typer.Argument(None, metavar="DESIGN.json", help="design JSON file (paper units)")
+
+
+def preset_option():
+    import typer
+
+    return typer.Option(None, "--preset", metavar="NAME", help=PRESET_HELP)
+
+
+def object_option(default: str = "cylinder", allowed: str = "box or cylinder"):
+    import typer
+
+    return typer.Option(default, "--object", metavar="OBJECT", help=allowed)
+
+
+def check_object(obj: str, *, all_allowed: bool = False) -> tuple[str, ...]:
+    """The objects that --object names (``all``: both, where allowed)."""
+    from ..opt.record import OBJECTS
+
+    allowed = (*OBJECTS, "all") if all_allowed else OBJECTS
+    if obj not in allowed:
+        raise UserError(f"--object '{obj}' is not known; available: {', '.join(allowed)}")
+    return tuple(OBJECTS) if obj == "all" else (obj,)
+
+
+def write_out(out: Path, write) -> None:
+    """Calls ``write(out)``; a file that cannot be written is a user's mistake about -o/--out."""
+    try:
+        write(out)
+    except OSError as e:
+        raise UserError(f"-o/--out '{out}' cannot be written: {e.strerror or e}") from None
+
+
 class UserError(GripperoptError):
     """A mistake on the command line itself: printed as one line, exit code 2."""
 

@@ -11,7 +11,8 @@ from typing import Optional
 import typer
 
 from ..errors import GripperoptError
-from .common import PRESET_HELP, Stopped, UserError, check_out_file, resolve_design
+from .common import (Stopped, UserError, check_object, check_out_file, design_argument, object_option, preset_option,
+                     resolve_design, write_out)
 from .optimize import register as register_optimize
 from .report import register as register_report
 from .study import register as register_study
@@ -46,26 +47,19 @@ def _root(
     """Design underactuated tendon-driven grippers by simulation."""
 
 
-def _objects(obj: str) -> tuple[str, ...]:
-    allowed = ("box", "cylinder", "all")
-    if obj not in allowed:
-        raise UserError(f"--object '{obj}' is not known; available: {', '.join(allowed)}")
-    return ("box", "cylinder") if obj == "all" else (obj,)
-
-
 @app.command(short_help="Simulate both grasps of a design: forces, F_A, objectives, constraints.")
 def evaluate(
-    design: Optional[Path] = typer.Argument(None, metavar="DESIGN.json", help="design JSON file (paper units)"),
-    preset_name: Optional[str] = typer.Option(None, "--preset", metavar="NAME", help=PRESET_HELP),
-    obj: str = typer.Option("all", "--object", metavar="OBJECT", help="box, cylinder or all"),
+    design: Optional[Path] = design_argument(),
+    preset_name: Optional[str] = preset_option(),
+    obj: str = object_option("all", "box, cylinder or all"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object instead of the table"),
 ) -> None:
     """Simulate the grasps of a design and print forces, objectives and constraints."""
     from ..sim.evaluate import evaluate as run_eval, grasp, grasp_to_dict
 
     d = resolve_design(design, preset_name)
-    objects = _objects(obj)
-    if objects == ("box", "cylinder"):
+    objects = check_object(obj, all_allowed=True)
+    if len(objects) > 1:
         ev = run_eval(d)
         out = ev.to_dict()
     else:
@@ -81,22 +75,18 @@ def evaluate(
 
 @app.command("export-mjcf", short_help="Write a design's scene as MJCF for the MuJoCo viewer.")
 def export_mjcf_cmd(
-    design: Optional[Path] = typer.Argument(None, metavar="DESIGN.json", help="design JSON file (paper units)"),
-    preset_name: Optional[str] = typer.Option(None, "--preset", metavar="NAME", help=PRESET_HELP),
-    obj: str = typer.Option("cylinder", "--object", metavar="OBJECT", help="box or cylinder"),
+    design: Optional[Path] = design_argument(),
+    preset_name: Optional[str] = preset_option(),
+    obj: str = object_option(),
     out: Path = typer.Option(..., "-o", "--out", metavar="FILE.xml", help="MJCF file to write (its folder must exist)"),
 ) -> None:
     """Write the scene of a design as MJCF (open it with `python -m mujoco.viewer --mjcf FILE`)."""
     from ..sim.builder import export_mjcf
 
     d = resolve_design(design, preset_name)
-    if obj not in ("box", "cylinder"):
-        raise UserError(f"--object '{obj}' is not known; available: box, cylinder")
+    check_object(obj)
     check_out_file(out)
-    try:
-        export_mjcf(d, obj, out)
-    except OSError as e:
-        raise UserError(f"-o/--out '{out}' cannot be written: {e.strerror or e}") from None
+    write_out(out, lambda path: export_mjcf(d, obj, path))
     typer.echo(f"wrote {out}")
 
 

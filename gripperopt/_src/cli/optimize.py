@@ -7,6 +7,7 @@ from typing import Optional
 
 import typer
 
+from ..sim.design_space import MODES
 from .common import UserError, flags, run_or_resume, runner_spec
 
 
@@ -101,12 +102,12 @@ def register(app: typer.Typer) -> None:
         mode = mode if mode is not None else file_cfg.get("mode")
         if mode is None:
             raise UserError("--mode is missing; allowed: fixed, variable, both")
-        allowed = ("fixed", "variable", "both")
+        allowed = (*MODES, "both")
         if mode not in allowed:
             raise UserError(f"--mode = '{mode}' is not known; allowed: {', '.join(allowed)}")
         if out is None:
             raise UserError("--out DIR is missing (a new or empty folder)")
-        modes = ("fixed", "variable") if mode == "both" else (mode,)
+        modes = MODES if mode == "both" else (mode,)
         with flags(SETTING_FLAGS):
             cfgs = [make_config(mode=m, preset=preset or file_cfg.get("preset", "quick"),
                                 pop_size=pop if pop is not None else file_cfg.get("pop_size"),

@@ -8,7 +8,8 @@ from typing import List, Optional
 
 import typer
 
-from .common import PRESET_HELP, Stopped, UserError, check_out_file, resolve_design
+from .common import (Stopped, UserError, check_object, check_out_file, design_argument, object_option, preset_option,
+                     resolve_design, write_out)
 
 
 def register(app: typer.Typer) -> None:
@@ -33,9 +34,9 @@ def register(app: typer.Typer) -> None:
 
     @app.command("render", short_help="Render the settled grasp of a design to a PNG.")
     def render_cmd(
-        design: Optional[Path] = typer.Argument(None, metavar="DESIGN.json", help="design JSON file (paper units)"),
-        preset_name: Optional[str] = typer.Option(None, "--preset", metavar="NAME", help=PRESET_HELP),
-        obj: str = typer.Option("cylinder", "--object", metavar="OBJECT", help="box or cylinder"),
+        design: Optional[Path] = design_argument(),
+        preset_name: Optional[str] = preset_option(),
+        obj: str = object_option(),
         out: Path = typer.Option(..., "-o", "--out", metavar="FILE.png", help="PNG file to write (its folder must exist)"),
         width: int = typer.Option(640, "--width", metavar="PIXELS", help="image width, 16 to 4096"),
         height: int = typer.Option(480, "--height", metavar="PIXELS", help="image height, 16 to 4096"),
@@ -49,26 +50,22 @@ def register(app: typer.Typer) -> None:
         from ..report.render import render_grasp_annotated
 
         d = resolve_design(design, preset_name)
-        if obj not in ("box", "cylinder"):
-            raise UserError(f"--object '{obj}' is not known; available: box, cylinder")
+        check_object(obj)
         for name, v in (("--width", width), ("--height", height)):
             if not 16 <= v <= 4096:
                 raise UserError(f"{name} = {v} is not allowed; it must be in [16, 4096] pixels")
         check_out_file(out)
         title = preset_name if preset_name is not None else design.stem
         r = render_grasp_annotated(d, obj, title=title, height=height, width=width)
-        try:
-            out.write_bytes(r.png)
-        except OSError as e:
-            raise UserError(f"-o/--out '{out}' cannot be written: {e.strerror or e}") from None
+        write_out(out, lambda path: path.write_bytes(r.png))
         typer.echo(f"wrote {out}")
         if not r.feasible:
             raise Stopped(f"{title}, {obj}: {r.failure_line()} (the image shows the last settled state)", 1)
 
     @app.command(short_help="Draw a to-scale schematic of a design (paper Fig. 1) to a PNG.")
     def draw(
-        design: Optional[Path] = typer.Argument(None, metavar="DESIGN.json", help="design JSON file (paper units)"),
-        preset_name: Optional[str] = typer.Option(None, "--preset", metavar="NAME", help=PRESET_HELP),
+        design: Optional[Path] = design_argument(),
+        preset_name: Optional[str] = preset_option(),
         out: Path = typer.Option(..., "-o", "--out", metavar="FILE.png", help="PNG file to write (its folder must exist)"),
     ) -> None:
         """Draw a to-scale 2-D schematic of a design (paper Fig. 1) to a PNG."""
@@ -76,8 +73,5 @@ def register(app: typer.Typer) -> None:
 
         d = resolve_design(design, preset_name)
         check_out_file(out)
-        try:
-            design_png(d, out)
-        except OSError as e:
-            raise UserError(f"-o/--out '{out}' cannot be written: {e.strerror or e}") from None
+        write_out(out, lambda path: design_png(d, path))
         typer.echo(f"wrote {out}")

@@ -8,6 +8,7 @@ from typing import Optional
 
 import typer
 
+from ..sim.design_space import MODES
 from .common import UserError, flags, run_or_resume, runner_spec
 
 
@@ -38,7 +39,7 @@ def register(app: typer.Typer) -> None:
         spec = runner_spec(workers, scheduler)
         t0 = time.perf_counter()
         with flags({"preset": "--preset", "seed": "--seed"}):
-            configs = {m: make_config(mode=m, preset=preset, seed=seed) for m in ("fixed", "variable")}
+            configs = {m: make_config(mode=m, preset=preset, seed=seed) for m in MODES}
         if store.is_run(out):
             raise UserError(f"--out '{out}' holds a single run; allowed: a new folder or a study folder")
         runs = [out / mode for mode in configs]

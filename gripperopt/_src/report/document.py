@@ -18,7 +18,8 @@ from typing import Sequence
 
 from . import figures, tables
 from ..sim.presets import PAPER_MEAN_F2_REDUCTION_PCT, PAPER_REPORTED
-from ..opt.record import STD_LIMIT_N
+from ..opt.record import OBJECTIVES, STD_LIMIT_N
+from ..sim.design_space import MODES
 from ..opt.store import Run, RunError, read_run
 from .summary import best_grasps, best_member, parameter_stats, reductions
 
@@ -146,7 +147,7 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
             rows.append([labels[id(r)], "none feasible", float("nan"), float("nan"), float("nan"), float("nan")])
             continue
         rule = "yes" if b.by_rule else "no: no member meets the std limits; least f1 + f2 of the feasible"
-        rows.append([labels[id(r)], rule, *(b.objectives[k] for k in ("f1", "f2", "f3", "f4"))])
+        rows.append([labels[id(r)], rule, *(b.objectives[k] for k in OBJECTIVES)])
         slug = _slug(labels[id(r)])
         (out / f"best_{slug}.json").write_text(json.dumps(b.design.to_dict(), indent=2) + "\n")
         if not b.by_rule:
@@ -180,7 +181,7 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
                  f"f3, f4 < {STD_LIMIT_N} N, so it is the feasible member with the least f1 + f2.")
             red_rows = []
             for k, v in red.items():
-                how = [f"{m}: {_SOURCE[v[f'{m}_source']]}" for m in ("fixed", "variable")]
+                how = [f"{m}: {_SOURCE[v[f'{m}_source']]}" for m in MODES]
                 red_rows.append([k, _marked(v["fixed"], v["fixed_source"]), _marked(v["variable"], v["variable_source"]),
                                  v["reduction_pct"], "; ".join(how)])
                 if "fallback" in (v["fixed_source"], v["variable_source"]):

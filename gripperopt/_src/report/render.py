@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 
 from ..errors import GripperoptError
+from ..opt.record import FORCE_KEYS, OBJECTS
 from ..sim.builder import OBJECT_RGBA, compile_grasp_model
 from ..sim.design_space import Design, design_from_dict
 from ..sim.grasp import GraspResult, GraspSimulator
@@ -144,8 +145,8 @@ def render_grasp(design: Design, obj: str, *, height: int = DEFAULT_SIZE[0], wid
 
 
 def _render(design: Design, obj: str, height: int, width: int) -> tuple[np.ndarray, dict]:
-    if obj not in ("box", "cylinder"):
-        raise ValueError(f"object '{obj}' is not known; available: box, cylinder")
+    if obj not in OBJECTS:
+        raise ValueError(f"object '{obj}' is not known; available: {', '.join(OBJECTS)}")
     if _in_process_ok():
         return _render_array(design, obj, height, width)
     return _render_subprocess(design, obj, height, width)
@@ -194,7 +195,7 @@ def annotate(img: np.ndarray, meta: dict, *, title: str, obj: str) -> bytes:
     state = "" if ok else " (grasp failed)"
     fig.text(0.012, 1 - 6 / (h + header), f"{title}, {obj}: F_A = {_fmt_N(meta['F_A'])} per tendon{state}",
              fontsize=11, va="top", ha="left", color="k" if ok else "#b00000", weight="bold")
-    forces = "   ".join(f"{k} = {_fmt_N(F.get(k, math.nan))}" for k in ("F0", "FL1", "FL2", "FL3"))
+    forces = "   ".join(f"{k} = {_fmt_N(F.get(k, math.nan))}" for k in FORCE_KEYS[:4])
     fig.text(0.012, 1 - 34 / (h + header), f"{forces}   (FR1..FR3 mirror FL1..FL3)" if ok else
              f"last settled state: {forces}", fontsize=9.5, va="top", ha="left")
     if not ok:

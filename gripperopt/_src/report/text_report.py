@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-_FORCE_ORDER = ("F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3")
+from ..sim.grasp import FORCE_KEYS as _FORCE_ORDER
 
 
 def _f(v: Any, fmt: str = "{:.3f}") -> str:

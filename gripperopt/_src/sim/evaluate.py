@@ -20,8 +20,9 @@ from .scene_cache import SceneCache
 from .design_space import L_FINGER_MAX_MM, Design, bounds, design_to_vector, finger_length_mm
 from .grasp import FORCE_KEYS, GAP_SLOPE, GraspResult, GraspSimulator
 from .numerics import Numerics, default_config
+from .scenes import OBJECTS
 
-OBJECT_NAMES = ("box", "cylinder")
+OBJECT_NAMES = tuple(OBJECTS)  # ("box", "cylinder")
 F_MIN_CONTACT = 0.4  # N, paper Section II-B
 OBJECTIVE_NAMES = ("f1", "f2", "f3", "f4")
 CONSTRAINT_NAMES = (
