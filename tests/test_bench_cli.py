@@ -4,7 +4,7 @@ import json
 import subprocess
 import sys
 
-CLI = [sys.executable, "-c", "from gripperopt._src.cli.main import main; main()"]
+CLI = [sys.executable, "-m", "gripperopt"]
 
 
 def test_bench_on_the_shipped_feasible_designs():

@@ -3,8 +3,13 @@
 import numpy as np
 from pymoo.core.problem import Problem
 
-from gripperopt._src.opt.algorithm import PRESETS, AtLeastOnePM, AlgorithmSettings, best_design_index, make_algorithm
-from gripperopt._src.opt.problem import full_vector, optimiser_bounds, rows_to_FG, PENALTY, failed_row_fields
+from gripperopt import algorithm, best_row, problem, record
+
+PRESETS, AtLeastOnePM, AlgorithmSettings, make_algorithm = (algorithm.PRESETS, algorithm.AtLeastOnePM,
+                                                            algorithm.AlgorithmSettings, algorithm.make_algorithm)
+full_vector, optimiser_bounds, rows_to_FG, PENALTY = (problem.full_vector, problem.optimiser_bounds, problem.rows_to_FG,
+                                                      problem.PENALTY)
+failed_row_fields = record.failed_row_fields
 
 
 C = np.array([0.2, 0.7, 0.4, 0.9, 0.55])  # planted optimum inside the feasible region
@@ -66,7 +71,7 @@ def test_w_left_out_and_put_back():
         assert len(lo) == n and np.all(hi > lo)
         full = full_vector(lo[None, :], mode)
         assert full.shape == (1, n + 1)
-        from gripperopt._src.sim.design_space import design_from_vector
+        from gripperopt import design_from_vector
 
         assert design_from_vector(full[0], mode)["W"] == 15.0
 
@@ -79,4 +84,4 @@ def test_penalties_are_finite_and_failures_infeasible():
 
 def test_best_design_rule():
     F = np.array([[10, 10, 0.1, 0.1], [5, 5, 0.4, 0.1], [8, 9, 0.2, 0.29], [1, 1, 0.1, 0.1]])
-    assert best_design_index(F, np.array([True, True, True, False])) == 2
+    assert best_row(F, np.array([True, True, True, False]), fallback=False) == (2, True)

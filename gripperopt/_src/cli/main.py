@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 import sys
 from pathlib import Path
@@ -9,27 +10,16 @@ from typing import Optional
 
 import typer
 
-from ..sim.design_space import Design, DesignError, load_design
-from ..sim.presets import preset, preset_names
+from ..errors import GripperoptError
+from .common import (Stopped, UserError, check_object, check_out_file, design_argument, object_option, preset_option,
+                     resolve_design, write_out)
+from .optimize import register as register_optimize
+from .report import register as register_report
+from .study import register as register_study
 
 # Plain help (no rich markup): brackets in help texts stay as written, no type noise for flags.
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                   pretty_exceptions_enable=False, help="Design underactuated tendon-driven grippers by simulation.")
-
-PRESET_HELP = f"named design instead of a file: {', '.join(preset_names())}"
-
-
-class UserError(Exception):
-    """A user's mistake: printed as one line, exit code 2."""
-
-
-class Stopped(Exception):
-    """A command that ends early, not by a mistake (Ctrl-C: exit 130): one line on stderr."""
-
-    def __init__(self, line: str, code: int):
-        super().__init__(line)
-        self.code = code
-
 
 def version_text() -> str:
     from importlib.metadata import PackageNotFoundError, version
@@ -57,46 +47,19 @@ def _root(
     """Design underactuated tendon-driven grippers by simulation."""
 
 
-def check_out_file(path: Path, flag: str = "-o/--out") -> Path:
-    """``path`` is a file that can be written: its folder exists and it is not a folder itself."""
-    path = Path(path)
-    if path.is_dir():
-        raise UserError(f"{flag} '{path}' is a folder; allowed: a file name (in an existing folder)")
-    parent = path.parent
-    if not parent.is_dir():
-        raise UserError(f"{flag} '{path}': the folder '{parent}' does not exist; allowed: a file in an existing folder")
-    return path
-
-
-def resolve_design(design: Optional[Path], preset_name: Optional[str]) -> Design:
-    """The design named on the command line: a JSON file or a preset, not both."""
-    if (design is None) == (preset_name is None):
-        raise UserError(f"give a DESIGN.json or --preset NAME (one of: {', '.join(preset_names())})")
-    if preset_name is not None:
-        return preset(preset_name)
-    return load_design(design)
-
-
-def _objects(obj: str) -> tuple[str, ...]:
-    allowed = ("box", "cylinder", "all")
-    if obj not in allowed:
-        raise UserError(f"--object '{obj}' is not known; available: {', '.join(allowed)}")
-    return ("box", "cylinder") if obj == "all" else (obj,)
-
-
 @app.command(short_help="Simulate both grasps of a design: forces, F_A, objectives, constraints.")
 def evaluate(
-    design: Optional[Path] = typer.Argument(None, metavar="DESIGN.json", help="design JSON file (paper units)"),
-    preset_name: Optional[str] = typer.Option(None, "--preset", metavar="NAME", help=PRESET_HELP),
-    obj: str = typer.Option("all", "--object", metavar="OBJECT", help="box, cylinder or all"),
+    design: Optional[Path] = design_argument(),
+    preset_name: Optional[str] = preset_option(),
+    obj: str = object_option("all", "box, cylinder or all"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object instead of the table"),
 ) -> None:
     """Simulate the grasps of a design and print forces, objectives and constraints."""
     from ..sim.evaluate import evaluate as run_eval, grasp, grasp_to_dict
 
     d = resolve_design(design, preset_name)
-    objects = _objects(obj)
-    if objects == ("box", "cylinder"):
+    objects = check_object(obj, all_allowed=True)
+    if len(objects) > 1:
         ev = run_eval(d)
         out = ev.to_dict()
     else:
@@ -112,22 +75,18 @@ def evaluate(
 
 @app.command("export-mjcf", short_help="Write a design's scene as MJCF for the MuJoCo viewer.")
 def export_mjcf_cmd(
-    design: Optional[Path] = typer.Argument(None, metavar="DESIGN.json", help="design JSON file (paper units)"),
-    preset_name: Optional[str] = typer.Option(None, "--preset", metavar="NAME", help=PRESET_HELP),
-    obj: str = typer.Option("cylinder", "--object", metavar="OBJECT", help="box or cylinder"),
+    design: Optional[Path] = design_argument(),
+    preset_name: Optional[str] = preset_option(),
+    obj: str = object_option(),
     out: Path = typer.Option(..., "-o", "--out", metavar="FILE.xml", help="MJCF file to write (its folder must exist)"),
 ) -> None:
     """Write the scene of a design as MJCF (open it with `python -m mujoco.viewer --mjcf FILE`)."""
     from ..sim.builder import export_mjcf
 
     d = resolve_design(design, preset_name)
-    if obj not in ("box", "cylinder"):
-        raise UserError(f"--object '{obj}' is not known; available: box, cylinder")
+    check_object(obj)
     check_out_file(out)
-    try:
-        export_mjcf(d, obj, out)
-    except OSError as e:
-        raise UserError(f"-o/--out '{out}' cannot be written: {e.strerror or e}") from None
+    write_out(out, lambda path: export_mjcf(d, obj, path))
     typer.echo(f"wrote {out}")
 
 
@@ -148,21 +107,9 @@ def bench(
     typer.echo(json.dumps(res, indent=2) if as_json else format_bench(res))
 
 
-def _register_optional_commands() -> None:
-    """Commands that live in their own modules (optimisation, report)."""
-    import importlib
-
-    for mod in ("optimize", "report", "study"):
-        try:
-            m = importlib.import_module(f"{__package__}.{mod}")
-        except ModuleNotFoundError as e:
-            if e.name == f"{__package__}.{mod}":
-                continue
-            raise
-        m.register(app)
-
-
-_register_optional_commands()
+register_optimize(app)
+register_report(app)
+register_study(app)
 
 
 def _param_flag(param) -> str:
@@ -228,8 +175,6 @@ def _parser_errors() -> tuple[type, ...]:
     out = []
     for mod in ("typer._click.exceptions", "click.exceptions"):
         try:
-            import importlib
-
             out.append(importlib.import_module(mod).ClickException)
         except (ImportError, AttributeError):
             pass
@@ -243,7 +188,7 @@ def main(argv: list[str] | None = None) -> None:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         rc = app(args=argv, prog_name="gripperopt", standalone_mode=False)
-    except (UserError, DesignError) as e:
+    except GripperoptError as e:
         typer.echo(f"error: {e}", err=True)
         sys.exit(2)
     except Stopped as e:

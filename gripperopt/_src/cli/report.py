@@ -1,4 +1,4 @@
-"""CLI commands `report`, `render` and `draw` (registered by gripperopt._src.cli.main)."""
+"""CLI commands `report`, `render` and `draw` (registered by main.py)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,11 @@ from typing import List, Optional
 
 import typer
 
+from .common import (Stopped, UserError, check_object, check_out_file, design_argument, object_option, preset_option,
+                     resolve_design, write_out)
+
 
 def register(app: typer.Typer) -> None:
-    from .main import PRESET_HELP, UserError, check_out_file, resolve_design
 
     @app.command(short_help="Write the report (HTML and Markdown) of stored runs.")
     def report(
@@ -21,16 +23,10 @@ def register(app: typer.Typer) -> None:
         no_render: bool = typer.Option(False, "--no-render", help="skip the MuJoCo renderings of the best designs"),
     ) -> None:
         """Figures, tables and renderings of stored runs as report.html (self-contained) and report.md."""
-        if not no_render:
-            from ..report import render as _render  # noqa: F401  (selects the headless GL backend before mujoco loads)
         from ..report.document import build_report
-        from ..report.summary import RunError
 
         t0 = time.perf_counter()
-        try:
-            res = build_report(run_dirs, out, render=not no_render)
-        except RunError as e:
-            raise UserError(str(e)) from None
+        res = build_report(run_dirs, out, render=not no_render)
         typer.echo(f"wrote {res.html_path} and {res.md_path} ({len(res.figures)} figures, "
                    f"{time.perf_counter() - t0:.1f} s)")
         for n in res.notes:
@@ -38,9 +34,9 @@ def register(app: typer.Typer) -> None:
 
     @app.command("render", short_help="Render the settled grasp of a design to a PNG.")
     def render_cmd(
-        design: Optional[Path] = typer.Argument(None, metavar="DESIGN.json", help="design JSON file (paper units)"),
-        preset_name: Optional[str] = typer.Option(None, "--preset", metavar="NAME", help=PRESET_HELP),
-        obj: str = typer.Option("cylinder", "--object", metavar="OBJECT", help="box or cylinder"),
+        design: Optional[Path] = design_argument(),
+        preset_name: Optional[str] = preset_option(),
+        obj: str = object_option(),
         out: Path = typer.Option(..., "-o", "--out", metavar="FILE.png", help="PNG file to write (its folder must exist)"),
         width: int = typer.Option(640, "--width", metavar="PIXELS", help="image width, 16 to 4096"),
         height: int = typer.Option(480, "--height", metavar="PIXELS", help="image height, 16 to 4096"),
@@ -51,33 +47,25 @@ def register(app: typer.Typer) -> None:
         a 10 mm scale bar. When the grasp fails (e.g. the object is ejected) the image is still
         written, marked as failed with the reason, the reason goes to stderr, and the exit code
         is 1."""
-        from .main import Stopped
-        from ..report.render import RenderError, render_grasp_annotated
+        from ..report.render import render_grasp_annotated
 
         d = resolve_design(design, preset_name)
-        if obj not in ("box", "cylinder"):
-            raise UserError(f"--object '{obj}' is not known; available: box, cylinder")
+        check_object(obj)
         for name, v in (("--width", width), ("--height", height)):
             if not 16 <= v <= 4096:
                 raise UserError(f"{name} = {v} is not allowed; it must be in [16, 4096] pixels")
         check_out_file(out)
         title = preset_name if preset_name is not None else design.stem
-        try:
-            r = render_grasp_annotated(d, obj, title=title, height=height, width=width)
-        except RenderError as e:
-            raise UserError(str(e)) from None
-        try:
-            out.write_bytes(r.png)
-        except OSError as e:
-            raise UserError(f"-o/--out '{out}' cannot be written: {e.strerror or e}") from None
+        r = render_grasp_annotated(d, obj, title=title, height=height, width=width)
+        write_out(out, lambda path: path.write_bytes(r.png))
         typer.echo(f"wrote {out}")
         if not r.feasible:
             raise Stopped(f"{title}, {obj}: {r.failure_line()} (the image shows the last settled state)", 1)
 
     @app.command(short_help="Draw a to-scale schematic of a design (paper Fig. 1) to a PNG.")
     def draw(
-        design: Optional[Path] = typer.Argument(None, metavar="DESIGN.json", help="design JSON file (paper units)"),
-        preset_name: Optional[str] = typer.Option(None, "--preset", metavar="NAME", help=PRESET_HELP),
+        design: Optional[Path] = design_argument(),
+        preset_name: Optional[str] = preset_option(),
         out: Path = typer.Option(..., "-o", "--out", metavar="FILE.png", help="PNG file to write (its folder must exist)"),
     ) -> None:
         """Draw a to-scale 2-D schematic of a design (paper Fig. 1) to a PNG."""
@@ -85,8 +73,5 @@ def register(app: typer.Typer) -> None:
 
         d = resolve_design(design, preset_name)
         check_out_file(out)
-        try:
-            design_png(d, out)
-        except OSError as e:
-            raise UserError(f"-o/--out '{out}' cannot be written: {e.strerror or e}") from None
+        write_out(out, lambda path: design_png(d, path))
         typer.echo(f"wrote {out}")

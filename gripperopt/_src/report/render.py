@@ -1,13 +1,12 @@
 """Offscreen renderings of a settled grasp (paper Fig. 7) with ``mujoco.Renderer``.
 
 MuJoCo picks its OpenGL backend once, when the ``mujoco`` package is first
-imported, from the environment variable ``MUJOCO_GL``. This module sets
-``MUJOCO_GL=egl`` (unless the user set it, e.g. to ``osmesa``) *before* it
-imports mujoco, so import it before anything else imports mujoco in the
-process (the report CLI does). If mujoco was already imported with a backend
-that needs a display and there is none, :func:`render_grasp` renders in a
-fresh subprocess instead (``python -m gripperopt._src.report.render``), so callers
-never have to care.
+imported, from the environment variable ``MUJOCO_GL``. ``gripperopt/__init__.py``
+sets ``MUJOCO_GL=egl`` on a machine without a display (unless the user set it,
+e.g. to ``osmesa``) before anything imports mujoco. If mujoco was already
+imported with a backend that needs a display and there is none, :func:`render_grasp`
+renders in a fresh subprocess instead (``python -m gripperopt._src.report.render``),
+so callers never have to care.
 
 Headless rendering needs the system's EGL (Debian: ``libegl1``,
 ``libegl-mesa0``, ``libgl1-mesa-dri``) or OSMesa (``libosmesa6``, then
@@ -16,31 +15,30 @@ Headless rendering needs the system's EGL (Debian: ``libegl1``,
 
 from __future__ import annotations
 
+import dataclasses
+import io
+import math
 import os
+import subprocess
 import sys
+import tempfile
+from pathlib import Path
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+import mujoco
+import numpy as np
 
-import dataclasses  # noqa: E402
-import io  # noqa: E402
-import math  # noqa: E402
-import subprocess  # noqa: E402
-import tempfile  # noqa: E402
-from pathlib import Path  # noqa: E402
+from ..errors import GripperoptError
+from ..opt.record import FORCE_KEYS, OBJECTS
+from ..sim.builder import OBJECT_RGBA, compile_grasp_model
+from ..sim.design_space import Design, design_from_dict
+from ..sim.grasp import GraspResult, GraspSimulator
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..sim.builder import compile_grasp_model  # noqa: E402
-from ..sim.design_space import Design, design_from_dict  # noqa: E402
-from ..sim.grasp import GraspResult, GraspSimulator  # noqa: E402
-
-OBJECT_RGB = (0.2, 0.45, 0.85)  # the object's colour in the builder
+OBJECT_RGB = OBJECT_RGBA[:3]  # the object's colour in the builder
 HEADLESS_BACKENDS = ("egl", "osmesa")
 DEFAULT_SIZE = (480, 640)  # (height, width) in pixels
 
 
-class RenderError(RuntimeError):
+class RenderError(GripperoptError, RuntimeError):
     """Rendering is not possible here (no OpenGL). The message is one line."""
 
 
@@ -147,8 +145,8 @@ def render_grasp(design: Design, obj: str, *, height: int = DEFAULT_SIZE[0], wid
 
 
 def _render(design: Design, obj: str, height: int, width: int) -> tuple[np.ndarray, dict]:
-    if obj not in ("box", "cylinder"):
-        raise ValueError(f"object '{obj}' is not known; available: box, cylinder")
+    if obj not in OBJECTS:
+        raise ValueError(f"object '{obj}' is not known; available: {', '.join(OBJECTS)}")
     if _in_process_ok():
         return _render_array(design, obj, height, width)
     return _render_subprocess(design, obj, height, width)
@@ -197,7 +195,7 @@ def annotate(img: np.ndarray, meta: dict, *, title: str, obj: str) -> bytes:
     state = "" if ok else " (grasp failed)"
     fig.text(0.012, 1 - 6 / (h + header), f"{title}, {obj}: F_A = {_fmt_N(meta['F_A'])} per tendon{state}",
              fontsize=11, va="top", ha="left", color="k" if ok else "#b00000", weight="bold")
-    forces = "   ".join(f"{k} = {_fmt_N(F.get(k, math.nan))}" for k in ("F0", "FL1", "FL2", "FL3"))
+    forces = "   ".join(f"{k} = {_fmt_N(F.get(k, math.nan))}" for k in FORCE_KEYS[:4])
     fig.text(0.012, 1 - 34 / (h + header), f"{forces}   (FR1..FR3 mirror FL1..FL3)" if ok else
              f"last settled state: {forces}", fontsize=9.5, va="top", ha="left")
     if not ok:
