@@ -29,10 +29,10 @@ def tendon_moment_arms_fd(sim: GraspSimulator, side: int = 1, eps: float = 1e-7)
     return arms
 
 
-def spring_torque(S: float, q: float, torque_max: float | None) -> float:
-    """Eq. (1), tau = -S q, saturated at +-torque_max (N·m) when a limit is set."""
+def spring_torque(S: float, q: float, torque_max: float) -> float:
+    """Eq. (1), tau = -S q, saturated at +-torque_max (N·m; inf: no limit)."""
     tau = -S * q
-    return tau if torque_max is None else float(np.clip(tau, -torque_max, torque_max))
+    return float(np.clip(tau, -torque_max, torque_max))
 
 
 def joint_balance(sim: GraspSimulator, F_A: float, side: int = 1) -> list[dict]:

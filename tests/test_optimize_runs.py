@@ -180,20 +180,30 @@ def test_run_file_sets_the_runner(tmp_path, reference):
     assert r.returncode == 2 and "scheduler = 8786 is not allowed" in r.stderr, r.stderr
 
 
-def test_the_euclidean_force_norm_is_a_recorded_run_setting(reference, tmp_path):
-    """|F| is the total contact force by default; a run may ask for the Euclidean norm instead.
-    The run records it, resume reads it back, and the simulated forces obey it."""
+def test_physics_settings_are_recorded_run_settings(reference, tmp_path):
+    """|F| is the total contact force by default, springs are linear and the tendon frictionless;
+    a run may choose otherwise in its [physics] table. The run records the complete table,
+    resume reads it back, and the simulated forces obey it."""
     import math
 
     import tomllib
 
     from gripperopt import ConfigError, config_from_run
 
-    assert tomllib.loads((reference / "config.toml").read_text())["force_norm"] == "total"
+    assert tomllib.loads((reference / "config.toml").read_text())["physics"] == {
+        "force_norm": "total", "spring_torque_max": math.inf, "tendon_friction": 0.0}
     run = tmp_path / "euclid"
-    run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=1, seed=SEED, force_norm="euclidean"), run,
+    physics = {"force_norm": "euclidean", "tendon_friction": 0.05, "spring_torque_max": 0.5}
+    run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=1, seed=SEED, physics=physics), run,
                      runner=SerialRunner(), progress=False)
-    assert config_from_run(run).force_norm == "euclidean"
+    assert config_from_run(run).physics == physics
+    assert config_from_run(run).numerics.tendon_friction == 0.05
+    from gripperopt import build_report
+
+    md = build_report([run], tmp_path / "report", render=False).md_path.read_text()
+    for line in ("| physics: force_norm | Euclidean norm of (F0, FL1, FL2, FL3) |",
+                 "| physics: spring_torque_max | 0.5 N·m |", "| physics: tendon_friction | mu = 0.05 (capstan law) |"):
+        assert line in md, f"the report should show the run's physics: {line}"
     rows = store.read_evaluations(run).to_pylist()
     touched = [(r, o) for r in rows for o in ("box", "cylinder")
                if sum(r[f"{o}_{k}"] for k in ("F0", "FL1", "FL2", "FL3")) > 0.1]
@@ -201,9 +211,12 @@ def test_the_euclidean_force_norm_is_a_recorded_run_setting(reference, tmp_path)
     for r, o in touched:
         F = [r[f"{o}_{k}"] for k in ("F0", "FL1", "FL2", "FL3")]
         assert abs(r[f"{o}_norm"] - math.sqrt(sum(f * f for f in F))) < 1e-9, (o, r[f"{o}_norm"], F)
-        assert F.count(0.0) == 4 or r[f"{o}_norm"] < sum(F) - 1e-6 or sum(f > 0 for f in F) == 1
-    with pytest.raises(ConfigError, match="force_norm = 'l2' is not known; allowed: total, euclidean"):
-        make_config(mode="fixed", force_norm="l2")
+    for bad, msg in (({"force_norm": "l2"}, "force_norm = 'l2' is not known; allowed: total, euclidean"),
+                     ({"tendon_friction": 2.0}, "tendon_friction = 2.0 is not allowed; it must be a number in [0, 1]"),
+                     ({"spring_torque_max": 0}, "spring_torque_max = 0 is not allowed"),
+                     ({"spring": 1}, "physics.spring is not a known setting")):
+        with pytest.raises(ConfigError, match=msg.replace("[", r"\[").replace("]", r"\]")):
+            make_config(mode="fixed", physics=bad)
 
 
 # ---------------------------------------------------------------- generations done, Ctrl-C, extend, study

@@ -113,7 +113,7 @@ def register(app: typer.Typer) -> None:
                                 pop_size=pop if pop is not None else file_cfg.get("pop_size"),
                                 n_gen=gens if gens is not None else file_cfg.get("n_gen"),
                                 seed=seed if seed is not None else file_cfg.get("seed"),
-                                algorithm=file_cfg.get("algorithm"), force_norm=file_cfg.get("force_norm"))
+                                algorithm=file_cfg.get("algorithm"), physics=file_cfg.get("physics"))
                     for m in modes]
             outs = [out / m for m in modes] if mode == "both" else [out]
             if mode == "both" and store.is_run(out):

@@ -33,7 +33,7 @@ import numpy as np
 from ..errors import GripperoptError
 from .algorithm import CROWDING_FUNCS, PRESETS, AlgorithmSettings, make_algorithm
 from ..sim.design_space import MODES, design_from_dict, parameters, save_design
-from ..sim.numerics import FORCE_NORMS, Numerics, default_config
+from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config
 from .problem import PENALTY, GripperProblem
 from .record import OBJECTIVES, STD_LIMIT_N, best_row, rows_to_table
 from . import store
@@ -51,12 +51,14 @@ class RunConfig:
     preset: str = "quick"
     seed: int = 1
     algorithm: AlgorithmSettings = PRESETS["quick"]
-    force_norm: str = "total"  # |F|: Numerics.force_norm ("total" or "euclidean")
+    # The run's [physics] table: every one of numerics.RUN_SETTINGS (|F|'s definition, the
+    # spring torque limit, tendon friction), complete, as make_config checked it.
+    physics: dict = dataclasses.field(default_factory=lambda: _default_physics())
 
     @property
     def numerics(self) -> Numerics:
-        """The grasp simulation's settings for this run (the defaults, with the run's |F|)."""
-        return dataclasses.replace(default_config(), force_norm=self.force_norm)
+        """The grasp simulation's settings for this run (the defaults, with the run's physics)."""
+        return dataclasses.replace(default_config(), **self.physics)
 
     @property
     def pop_size(self) -> int:
@@ -68,14 +70,14 @@ class RunConfig:
 
 
 _ALG_FIELDS = {f.name: f for f in dataclasses.fields(AlgorithmSettings)}
-_TOP_KEYS = {"mode", "preset", "pop_size", "n_gen", "seed", "algorithm", "force_norm"}
+_TOP_KEYS = {"mode", "preset", "pop_size", "n_gen", "seed", "algorithm", "physics"}
 _RUNNER_KEYS = {"workers", "scheduler"}  # where to evaluate; results do not depend on them
 _IGNORED_KEYS = {"created", "runner", "versions", "penalty", "generation_meaning"}  # written by a run
 
 
 def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None, n_gen: int | None = None,
                 seed: int | None = None, algorithm: Mapping[str, Any] | None = None,
-                force_norm: str | None = None) -> RunConfig:
+                physics: Mapping[str, Any] | None = None) -> RunConfig:
     """A checked :class:`RunConfig`; raises :class:`ConfigError` (one line)."""
     if mode not in MODES:
         raise ConfigError(f"mode = '{mode}' is not known; allowed: {', '.join(MODES)}")
@@ -106,11 +108,31 @@ def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None
         raise ConfigError(f"eliminate_duplicates = {alg['eliminate_duplicates']!r} is not allowed; it must be true or false")
     seed = 1 if seed is None else seed
     _check_int("seed", seed, 0)
-    force_norm = "total" if force_norm is None else force_norm
-    if force_norm not in FORCE_NORMS:
-        raise ConfigError(f"force_norm = {force_norm!r} is not known; allowed: {', '.join(FORCE_NORMS)}")
     return RunConfig(mode=mode, preset=preset, seed=int(seed), algorithm=AlgorithmSettings(**alg),
-                     force_norm=force_norm)
+                     physics=_check_physics(physics or {}))
+
+
+def _default_physics() -> dict[str, Any]:
+    base = default_config()
+    return {k: getattr(base, k) for k in RUN_SETTINGS}
+
+
+def _check_physics(physics: Mapping[str, Any]) -> dict[str, Any]:
+    """The complete [physics] table: the defaults, overridden by ``physics``, checked."""
+    out = _default_physics()
+    for k, v in physics.items():
+        if k not in out:
+            raise ConfigError(f"physics.{k} is not a known setting; allowed: {', '.join(RUN_SETTINGS)}", setting=k)
+        out[k] = v
+    if out["force_norm"] not in FORCE_NORMS:
+        raise ConfigError(f"force_norm = {out['force_norm']!r} is not known; allowed: {', '.join(FORCE_NORMS)}",
+                          setting="force_norm")
+    t = out["spring_torque_max"]
+    if isinstance(t, bool) or not isinstance(t, (int, float)) or not t > 0:
+        raise ConfigError(f"spring_torque_max = {t!r} is not allowed; it must be a torque > 0 N·m (inf: no limit)",
+                          setting="spring_torque_max")
+    _check_float("tendon_friction", out["tendon_friction"], 0.0, 1.0)
+    return {k: (float(v) if k != "force_norm" else v) for k, v in out.items()}
 
 
 def _check_int(name, v, lo):
@@ -138,6 +160,8 @@ def read_config_file(path: str | Path) -> dict[str, Any]:
     out = {k: v for k, v in data.items() if k in _TOP_KEYS | _RUNNER_KEYS}
     if "algorithm" in out and not isinstance(out["algorithm"], dict):
         raise ConfigError(f"'{path}': 'algorithm' must be a table; allowed keys: {', '.join(_ALG_FIELDS)}")
+    if "physics" in out and not isinstance(out["physics"], dict):
+        raise ConfigError(f"'{path}': 'physics' must be a table; allowed keys: {', '.join(RUN_SETTINGS)}")
     return out
 
 
@@ -157,7 +181,7 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
         "pop_size": config.pop_size,
         "n_gen": config.n_gen,
         "seed": config.seed,
-        "force_norm": config.force_norm,
+        "physics": dict(config.physics),
         "runner": runner,
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "penalty": PENALTY,
@@ -170,7 +194,7 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
 def config_from_run(run: Path) -> RunConfig:
     d = store.read_config(run)
     return make_config(mode=d["mode"], preset=d.get("preset", "quick"), pop_size=d["pop_size"], n_gen=d["n_gen"],
-                       seed=d["seed"], algorithm=d.get("algorithm"), force_norm=d.get("force_norm"))
+                       seed=d["seed"], algorithm=d.get("algorithm"), physics=d.get("physics"))
 
 
 # --------------------------------------------------------------------------------------

@@ -39,6 +39,17 @@ class ReportResult:
     notes: list[str]
 
 
+def _physics_text(key: str, value) -> str:
+    if key == "force_norm":
+        return {"total": "total contact force F0 + FL1 + FL2 + FL3",
+                "euclidean": "Euclidean norm of (F0, FL1, FL2, FL3)"}.get(value, str(value))
+    if key == "spring_torque_max":
+        return "no limit (linear springs)" if value == float("inf") else f"{value:g} N·m"
+    if key == "tendon_friction":
+        return "none" if value == 0 else f"mu = {value:g} (capstan law)"
+    return str(value)
+
+
 def _run_settings(run: Run) -> list[tuple[str, str]]:
     c, s = run.config, run.status
     elapsed = s.elapsed_s
@@ -57,6 +68,9 @@ def _run_settings(run: Run) -> list[tuple[str, str]]:
     versions = c.get("versions", {})
     if isinstance(versions, dict):
         rows += [(f"version of {k}", str(v)) for k, v in versions.items()]
+    physics = c.get("physics", {})
+    if isinstance(physics, dict):  # |F|'s definition, spring torque limit, tendon friction
+        rows += [(f"physics: {k}", _physics_text(k, v)) for k, v in physics.items()]
     # any other scalar settings of config.toml
     shown = {"preset", "pop_size", "n_gen", "seed", "created", "versions", "mode"}
     rows += [(k, str(v)) for k, v in c.items() if k not in shown and not isinstance(v, (dict, list))]

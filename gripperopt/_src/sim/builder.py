@@ -18,7 +18,7 @@ import numpy as np
 
 from .design_space import Design, to_si
 from .geometry import FingerLayout, finger_layout
-from .numerics import Numerics, default_config
+from .numerics import Numerics, default_config, saturating_springs
 from .scenes import GraspObject, get_object, start_height
 
 FINGER_DEPTH = 0.015  # m, out-of-plane depth of phalanges and palm (the prototype's 15 mm)
@@ -131,7 +131,7 @@ def spring_split(stiffness: float, num: Numerics) -> tuple[float, float]:
     ``num.spring_torque_max`` is a position actuator at the rest angle with gain ``stiffness``
     and force range +-spring_torque_max (its force is -S q, clamped), and the joint keeps none.
     """
-    if num.spring_torque_max is None:
+    if not saturating_springs(num):
         return stiffness, 0.0
     return 0.0, stiffness
 
@@ -155,7 +155,7 @@ def add_gripper(spec: mujoco.MjSpec, layout: FingerLayout, stiffness, num: Numer
             joint_stiff, spring_gain = spring_split(stiff, num)
             body.add_joint(default=defaults["finger_joint"], name=f"{side_name}_joint{i}", axis=[0, -s, 0],
                            range=rng, stiffness=[joint_stiff, 0.0, 0.0], springref=0.0)
-            if num.spring_torque_max is not None:
+            if saturating_springs(num):
                 spring = spec.add_actuator(name=f"{side_name}_spring{i}", trntype=mujoco.mjtTrn.mjTRN_JOINT,
                                            target=f"{side_name}_joint{i}")
                 spring.set_to_position(kp=spring_gain)

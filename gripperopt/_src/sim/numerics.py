@@ -43,8 +43,8 @@ class Numerics:
     # is the norm of (F0, FL1, FL2, FL3), the earlier reading, kept as an option.
     force_norm: str = "total"
     # -- physics options, off by default (limitations the paper names) --
-    # Each joint spring's torque saturates at this value (N·m); None: linear at any angle (eq. 1).
-    spring_torque_max: float | None = None
+    # Each joint spring's torque saturates at this value (N·m); inf: linear at any angle (eq. 1).
+    spring_torque_max: float = math.inf
     # Coulomb friction coefficient of the tendon on every pulley and joint circle (capstan law:
     # the tension falls by e^(-mu phi) over a turn of phi from the actuator toward the fingertip).
     tendon_friction: float = 0.0
@@ -66,6 +66,14 @@ def contact_force_norm(forces, kind: str) -> float:
     if kind == "euclidean":
         return float(math.sqrt(sum(f * f for f in forces)))
     raise ValueError(f"force_norm = '{kind}' is not known; allowed: {', '.join(FORCE_NORMS)}")
+
+
+# The settings a run may choose (its [physics] table); everything else is the project's numerics.
+RUN_SETTINGS = ("force_norm", "spring_torque_max", "tendon_friction")
+
+
+def saturating_springs(num: Numerics) -> bool:
+    return math.isfinite(num.spring_torque_max)
 
 
 def default_config() -> Numerics:

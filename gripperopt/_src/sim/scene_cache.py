@@ -21,7 +21,7 @@ import mujoco
 from .builder import PHALANX_DENSITY, GraspModel, compile_grasp_model, gripper_numbers, spring_split
 from .design_space import Design, to_si
 from .geometry import finger_layout
-from .numerics import Numerics, default_config
+from .numerics import Numerics, default_config, saturating_springs
 from .scenes import GraspObject, get_object, start_height
 
 
@@ -62,7 +62,7 @@ class SceneCache:
         self._geoms = ids(mujoco.mjtObj.mjOBJ_GEOM, nums.geoms)
         self._sites = ids(mujoco.mjtObj.mjOBJ_SITE, nums.sites)
         self._joints = ids(mujoco.mjtObj.mjOBJ_JOINT, nums.joints)
-        if self.num.spring_torque_max is not None:  # the saturating springs' actuators, by joint name
+        if saturating_springs(self.num):  # the saturating springs' actuators, by joint name
             self._springs = {j: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, j.replace("_joint", "_spring"))
                              for j in nums.joints}
         # bodies whose one massive geom is the box of the same name
@@ -97,7 +97,7 @@ class SceneCache:
             m.jnt_range[j] = rng
             joint_stiff, spring_gain = spring_split(stiff, self.num)
             m.jnt_stiffness[j] = joint_stiff
-            if self.num.spring_torque_max is not None:
+            if saturating_springs(self.num):
                 a = self._springs[name]
                 m.actuator_gainprm[a, 0] = spring_gain
                 m.actuator_biasprm[a, 1] = -spring_gain
