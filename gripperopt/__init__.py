@@ -44,6 +44,13 @@ from gripperopt._src.sim.evaluate import grasp
 from gripperopt._src.sim.presets import PAPER_REPORTED
 from gripperopt._src.sim.presets import preset
 from gripperopt._src.sim.presets import preset_names
+from gripperopt._src.sim.bench import feasible_designs
+from gripperopt._src.sim.robustness import Perturbation
+from gripperopt._src.sim.robustness import RobustnessResult
+from gripperopt._src.sim.robustness import perturbed_samples
+from gripperopt._src.sim.robustness import robustness
+from gripperopt._src.sim.scenes import GraspObject
+from gripperopt._src.sim.scenes import get_object
 
 __version__ = "0.1.0"
 

@@ -15,6 +15,7 @@ from .common import (Stopped, UserError, check_object, check_out_file, design_ar
                      resolve_design, write_out)
 from .optimize import register as register_optimize
 from .report import register as register_report
+from .robustness import register as register_robustness
 from .study import register as register_study
 
 # Plain help (no rich markup): brackets in help texts stay as written, no type noise for flags.
@@ -110,6 +111,7 @@ def bench(
 register_optimize(app)
 register_report(app)
 register_study(app)
+register_robustness(app)
 
 
 def _param_flag(param) -> str:

@@ -21,12 +21,16 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(..., "--out", metavar="DIR",
                                  help="folder to write report.html, report.md, figures/, tables/ (created if needed)"),
         no_render: bool = typer.Option(False, "--no-render", help="skip the MuJoCo renderings of the best designs"),
+        robustness_samples: int = typer.Option(20, "--robustness-samples", metavar="N",
+                                               help="perturbed samples per best design for its robustness (0: skip)"),
     ) -> None:
         """Figures, tables and renderings of stored runs as report.html (self-contained) and report.md."""
         from ..report.document import build_report
 
+        if robustness_samples < 0:
+            raise UserError(f"--robustness-samples = {robustness_samples} is not allowed; it must be >= 0")
         t0 = time.perf_counter()
-        res = build_report(run_dirs, out, render=not no_render)
+        res = build_report(run_dirs, out, render=not no_render, robustness_samples=robustness_samples)
         typer.echo(f"wrote {res.html_path} and {res.md_path} ({len(res.figures)} figures, "
                    f"{time.perf_counter() - t0:.1f} s)")
         for n in res.notes:

@@ -2,8 +2,9 @@
 written as ``report.html`` (self-contained, images base64-embedded) and
 ``report.md`` (images under ``figures/``), with the tables also as CSV.
 
-Everything comes from the run folders; the only simulation is for the
-renderings of the best designs (skipped with ``render=False``).
+Everything comes from the run folders; the only simulations are the renderings
+of the best designs (skipped with ``render=False``) and their robustness under
+seeded perturbations (``robustness_samples`` per design; 0 skips it).
 """
 
 from __future__ import annotations
@@ -77,7 +78,11 @@ def _run_settings(run: Run) -> list[tuple[str, str]]:
     return rows
 
 
-def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render: bool = True) -> ReportResult:
+ROBUSTNESS_SAMPLES = 20  # per best design, in a report
+
+
+def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render: bool = True,
+                 robustness_samples: int = ROBUSTNESS_SAMPLES) -> ReportResult:
     """Writes the report of ``run_dirs`` into ``out_dir``; raises RunError (one line) for a non-run folder."""
     runs = [read_run(p) for p in run_dirs]
     if not runs:
@@ -181,6 +186,32 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
         table(tables.simple_table(["run", "object", "F_A (N)", "F0 (N)", "FL1 (N)", "FL2 (N)", "FL3 (N)", "‖F‖ (N)",
                                    "σ(F) (N)", "grasp held"], grasp_rows), "best_grasps")
 
+    robust = [(r, bests[id(r)]) for r in with_pop if bests.get(id(r)) is not None]
+    if robust and robustness_samples > 0:
+        from ..sim.robustness import Perturbation, robustness
+
+        section("Robustness of the best designs")
+        p = Perturbation()
+        para(f"Each best design evaluated under {robustness_samples} seeded perturbations (seed 0): every joint "
+             f"stiffness x (1 + U(-{p.stiffness_rel:g}, {p.stiffness_rel:g})), every object size (cylinder "
+             f"radius, box width and height) + U(-{p.size_mm:g}, {p.size_mm:g}) mm, the target force "
+             f"F_C + U(-{p.force_n:g}, {p.force_n:g}) N. Feasible: both grasps reach F_C and every contact and "
+             "length constraint holds. `gripperopt robustness DESIGN --samples N` does this for any design.")
+        rob_rows = []
+        for r, b in robust:
+            res = robustness(b.design, samples=robustness_samples, seed=0, perturbation=p, numerics=run_numerics(r))
+            summ = res.summary()
+            for obj, g in summ["grasps"].items():
+                rob_rows.append([labels[id(r)], obj, 100 * summ["feasible_share"], 100 * g["reached_share"],
+                                 g["nominal_F_A"], g["F_A_median"], g["F_A_p5"], g["F_A_p95"],
+                                 g["nominal_std"], g["std_median"], g["std_p5"], g["std_p95"]])
+            figure(f"robustness_{_slug(labels[id(r)])}", f"Best design of {labels[id(r)]} under perturbations: "
+                   "F_A and σ(F) per grasp, the unperturbed design in red.",
+                   figures.robustness_figure(res, title=f"best design, {labels[id(r)]}"))
+        table(tables.simple_table(["run", "object", "feasible (%)", "reach F_C (%)", "F_A nominal (N)",
+                                   "F_A median (N)", "F_A 5 % (N)", "F_A 95 % (N)", "σ nominal (N)", "σ median (N)",
+                                   "σ 5 % (N)", "σ 95 % (N)"], rob_rows), "robustness")
+
     fixed = [r for r in with_pop if r.mode == "fixed"]
     variable = [r for r in with_pop if r.mode == "variable"]
     if len(fixed) == 1 and len(variable) == 1:
@@ -264,6 +295,14 @@ def _marked(v: float, source: str) -> str:
     """A value of the fixed-vs-variable table, marked when it comes from a fallback."""
     text = tables.simple_table(["v"], [[v]])[1][0][0]
     return f"{text} (fallback)" if source == "fallback" else text
+
+
+def run_numerics(run: Run):
+    """The grasp simulation's settings of a stored run (its [physics] table over the defaults)."""
+    from ..sim.numerics import RUN_SETTINGS, default_config
+
+    physics = run.config.get("physics", {})
+    return dataclasses.replace(default_config(), **{k: v for k, v in physics.items() if k in RUN_SETTINGS})
 
 
 def _slug(s: str) -> str:

@@ -133,3 +133,29 @@ def pareto_figure(runs: Sequence[Run], labels: dict[int, str] | None = None) -> 
 
 
 __all__ = ["constraint_figure", "objectives_figure", "pareto_figure", "png"]
+
+
+def robustness_figure(result, *, title: str = "") -> bytes:
+    """Histograms of F_A and σ(F) per grasp under the perturbations, the nominal value marked."""
+    grasps = list(result.F_A)
+    fig, axes = plt.subplots(2, len(grasps), figsize=(4.2 * len(grasps), 6.2), squeeze=False)
+    for j, g in enumerate(grasps):
+        nominal = result.nominal.grasps[g]
+        for i, (key, arr, label) in enumerate((("F_A", result.F_A[g], "F_A (N)"), ("std", result.std[g], "σ(F) (N)"))):
+            ax = axes[i, j]
+            ok = arr[np.isfinite(arr)]
+            if ok.size:
+                ax.hist(ok, bins=min(20, max(5, ok.size // 3)), color="0.6")
+            if nominal.feasible:
+                ax.axvline(nominal.F_A if key == "F_A" else nominal.std, color="r", label="nominal design")
+                ax.legend(fontsize=8)
+            ax.set_xlabel(f"{g}: {label}")
+            ax.set_ylabel("samples")
+            ax.set_title(f"{g}: {100 * np.mean(result.reached[g]):.0f} % reach F_C", fontsize=10)
+    p = result.perturbation
+    fig.suptitle((title + "\n" if title else "") +
+                 f"{result.samples} samples (seed {result.seed}): stiffness ±{100 * p.stiffness_rel:g} %, "
+                 f"object sizes ±{p.size_mm:g} mm, F_C ±{p.force_n:g} N; feasible {100 * result.feasible_share:.0f} %",
+                 fontsize=10)
+    fig.tight_layout()
+    return png(fig)

@@ -37,3 +37,20 @@ def evaluation_table(out: dict[str, Any]) -> str:
             lines.append(f"  {k:<16}{v:>10.3f}  {'ok' if v <= 0 else 'VIOLATED'}")
         lines.append(f"feasible: {out['feasible']}" + (f" ({out['reason']})" if out["reason"] else ""))
     return "\n".join(lines)
+
+
+def robustness_table(summary: dict) -> str:
+    """The text table of a robustness summary (RobustnessResult.summary())."""
+    p = summary["perturbation"]
+    lines = [f"{summary['samples']} perturbed samples (seed {summary['seed']}): each joint stiffness "
+             f"±{100 * p['stiffness_rel']:g} %, each object size ±{p['size_mm']:g} mm, F_C ±{p['force_n']:g} N",
+             f"feasible (both grasps, every contact and length constraint): {100 * summary['feasible_share']:.1f} %",
+             "",
+             f"{'grasp':10s} {'reach F_C':>9s}  {'F_A nominal':>11s}  {'F_A median [5 %, 95 %] (N)':28s}  "
+             f"{'σ nominal':>9s}  {'σ median [5 %, 95 %] (N)':26s}"]
+    for g, r in summary["grasps"].items():
+        fa = f"{r['F_A_median']:.3f} [{r['F_A_p5']:.3f}, {r['F_A_p95']:.3f}]"
+        sd = f"{r['std_median']:.3f} [{r['std_p5']:.3f}, {r['std_p95']:.3f}]"
+        lines.append(f"{g:10s} {100 * r['reached_share']:8.0f}%  {r['nominal_F_A']:11.3f}  {fa:28s}  "
+                     f"{r['nominal_std']:9.3f}  {sd:26s}".rstrip())
+    return "\n".join(lines)

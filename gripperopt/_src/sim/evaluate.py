@@ -12,15 +12,16 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
+from .builder import compile_grasp_model
 from .scene_cache import SceneCache
 from .design_space import L_FINGER_MAX_MM, Design, bounds, design_to_vector, finger_length_mm
 from .grasp import FORCE_KEYS, GAP_SLOPE, GraspResult, GraspSimulator
 from .numerics import Numerics, default_config
-from .scenes import OBJECTS
+from .scenes import OBJECTS, GraspObject
 
 OBJECT_NAMES = tuple(OBJECTS)  # ("box", "cylinder")
 F_MIN_CONTACT = 0.4  # N, paper Section II-B
@@ -90,9 +91,13 @@ def _num(v: float) -> float | None:
 _SCENES: dict[tuple[str, Numerics], SceneCache] = {}  # one compiled scene per object and settings, per process
 
 
-def grasp(design: Design, obj: str, *, numerics: Numerics | None = None) -> GraspResult:
-    """Loads ``design`` into this process's compiled scene of ``obj`` and runs the grasp protocol."""
+def grasp(design: Design, obj: str | GraspObject, *, numerics: Numerics | None = None) -> GraspResult:
+    """Loads ``design`` into this process's compiled scene of ``obj`` and runs the grasp protocol.
+
+    ``obj`` is an object's name, or a GraspObject of other sizes (compiled afresh, not cached)."""
     num = numerics or default_config()
+    if isinstance(obj, GraspObject):
+        return GraspSimulator(compile_grasp_model(design, obj, numerics=num), numerics=num).solve()
     scene = _SCENES.get((obj, num))
     if scene is None:
         scene = _SCENES[(obj, num)] = SceneCache(obj, numerics=num)
@@ -136,11 +141,15 @@ def objectives_and_constraints(design: Design, grasps: dict[str, GraspResult], n
     return obj, con
 
 
-def evaluate(design: Design, *, numerics: Numerics | None = None) -> Evaluation:
-    """Both grasps, objectives and constraints of ``design``. Never raises for a valid design."""
+def evaluate(design: Design, *, numerics: Numerics | None = None,
+             objects: Mapping[str, GraspObject] | None = None) -> Evaluation:
+    """Both grasps, objectives and constraints of ``design``. Never raises for a valid design.
+
+    ``objects`` replaces the study's objects by name (e.g. ``{"cylinder": a cylinder of r = 41 mm}``)."""
     num = numerics or default_config()
     t0 = time.perf_counter()
-    grasps = {name: grasp(design, name, numerics=num) for name in OBJECT_NAMES}
+    objects = objects or {}
+    grasps = {name: grasp(design, objects.get(name, name), numerics=num) for name in OBJECT_NAMES}
     objectives, constraints = objectives_and_constraints(design, grasps, num)
     reasons = [f"{n}: {g.reason}" for n, g in grasps.items() if not g.feasible]
     reasons += [f"constraint {k} violated by {v:.3g}" for k, v in constraints.items() if v > 0 and not k.endswith(".norm")]

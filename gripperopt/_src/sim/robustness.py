@@ -1,0 +1,131 @@
+"""Robustness of a design: its grasps under seeded perturbations of what a real hand gets wrong.
+
+Each sample scales every joint stiffness of the design by its own factor 1 + U(-rel, rel)
+(a spring made to within +-rel), changes every object dimension by U(-size, size) mm (the
+cylinder's radius; the box's width and height) and the target force F_C by U(-force, force) N,
+and evaluates both grasps. A sample is feasible when both grasps reach the (perturbed) target
+force as a unique settled state and every contact and length constraint holds; the Table I
+bounds are not applied to the perturbed stiffnesses (a spring 10 % stiffer than the bound is
+still the same design built with an error).
+
+Data flows one way: design -> perturbed designs, objects and numerics -> evaluations ->
+:class:`RobustnessResult` (frozen) -> its summary.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .design_space import Design, design_from_dict
+from .evaluate import OBJECT_NAMES, Evaluation, evaluate
+from .numerics import Numerics, default_config
+from .scenes import get_object
+
+
+@dataclasses.dataclass(frozen=True)
+class Perturbation:
+    """The size of each perturbation (uniform, zero mean)."""
+
+    stiffness_rel: float = 0.1  # each joint stiffness x (1 + U(-rel, rel))
+    size_mm: float = 1.0  # each object dimension + U(-size, size) mm
+    force_n: float = 0.1  # the target force F_C + U(-force, force) N
+
+
+LIMITS = {"stiffness_rel": (0.0, 0.9), "size_mm": (0.0, 10.0), "force_n": (0.0, 1.0)}  # allowed sizes
+
+
+@dataclasses.dataclass(frozen=True)
+class RobustnessResult:
+    """Every sample's outcome; arrays have one entry per sample, NaN where a grasp failed."""
+
+    design: Design
+    perturbation: Perturbation
+    seed: int
+    nominal: Evaluation
+    feasible: np.ndarray  # (n,) bool: the whole design feasible under the sample
+    reached: dict[str, np.ndarray]  # grasp -> (n,) bool: |F| = F_C reached as a unique settled state
+    F_A: dict[str, np.ndarray]  # grasp -> (n,) N
+    std: dict[str, np.ndarray]  # grasp -> (n,) sigma(F), N
+
+    @property
+    def samples(self) -> int:
+        return int(self.feasible.size)
+
+    @property
+    def feasible_share(self) -> float:
+        return float(np.mean(self.feasible)) if self.samples else float("nan")
+
+    def summary(self) -> dict:
+        """Per grasp: share reaching F_C, and median, 5th and 95th percentile of F_A and sigma."""
+        out = {"samples": self.samples, "seed": self.seed, "feasible_share": self.feasible_share,
+               "perturbation": dataclasses.asdict(self.perturbation), "grasps": {}}
+        for g in OBJECT_NAMES:
+            row = {"reached_share": float(np.mean(self.reached[g])),
+                   "nominal_F_A": self.nominal.grasps[g].F_A, "nominal_std": self.nominal.grasps[g].std}
+            for key, arr in (("F_A", self.F_A[g]), ("std", self.std[g])):
+                ok = arr[np.isfinite(arr)]
+                q = np.percentile(ok, [50, 5, 95]) if ok.size else [float("nan")] * 3
+                row.update({f"{key}_median": float(q[0]), f"{key}_p5": float(q[1]), f"{key}_p95": float(q[2])})
+            out["grasps"][g] = row
+        return out
+
+
+def _stiffness_names(design: Design) -> list[str]:
+    if design.mode == "fixed":
+        return [f"S{i}" for i in (1, 2, 3)]
+    return [f"{p}{i}" for p in ("SE", "SP") for i in (1, 2, 3)]
+
+
+def perturbed_samples(design: Design, *, samples: int, seed: int, perturbation: Perturbation,
+                      numerics: Numerics) -> list[tuple[Design, dict, Numerics]]:
+    """The ``samples`` perturbed (design, objects, numerics), drawn from one seeded generator."""
+    rng = np.random.default_rng(seed)
+    names = _stiffness_names(design)
+    cyl, box = get_object("cylinder"), get_object("box")
+    p = perturbation
+    out = []
+    for _ in range(samples):
+        factors = 1.0 + rng.uniform(-p.stiffness_rel, p.stiffness_rel, len(names))
+        dr, dw, dh = rng.uniform(-p.size_mm, p.size_mm, 3) * 1e-3
+        df = rng.uniform(-p.force_n, p.force_n)
+        d = design_from_dict({**design.to_dict(), **{n: design[n] * f for n, f in zip(names, factors)}},
+                             check_bounds=False)
+        objects = {"cylinder": dataclasses.replace(cyl, radius=cyl.radius + dr),
+                   "box": dataclasses.replace(box, half_x=box.half_x + dw / 2, half_z=box.half_z + dh / 2)}
+        out.append((d, objects, dataclasses.replace(numerics, force_target=numerics.force_target + df)))
+    return out
+
+
+def _feasible_ignoring_bounds(ev: Evaluation) -> bool:
+    return all(g.feasible for g in ev.grasps.values()) and all(
+        v <= 0 for k, v in ev.constraints.items() if k != "bounds")
+
+
+def robustness(design: Design, *, samples: int, seed: int = 0, perturbation: Perturbation | None = None,
+               numerics: Numerics | None = None, progress=None) -> RobustnessResult:
+    """Evaluates ``design`` under ``samples`` seeded perturbations (see the module's text).
+
+    ``progress``, if given, is called with the number of samples done."""
+    num = numerics or default_config()
+    pert = perturbation or Perturbation()
+    feas, reached = [], {g: [] for g in OBJECT_NAMES}
+    F_A, std = {g: [] for g in OBJECT_NAMES}, {g: [] for g in OBJECT_NAMES}
+    for k, (d, objects, n) in enumerate(perturbed_samples(design, samples=samples, seed=seed, perturbation=pert,
+                                                          numerics=num)):
+        ev = evaluate(d, numerics=n, objects=objects)
+        feas.append(_feasible_ignoring_bounds(ev))
+        for g, r in ev.grasps.items():
+            reached[g].append(r.feasible)
+            F_A[g].append(r.F_A if r.feasible else np.nan)
+            std[g].append(r.std if r.feasible else np.nan)
+        if progress is not None:
+            progress(k + 1)
+    arr = lambda v, t=float: np.array(v, dtype=t)  # noqa: E731
+    return RobustnessResult(design=design, perturbation=pert, seed=seed, nominal=evaluate(design, numerics=num),
+                            feasible=arr(feas, bool), reached={g: arr(v, bool) for g, v in reached.items()},
+                            F_A={g: arr(v) for g, v in F_A.items()}, std={g: arr(v) for g, v in std.items()})
+
+
+__all__ = ["LIMITS", "Perturbation", "RobustnessResult", "perturbed_samples", "robustness"]
