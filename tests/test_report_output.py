@@ -23,8 +23,8 @@ def report(tmp_path_factory):
 
 def test_html_holds_every_figure_inline(report):
     text = report.html_path.read_text()
-    # fig3 + 2 objective figures + fig6 + 2 schematics
-    assert len(report.figures) == 6
+    # fig3 + 2 objective figures + fig6 + 2 robustness figures + 2 schematics
+    assert len(report.figures) == 8
     assert text.count("data:image/png;base64,") == len(report.figures)
     srcs = re.findall(r'src="([^"]*)"', text)
     assert srcs and all(s.startswith("data:image/png;base64,") for s in srcs)
@@ -115,9 +115,11 @@ def test_cli_render_and_report_with_renderings(tmp_path):
     p = subprocess.run(CLI + ["report", str(run), "--out", str(tmp_path / "rep")], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     html = (tmp_path / "rep" / "report.html").read_text()
-    # fig3, objectives, fig6, schematic, 2 renderings (unless the random best design cannot be rendered)
+    # fig3, objectives, fig6, robustness, schematic, 2 renderings (unless the random best design
+    # cannot be rendered)
     n = html.count("data:image/png;base64,")
-    assert n == 6 or "rendering of" in html
+    assert n == 7 or "rendering of" in html, n
+    assert "Robustness of the best designs" in html
 
 
 def _label_boxes(fig):
