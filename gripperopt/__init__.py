@@ -102,6 +102,7 @@ _LAZY = {
     "runners": ("gripperopt._src.opt.runners", None),
     "store": ("gripperopt._src.opt.store", None),
     "study_bench": ("gripperopt._src.opt.study_bench", None),
+    "search_quality": ("gripperopt._src.opt.search_quality", None),
     "draw": ("gripperopt._src.report.draw", None),
     "figures": ("gripperopt._src.report.figures", None),
     "render": ("gripperopt._src.report.render", None),

@@ -1,0 +1,129 @@
+"""How well the search does at a budget, over seeds, against random sampling at the same budget.
+
+For a mode, a budget (population x generations) and k seeds, each method (an algorithm preset
+of ``algorithm.PRESETS``, or ``"random"``: the same number of designs drawn uniformly within the
+bounds) is scored on its evaluations:
+
+* ``first_feasible_gen``: the first generation (batch of ``pop`` designs) with a feasible design;
+* ``best_f1f2``: the smallest f1 + f2 (N) of any feasible evaluation;
+* ``best_f1f2_rule``: the same among those with f3, f4 < 0.3 N (the paper's rule);
+* ``feasible_share``: the feasible share of the last population (random: of all samples);
+* ``hypervolume``: of the feasible evaluations' objectives (f1, f2, f3, f4, all in N) against
+  ``REFERENCE_POINT``; points beyond it add nothing.
+
+NaN where a method found no (rule-meeting) feasible design.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import tempfile
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from ..sim.design_space import design_to_vector, random_designs
+from .record import OBJECTIVES, STD_LIMIT_N
+from .store import read_evaluations, read_population, table_to_arrays
+
+REFERENCE_POINT = (100.0, 100.0, 2.0, 2.0)  # N: f1, f2 (F_A, box and cylinder), f3, f4 (σ)
+METRICS = ("first_feasible_gen", "best_f1f2", "best_f1f2_rule", "feasible_share", "hypervolume")
+
+
+def score(F: np.ndarray, feasible: np.ndarray, generation: np.ndarray, last_feasible_share: float) -> dict:
+    """The metrics of one method's evaluations: objectives ``F`` (n, 4), ``feasible`` (n,),
+    ``generation`` (n,)."""
+    from pymoo.indicators.hv import HV
+
+    F = np.asarray(F, dtype=float)
+    ok = np.asarray(feasible, dtype=bool) & np.all(np.isfinite(F), axis=1)
+    s = F[:, 0] + F[:, 1]
+    rule = ok & (F[:, 2] < STD_LIMIT_N) & (F[:, 3] < STD_LIMIT_N)
+    ref = np.array(REFERENCE_POINT)
+    inside = F[ok][np.all(F[ok] < ref, axis=1)]
+    return {
+        "first_feasible_gen": float(np.min(generation[ok])) if ok.any() else math.nan,
+        "best_f1f2": float(np.min(s[ok])) if ok.any() else math.nan,
+        "best_f1f2_rule": float(np.min(s[rule])) if rule.any() else math.nan,
+        "feasible_share": float(last_feasible_share),
+        "hypervolume": float(HV(ref_point=ref)(inside)) if len(inside) else 0.0,
+    }
+
+
+def _run_scores(run: Path) -> dict:
+    ev = table_to_arrays(read_evaluations(run))
+    last = table_to_arrays(read_population(run))
+    F = np.column_stack([ev[k] for k in OBJECTIVES])
+    return score(F, ev["feasible"], ev["generation"], float(np.mean(last["feasible"])))
+
+
+def search_quality(mode: str, *, pop: int, gens: int, seeds: Sequence[int], methods: Sequence[str], runner,
+                   work_dir: str | Path | None = None, progress=None) -> list[dict]:
+    """One row per (method, seed): the method, the seed and the METRICS."""
+    from .optimize import make_config, run_optimization
+
+    rows = []
+    with tempfile.TemporaryDirectory(dir=work_dir) as tmp:
+        for method in methods:
+            for seed in seeds:
+                if method == "random":
+                    designs = random_designs(pop * gens, mode, seed=seed)
+                    out = runner.evaluate(np.array([design_to_vector(d) for d in designs]), mode)
+                    F = np.array([[r[k] for k in OBJECTIVES] for r in out], dtype=float)
+                    feas = np.array([r["feasible"] for r in out], dtype=bool)
+                    m = score(F, feas, np.arange(len(out)) // pop, float(np.mean(feas)))
+                else:
+                    run = Path(tmp) / f"{method}_{seed}"
+                    cfg = make_config(mode=mode, preset=method, pop_size=pop, n_gen=gens, seed=seed)
+                    run_optimization(cfg, run, runner=runner, progress=False)
+                    m = _run_scores(run)
+                rows.append({"mode": mode, "method": method, "seed": seed, "pop": pop, "gens": gens, **m})
+                if progress is not None:
+                    progress(rows[-1])
+    return rows
+
+
+def with_medians(rows: list[dict]) -> list[dict]:
+    """``rows`` plus, per method, a "median" row and a "range" row (min..max as text) of each metric."""
+    out = list(rows)
+    for method in dict.fromkeys(r["method"] for r in rows):
+        mine = [r for r in rows if r["method"] == method]
+        med = {**{k: mine[0][k] for k in ("mode", "method", "pop", "gens")}, "seed": "median"}
+        rng = {**{k: mine[0][k] for k in ("mode", "method", "pop", "gens")}, "seed": "range"}
+        for k in METRICS:
+            v = np.array([r[k] for r in mine], dtype=float)
+            fin = v[np.isfinite(v)]
+            med[k] = float(np.median(fin)) if fin.size else math.nan
+            rng[k] = f"{fin.min():.4g}..{fin.max():.4g}" if fin.size else "-"
+            if fin.size < v.size:
+                rng[k] += f" ({v.size - fin.size} of {v.size} none)"
+        out += [med, rng]
+    return out
+
+
+def write_csv(rows: list[dict], path: str | Path) -> Path:
+    path = Path(path)
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["mode", "method", "seed", "pop", "gens", *METRICS])
+        w.writeheader()
+        w.writerows(rows)
+    return path
+
+
+def format_table(rows: list[dict]) -> str:
+    head = f"{'method':8s} {'seed':>7s} {'1st feas. gen':>13s} {'best f1+f2':>10s} {'rule f1+f2':>10s} " \
+           f"{'feasible':>8s} {'hypervolume':>18s}"
+    lines = [head]
+    for r in rows:
+        def f(k, fmt):
+            v = r[k]
+            return v if isinstance(v, str) else ("-" if not math.isfinite(v) else format(v, fmt))
+        lines.append(f"{r['method']:8s} {str(r['seed']):>7s} {f('first_feasible_gen', '.0f'):>13s} "
+                     f"{f('best_f1f2', '.2f'):>10s} {f('best_f1f2_rule', '.2f'):>10s} "
+                     f"{f('feasible_share', '.2f'):>8s} {f('hypervolume', '.4g'):>18s}")
+    return "\n".join(lines)
+
+
+__all__ = ["METRICS", "REFERENCE_POINT", "format_table", "score", "search_quality", "with_medians", "write_csv"]

@@ -1,0 +1,37 @@
+"""The search-quality benchmark: its statistics against numpy on planted points, and a tiny run."""
+
+import math
+
+import numpy as np
+
+from gripperopt import SerialRunner, search_quality
+
+
+def test_scores_on_planted_points():
+    F = np.array([[10.0, 5.0, 0.20, 0.25],   # feasible, meets the rule: f1 + f2 = 15
+                  [4.0, 6.0, 0.50, 0.10],    # feasible, f3 too high: best f1 + f2 = 10
+                  [1.0, 1.0, 0.10, 0.10],    # infeasible: must not count
+                  [np.nan, 3.0, 0.1, 0.1]])  # a failed grasp
+    feasible = np.array([True, True, False, True])
+    gen = np.array([3, 5, 0, 1])
+    s = search_quality.score(F, feasible, gen, 0.75)
+    assert s["first_feasible_gen"] == 3  # generation 1's feasible row has a NaN objective
+    assert s["best_f1f2"] == 10.0 and s["best_f1f2_rule"] == 15.0 and s["feasible_share"] == 0.75
+    ref = np.array(search_quality.REFERENCE_POINT)
+    # two boxes against the reference point; their overlap counted once (inclusion-exclusion)
+    a, b = np.prod(ref - F[0]), np.prod(ref - F[1])
+    overlap = np.prod(ref - np.maximum(F[0], F[1]))
+    assert math.isclose(s["hypervolume"], a + b - overlap, rel_tol=1e-9), (s["hypervolume"], a + b - overlap)
+    none = search_quality.score(F, np.zeros(4, bool), gen, 0.0)
+    assert math.isnan(none["best_f1f2"]) and none["hypervolume"] == 0.0
+
+
+def test_a_tiny_comparison_with_random_sampling(tmp_path):
+    rows = search_quality.search_quality("fixed", pop=6, gens=2, seeds=[1], methods=["quick", "random"],
+                                         runner=SerialRunner(), work_dir=tmp_path)
+    assert [r["method"] for r in rows] == ["quick", "random"]
+    table = search_quality.with_medians(rows)
+    assert len(table) == 6 and table[2]["seed"] == "median"
+    path = search_quality.write_csv(table, tmp_path / "q.csv")
+    assert path.read_text().splitlines()[0].startswith("mode,method,seed,pop,gens,first_feasible_gen")
+    assert "hypervolume" in search_quality.format_table(table)
