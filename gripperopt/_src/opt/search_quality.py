@@ -9,7 +9,8 @@ bounds) is scored on its evaluations:
 * ``best_f1f2_rule``: the same among those with f3, f4 < 0.3 N (the paper's rule);
 * ``feasible_share``: the feasible share of the last population (random: of all samples);
 * ``hypervolume``: of the feasible evaluations' objectives (f1, f2, f3, f4, all in N) against
-  ``REFERENCE_POINT``; points beyond it add nothing.
+  ``REFERENCE_POINT``, which holds every feasible point (N^4; comparable between methods and
+  seeds of one mode).
 
 NaN where a method found no (rule-meeting) feasible design.
 """
@@ -28,7 +29,9 @@ from ..sim.design_space import design_to_vector, random_designs
 from .record import OBJECTIVES, STD_LIMIT_N
 from .store import read_evaluations, read_population, table_to_arrays
 
-REFERENCE_POINT = (100.0, 100.0, 2.0, 2.0)  # N: f1, f2 (F_A, box and cylinder), f3, f4 (σ)
+# N: f1, f2 (F_A, box and cylinder), f3, f4 (σ). Every feasible point lies inside it: F_A <= 300 N
+# (Numerics.tension_max, the search's limit) and σ <= 0.866 N for four forces >= 0 that sum to 2 N.
+REFERENCE_POINT = (300.0, 300.0, 1.0, 1.0)
 METRICS = ("first_feasible_gen", "best_f1f2", "best_f1f2_rule", "feasible_share", "hypervolume")
 
 
