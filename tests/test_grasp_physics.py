@@ -341,11 +341,10 @@ def test_hand_check_a_saturated_spring_lets_its_joint_close_to_the_limit():
     assert abs(forces["R_spring3"] + SPRING_TORQUE_MAX) < 1e-12 and abs(forces["R_spring1"]) < SPRING_TORQUE_MAX, forces
 
 
-def test_joint_torque_balance_with_saturating_springs():
-    """Balance within 1 % at the reported state with every spring limited to 0.02 N·m, on the
-    balance cases that still reach 2 N (at least 8 of 15, some with a saturated spring)."""
-    num = dataclasses.replace(default_config(), spring_torque_max=0.02)
-    checked = saturated = 0
+def _assert_balance_on_the_cases(num) -> list:
+    """Joint-torque balance within 1 % at the reported state of every balance case that reaches
+    2 N under ``num`` (at least 8 of the 15); returns the balance terms of every joint checked."""
+    checked, terms_seen = 0, []
     for design, obj in _cases():
         sim, r = _solved(design, obj, numerics=num)
         if not r.feasible:
@@ -353,13 +352,19 @@ def test_joint_torque_balance_with_saturating_springs():
         checked += 1
         for side in (0, 1):
             for i, t in enumerate(joint_balance(sim, r.F_A, side=side)):
-                saturated += abs(t["spring"]) >= 0.02 - 1e-12
+                terms_seen.append((sim, t))
                 terms = [t["tendon"], t["spring"], t["contact"], t["limit"], t["coupling"]]
                 scale = max(abs(v) for v in terms)
                 assert abs(sum(terms)) <= BALANCE_REL_TOL * scale, (
                     f"{obj} side {side} joint {i + 1}: residual {sum(terms):.3g} N·m of {scale:.4g} N·m ({t})")
     assert checked >= 8, f"expected at least 8 of the 15 balance cases to reach 2 N, got {checked}"
-    assert saturated > 0, "expected some spring at its torque limit"
+    return terms_seen
+
+
+def test_joint_torque_balance_with_saturating_springs():
+    """Balance within 1 % with every spring limited to 0.02 N·m, some spring at its limit."""
+    seen = _assert_balance_on_the_cases(dataclasses.replace(default_config(), spring_torque_max=0.02))
+    assert any(abs(t["spring"]) >= 0.02 - 1e-12 for _, t in seen), "expected some spring at its torque limit"
 
 
 CAPSTAN_REL_TOL = 1e-3
@@ -405,20 +410,8 @@ def test_hand_check_capstan_law_over_the_first_circles():
 
 
 def test_joint_torque_balance_with_tendon_friction():
-    """Balance within 1 % at the reported state with tendon friction mu = 0.1, each joint's tendon
-    term being the tension of the part crossing it, on the balance cases that still reach 2 N."""
-    num = dataclasses.replace(default_config(), tendon_friction=0.1)
-    checked = 0
-    for design, obj in _cases():
-        sim, r = _solved(design, obj, numerics=num)
-        if not r.feasible:
-            continue
-        checked += 1
+    """Balance within 1 % with tendon friction mu = 0.1, each joint's tendon term being the
+    tension of the part crossing it; the tensions fall toward the fingertip."""
+    seen = _assert_balance_on_the_cases(dataclasses.replace(default_config(), tendon_friction=0.1))
+    for sim, _ in seen:
         assert np.all(np.diff(sim.d.ctrl[sim.gm.actuators[1]]) < 0), "tension must fall toward the fingertip"
-        for side in (0, 1):
-            for i, t in enumerate(joint_balance(sim, r.F_A, side=side)):
-                terms = [t["tendon"], t["spring"], t["contact"], t["limit"], t["coupling"]]
-                scale = max(abs(v) for v in terms)
-                assert abs(sum(terms)) <= BALANCE_REL_TOL * scale, (
-                    f"{obj} side {side} joint {i + 1}: residual {sum(terms):.3g} N·m of {scale:.4g} N·m ({t})")
-    assert checked >= 8, f"expected at least 8 of the 15 balance cases to reach 2 N, got {checked}"
