@@ -19,7 +19,10 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(..., "--out", metavar="DIR", help="study folder: DIR/fixed, DIR/variable, DIR/report"),
         preset: str = typer.Option("quick", "--preset", metavar="NAME",
                                    help="quick (200 x 100, minutes on 2 cores) or paper (1000 x 500)"),
-        seed: int = typer.Option(1, "--seed", metavar="N", help="random seed (>= 0)"),
+        seed: int = typer.Option(1, "--seed", metavar="N", help="random seed (>= 0); the first one with --seeds"),
+        seeds: int = typer.Option(1, "--seeds", metavar="K",
+                                  help="run K seeds per mode (seed, seed + 1, ...), in DIR/seedS/fixed and "
+                                       "DIR/seedS/variable; the report gives the comparison over them (>= 1)"),
         workers: Optional[int] = typer.Option(None, "--workers", metavar="N",
                                               help="local worker processes (>= 1); default: one per core"),
         scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
@@ -38,18 +41,22 @@ def register(app: typer.Typer) -> None:
 
         spec = runner_spec(workers, scheduler)
         t0 = time.perf_counter()
+        if seeds < 1:
+            raise UserError(f"--seeds = {seeds} is not allowed; it must be at least 1")
+        seed_list = [seed + k for k in range(seeds)]
         with flags({"preset": "--preset", "seed": "--seed"}):
-            configs = {m: make_config(mode=m, preset=preset, seed=seed) for m in MODES}
+            configs = {(m, s): make_config(mode=m, preset=preset, seed=s) for s in seed_list for m in MODES}
         if store.is_run(out):
             raise UserError(f"--out '{out}' holds a single run; allowed: a new folder or a study folder")
-        runs = [out / mode for mode in configs]
-        # Both run folders are created first, each with its settings, so that running the study
-        # again after a Ctrl-C resumes both, whatever flags are given then.
-        for (mode, cfg), run in zip(configs.items(), runs):
+        # one seed: DIR/fixed, DIR/variable; several: DIR/seedS/fixed, DIR/seedS/variable
+        runs = [out / mode if seeds == 1 else out / f"seed{s}" / mode for (mode, s) in configs]
+        # Every run folder is created first, with its settings, so that running the study again
+        # after a Ctrl-C resumes them all, whatever flags are given then.
+        for ((mode, s), cfg), run in zip(configs.items(), runs):
             if not store.is_run(run):
                 check_out_dir(run)
                 prepare_run(cfg, run, runner_name=spec)
-                typer.echo(f"{mode} stiffness: population {cfg.algorithm.pop_size}, {cfg.n_gen} generations, seed {seed}")
+                typer.echo(f"{mode} stiffness: population {cfg.algorithm.pop_size}, {cfg.n_gen} generations, seed {s}")
         for run in runs:
             info = store.open_run(run)
             if info.finished:

@@ -22,7 +22,7 @@ from ..sim.presets import PAPER_MEAN_F2_REDUCTION_PCT, PAPER_REPORTED
 from ..opt.record import OBJECTIVES, STD_LIMIT_N
 from ..sim.design_space import MODES
 from ..opt.store import Run, RunError, read_run
-from .summary import best_grasps, best_member, parameter_stats, reductions
+from .summary import best_grasps, best_member, parameter_stats, reductions, seed_comparison
 
 
 @dataclasses.dataclass
@@ -214,11 +214,40 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
 
     fixed = [r for r in with_pop if r.mode == "fixed"]
     variable = [r for r in with_pop if r.mode == "variable"]
+    comparison = seed_comparison(with_pop)
+    if comparison and len(comparison["seeds"]) > 1:
+        seeds = comparison["seeds"]
+        section("Variable vs fixed stiffness over seeds")
+        para(f"This comparison rests on {len(seeds)} seeds ({', '.join(map(str, seeds))}), each a fixed and a "
+             "variable run with the same settings. Per seed as in the paper: best f1 and best f2 of the design "
+             "the paper's rule selects (\"(fallback)\": no member meets f3, f4 < "
+             f"{STD_LIMIT_N} N; the feasible member with the least f1 + f2) and the mean f2 of the feasible "
+             "members; reduction = (fixed - variable) / fixed. Then the median and range over the seeds.")
+        seed_rows = []
+        for seed, red in comparison["per_seed"]:
+            for k, v in red.items():
+                seed_rows.append([seed, k, _marked(v["fixed"], v["fixed_source"]),
+                                  _marked(v["variable"], v["variable_source"]), v["reduction_pct"]])
+        table(tables.simple_table(["seed", "quantity", "fixed", "variable", "reduction (%)"], seed_rows),
+              "reductions_per_seed")
+        stat_rows = []
+        for k, st in comparison["stats"].items():
+            cells = [k]
+            for col in ("fixed", "variable", "reduction_pct"):
+                c = st[col]
+                cells.append(f"{c['median']:.4g} [{c['min']:.4g}, {c['max']:.4g}]" if c["n"] else "-")
+            cells.append(min(st[col]["n"] for col in st))
+            stat_rows.append(cells)
+        table(tables.simple_table(["quantity", "fixed: median [min, max]", "variable: median [min, max]",
+                                   "reduction (%): median [min, max]", "seeds"], stat_rows), "reductions_over_seeds")
     if len(fixed) == 1 and len(variable) == 1:
         red = reductions(fixed[0], variable[0])
         if red:
             section("Variable vs fixed stiffness")
             pf, pv = PAPER_REPORTED["paper-fixed-best"], PAPER_REPORTED["paper-variable-best"]
+            sf, sv = fixed[0].config.get("seed", "?"), variable[0].config.get("seed", "?")
+            which = f"seed {sf}" if sf == sv else f"seed {sf} for fixed, {sv} for variable"
+            para(f"This comparison rests on one seed ({which}); `gripperopt study --seeds N` gives its spread.")
             para(f"Reduction = (fixed - variable) / fixed. The paper reports best f1 {pf['f1']} -> {pv['f1']} N, "
                  f"best f2 {pf['f2']} -> {pv['f2']} N and a mean f2 of the last population "
                  f"{PAPER_MEAN_F2_REDUCTION_PCT} % lower. A value marked "

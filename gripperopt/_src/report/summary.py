@@ -121,6 +121,40 @@ def reductions(fixed: Run, variable: Run) -> dict[str, dict[str, Any]] | None:
     return out
 
 
+def seed_pairs(runs) -> list[tuple[int, Run, Run]]:
+    """(seed, fixed run, variable run) for every seed that has exactly one run of each mode with
+    a stored population, in seed order."""
+    by_seed: dict[int, dict[str, list]] = {}
+    for r in runs:
+        if r.last_population() is None:
+            continue
+        by_seed.setdefault(int(r.config.get("seed", -1)), {}).setdefault(r.mode, []).append(r)
+    return [(seed, m["fixed"][0], m["variable"][0]) for seed, m in sorted(by_seed.items())
+            if len(m.get("fixed", [])) == 1 and len(m.get("variable", [])) == 1]
+
+
+def seed_comparison(runs) -> dict[str, Any] | None:
+    """Variable vs fixed over seeds: each seed's :func:`reductions`, and per quantity the median
+    and the range (min, max) over seeds of the fixed value, the variable value and the reduction
+    (NaN-free values only; ``n`` says how many seeds had one). None without any seed pair."""
+    pairs = seed_pairs(runs)
+    if not pairs:
+        return None
+    per_seed = [(seed, reductions(f, v)) for seed, f, v in pairs]
+    per_seed = [(seed, red) for seed, red in per_seed if red]
+    keys = list(per_seed[0][1]) if per_seed else []
+    stats = {}
+    for k in keys:
+        stats[k] = {}
+        for col in ("fixed", "variable", "reduction_pct"):
+            v = np.array([red[k][col] for _, red in per_seed], dtype=float)
+            v = v[np.isfinite(v)]
+            stats[k][col] = {"median": float(np.median(v)) if v.size else float("nan"),
+                             "min": float(v.min()) if v.size else float("nan"),
+                             "max": float(v.max()) if v.size else float("nan"), "n": int(v.size)}
+    return {"seeds": [seed for seed, _ in per_seed], "per_seed": per_seed, "stats": stats}
+
+
 def best_grasps(pop: Columns, best: Best) -> dict[str, dict[str, float | bool | str]]:
     """The stored grasps of the best design: ``{object: {'F_A', 'F0', 'FL1', 'FL2', 'FL3', 'FR1'..,
     'norm', 'std', 'feasible', 'reason'}}`` from the population columns (no simulation)."""
