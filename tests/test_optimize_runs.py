@@ -293,7 +293,10 @@ def test_sigint_exits_130_with_one_line_and_resumes(long_reference, tmp_path, ta
     run = tmp_path / "run"
     args = ["optimize", "--mode", "fixed", "--pop", str(POP), "--gens", str(INT_GENS), "--seed", str(SEED),
             "--workers", str(workers), "--out", str(run)]
-    p = subprocess.Popen(CLI + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    # A foreground process gets SIGINT's default action; a test run from a background job of a
+    # non-interactive shell (as CI may do) inherits SIGINT ignored, so restore the default in the child.
+    p = subprocess.Popen(CLI + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     t0 = time.time()
     while time.time() - t0 < 60:
         try:
