@@ -33,7 +33,7 @@ import numpy as np
 from ..errors import GripperoptError
 from .algorithm import CROWDING_FUNCS, PRESETS, AlgorithmSettings, make_algorithm
 from ..sim.design_space import MODES, design_from_dict, parameters, save_design
-from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config
+from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
 from .problem import PENALTY, GripperProblem
 from .record import OBJECTIVES, STD_LIMIT_N, best_row, rows_to_table
 from . import store
@@ -58,7 +58,7 @@ class RunConfig:
     @property
     def numerics(self) -> Numerics:
         """The grasp simulation's settings for this run (the defaults, with the run's physics)."""
-        return dataclasses.replace(default_config(), **self.physics)
+        return run_numerics(self.physics)
 
     @property
     def pop_size(self) -> int:

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Sequence
 
 from . import figures, tables
+from ..sim.numerics import run_numerics
 from ..sim.presets import PAPER_MEAN_F2_REDUCTION_PCT, PAPER_REPORTED
 from ..opt.record import OBJECTIVES, STD_LIMIT_N
 from ..sim.design_space import MODES
@@ -199,7 +200,7 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
              "length constraint holds. `gripperopt robustness DESIGN --samples N` does this for any design.")
         rob_rows = []
         for r, b in robust:
-            res = robustness(b.design, samples=robustness_samples, seed=0, perturbation=p, numerics=run_numerics(r))
+            res = robustness(b.design, samples=robustness_samples, seed=0, perturbation=p, numerics=run_numerics(r.config.get("physics")))
             summ = res.summary()
             for obj, g in summ["grasps"].items():
                 rob_rows.append([labels[id(r)], obj, 100 * summ["feasible_share"], 100 * g["reached_share"],
@@ -324,14 +325,6 @@ def _marked(v: float, source: str) -> str:
     """A value of the fixed-vs-variable table, marked when it comes from a fallback."""
     text = tables.simple_table(["v"], [[v]])[1][0][0]
     return f"{text} (fallback)" if source == "fallback" else text
-
-
-def run_numerics(run: Run):
-    """The grasp simulation's settings of a stored run (its [physics] table over the defaults)."""
-    from ..sim.numerics import RUN_SETTINGS, default_config
-
-    physics = run.config.get("physics", {})
-    return dataclasses.replace(default_config(), **{k: v for k, v in physics.items() if k in RUN_SETTINGS})
 
 
 def _slug(s: str) -> str:

@@ -11,8 +11,10 @@ Protocol (reasons and measurements in docs/model.md):
    is bracketed by settled states on both sides, then Illinois regula falsi.
    Each new tension starts from the last settled state.
 4. At the answer, the grasp is settled again from the open hand with the
-   final tension applied at once; if that lands on a different equilibrium,
-   the design has more than one settled state and is infeasible.
+   final tension applied at once and, where the forces depend on the object's
+   height, from the answer with the object moved down and up; if any of these
+   lands on a different equilibrium, the design has more than one settled
+   state and is infeasible.
 """
 
 from __future__ import annotations
@@ -167,7 +169,7 @@ class GraspSimulator:
 
         The actuator pulls straight down from the palm exit. A wrap around a circle turns the
         tendon by the angle between the straight parts before and after it."""
-        m, d = self.m, self.d
+        d = self.d
         t = int(self.gm.tendons[side])
         adr, num = int(d.ten_wrapadr[t]), int(d.ten_wrapnum[t])
         # (the bindings shape these (nwrap, 2 x ...); ten_wrapadr indexes the flat arrays)
@@ -176,7 +178,7 @@ class GraspSimulator:
         # the path's sites, actuator -> fingertip: exit, p1a, p1b, p2a, p2b, p3a, p3b; the
         # others are tangent points on circles (wrap_obj = the geom id)
         site_at = np.flatnonzero(objs == -1)
-        dirs = [np.array([0.0, 1.0])]  # from the actuator up into the palm exit
+        a = np.array([0.0, 1.0])  # the last straight part's direction: from the actuator up into the exit
         turn_to = np.zeros(len(pts))  # turning accumulated on arriving at each point and leaving it
         total = 0.0
         for k in range(len(pts) - 1):
@@ -185,10 +187,9 @@ class GraspSimulator:
                 continue
             v = pts[k + 1] - pts[k]
             v = v / np.linalg.norm(v)
-            a = dirs[-1]
             total += math.atan2(abs(a[0] * v[1] - a[1] * v[0]), float(a @ v))
             turn_to[k] = total
-            dirs.append(v)
+            a = v
         # the part crossing joint 1 starts at the point before p1a; joint 2's at p1b, joint 3's at p2b
         p1a, p1b, p2b = site_at[1], site_at[2], site_at[4]
         return np.array([turn_to[p1a - 1], turn_to[p1b], turn_to[p2b]])
@@ -342,8 +343,7 @@ class GraspSimulator:
         equilibrium, or a limit cycle of a stiff contact at a large step), the dynamics goes on
         at half the step and a 10x smaller velocity threshold, then at a quarter and 100x,
         each with the same budget of simulated time."""
-        self._set_tension(F_A)
-        dt = self._dt
+        dt = self._dt  # settle() applies the tension
         try:
             for attempt in range(3):
                 self._set_timestep(dt / 2 ** attempt)
@@ -450,20 +450,25 @@ class GraspSimulator:
             return self._result(best, feasible=False, reason=e.reason, violation=float(max(gap, tol)))
 
     def _height_of(self, st: _State) -> float:
+        """The object's centre height (m) at the state ``st``."""
         return float(self.gm.start_z + st.qpos[self.gm.object_qadr])
+
+    def _place_object_moved(self, st: _State, dz: float) -> None:
+        """Puts ``d`` at rest at the state ``st`` with the object moved by ``dz`` (m) along z."""
+        self.d.qpos[:] = st.qpos
+        self.d.qpos[self.gm.object_qadr] += dz
+        self.d.qvel[:] = 0.0
 
     def _forces_depend_on_height(self, found: _State) -> bool:
         """True if moving the object by +-HEIGHT_PROBE at fixed finger angles changes |F|.
 
         False for a box squeezed between parallel faces: it is in neutral equilibrium along z
         and any height gives the same forces."""
-        d, z = self.d, self.gm.object_qadr
+        d = self.d
         tol = 10 * self.num.force_tol
         try:
             for dz in (-HEIGHT_PROBE, HEIGHT_PROBE):
-                d.qpos[:] = found.qpos
-                d.qpos[z] += dz
-                d.qvel[:] = 0.0
+                self._place_object_moved(found, dz)
                 mujoco.mj_forward(self.m, d)
                 self.forwards += 1
                 if abs(self.measure(found.F_A).norm - found.norm) > tol:
@@ -492,9 +497,7 @@ class GraspSimulator:
             if dz is None:
                 self.reset()
             else:
-                self.d.qpos[:] = found.qpos
-                self.d.qpos[self.gm.object_qadr] += dz
-                self.d.qvel[:] = 0.0
+                self._place_object_moved(found, dz)
             try:
                 other = self.equilibrium_at(found.F_A)
             except _Failure as e:
@@ -544,7 +547,7 @@ class GraspSimulator:
         F = st.forces
         gaps = self._gaps(st)
         q = (tuple(float(v) for v in st.qpos[gm.finger_qadr[0]]), tuple(float(v) for v in st.qpos[gm.finger_qadr[1]]))
-        z = float(gm.start_z + st.qpos[gm.object_qadr])
+        z = self._height_of(st)
         return GraspResult(
             object=gm.obj.name, feasible=feasible, reason=reason, violation=violation, F_A=float(st.F_A),
             forces={k: float(v) for k, v in zip(FORCE_KEYS, F)}, norm=st.norm, std=float(np.std(F[:4])),

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any, Mapping
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,6 +71,11 @@ def contact_force_norm(forces, kind: str) -> float:
 
 # The settings a run may choose (its [physics] table); everything else is the project's numerics.
 RUN_SETTINGS = ("force_norm", "spring_torque_max", "tendon_friction")
+
+
+def run_numerics(physics: Mapping[str, Any] | None) -> Numerics:
+    """The simulation settings of a run: the defaults with its [physics] table (RUN_SETTINGS)."""
+    return dataclasses.replace(default_config(), **{k: v for k, v in (physics or {}).items() if k in RUN_SETTINGS})
 
 
 def saturating_springs(num: Numerics) -> bool:

@@ -18,7 +18,7 @@ import dataclasses
 
 import numpy as np
 
-from .design_space import Design, design_from_dict
+from .design_space import Design, design_from_dict, parameters
 from .evaluate import OBJECT_NAMES, Evaluation, evaluate
 from .numerics import Numerics, default_config
 from .scenes import get_object
@@ -73,9 +73,8 @@ class RobustnessResult:
 
 
 def _stiffness_names(design: Design) -> list[str]:
-    if design.mode == "fixed":
-        return [f"S{i}" for i in (1, 2, 3)]
-    return [f"{p}{i}" for p in ("SE", "SP") for i in (1, 2, 3)]
+    """The joint stiffnesses of the design's mode (Table I: the N·m/rad parameters)."""
+    return [p.name for p in parameters(design.mode) if p.unit == "N·m/rad"]
 
 
 def perturbed_samples(design: Design, *, samples: int, seed: int, perturbation: Perturbation,
