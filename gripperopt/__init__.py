@@ -51,6 +51,13 @@ from gripperopt._src.sim.robustness import perturbed_samples
 from gripperopt._src.sim.robustness import robustness
 from gripperopt._src.sim.scenes import GraspObject
 from gripperopt._src.sim.scenes import get_object
+# the grasps of a study (tasks)
+from gripperopt._src.sim.task import Grasp
+from gripperopt._src.sim.task import Task
+from gripperopt._src.sim.task import TaskError
+from gripperopt._src.sim.task import load_task
+from gripperopt._src.sim.task import paper_task
+from gripperopt._src.sim.task import task_from_dict
 
 __version__ = "0.1.0"
 

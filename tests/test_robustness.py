@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from gripperopt import Perturbation, default_config, get_object, perturbed_samples, preset, robustness
+from gripperopt import Perturbation, get_object, perturbed_samples, preset, robustness
 from gripperopt import feasible_designs
 
 CLI = [sys.executable, "-m", "gripperopt"]
@@ -26,13 +26,14 @@ def test_no_perturbation_gives_the_nominal_design_every_time():
 def test_the_perturbations_have_the_asked_sizes():
     d = preset("paper-variable-best")
     p = Perturbation(stiffness_rel=0.2, size_mm=2.0, force_n=0.3)
-    samples = perturbed_samples(d, samples=200, seed=1, perturbation=p, numerics=default_config())
+    samples = perturbed_samples(d, samples=200, seed=1, perturbation=p)
     cyl, box = get_object("cylinder"), get_object("box")
     ratios = np.array([[s[0][k] / d[k] for k in ("SE1", "SP2", "SP3")] for s in samples])
     assert np.all(np.abs(ratios - 1) <= 0.2) and np.ptp(ratios) > 0.3  # spread over most of +-20 %
-    radii = np.array([s[1]["cylinder"].radius - cyl.radius for s in samples]) * 1e3
-    widths = np.array([2 * (s[1]["box"].half_x - box.half_x) for s in samples]) * 1e3
-    forces = np.array([s[2].force_target - 2.0 for s in samples])
+    radii = np.array([s[1].grasp("cylinder").object.radius - cyl.radius for s in samples]) * 1e3
+    widths = np.array([2 * (s[1].grasp("box").object.half_x - box.half_x) for s in samples]) * 1e3
+    forces = np.array([s[1].grasp("box").force_target - 2.0 for s in samples])
+    assert all(s[1].grasp("cylinder").force_target == s[1].grasp("box").force_target for s in samples)
     for name, v, lim in (("radius", radii, 2.0), ("width", widths, 2.0), ("F_C", forces, 0.3)):
         assert np.all(np.abs(v) <= lim) and np.ptp(v) > lim, f"{name}: range {v.min():.3g}..{v.max():.3g}"
     assert samples[0][0]["SE2"] == 0.0  # a zero stiffness stays zero

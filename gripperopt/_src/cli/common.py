@@ -11,6 +11,7 @@ from typing import Iterator, Mapping, Optional
 from ..errors import GripperoptError
 from ..sim.design_space import Design, load_design
 from ..sim.presets import preset, preset_names
+from ..sim.task import Task, load_task, paper_task
 
 PRESET_HELP = f"named design instead of a file: {', '.join(preset_names())}"
 
@@ -28,20 +29,45 @@ def preset_option():
     return typer.Option(None, "--preset", metavar="NAME", help=PRESET_HELP)
 
 
-def object_option(default: str = "cylinder", allowed: str = "box or cylinder"):
+def object_option(default: str | None = None, allowed: str = "a grasp of the task (the paper's: box or cylinder); "
+                                                          "default: its first enveloping grasp (cylinder)"):
     import typer
 
     return typer.Option(default, "--object", metavar="OBJECT", help=allowed)
 
 
-def check_object(obj: str, *, all_allowed: bool = False) -> tuple[str, ...]:
-    """The objects that --object names (``all``: both, where allowed)."""
-    from ..opt.record import OBJECTS
+def task_option():
+    import typer
 
-    allowed = (*OBJECTS, "all") if all_allowed else OBJECTS
+    return typer.Option(None, "--task", metavar="TASK.toml",
+                        help="the grasps to simulate (see docs/tasks.md); default: the paper's box and cylinder")
+
+
+def resolve_task(path: Optional[Path]) -> Task:
+    """The task that --task names (a TOML file), or the paper's."""
+    if path is None:
+        return paper_task()
+    try:
+        return load_task(path)
+    except GripperoptError as e:
+        e.flag = e.flag or "--task"
+        raise
+
+
+def check_object(obj: Optional[str], task: Task | None = None, *, all_allowed: bool = False) -> tuple[str, ...]:
+    """The grasps of ``task`` that --object names (``all``: every one, where allowed; None: all
+    where allowed, else the first enveloping grasp)."""
+    task = task or paper_task()
+    names = task.names
+    if obj is None:
+        if all_allowed:
+            return names
+        env = [g.name for g in task.grasps if g.type == "enveloping"]
+        return ((env or list(names))[0],)
+    allowed = (*names, "all") if all_allowed else names
     if obj not in allowed:
         raise UserError(f"--object '{obj}' is not known; available: {', '.join(allowed)}")
-    return tuple(OBJECTS) if obj == "all" else (obj,)
+    return tuple(names) if obj == "all" else (obj,)
 
 
 def write_out(out: Path, write) -> None:
@@ -87,13 +113,16 @@ def check_out_file(path: Path, flag: str = "-o/--out") -> Path:
     return path
 
 
-def resolve_design(design: Optional[Path], preset_name: Optional[str]) -> Design:
-    """The design named on the command line: a JSON file or a preset, not both."""
+def resolve_design(design: Optional[Path], preset_name: Optional[str], task: Task | None = None) -> Design:
+    """The design named on the command line: a JSON file or a preset, not both; a variable
+    design must have the stiffness sets of ``task`` (default the paper's)."""
+    from ..sim.evaluate import check_design_for_task
+
     if (design is None) == (preset_name is None):
         raise UserError(f"give a DESIGN.json or --preset NAME (one of: {', '.join(preset_names())})")
-    if preset_name is not None:
-        return preset(preset_name)
-    return load_design(design)
+    d = preset(preset_name) if preset_name is not None else load_design(design, task=task)
+    check_design_for_task(d, task or paper_task())
+    return d
 
 
 def runner_spec(workers: Optional[int], scheduler: Optional[str]) -> str:

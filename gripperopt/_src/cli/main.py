@@ -12,7 +12,7 @@ import typer
 
 from ..errors import GripperoptError
 from .common import (Stopped, UserError, check_object, check_out_file, design_argument, object_option, preset_option,
-                     resolve_design, write_out)
+                     resolve_design, resolve_task, task_option, write_out)
 from .optimize import register as register_optimize
 from .report import register as register_report
 from .robustness import register as register_robustness
@@ -48,23 +48,26 @@ def _root(
     """Design underactuated tendon-driven grippers by simulation."""
 
 
-@app.command(short_help="Simulate both grasps of a design: forces, F_A, objectives, constraints.")
+@app.command(short_help="Simulate the grasps of a design: forces, F_A, objectives, constraints.")
 def evaluate(
     design: Optional[Path] = design_argument(),
     preset_name: Optional[str] = preset_option(),
-    obj: str = object_option("all", "box, cylinder or all"),
+    obj: str = object_option("all", "a grasp of the task (the paper's: box, cylinder) or all"),
+    task_file: Optional[Path] = task_option(),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object instead of the table"),
 ) -> None:
-    """Simulate the grasps of a design and print forces, objectives and constraints."""
+    """Simulate the grasps of a design (those of --task, default the paper's) and print forces,
+    objectives and constraints."""
     from ..sim.evaluate import evaluate as run_eval, grasp, grasp_to_dict
 
-    d = resolve_design(design, preset_name)
-    objects = check_object(obj, all_allowed=True)
-    if len(objects) > 1:
-        ev = run_eval(d)
+    task = resolve_task(task_file)
+    d = resolve_design(design, preset_name, task)
+    objects = check_object(obj, task, all_allowed=True)
+    if obj == "all":
+        ev = run_eval(d, task=task)
         out = ev.to_dict()
     else:
-        g = grasp(d, objects[0])
+        g = grasp(d, task.grasp(objects[0]))
         out = {"design": d.to_dict(), "grasps": {objects[0]: grasp_to_dict(g)}}
     if as_json:
         typer.echo(json.dumps(out, indent=2, allow_nan=False))
@@ -78,16 +81,18 @@ def evaluate(
 def export_mjcf_cmd(
     design: Optional[Path] = design_argument(),
     preset_name: Optional[str] = preset_option(),
-    obj: str = object_option(),
+    obj: Optional[str] = object_option(),
+    task_file: Optional[Path] = task_option(),
     out: Path = typer.Option(..., "-o", "--out", metavar="FILE.xml", help="MJCF file to write (its folder must exist)"),
 ) -> None:
     """Write the scene of a design as MJCF (open it with `python -m mujoco.viewer --mjcf FILE`)."""
     from ..sim.builder import export_mjcf
 
-    d = resolve_design(design, preset_name)
-    check_object(obj)
+    task = resolve_task(task_file)
+    d = resolve_design(design, preset_name, task)
+    (name,) = check_object(obj, task)
     check_out_file(out)
-    write_out(out, lambda path: export_mjcf(d, obj, path))
+    write_out(out, lambda path: export_mjcf(d, task.grasp(name).object, path))
     typer.echo(f"wrote {out}")
 
 

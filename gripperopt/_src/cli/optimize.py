@@ -8,7 +8,7 @@ from typing import Optional
 import typer
 
 from ..sim.design_space import MODES
-from .common import UserError, flags, run_or_resume, runner_spec
+from .common import UserError, flags, resolve_task, run_or_resume, runner_spec, task_option
 
 
 # the flags of the run settings (the messages of a bad setting name them)
@@ -67,6 +67,7 @@ def register(app: typer.Typer) -> None:
         resume_dir: Optional[Path] = typer.Option(None, "--resume", metavar="DIR",
                                                   help="continue the run in this folder (or the runs of a --mode both "
                                                        "folder) from the last complete generation"),
+        task_file: Optional[Path] = task_option(),
         quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
     ) -> None:
         """Run NSGA-II over the grasp simulator (checkpointed every generation, resumable).
@@ -77,7 +78,8 @@ def register(app: typer.Typer) -> None:
         from ..opt import store
 
         if resume_dir is not None:
-            given = {"--mode": mode, "--out": out, "--preset": preset, "--pop": pop, "--seed": seed, "--config": config}
+            given = {"--mode": mode, "--out": out, "--preset": preset, "--pop": pop, "--seed": seed, "--config": config,
+                     "--task": task_file}
             spec = runner_spec(workers, scheduler)
             extra = [k for k, v in given.items() if v is not None]
             if extra:
@@ -108,12 +110,13 @@ def register(app: typer.Typer) -> None:
         if out is None:
             raise UserError("--out DIR is missing (a new or empty folder)")
         modes = MODES if mode == "both" else (mode,)
+        task = resolve_task(task_file)
         with flags(SETTING_FLAGS):
             cfgs = [make_config(mode=m, preset=preset or file_cfg.get("preset", "quick"),
                                 pop_size=pop if pop is not None else file_cfg.get("pop_size"),
                                 n_gen=gens if gens is not None else file_cfg.get("n_gen"),
                                 seed=seed if seed is not None else file_cfg.get("seed"),
-                                algorithm=file_cfg.get("algorithm"), physics=file_cfg.get("physics"))
+                                algorithm=file_cfg.get("algorithm"), physics=file_cfg.get("physics"), task=task)
                     for m in modes]
             outs = [out / m for m in modes] if mode == "both" else [out]
             if mode == "both" and store.is_run(out):

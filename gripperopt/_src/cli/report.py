@@ -9,7 +9,7 @@ from typing import List, Optional
 import typer
 
 from .common import (Stopped, UserError, check_object, check_out_file, design_argument, object_option, preset_option,
-                     resolve_design, write_out)
+                     resolve_design, resolve_task, task_option, write_out)
 
 
 def register(app: typer.Typer) -> None:
@@ -24,7 +24,8 @@ def register(app: typer.Typer) -> None:
         robustness_samples: int = typer.Option(20, "--robustness-samples", metavar="N",
                                                help="perturbed samples per best design for its robustness (0: skip)"),
     ) -> None:
-        """Figures, tables and renderings of stored runs as report.html (self-contained) and report.md."""
+        """Figures, tables and renderings of stored runs as report.html (self-contained) and report.md.
+        The grasps are those of the runs' task (their task.toml; none: the paper's)."""
         from ..report.document import build_report
 
         if robustness_samples < 0:
@@ -40,7 +41,8 @@ def register(app: typer.Typer) -> None:
     def render_cmd(
         design: Optional[Path] = design_argument(),
         preset_name: Optional[str] = preset_option(),
-        obj: str = object_option(),
+        obj: Optional[str] = object_option(),
+        task_file: Optional[Path] = task_option(),
         out: Path = typer.Option(..., "-o", "--out", metavar="FILE.png", help="PNG file to write (its folder must exist)"),
         width: int = typer.Option(640, "--width", metavar="PIXELS", help="image width, 16 to 4096"),
         height: int = typer.Option(480, "--height", metavar="PIXELS", help="image height, 16 to 4096"),
@@ -53,14 +55,15 @@ def register(app: typer.Typer) -> None:
         is 1."""
         from ..report.render import render_grasp_annotated
 
-        d = resolve_design(design, preset_name)
-        check_object(obj)
+        task = resolve_task(task_file)
+        d = resolve_design(design, preset_name, task)
+        (obj,) = check_object(obj, task)
         for name, v in (("--width", width), ("--height", height)):
             if not 16 <= v <= 4096:
                 raise UserError(f"{name} = {v} is not allowed; it must be in [16, 4096] pixels")
         check_out_file(out)
         title = preset_name if preset_name is not None else design.stem
-        r = render_grasp_annotated(d, obj, title=title, height=height, width=width)
+        r = render_grasp_annotated(d, obj, title=title, height=height, width=width, task=task)
         write_out(out, lambda path: path.write_bytes(r.png))
         typer.echo(f"wrote {out}")
         if not r.feasible:

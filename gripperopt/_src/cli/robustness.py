@@ -9,7 +9,8 @@ from typing import Optional
 
 import typer
 
-from .common import UserError, check_out_file, design_argument, preset_option, resolve_design, write_out
+from .common import (UserError, check_out_file, design_argument, preset_option, resolve_design, resolve_task,
+                     task_option, write_out)
 
 
 def register(app: typer.Typer) -> None:
@@ -18,6 +19,7 @@ def register(app: typer.Typer) -> None:
     def robustness(
         design: Optional[Path] = design_argument(),
         preset_name: Optional[str] = preset_option(),
+        task_file: Optional[Path] = task_option(),
         samples: int = typer.Option(100, "--samples", metavar="N", help="number of perturbed samples (>= 1)"),
         seed: int = typer.Option(0, "--seed", metavar="N", help="random seed of the perturbations (>= 0)"),
         stiffness_rel: float = typer.Option(0.1, "--stiffness-rel", metavar="REL",
@@ -34,7 +36,8 @@ def register(app: typer.Typer) -> None:
         force, and report the share that stays feasible and the spread of F_A and σ per grasp."""
         from ..sim.robustness import LIMITS, Perturbation, robustness as run_robustness
 
-        d = resolve_design(design, preset_name)
+        task = resolve_task(task_file)
+        d = resolve_design(design, preset_name, task)
         if samples < 1:
             raise UserError(f"--samples = {samples} is not allowed; it must be at least 1")
         if seed < 0:
@@ -46,7 +49,7 @@ def register(app: typer.Typer) -> None:
                 raise UserError(f"--{k.replace('_', '-')} = {v:g} is not allowed; it must be in [{lo:g}, {hi:g}]")
         if out is not None:
             check_out_file(out)
-        res = run_robustness(d, samples=samples, seed=seed, perturbation=Perturbation(**given))
+        res = run_robustness(d, samples=samples, seed=seed, perturbation=Perturbation(**given), task=task)
         summary = res.summary()
         if out is not None:
             from ..report.figures import robustness_figure

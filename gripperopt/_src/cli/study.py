@@ -9,7 +9,7 @@ from typing import Optional
 import typer
 
 from ..sim.design_space import MODES
-from .common import UserError, flags, run_or_resume, runner_spec
+from .common import UserError, flags, resolve_task, run_or_resume, runner_spec, task_option
 
 
 def register(app: typer.Typer) -> None:
@@ -19,6 +19,8 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(..., "--out", metavar="DIR", help="study folder: DIR/fixed, DIR/variable, DIR/report"),
         preset: str = typer.Option("quick", "--preset", metavar="NAME",
                                    help="quick (200 x 100, minutes on 2 cores) or paper (1000 x 500)"),
+        pop: Optional[int] = typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's"),
+        gens: Optional[int] = typer.Option(None, "--gens", metavar="N", help="generations (>= 1); default: the preset's"),
         seed: int = typer.Option(1, "--seed", metavar="N", help="random seed (>= 0); the first one with --seeds"),
         seeds: int = typer.Option(1, "--seeds", metavar="K",
                                   help="run K seeds per mode (seed, seed + 1, ...), in DIR/seedS/fixed and "
@@ -27,6 +29,7 @@ def register(app: typer.Typer) -> None:
                                               help="local worker processes (>= 1); default: one per core"),
         scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
                                                 help="Dask scheduler tcp://HOST:PORT instead of local workers"),
+        task_file: Optional[Path] = task_option(),
         no_render: bool = typer.Option(False, "--no-render", help="skip the renderings in the report"),
         quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
     ) -> None:
@@ -44,14 +47,20 @@ def register(app: typer.Typer) -> None:
         if seeds < 1:
             raise UserError(f"--seeds = {seeds} is not allowed; it must be at least 1")
         seed_list = [seed + k for k in range(seeds)]
-        with flags({"preset": "--preset", "seed": "--seed"}):
-            configs = {(m, s): make_config(mode=m, preset=preset, seed=s) for s in seed_list for m in MODES}
+        task = resolve_task(task_file)
+        with flags({"preset": "--preset", "seed": "--seed", "pop_size": "--pop", "n_gen": "--gens"}):
+            configs = {(m, s): make_config(mode=m, preset=preset, seed=s, pop_size=pop, n_gen=gens, task=task)
+                       for s in seed_list for m in MODES}
         if store.is_run(out):
             raise UserError(f"--out '{out}' holds a single run; allowed: a new folder or a study folder")
         # one seed: DIR/fixed, DIR/variable; several: DIR/seedS/fixed, DIR/seedS/variable
         runs = [out / mode if seeds == 1 else out / f"seed{s}" / mode for (mode, s) in configs]
         # Every run folder is created first, with its settings, so that running the study again
         # after a Ctrl-C resumes them all, whatever flags are given then.
+        for run in runs:
+            if store.is_run(run) and store.read_task(run) != task:
+                raise UserError(f"--task: the run '{run}' has the task '{store.read_task(run).name}', not "
+                                f"'{task.name}'; allowed: the study's own task (or a new --out folder)")
         for ((mode, s), cfg), run in zip(configs.items(), runs):
             if not store.is_run(run):
                 check_out_dir(run)

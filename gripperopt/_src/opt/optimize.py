@@ -34,8 +34,9 @@ from ..errors import GripperoptError
 from .algorithm import CROWDING_FUNCS, PRESETS, AlgorithmSettings, make_algorithm
 from ..sim.design_space import MODES, design_from_dict, parameters, save_design
 from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
+from ..sim.task import Task, paper_task
 from .problem import PENALTY, GripperProblem
-from .record import OBJECTIVES, STD_LIMIT_N, best_row, rows_to_table
+from .record import STD_LIMIT_N, best_row, force_sum, rows_to_table
 from . import store
 
 
@@ -54,6 +55,8 @@ class RunConfig:
     # The run's [physics] table: every one of numerics.RUN_SETTINGS (|F|'s definition, the
     # spring torque limit, tendon friction), complete, as make_config checked it.
     physics: dict = dataclasses.field(default_factory=lambda: _default_physics())
+    # the grasps of the study (sim/task.py); a run folder keeps it as task.toml
+    task: Task = dataclasses.field(default_factory=paper_task)
 
     @property
     def numerics(self) -> Numerics:
@@ -72,12 +75,12 @@ class RunConfig:
 _ALG_FIELDS = {f.name: f for f in dataclasses.fields(AlgorithmSettings)}
 _TOP_KEYS = {"mode", "preset", "pop_size", "n_gen", "seed", "algorithm", "physics"}
 _RUNNER_KEYS = {"workers", "scheduler"}  # where to evaluate; results do not depend on them
-_IGNORED_KEYS = {"created", "runner", "versions", "penalty", "generation_meaning"}  # written by a run
+_IGNORED_KEYS = {"created", "runner", "versions", "penalty", "generation_meaning", "task"}  # written by a run
 
 
 def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None, n_gen: int | None = None,
                 seed: int | None = None, algorithm: Mapping[str, Any] | None = None,
-                physics: Mapping[str, Any] | None = None) -> RunConfig:
+                physics: Mapping[str, Any] | None = None, task: Task | None = None) -> RunConfig:
     """A checked :class:`RunConfig`; raises :class:`ConfigError` (one line)."""
     if mode not in MODES:
         raise ConfigError(f"mode = '{mode}' is not known; allowed: {', '.join(MODES)}")
@@ -108,8 +111,10 @@ def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None
         raise ConfigError(f"eliminate_duplicates = {alg['eliminate_duplicates']!r} is not allowed; it must be true or false")
     seed = 1 if seed is None else seed
     _check_int("seed", seed, 0)
+    if task is not None and not isinstance(task, Task):
+        raise ConfigError(f"task = {task!r} is not allowed; it must be a Task (load_task(FILE))")
     return RunConfig(mode=mode, preset=preset, seed=int(seed), algorithm=AlgorithmSettings(**alg),
-                     physics=_check_physics(physics or {}))
+                     physics=_check_physics(physics or {}), task=task or paper_task())
 
 
 def _default_physics() -> dict[str, Any]:
@@ -182,6 +187,7 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
         "n_gen": config.n_gen,
         "seed": config.seed,
         "physics": dict(config.physics),
+        "task": config.task.name,  # the task itself: task.toml
         "runner": runner,
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "penalty": PENALTY,
@@ -194,7 +200,8 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
 def config_from_run(run: Path) -> RunConfig:
     d = store.read_config(run)
     return make_config(mode=d["mode"], preset=d.get("preset", "quick"), pop_size=d["pop_size"], n_gen=d["n_gen"],
-                       seed=d["seed"], algorithm=d.get("algorithm"), physics=d.get("physics"))
+                       seed=d["seed"], algorithm=d.get("algorithm"), physics=d.get("physics"),
+                       task=store.read_task(run))
 
 
 # --------------------------------------------------------------------------------------
@@ -233,6 +240,7 @@ def prepare_run(config: RunConfig, out_dir: str | Path, *, runner_name: str) -> 
     :func:`resume` starts a prepared run from generation 0."""
     out = check_out_dir(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    store.write_task(out, config.task)
     store.write_config(out, config_to_dict(config, runner=runner_name))
     return out
 
@@ -248,7 +256,7 @@ def _start_and_loop(out: Path, config: RunConfig, runner, *, progress: bool, eve
     store.log_event(out, f"{event}: mode {config.mode}, pop {config.pop_size} x {config.n_gen}, seed {config.seed}, "
                          f"runner {getattr(runner, 'name', runner)}")
     np.random.seed(config.seed)  # pymoo 0.6.2 uses algorithm.random_state, this is belt and braces
-    problem = GripperProblem(config.mode, runner=runner, numerics=config.numerics)
+    problem = GripperProblem(config.mode, runner=runner, numerics=config.numerics, task=config.task)
     algorithm = make_algorithm(config.algorithm)
     algorithm.setup(problem, termination=("n_gen", config.n_gen), seed=config.seed, verbose=False)
     store.write_status(out, _status(config, 0, False, 0.0, 0))
@@ -294,6 +302,7 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True) -> Path:
         return _start_and_loop(out, config, runner, progress=progress, event=event)
     algorithm = state["algorithm"]
     algorithm.problem.runner = runner
+    algorithm.problem.task = config.task  # a checkpoint from before tasks has none: the paper's
     algorithm.termination.n_max_gen = config.n_gen  # the config decides (an extended run asks for more)
     np.random.set_state(state["np_random_state"])
     done = int(state["generation"]) + 1
@@ -330,8 +339,10 @@ def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float
             algorithm.tell(infills=infills)
             survivors = [ind.get("row") for ind in algorithm.pop]
             evaluations += len(rows)
-            store.write_table_atomic(store.gen_file(out, "evaluations", gen), rows_to_table(rows, config.mode, gen))
-            store.write_table_atomic(store.gen_file(out, "population", gen), rows_to_table(survivors, config.mode, gen))
+            store.write_table_atomic(store.gen_file(out, "evaluations", gen),
+                                     rows_to_table(rows, config.mode, gen, config.task))
+            store.write_table_atomic(store.gen_file(out, "population", gen),
+                                     rows_to_table(survivors, config.mode, gen, config.task))
             dt = time.perf_counter() - t0
             elapsed += dt
             store.write_checkpoint(out, {"algorithm": algorithm, "np_random_state": np.random.get_state(),
@@ -354,14 +365,16 @@ def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float
 
 
 def _progress(gen, config, rows, survivors, t_eval, gen_times) -> None:
+    task = config.task
     feas = np.array([r["feasible"] for r in survivors], dtype=bool)
-    F = np.array([[r[o] for o in OBJECTIVES] for r in survivors], dtype=float)
-    found = best_row(F, feas, fallback=False)
-    best = f"{F[found[0], 0] + F[found[0], 1]:.2f} N" if found is not None else "-"
+    F = np.array([[r[o] for o in task.objective_names] for r in survivors], dtype=float)
+    found = best_row(F, feas, fallback=False, task=task)
+    best = f"{force_sum(F[found[0]], task)[0]:.2f} N" if found is not None else "-"
     recent = gen_times[-5:]
     left = (config.n_gen - gen - 1) * (sum(recent) / len(recent))
+    sigmas, total = ",".join(task.objectives_of("sigma")), "+".join(task.objectives_of("F_A"))
     print(f"[{config.mode}] gen {gen + 1}/{config.n_gen}  {len(rows) / max(t_eval, 1e-9):.0f} designs/s  "
-          f"feasible {feas.mean() * 100:.0f}%  best f1+f2 (f3,f4<{STD_LIMIT_N:g}) {best}  left {_hms(left)}",
+          f"feasible {feas.mean() * 100:.0f}%  best {total} ({sigmas}<{STD_LIMIT_N:g}) {best}  left {_hms(left)}",
           file=sys.stderr, flush=True)
 
 
@@ -370,16 +383,17 @@ def _hms(s: float) -> str:
     return f"{s // 3600:d}:{s % 3600 // 60:02d}:{s % 60:02d}"
 
 
-def pareto_rows(rows: list[dict], mode: str) -> list[dict]:
+def pareto_rows(rows: list[dict], mode: str, task: Task | None = None) -> list[dict]:
     """The non-dominated feasible rows (finite objectives), duplicate designs dropped."""
     from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
-    cand = [r for r in rows if r["feasible"] and all(math.isfinite(r[f"f{i}"]) for i in (1, 2, 3, 4))]
+    fs = (task or paper_task()).objective_names
+    cand = [r for r in rows if r["feasible"] and all(math.isfinite(r[f]) for f in fs)]
     if not cand:
         return []
-    F = np.array([[r[f"f{i}"] for i in (1, 2, 3, 4)] for r in cand])
+    F = np.array([[r[f] for f in fs] for r in cand])
     front = NonDominatedSorting().do(F, only_non_dominated_front=True)
-    names = [p.name for p in parameters(mode)]
+    names = [p.name for p in parameters(mode, task)]
     seen, out = set(), []
     for i in sorted(int(k) for k in front):
         key = tuple(cand[i][n] for n in names)
@@ -395,11 +409,11 @@ def finish(out: Path, config: RunConfig, final_rows: list[dict]) -> None:
     pdir.mkdir(exist_ok=True)
     for old in pdir.glob("design_*.json"):
         old.unlink()
-    prows = pareto_rows(final_rows, config.mode)
-    names = [p.name for p in parameters(config.mode)]
+    prows = pareto_rows(final_rows, config.mode, config.task)
+    names = [p.name for p in parameters(config.mode, config.task)]
     for k, r in enumerate(prows):
-        d = design_from_dict({"mode": config.mode, **{n: r[n] for n in names}})
+        d = design_from_dict({"mode": config.mode, **{n: r[n] for n in names}}, task=config.task)
         tmp = pdir / f".design_{k:03d}.json.tmp"
         save_design(d, tmp)
         tmp.replace(pdir / f"design_{k:03d}.json")
-    store.write_table_atomic(pdir / "pareto.parquet", rows_to_table(prows, config.mode, config.n_gen - 1))
+    store.write_table_atomic(pdir / "pareto.parquet", rows_to_table(prows, config.mode, config.n_gen - 1, config.task))

@@ -4,12 +4,12 @@ The optimiser's vector leaves out every parameter whose bounds are equal (today 
 ``W``, fixed at 15 mm by Table I): pymoo's SBX and PM divide by ``xu - xl`` and would
 produce NaN for such a variable. :func:`full_vector` puts the fixed values back before a
 :class:`~gripperopt._src.sim.design_space.Design` is made, so a stored design always has all
-21 (fixed) or 24 (variable) parameters.
+21 (fixed) or 24 (variable, the paper's task; 18 + 3 per grasp of another) parameters.
 
 How a population is evaluated is passed in: a *runner* (see ``runners.py``) maps a
 ``(n, n_full)`` array of full design vectors to ``n`` result rows (plain dicts, see
-:func:`evaluate_rows`) in order. The problem turns rows into pymoo's ``F`` (n, 4) and
-``G`` (n, len(CONSTRAINT_NAMES)).
+:func:`evaluate_rows`) in order. The problem turns rows into pymoo's ``F`` (n, K: the task's
+objectives, 4 for the paper's) and ``G`` (n, the task's constraints).
 
 Penalties. A grasp that fails has NaN objectives (for example no ``F_A`` when the
 object is ejected). NSGA-II's non-dominated sorting cannot order NaN, so every
@@ -34,29 +34,30 @@ from pymoo.core.problem import Problem
 
 from ..sim.design_space import bounds, design_from_vector, parameters
 from ..sim.numerics import Numerics
-from .record import CONSTRAINTS, OBJECTIVES, OBJECTS, constraint_column, evaluation_fields, failed_row_fields
+from ..sim.task import Task, paper_task
+from .record import constraint_column, evaluation_fields, failed_row_fields
 
 PENALTY = 1.0e4  # N (objectives) and constraint units; see the module docstring
 
 
-def free_mask(mode: str) -> np.ndarray:
+def free_mask(mode: str, task: Task | None = None) -> np.ndarray:
     """Boolean mask of shape (n_full,): True for parameters the optimiser varies."""
-    lo, hi = bounds(mode)
+    lo, hi = bounds(mode, task)
     return hi > lo
 
 
-def optimiser_bounds(mode: str) -> tuple[np.ndarray, np.ndarray]:
+def optimiser_bounds(mode: str, task: Task | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Bounds of the optimiser's vector, each of shape (n_var,) (W and other fixed ones left out)."""
-    lo, hi = bounds(mode)
+    lo, hi = bounds(mode, task)
     m = hi > lo
     return lo[m], hi[m]
 
 
-def full_vector(X: np.ndarray, mode: str) -> np.ndarray:
+def full_vector(X: np.ndarray, mode: str, task: Task | None = None) -> np.ndarray:
     """Optimiser vectors (n, n_var) -> full design vectors (n, n_full) with fixed values put back."""
     X = np.atleast_2d(np.asarray(X, dtype=float))
-    lo, _ = bounds(mode)
-    m = free_mask(mode)
+    lo, _ = bounds(mode, task)
+    m = free_mask(mode, task)
     out = np.tile(lo, (X.shape[0], 1))
     out[:, m] = X
     return out
@@ -66,7 +67,7 @@ class Runner(Protocol):
     """Evaluates full design vectors; results in input order. See ``runners.py``."""
 
     def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1,
-                 numerics: Numerics | None = None) -> list[dict]: ...
+                 numerics: Numerics | None = None, task: Task | None = None) -> list[dict]: ...
 
 
 # --------------------------------------------------------------------------------------
@@ -92,45 +93,49 @@ def _test_hook(generation: int, index: int) -> None:
 
 
 def evaluate_rows(vectors: np.ndarray, mode: str, *, generation: int = -1, start: int = 0,
-                  numerics: Numerics | None = None) -> list[dict]:
-    """Evaluates full design vectors (k, n_full) of ``mode``; one row dict per design.
+                  numerics: Numerics | None = None, task: Task | None = None) -> list[dict]:
+    """Evaluates full design vectors (k, n_full) of ``mode`` on ``task`` (None: the paper's);
+    one row dict per design.
 
-    A row holds the parameters, ``f1..f4``, ``g_<constraint>``, ``cv``, ``feasible``,
+    A row holds the parameters, the task's ``f1..fK``, ``g_<constraint>``, ``cv``, ``feasible``,
     ``reason``, the per-object grasp fields and ``eval_time_s`` (see ``record.py`` for the
     field list). Never raises: a failure becomes an infeasible row. ``start`` is the
     index of the first vector within its generation (used only by the test hook).
     """
     from ..sim.evaluate import evaluate
 
-    names = [p.name for p in parameters(mode)]
+    names = [p.name for p in parameters(mode, task)]
     rows = []
     for k, x in enumerate(np.asarray(vectors, dtype=float)):
         _test_hook(generation, start + k)
         t0 = time.perf_counter()
         row: dict[str, Any] = {n: float(v) for n, v in zip(names, x)}
         try:
-            row.update(evaluation_fields(evaluate(design_from_vector(x, mode), numerics=numerics)))
+            design = design_from_vector(x, mode, task=task)
+            row.update(evaluation_fields(evaluate(design, numerics=numerics, task=task), task))
         except Exception as e:  # noqa: BLE001 - a failed evaluation is an infeasible design
-            row.update(failed_row_fields(f"evaluation failed: {type(e).__name__}: {e}".splitlines()[0]))
+            row.update(failed_row_fields(f"evaluation failed: {type(e).__name__}: {e}".splitlines()[0], task))
         row["eval_time_s"] = time.perf_counter() - t0
         rows.append(row)
     return rows
 
 
-def rows_to_FG(rows: Sequence[dict]) -> tuple[np.ndarray, np.ndarray]:
-    """Rows -> (F (n, 4), G (n, n_constr)) for pymoo, penalties applied (module docstring)."""
-    cons = CONSTRAINTS
+def rows_to_FG(rows: Sequence[dict], task: Task | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Rows -> (F (n, K), G (n, n_constr)) for pymoo, penalties applied (module docstring)."""
+    task = task or paper_task()
+    cons = task.constraint_names
+    objectives = task.objective_names
     n = len(rows)
-    F = np.empty((n, len(OBJECTIVES)))
+    F = np.empty((n, len(objectives)))
     G = np.empty((n, len(cons)))
     for i, r in enumerate(rows):
-        F[i] = [r[o] for o in OBJECTIVES]
+        F[i] = [r[o] for o in objectives]
         G[i] = [r[constraint_column(c)] for c in cons]
         bad = not np.all(np.isfinite(F[i])) or not np.all(np.isfinite(G[i]))
         if not r["feasible"] and np.all(np.isfinite(G[i])) and np.all(G[i] <= 0):
             # infeasible for a reason no constraint carries (e.g. a grasp with violation 0):
             # put one unit on the norm constraint of the failing grasp so pymoo sees it
-            j = next((cons.index(f"{o}.norm") for o in OBJECTS
+            j = next((cons.index(f"{o}.norm") for o in task.names
                       if not r.get(f"{o}_feasible", True) and f"{o}.norm" in cons), 0)
             G[i, j] = 1.0
         if r["feasible"] and bad:
@@ -141,7 +146,8 @@ def rows_to_FG(rows: Sequence[dict]) -> tuple[np.ndarray, np.ndarray]:
 
 
 class GripperProblem(Problem):
-    """NSGA-II's view of one mode: ``n_var`` free parameters, 4 objectives, the constraints.
+    """NSGA-II's view of one mode and task: ``n_var`` free parameters, the task's objectives
+    (4 for the paper's) and constraints.
 
     ``_evaluate`` gets ``X`` of shape (n, n_var), evaluates all n through ``runner`` as
     one batch and keeps the rows of the last batch in :attr:`last_rows` (in order) for the
@@ -149,10 +155,14 @@ class GripperProblem(Problem):
     inside the algorithm); set :attr:`runner` again after loading.
     """
 
-    def __init__(self, mode: str, *, runner: Runner | None, numerics: Numerics | None = None):
-        xl, xu = optimiser_bounds(mode)
-        super().__init__(n_var=len(xl), n_obj=len(OBJECTIVES), n_ieq_constr=len(CONSTRAINTS), xl=xl, xu=xu)
+    def __init__(self, mode: str, *, runner: Runner | None, numerics: Numerics | None = None,
+                 task: Task | None = None):
+        task = task or paper_task()
+        xl, xu = optimiser_bounds(mode, task)
+        super().__init__(n_var=len(xl), n_obj=len(task.objective_names), n_ieq_constr=len(task.constraint_names),
+                         xl=xl, xu=xu)
         self.mode = mode
+        self.task = task
         self.runner = runner
         self.numerics = numerics  # None: default_config()
         self.generation = -1
@@ -167,9 +177,10 @@ class GripperProblem(Problem):
     def _evaluate(self, X, out, *args, **kwargs):
         if self.runner is None:
             raise RuntimeError("GripperProblem has no runner; set problem.runner first")
-        rows = self.runner.evaluate(full_vector(X, self.mode), self.mode, generation=self.generation,
-                                    numerics=self.numerics)
+        task = getattr(self, "task", None)  # None in a checkpoint from before tasks: the paper's
+        rows = self.runner.evaluate(full_vector(X, self.mode, task), self.mode, generation=self.generation,
+                                    numerics=self.numerics, task=task)
         if len(rows) != len(X):
             raise RuntimeError(f"runner returned {len(rows)} rows for {len(X)} designs")
         self.last_rows = list(rows)
-        out["F"], out["G"] = rows_to_FG(rows)
+        out["F"], out["G"] = rows_to_FG(rows, task)

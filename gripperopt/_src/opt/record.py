@@ -3,10 +3,12 @@ store keeps it (one definition of its fields, for both).
 
 A row holds, in this order: ``generation`` int32, ``index`` int32, ``mode`` string (these
 three are set when rows become a table), one float64 per parameter of the mode (paper units,
-``W`` included), ``f1..f4``, ``g_<constraint>`` (dots -> ``_``), ``cv``, ``feasible`` bool,
-``reason`` string, for o in (box, cylinder): ``{o}_F_A``, ``{o}_norm``, ``{o}_std``,
-``{o}_feasible``, ``{o}_reason``, ``{o}_steps`` (int32), ``{o}_F0``, ``{o}_FL1..3``,
-``{o}_FR1..3``; and ``eval_time_s``. Objective values are as evaluated (NaN kept).
+``W`` included), the task's objectives ``f1..fK``, ``g_<constraint>`` (dots -> ``_``), ``cv``,
+``feasible`` bool, ``reason`` string, for every grasp o of the task (the paper's: box,
+cylinder): ``{o}_F_A``, ``{o}_norm``, ``{o}_std``, ``{o}_feasible``, ``{o}_reason``,
+``{o}_steps`` (int32), ``{o}_F0``, ``{o}_FL1..3``, ``{o}_FR1..3``; and ``eval_time_s``.
+Objective values are as evaluated (NaN kept). Every function takes the run's ``task``
+(``sim/task.py``; None: the paper's).
 
 The best-design rule of the paper (Section III-A) is here too, since it reads the record's
 objectives: :func:`best_row`.
@@ -22,14 +24,16 @@ import numpy as np
 from ..sim.design_space import parameters
 from ..sim.evaluate import CONSTRAINT_NAMES, OBJECT_NAMES, OBJECTIVE_NAMES
 from ..sim.grasp import FORCE_KEYS
+from ..sim.task import Task, paper_task
 
+# the paper task's names; a run's own come from its task (Task.names, .objective_names, .constraint_names)
 OBJECTS = OBJECT_NAMES  # ("box", "cylinder")
 OBJECTIVES = OBJECTIVE_NAMES  # ("f1", "f2", "f3", "f4")
 CONSTRAINTS = CONSTRAINT_NAMES
 STD_LIMIT_N = 0.3  # paper Section III-A: f3 and f4 below 0.3 N
 
 __all__ = ["OBJECTS", "OBJECTIVES", "CONSTRAINTS", "FORCE_KEYS", "STD_LIMIT_N", "constraint_column", "schema",
-           "evaluation_fields", "failed_row_fields", "rows_to_table", "best_row"]
+           "evaluation_fields", "failed_row_fields", "rows_to_table", "best_row", "force_sum", "rule_text"]
 
 
 def constraint_column(name: str) -> str:
@@ -37,16 +41,24 @@ def constraint_column(name: str) -> str:
     return "g_" + name.replace(".", "_")
 
 
-def schema(mode: str):
+def _task(task: Task | None) -> Task:
+    return task if task is not None else _PAPER
+
+
+_PAPER = paper_task()
+
+
+def schema(mode: str, task: Task | None = None):
     """The pyarrow schema of ``mode``'s rows (evaluations, populations, the Pareto set)."""
     import pyarrow as pa
 
+    task = _task(task)
     f = [pa.field("generation", pa.int32()), pa.field("index", pa.int32()), pa.field("mode", pa.string())]
-    f += [pa.field(p.name, pa.float64()) for p in parameters(mode)]
-    f += [pa.field(o, pa.float64()) for o in OBJECTIVES]
-    f += [pa.field(constraint_column(c), pa.float64()) for c in CONSTRAINTS]
+    f += [pa.field(p.name, pa.float64()) for p in parameters(mode, task)]
+    f += [pa.field(o, pa.float64()) for o in task.objective_names]
+    f += [pa.field(constraint_column(c), pa.float64()) for c in task.constraint_names]
     f += [pa.field("cv", pa.float64()), pa.field("feasible", pa.bool_()), pa.field("reason", pa.string())]
-    for o in OBJECTS:
+    for o in task.names:
         f += [pa.field(f"{o}_F_A", pa.float64()), pa.field(f"{o}_norm", pa.float64()), pa.field(f"{o}_std", pa.float64()),
               pa.field(f"{o}_feasible", pa.bool_()), pa.field(f"{o}_reason", pa.string()), pa.field(f"{o}_steps", pa.int32())]
         f += [pa.field(f"{o}_{k}", pa.float64()) for k in FORCE_KEYS]
@@ -62,14 +74,15 @@ def _f(v: Any) -> float:
     return v
 
 
-def evaluation_fields(ev) -> dict[str, Any]:
+def evaluation_fields(ev, task: Task | None = None) -> dict[str, Any]:
     """The non-parameter fields (all but ``eval_time_s``) of an :class:`Evaluation`."""
-    row: dict[str, Any] = {o: _f(ev.objectives[o]) for o in OBJECTIVES}
-    row.update({constraint_column(c): _f(ev.constraints[c]) for c in CONSTRAINTS})
+    task = _task(task)
+    row: dict[str, Any] = {o: _f(ev.objectives[o]) for o in task.objective_names}
+    row.update({constraint_column(c): _f(ev.constraints[c]) for c in task.constraint_names})
     row["cv"] = float(ev.violation)
     row["feasible"] = bool(ev.feasible)
     row["reason"] = str(ev.reason)
-    for o in OBJECTS:
+    for o in task.names:
         g = ev.grasps[o]
         row[f"{o}_F_A"] = _f(g.F_A)
         row[f"{o}_norm"] = _f(g.norm)
@@ -83,25 +96,26 @@ def evaluation_fields(ev) -> dict[str, Any]:
     return row
 
 
-def failed_row_fields(reason: str) -> dict[str, Any]:
+def failed_row_fields(reason: str, task: Task | None = None) -> dict[str, Any]:
     """The non-parameter fields of a design whose evaluation failed."""
-    row: dict[str, Any] = {o: math.nan for o in OBJECTIVES}
-    row.update({constraint_column(c): math.nan for c in CONSTRAINTS})
+    task = _task(task)
+    row: dict[str, Any] = {o: math.nan for o in task.objective_names}
+    row.update({constraint_column(c): math.nan for c in task.constraint_names})
     row["cv"] = math.inf
     row["feasible"] = False
     row["reason"] = reason
-    for o in OBJECTS:
+    for o in task.names:
         row.update({f"{o}_F_A": math.nan, f"{o}_norm": math.nan, f"{o}_std": math.nan,
                     f"{o}_feasible": False, f"{o}_reason": reason, f"{o}_steps": -1})
         row.update({f"{o}_{fk}": math.nan for fk in FORCE_KEYS})
     return row
 
 
-def rows_to_table(rows: Sequence[dict], mode: str, generation: int):
+def rows_to_table(rows: Sequence[dict], mode: str, generation: int, task: Task | None = None):
     """Result rows (dicts) -> a pyarrow Table with :func:`schema` (``index`` = position in ``rows``)."""
     import pyarrow as pa
 
-    sch = schema(mode)
+    sch = schema(mode, task)
     cols: dict[str, list] = {}
     for name in sch.names:
         if name == "generation":
@@ -116,20 +130,41 @@ def rows_to_table(rows: Sequence[dict], mode: str, generation: int):
 
 
 def best_row(F: np.ndarray, feasible: np.ndarray, *, std_limit: float = STD_LIMIT_N,
-             fallback: bool = True) -> tuple[int, bool] | None:
+             fallback: bool = True, task: Task | None = None) -> tuple[int, bool] | None:
     """The paper's best design (Section III-A): among feasible rows with finite objectives and
-    f3 < ``std_limit`` and f4 < ``std_limit`` (N), the one with the smallest f1 + f2.
+    every σ objective (the paper: f3, f4) < ``std_limit`` (N), the one with the smallest sum of
+    the F_A objectives (the paper: f1 + f2).
 
-    ``F`` has shape (n, 4) (f1..f4), ``feasible`` (n,). Returns ``(row, by_rule)``: when no
-    row meets the std limits and ``fallback`` is true, the feasible row with the smallest
-    f1 + f2 with ``by_rule=False``; None when there is no such row.
+    ``F`` has shape (n, K) (the task's f1..fK), ``feasible`` (n,). Returns ``(row, by_rule)``:
+    when no row meets the std limits and ``fallback`` is true, the feasible row with the
+    smallest sum with ``by_rule=False``; None when there is no such row.
     """
-    F = np.asarray(F, dtype=float).reshape(-1, len(OBJECTIVES))
+    task = _task(task)
+    names = task.objective_names
+    F = np.asarray(F, dtype=float).reshape(-1, len(names))
     feas = np.asarray(feasible, dtype=bool) & np.all(np.isfinite(F), axis=1)
-    ok = feas & (F[:, 2] < std_limit) & (F[:, 3] < std_limit)
+    ok = feas.copy()
+    for f in task.objectives_of("sigma"):
+        ok &= F[:, names.index(f)] < std_limit
     by_rule = bool(ok.any())
     pool = ok if by_rule else (feas if fallback else ok)
     if not pool.any():
         return None
-    total = np.where(pool, F[:, 0] + F[:, 1], np.inf)
+    total = np.where(pool, force_sum(F, task), np.inf)
     return int(np.argmin(total)), by_rule
+
+
+def force_sum(F: np.ndarray, task: Task | None = None) -> np.ndarray:
+    """The sum of the F_A objectives (the paper's f1 + f2) of every row of ``F`` (n, K), shape (n,)."""
+    task = _task(task)
+    names = task.objective_names
+    cols = [names.index(f) for f in task.objectives_of("F_A")]
+    F = np.asarray(F, dtype=float).reshape(-1, len(names))
+    return F[:, cols].sum(axis=1) if cols else np.zeros(len(F))
+
+
+def rule_text(task: Task | None = None, std_limit: float = STD_LIMIT_N) -> tuple[str, str]:
+    """The rule's words for the task: ("f3 < 0.3 N and f4 < 0.3 N", "f1 + f2")."""
+    task = _task(task)
+    limits = " and ".join(f"{f} < {std_limit:g} N" for f in task.objectives_of("sigma")) or "no σ limit"
+    return limits, " + ".join(task.objectives_of("F_A")) or "0"

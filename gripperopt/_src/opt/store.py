@@ -4,6 +4,7 @@
 
     RUN/
       config.toml                  resolved settings, runner, package versions, created time
+      task.toml                    the grasps of the study (sim/task.py); none: the paper's
       status.json                  {"mode", "generations_done", "n_gen", "pop_size", "finished",
                                     "elapsed_s", "evaluations", "updated"}
       evaluations/gen_00000.parquet  every design evaluated in that generation (0 = initial)
@@ -51,9 +52,11 @@ import pyarrow.parquet as pq
 
 from ..errors import GripperoptError
 from ..sim.design_space import MODES
+from ..sim.task import Task, load_task, paper_task
 from .record import schema
 
 CONFIG = "config.toml"
+TASK = "task.toml"
 STATUS = "status.json"
 CHECKPOINT = "checkpoint.pkl"
 LOG = "log.txt"
@@ -123,6 +126,16 @@ def _toml_clean(d):
     if isinstance(d, dict):
         return {k: _toml_clean(v) for k, v in d.items() if v is not None}
     return d
+
+
+def write_task(run: Path, task: Task) -> None:
+    write_text_atomic(Path(run) / TASK, task.to_toml())
+
+
+def read_task(run: Path) -> Task:
+    """The run's task: its task.toml, or the paper's for a run written before tasks existed."""
+    p = Path(run) / TASK
+    return load_task(p) if p.is_file() else paper_task()
 
 
 def read_config(run: Path) -> dict[str, Any]:
@@ -208,6 +221,7 @@ class RunInfo:
     mode: str
     n_gen: int
     pop_size: int
+    task: Task
     generations_stored: tuple[int, ...]  # generations with an evaluations Parquet file
     generations_done: int  # complete generations (see the module docstring), 0 none
     finished: bool
@@ -225,6 +239,7 @@ class RunInfo:
         lines = [
             f"run {self.path}: mode {self.mode}, preset {self.config.get('preset', '?')}, "
             f"pop {self.pop_size} x {self.n_gen} generations, seed {self.config.get('seed', '?')}",
+            f"  task {self.task.summary()}",
             f"  progress: {self.generations_done} of {self.n_gen} generations complete ({state}); "
             f"{st.evaluations or 0} evaluations, {st.elapsed_s or 0.0:.1f} s",
             f"  files: {len(self.generations_stored)} evaluation files, checkpoint {'yes' if self.has_checkpoint else 'no'}, "
@@ -248,7 +263,7 @@ def open_run(run: str | Path) -> RunInfo:
     if mode not in MODES:
         raise RunError(f"run '{run}' has mode {mode!r}; allowed: {', '.join(MODES)}")
     return RunInfo(
-        path=run, config=cfg, status=st, mode=mode, n_gen=n_gen, pop_size=pop,
+        path=run, config=cfg, status=st, mode=mode, n_gen=n_gen, pop_size=pop, task=read_task(run),
         generations_stored=gens,
         generations_done=st.generations_done if st else 0,
         finished=bool(st and st.finished),
@@ -285,7 +300,7 @@ def _read_gens(run: Path, kind: str, generation: int | None) -> pa.Table:
     info = open_run(run)
     if generation is None:
         tables = list(_complete_tables(info, kind).values())
-        return pa.concat_tables(tables) if tables else schema(info.mode).empty_table()
+        return pa.concat_tables(tables) if tables else schema(info.mode, info.task).empty_table()
     if generation < 0:
         generation = info.last_complete
     f = gen_file(run, kind, generation)
@@ -320,6 +335,7 @@ class Run:
 
     path = property(lambda self: self.info.path)
     mode = property(lambda self: self.info.mode)
+    task = property(lambda self: self.info.task)
     config = property(lambda self: self.info.config)
     status = property(lambda self: self.info.status or Status())
     finished = property(lambda self: self.info.finished)

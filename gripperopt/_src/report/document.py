@@ -20,7 +20,8 @@ from typing import Sequence
 from . import figures, tables
 from ..sim.numerics import run_numerics
 from ..sim.presets import PAPER_MEAN_F2_REDUCTION_PCT, PAPER_REPORTED
-from ..opt.record import OBJECTIVES, STD_LIMIT_N
+from ..opt.record import STD_LIMIT_N, rule_text
+from ..sim.task import is_paper
 from ..sim.design_space import MODES
 from ..opt.store import Run, RunError, read_run
 from .summary import best_grasps, best_member, parameter_stats, reductions, seed_comparison
@@ -62,6 +63,7 @@ def _run_settings(run: Run) -> list[tuple[str, str]]:
         ("population size", str(c.get("pop_size", s.pop_size if s.pop_size is not None else "-"))),
         ("generations asked", str(c.get("n_gen", s.n_gen if s.n_gen is not None else "-"))),
         ("seed", str(c.get("seed", "-"))),
+        ("task", run.task.summary()),
         ("created", str(c.get("created", "-"))),
         ("progress", run.progress_text()),
         ("run time", f"{float(elapsed):.1f} s ({float(elapsed) / 3600:.2f} h)" if elapsed is not None else "-"),
@@ -74,7 +76,7 @@ def _run_settings(run: Run) -> list[tuple[str, str]]:
     if isinstance(physics, dict):  # |F|'s definition, spring torque limit, tendon friction
         rows += [(f"physics: {k}", _physics_text(k, v)) for k, v in physics.items()]
     # any other scalar settings of config.toml
-    shown = {"preset", "pop_size", "n_gen", "seed", "created", "versions", "mode"}
+    shown = {"preset", "pop_size", "n_gen", "seed", "created", "versions", "mode", "task"}
     rows += [(k, str(v)) for k, v in c.items() if k not in shown and not isinstance(v, (dict, list))]
     return rows
 
@@ -88,6 +90,13 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
     runs = [read_run(p) for p in run_dirs]
     if not runs:
         raise RunError("give at least one run folder")
+    task = runs[0].task
+    for r in runs[1:]:
+        if r.task != task:
+            raise RunError(f"the runs '{runs[0].path}' and '{r.path}' have different tasks ('{task.name}' and "
+                           f"'{r.task.name}'); allowed: runs of one task in one report")
+    objectives = task.objective_names
+    limits, total = rule_text(task)
     out = Path(out_dir)
     (out / "figures").mkdir(parents=True, exist_ok=True)
     (out / "tables").mkdir(parents=True, exist_ok=True)
@@ -156,33 +165,43 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
                figures.pareto_figure(with_pop, labels))
 
     section("Best designs")
-    para(f"Rule (paper Section III-A): among feasible members of the last population with f3 < {STD_LIMIT_N} N "
-         f"and f4 < {STD_LIMIT_N} N, the smallest f1 + f2.")
+    if not is_paper(task):
+        para(f"Task '{task.name}': " + "; ".join(g.describe() + f", F_C = {g.force_target:g} N, contact forces >= "
+                                               f"{g.force_min:g} N" for g in task.grasps) + ". Objectives: "
+             + ", ".join(task.objective_label(f) for f in objectives) + ".")
+    para(f"Rule (paper Section III-A): among feasible members of the last population with {limits}, "
+         f"the smallest {total}.")
     bests = {}
     rows = []
+    per_grasp = []
     for r in with_pop:
-        b = best_member(r.last_population(), r.mode)
+        b = best_member(r.last_population(), r.mode, task=task)
         bests[id(r)] = b
         if b is None:
-            rows.append([labels[id(r)], "none feasible", float("nan"), float("nan"), float("nan"), float("nan")])
+            rows.append([labels[id(r)], "none feasible", *(float("nan") for _ in objectives)])
             continue
-        rule = "yes" if b.by_rule else "no: no member meets the std limits; least f1 + f2 of the feasible"
-        rows.append([labels[id(r)], rule, *(b.objectives[k] for k in OBJECTIVES)])
+        rule = "yes" if b.by_rule else f"no: no member meets the std limits; least {total} of the feasible"
+        rows.append([labels[id(r)], rule, *(b.objectives[k] for k in objectives)])
         slug = _slug(labels[id(r)])
         (out / f"best_{slug}.json").write_text(json.dumps(b.design.to_dict(), indent=2) + "\n")
         if not b.by_rule:
-            notes.append(f"{labels[id(r)]}: no member meets f3, f4 < {STD_LIMIT_N} N")
-    table(tables.simple_table(["run", "by the rule", "f1 (N)", "f2 (N)", "f3 (N)", "f4 (N)"], rows), "best_designs")
+            notes.append(f"{labels[id(r)]}: no member meets {limits}")
+        stored = best_grasps(r.last_population(), b, task)
+        per_grasp.append([labels[id(r)], *(_grasp_cell(stored[g]) for g in task.names)])
+    table(tables.simple_table(["run", "by the rule", *(f"{f} (N)" for f in objectives)], rows), "best_designs")
+    if per_grasp:
+        para("The best designs per grasp: F_A (N) / σ(F) (N) of each grasp of the task as stored by the run.")
+        table(tables.simple_table(["run", *task.names], per_grasp), "best_per_grasp")
     grasp_rows = []
     for r in with_pop:
         b = bests[id(r)]
         if b is None:
             continue
-        for obj, g in best_grasps(r.last_population(), b).items():
+        for obj, g in best_grasps(r.last_population(), b, task).items():
             grasp_rows.append([labels[id(r)], obj, g["F_A"], g["F0"], g["FL1"], g["FL2"], g["FL3"], g["norm"], g["std"],
                                "yes" if g["feasible"] else f"no: {g['reason']}"])
     if grasp_rows:
-        para("The grasps of the best designs as stored by the run: the tendon tension F_A at |F| = 2 N and the "
+        para("The grasps of the best designs as stored by the run: the tendon tension F_A at |F| = F_C and the "
              "contact forces on the palm (F0) and the left phalanges (FL1..FL3; the right ones mirror them).")
         table(tables.simple_table(["run", "object", "F_A (N)", "F0 (N)", "FL1 (N)", "FL2 (N)", "FL3 (N)", "‖F‖ (N)",
                                    "σ(F) (N)", "grasp held"], grasp_rows), "best_grasps")
@@ -196,11 +215,12 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
         para(f"Each best design evaluated under {robustness_samples} seeded perturbations (seed 0): every joint "
              f"stiffness x (1 + U(-{p.stiffness_rel:g}, {p.stiffness_rel:g})), every object size (cylinder "
              f"radius, box width and height) + U(-{p.size_mm:g}, {p.size_mm:g}) mm, the target force "
-             f"F_C + U(-{p.force_n:g}, {p.force_n:g}) N. Feasible: both grasps reach F_C and every contact and "
+             f"F_C + U(-{p.force_n:g}, {p.force_n:g}) N. Feasible: every grasp reaches F_C and every contact and "
              "length constraint holds. `gripperopt robustness DESIGN --samples N` does this for any design.")
         rob_rows = []
         for r, b in robust:
-            res = robustness(b.design, samples=robustness_samples, seed=0, perturbation=p, numerics=run_numerics(r.config.get("physics")))
+            res = robustness(b.design, samples=robustness_samples, seed=0, perturbation=p,
+                             numerics=run_numerics(r.config.get("physics")), task=task)
             summ = res.summary()
             for obj, g in summ["grasps"].items():
                 rob_rows.append([labels[id(r)], obj, 100 * summ["feasible_share"], 100 * g["reached_share"],
@@ -220,9 +240,9 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
         seeds = comparison["seeds"]
         section("Variable vs fixed stiffness over seeds")
         para(f"This comparison rests on {len(seeds)} seeds ({', '.join(map(str, seeds))}), each a fixed and a "
-             "variable run with the same settings. Per seed as in the paper: best f1 and best f2 of the design "
-             "the paper's rule selects (\"(fallback)\": no member meets f3, f4 < "
-             f"{STD_LIMIT_N} N; the feasible member with the least f1 + f2) and the mean f2 of the feasible "
+             "variable run with the same settings. Per seed as in the paper: the F_A objectives of the design "
+             f"the paper's rule selects (\"(fallback)\": no member meets {limits}; the feasible member with the "
+             f"least {total}) and the mean F_A of the enveloping grasps over the feasible "
              "members; reduction = (fixed - variable) / fixed. Then the median and range over the seeds.")
         seed_rows = []
         for seed, red in comparison["per_seed"]:
@@ -249,11 +269,12 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
             sf, sv = fixed[0].config.get("seed", "?"), variable[0].config.get("seed", "?")
             which = f"seed {sf}" if sf == sv else f"seed {sf} for fixed, {sv} for variable"
             para(f"This comparison rests on one seed ({which}); `gripperopt study --seeds N` gives its spread.")
-            para(f"Reduction = (fixed - variable) / fixed. The paper reports best f1 {pf['f1']} -> {pv['f1']} N, "
-                 f"best f2 {pf['f2']} -> {pv['f2']} N and a mean f2 of the last population "
-                 f"{PAPER_MEAN_F2_REDUCTION_PCT} % lower. A value marked "
+            paper_says = (f"The paper reports best f1 {pf['f1']} -> {pv['f1']} N, best f2 {pf['f2']} -> {pv['f2']} N "
+                          f"and a mean f2 of the last population {PAPER_MEAN_F2_REDUCTION_PCT} % lower. "
+                          if is_paper(task) else "")
+            para(f"Reduction = (fixed - variable) / fixed. {paper_says}A value marked "
                  "\"(fallback)\" is not from a design the paper's rule selects: no member of that run meets "
-                 f"f3, f4 < {STD_LIMIT_N} N, so it is the feasible member with the least f1 + f2.")
+                 f"{limits}, so it is the feasible member with the least {total}.")
             red_rows = []
             for k, v in red.items():
                 how = [f"{m}: {_SOURCE[v[f'{m}_source']]}" for m in MODES]
@@ -268,8 +289,8 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
     para("Average and StdDev over all members of the last population (StdDev is the population standard "
          "deviation, ddof = 0); Best is the best design above.")
     for r in with_pop:
-        st = parameter_stats(r.last_population(), r.mode, bests[id(r)])
-        tabs = tables.parameter_tables(st, r.mode)
+        st = parameter_stats(r.last_population(), r.mode, bests[id(r)], task)
+        tabs = tables.parameter_tables(st, r.mode, task)
         slug = _slug(labels[id(r)])
         for key, title in (("joints", "joint parameters"), ("lengths", "lengths and starting angle")):
             md.extend([f"### {labels[id(r)]}: {title}", ""])
@@ -287,11 +308,11 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
                    design_png(b.design, title=f"best design, {labels[id(r)]}"))
             if not render:
                 continue
-            for obj in ("cylinder", "box"):
+            for obj in sorted(task.names, key=lambda n: task.grasp(n).type):  # enveloping first
                 try:
                     from .render import render_grasp_annotated
 
-                    rd = render_grasp_annotated(b.design, obj, title=f"best design, {labels[id(r)]}")
+                    rd = render_grasp_annotated(b.design, obj, title=f"best design, {labels[id(r)]}", task=task)
                 except Exception as e:  # RenderError, or a design the simulator cannot settle
                     msg = f"rendering of {labels[id(r)]} with the {obj} skipped: {str(e).splitlines()[0]}"
                     notes.append(msg)
@@ -319,6 +340,13 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
 
 _SOURCE = {"rule": "best by the rule", "fallback": "fallback, no member meets the rule",
            "none": "no feasible member", "population": "mean of the feasible members"}
+
+
+def _grasp_cell(g: dict) -> str:
+    """'F_A / σ' of a stored grasp (N), or why it failed."""
+    if not g["feasible"]:
+        return f"failed: {g['reason']}"
+    return f"{g['F_A']:.4g} / {g['std']:.4g}"
 
 
 def _marked(v: float, source: str) -> str:

@@ -12,16 +12,18 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..opt.record import OBJECTIVES  # noqa: E402
 from ..opt.store import Run  # noqa: E402
+from ..sim.task import Task, paper_task  # noqa: E402
 from .summary import best_member, generation_stats  # noqa: E402
 
-OBJECTIVE_LABELS = {
-    "f1": "f1 = F_A(box) (N)",
-    "f2": "f2 = F_A(cylinder) (N)",
-    "f3": "f3 = σ(F, box) (N)",
-    "f4": "f4 = σ(F, cylinder) (N)",
-}
+
+def objective_label(task: Task, f: str) -> str:
+    """``f1 = F_A(box) (N)``, ``f3 = σ(F, box) (N)``."""
+    return f"{task.objective_label(f)} (N)"
+
+
+OBJECTIVE_LABELS = {f: objective_label(paper_task(), f) for f in paper_task().objective_names}  # the paper's
+MAX_PAIRS = 15  # more objectives than that many pairs: the pairs of each grasp's own objectives
 # Fig. 6: variable magenta, fixed cyan; best: red star (fixed), blue square (variable)
 MODE_COLOUR = {"fixed": "c", "variable": "m"}
 BEST_MARKER = {"fixed": dict(marker="*", color="r", s=160), "variable": dict(marker="s", color="b", s=70)}
@@ -54,8 +56,8 @@ def constraint_figure(runs: Sequence[Run], labels: dict[int, str] | None = None)
                              gridspec_kw={"height_ratios": [3, 2]})
     for col, (run, letter) in enumerate(zip(runs, "abcdefgh")):
         ax, axo = axes[0, col], axes[1, col]
-        pop = generation_stats(run.population)
-        ev = generation_stats(run.evaluations) if run.evaluations else None
+        pop = generation_stats(run.population, run.task)
+        ev = generation_stats(run.evaluations, run.task) if run.evaluations else None
         g = pop["generation"]
         ax.plot(g, pop["cv_mean"], "b-", label="population mean cv")
         ax.plot(g, pop["cv_max"], "b:", label="population max cv")
@@ -86,17 +88,23 @@ def constraint_figure(runs: Sequence[Run], labels: dict[int, str] | None = None)
 
 
 def objectives_figure(run: Run, label: str | None = None) -> bytes:
-    """Figs 4/5: min, median and inter-quartile band of f1..f4 over the feasible population per generation."""
-    st = generation_stats(run.population)
+    """Figs 4/5: min, median and inter-quartile band of every objective (the paper's f1..f4) over
+    the feasible population per generation, two panels a row."""
+    task = run.task
+    names = task.objective_names
+    st = generation_stats(run.population, task)
     g = st["generation"]
-    fig, axes = plt.subplots(2, 2, figsize=(9, 6), sharex=True)
-    for ax, f in zip(axes.ravel(), OBJECTIVES):
+    nrows = (len(names) + 1) // 2
+    fig, axes = plt.subplots(nrows, 2, figsize=(9, 3 * nrows), sharex=True, squeeze=False)
+    for ax, f in zip(axes.ravel(), names):
         ax.fill_between(g, st[f"{f}_q25"], st[f"{f}_q75"], color="0.75", label="IQR")
         ax.plot(g, st[f"{f}_median"], "k-", label="median")
         ax.plot(g, st[f"{f}_min"], "b-", label="min")
-        ax.set_ylabel(OBJECTIVE_LABELS[f], fontsize=9)
+        ax.set_ylabel(objective_label(task, f), fontsize=9)
         ax.grid(True, lw=0.3)
-    for ax in axes[1]:
+    for ax in axes.ravel()[len(names):]:
+        ax.axis("off")
+    for ax in axes[-1]:
         ax.set_xlabel("generation")
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(f"Objectives over generations, {label or run.label} (feasible members)", fontsize=11)
@@ -105,15 +113,25 @@ def objectives_figure(run: Run, label: str | None = None) -> bytes:
 
 
 def pareto_figure(runs: Sequence[Run], labels: dict[int, str] | None = None) -> bytes:
-    """Fig. 6: pairwise scatter of f1..f4 of the last population of each run, best designs marked."""
-    pairs = list(itertools.combinations(OBJECTIVES, 2))
-    fig, axes = plt.subplots(2, 3, figsize=(12, 7.2))
+    """Fig. 6: pairwise scatter of the objectives (the paper's f1..f4) of the last population of
+    each run (of one task), best designs marked. With more than MAX_PAIRS pairs, only the pairs
+    of one grasp's F_A and σ."""
+    task = runs[0].task if runs else paper_task()
+    pairs = list(itertools.combinations(task.objective_names, 2))
+    if len(pairs) > MAX_PAIRS:
+        by_grasp = {g: [f for f, name, _ in task.objectives if name == g] for g in task.names}
+        pairs = [tuple(fs) for fs in by_grasp.values() if len(fs) == 2] or pairs[:MAX_PAIRS]
+    ncols = min(3, len(pairs))
+    nrows = (len(pairs) + ncols - 1) // ncols
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4 * ncols, 3.6 * nrows), squeeze=False)
+    for ax in axes.ravel()[len(pairs):]:
+        ax.axis("off")
     for run in runs:
         pop = run.last_population()
         if pop is None:
             continue
         feas = np.asarray(pop["feasible"], dtype=bool)
-        best = best_member(pop, run.mode)
+        best = best_member(pop, run.mode, task=run.task)
         for ax, (a, b) in zip(axes.ravel(), pairs):
             x, y = np.asarray(pop[a], dtype=float), np.asarray(pop[b], dtype=float)
             ax.scatter(x[feas], y[feas], s=9, c=MODE_COLOUR.get(run.mode, "k"), alpha=0.7, label=_label(run, labels))
@@ -123,8 +141,8 @@ def pareto_figure(runs: Sequence[Run], labels: dict[int, str] | None = None) -> 
             if best is not None:
                 ax.scatter([best.objectives[a]], [best.objectives[b]], zorder=5, edgecolors="k", linewidths=0.5,
                            label=f"best {run.mode}", **BEST_MARKER.get(run.mode, dict(marker="D", color="k", s=60)))
-            ax.set_xlabel(OBJECTIVE_LABELS[a], fontsize=8)
-            ax.set_ylabel(OBJECTIVE_LABELS[b], fontsize=8)
+            ax.set_xlabel(objective_label(task, a), fontsize=8)
+            ax.set_ylabel(objective_label(task, b), fontsize=8)
             ax.grid(True, lw=0.3)
     axes[0, 0].legend(fontsize=7)
     fig.suptitle("objectives of the last population", fontsize=10)

@@ -11,21 +11,23 @@ from typing import Any
 import numpy as np
 
 from ..sim.design_space import Design, design_from_dict, parameters
-from ..opt.record import FORCE_KEYS, OBJECTIVES, OBJECTS, STD_LIMIT_N, best_row
+from ..sim.task import Task, paper_task
+from ..opt.record import FORCE_KEYS, OBJECTIVES, STD_LIMIT_N, best_row
 from ..opt.store import Columns, Run
 # ---------------------------------------------------------------- statistics
 
 
-def generation_stats(gens: dict[int, Columns]) -> dict[str, np.ndarray]:
+def generation_stats(gens: dict[int, Columns], task: Task | None = None) -> dict[str, np.ndarray]:
     """Per-generation statistics, each array of shape (n_generations,) in generation order.
 
     Keys: ``generation``, ``n``, ``cv_mean``, ``cv_max``, ``feasible_share``
-    and, per objective fk over the feasible members (NaN when none):
+    and, per objective fk of the task over the feasible members (NaN when none):
     ``fk_min``, ``fk_q25``, ``fk_median``, ``fk_q75``.
     """
+    objectives = (task or paper_task()).objective_names
     keys = sorted(gens)
     out: dict[str, list] = {"generation": keys, "n": [], "cv_mean": [], "cv_max": [], "feasible_share": []}
-    for f in OBJECTIVES:
+    for f in objectives:
         for s in ("min", "q25", "median", "q75"):
             out[f"{f}_{s}"] = []
     for g in keys:
@@ -36,7 +38,7 @@ def generation_stats(gens: dict[int, Columns]) -> dict[str, np.ndarray]:
         out["cv_mean"].append(float(np.mean(cv)) if len(cv) else np.nan)
         out["cv_max"].append(float(np.max(cv)) if len(cv) else np.nan)
         out["feasible_share"].append(float(np.mean(feas)) if len(cv) else np.nan)
-        for f in OBJECTIVES:
+        for f in objectives:
             v = np.asarray(c[f], dtype=float)[feas]
             v = v[np.isfinite(v)]
             qs = np.percentile(v, [0, 25, 50, 75]) if len(v) else [np.nan] * 4
@@ -55,27 +57,28 @@ class Best:
     by_rule: bool  # False: no member met the rule; this is the feasible member with least f1 + f2
 
 
-def best_member(pop: Columns, mode: str, *, std_limit: float = STD_LIMIT_N) -> Best | None:
-    """The paper's best design: among feasible members with f3 < ``std_limit`` and
-    f4 < ``std_limit`` (N), the one with the smallest f1 + f2.
+def best_member(pop: Columns, mode: str, *, std_limit: float = STD_LIMIT_N, task: Task | None = None) -> Best | None:
+    """The paper's best design: among feasible members with every σ objective (the paper's f3,
+    f4) < ``std_limit`` (N), the one with the smallest sum of the F_A objectives (f1 + f2).
 
     When no member meets the std limits, the feasible member with the smallest
-    f1 + f2 is returned with ``by_rule=False``; None when no member is feasible.
+    sum is returned with ``by_rule=False``; None when no member is feasible.
     """
-    f = {k: np.asarray(pop[k], dtype=float) for k in OBJECTIVES}
-    found = best_row(np.column_stack([f[k] for k in OBJECTIVES]), pop["feasible"], std_limit=std_limit)
+    objectives = (task or paper_task()).objective_names
+    f = {k: np.asarray(pop[k], dtype=float) for k in objectives}
+    found = best_row(np.column_stack([f[k] for k in objectives]), pop["feasible"], std_limit=std_limit, task=task)
     if found is None:
         return None
     row, by_rule = found
-    design = design_from_dict({"mode": mode, **{p.name: float(pop[p.name][row]) for p in parameters(mode)}},
-                              check_bounds=False)
+    design = design_from_dict({"mode": mode, **{p.name: float(pop[p.name][row]) for p in parameters(mode, task)}},
+                              check_bounds=False, task=task)
     return Best(row=row, design=design, objectives={k: float(v[row]) for k, v in f.items()}, by_rule=by_rule)
 
 
-def parameter_stats(pop: Columns, mode: str, best: Best | None) -> dict[str, dict[str, float]]:
+def parameter_stats(pop: Columns, mode: str, best: Best | None, task: Task | None = None) -> dict[str, dict[str, float]]:
     """``{parameter: {'mean', 'std', 'best'}}`` over the population (std: population std, ddof=0)."""
     out = {}
-    for p in parameters(mode):
+    for p in parameters(mode, task):
         v = np.asarray(pop[p.name], dtype=float)
         out[p.name] = {
             "mean": float(np.mean(v)),
@@ -86,7 +89,9 @@ def parameter_stats(pop: Columns, mode: str, best: Best | None) -> dict[str, dic
 
 
 def reductions(fixed: Run, variable: Run) -> dict[str, dict[str, Any]] | None:
-    """Variable vs fixed on the last populations: best f1, best f2 and the mean f2 (feasible members).
+    """Variable vs fixed on the last populations (of one task): the best design's value of every
+    F_A objective (the paper: f1, f2) and the mean over the feasible members of every enveloping
+    grasp's F_A objective (the paper: f2).
 
     ``{key: {'fixed', 'variable', 'reduction_pct', 'fixed_source', 'variable_source'}}`` with
     reduction = (fixed - variable) / fixed * 100. A source says where a value comes from:
@@ -97,7 +102,8 @@ def reductions(fixed: Run, variable: Run) -> dict[str, dict[str, Any]] | None:
     pf, pv = fixed.last_population(), variable.last_population()
     if pf is None or pv is None:
         return None
-    bf, bv = best_member(pf, "fixed"), best_member(pv, "variable")
+    task = fixed.task
+    bf, bv = best_member(pf, "fixed", task=task), best_member(pv, "variable", task=variable.task)
     out = {}
 
     def add(key, a, b, sa, sb):
@@ -109,21 +115,25 @@ def reductions(fixed: Run, variable: Run) -> dict[str, dict[str, Any]] | None:
         return "none" if b is None else ("rule" if b.by_rule else "fallback")
 
     nan = float("nan")
-    for f in ("f1", "f2"):
+    fa = task.objectives_of("F_A")
+    for f in fa:
         add(f"best {f} (N)", bf.objectives[f] if bf else nan, bv.objectives[f] if bv else nan, source(bf), source(bv))
 
-    def mean_f2(pop):
+    def mean(pop, f):
         feas = np.asarray(pop["feasible"], dtype=bool)
-        v = np.asarray(pop["f2"], dtype=float)[feas]
+        v = np.asarray(pop[f], dtype=float)[feas]
         return float(np.mean(v)) if len(v) else nan
 
-    add("mean f2 of the last population (N)", mean_f2(pf), mean_f2(pv), "population", "population")
+    enveloping = {g.name for g in task.grasps if g.type == "enveloping"}
+    for f, grasp, kind in task.objectives:
+        if kind == "F_A" and grasp in enveloping:
+            add(f"mean {f} of the last population (N)", mean(pf, f), mean(pv, f), "population", "population")
     return out
 
 
 def seed_pairs(runs) -> list[tuple[int, Run, Run]]:
     """(seed, fixed run, variable run) for every seed that has exactly one run of each mode with
-    a stored population, in seed order."""
+    a stored population, in seed order (the runs of a report share one task)."""
     by_seed: dict[int, dict[str, list]] = {}
     for r in runs:
         if r.last_population() is None:
@@ -155,11 +165,11 @@ def seed_comparison(runs) -> dict[str, Any] | None:
     return {"seeds": [seed for seed, _ in per_seed], "per_seed": per_seed, "stats": stats}
 
 
-def best_grasps(pop: Columns, best: Best) -> dict[str, dict[str, float | bool | str]]:
-    """The stored grasps of the best design: ``{object: {'F_A', 'F0', 'FL1', 'FL2', 'FL3', 'FR1'..,
+def best_grasps(pop: Columns, best: Best, task: Task | None = None) -> dict[str, dict[str, float | bool | str]]:
+    """The stored grasps of the best design: ``{grasp: {'F_A', 'F0', 'FL1', 'FL2', 'FL3', 'FR1'..,
     'norm', 'std', 'feasible', 'reason'}}`` from the population columns (no simulation)."""
     out = {}
-    for o in OBJECTS:
+    for o in (task or paper_task()).names:
         g = {k: float(pop[f"{o}_{k}"][best.row]) for k in ("F_A", *FORCE_KEYS, "norm", "std")}
         g["feasible"] = bool(pop[f"{o}_feasible"][best.row])
         g["reason"] = str(pop[f"{o}_reason"][best.row])

@@ -8,38 +8,38 @@ import io
 import math
 from typing import Sequence
 
-from ..sim.design_space import parameters
+from ..sim.design_space import PAPER_STIFFNESS_SETS, parameters
 
 Table = tuple[list[str], list[list[str]]]  # (header, rows), all cells already formatted
 
 
-def _joint_names(mode: str) -> list[str]:
-    s = ["S{i}"] if mode == "fixed" else ["SE{i}", "SP{i}"]
-    return [n.format(i=i) for i in (1, 2, 3) for n in ("R{i}", "H{i}", *s, "K{i}")]
+def _joint_names(mode: str, task=None) -> list[str]:
+    sets = ("S",) if mode == "fixed" else (task.stiffness_sets if task is not None else PAPER_STIFFNESS_SETS)
+    return [n for i in (1, 2, 3) for n in (f"R{i}", f"H{i}", *(f"{s}{i}" for s in sets), f"K{i}")]
 
 
 def _length_names(mode: str) -> list[str]:
     return [f"L{i}" for i in range(7)] + ["W", "theta"]
 
 
-def _fmt(v: float, name: str) -> str:
+def _fmt(v: float, unit: str) -> str:
     if not math.isfinite(v):
         return "n/a"
-    return f"{v:.3f}" if name.startswith("S") else f"{v:.2f}"
+    return f"{v:.3f}" if unit == "N·m/rad" else f"{v:.2f}"  # stiffnesses with 3 decimals
 
 
-def parameter_tables(stats: dict[str, dict[str, float]], mode: str) -> dict[str, Table]:
+def parameter_tables(stats: dict[str, dict[str, float]], mode: str, task=None) -> dict[str, Table]:
     """Two tables like the paper's: 'joints' (Table II / IV) and 'lengths' (Table III / V).
 
     Header: 'statistic' then 'name (unit)' per parameter; rows Average, StdDev, Best.
     """
-    units = {p.name: p.unit for p in parameters(mode)}
+    units = {p.name: p.unit for p in parameters(mode, task)}
     out = {}
-    for key, names in (("joints", _joint_names(mode)), ("lengths", _length_names(mode))):
+    for key, names in (("joints", _joint_names(mode, task)), ("lengths", _length_names(mode))):
         header = ["statistic"] + [f"{n} ({units[n]})" for n in names]
         rows = []
         for label, k in (("Average", "mean"), ("StdDev", "std"), ("Best", "best")):
-            rows.append([label] + [_fmt(stats[n][k], n) for n in names])
+            rows.append([label] + [_fmt(stats[n][k], units[n]) for n in names])
         out[key] = (header, rows)
     return out
 

@@ -285,7 +285,7 @@ def build_spec(design: Design, obj: GraspObject | str | None, *, numerics: Numer
     num = numerics or default_config()
     if isinstance(obj, str):
         obj = get_object(obj)
-    si = to_si(design, obj.name if obj is not None else "cylinder")
+    si = to_si(design, obj)
     layout = finger_layout(si)
     spec = mujoco.MjSpec()
     spec.modelname = f"gripperopt_{obj.name if obj else 'gripper'}"
@@ -336,7 +336,7 @@ def compile_grasp_model(design: Design, obj: GraspObject | str | None, *, numeri
     spec = build_spec(design, obj, numerics=numerics)
     m = spec.compile()
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR  # see add_object: forces come from the contact list
-    si = to_si(design, obj.name if obj is not None else "cylinder")
+    si = to_si(design, obj)
     name = lambda t, n: mujoco.mj_name2id(m, t, n)  # noqa: E731
     G, J, T, A = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_TENDON, mujoco.mjtObj.mjOBJ_ACTUATOR
     joints = np.array([[name(J, f"{s}_joint{i}") for i in (1, 2, 3)] for s in ("L", "R")])

@@ -9,11 +9,17 @@ Two modes exist (paper Section II-A):
   (21 parameters with ``W``).
 * ``variable``: ``SE1..SE3`` for the enveloping (cylinder) grasp and
   ``SP1..SP3`` for the pinch (box) grasp (24 parameters with ``W``).
+
+A task with other grasps (``task.py``) has one stiffness set per grasp in variable mode,
+each named by its prefix (``SE`` -> ``SE1..SE3``): the design space is the mode and those
+prefixes (``stiffness_sets``, in parameter order), which a :class:`Design` carries. Every
+function here takes ``task=`` (anything with ``stiffness_sets``); none means the paper's.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 from pathlib import Path
@@ -24,6 +30,7 @@ import numpy as np
 from ..errors import GripperoptError
 
 MODES = ("fixed", "variable")
+MM = 1e-3  # m per mm: the paper's lengths -> SI (used by to_si and for the task's object sizes)
 L_FINGER_MAX_MM = 120.0  # paper eq. (7)
 
 
@@ -92,30 +99,49 @@ _GEOMETRY_TAIL = (
     _p("theta", "deg", 0, 45, "rest angle of joint 1, finger tilted outward from the palm normal"),
     _p("W", "mm", 15, 15, "phalanx width (fixed by Table I)"),
 )
-_S_FIXED = tuple(_p(f"S{i}", "N·m/rad", 0, 2, f"stiffness of joint {i}, both grasps") for i in (1, 2, 3))
-_S_ENV = tuple(_p(f"SE{i}", "N·m/rad", 0, 2, f"stiffness of joint {i}, enveloping grasp") for i in (1, 2, 3))
-_S_PINCH = tuple(_p(f"SP{i}", "N·m/rad", 0, 2, f"stiffness of joint {i}, pinch grasp") for i in (1, 2, 3))
+S_BOUNDS = (0.0, 2.0)  # N·m/rad, every joint stiffness (Table I)
+_S_FIXED = tuple(_p(f"S{i}", "N·m/rad", *S_BOUNDS, f"stiffness of joint {i}, both grasps") for i in (1, 2, 3))
+# The paper's variable-mode stiffness sets, in parameter order: the enveloping (cylinder) grasp's
+# and the pinch (box) grasp's (scenes.cylinder() and scenes.box() carry them).
+PAPER_STIFFNESS_SETS = ("SE", "SP")
+_SET_DOC = {"SE": "enveloping grasp", "SP": "pinch grasp"}
+PAPER_OBJECT_SETS = {"cylinder": "SE", "box": "SP"}  # the paper's objects' sets (scenes.cylinder, scenes.box carry them)
+GEOMETRY_NAMES = tuple(p.name for p in _GEOMETRY_HEAD + _S_FIXED + _GEOMETRY_TAIL)  # names no set may take
 
-SPACES: dict[str, tuple[Parameter, ...]] = {
-    "fixed": _GEOMETRY_HEAD + _S_FIXED + _GEOMETRY_TAIL,
-    "variable": _GEOMETRY_HEAD + _S_ENV + _S_PINCH + _GEOMETRY_TAIL,
-}
+
+def stiffness_names(prefix: str) -> tuple[str, str, str]:
+    """The parameter names of a variable-mode stiffness set: ``SE`` -> ``SE1, SE2, SE3``."""
+    return tuple(f"{prefix}{i}" for i in (1, 2, 3))
 
 
-def parameters(mode: str) -> tuple[Parameter, ...]:
-    """The parameters of ``mode`` in vector order (21 for fixed, 24 for variable)."""
-    return SPACES[check_mode(mode)]
+@functools.lru_cache(maxsize=64)
+def _space(mode: str, sets: tuple[str, ...]) -> tuple[Parameter, ...]:
+    if mode == "fixed":
+        return _GEOMETRY_HEAD + _S_FIXED + _GEOMETRY_TAIL
+    stiff = tuple(_p(name, "N·m/rad", *S_BOUNDS, f"stiffness of joint {i}, {_SET_DOC.get(prefix, f'grasp set {prefix}')}")
+                  for prefix in sets for i, name in zip((1, 2, 3), stiffness_names(prefix)))
+    return _GEOMETRY_HEAD + stiff + _GEOMETRY_TAIL
+
+
+def _sets(task) -> tuple[str, ...]:
+    return PAPER_STIFFNESS_SETS if task is None else tuple(task.stiffness_sets)
+
+
+def parameters(mode: str, task=None) -> tuple[Parameter, ...]:
+    """The parameters of ``mode`` in vector order (21 for fixed; for variable 18 + 3 per grasp
+    of ``task``, 24 for the paper's)."""
+    return _space(check_mode(mode), _sets(task))
 
 
 def check_mode(mode: str) -> str:
-    if mode not in SPACES:
+    if mode not in MODES:
         raise DesignError(f"mode '{mode}' is not known; available: {', '.join(MODES)}")
     return mode
 
 
-def bounds(mode: str) -> tuple[np.ndarray, np.ndarray]:
+def bounds(mode: str, task=None) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper bounds, each of shape (n,), in the paper's units."""
-    ps = parameters(mode)
+    ps = parameters(mode, task)
     return (np.array([p.lower for p in ps]), np.array([p.upper for p in ps]))
 
 
@@ -130,23 +156,44 @@ class Design:
 
     mode: str
     values: Mapping[str, float]
+    # variable mode: the prefixes of the grasps' stiffness sets, in parameter order (a task's;
+    # the paper's SE, SP by default); () in fixed mode
+    stiffness_sets: tuple[str, ...] = PAPER_STIFFNESS_SETS
+
+    def __post_init__(self):
+        if self.mode == "fixed" and self.stiffness_sets:
+            object.__setattr__(self, "stiffness_sets", ())
 
     def __getitem__(self, name: str) -> float:
         return self.values[name]
 
-    def stiffness(self, obj: str) -> tuple[float, float, float]:
-        """Joint stiffnesses (N·m/rad) used when grasping ``obj`` ('box' or 'cylinder')."""
+    def stiffness(self, obj=None) -> tuple[float, float, float]:
+        """Joint stiffnesses (N·m/rad) used when grasping ``obj``: a GraspObject (its stiffness set),
+        a stiffness set's prefix, the name of one of the paper's objects ('box' or 'cylinder'), or
+        None (the first set: the paper's cylinder's)."""
         if self.mode == "fixed":
             return tuple(self.values[f"S{i}"] for i in (1, 2, 3))
-        prefix = {"cylinder": "SE", "box": "SP"}[obj]
-        return tuple(self.values[f"{prefix}{i}"] for i in (1, 2, 3))
+        if obj is None:
+            prefix = self.stiffness_sets[0]
+        elif isinstance(obj, str):
+            prefix = obj if obj in self.stiffness_sets else PAPER_OBJECT_SETS.get(obj, obj)
+        else:
+            prefix = obj.stiffness
+        if prefix not in self.stiffness_sets:
+            raise DesignError(f"the design has no stiffness set '{prefix}'; it has: {', '.join(self.stiffness_sets)}")
+        return tuple(self.values[n] for n in stiffness_names(prefix))
+
+    @property
+    def space(self) -> tuple[Parameter, ...]:
+        """The design's parameters in vector order."""
+        return _space(self.mode, self.stiffness_sets)
 
     def with_values(self, **changes: float) -> "Design":
         """A copy with some values changed, checked against the bounds."""
-        return design_from_dict({"mode": self.mode, **self.values, **changes})
+        return design_from_dict({"mode": self.mode, **self.values, **changes}, stiffness_sets=self.stiffness_sets)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"mode": self.mode, **{p.name: self.values[p.name] for p in parameters(self.mode)}}
+        return {"mode": self.mode, **{p.name: self.values[p.name] for p in self.space}}
 
 
 def finger_length_mm(design: Design) -> float:
@@ -155,12 +202,13 @@ def finger_length_mm(design: Design) -> float:
     return v["L1"] + 2 * (v["L2"] + v["L3"] + v["L4"] + v["L5"] + v["L6"])
 
 
-def design_from_dict(data: Mapping[str, Any], *, check_bounds: bool = True) -> Design:
+def design_from_dict(data: Mapping[str, Any], *, task=None, check_bounds: bool = True,
+                     stiffness_sets: Sequence[str] | None = None) -> Design:
     """A design from a mapping of names to values in the paper's units.
 
     ``mode`` may be given; otherwise it is ``fixed`` when ``S1..S3`` are
-    present and ``variable`` when ``SE1..SE3``/``SP1..SP3`` are. Unknown or
-    missing fields, non-numbers, NaN and out-of-bound values raise
+    present and ``variable`` when ``SE1..SE3``/``SP1..SP3`` (or the stiffness sets of
+    ``task``) are. Unknown or missing fields, non-numbers, NaN and out-of-bound values raise
     :class:`DesignError`. ``check_bounds=False`` is for tests that need
     designs outside Table I (for example a nearly rigid joint).
     """
@@ -172,12 +220,14 @@ def design_from_dict(data: Mapping[str, Any], *, check_bounds: bool = True) -> D
         mode = "fixed" if "S1" in data else "variable"
     if not isinstance(mode, str):
         raise DesignError(f"design field 'mode' = {mode!r} is not known; available: {', '.join(MODES)}")
-    ps = parameters(mode)
+    sets = tuple(stiffness_sets) if stiffness_sets is not None else _sets(task)
+    ps = _space(check_mode(mode), sets)
     names = {p.name for p in ps}
     unknown = sorted(set(data) - names)
     if unknown:
+        where = f" with the task '{task.name}'" if task is not None and mode == "variable" else ""
         raise DesignError(
-            f"design field '{unknown[0]}' is not a parameter of mode '{mode}'; "
+            f"design field '{unknown[0]}' is not a parameter of mode '{mode}'{where}; "
             f"allowed: {', '.join(p.name for p in ps)}"
         )
     values = {}
@@ -188,7 +238,7 @@ def design_from_dict(data: Mapping[str, Any], *, check_bounds: bool = True) -> D
             values[p.name] = p.check(data[p.name])
         else:
             values[p.name] = float(data[p.name])
-    return Design(mode=mode, values=_FrozenValues(values))
+    return Design(mode=mode, values=_FrozenValues(values), stiffness_sets=sets if mode == "variable" else ())
 
 
 class _FrozenValues(dict):
@@ -203,21 +253,22 @@ class _FrozenValues(dict):
         return hash(tuple(sorted(self.items())))
 
 
-def design_from_vector(x: Sequence[float], mode: str, *, check_bounds: bool = True) -> Design:
+def design_from_vector(x: Sequence[float], mode: str, *, task=None, check_bounds: bool = True) -> Design:
     """A design from a vector of shape (n,) in the order of :func:`parameters`."""
-    ps = parameters(mode)
+    ps = parameters(mode, task)
     x = np.asarray(x, dtype=float)
     if x.shape != (len(ps),):
         raise DesignError(f"a {mode} design vector has shape ({len(ps)},), got {x.shape}")
-    return design_from_dict({"mode": mode, **{p.name: float(v) for p, v in zip(ps, x)}}, check_bounds=check_bounds)
+    return design_from_dict({"mode": mode, **{p.name: float(v) for p, v in zip(ps, x)}}, task=task,
+                            check_bounds=check_bounds)
 
 
 def design_to_vector(design: Design) -> np.ndarray:
     """The design as a vector of shape (n,) in the order of :func:`parameters`."""
-    return np.array([design.values[p.name] for p in parameters(design.mode)], dtype=float)
+    return np.array([design.values[p.name] for p in design.space], dtype=float)
 
 
-def load_design(path: str | Path) -> Design:
+def load_design(path: str | Path, *, task=None) -> Design:
     """Reads a design from a JSON file (paper units). Raises DesignError on bad input."""
     path = Path(path)
     try:
@@ -230,7 +281,7 @@ def load_design(path: str | Path) -> Design:
         raise DesignError(f"design file '{path}' is not valid JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
     if isinstance(data, dict) and "design" in data and isinstance(data["design"], dict):
         data = data["design"]  # accept the output of `gripperopt evaluate --json`
-    return design_from_dict(data)
+    return design_from_dict(data, task=task)
 
 
 def save_design(design: Design, path: str | Path) -> None:
@@ -251,10 +302,11 @@ class DesignSI:
     W: float
 
 
-def to_si(design: Design, obj: str) -> DesignSI:
-    """The one place where paper units become SI: mm -> m, deg -> rad."""
+def to_si(design: Design, obj) -> DesignSI:
+    """The one place where paper units become SI: mm -> m, deg -> rad. ``obj`` picks the
+    stiffness set (see :meth:`Design.stiffness`)."""
     v = design.values
-    mm = 1e-3
+    mm = MM
     return DesignSI(
         L=tuple(v[f"L{i}"] * mm for i in range(7)),
         R=tuple(v[f"R{i}"] * mm for i in (1, 2, 3)),
@@ -266,8 +318,8 @@ def to_si(design: Design, obj: str) -> DesignSI:
     )
 
 
-def random_designs(n: int, mode: str, *, seed: int) -> list[Design]:
+def random_designs(n: int, mode: str, *, seed: int, task=None) -> list[Design]:
     """``n`` designs drawn uniformly within the bounds with a seeded generator."""
-    lo, hi = bounds(mode)
+    lo, hi = bounds(mode, task)
     rng = np.random.default_rng(seed)
-    return [design_from_vector(lo + rng.random(lo.shape) * (hi - lo), mode) for _ in range(n)]
+    return [design_from_vector(lo + rng.random(lo.shape) * (hi - lo), mode, task=task) for _ in range(n)]

@@ -1,4 +1,7 @@
-"""A design -> both grasps -> the paper's objectives f1..f4 and constraints (7)-(11).
+"""A design -> the grasps of a task -> its objectives and constraints (7)-(11).
+
+The task (``task.py``; default the paper's two grasps, f1..f4) says which grasps, what each
+targets and which objectives and constraints it contributes.
 
 Every constraint is a number g with g <= 0 meaning satisfied, in N for the
 forces and in mm for the finger length. A grasp that fails (cannot reach F_C,
@@ -16,24 +19,20 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .builder import compile_grasp_model
+import collections
+
 from .scene_cache import SceneCache
-from .design_space import L_FINGER_MAX_MM, Design, bounds, design_to_vector, finger_length_mm
+from .design_space import L_FINGER_MAX_MM, Design, DesignError, finger_length_mm
 from .grasp import FORCE_KEYS, GAP_SLOPE, GraspResult, GraspSimulator
 from .numerics import Numerics, default_config
-from .scenes import OBJECTS, GraspObject
+from .scenes import GraspObject, get_object
+from .task import F_MIN_CONTACT, Grasp, Task, paper_task  # noqa: F401
 
-OBJECT_NAMES = tuple(OBJECTS)  # ("box", "cylinder")
-F_MIN_CONTACT = 0.4  # N, paper Section II-B
-OBJECTIVE_NAMES = ("f1", "f2", "f3", "f4")
-CONSTRAINT_NAMES = (
-    "L_F",  # (7)  L_F - 120 mm
-    "box.FL2", "box.FL3",  # (8)  0.4 N - F_Li
-    "cylinder.FL2", "cylinder.FL3",  # (8)
-    "cylinder.F0",  # (9)  0.4 N - F0, cylinder only
-    "box.norm", "cylinder.norm",  # (10) ||F| - F_C| - eps
-    "bounds",  # (11) largest excess over Table I, as a share of the range
-)
+_PAPER = paper_task()
+# The paper task's names (the default everywhere); a task's own are Task.names, .objective_names, ...
+OBJECT_NAMES = _PAPER.names  # ("box", "cylinder")
+OBJECTIVE_NAMES = _PAPER.objective_names  # ("f1", "f2", "f3", "f4")
+CONSTRAINT_NAMES = _PAPER.constraint_names  # L_F, box.FL2, box.FL3, cylinder.FL2/FL3/F0, box/cylinder.norm, bounds
 
 
 @dataclasses.dataclass(frozen=True)
@@ -88,69 +87,100 @@ def _num(v: float) -> float | None:
     return float(v) if math.isfinite(v) else None
 
 
-_SCENES: dict[tuple[str, Numerics], SceneCache] = {}  # one compiled scene per object and settings, per process
+# Compiled scenes, one per object and settings, per process; the least recently used goes
+# beyond _MAX_SCENES (a robustness study makes a new object per sample).
+_SCENES: "collections.OrderedDict[tuple[GraspObject, Numerics], SceneCache]" = collections.OrderedDict()
+_MAX_SCENES = 16
 
 
-def grasp(design: Design, obj: str | GraspObject, *, numerics: Numerics | None = None) -> GraspResult:
+def grasp(design: Design, obj: str | GraspObject | Grasp, *, numerics: Numerics | None = None) -> GraspResult:
     """Loads ``design`` into this process's compiled scene of ``obj`` and runs the grasp protocol.
 
-    ``obj`` is an object's name, or a GraspObject of other sizes (compiled afresh, not cached)."""
+    ``obj`` is one of the paper's objects by name, a GraspObject, or a task's Grasp (its target
+    force then replaces ``numerics.force_target``)."""
     num = numerics or default_config()
-    if isinstance(obj, GraspObject):
-        return GraspSimulator(compile_grasp_model(design, obj, numerics=num), numerics=num).solve()
-    scene = _SCENES.get((obj, num))
+    if isinstance(obj, Grasp):
+        num = _grasp_numerics(num, obj)
+        obj = obj.object
+    elif isinstance(obj, str):
+        obj = get_object(obj)
+    key = (obj, num)
+    scene = _SCENES.get(key)
     if scene is None:
-        scene = _SCENES[(obj, num)] = SceneCache(obj, numerics=num)
+        scene = _SCENES[key] = SceneCache(obj, numerics=num)
+        while len(_SCENES) > _MAX_SCENES:
+            _SCENES.popitem(last=False)
+    else:
+        _SCENES.move_to_end(key)
     gm = scene.load(design)
     return GraspSimulator(gm, numerics=num, data=scene.data).solve()
 
 
-def objectives_and_constraints(design: Design, grasps: dict[str, GraspResult], numerics: Numerics) -> tuple[dict, dict]:
-    box, cyl = grasps["box"], grasps["cylinder"]
+def _grasp_numerics(num: Numerics, g: Grasp) -> Numerics:
+    return num if num.force_target == g.force_target else dataclasses.replace(num, force_target=g.force_target)
+
+
+def objectives_and_constraints(design: Design, grasps: dict[str, GraspResult], numerics: Numerics,
+                               task: Task | None = None) -> tuple[dict, dict]:
+    """The task's objectives (NaN for a grasp that failed) and constraints (g <= 0 satisfied)."""
+    task = task or _PAPER
     # A failed grasp has no F_A at |F| = F_C and so no objectives: NaN (null in JSON).
     nan = math.nan
-    obj = {"f1": box.F_A if box.feasible else nan, "f2": cyl.F_A if cyl.feasible else nan,
-           "f3": box.std if box.feasible else nan, "f4": cyl.std if cyl.feasible else nan}
+    obj = {}
+    for f, name, kind in task.objectives:
+        g = grasps[name]
+        obj[f] = (g.F_A if kind == "F_A" else g.std) if g.feasible else nan
     eps = numerics.force_tol
 
-    def norm_g(g: GraspResult) -> float:
+    def norm_g(g: GraspResult, spec: Grasp) -> float:
         if not g.feasible:
             return g.violation
-        return abs(g.norm - numerics.force_target) - eps
+        return abs(g.norm - spec.force_target) - eps
 
-    lo, hi = bounds(design.mode)
-    x = design_to_vector(design)
+    space = design.space
+    lo = np.array([p.lower for p in space])
+    hi = np.array([p.upper for p in space])
+    x = np.array([design.values[p.name] for p in space], dtype=float)
     span = np.where(hi > lo, hi - lo, 1.0)
     excess = float(np.max(np.maximum(lo - x, x - hi) / span))
-    def contact_g(g: GraspResult, key: str) -> float:
-        # A surface that does not touch at all adds GAP_SLOPE per metre of gap, so the search sees
-        # a slope toward contact instead of a flat 0.4 N; zero whenever it touches.
-        return F_MIN_CONTACT - g.forces[key] + GAP_SLOPE * g.gaps.get(key, 0.0)
 
-    con = {
-        "L_F": finger_length_mm(design) - L_FINGER_MAX_MM,
-        "box.FL2": contact_g(box, "FL2"),
-        "box.FL3": contact_g(box, "FL3"),
-        "cylinder.FL2": contact_g(cyl, "FL2"),
-        "cylinder.FL3": contact_g(cyl, "FL3"),
-        "cylinder.F0": contact_g(cyl, "F0"),
-        "box.norm": norm_g(box),
-        "cylinder.norm": norm_g(cyl),
-        "bounds": excess,
-    }
+    def contact_g(g: GraspResult, key: str, spec: Grasp) -> float:
+        # A surface that does not touch at all adds GAP_SLOPE per metre of gap, so the search sees
+        # a slope toward contact instead of a flat minimum force; zero whenever it touches.
+        return spec.force_min - g.forces[key] + GAP_SLOPE * g.gaps.get(key, 0.0)
+
+    con = {"L_F": finger_length_mm(design) - L_FINGER_MAX_MM}
+    for spec in task.grasps:
+        for key in spec.contact_keys:
+            con[f"{spec.name}.{key}"] = contact_g(grasps[spec.name], key, spec)
+    for spec in task.grasps:
+        con[f"{spec.name}.norm"] = norm_g(grasps[spec.name], spec)
+    con["bounds"] = excess
     return obj, con
 
 
-def evaluate(design: Design, *, numerics: Numerics | None = None,
-             objects: Mapping[str, GraspObject] | None = None) -> Evaluation:
-    """Both grasps, objectives and constraints of ``design``. Never raises for a valid design.
+def check_design_for_task(design: Design, task: Task) -> None:
+    """A variable design must have the task's stiffness sets; raises DesignError (one line)."""
+    if design.mode == "variable" and tuple(design.stiffness_sets) != task.stiffness_sets:
+        raise DesignError(f"the design's stiffness sets ({', '.join(design.stiffness_sets)}) are not those of the "
+                          f"task '{task.name}'; allowed: {', '.join(task.stiffness_sets)}")
 
-    ``objects`` replaces the study's objects by name (e.g. ``{"cylinder": a cylinder of r = 41 mm}``)."""
+
+def evaluate(design: Design, *, numerics: Numerics | None = None, task: Task | None = None,
+             objects: Mapping[str, GraspObject] | None = None) -> Evaluation:
+    """Every grasp of ``task`` (default: the paper's two), its objectives and constraints.
+    Never raises for a valid design of the task.
+
+    ``objects`` replaces the task's objects by grasp name (e.g. ``{"cylinder": a cylinder of
+    r = 41 mm}``). Each grasp's target force is the task's (``numerics.force_target`` is not used)."""
     num = numerics or default_config()
+    task = task or _PAPER
+    if objects:
+        task = task.with_objects(objects)
+    check_design_for_task(design, task)
     t0 = time.perf_counter()
-    objects = objects or {}
-    grasps = {name: grasp(design, objects.get(name, name), numerics=num) for name in OBJECT_NAMES}
-    objectives, constraints = objectives_and_constraints(design, grasps, num)
+    grasps = {g.name: grasp(design, g, numerics=num) for g in task.grasps}
+    objectives, constraints = objectives_and_constraints(design, grasps, num, task)
     reasons = [f"{n}: {g.reason}" for n, g in grasps.items() if not g.feasible]
     reasons += [f"constraint {k} violated by {v:.3g}" for k, v in constraints.items() if v > 0 and not k.endswith(".norm")]
     return Evaluation(

@@ -3,7 +3,7 @@
 Each sample scales every joint stiffness of the design by its own factor 1 + U(-rel, rel)
 (a spring made to within +-rel), changes every object dimension by U(-size, size) mm (the
 cylinder's radius; the box's width and height) and the target force F_C by U(-force, force) N,
-and evaluates both grasps. A sample is feasible when both grasps reach the (perturbed) target
+and evaluates every grasp of the task. A sample is feasible when every grasp reaches the (perturbed) target
 force as a unique settled state and every contact and length constraint holds; the Table I
 bounds are not applied to the perturbed stiffnesses (a spring 10 % stiffer than the bound is
 still the same design built with an error).
@@ -18,10 +18,10 @@ import dataclasses
 
 import numpy as np
 
-from .design_space import Design, design_from_dict, parameters
-from .evaluate import OBJECT_NAMES, Evaluation, evaluate
+from .design_space import MM, Design, design_from_dict
+from .evaluate import Evaluation, evaluate
 from .numerics import Numerics, default_config
-from .scenes import get_object
+from .task import Task, paper_task
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,7 +61,7 @@ class RobustnessResult:
         """Per grasp: share reaching F_C, and median, 5th and 95th percentile of F_A and sigma."""
         out = {"samples": self.samples, "seed": self.seed, "feasible_share": self.feasible_share,
                "perturbation": dataclasses.asdict(self.perturbation), "grasps": {}}
-        for g in OBJECT_NAMES:
+        for g in self.F_A:
             row = {"reached_share": float(np.mean(self.reached[g])),
                    "nominal_F_A": self.nominal.grasps[g].F_A, "nominal_std": self.nominal.grasps[g].std}
             for key, arr in (("F_A", self.F_A[g]), ("std", self.std[g])):
@@ -74,26 +74,45 @@ class RobustnessResult:
 
 def _stiffness_names(design: Design) -> list[str]:
     """The joint stiffnesses of the design's mode (Table I: the N·m/rad parameters)."""
-    return [p.name for p in parameters(design.mode) if p.unit == "N·m/rad"]
+    return [p.name for p in design.space if p.unit == "N·m/rad"]
+
+
+MIN_SIZE_MM = 0.5  # a perturbed object dimension stays at least this
 
 
 def perturbed_samples(design: Design, *, samples: int, seed: int, perturbation: Perturbation,
-                      numerics: Numerics) -> list[tuple[Design, dict, Numerics]]:
-    """The ``samples`` perturbed (design, objects, numerics), drawn from one seeded generator."""
+                      task: Task | None = None) -> list[tuple[Design, Task]]:
+    """The ``samples`` perturbed (design, task), drawn from one seeded generator.
+
+    Per sample, in this order: the stiffness factors (in parameter order), the object sizes
+    (every cylinder's radius in task order, then every box's width and height), the change of
+    F_C (one for every grasp)."""
+    task = task or paper_task()
     rng = np.random.default_rng(seed)
     names = _stiffness_names(design)
-    cyl, box = get_object("cylinder"), get_object("box")
+    cyls = [g.name for g in task.grasps if g.object.shape == "cylinder"]
+    boxes = [g.name for g in task.grasps if g.object.shape == "box"]
     p = perturbation
+    floor = MIN_SIZE_MM * MM
     out = []
     for _ in range(samples):
         factors = 1.0 + rng.uniform(-p.stiffness_rel, p.stiffness_rel, len(names))
-        dr, dw, dh = rng.uniform(-p.size_mm, p.size_mm, 3) * 1e-3
+        dims = rng.uniform(-p.size_mm, p.size_mm, len(cyls) + 2 * len(boxes)) * MM
         df = rng.uniform(-p.force_n, p.force_n)
         d = design_from_dict({**design.to_dict(), **{n: design[n] * f for n, f in zip(names, factors)}},
-                             check_bounds=False)
-        objects = {"cylinder": dataclasses.replace(cyl, radius=cyl.radius + dr),
-                   "box": dataclasses.replace(box, half_x=box.half_x + dw / 2, half_z=box.half_z + dh / 2)}
-        out.append((d, objects, dataclasses.replace(numerics, force_target=numerics.force_target + df)))
+                             check_bounds=False, stiffness_sets=design.stiffness_sets)
+        objects = {}
+        for k, n in enumerate(cyls):
+            o = task.grasp(n).object
+            objects[n] = dataclasses.replace(o, radius=max(o.radius + dims[k], floor))
+        for k, n in enumerate(boxes):
+            o, dw, dh = task.grasp(n).object, dims[len(cyls) + 2 * k], dims[len(cyls) + 2 * k + 1]
+            objects[n] = dataclasses.replace(o, half_x=max(o.half_x + dw / 2, floor / 2),
+                                             half_z=max(o.half_z + dh / 2, floor / 2))
+        moved = task.with_objects(objects)
+        moved = dataclasses.replace(moved, grasps=tuple(dataclasses.replace(g, force_target=g.force_target + df)
+                                                        for g in moved.grasps))
+        out.append((d, moved))
     return out
 
 
@@ -103,17 +122,16 @@ def _feasible_ignoring_bounds(ev: Evaluation) -> bool:
 
 
 def robustness(design: Design, *, samples: int, seed: int = 0, perturbation: Perturbation | None = None,
-               numerics: Numerics | None = None, progress=None) -> RobustnessResult:
-    """Evaluates ``design`` under ``samples`` seeded perturbations (see the module's text).
-
-    ``progress``, if given, is called with the number of samples done."""
+               numerics: Numerics | None = None, task: Task | None = None, progress=None) -> RobustnessResult:
+    """Evaluates ``design`` under ``samples`` seeded perturbations of ``task`` (default: the paper's;
+    see the module's text). ``progress``, if given, is called with the number of samples done."""
     num = numerics or default_config()
     pert = perturbation or Perturbation()
-    feas, reached = [], {g: [] for g in OBJECT_NAMES}
-    F_A, std = {g: [] for g in OBJECT_NAMES}, {g: [] for g in OBJECT_NAMES}
-    for k, (d, objects, n) in enumerate(perturbed_samples(design, samples=samples, seed=seed, perturbation=pert,
-                                                          numerics=num)):
-        ev = evaluate(d, numerics=n, objects=objects)
+    task = task or paper_task()
+    feas, reached = [], {g: [] for g in task.names}
+    F_A, std = {g: [] for g in task.names}, {g: [] for g in task.names}
+    for k, (d, t) in enumerate(perturbed_samples(design, samples=samples, seed=seed, perturbation=pert, task=task)):
+        ev = evaluate(d, numerics=num, task=t)
         feas.append(_feasible_ignoring_bounds(ev))
         for g, r in ev.grasps.items():
             reached[g].append(r.feasible)
@@ -122,7 +140,8 @@ def robustness(design: Design, *, samples: int, seed: int = 0, perturbation: Per
         if progress is not None:
             progress(k + 1)
     arr = lambda v, t=float: np.array(v, dtype=t)  # noqa: E731
-    return RobustnessResult(design=design, perturbation=pert, seed=seed, nominal=evaluate(design, numerics=num),
+    return RobustnessResult(design=design, perturbation=pert, seed=seed,
+                            nominal=evaluate(design, numerics=num, task=task),
                             feasible=arr(feas, bool), reached={g: arr(v, bool) for g, v in reached.items()},
                             F_A={g: arr(v) for g, v in F_A.items()}, std={g: arr(v) for g, v in std.items()})
 

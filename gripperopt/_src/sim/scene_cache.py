@@ -73,7 +73,7 @@ class SceneCache:
     # -- the numbers of one design ----------------------------------------------------------
     def _write(self, design: Design) -> GraspModel:
         m, d = self._gm.model, self.data
-        si = to_si(design, self.obj.name)
+        si = to_si(design, self.obj)
         lay = finger_layout(si)
         nums = gripper_numbers(lay, si.S)
         for name, (pos, quat) in nums.bodies.items():

@@ -11,7 +11,7 @@ import dataclasses
 
 import numpy as np
 
-from .design_space import DesignError
+from .design_space import PAPER_OBJECT_SETS, DesignError
 from .geometry import FingerLayout, circle_rect_gaps, phalanx_corners, rect_rect_gaps
 
 
@@ -27,6 +27,7 @@ class GraspObject:
     depth: float = 0.060  # deeper than the 15 mm fingers, as the conventions ask
     mass: float = 0.020  # kg; gravity is off, so mass only sets the settling dynamics
     grasp: str = ""  # 'enveloping' or 'pinch'
+    stiffness: str = ""  # variable mode: the prefix of this grasp's stiffness parameters (SE -> SE1..SE3)
 
     @property
     def bottom_offset(self) -> float:
@@ -36,15 +37,18 @@ class GraspObject:
 
 def cylinder() -> GraspObject:
     """Enveloping grasp: a cylinder of radius 40 mm, axis along y."""
-    return GraspObject(name="cylinder", shape="cylinder", radius=0.040, grasp="enveloping")
+    return GraspObject(name="cylinder", shape="cylinder", radius=0.040, grasp="enveloping",
+                       stiffness=PAPER_OBJECT_SETS["cylinder"])
 
 
 def box() -> GraspObject:
     """Flat pinch: a box 30 mm wide (x) and 50 mm long (z)."""
-    return GraspObject(name="box", shape="box", half_x=0.015, half_z=0.025, grasp="pinch")
+    return GraspObject(name="box", shape="box", half_x=0.015, half_z=0.025, grasp="pinch",
+                       stiffness=PAPER_OBJECT_SETS["box"])
 
 
-OBJECTS = {"box": box, "cylinder": cylinder}
+OBJECTS = {"box": box, "cylinder": cylinder}  # the paper's two objects
+SHAPES = ("cylinder", "box")  # the shapes the model knows (builder.add_object, object_gaps)
 
 
 def get_object(name: str) -> GraspObject:

@@ -1,0 +1,339 @@
+"""The task of a study: the grasps a design is asked to do, and what each contributes.
+
+A :class:`Task` names its grasps (:class:`Grasp`): for each, the object (a cylinder of radius
+r or a box of width x height, 60 mm deep, so deeper than the fingers), the grasp type
+(``enveloping`` or ``pinch``), the target total contact force F_C, the minimum contact force
+of its contact constraints, the objectives it contributes (``F_A`` and/or ``sigma``) and, for
+variable stiffness, the name of its own stiffness set (prefix ``SE`` -> ``SE1..SE3``).
+
+Everything that depends on the grasps is derived here, once:
+
+* objectives ``f1..fK``: the F_A of every grasp that contributes it, in task order, then the
+  σ(F) of every grasp that contributes it (the paper: f1 = F_A(box), f2 = F_A(cylinder),
+  f3 = σ(box), f4 = σ(cylinder));
+* constraints: ``L_F``; per grasp ``NAME.FL2``, ``NAME.FL3`` and, for an enveloping grasp,
+  ``NAME.F0`` (the palm); per grasp ``NAME.norm``; ``bounds``;
+* variable mode's stiffness sets: the enveloping grasps' first, then the pinch grasps', each
+  in task order (the paper's SE before SP): 18 geometry parameters + 3 per grasp.
+
+The built-in :func:`paper_task` is the paper's two grasps (its evaluations are those of the
+tool before tasks existed, bit for bit). :func:`load_task` reads a TOML file (format in
+docs/tasks.md); :meth:`Task.to_toml` writes one, which a run folder keeps as ``task.toml``.
+Every mistake in a task file is a :class:`TaskError` of one line naming the field, the value
+and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+import tomllib
+from pathlib import Path
+from typing import Any, Mapping
+
+from ..errors import GripperoptError
+from .design_space import GEOMETRY_NAMES, MM, PAPER_STIFFNESS_SETS, stiffness_names
+from .scenes import SHAPES, GraspObject, box, cylinder
+
+GRASP_TYPES = ("enveloping", "pinch")
+OBJECTIVE_KINDS = ("F_A", "sigma")  # the tendon tension at F_C, and σ(F) of the four contact forces
+SIZE_RANGE_MM = (5.0, 150.0)  # every object dimension
+F_MIN_CONTACT = 0.4  # N, paper Section II-B
+F_TARGET = 2.0  # N, F_C
+MAX_GRASPS = 8
+_SIZE_FIELDS = {"cylinder": ("radius_mm",), "box": ("width_mm", "height_mm")}
+_GRASP_FIELDS = ("name", "object", *dict.fromkeys(f for fs in _SIZE_FIELDS.values() for f in fs), "type",
+                 "target_force_n", "min_contact_force_n", "objectives", "stiffness")
+_REQUIRED = ("name", "object", "type", "target_force_n", "min_contact_force_n")
+_TOP_FIELDS = ("name", "description", "grasp")
+_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,31}$")
+_PREFIX = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,39}$")
+
+
+class TaskError(GripperoptError, ValueError):
+    """A bad task (file): one line naming the field, the value and what is allowed."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Grasp:
+    """One grasp of a task. ``object`` carries the name, the shape and sizes (m), the grasp type
+    and the stiffness set's prefix."""
+
+    object: GraspObject
+    force_target: float = F_TARGET  # N, F_C: |F| at which F_A is read
+    force_min: float = F_MIN_CONTACT  # N, each constrained contact force at least this
+    objectives: tuple[str, ...] = OBJECTIVE_KINDS
+
+    @property
+    def name(self) -> str:
+        return self.object.name
+
+    @property
+    def type(self) -> str:
+        return self.object.grasp
+
+    @property
+    def contact_keys(self) -> tuple[str, ...]:
+        """The contact forces constrained to at least ``force_min``: phalanges 2 and 3, and the palm
+        for an enveloping grasp (constraints (8), (9))."""
+        return ("FL2", "FL3", "F0") if self.type == "enveloping" else ("FL2", "FL3")
+
+    def size_mm(self) -> dict[str, float]:
+        o = self.object
+        if o.shape == "cylinder":
+            return {"radius_mm": _mm(o.radius)}
+        return {"width_mm": _mm(2 * o.half_x), "height_mm": _mm(2 * o.half_z)}
+
+    def describe(self) -> str:
+        size = " x ".join(f"{v:g}" for v in self.size_mm().values())
+        what = f"r = {size} mm" if self.object.shape == "cylinder" else f"{size} mm"
+        return f"{self.name}: {self.object.shape} {what}, {self.type}"
+
+
+def _mm(v: float) -> float:
+    return round(v / MM, 9)
+
+
+@dataclasses.dataclass(frozen=True)
+class Task:
+    """The grasps of a study (see the module's text for what is derived from them)."""
+
+    name: str
+    grasps: tuple[Grasp, ...]
+    description: str = ""
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The grasp names, in task order."""
+        return tuple(g.name for g in self.grasps)
+
+    def grasp(self, name: str) -> Grasp:
+        for g in self.grasps:
+            if g.name == name:
+                return g
+        raise TaskError(f"grasp '{name}' is not in the task '{self.name}'; available: {', '.join(self.names)}")
+
+    @property
+    def objectives(self) -> tuple[tuple[str, str, str], ...]:
+        """``(fK, grasp name, kind)`` per objective, kind in OBJECTIVE_KINDS."""
+        out = [(g.name, kind) for kind in OBJECTIVE_KINDS for g in self.grasps if kind in g.objectives]
+        return tuple((f"f{k + 1}", name, kind) for k, (name, kind) in enumerate(out))
+
+    @property
+    def objective_names(self) -> tuple[str, ...]:
+        return tuple(f for f, _, _ in self.objectives)
+
+    def objective_label(self, f: str) -> str:
+        """``f1 = F_A(box)``, ``f3 = σ(F, box)``."""
+        for name, grasp, kind in self.objectives:
+            if name == f:
+                return f"{f} = F_A({grasp})" if kind == "F_A" else f"{f} = σ(F, {grasp})"
+        raise KeyError(f)
+
+    def objectives_of(self, kind: str) -> tuple[str, ...]:
+        """The objective names of one kind (``F_A`` or ``sigma``), in order."""
+        return tuple(f for f, _, k in self.objectives if k == kind)
+
+    @property
+    def constraint_names(self) -> tuple[str, ...]:
+        out = ["L_F"]  # (7)
+        out += [f"{g.name}.{k}" for g in self.grasps for k in g.contact_keys]  # (8), (9)
+        out += [f"{g.name}.norm" for g in self.grasps]  # (10)
+        return tuple(out + ["bounds"])  # (11)
+
+    @property
+    def stiffness_sets(self) -> tuple[str, ...]:
+        """Variable mode's stiffness sets in parameter order: enveloping grasps first, then pinch."""
+        return tuple(g.object.stiffness for t in GRASP_TYPES for g in self.grasps if g.type == t)
+
+    def with_objects(self, objects: Mapping[str, GraspObject]) -> "Task":
+        """The task with some grasps' objects replaced (by grasp name; name, type and stiffness set kept)."""
+        for n in objects:
+            self.grasp(n)
+        return dataclasses.replace(self, grasps=tuple(
+            dataclasses.replace(g, object=dataclasses.replace(objects[g.name], name=g.name, grasp=g.type,
+                                                              stiffness=g.object.stiffness))
+            if g.name in objects else g for g in self.grasps))
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"name": self.name}
+        if self.description:
+            out["description"] = self.description
+        out["grasp"] = [{"name": g.name, "object": g.object.shape, **g.size_mm(), "type": g.type,
+                         "target_force_n": g.force_target, "min_contact_force_n": g.force_min,
+                         "objectives": list(g.objectives), "stiffness": g.object.stiffness} for g in self.grasps]
+        return out
+
+    def to_toml(self) -> str:
+        import tomli_w
+
+        return tomli_w.dumps(self.to_dict())
+
+    def summary(self) -> str:
+        """One line: the task's name and grasps."""
+        return f"{self.name}: " + "; ".join(g.describe() for g in self.grasps)
+
+
+def paper_task() -> Task:
+    """The paper's two grasps: the 30 x 50 mm box (pinch) and the 40 mm cylinder (enveloping),
+    F_C = 2 N, contact forces >= 0.4 N, F_A and σ of both."""
+    return Task(name="paper", grasps=(Grasp(box()), Grasp(cylinder())),
+                description="the paper's grasps: a 30 x 50 mm box (pinch) and a 40 mm cylinder (enveloping)")
+
+
+def is_paper(task: Task | None) -> bool:
+    return task is None or dataclasses.replace(task, description="") == dataclasses.replace(paper_task(), description="")
+
+
+# --------------------------------------------------------------------------------------
+# reading and checking
+# --------------------------------------------------------------------------------------
+
+
+def load_task(path: str | Path) -> Task:
+    """Reads a task TOML file; raises :class:`TaskError` (one line)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise TaskError(f"task file '{path}' does not exist") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise TaskError(f"cannot read task file '{path}': {getattr(e, 'strerror', None) or e}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise TaskError(f"task file '{path}' is not valid TOML: {str(e).splitlines()[0]}") from None
+    return task_from_dict(data, where=f"task file '{path}'", default_name=path.stem)
+
+
+def task_from_dict(data: Mapping[str, Any], *, where: str = "task", default_name: str = "task") -> Task:
+    """A checked :class:`Task` from its TOML form (see docs/tasks.md)."""
+    if not isinstance(data, Mapping):
+        raise TaskError(f"{where}: a task must be a table, got {type(data).__name__}")
+    for k in data:
+        if k not in _TOP_FIELDS:
+            raise TaskError(f"{where}: field '{k}' is not known; allowed: {', '.join(_TOP_FIELDS)}")
+    name = data.get("name", default_name)
+    if not isinstance(name, str) or not name.strip():
+        raise TaskError(f"{where}: field 'name' = {name!r} is not allowed; it must be a non-empty text")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise TaskError(f"{where}: field 'description' = {description!r} is not allowed; it must be a text")
+    raw = data.get("grasp")
+    if raw is None:
+        raise TaskError(f"{where}: field 'grasp' is missing; allowed: 1 to {MAX_GRASPS} [[grasp]] tables")
+    if not isinstance(raw, list) or not all(isinstance(g, Mapping) for g in raw) or not 1 <= len(raw) <= MAX_GRASPS:
+        n = len(raw) if isinstance(raw, list) else type(raw).__name__
+        raise TaskError(f"{where}: field 'grasp' has {n} entries; allowed: 1 to {MAX_GRASPS} [[grasp]] tables")
+    grasps = tuple(_grasp_from_dict(g, f"{where}: grasp {k + 1}") for k, g in enumerate(raw))
+    return check_task(Task(name=name.strip(), grasps=grasps, description=description), where=where)
+
+
+def _grasp_from_dict(d: Mapping[str, Any], where: str) -> Grasp:
+    for k in d:
+        if k not in _GRASP_FIELDS:
+            raise TaskError(f"{where}: field '{k}' is not known; allowed: {', '.join(_GRASP_FIELDS)}")
+    for k in _REQUIRED:
+        if k not in d:
+            raise TaskError(f"{where}: field '{k}' is missing; allowed: {_allowed(k)}")
+    name = d["name"]
+    if not isinstance(name, str) or not _NAME.match(name) or name == "all":
+        raise TaskError(f"{where}: field 'name' = {name!r} is not allowed; {_allowed('name')}")
+    where = f"{where} ('{name}')"
+    shape = d["object"]
+    if shape not in SHAPES:
+        raise TaskError(f"{where}: field 'object' = {shape!r} is not known; allowed: {', '.join(SHAPES)}")
+    sizes = {}
+    for k in _SIZE_FIELDS[shape]:
+        if k not in d:
+            raise TaskError(f"{where}: field '{k}' is missing; allowed: {_allowed(k)}")
+        sizes[k] = _number(d[k], k, where, *SIZE_RANGE_MM, "mm")
+    wrong = [k for fs in _SIZE_FIELDS.values() for k in fs if k in d and k not in _SIZE_FIELDS[shape]]
+    if wrong:
+        raise TaskError(f"{where}: field '{wrong[0]}' is not a size of a {shape}; "
+                        f"allowed: {', '.join(_SIZE_FIELDS[shape])}")
+    gtype = d["type"]
+    if gtype not in GRASP_TYPES:
+        raise TaskError(f"{where}: field 'type' = {gtype!r} is not known; allowed: {', '.join(GRASP_TYPES)}")
+    target = _number(d["target_force_n"], "target_force_n", where, 0.0, 100.0, "N", open_low=True)
+    fmin = _number(d["min_contact_force_n"], "min_contact_force_n", where, 0.0, target, "N", open_low=True)
+    objectives = d.get("objectives", list(OBJECTIVE_KINDS))
+    if (not isinstance(objectives, list) or len(set(map(str, objectives))) != len(objectives)
+            or any(o not in OBJECTIVE_KINDS for o in objectives)):
+        raise TaskError(f"{where}: field 'objectives' = {objectives!r} is not allowed; {_allowed('objectives')}")
+    stiffness = d.get("stiffness", f"{name}_S")
+    if not isinstance(stiffness, str) or not _PREFIX.match(stiffness) or set(stiffness_names(stiffness)) & set(GEOMETRY_NAMES):
+        raise TaskError(f"{where}: field 'stiffness' = {stiffness!r} is not allowed; {_allowed('stiffness')}")
+    if shape == "cylinder":
+        obj = GraspObject(name=name, shape="cylinder", radius=sizes["radius_mm"] * MM, grasp=gtype, stiffness=stiffness)
+    else:
+        obj = GraspObject(name=name, shape="box", half_x=sizes["width_mm"] * MM / 2, half_z=sizes["height_mm"] * MM / 2,
+                          grasp=gtype, stiffness=stiffness)
+    return Grasp(object=obj, force_target=target, force_min=fmin, objectives=tuple(objectives))
+
+
+def _allowed(field: str) -> str:
+    lo, hi = SIZE_RANGE_MM
+    return {
+        "name": "a name of letters, digits and _ (starting with a letter, at most 32, not 'all')",
+        "object": ", ".join(SHAPES),
+        "radius_mm": f"a number in [{lo:g}, {hi:g}] mm (a cylinder's radius)",
+        "width_mm": f"a number in [{lo:g}, {hi:g}] mm (a box's width along x)",
+        "height_mm": f"a number in [{lo:g}, {hi:g}] mm (a box's height along z)",
+        "type": ", ".join(GRASP_TYPES),
+        "target_force_n": "a force > 0 N (the total contact force F_C, the paper's 2 N)",
+        "min_contact_force_n": "a force > 0 N and at most target_force_n (the paper's 0.4 N)",
+        "objectives": f"a list of distinct entries of: {', '.join(OBJECTIVE_KINDS)}",
+        "stiffness": "a prefix of letters, digits and _ (starting with a letter) whose names PREFIX1..PREFIX3 "
+                     "are not Table I's",
+    }[field]
+
+
+def _number(v: Any, field: str, where: str, lo: float, hi: float, unit: str, *, open_low: bool = False) -> float:
+    ok = not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+    if ok:
+        v = float(v)
+        ok = (v > lo if open_low else v >= lo) and v <= hi
+    if not ok:
+        raise TaskError(f"{where}: field '{field}' = {v!r} is not allowed; allowed: {_allowed(field)}")
+    return v
+
+
+def check_task(task: Task, *, where: str = "task") -> Task:
+    """Checks what involves several grasps: unique names and stiffness sets, at least one objective."""
+    seen: dict[str, int] = {}
+    for k, g in enumerate(task.grasps):
+        if g.name in seen:
+            raise TaskError(f"{where}: grasp {k + 1}: field 'name' = '{g.name}' is used twice (grasps {seen[g.name] + 1} "
+                            f"and {k + 1}); allowed: a name not used by another grasp")
+        seen[g.name] = k
+    prefixes: dict[str, str] = {}
+    for g in task.grasps:
+        p = g.object.stiffness
+        if p in prefixes:
+            raise TaskError(f"{where}: grasp '{g.name}': field 'stiffness' = '{p}' is used by grasp '{prefixes[p]}' too; "
+                            "allowed: a stiffness set of its own")
+        prefixes[p] = g.name
+    names = [n for p in prefixes for n in stiffness_names(p)]
+    if len(set(names)) != len(names):  # pragma: no cover - prefixes differ, names end in one digit
+        raise TaskError(f"{where}: the stiffness sets' names collide: {', '.join(names)}")
+    if not task.objectives:
+        raise TaskError(f"{where}: no grasp contributes an objective; allowed: 'objectives' with at least one of "
+                        f"{', '.join(OBJECTIVE_KINDS)} in some grasp")
+    return task
+
+
+def resolve_task(task: Task | str | Path | None) -> Task:
+    """A Task from a Task, a TOML path, or None (the paper's)."""
+    if task is None:
+        return paper_task()
+    if isinstance(task, Task):
+        return task
+    return load_task(task)
+
+
+assert paper_task().stiffness_sets == PAPER_STIFFNESS_SETS  # the paper's order is SE, SP
+
+__all__ = ["GRASP_TYPES", "OBJECTIVE_KINDS", "Grasp", "Task", "TaskError", "check_task", "is_paper", "load_task",
+           "paper_task", "resolve_task", "task_from_dict"]
