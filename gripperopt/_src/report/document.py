@@ -24,7 +24,7 @@ from ..opt.record import STD_LIMIT_N, rule_text
 from ..sim.task import is_paper
 from ..sim.design_space import MODES
 from ..opt.store import Run, RunError, read_run
-from .summary import best_grasps, best_member, parameter_stats, reductions, seed_comparison
+from .summary import best_grasps, best_member, grasp_stats, parameter_stats, reductions, seed_comparison
 
 
 @dataclasses.dataclass
@@ -189,6 +189,15 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
         stored = best_grasps(r.last_population(), b, task)
         per_grasp.append([labels[id(r)], *(_grasp_cell(stored[g]) for g in task.names)])
     table(tables.simple_table(["run", "by the rule", *(f"{f} (N)" for f in objectives)], rows), "best_designs")
+    para("Each grasp over the last population: the share of members whose grasp reaches F_C as a unique settled "
+         "state, and the lowest F_A and σ(F) among them (whether or not the member is feasible).")
+    stat_rows = []
+    for r in with_pop:
+        gs = grasp_stats(r.last_population(), task)
+        stat_rows.append([labels[id(r)], *(f"{100 * v['reached_share']:.0f} %; F_A >= {v['F_A_min']:.4g} N; "
+                                           f"σ >= {v['std_min']:.4g} N" if v["reached_share"] > 0 else
+                                           f"{100 * v['reached_share']:.0f} %" for v in gs.values())])
+    table(tables.simple_table(["run", *task.names], stat_rows), "grasps_last_population")
     if per_grasp:
         para("The best designs per grasp: F_A (N) / σ(F) (N) of each grasp of the task as stored by the run.")
         table(tables.simple_table(["run", *task.names], per_grasp), "best_per_grasp")

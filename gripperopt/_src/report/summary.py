@@ -177,5 +177,18 @@ def best_grasps(pop: Columns, best: Best, task: Task | None = None) -> dict[str,
     return out
 
 
-__all__ = ["generation_stats", "best_member", "Best", "parameter_stats",
+def grasp_stats(pop: Columns, task: Task | None = None) -> dict[str, dict[str, float]]:
+    """Per grasp of the task over a population: ``reached_share`` (its grasp reached F_C as a unique
+    settled state) and, over those members, the lowest ``F_A_min`` and ``std_min`` (NaN: none)."""
+    out = {}
+    for o in (task or paper_task()).names:
+        ok = np.asarray(pop[f"{o}_feasible"], dtype=bool)
+        fa, sd = (np.asarray(pop[f"{o}_{k}"], dtype=float)[ok] for k in ("F_A", "std"))
+        out[o] = {"reached_share": float(np.mean(ok)) if ok.size else float("nan"),
+                  "F_A_min": float(np.nanmin(fa)) if fa.size else float("nan"),
+                  "std_min": float(np.nanmin(sd)) if sd.size else float("nan")}
+    return out
+
+
+__all__ = ["generation_stats", "grasp_stats", "best_member", "Best", "parameter_stats",
            "reductions", "best_grasps", "OBJECTIVES", "STD_LIMIT_N"]
