@@ -17,6 +17,11 @@ def main(out: Path) -> None:
           f"(paper: {g.PAPER_REPORTED['paper-fixed-best']['f1']} / {g.PAPER_REPORTED['paper-fixed-best']['f2']} N), "
           f"feasible: {ev.feasible}")
 
+    # 1b. Other grasps: a task file (docs/tasks.md) names them; every step below takes task=.
+    task = g.load_task(Path(__file__).parent / "tasks" / "three_grasps.toml")
+    ev3 = g.evaluate(design, task=task)
+    print(f"task {task.name}: " + ", ".join(f"F_A({n}) = {r.F_A:.2f} N" for n, r in ev3.grasps.items()))
+
     # 2. A tiny NSGA-II run (population 8, 2 generations) on one core, into a run folder.
     config = g.make_config(mode="fixed", pop_size=8, n_gen=2, seed=1)
     run_dir = g.run_optimization(config, out / "run", runner=g.SerialRunner(), progress=False)

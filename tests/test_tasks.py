@@ -158,6 +158,8 @@ def test_export_and_render_take_the_task(capsys, tmp_path):
 
     m = mujoco.MjModel.from_xml_path(str(xml))
     assert abs(m.geom_size[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "object")][0] - 0.030) < 1e-12
+    design = g.random_designs(1, "variable", seed=4, task=g.load_task(THREE))[0]
+    assert g.draw.design_png(design)[:4] == b"\x89PNG"  # a design of the task's own stiffness sets draws
     img = g.render.render_grasp(g.preset("paper-fixed-best"), "cyl30", height=96, width=128, task=g.load_task(THREE))
     assert img.shape == (96, 128, 3) and g.render.object_pixel_fraction(img) > 0.01
 
@@ -175,6 +177,23 @@ def test_a_run_keeps_its_task_resumes_with_it_and_a_run_without_one_is_the_paper
     assert {"cyl30_S1", "box_S3", "f6", "g_cyl40_F0", "cyl30_F_A"} <= set(pop) and "SE1" not in pop
     (run / "task.toml").unlink()  # a run from before tasks: the paper's
     assert g.open_run(run).task == g.paper_task()
+
+
+def test_a_run_file_names_its_task_relative_to_itself_and_a_runs_config_toml_carries_it(capsys, tmp_path):
+    (tmp_path / "tasks").mkdir()
+    (tmp_path / "tasks" / "three.toml").write_text(THREE.read_text())
+    runfile = tmp_path / "run.toml"
+    runfile.write_text('mode = "fixed"\npop_size = 4\nn_gen = 1\ntask = "tasks/three.toml"\n')
+    rc, _, err = cli(capsys, "optimize", "--config", str(runfile), "--out", str(tmp_path / "a"), "--workers", "1", "--quiet")
+    assert rc == 0, err
+    assert g.open_run(tmp_path / "a").task == g.load_task(THREE)
+    rc, _, err = cli(capsys, "optimize", "--config", str(tmp_path / "a" / "config.toml"), "--out", str(tmp_path / "b"),
+                     "--workers", "1", "--quiet")
+    assert rc == 0, err
+    assert g.open_run(tmp_path / "b").task == g.load_task(THREE)
+    runfile.write_text('mode = "fixed"\ntask = "nowhere.toml"\n')
+    rc, _, err = cli(capsys, "optimize", "--config", str(runfile), "--out", str(tmp_path / "c"))
+    assert rc == 2 and "nowhere.toml' does not exist" in err and len(err.strip().splitlines()) == 1, err
 
 
 def test_a_three_grasp_study_runs_end_to_end_and_its_report_has_a_column_per_grasp(tmp_path):

@@ -62,8 +62,9 @@ def register(app: typer.Typer) -> None:
         scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
                                                 help="Dask scheduler tcp://HOST:PORT instead of local workers"),
         config: Optional[Path] = typer.Option(None, "--config", metavar="RUN.toml",
-                                              help="run file with mode, preset, pop_size, n_gen, seed, workers or "
-                                                   "scheduler, and an [algorithm] table; flags given win over it"),
+                                              help="run file with mode, preset, pop_size, n_gen, seed, task (a task "
+                                                   "file's path, relative to it), workers or scheduler, and an "
+                                                   "[algorithm] table; flags given win over it"),
         resume_dir: Optional[Path] = typer.Option(None, "--resume", metavar="DIR",
                                                   help="continue the run in this folder (or the runs of a --mode both "
                                                        "folder) from the last complete generation"),
@@ -110,7 +111,7 @@ def register(app: typer.Typer) -> None:
         if out is None:
             raise UserError("--out DIR is missing (a new or empty folder)")
         modes = MODES if mode == "both" else (mode,)
-        task = resolve_task(task_file)
+        task = resolve_task(task_file) if task_file is not None else file_cfg.get("task")
         with flags(SETTING_FLAGS):
             cfgs = [make_config(mode=m, preset=preset or file_cfg.get("preset", "quick"),
                                 pop_size=pop if pop is not None else file_cfg.get("pop_size"),

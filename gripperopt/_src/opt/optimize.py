@@ -34,7 +34,7 @@ from ..errors import GripperoptError
 from .algorithm import CROWDING_FUNCS, PRESETS, AlgorithmSettings, make_algorithm
 from ..sim.design_space import MODES, design_from_dict, parameters, save_design
 from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
-from ..sim.task import Task, paper_task
+from ..sim.task import Task, load_task, paper_task
 from .problem import PENALTY, GripperProblem
 from .record import STD_LIMIT_N, best_row, force_sum, rows_to_table
 from . import store
@@ -73,9 +73,9 @@ class RunConfig:
 
 
 _ALG_FIELDS = {f.name: f for f in dataclasses.fields(AlgorithmSettings)}
-_TOP_KEYS = {"mode", "preset", "pop_size", "n_gen", "seed", "algorithm", "physics"}
+_TOP_KEYS = {"mode", "preset", "pop_size", "n_gen", "seed", "algorithm", "physics", "task"}
 _RUNNER_KEYS = {"workers", "scheduler"}  # where to evaluate; results do not depend on them
-_IGNORED_KEYS = {"created", "runner", "versions", "penalty", "generation_meaning", "task"}  # written by a run
+_IGNORED_KEYS = {"created", "runner", "versions", "penalty", "generation_meaning"}  # written by a run
 
 
 def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None, n_gen: int | None = None,
@@ -167,6 +167,11 @@ def read_config_file(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"'{path}': 'algorithm' must be a table; allowed keys: {', '.join(_ALG_FIELDS)}")
     if "physics" in out and not isinstance(out["physics"], dict):
         raise ConfigError(f"'{path}': 'physics' must be a table; allowed keys: {', '.join(RUN_SETTINGS)}")
+    if "task" in out:  # a task file, relative to the run file (a run's config.toml names its task.toml)
+        if not isinstance(out["task"], str):
+            raise ConfigError(f"'{path}': task = {out['task']!r} is not allowed; it must be a task file's path",
+                              setting="task")
+        out["task"] = load_task(path.parent / out["task"])
     return out
 
 
@@ -187,7 +192,7 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
         "n_gen": config.n_gen,
         "seed": config.seed,
         "physics": dict(config.physics),
-        "task": config.task.name,  # the task itself: task.toml
+        "task": store.TASK,  # the run's task file, next to this one
         "runner": runner,
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "penalty": PENALTY,

@@ -109,7 +109,7 @@ def draw_design(
     Returns the matplotlib figure (Agg). Both fingers use the same ``q``
     (mirrored); the right finger carries the lengths, the left one R, H and K.
     """
-    lay = finger_layout(to_si(design, "cylinder"))
+    lay = finger_layout(to_si(design, None))  # the geometry; the stiffness set does not matter here
     q = (0.0, 0.0, 0.0) if q is None else tuple(float(v) for v in q)
     if ax is None:
         fig, ax = plt.subplots(figsize=(10.0, 6.4), dpi=110)
