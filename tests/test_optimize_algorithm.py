@@ -85,3 +85,67 @@ def test_penalties_are_finite_and_failures_infeasible():
 def test_best_design_rule():
     F = np.array([[10, 10, 0.1, 0.1], [5, 5, 0.4, 0.1], [8, 9, 0.2, 0.29], [1, 1, 0.1, 0.1]])
     assert best_row(F, np.array([True, True, True, False]), fallback=False) == (2, True)
+
+
+class _Gen:
+    """What EpsilonRankAndCrowding reads of the algorithm: the generation and the run's length."""
+
+    def __init__(self, n_gen, n_max_gen):
+        self.n_gen = n_gen
+        self.termination = type("T", (), {"n_max_gen": n_max_gen})()
+
+
+def _pop(F, cv):
+    from pymoo.core.population import Population
+
+    pop = Population.new(X=np.zeros((len(F), 1)), F=np.asarray(F, float)[:, None],
+                         G=np.asarray(cv, float)[:, None])
+    pop.set("CV", np.asarray(cv, float)[:, None])
+    return pop
+
+
+class _OneObj(Problem):
+    def __init__(self):
+        super().__init__(n_var=1, n_obj=1, n_ieq_constr=1, xl=0.0, xu=1.0)
+
+
+def test_epsilon_survival_known_answer():
+    """Four designs: A feasible f=10, B cv=0.5 f=1, C cv=5 f=0.5, D feasible f=20; two survive.
+    Feasibility first keeps {A, D}; with eps = 1 (B counts as feasible) it keeps {B, A}; once
+    eps has fallen to 0 it is pymoo's survival again."""
+    F, cv = [10, 1, 0.5, 20], [0, 0.5, 5, 0]
+    surv = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.5)
+    surv.eps0 = 2.0  # eps = 2 (1 - t / 0.5): 1 at a quarter of the run, 0 from half of it
+    early, late = _Gen(25, 100), _Gen(50, 100)
+    assert surv.eps(early) == 1.0 and surv.eps(late) == 0.0
+    pick = lambda alg: sorted(float(f) for f in surv.do(_OneObj(), _pop(F, cv), n_survive=2, algorithm=alg,
+                                                      random_state=np.random.default_rng(0)).get("F")[:, 0])
+    assert pick(early) == [1.0, 10.0], pick(early)
+    assert pick(late) == [10.0, 20.0], pick(late)
+    from pymoo.operators.survival.rank_and_crowding import RankAndCrowding
+
+    plain = RankAndCrowding(crowding_func="cd").do(_OneObj(), _pop(F, cv), n_survive=2,
+                                                   random_state=np.random.default_rng(0))
+    assert sorted(plain.get("F")[:, 0]) == pick(late)
+
+
+def test_epsilon_survival_sets_eps0_from_the_initial_population():
+    surv = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.5)
+    surv.do(_OneObj(), _pop([1, 2, 3, 4], [0, 1, 2, 5]), n_survive=4, algorithm=_Gen(1, 10),
+            random_state=np.random.default_rng(0))
+    assert surv.eps0 == 2.0  # the mean CV of the first population it sees
+
+
+def test_other_presets_find_the_planted_optimum():
+    """Every preset's operators (selection, constraint handling) still solve the planted problem."""
+    problem_ = Planted()
+    for name, p in PRESETS.items():
+        s = AlgorithmSettings(**{**p.to_dict(), "pop_size": 40, "n_gen": 60, "pm_prob_var": p.pm_prob_var})
+        alg = make_algorithm(s)
+        alg.setup(problem_, termination=("n_gen", 60), seed=7, verbose=False)
+        for _ in range(60):
+            pop = alg.ask()
+            alg.evaluator.eval(problem_, pop)
+            alg.tell(infills=pop)
+        best = alg.pop.get("X")[np.argmin(alg.pop.get("F")[:, 0])]
+        assert np.max(np.abs(best - C)) < 0.02, (name, best)

@@ -18,7 +18,7 @@ def register(app: typer.Typer) -> None:
     def study(
         out: Path = typer.Option(..., "--out", metavar="DIR", help="study folder: DIR/fixed, DIR/variable, DIR/report"),
         preset: str = typer.Option("quick", "--preset", metavar="NAME",
-                                   help="quick (200 x 100, minutes on 2 cores) or paper (1000 x 500)"),
+                                   help="quick (160 x 100, epsilon constraint handling, minutes on 2 cores), epsilon (1000 x 500) or paper (1000 x 500, the paper's algorithm)"),
         seed: int = typer.Option(1, "--seed", metavar="N", help="random seed (>= 0); the first one with --seeds"),
         seeds: int = typer.Option(1, "--seeds", metavar="K",
                                   help="run K seeds per mode (seed, seed + 1, ...), in DIR/seedS/fixed and "

@@ -21,14 +21,21 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
+import numpy as np
+
 from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.operators.crossover.sbx import SBX
 from pymoo.operators.mutation.pm import PM
 from pymoo.operators.sampling.rnd import FloatRandomSampling
+from pymoo.algorithms.moo.nsga2 import binary_tournament
+from pymoo.core.population import Population
 from pymoo.operators.selection.rnd import RandomSelection
+from pymoo.operators.selection.tournament import TournamentSelection
 from pymoo.operators.survival.rank_and_crowding import RankAndCrowding
 
 CROWDING_FUNCS = ("mnn", "2nn", "pcd", "cd", "ce")
+SELECTIONS = ("random", "tournament")
+CONSTRAINT_HANDLINGS = ("feasibility-first", "epsilon")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -44,6 +51,9 @@ class AlgorithmSettings:
     pm_prob_var: float | None = None
     crowding_func: str = "mnn"
     eliminate_duplicates: bool = True
+    selection: str = "random"  # SELECTIONS
+    constraint_handling: str = "feasibility-first"  # CONSTRAINT_HANDLINGS
+    eps_until: float = 0.5  # epsilon handling: share of n_gen after which eps is 0
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -53,14 +63,15 @@ class AlgorithmSettings:
 
 
 PRESETS: dict[str, AlgorithmSettings] = {
-    # the paper: 1000 x 500
+    # the paper: 1000 x 500, feasibility first (pymoo's constraint handling)
     "paper": AlgorithmSettings(),
-    # the README's main job: 200 x 100 = 20 000 evaluations per mode. At ~10 ms per
-    # evaluation (feasible populations, measured) and ~180 designs/s on 2 workers, both
-    # modes take ~4 minutes on 2 cores, well inside the 15-minute budget with the report.
-    # A 100 x 40 run was all-feasible only from generation ~35 and had not yet spread its
-    # front; 100 generations give the search time past that.
-    "quick": AlgorithmSettings(pop_size=200, n_gen=100),
+    # the paper's operators with epsilon constraint handling (EpsilonRankAndCrowding): at
+    # 100 x 60, seeds 1 and 2, the best feasible f1 + f2 fell from 121 / 115 N (fixed) and
+    # 161 / 82 N (variable) to 22 / 47 N and 18 / 24 N (docs/optimisation.md)
+    "epsilon": AlgorithmSettings(constraint_handling="epsilon"),
+    # the README's main job: "epsilon" at 160 x 100 = 16 000 evaluations per mode, about
+    # 5 minutes for both modes on 2 cores
+    "quick": AlgorithmSettings(pop_size=160, n_gen=100, constraint_handling="epsilon"),
 }
 
 
@@ -81,17 +92,72 @@ class AtLeastOnePM(PM):
         super().__init__(prob=1.0, eta=eta, prob_var=prob_var, at_least_once=True)
 
 
+class EpsilonRankAndCrowding(RankAndCrowding):
+    """Rank and crowding with an epsilon level on the constraint violation (Takahama & Sakai).
+
+    pymoo's survival puts every feasible design (CV = 0) before every infeasible one. Here a
+    design counts as feasible while its CV is at most eps, and eps falls linearly from the mean
+    CV of the initial population to 0 at generation ``eps_until * n_gen``; from then on this is
+    pymoo's survival. Early on, designs that are nearly feasible compete on the objectives
+    instead of on CV alone, so the first lineage to reach CV = 0 does not take the whole
+    population. The designs beyond eps are added by increasing CV, as in pymoo.
+    """
+
+    def __init__(self, *, crowding_func: str, eps_until: float):
+        super().__init__(crowding_func=crowding_func)
+        self.eps_until = float(eps_until)
+        self.eps0: float | None = None
+
+    def eps(self, algorithm) -> float:
+        if self.eps0 is None or algorithm is None:
+            return 0.0
+        n_max = algorithm.termination.n_max_gen
+        t = (algorithm.n_gen or 1) / max(n_max, 1)
+        return self.eps0 * max(0.0, 1.0 - t / self.eps_until) if self.eps_until > 0 else 0.0
+
+    def do(self, problem, pop, *args, n_survive=None, algorithm=None, random_state=None, **kwargs):
+        if len(pop) == 0:
+            return pop
+        cv = pop.get("CV")[:, 0]
+        if self.eps0 is None:  # the first call: the initial population
+            self.eps0 = float(np.mean(cv[np.isfinite(cv)])) if np.isfinite(cv).any() else 0.0
+        n_survive = min(len(pop) if n_survive is None else n_survive, len(pop))
+        eps = self.eps(algorithm)
+        ok = np.flatnonzero(cv <= eps)
+        rest = np.setdiff1d(np.arange(len(pop)), ok)
+        rest = rest[np.argsort(cv[rest], kind="stable")]
+        survivors = Population()
+        if len(ok):
+            survivors = self._do(problem, pop[ok], *args, n_survive=min(len(ok), n_survive),
+                                 random_state=random_state, algorithm=algorithm, **kwargs)
+        n_left = n_survive - len(survivors)
+        if n_left > 0:
+            survivors = Population.merge(survivors, pop[rest[:n_left]])
+        return survivors
+
+
 def make_algorithm(settings: AlgorithmSettings) -> NSGA2:
     """The configured NSGA-II (not yet set up with a problem)."""
     if settings.crowding_func not in CROWDING_FUNCS:
         raise ValueError(f"crowding_func '{settings.crowding_func}' is not known; available: {', '.join(CROWDING_FUNCS)}")
+    if settings.selection not in SELECTIONS:
+        raise ValueError(f"selection '{settings.selection}' is not known; available: {', '.join(SELECTIONS)}")
+    if settings.constraint_handling not in CONSTRAINT_HANDLINGS:
+        raise ValueError(f"constraint_handling '{settings.constraint_handling}' is not known; "
+                         f"available: {', '.join(CONSTRAINT_HANDLINGS)}")
+    if settings.constraint_handling == "epsilon":
+        survival = EpsilonRankAndCrowding(crowding_func=settings.crowding_func, eps_until=settings.eps_until)
+    else:
+        survival = RankAndCrowding(crowding_func=settings.crowding_func)
+    selection = (RandomSelection() if settings.selection == "random"
+                 else TournamentSelection(func_comp=binary_tournament))
     return NSGA2(
         pop_size=settings.pop_size,
         n_offsprings=settings.pop_size,
         sampling=FloatRandomSampling(),
-        selection=RandomSelection(),
+        selection=selection,
         crossover=SBX(prob=settings.sbx_prob, prob_var=settings.sbx_prob_var, eta=settings.sbx_eta),
         mutation=AtLeastOnePM(eta=settings.pm_eta, prob_var=settings.pm_prob_var),
-        survival=RankAndCrowding(crowding_func=settings.crowding_func),
+        survival=survival,
         eliminate_duplicates=settings.eliminate_duplicates,
     )

@@ -31,7 +31,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import GripperoptError
-from .algorithm import CROWDING_FUNCS, PRESETS, AlgorithmSettings, make_algorithm
+from .algorithm import CONSTRAINT_HANDLINGS, CROWDING_FUNCS, PRESETS, SELECTIONS, AlgorithmSettings, make_algorithm
 from ..sim.design_space import MODES, design_from_dict, parameters, save_design
 from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
 from .problem import PENALTY, GripperProblem
@@ -104,6 +104,12 @@ def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None
         _check_float("pm_prob_var", alg["pm_prob_var"], 0.0, 1.0)
     if alg["crowding_func"] not in CROWDING_FUNCS:
         raise ConfigError(f"crowding_func = '{alg['crowding_func']}' is not known; allowed: {', '.join(CROWDING_FUNCS)}")
+    if alg["selection"] not in SELECTIONS:
+        raise ConfigError(f"selection = '{alg['selection']}' is not known; allowed: {', '.join(SELECTIONS)}")
+    if alg["constraint_handling"] not in CONSTRAINT_HANDLINGS:
+        raise ConfigError(f"constraint_handling = '{alg['constraint_handling']}' is not known; "
+                          f"allowed: {', '.join(CONSTRAINT_HANDLINGS)}")
+    _check_float("eps_until", alg["eps_until"], 0.0, 1.0)
     if not isinstance(alg["eliminate_duplicates"], bool):
         raise ConfigError(f"eliminate_duplicates = {alg['eliminate_duplicates']!r} is not allowed; it must be true or false")
     seed = 1 if seed is None else seed
@@ -193,8 +199,14 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
 
 def config_from_run(run: Path) -> RunConfig:
     d = store.read_config(run)
+    # A run writes its whole [algorithm] table; a setting missing from it (a run from before the
+    # setting existed) had AlgorithmSettings' default, which is the paper's, not today's preset's.
+    alg = {**_PRE_EPSILON_DEFAULTS, **(d.get("algorithm") or {})}
     return make_config(mode=d["mode"], preset=d.get("preset", "quick"), pop_size=d["pop_size"], n_gen=d["n_gen"],
-                       seed=d["seed"], algorithm=d.get("algorithm"), physics=d.get("physics"))
+                       seed=d["seed"], algorithm=alg, physics=d.get("physics"))
+
+
+_PRE_EPSILON_DEFAULTS = {k: getattr(AlgorithmSettings(), k) for k in ("selection", "constraint_handling", "eps_until")}
 
 
 # --------------------------------------------------------------------------------------
