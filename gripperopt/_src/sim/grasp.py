@@ -74,6 +74,16 @@ SETTLE_LEVER = 0.05  # m: 0.1 rad/s of a joint ~ 5 mm/s of the object
 UNIQUE_Q_TOL = 1e-4  # rad
 
 
+def _pinv(a: np.ndarray, rcond: float) -> np.ndarray:
+    """``np.linalg.pinv(a, rcond=rcond)`` of a small real matrix: the same arithmetic (singular
+    values at or below rcond x the largest are dropped) without its general-case overhead."""
+    u, s, vt = np.linalg.svd(a, full_matrices=False)
+    large = s > rcond * s.max()
+    inv = np.zeros_like(s)
+    inv[large] = 1.0 / s[large]
+    return vt.T @ (inv[:, None] * u.T)
+
+
 def _steps(duration: float, timestep: float) -> int:
     """The number of steps of ``timestep`` that cover ``duration`` (s), at least one."""
     return max(1, int(round(duration / timestep)))
@@ -116,6 +126,9 @@ class GraspSimulator:
         slot[gm.palm_geom] = 0
         slot[ph[0]] = [1, 2, 3]
         slot[ph[1]] = [4, 5, 6]
+        self._slot_list = slot.tolist()
+        # a live view of MuJoCo's warning counters (mj_resetData clears them in place)
+        self._warnings = self.d.warning.number
         self._nv = nv
         self._qrest = m.qpos0.copy()
         # The object is out of reach when its lowest point is above every point a finger can
@@ -202,9 +215,8 @@ class GraspSimulator:
     def _check_finite(self) -> None:
         """MuJoCo resets the state itself when qpos, qvel or qacc go bad and only counts a
         warning, so a diverged simulation would look like the open hand: check the counts."""
-        w = self.d.warning
-        bad = w[_BADQPOS].number + w[_BADQVEL].number + w[_BADQACC].number
-        if bad:
+        w = self._warnings
+        if w[_BADQPOS] or w[_BADQVEL] or w[_BADQACC]:
             raise _Failure("simulation unstable: MuJoCo reset a NaN or huge state")
 
     def _advance(self, nstep: int) -> None:
@@ -220,13 +232,14 @@ class GraspSimulator:
         qvel = self.num.settle_qvel if qvel is None else qvel
         self._set_tension(F_A)
         limit, chunk = self._settle_limit, self._settle_chunk
+        v, scale = self.d.qvel, self._vel_scale
         taken = 0
         while taken < limit:
             self._advance(chunk)
             if self._friction:
                 self._update_friction()
             taken += chunk
-            if np.max(np.abs(self.d.qvel) * self._vel_scale) < qvel:
+            if (np.abs(v) * scale).max() < qvel:
                 return True
         return False
 
@@ -256,7 +269,7 @@ class GraspSimulator:
         fresh = False
         have_J = False
         for _ in range(num.static_max_iter):
-            rn = np.max(np.abs(r))
+            rn = np.abs(r).max()
             if not math.isfinite(rn):
                 raise _Failure("simulation unstable: NaN in the static solve")
             if rn < num.static_tol:
@@ -266,14 +279,15 @@ class GraspSimulator:
                     J[:, k] = (self.residual(q + num.fd_eps * basis[:, k]) - r) / num.fd_eps
                 # the least-squares (minimum-norm) step of lstsq(J, r, rcond=1e-10), kept as
                 # J's pseudo-inverse so that chord steps cost a matrix-vector product
-                J_pinv = basis @ np.linalg.pinv(J, rcond=1e-10)
+                J_pinv = basis @ _pinv(J, 1e-10)
                 have_J = fresh = True
             dq = -(J_pinv @ r)
             step = 1.0
             for _ls in range(8):
                 q_new = q + step * dq
                 r_new = self.residual(q_new)
-                if np.max(np.abs(r_new)) < rn:
+                rn_new = np.abs(r_new).max()
+                if rn_new < rn:
                     break
                 step *= 0.5
             else:
@@ -283,11 +297,11 @@ class GraspSimulator:
                 have_J = False  # a stale Jacobian: rebuild it and try again from q
                 self.residual(q)
                 continue
-            if np.max(np.abs(r_new)) > 0.25 * rn:
+            if rn_new > 0.25 * rn:
                 have_J = False
             fresh = False
             q, r = q_new, r_new
-        return np.max(np.abs(r)) < num.static_tol
+        return np.abs(r).max() < num.static_tol
 
     def _search_value(self, st: _State) -> float:
         """The function whose root the tension search finds, N: |F| - F_C in contact, and below
@@ -317,24 +331,31 @@ class GraspSimulator:
     def measure(self, F_A: float) -> _State:
         """Normal forces per sensor at the current (already forwarded) state."""
         d = self.d
-        forces = np.zeros(7)
+        forces = [0.0] * 7
         pen = 0.0
         n = d.ncon
-        if n:
+        if n:  # a plain loop: a grasp has a dozen contacts, where numpy's per-call cost dominates
             con = d.contact
-            geoms = con.geom[:n]
-            adr = con.efc_address[:n]
-            active = adr >= 0  # contacts beyond their margin carry no constraint row
-            f = np.where(active, d.efc_force[np.maximum(adr, 0)] if d.nefc else 0.0, 0.0)
+            efc = d.efc_force
             obj = self.gm.object_geom
-            with_obj = active & ((geoms[:, 0] == obj) | (geoms[:, 1] == obj))
-            other = np.where(geoms[:, 0] == obj, geoms[:, 1], geoms[:, 0])
-            slots = self._slot[other]
-            sel = with_obj & (slots >= 0)
-            np.add.at(forces, slots[sel], f[sel])
-            pen = float(max(0.0, -np.min(con.dist[:n][active]))) if active.any() else 0.0
+            slot = self._slot_list
+            deepest = math.inf
+            for (g0, g1), adr, dist in zip(con.geom[:n].tolist(), con.efc_address[:n].tolist(), con.dist[:n].tolist()):
+                if adr < 0:  # beyond its margin: no constraint row, no force
+                    continue
+                deepest = min(deepest, dist)
+                if g0 == obj:
+                    k = slot[g1]
+                elif g1 == obj:
+                    k = slot[g0]
+                else:
+                    continue
+                if k >= 0:
+                    forces[k] += float(efc[adr])
+            if deepest < math.inf:
+                pen = max(0.0, -deepest)
         norm = contact_force_norm(forces[:4], self.num.force_norm)
-        return _State(F_A=F_A, qpos=d.qpos.copy(), forces=forces, norm=norm, penetration=pen)
+        return _State(F_A=F_A, qpos=d.qpos.copy(), forces=np.array(forces), norm=norm, penetration=pen)
 
     def equilibrium_at(self, F_A: float) -> _State:
         """Settles at F_A from the current state and solves statically. Raises _Failure.
