@@ -1,12 +1,16 @@
-"""Two versions of the simulator timed in the same run: `python benchmarks/bench_compare.py [--base REV] [--rounds N]`.
+"""Two versions of the simulator timed side by side: `python benchmarks/bench_compare.py [--base REV] [--repeats N]`.
 
-The machine is shared and noisy, so a timing only means something against another taken
-beside it. This exports ``--base`` (a git revision, default 68839e5: before issue 9's speed
-work) to a temporary folder and runs ``gripperopt bench --json`` alternately from it and from
-this checkout, ``--rounds`` times each (random designs and, with ``--feasible``, the shipped
-converged-population set too), each in a fresh process pinned to one core where the OS allows.
-Prints each run's median and the median over rounds of both, their ratio, and the step and
-``mj_forward`` counts per grasp.
+The machine is shared and noisy: whole `gripperopt bench` runs taken a minute apart differ by
+20 %. So this exports ``--base`` (a git revision, default 68839e5: before issue 9's speed work)
+to a temporary folder, starts one worker process on it and one on this checkout (both pinned
+to the same core where the OS allows), and has them evaluate the same design one after the
+other, design by design, ``--repeats`` times each in alternating order; a design's time is the
+fastest of its repeats. Load from other processes then hits both of a pair alike.
+
+Prints, per design set (the 200 seeded random designs of `gripperopt bench`, and the 100
+shipped designs of a converged feasible population): the median time per design of each
+version, the ratio of the medians and the median of the per-design ratios, and the median
+step and ``mj_forward`` counts per grasp.
 """
 
 from __future__ import annotations
@@ -24,6 +28,23 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
+WORKER = r"""
+import json, sys, time
+import gripperopt
+sets = {"random": gripperopt.random_designs(int(sys.argv[1]), "variable", seed=0),
+        "feasible": gripperopt.feasible_designs()}
+gripperopt.evaluate(sets["random"][0])
+print("ready", gripperopt.__file__, flush=True)
+for line in sys.stdin:
+    name, i = line.split()
+    d = sets[name][int(i)]
+    t0 = time.perf_counter()
+    ev = gripperopt.evaluate(d)
+    t = time.perf_counter() - t0
+    g = list(ev.grasps.values())
+    print(json.dumps({"t": t, "steps": [x.steps for x in g], "forwards": [x.forwards for x in g]}), flush=True)
+"""
+
 
 def export(rev: str, dest: Path) -> Path:
     blob = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "gripperopt"], check=True, capture_output=True).stdout
@@ -32,48 +53,67 @@ def export(rev: str, dest: Path) -> Path:
     return dest
 
 
-def bench(src: Path, args: list[str], pin: bool = True) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(src))
-    cmd = [sys.executable, "-m", "gripperopt", "bench", "--json", *args]
+def start(src: Path, designs: int, pin: bool) -> subprocess.Popen:
+    cmd = [sys.executable, "-P", "-c", WORKER, str(designs)]  # -P: not the working directory first
     if pin and hasattr(os, "sched_getaffinity") and len(os.sched_getaffinity(0)) > 1:
         cmd = ["taskset", "-c", str(min(os.sched_getaffinity(0))), *cmd]
-    r = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
-    return json.loads(r.stdout)
+    p = subprocess.Popen(cmd, env=dict(os.environ, PYTHONPATH=str(src)), stdin=subprocess.PIPE,
+                         stdout=subprocess.PIPE, text=True)
+    ready, where = p.stdout.readline().split()
+    if Path(where).resolve().parents[1] != src.resolve():
+        raise SystemExit(f"the worker for {src} imported {where}")
+    return p
+
+
+def ask(p: subprocess.Popen, name: str, i: int) -> dict:
+    p.stdin.write(f"{name} {i}\n")
+    p.stdin.flush()
+    return json.loads(p.stdout.readline())
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--base", default="68839e5")
-    ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--designs", type=int, default=200)
-    ap.add_argument("--feasible", action="store_true", help="also the shipped converged-population set")
-    ap.add_argument("--no-pin", action="store_true", help="do not pin to one core")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--designs", type=int, default=200, help="random designs (bench seed 0)")
+    ap.add_argument("--feasible", type=int, default=100, help="shipped converged-population designs (at most 100)")
+    ap.add_argument("--no-pin", action="store_true", help="do not pin both workers to one core")
     a = ap.parse_args()
-    kinds = {"random": ["--designs", str(a.designs)]}
-    if a.feasible:
-        kinds["feasible"] = ["--feasible", "--designs", "100"]
+    sizes = {"random": a.designs, "feasible": min(a.feasible, 100)}
     with tempfile.TemporaryDirectory() as tmp:
-        base = export(a.base, Path(tmp))
-        srcs = {"base": base, "head": ROOT}
-        res = {k: {"base": [], "head": []} for k in kinds}
-        for i in range(a.rounds):
-            for kind, args in kinds.items():
-                order = ("base", "head") if i % 2 == 0 else ("head", "base")
-                for who in order:
-                    r = bench(srcs[who], args, pin=not a.no_pin)
-                    res[kind][who].append(r)
-                    print(f"round {i + 1} {kind:8s} {who}: median {r['median_ms']:.2f} ms, p90 {r['p90_ms']:.2f} ms, "
-                          f"steps {r['median_steps_per_grasp']:.0f}, forwards {r['median_forwards_per_grasp']:.0f}",
-                          flush=True)
-    print()
-    for kind, by in res.items():
-        med = {w: statistics.median(r["median_ms"] for r in rs) for w, rs in by.items()}
-        p90 = {w: statistics.median(r["p90_ms"] for r in rs) for w, rs in by.items()}
-        st = {w: rs[0]["median_steps_per_grasp"] for w, rs in by.items()}
-        fw = {w: rs[0]["median_forwards_per_grasp"] for w, rs in by.items()}
-        print(f"{kind}: base ({a.base}) {med['base']:.2f} ms (p90 {p90['base']:.2f}), head {med['head']:.2f} ms "
-              f"(p90 {p90['head']:.2f}); head/base = {med['head'] / med['base']:.3f}; steps/grasp {st['base']:.0f} -> "
-              f"{st['head']:.0f}, mj_forward/grasp {fw['base']:.0f} -> {fw['head']:.0f}")
+        workers = {"base": start(export(a.base, Path(tmp)), a.designs, not a.no_pin),
+                   "head": start(ROOT, a.designs, not a.no_pin)}
+        try:
+            out = {}
+            for name, n in sizes.items():
+                if n <= 0:
+                    continue
+                t = {w: [] for w in workers}
+                steps = {w: [] for w in workers}
+                fwd = {w: [] for w in workers}
+                for i in range(n):
+                    best = {w: float("inf") for w in workers}
+                    for r in range(a.repeats):
+                        for w in (("base", "head") if (i + r) % 2 == 0 else ("head", "base")):
+                            res = ask(workers[w], name, i)
+                            best[w] = min(best[w], res["t"])
+                            if r == 0:
+                                steps[w] += res["steps"]
+                                fwd[w] += res["forwards"]
+                    for w in workers:
+                        t[w].append(best[w] * 1e3)
+                med = {w: statistics.median(v) for w, v in t.items()}
+                ratio = statistics.median(h / b for h, b in zip(t["head"], t["base"]))
+                out[name] = med
+                print(f"{name} ({n} designs, fastest of {a.repeats}): base ({a.base}) {med['base']:.2f} ms, "
+                      f"head {med['head']:.2f} ms per design (median); head/base {med['head'] / med['base']:.3f} "
+                      f"(median of per-design ratios {ratio:.3f}); steps/grasp {statistics.median(steps['base']):.0f} -> "
+                      f"{statistics.median(steps['head']):.0f}, mj_forward/grasp {statistics.median(fwd['base']):.0f} -> "
+                      f"{statistics.median(fwd['head']):.0f}", flush=True)
+        finally:
+            for p in workers.values():
+                p.stdin.close()
+                p.wait()
 
 
 if __name__ == "__main__":
