@@ -1,0 +1,120 @@
+"""Two versions of the simulator timed side by side: `python benchmarks/bench_compare.py [--base REV] [--repeats N]`.
+
+The machine is shared and noisy: whole `gripperopt bench` runs taken a minute apart differ by
+20 %. So this exports ``--base`` (a git revision, default 68839e5: before issue 9's speed work)
+to a temporary folder, starts one worker process on it and one on this checkout (both pinned
+to the same core where the OS allows), and has them evaluate the same design one after the
+other, design by design, ``--repeats`` times each in alternating order; a design's time is the
+fastest of its repeats. Load from other processes then hits both of a pair alike.
+
+Prints, per design set (the 200 seeded random designs of `gripperopt bench`, and the 100
+shipped designs of a converged feasible population): the median time per design of each
+version, the ratio of the medians and the median of the per-design ratios, and the median
+step and ``mj_forward`` counts per grasp.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tarfile
+import tempfile
+from io import BytesIO
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+WORKER = r"""
+import json, sys, time
+import gripperopt
+sets = {"random": gripperopt.random_designs(int(sys.argv[1]), "variable", seed=0),
+        "feasible": gripperopt.feasible_designs()}
+gripperopt.evaluate(sets["random"][0])
+print("ready", gripperopt.__file__, flush=True)
+for line in sys.stdin:
+    name, i = line.split()
+    d = sets[name][int(i)]
+    t0 = time.perf_counter()
+    ev = gripperopt.evaluate(d)
+    t = time.perf_counter() - t0
+    g = list(ev.grasps.values())
+    print(json.dumps({"t": t, "steps": [x.steps for x in g], "forwards": [x.forwards for x in g]}), flush=True)
+"""
+
+
+def export(rev: str, dest: Path) -> Path:
+    blob = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "gripperopt"], check=True, capture_output=True).stdout
+    with tarfile.open(fileobj=BytesIO(blob)) as tf:
+        tf.extractall(dest, filter="data")
+    return dest
+
+
+def start(src: Path, designs: int, pin: bool) -> subprocess.Popen:
+    cmd = [sys.executable, "-P", "-c", WORKER, str(designs)]  # -P: not the working directory first
+    if pin and hasattr(os, "sched_getaffinity") and len(os.sched_getaffinity(0)) > 1:
+        cmd = ["taskset", "-c", str(min(os.sched_getaffinity(0))), *cmd]
+    p = subprocess.Popen(cmd, env=dict(os.environ, PYTHONPATH=str(src)), stdin=subprocess.PIPE,
+                         stdout=subprocess.PIPE, text=True)
+    ready, where = p.stdout.readline().split()
+    if Path(where).resolve().parents[1] != src.resolve():
+        raise SystemExit(f"the worker for {src} imported {where}")
+    return p
+
+
+def ask(p: subprocess.Popen, name: str, i: int) -> dict:
+    p.stdin.write(f"{name} {i}\n")
+    p.stdin.flush()
+    return json.loads(p.stdout.readline())
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--base", default="68839e5")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--designs", type=int, default=200, help="random designs (bench seed 0)")
+    ap.add_argument("--feasible", type=int, default=100, help="shipped converged-population designs (at most 100)")
+    ap.add_argument("--no-pin", action="store_true", help="do not pin both workers to one core")
+    a = ap.parse_args()
+    sizes = {"random": a.designs, "feasible": min(a.feasible, 100)}
+    with tempfile.TemporaryDirectory() as tmp:
+        workers = {"base": start(export(a.base, Path(tmp)), a.designs, not a.no_pin),
+                   "head": start(ROOT, a.designs, not a.no_pin)}
+        try:
+            out = {}
+            for name, n in sizes.items():
+                if n <= 0:
+                    continue
+                t = {w: [] for w in workers}
+                steps = {w: [] for w in workers}
+                fwd = {w: [] for w in workers}
+                for i in range(n):
+                    best = {w: float("inf") for w in workers}
+                    for r in range(a.repeats):
+                        for w in (("base", "head") if (i + r) % 2 == 0 else ("head", "base")):
+                            res = ask(workers[w], name, i)
+                            best[w] = min(best[w], res["t"])
+                            if r == 0:
+                                steps[w] += res["steps"]
+                                fwd[w] += res["forwards"]
+                    for w in workers:
+                        t[w].append(best[w] * 1e3)
+                med = {w: statistics.median(v) for w, v in t.items()}
+                ratio = statistics.median(h / b for h, b in zip(t["head"], t["base"]))
+                out[name] = med
+                print(f"{name} ({n} designs, fastest of {a.repeats}): base ({a.base}) {med['base']:.2f} ms, "
+                      f"head {med['head']:.2f} ms per design (median); head/base {med['head'] / med['base']:.3f} "
+                      f"(median of per-design ratios {ratio:.3f}); steps/grasp {statistics.median(steps['base']):.0f} -> "
+                      f"{statistics.median(steps['head']):.0f}, mj_forward/grasp {statistics.median(fwd['base']):.0f} -> "
+                      f"{statistics.median(fwd['head']):.0f}", flush=True)
+        finally:
+            for p in workers.values():
+                p.stdin.close()
+                p.wait()
+
+
+if __name__ == "__main__":
+    main()
