@@ -106,6 +106,7 @@ _LAZY = {
     "optimize": ("gripperopt._src.opt.optimize", None),
     "problem": ("gripperopt._src.opt.problem", None),
     "record": ("gripperopt._src.opt.record", None),
+    "robust": ("gripperopt._src.opt.robust", None),
     "runners": ("gripperopt._src.opt.runners", None),
     "store": ("gripperopt._src.opt.store", None),
     "study_bench": ("gripperopt._src.opt.study_bench", None),

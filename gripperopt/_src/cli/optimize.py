@@ -12,7 +12,23 @@ from .common import UserError, flags, resolve_task, run_or_resume, runner_spec, 
 
 
 # the flags of the run settings (the messages of a bad setting name them)
-SETTING_FLAGS = {"pop_size": "--pop", "n_gen": "--gens", "seed": "--seed", "preset": "--preset"}
+SETTING_FLAGS = {"pop_size": "--pop", "n_gen": "--gens", "seed": "--seed", "preset": "--preset",
+                 "robustness.samples": "--robust-samples"}
+
+
+def robust_samples_option():
+    """--robust-samples K (optimize and study): the robust-design option (docs/tasks.md)."""
+    return typer.Option(None, "--robust-samples", metavar="K",
+                        help="robust designs: evaluate each nominally feasible design under K seeded perturbations "
+                             "and require a feasible share >= 0.5 (a run file's [robustness] table sets the rest; "
+                             "0: off, the default)")
+
+
+def robustness_table(file_table, samples: Optional[int]):
+    """The [robustness] table of a run: the run file's, with --robust-samples winning."""
+    if samples is None:
+        return file_table
+    return {**(file_table or {}), "samples": samples}
 
 
 def _run_folders(path: Path, flag: str) -> list[Path]:
@@ -63,12 +79,14 @@ def register(app: typer.Typer) -> None:
                                                 help="Dask scheduler tcp://HOST:PORT instead of local workers"),
         config: Optional[Path] = typer.Option(None, "--config", metavar="RUN.toml",
                                               help="run file with mode, preset, pop_size, n_gen, seed, task (a task "
-                                                   "file's path, relative to it), workers or scheduler, and an "
-                                                   "[algorithm] table; flags given win over it"),
+                                                   "file's path, relative to it), workers or scheduler, and "
+                                                   "[algorithm], [physics] and [robustness] tables; flags given win "
+                                                   "over it"),
         resume_dir: Optional[Path] = typer.Option(None, "--resume", metavar="DIR",
                                                   help="continue the run in this folder (or the runs of a --mode both "
                                                        "folder) from the last complete generation"),
         task_file: Optional[Path] = task_option(),
+        robust_samples: Optional[int] = robust_samples_option(),
         quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
     ) -> None:
         """Run NSGA-II over the grasp simulator (checkpointed every generation, resumable).
@@ -80,7 +98,7 @@ def register(app: typer.Typer) -> None:
 
         if resume_dir is not None:
             given = {"--mode": mode, "--out": out, "--preset": preset, "--pop": pop, "--seed": seed, "--config": config,
-                     "--task": task_file}
+                     "--task": task_file, "--robust-samples": robust_samples}
             spec = runner_spec(workers, scheduler)
             extra = [k for k, v in given.items() if v is not None]
             if extra:
@@ -117,7 +135,8 @@ def register(app: typer.Typer) -> None:
                                 pop_size=pop if pop is not None else file_cfg.get("pop_size"),
                                 n_gen=gens if gens is not None else file_cfg.get("n_gen"),
                                 seed=seed if seed is not None else file_cfg.get("seed"),
-                                algorithm=file_cfg.get("algorithm"), physics=file_cfg.get("physics"), task=task)
+                                algorithm=file_cfg.get("algorithm"), physics=file_cfg.get("physics"), task=task,
+                                robustness=robustness_table(file_cfg.get("robustness"), robust_samples))
                     for m in modes]
             outs = [out / m for m in modes] if mode == "both" else [out]
             if mode == "both" and store.is_run(out):

@@ -10,6 +10,7 @@ import typer
 
 from ..sim.design_space import MODES
 from .common import UserError, flags, resolve_task, run_or_resume, runner_spec, task_option
+from .optimize import SETTING_FLAGS, robust_samples_option, robustness_table
 
 
 def register(app: typer.Typer) -> None:
@@ -30,6 +31,7 @@ def register(app: typer.Typer) -> None:
         scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
                                                 help="Dask scheduler tcp://HOST:PORT instead of local workers"),
         task_file: Optional[Path] = task_option(),
+        robust_samples: Optional[int] = robust_samples_option(),
         no_render: bool = typer.Option(False, "--no-render", help="skip the renderings in the report"),
         quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
     ) -> None:
@@ -48,8 +50,9 @@ def register(app: typer.Typer) -> None:
             raise UserError(f"--seeds = {seeds} is not allowed; it must be at least 1")
         seed_list = [seed + k for k in range(seeds)]
         task = resolve_task(task_file)
-        with flags({"preset": "--preset", "seed": "--seed", "pop_size": "--pop", "n_gen": "--gens"}):
-            configs = {(m, s): make_config(mode=m, preset=preset, seed=s, pop_size=pop, n_gen=gens, task=task)
+        with flags(SETTING_FLAGS):
+            configs = {(m, s): make_config(mode=m, preset=preset, seed=s, pop_size=pop, n_gen=gens, task=task,
+                                           robustness=robustness_table(None, robust_samples))
                        for s in seed_list for m in MODES}
         if store.is_run(out):
             raise UserError(f"--out '{out}' holds a single run; allowed: a new folder or a study folder")

@@ -36,7 +36,8 @@ from ..sim.design_space import MODES, design_from_dict, parameters, save_design
 from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
 from ..sim.task import Task, load_task, paper_task
 from .problem import PENALTY, GripperProblem
-from .record import STD_LIMIT_N, best_row, force_sum, rows_to_table
+from .record import STD_LIMIT_N, best_row, force_sum, objective_columns, rows_to_table
+from .robust import KEYS as ROBUST_KEYS, RobustError, RobustSetting, check_robust
 from . import store
 
 
@@ -57,6 +58,8 @@ class RunConfig:
     physics: dict = dataclasses.field(default_factory=lambda: _default_physics())
     # the grasps of the study (sim/task.py); a run folder keeps it as task.toml
     task: Task = dataclasses.field(default_factory=paper_task)
+    # the robust-design option (robust.py), the run's [robustness] table; samples 0: off
+    robust: RobustSetting = RobustSetting()
 
     @property
     def numerics(self) -> Numerics:
@@ -73,15 +76,17 @@ class RunConfig:
 
 
 _ALG_FIELDS = {f.name: f for f in dataclasses.fields(AlgorithmSettings)}
-_TOP_KEYS = {"mode", "preset", "pop_size", "n_gen", "seed", "algorithm", "physics", "task"}
+_TOP_KEYS = {"mode", "preset", "pop_size", "n_gen", "seed", "algorithm", "physics", "task", "robustness"}
 _RUNNER_KEYS = {"workers", "scheduler"}  # where to evaluate; results do not depend on them
 _IGNORED_KEYS = {"created", "runner", "versions", "penalty", "generation_meaning"}  # written by a run
 
 
 def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None, n_gen: int | None = None,
                 seed: int | None = None, algorithm: Mapping[str, Any] | None = None,
-                physics: Mapping[str, Any] | None = None, task: Task | None = None) -> RunConfig:
-    """A checked :class:`RunConfig`; raises :class:`ConfigError` (one line)."""
+                physics: Mapping[str, Any] | None = None, task: Task | None = None,
+                robustness: Mapping[str, Any] | None = None) -> RunConfig:
+    """A checked :class:`RunConfig`; raises :class:`ConfigError` (one line). ``robustness`` is the
+    [robustness] table (robust.py; None or samples 0: off)."""
     if mode not in MODES:
         raise ConfigError(f"mode = '{mode}' is not known; allowed: {', '.join(MODES)}")
     if preset not in PRESETS:
@@ -119,8 +124,12 @@ def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None
     _check_int("seed", seed, 0)
     if task is not None and not isinstance(task, Task):
         raise ConfigError(f"task = {task!r} is not allowed; it must be a Task (load_task(FILE))")
+    try:
+        robust = check_robust(robustness, run_seed=int(seed))
+    except RobustError as e:
+        raise ConfigError(e.message, setting=e.setting) from None
     return RunConfig(mode=mode, preset=preset, seed=int(seed), algorithm=AlgorithmSettings(**alg),
-                     physics=_check_physics(physics or {}), task=task or paper_task())
+                     physics=_check_physics(physics or {}), task=task or paper_task(), robust=robust)
 
 
 def _default_physics() -> dict[str, Any]:
@@ -173,6 +182,8 @@ def read_config_file(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"'{path}': 'algorithm' must be a table; allowed keys: {', '.join(_ALG_FIELDS)}")
     if "physics" in out and not isinstance(out["physics"], dict):
         raise ConfigError(f"'{path}': 'physics' must be a table; allowed keys: {', '.join(RUN_SETTINGS)}")
+    if "robustness" in out and not isinstance(out["robustness"], dict):
+        raise ConfigError(f"'{path}': 'robustness' must be a table; allowed keys: {', '.join(ROBUST_KEYS)}")
     if "task" in out:  # a task file, relative to the run file (a run's config.toml names its task.toml)
         if not isinstance(out["task"], str):
             raise ConfigError(f"'{path}': task = {out['task']!r} is not allowed; it must be a task file's path",
@@ -191,7 +202,7 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
         gv = version("gripperopt")
     except Exception:  # noqa: BLE001
         gv = "unknown"
-    return {
+    out = {
         "mode": config.mode,
         "preset": config.preset,
         "pop_size": config.pop_size,
@@ -206,6 +217,9 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
         "algorithm": config.algorithm.to_dict(),
         "versions": {"gripperopt": gv, "mujoco": mujoco.__version__, "pymoo": pymoo.__version__, "numpy": np.__version__},
     }
+    if config.robust.on:  # off: no table, config.toml as without the option
+        out["robustness"] = config.robust.table()
+    return out
 
 
 def config_from_run(run: Path) -> RunConfig:
@@ -215,7 +229,7 @@ def config_from_run(run: Path) -> RunConfig:
     alg = {**_PRE_EPSILON_DEFAULTS, **(d.get("algorithm") or {})}
     return make_config(mode=d["mode"], preset=d.get("preset", "quick"), pop_size=d["pop_size"], n_gen=d["n_gen"],
                        seed=d["seed"], algorithm=alg, physics=d.get("physics"),
-                       task=store.read_task(run))
+                       task=store.read_task(run), robustness=d.get("robustness"))
 
 
 _PRE_EPSILON_DEFAULTS = {k: getattr(AlgorithmSettings(), k) for k in ("selection", "constraint_handling", "eps_until")}
@@ -273,7 +287,8 @@ def _start_and_loop(out: Path, config: RunConfig, runner, *, progress: bool, eve
     store.log_event(out, f"{event}: mode {config.mode}, pop {config.pop_size} x {config.n_gen}, seed {config.seed}, "
                          f"runner {getattr(runner, 'name', runner)}")
     np.random.seed(config.seed)  # pymoo 0.6.2 uses algorithm.random_state, this is belt and braces
-    problem = GripperProblem(config.mode, runner=runner, numerics=config.numerics, task=config.task)
+    problem = GripperProblem(config.mode, runner=runner, numerics=config.numerics, task=config.task,
+                             robust=config.robust)
     algorithm = make_algorithm(config.algorithm)
     algorithm.setup(problem, termination=("n_gen", config.n_gen), seed=config.seed, verbose=False)
     store.write_status(out, _status(config, 0, False, 0.0, 0))
@@ -320,6 +335,7 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True) -> Path:
     algorithm = state["algorithm"]
     algorithm.problem.runner = runner
     algorithm.problem.task = config.task  # a checkpoint from before tasks has none: the paper's
+    algorithm.problem.robust = config.robust if config.robust.on else None  # likewise, the robust option
     algorithm.termination.n_max_gen = config.n_gen  # the config decides (an extended run asks for more)
     np.random.set_state(state["np_random_state"])
     done = int(state["generation"]) + 1
@@ -357,9 +373,9 @@ def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float
             survivors = [ind.get("row") for ind in algorithm.pop]
             evaluations += len(rows)
             store.write_table_atomic(store.gen_file(out, "evaluations", gen),
-                                     rows_to_table(rows, config.mode, gen, config.task))
+                                     rows_to_table(rows, config.mode, gen, config.task, config.robust))
             store.write_table_atomic(store.gen_file(out, "population", gen),
-                                     rows_to_table(survivors, config.mode, gen, config.task))
+                                     rows_to_table(survivors, config.mode, gen, config.task, config.robust))
             dt = time.perf_counter() - t0
             elapsed += dt
             store.write_checkpoint(out, {"algorithm": algorithm, "np_random_state": np.random.get_state(),
@@ -400,11 +416,13 @@ def _hms(s: float) -> str:
     return f"{s // 3600:d}:{s % 3600 // 60:02d}:{s % 60:02d}"
 
 
-def pareto_rows(rows: list[dict], mode: str, task: Task | None = None) -> list[dict]:
-    """The non-dominated feasible rows (finite objectives), duplicate designs dropped."""
+def pareto_rows(rows: list[dict], mode: str, task: Task | None = None,
+                robust: RobustSetting | None = None) -> list[dict]:
+    """The non-dominated feasible rows (finite objectives; the robust option's objective too, if
+    on), duplicate designs dropped."""
     from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
-    fs = (task or paper_task()).objective_names
+    fs = objective_columns(task, robust)
     cand = [r for r in rows if r["feasible"] and all(math.isfinite(r[f]) for f in fs)]
     if not cand:
         return []
@@ -426,11 +444,12 @@ def finish(out: Path, config: RunConfig, final_rows: list[dict]) -> None:
     pdir.mkdir(exist_ok=True)
     for old in pdir.glob("design_*.json"):
         old.unlink()
-    prows = pareto_rows(final_rows, config.mode, config.task)
+    prows = pareto_rows(final_rows, config.mode, config.task, config.robust)
     names = [p.name for p in parameters(config.mode, config.task)]
     for k, r in enumerate(prows):
         d = design_from_dict({"mode": config.mode, **{n: r[n] for n in names}}, task=config.task)
         tmp = pdir / f".design_{k:03d}.json.tmp"
         save_design(d, tmp)
         tmp.replace(pdir / f"design_{k:03d}.json")
-    store.write_table_atomic(pdir / "pareto.parquet", rows_to_table(prows, config.mode, config.n_gen - 1, config.task))
+    store.write_table_atomic(pdir / "pareto.parquet", rows_to_table(prows, config.mode, config.n_gen - 1, config.task,
+                                                                  config.robust))

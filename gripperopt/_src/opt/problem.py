@@ -9,7 +9,8 @@ produce NaN for such a variable. :func:`full_vector` puts the fixed values back 
 How a population is evaluated is passed in: a *runner* (see ``runners.py``) maps a
 ``(n, n_full)`` array of full design vectors to ``n`` result rows (plain dicts, see
 :func:`evaluate_rows`) in order. The problem turns rows into pymoo's ``F`` (n, K: the task's
-objectives, 4 for the paper's) and ``G`` (n, the task's constraints).
+objectives, 4 for the paper's) and ``G`` (n, the task's constraints); the robust-design option
+(``robust.py``), when on, adds one objective or one constraint after them.
 
 Penalties. A grasp that fails has NaN objectives (for example no ``F_A`` when the
 object is ejected). NSGA-II's non-dominated sorting cannot order NaN, so every
@@ -35,7 +36,9 @@ from pymoo.core.problem import Problem
 from ..sim.design_space import bounds, design_from_vector, parameters
 from ..sim.numerics import Numerics
 from ..sim.task import Task, paper_task
-from .record import constraint_column, evaluation_fields, failed_row_fields
+from .record import constraint_column, constraint_names, evaluation_fields, failed_row_fields, objective_columns, \
+    robust_fields
+from .robust import RobustSetting, feasible_share
 
 PENALTY = 1.0e4  # N (objectives) and constraint units; see the module docstring
 
@@ -67,7 +70,8 @@ class Runner(Protocol):
     """Evaluates full design vectors; results in input order. See ``runners.py``."""
 
     def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1,
-                 numerics: Numerics | None = None, task: Task | None = None) -> list[dict]: ...
+                 numerics: Numerics | None = None, task: Task | None = None,
+                 robust: RobustSetting | None = None) -> list[dict]: ...
 
 
 # --------------------------------------------------------------------------------------
@@ -93,9 +97,12 @@ def _test_hook(generation: int, index: int) -> None:
 
 
 def evaluate_rows(vectors: np.ndarray, mode: str, *, generation: int = -1, start: int = 0,
-                  numerics: Numerics | None = None, task: Task | None = None) -> list[dict]:
+                  numerics: Numerics | None = None, task: Task | None = None,
+                  robust: RobustSetting | None = None) -> list[dict]:
     """Evaluates full design vectors (k, n_full) of ``mode`` on ``task`` (None: the paper's);
-    one row dict per design.
+    one row dict per design. With the robust option on (``robust``), a nominally feasible design
+    is evaluated again under ``robust.samples`` perturbations seeded by its vector
+    (``robust.py``); ``eval_time_s`` includes them.
 
     A row holds the parameters, the task's ``f1..fK``, ``g_<constraint>``, ``cv``, ``feasible``,
     ``reason``, the per-object grasp fields and ``eval_time_s`` (see ``record.py`` for the
@@ -113,18 +120,24 @@ def evaluate_rows(vectors: np.ndarray, mode: str, *, generation: int = -1, start
         try:
             design = design_from_vector(x, mode, task=task)
             row.update(evaluation_fields(evaluate(design, numerics=numerics, task=task), task))
+            if robust is not None and robust.on:
+                share = feasible_share(design, x, robust, numerics=numerics, task=task) if row["feasible"] else np.nan
+                row.update(robust_fields(row, share, robust))
         except Exception as e:  # noqa: BLE001 - a failed evaluation is an infeasible design
             row.update(failed_row_fields(f"evaluation failed: {type(e).__name__}: {e}".splitlines()[0], task))
+            if robust is not None and robust.on:
+                row.update(robust_fields(row, np.nan, robust))
         row["eval_time_s"] = time.perf_counter() - t0
         rows.append(row)
     return rows
 
 
-def rows_to_FG(rows: Sequence[dict], task: Task | None = None) -> tuple[np.ndarray, np.ndarray]:
+def rows_to_FG(rows: Sequence[dict], task: Task | None = None,
+               robust: RobustSetting | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Rows -> (F (n, K), G (n, n_constr)) for pymoo, penalties applied (module docstring)."""
     task = task or paper_task()
-    cons = task.constraint_names
-    objectives = task.objective_names
+    cons = constraint_names(task, robust)
+    objectives = objective_columns(task, robust)
     n = len(rows)
     F = np.empty((n, len(objectives)))
     G = np.empty((n, len(cons)))
@@ -156,13 +169,14 @@ class GripperProblem(Problem):
     """
 
     def __init__(self, mode: str, *, runner: Runner | None, numerics: Numerics | None = None,
-                 task: Task | None = None):
+                 task: Task | None = None, robust: RobustSetting | None = None):
         task = task or paper_task()
         xl, xu = optimiser_bounds(mode, task)
-        super().__init__(n_var=len(xl), n_obj=len(task.objective_names), n_ieq_constr=len(task.constraint_names),
-                         xl=xl, xu=xu)
+        super().__init__(n_var=len(xl), n_obj=len(objective_columns(task, robust)),
+                         n_ieq_constr=len(constraint_names(task, robust)), xl=xl, xu=xu)
         self.mode = mode
         self.task = task
+        self.robust = robust if robust is not None and robust.on else None  # None: off
         self.runner = runner
         self.numerics = numerics  # None: default_config()
         self.generation = -1
@@ -178,9 +192,11 @@ class GripperProblem(Problem):
         if self.runner is None:
             raise RuntimeError("GripperProblem has no runner; set problem.runner first")
         task = getattr(self, "task", None)  # None in a checkpoint from before tasks: the paper's
+        robust = getattr(self, "robust", None)  # likewise, from before the robust option: off
+        kw = {"robust": robust} if robust is not None else {}  # off: the runner is called as before
         rows = self.runner.evaluate(full_vector(X, self.mode, task), self.mode, generation=self.generation,
-                                    numerics=self.numerics, task=task)
+                                    numerics=self.numerics, task=task, **kw)
         if len(rows) != len(X):
             raise RuntimeError(f"runner returned {len(rows)} rows for {len(X)} designs")
         self.last_rows = list(rows)
-        out["F"], out["G"] = rows_to_FG(rows, task)
+        out["F"], out["G"] = rows_to_FG(rows, task, robust)

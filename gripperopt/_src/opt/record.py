@@ -6,9 +6,11 @@ three are set when rows become a table), one float64 per parameter of the mode (
 ``W`` included), the task's objectives ``f1..fK``, ``g_<constraint>`` (dots -> ``_``), ``cv``,
 ``feasible`` bool, ``reason`` string, for every grasp o of the task (the paper's: box,
 cylinder): ``{o}_F_A``, ``{o}_norm``, ``{o}_std``, ``{o}_feasible``, ``{o}_reason``,
-``{o}_steps`` (int32), ``{o}_F0``, ``{o}_FL1..3``, ``{o}_FR1..3``; and ``eval_time_s``.
+``{o}_steps`` (int32), ``{o}_F0``, ``{o}_FL1..3``, ``{o}_FR1..3``; with the robust-design option
+on (``robust.py``) ``robust_share`` and ``f_robust`` or ``g_robust``; and ``eval_time_s``.
 Objective values are as evaluated (NaN kept). Every function takes the run's ``task``
-(``sim/task.py``; None: the paper's).
+(``sim/task.py``; None: the paper's) and, where the option matters, its ``robust`` setting
+(None: off; then nothing differs from a run without it).
 
 The best-design rule of the paper (Section III-A) is here too, since it reads the record's
 objectives: :func:`best_row`.
@@ -25,6 +27,7 @@ from ..sim.design_space import parameters
 from ..sim.evaluate import CONSTRAINT_NAMES, OBJECT_NAMES, OBJECTIVE_NAMES
 from ..sim.grasp import FORCE_KEYS
 from ..sim.task import Task, paper_task
+from .robust import SHARE, RobustSetting
 
 # the paper task's names; a run's own come from its task (Task.names, .objective_names, .constraint_names)
 OBJECTS = OBJECT_NAMES  # ("box", "cylinder")
@@ -33,7 +36,8 @@ CONSTRAINTS = CONSTRAINT_NAMES
 STD_LIMIT_N = 0.3  # paper Section III-A: f3 and f4 below 0.3 N
 
 __all__ = ["OBJECTS", "OBJECTIVES", "CONSTRAINTS", "FORCE_KEYS", "STD_LIMIT_N", "constraint_column", "schema",
-           "evaluation_fields", "failed_row_fields", "rows_to_table", "best_row", "force_sum", "rule_text"]
+           "evaluation_fields", "failed_row_fields", "robust_fields", "objective_columns", "constraint_names",
+           "rows_to_table", "best_row", "force_sum", "rule_text"]
 
 
 def constraint_column(name: str) -> str:
@@ -46,13 +50,24 @@ def _task(task: Task | None) -> Task:
 
 
 _PAPER = paper_task()
+_OFF = RobustSetting()
 
 
-def schema(mode: str, task: Task | None = None):
+def objective_columns(task: Task | None = None, robust: RobustSetting | None = None) -> tuple[str, ...]:
+    """The run's objectives: the task's f1..fK, then the robust option's (``f_robust``, if on)."""
+    return _task(task).objective_names + (robust or _OFF).objective_names
+
+
+def constraint_names(task: Task | None = None, robust: RobustSetting | None = None) -> tuple[str, ...]:
+    """The run's constraints: the task's, then the robust option's (``robust``, if on)."""
+    return _task(task).constraint_names + (robust or _OFF).constraint_names
+
+
+def schema(mode: str, task: Task | None = None, robust: RobustSetting | None = None):
     """The pyarrow schema of ``mode``'s rows (evaluations, populations, the Pareto set)."""
     import pyarrow as pa
 
-    task = _task(task)
+    task, robust = _task(task), robust or _OFF
     f = [pa.field("generation", pa.int32()), pa.field("index", pa.int32()), pa.field("mode", pa.string())]
     f += [pa.field(p.name, pa.float64()) for p in parameters(mode, task)]
     f += [pa.field(o, pa.float64()) for o in task.objective_names]
@@ -62,6 +77,9 @@ def schema(mode: str, task: Task | None = None):
         f += [pa.field(f"{o}_F_A", pa.float64()), pa.field(f"{o}_norm", pa.float64()), pa.field(f"{o}_std", pa.float64()),
               pa.field(f"{o}_feasible", pa.bool_()), pa.field(f"{o}_reason", pa.string()), pa.field(f"{o}_steps", pa.int32())]
         f += [pa.field(f"{o}_{k}", pa.float64()) for k in FORCE_KEYS]
+    if robust.on:
+        f += [pa.field(SHARE, pa.float64())] + [pa.field(o, pa.float64()) for o in robust.objective_names]
+        f += [pa.field(constraint_column(c), pa.float64()) for c in robust.constraint_names]
     f += [pa.field("eval_time_s", pa.float64())]
     return pa.schema(f)
 
@@ -111,11 +129,29 @@ def failed_row_fields(reason: str, task: Task | None = None) -> dict[str, Any]:
     return row
 
 
-def rows_to_table(rows: Sequence[dict], mode: str, generation: int, task: Task | None = None):
+def robust_fields(row: dict[str, Any], share: float, robust: RobustSetting) -> dict[str, Any]:
+    """What the robust option adds to (or changes in) an evaluated ``row``, given its feasible
+    ``share`` (NaN: not perturbed, counted as 0; see ``robust.py``): ``robust_share`` and
+    ``f_robust`` or ``g_robust``; with the constraint also ``cv`` and, for a nominally feasible
+    design below ``min_share``, ``feasible`` (false) and ``reason``."""
+    value = robust.share_value(share)
+    out: dict[str, Any] = {SHARE: float(share)}
+    out.update({o: value for o in robust.objective_names})
+    for c in robust.constraint_names:
+        out[constraint_column(c)] = value
+        out["cv"] = float(row["cv"]) + max(0.0, value)
+        if row["feasible"] and value > 0:
+            out["feasible"] = False
+            out["reason"] = f"{c}: feasible share {share:g} < min_share {robust.min_share:g}"
+    return out
+
+
+def rows_to_table(rows: Sequence[dict], mode: str, generation: int, task: Task | None = None,
+                  robust: RobustSetting | None = None):
     """Result rows (dicts) -> a pyarrow Table with :func:`schema` (``index`` = position in ``rows``)."""
     import pyarrow as pa
 
-    sch = schema(mode, task)
+    sch = schema(mode, task, robust)
     cols: dict[str, list] = {}
     for name in sch.names:
         if name == "generation":

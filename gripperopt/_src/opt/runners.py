@@ -1,6 +1,6 @@
 """Runners: how a batch of designs is evaluated (in this process, a local pool, Dask).
 
-Every runner has ``evaluate(vectors, mode, *, generation) -> list[dict]``: ``vectors``
+Every runner has ``evaluate(vectors, mode, *, generation, numerics, task, robust) -> list[dict]``: ``vectors``
 of shape (n, n_full) (full design vectors, W included) -> n result rows (see
 ``problem.evaluate_rows``) in input order. Evaluation is deterministic, so all runners
 give identical rows apart from ``eval_time_s``.
@@ -31,8 +31,10 @@ def _chunks(n: int, n_chunks: int) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
 
 
-def _eval_chunk(vectors: np.ndarray, mode: str, generation: int, start: int, numerics=None, task=None) -> list[dict]:
-    return evaluate_rows(vectors, mode, generation=generation, start=start, numerics=numerics, task=task)
+def _eval_chunk(vectors: np.ndarray, mode: str, generation: int, start: int, numerics=None, task=None,
+                robust=None) -> list[dict]:
+    return evaluate_rows(vectors, mode, generation=generation, start=start, numerics=numerics, task=task,
+                         robust=robust)
 
 
 def _worker_init() -> None:
@@ -78,8 +80,10 @@ class SerialRunner:
     def __init__(self, *, log: LogFn | None = None):
         self.log = log
 
-    def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None) -> list[dict]:
-        return evaluate_rows(vectors, mode, generation=generation, start=0, numerics=numerics, task=task)
+    def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
+                 robust=None) -> list[dict]:
+        return evaluate_rows(vectors, mode, generation=generation, start=0, numerics=numerics, task=task,
+                             robust=robust)
 
     def describe(self) -> str:
         return "serial"
@@ -142,7 +146,8 @@ class LocalPoolRunner(SerialRunner):
         for f in futs:
             f.result()
 
-    def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None) -> list[dict]:
+    def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
+                 robust=None) -> list[dict]:
         vectors = np.asarray(vectors, dtype=float)
         spans = _chunks(len(vectors), self.workers * self.chunks_per_worker)
         done: dict[int, list[dict]] = {}
@@ -151,7 +156,7 @@ class LocalPoolRunner(SerialRunner):
             todo = [k for k in range(len(spans)) if k not in done]
             with _sigint_held():  # submit() starts the worker processes
                 pool = self._get_pool()
-                futs = {pool.submit(_eval_chunk, vectors[a:b], mode, generation, a, numerics, task): k
+                futs = {pool.submit(_eval_chunk, vectors[a:b], mode, generation, a, numerics, task, robust): k
                         for k in todo for (a, b) in [spans[k]]}
             try:
                 for fut in cf.as_completed(futs):
@@ -211,12 +216,14 @@ class DaskRunner(SerialRunner):
     def describe(self) -> str:
         return f"dask scheduler {self.address or self.client.scheduler.address}"
 
-    def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None) -> list[dict]:
+    def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
+                 robust=None) -> list[dict]:
         vectors = np.asarray(vectors, dtype=float)
         n_workers = max(1, sum(w.get("nthreads", 1) for w in self.client.scheduler_info()["workers"].values()))
         spans = _chunks(len(vectors), n_workers * self.chunks_per_worker)
         futs = self.client.map(_eval_chunk, [vectors[a:b] for a, b in spans], [mode] * len(spans),
-                               [generation] * len(spans), [a for a, _ in spans], [numerics] * len(spans), [task] * len(spans), pure=False)
+                               [generation] * len(spans), [a for a, _ in spans], [numerics] * len(spans), [task] * len(spans),
+                               [robust] * len(spans), pure=False)
         parts = self.client.gather(futs)
         return [row for part in parts for row in part]
 

@@ -23,6 +23,7 @@ from ..sim.presets import PAPER_MEAN_F2_REDUCTION_PCT, PAPER_REPORTED
 from ..opt.record import STD_LIMIT_N, rule_text
 from ..sim.task import is_paper
 from ..sim.design_space import MODES
+from ..errors import GripperoptError
 from ..opt.store import Run, RunError, read_run
 from .summary import best_grasps, best_member, grasp_stats, parameter_stats, reductions, seed_comparison
 
@@ -53,6 +54,15 @@ def _physics_text(key: str, value) -> str:
     return str(value)
 
 
+def _robust_text(table: dict) -> str:
+    from ..opt.robust import check_robust
+
+    try:
+        return check_robust(table).describe()
+    except GripperoptError:
+        return str(table)
+
+
 def _run_settings(run: Run) -> list[tuple[str, str]]:
     c, s = run.config, run.status
     elapsed = s.elapsed_s
@@ -75,6 +85,9 @@ def _run_settings(run: Run) -> list[tuple[str, str]]:
     physics = c.get("physics", {})
     if isinstance(physics, dict):  # |F|'s definition, spring torque limit, tendon friction
         rows += [(f"physics: {k}", _physics_text(k, v)) for k, v in physics.items()]
+    robust = c.get("robustness")
+    if isinstance(robust, dict):  # the robust-design option, when on (opt/robust.py)
+        rows.append(("robust designs", _robust_text(robust)))
     # any other scalar settings of config.toml
     shown = {"preset", "pop_size", "n_gen", "seed", "created", "versions", "mode", "task"}
     rows += [(k, str(v)) for k, v in c.items() if k not in shown and not isinstance(v, (dict, list))]

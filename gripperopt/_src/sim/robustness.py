@@ -116,7 +116,8 @@ def perturbed_samples(design: Design, *, samples: int, seed: int, perturbation: 
     return out
 
 
-def _feasible_ignoring_bounds(ev: Evaluation) -> bool:
+def feasible_ignoring_bounds(ev: Evaluation) -> bool:
+    """A perturbed sample's feasibility: every grasp and every constraint but the Table I bounds."""
     return all(g.feasible for g in ev.grasps.values()) and all(
         v <= 0 for k, v in ev.constraints.items() if k != "bounds")
 
@@ -132,7 +133,7 @@ def robustness(design: Design, *, samples: int, seed: int = 0, perturbation: Per
     F_A, std = {g: [] for g in task.names}, {g: [] for g in task.names}
     for k, (d, t) in enumerate(perturbed_samples(design, samples=samples, seed=seed, perturbation=pert, task=task)):
         ev = evaluate(d, numerics=num, task=t)
-        feas.append(_feasible_ignoring_bounds(ev))
+        feas.append(feasible_ignoring_bounds(ev))
         for g, r in ev.grasps.items():
             reached[g].append(r.feasible)
             F_A[g].append(r.F_A if r.feasible else np.nan)
@@ -146,4 +147,4 @@ def robustness(design: Design, *, samples: int, seed: int = 0, perturbation: Per
                             F_A={g: arr(v) for g, v in F_A.items()}, std={g: arr(v) for g, v in std.items()})
 
 
-__all__ = ["LIMITS", "Perturbation", "RobustnessResult", "perturbed_samples", "robustness"]
+__all__ = ["LIMITS", "Perturbation", "RobustnessResult", "feasible_ignoring_bounds", "perturbed_samples", "robustness"]
