@@ -71,6 +71,11 @@ def test_a_tiny_robust_run_records_the_share_and_constraint_and_a_seed_twice_is_
     assert config_toml(obj)["robustness"]["use"] == "objective"
     ev = g.read_evaluations(obj).to_pydict()
     assert "g_robust" not in ev and all(f == 1.0 for f, s in zip(ev["f_robust"], ev["robust_share"]) if math.isnan(s))
+    md = g.build_report([obj], tmp_path / "report", render=False).md_path.read_text()
+    assert "| robust designs | objective f_robust = 1 - feasible share, 2 perturbations" in md
+    prepared = g.optimize.prepare_run(g.make_config(mode="fixed", robustness={"samples": 2}), tmp_path / "p",
+                                      runner_name="serial")
+    assert {"robust_share", "g_robust"} <= set(g.read_evaluations(prepared).column_names)  # none yet: the schema
 
 
 def test_a_nominally_feasible_design_is_perturbed_seeded_by_its_vector_in_any_order():

@@ -300,7 +300,11 @@ def _read_gens(run: Path, kind: str, generation: int | None) -> pa.Table:
     info = open_run(run)
     if generation is None:
         tables = list(_complete_tables(info, kind).values())
-        return pa.concat_tables(tables) if tables else schema(info.mode, info.task).empty_table()
+        if tables:
+            return pa.concat_tables(tables)
+        from .robust import check_robust  # the robust option's columns, if the run has it on
+
+        return schema(info.mode, info.task, check_robust(info.config.get("robustness"))).empty_table()
     if generation < 0:
         generation = info.last_complete
     f = gen_file(run, kind, generation)
