@@ -88,11 +88,10 @@ def test_best_design_rule():
 
 
 class _Gen:
-    """What EpsilonRankAndCrowding reads of the algorithm: the generation and the run's length."""
+    """What EpsilonRankAndCrowding reads of the algorithm: pymoo's generation count."""
 
-    def __init__(self, n_gen, n_max_gen):
+    def __init__(self, n_gen, n_max_gen=None):
         self.n_gen = n_gen
-        self.termination = type("T", (), {"n_max_gen": n_max_gen})()
 
 
 def _pop(F, cv):
@@ -114,10 +113,11 @@ def test_epsilon_survival_known_answer():
     Feasibility first keeps {A, D}; with eps = 1 (B counts as feasible) it keeps {B, A}; once
     eps has fallen to 0 it is pymoo's survival again."""
     F, cv = [10, 1, 0.5, 20], [0, 0.5, 5, 0]
-    surv = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.5)
+    surv = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.5, n_gen=100)
     surv.eps0 = 2.0  # eps = 2 (1 - t / 0.5): 1 at a quarter of the run, 0 from half of it
-    early, late = _Gen(25, 100), _Gen(50, 100)
+    early, late = _Gen(25), _Gen(50)
     assert surv.eps(early) == 1.0 and surv.eps(late) == 0.0
+    assert surv.eps(_Gen(250)) == 0.0  # an extended run goes on with eps = 0
     pick = lambda alg: sorted(float(f) for f in surv.do(_OneObj(), _pop(F, cv), n_survive=2, algorithm=alg,
                                                       random_state=np.random.default_rng(0)).get("F")[:, 0])
     assert pick(early) == [1.0, 10.0], pick(early)
@@ -130,8 +130,8 @@ def test_epsilon_survival_known_answer():
 
 
 def test_epsilon_survival_sets_eps0_from_the_initial_population():
-    surv = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.5)
-    surv.do(_OneObj(), _pop([1, 2, 3, 4], [0, 1, 2, 5]), n_survive=4, algorithm=_Gen(1, 10),
+    surv = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.5, n_gen=10)
+    surv.do(_OneObj(), _pop([1, 2, 3, 4], [0, 1, 2, 5]), n_survive=4, algorithm=_Gen(1),
             random_state=np.random.default_rng(0))
     assert surv.eps0 == 2.0  # the mean CV of the first population it sees
 
@@ -149,3 +149,12 @@ def test_other_presets_find_the_planted_optimum():
             alg.tell(infills=pop)
         best = alg.pop.get("X")[np.argmin(alg.pop.get("F")[:, 0])]
         assert np.max(np.abs(best - C)) < 0.02, (name, best)
+
+
+def test_epsilon_preset_runs_with_any_termination():
+    """The schedule's length comes from the settings, not from pymoo's termination object."""
+    from pymoo.optimize import minimize
+
+    s = AlgorithmSettings(**{**PRESETS["quick"].to_dict(), "pop_size": 20, "n_gen": 10, "pm_prob_var": None})
+    res = minimize(Planted(), make_algorithm(s), ("n_eval", 200), seed=1, verbose=False)
+    assert res.algorithm.evaluator.n_eval >= 200

@@ -139,6 +139,7 @@ def test_resume_in_process_matches(reference, tmp_path):
     state = store.read_checkpoint(short)
     assert state["generation"] == GENS - 2 and ck["generation"] == GENS - 1
     state["algorithm"].termination.n_max_gen = GENS
+    state["algorithm"].survival.n_gen = GENS  # the 3-generation run's eps schedule (quick: epsilon)
     store.write_checkpoint(run, state)
     store.write_status(run, dataclasses.replace(st, generations_done=GENS - 1, finished=False))
     resume(run, runner=SerialRunner(), progress=False)
@@ -329,10 +330,14 @@ def test_sigint_exits_130_with_one_line_and_resumes(long_reference, tmp_path, ta
 
 def test_extend_a_finished_run(reference, tmp_path):
     """`optimize --resume DIR --gens N` continues a finished run to N generations, identical to
-    a run asked for N from the start."""
+    a run asked for N from the start (for the paper's feasibility-first survival; an epsilon run
+    keeps the eps schedule of its first length, see test_optimize_algorithm)."""
+    reference = tmp_path / "reference"
+    run_optimization(make_config(mode="fixed", preset="paper", pop_size=POP, n_gen=GENS, seed=SEED), reference,
+                     runner=SerialRunner(), progress=False)
     run = tmp_path / "run"
-    run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS - 1, seed=SEED), run, runner=SerialRunner(),
-                     progress=False)
+    run_optimization(make_config(mode="fixed", preset="paper", pop_size=POP, n_gen=GENS - 1, seed=SEED), run,
+                     runner=SerialRunner(), progress=False)
     assert store.open_run(run).finished
     r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--gens", str(GENS - 2)], capture_output=True, text=True)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
@@ -366,3 +371,24 @@ def test_study_again_resumes_an_unfinished_run(reference, tmp_path, monkeypatch)
     assert f"{study / 'variable'}: already finished, kept" in r.stdout
     assert store.open_run(study / "fixed").finished and (study / "report" / "report.html").is_file()
     assert_same(contents(reference), contents(study / "fixed"))
+
+
+def test_a_run_from_before_epsilon_reads_back_as_the_paper_operators(reference, tmp_path):
+    """A config.toml written before selection / constraint_handling / eps_until existed (and
+    preset "quick", which then meant the paper's operators) reads back feasibility-first, both
+    as a run folder and as a --config file."""
+    import shutil
+
+    from gripperopt import config_from_run, optimize
+
+    old = tmp_path / "old"
+    shutil.copytree(reference, old)
+    text = (old / "config.toml").read_text()
+    lines = [ln for ln in text.splitlines() if not ln.split("=")[0].strip() in ("selection", "constraint_handling",
+                                                                                "eps_until")]
+    (old / "config.toml").write_text("\n".join(lines) + "\n")
+    assert 'constraint_handling = "epsilon"' in text and "constraint_handling" not in (old / "config.toml").read_text()
+    assert config_from_run(old).algorithm.constraint_handling == "feasibility-first"
+    d = optimize.read_config_file(old / "config.toml")
+    cfg = optimize.make_config(mode=d["mode"], preset=d["preset"], algorithm=d["algorithm"])
+    assert cfg.algorithm.constraint_handling == "feasibility-first" and cfg.algorithm.selection == "random"

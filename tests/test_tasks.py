@@ -210,6 +210,7 @@ def test_a_three_grasp_study_runs_end_to_end_and_its_report_has_a_column_per_gra
         assert sum(p.name in pop for p in g.parameters(mode, task)) == n and "f6" in pop
     md = (out / "report" / "report.md").read_text()
     assert "| run | cyl30 | cyl40 | box |" in md
+    assert "| algorithm: constraint_handling | epsilon |" in md  # the quick preset's, in the settings
     assert "f4 < 0.3 N and f5 < 0.3 N and f6 < 0.3 N, the smallest f1 + f2 + f3" in md
     header = (out / "report" / "tables" / "grasps_last_population.csv").read_text().splitlines()[0]
     assert header == "run,cyl30,cyl40,box"
@@ -219,3 +220,15 @@ def test_a_three_grasp_study_runs_end_to_end_and_its_report_has_a_column_per_gra
         other = g.run_optimization(g.make_config(mode="fixed", pop_size=4, n_gen=1), tmp_path / "paper_run",
                                    runner=g.SerialRunner(), progress=False)
         g.build_report([out / "fixed", other], tmp_path / "rep", render=False, robustness_samples=0)
+
+
+def test_a_grasp_name_that_would_clash_with_constraint_columns_is_refused(tmp_path):
+    """A grasp 'g_box' next to 'box' would give the force column g_box_FL2 and the constraint
+    column g_ + box.FL2 the same name."""
+    f = tmp_path / "t.toml"
+    f.write_text('[[grasp]]\nname = "g_box"\nobject = "box"\nwidth_mm = 30\nheight_mm = 50\ntype = "pinch"\n'
+                 'target_force_n = 2.0\nmin_contact_force_n = 0.4\n')
+    r = subprocess.run(CLI + ["evaluate", "--preset", "paper-fixed-best", "--task", str(f)], capture_output=True,
+                       text=True)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "'name' = 'g_box'" in r.stderr and "g_" in r.stderr, r.stderr

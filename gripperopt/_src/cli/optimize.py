@@ -20,7 +20,8 @@ def robust_samples_option():
     """--robust-samples K (optimize and study): the robust-design option (docs/tasks.md)."""
     return typer.Option(None, "--robust-samples", metavar="K",
                         help="robust designs: evaluate each nominally feasible design under K seeded perturbations "
-                             "and require a feasible share >= 0.5 (a run file's [robustness] table sets the rest; "
+                             "and require a feasible share >= 0.5 (a run file's [robustness] table can make it an "
+                             "objective and sets min_share and the perturbation sizes; "
                              "0: off, the default)")
 
 

@@ -69,6 +69,9 @@ def register(app: typer.Typer) -> None:
                 check_out_dir(run)
                 prepare_run(cfg, run, runner_name=spec)
                 typer.echo(f"{mode} stiffness: population {cfg.algorithm.pop_size}, {cfg.n_gen} generations, seed {s}")
+        # the command that finds these runs again: the same folder, seeds and task
+        again = f"gripperopt study --out {out}" + (f" --seed {seed} --seeds {seeds}" if seeds > 1 else "") \
+            + (f" --task {task_file}" if task_file is not None else "")
         for run in runs:
             info = store.open_run(run)
             if info.finished:
@@ -76,7 +79,7 @@ def register(app: typer.Typer) -> None:
                 continue
             if info.status is not None:
                 typer.echo(f"{run}: resuming after generation {info.generations_done} of {info.n_gen}")
-            run_or_resume(run, spec, quiet, resume_command=f"gripperopt study --out {out}")
+            run_or_resume(run, spec, quiet, resume_command=again)
         res = build_report(runs, out / "report", render=not no_render)
         typer.echo(f"study finished in {time.perf_counter() - t0:.0f} s: {res.html_path}")
         for n in res.notes:

@@ -97,23 +97,29 @@ class EpsilonRankAndCrowding(RankAndCrowding):
 
     pymoo's survival puts every feasible design (CV = 0) before every infeasible one. Here a
     design counts as feasible while its CV is at most eps, and eps falls linearly from the mean
-    CV of the initial population to 0 at generation ``eps_until * n_gen``; from then on this is
-    pymoo's survival. Early on, designs that are nearly feasible compete on the objectives
-    instead of on CV alone, so the first lineage to reach CV = 0 does not take the whole
-    population. The designs beyond eps are added by increasing CV, as in pymoo.
+    CV of the initial population to 0 at generation ``eps_until * n_gen`` of the run it was made
+    for; once eps is 0 this is pymoo's survival itself (``RankAndCrowding.do``). Early on,
+    designs that are nearly feasible compete on the objectives instead of on CV alone, so the
+    first lineage to reach CV = 0 does not take the whole population. The designs beyond eps
+    are added by increasing CV, as in pymoo.
+
+    The schedule's length ``n_gen`` is fixed when the survival is made (and pickled with it in
+    a checkpoint): a resumed run follows the same schedule, and a run extended past its
+    ``n_gen`` goes on with eps = 0. ``algorithm.n_gen`` at survival time is pymoo's count, 1 for
+    the initial population.
     """
 
-    def __init__(self, *, crowding_func: str, eps_until: float):
+    def __init__(self, *, crowding_func: str, eps_until: float, n_gen: int):
         super().__init__(crowding_func=crowding_func)
         self.eps_until = float(eps_until)
+        self.n_gen = int(n_gen)
         self.eps0: float | None = None
 
     def eps(self, algorithm) -> float:
-        if self.eps0 is None or algorithm is None:
+        if self.eps0 is None or algorithm is None or self.eps_until <= 0:
             return 0.0
-        n_max = algorithm.termination.n_max_gen
-        t = (algorithm.n_gen or 1) / max(n_max, 1)
-        return self.eps0 * max(0.0, 1.0 - t / self.eps_until) if self.eps_until > 0 else 0.0
+        t = (algorithm.n_gen or 1) / max(self.n_gen, 1)
+        return self.eps0 * max(0.0, 1.0 - t / self.eps_until)
 
     def do(self, problem, pop, *args, n_survive=None, algorithm=None, random_state=None, **kwargs):
         if len(pop) == 0:
@@ -121,8 +127,11 @@ class EpsilonRankAndCrowding(RankAndCrowding):
         cv = pop.get("CV")[:, 0]
         if self.eps0 is None:  # the first call: the initial population
             self.eps0 = float(np.mean(cv[np.isfinite(cv)])) if np.isfinite(cv).any() else 0.0
-        n_survive = min(len(pop) if n_survive is None else n_survive, len(pop))
         eps = self.eps(algorithm)
+        if eps <= 0.0:
+            return super().do(problem, pop, *args, n_survive=n_survive, algorithm=algorithm,
+                              random_state=random_state, **kwargs)
+        n_survive = min(len(pop) if n_survive is None else n_survive, len(pop))
         ok = np.flatnonzero(cv <= eps)
         rest = np.setdiff1d(np.arange(len(pop)), ok)
         rest = rest[np.argsort(cv[rest], kind="stable")]
@@ -146,7 +155,8 @@ def make_algorithm(settings: AlgorithmSettings) -> NSGA2:
         raise ValueError(f"constraint_handling '{settings.constraint_handling}' is not known; "
                          f"available: {', '.join(CONSTRAINT_HANDLINGS)}")
     if settings.constraint_handling == "epsilon":
-        survival = EpsilonRankAndCrowding(crowding_func=settings.crowding_func, eps_until=settings.eps_until)
+        survival = EpsilonRankAndCrowding(crowding_func=settings.crowding_func, eps_until=settings.eps_until,
+                                          n_gen=settings.n_gen)
     else:
         survival = RankAndCrowding(crowding_func=settings.crowding_func)
     selection = (RandomSelection() if settings.selection == "random"

@@ -180,6 +180,9 @@ def read_config_file(path: str | Path) -> dict[str, Any]:
     out = {k: v for k, v in data.items() if k in _TOP_KEYS | _RUNNER_KEYS}
     if "algorithm" in out and not isinstance(out["algorithm"], dict):
         raise ConfigError(f"'{path}': 'algorithm' must be a table; allowed keys: {', '.join(_ALG_FIELDS)}")
+    if "versions" in data and isinstance(out.get("algorithm"), dict):
+        # a run's own config.toml: settings it does not name are those it ran with (config_from_run)
+        out["algorithm"] = {**LEGACY_ALGORITHM_SETTINGS, **out["algorithm"]}
     if "physics" in out and not isinstance(out["physics"], dict):
         raise ConfigError(f"'{path}': 'physics' must be a table; allowed keys: {', '.join(RUN_SETTINGS)}")
     if "robustness" in out and not isinstance(out["robustness"], dict):
@@ -226,13 +229,14 @@ def config_from_run(run: Path) -> RunConfig:
     d = store.read_config(run)
     # A run writes its whole [algorithm] table; a setting missing from it (a run from before the
     # setting existed) had AlgorithmSettings' default, which is the paper's, not today's preset's.
-    alg = {**_PRE_EPSILON_DEFAULTS, **(d.get("algorithm") or {})}
+    alg = {**LEGACY_ALGORITHM_SETTINGS, **(d.get("algorithm") or {})}
     return make_config(mode=d["mode"], preset=d.get("preset", "quick"), pop_size=d["pop_size"], n_gen=d["n_gen"],
                        seed=d["seed"], algorithm=alg, physics=d.get("physics"),
                        task=store.read_task(run), robustness=d.get("robustness"))
 
 
-_PRE_EPSILON_DEFAULTS = {k: getattr(AlgorithmSettings(), k) for k in ("selection", "constraint_handling", "eps_until")}
+# The settings added on 2026-12-14 with the values every run before them had (the paper's operators).
+LEGACY_ALGORITHM_SETTINGS = {"selection": "random", "constraint_handling": "feasibility-first", "eps_until": 0.5}
 
 
 # --------------------------------------------------------------------------------------

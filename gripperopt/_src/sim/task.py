@@ -238,7 +238,7 @@ def _grasp_from_dict(d: Mapping[str, Any], where: str) -> Grasp:
         if k not in d:
             raise TaskError(f"{where}: field '{k}' is missing; allowed: {_allowed(k)}")
     name = d["name"]
-    if not isinstance(name, str) or not _NAME.match(name) or name == "all":
+    if not isinstance(name, str) or not _NAME.match(name) or name == "all" or name.lower().startswith("g_"):
         raise TaskError(f"{where}: field 'name' = {name!r} is not allowed; {_allowed('name')}")
     where = f"{where} ('{name}')"
     shape = d["object"]
@@ -276,7 +276,8 @@ def _grasp_from_dict(d: Mapping[str, Any], where: str) -> Grasp:
 def _allowed(field: str) -> str:
     lo, hi = SIZE_RANGE_MM
     return {
-        "name": "a name of letters, digits and _ (starting with a letter, at most 32, not 'all')",
+        "name": "a name of letters, digits and _ (starting with a letter, at most 32, not 'all', not starting "
+                "with 'g_', the prefix of the record's constraint columns)",
         "object": ", ".join(SHAPES),
         "radius_mm": f"a number in [{lo:g}, {hi:g}] mm (a cylinder's radius)",
         "width_mm": f"a number in [{lo:g}, {hi:g}] mm (a box's width along x)",
