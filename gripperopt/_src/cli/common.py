@@ -11,7 +11,7 @@ from typing import Iterator, Mapping, Optional
 from ..errors import GripperoptError
 from ..sim.design_space import Design, load_design
 from ..sim.presets import preset, preset_names
-from ..sim.task import Task, load_task, paper_task
+from ..sim.task import Task, paper_task
 
 PRESET_HELP = f"named design instead of a file: {', '.join(preset_names())}"
 
@@ -44,11 +44,12 @@ def task_option():
 
 
 def resolve_task(path: Optional[Path]) -> Task:
-    """The task that --task names (a TOML file), or the paper's."""
-    if path is None:
-        return paper_task()
+    """The task that --task names (a TOML file), or the paper's (``task.resolve_task``, with the flag
+    named in its error)."""
+    from ..sim.task import resolve_task as _resolve
+
     try:
-        return load_task(path)
+        return _resolve(path)
     except GripperoptError as e:
         e.flag = e.flag or "--task"
         raise
