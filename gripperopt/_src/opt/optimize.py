@@ -180,9 +180,8 @@ def read_config_file(path: str | Path) -> dict[str, Any]:
     out = {k: v for k, v in data.items() if k in _TOP_KEYS | _RUNNER_KEYS}
     if "algorithm" in out and not isinstance(out["algorithm"], dict):
         raise ConfigError(f"'{path}': 'algorithm' must be a table; allowed keys: {', '.join(_ALG_FIELDS)}")
-    if "versions" in data and isinstance(out.get("algorithm"), dict):
-        # a run's own config.toml: settings it does not name are those it ran with (config_from_run)
-        out["algorithm"] = {**LEGACY_ALGORITHM_SETTINGS, **out["algorithm"]}
+    if "versions" in data:  # a run's own config.toml: read as the run ran (store.read_config)
+        out = store.as_written_by_a_run(out)
     if "physics" in out and not isinstance(out["physics"], dict):
         raise ConfigError(f"'{path}': 'physics' must be a table; allowed keys: {', '.join(RUN_SETTINGS)}")
     if "robustness" in out and not isinstance(out["robustness"], dict):
@@ -226,17 +225,10 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
 
 
 def config_from_run(run: Path) -> RunConfig:
-    d = store.read_config(run)
-    # A run writes its whole [algorithm] table; a setting missing from it (a run from before the
-    # setting existed) had AlgorithmSettings' default, which is the paper's, not today's preset's.
-    alg = {**LEGACY_ALGORITHM_SETTINGS, **(d.get("algorithm") or {})}
+    d = store.read_config(run)  # settings a run from before them did not write come back as it had them
     return make_config(mode=d["mode"], preset=d.get("preset", "quick"), pop_size=d["pop_size"], n_gen=d["n_gen"],
-                       seed=d["seed"], algorithm=alg, physics=d.get("physics"),
+                       seed=d["seed"], algorithm=d.get("algorithm"), physics=d.get("physics"),
                        task=store.read_task(run), robustness=d.get("robustness"))
-
-
-# The settings added on 2026-12-14 with the values every run before them had (the paper's operators).
-LEGACY_ALGORITHM_SETTINGS = {"selection": "random", "constraint_handling": "feasibility-first", "eps_until": 0.5}
 
 
 # --------------------------------------------------------------------------------------

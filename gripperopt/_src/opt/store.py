@@ -138,10 +138,24 @@ def read_task(run: Path) -> Task:
     return load_task(p) if p.is_file() else paper_task()
 
 
+# [algorithm] settings added on 2026-12-14, with the values every run written before them had
+# (the paper's operators): a run's config.toml that does not name one ran with this value.
+SETTINGS_BEFORE_EPSILON = {"selection": "random", "constraint_handling": "feasibility-first", "eps_until": 0.5}
+
+
+def as_written_by_a_run(cfg: dict[str, Any]) -> dict[str, Any]:
+    """A run's config.toml as it ran: an [algorithm] table completed with what an older run had."""
+    alg = cfg.get("algorithm")
+    if isinstance(alg, dict):
+        cfg = {**cfg, "algorithm": {**SETTINGS_BEFORE_EPSILON, **alg}}
+    return cfg
+
+
 def read_config(run: Path) -> dict[str, Any]:
+    """A run's config.toml (:func:`as_written_by_a_run`)."""
     p = Path(run) / CONFIG
     try:
-        return tomllib.loads(p.read_text())
+        return as_written_by_a_run(tomllib.loads(p.read_text()))
     except FileNotFoundError:
         raise RunError(f"'{run}' is not a run folder: it has no {CONFIG} "
                        "(a run folder holds config.toml, status.json, population/, evaluations/)") from None

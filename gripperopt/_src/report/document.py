@@ -86,10 +86,8 @@ def _run_settings(run: Run) -> list[tuple[str, str]]:
     if isinstance(physics, dict):  # |F|'s definition, spring torque limit, tendon friction
         rows += [(f"physics: {k}", _physics_text(k, v)) for k, v in physics.items()]
     alg = c.get("algorithm")
-    if isinstance(alg, dict):  # the GA's settings; a run from before a setting existed had the paper's
-        from ..opt.optimize import LEGACY_ALGORITHM_SETTINGS
-
-        rows += [(f"algorithm: {k}", str(v)) for k, v in {**LEGACY_ALGORITHM_SETTINGS, **alg}.items()]
+    if isinstance(alg, dict):  # the GA's settings, as the run ran (store.read_config)
+        rows += [(f"algorithm: {k}", str(v)) for k, v in alg.items()]
     robust = c.get("robustness")
     if isinstance(robust, dict):  # the robust-design option, when on (opt/robust.py)
         rows.append(("robust designs", _robust_text(robust)))
