@@ -129,6 +129,19 @@ def test_epsilon_survival_known_answer():
     assert sorted(plain.get("F")[:, 0]) == pick(late)
 
 
+def test_epsilon_schedule_power():
+    """eps = eps0 (1 - t / eps_until)^eps_power: with eps0 = 8, eps_until = 0.5 and power 3,
+    a quarter of the run gives 8 * 0.5^3 = 1; power 1 (the default, and a survival pickled
+    before the setting existed) gives 4."""
+    surv = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.5, n_gen=100, eps_power=3.0)
+    surv.eps0 = 8.0
+    assert surv.eps(_Gen(25)) == 1.0 and surv.eps(_Gen(50)) == 0.0
+    del surv.eps_power  # as unpickled from a checkpoint written before eps_power
+    assert surv.eps(_Gen(25)) == 4.0
+    s = AlgorithmSettings(constraint_handling="epsilon", eps_power=2.5)
+    assert make_algorithm(s).survival.eps_power == 2.5
+
+
 def test_epsilon_survival_sets_eps0_from_the_initial_population():
     surv = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.5, n_gen=10)
     surv.do(_OneObj(), _pop([1, 2, 3, 4], [0, 1, 2, 5]), n_survive=4, algorithm=_Gen(1),

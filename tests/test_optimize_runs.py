@@ -373,8 +373,28 @@ def test_study_again_resumes_an_unfinished_run(reference, tmp_path, monkeypatch)
     assert_same(contents(reference), contents(study / "fixed"))
 
 
+def test_study_again_with_other_settings_is_refused(tmp_path):
+    """`gripperopt study` on a folder whose runs have other settings than the flags given now
+    refuses in one line (it used to resume with the old ones and ignore the flags)."""
+    from gripperopt import optimize
+
+    study = tmp_path / "study"
+    for mode in ("fixed", "variable"):
+        optimize.prepare_run(make_config(mode=mode, pop_size=POP, n_gen=GENS, seed=1), study / mode, runner_name="serial")
+    for args, words in [(["--gens", "7"], ["--gens = 7 differs from the run", "which has 3", "--resume"]),
+                        (["--pop", "10"], ["--pop = 10 differs", "which has 8"]),
+                        (["--preset", "paper"], ["--preset = paper differs", "which has quick"]),
+                        (["--robust-samples", "2"], ["--robust-samples = 2 differs", "which has 0"])]:
+        r = subprocess.run(CLI + ["study", "--out", str(study), "--no-render", "--quiet", *args],
+                           capture_output=True, text=True)
+        lines = r.stderr.strip().splitlines()
+        assert r.returncode == 2 and len(lines) == 1, (args, r.returncode, r.stderr)
+        assert all(w in lines[0] for w in words), (words, lines[0])
+    assert store.open_run(study / "fixed").status is None  # nothing ran
+
+
 def test_a_run_from_before_epsilon_reads_back_as_the_paper_operators(reference, tmp_path):
-    """A config.toml written before selection / constraint_handling / eps_until existed (and
+    """A config.toml written before selection / constraint_handling / eps_until / eps_power existed (and
     preset "quick", which then meant the paper's operators) reads back feasibility-first, both
     as a run folder and as a --config file."""
     import shutil
@@ -385,7 +405,7 @@ def test_a_run_from_before_epsilon_reads_back_as_the_paper_operators(reference, 
     shutil.copytree(reference, old)
     text = (old / "config.toml").read_text()
     lines = [ln for ln in text.splitlines() if not ln.split("=")[0].strip() in ("selection", "constraint_handling",
-                                                                                "eps_until")]
+                                                                                "eps_until", "eps_power")]
     (old / "config.toml").write_text("\n".join(lines) + "\n")
     assert 'constraint_handling = "epsilon"' in text and "constraint_handling" not in (old / "config.toml").read_text()
     assert config_from_run(old).algorithm.constraint_handling == "feasibility-first"

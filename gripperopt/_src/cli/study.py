@@ -18,8 +18,8 @@ def register(app: typer.Typer) -> None:
     @app.command(short_help="Optimise fixed and variable stiffness, then write the report (resumable).")
     def study(
         out: Path = typer.Option(..., "--out", metavar="DIR", help="study folder: DIR/fixed, DIR/variable, DIR/report"),
-        preset: str = typer.Option("quick", "--preset", metavar="NAME",
-                                   help="quick (160 x 100, epsilon constraint handling, minutes on 2 cores), epsilon (1000 x 500) or paper (1000 x 500, the paper's algorithm)"),
+        preset: Optional[str] = typer.Option(None, "--preset", metavar="NAME",
+                                   help="default quick: quick (160 x 100, epsilon constraint handling, minutes on 2 cores), epsilon (1000 x 500) or paper (1000 x 500, the paper's algorithm)"),
         pop: Optional[int] = typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's"),
         gens: Optional[int] = typer.Option(None, "--gens", metavar="N", help="generations (>= 1); default: the preset's"),
         seed: int = typer.Option(1, "--seed", metavar="N", help="random seed (>= 0); the first one with --seeds"),
@@ -50,8 +50,9 @@ def register(app: typer.Typer) -> None:
             raise UserError(f"--seeds = {seeds} is not allowed; it must be at least 1")
         seed_list = [seed + k for k in range(seeds)]
         task = resolve_task(task_file)
+        asked = {"--preset": preset, "--pop": pop, "--gens": gens, "--robust-samples": robust_samples}
         with flags(SETTING_FLAGS):
-            configs = {(m, s): make_config(mode=m, preset=preset, seed=s, pop_size=pop, n_gen=gens, task=task,
+            configs = {(m, s): make_config(mode=m, preset=preset or "quick", seed=s, pop_size=pop, n_gen=gens, task=task,
                                            robustness=robustness_table(None, robust_samples))
                        for s in seed_list for m in MODES}
         if store.is_run(out):
@@ -64,6 +65,9 @@ def register(app: typer.Typer) -> None:
             if store.is_run(run) and store.read_task(run) != task:
                 raise UserError(f"--task: the run '{run}' has the task '{store.read_task(run).name}', not "
                                 f"'{task.name}'; allowed: the study's own task (or a new --out folder)")
+        for ((mode, s), cfg), run in zip(configs.items(), runs):
+            if store.is_run(run):
+                _check_same_settings(run, cfg, asked)
         for ((mode, s), cfg), run in zip(configs.items(), runs):
             if not store.is_run(run):
                 check_out_dir(run)
@@ -84,3 +88,22 @@ def register(app: typer.Typer) -> None:
         typer.echo(f"study finished in {time.perf_counter() - t0:.0f} s: {res.html_path}")
         for n in res.notes:
             typer.echo(f"note: {n}")
+
+
+def _check_same_settings(run: Path, cfg, asked: dict) -> None:
+    """A study folder resumes with its runs' own settings: a flag given now that asks for other
+    ones is refused (one line), rather than silently ignored."""
+    from ..opt import store
+
+    old = store.read_config(run)
+    have = {"--preset": (old.get("preset"), cfg.preset), "--pop": (old.get("pop_size"), cfg.algorithm.pop_size),
+            "--gens": (old.get("n_gen"), cfg.n_gen),
+            "--robust-samples": ((old.get("robustness") or {}).get("samples", 0), cfg.robust.samples)}
+    for flag, value in asked.items():
+        if value is None:
+            continue
+        was, now = have[flag]
+        if was != now:
+            hint = f"; to extend a run: gripperopt optimize --resume {run} --gens {now}" if flag == "--gens" else ""
+            raise UserError(f"{flag} = {value} differs from the run '{run}', which has {was}; allowed: its own "
+                            f"settings (or leave the flag out) to resume it, or a new --out folder{hint}")

@@ -52,6 +52,7 @@ class AlgorithmSettings:
     selection: str = "random"  # SELECTIONS
     constraint_handling: str = "feasibility-first"  # CONSTRAINT_HANDLINGS
     eps_until: float = 0.5  # epsilon handling: share of n_gen after which eps is 0
+    eps_power: float = 1.0  # epsilon handling: eps = eps0 (1 - t / eps_until)^eps_power; 1 is linear
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -96,7 +97,9 @@ class EpsilonRankAndCrowding(RankAndCrowding):
     pymoo's survival puts every feasible design (CV = 0) before every infeasible one. Here a
     design counts as feasible while its CV is at most eps, and eps falls linearly from the mean
     CV of the initial population to 0 at generation ``eps_until * n_gen`` of the run it was made
-    for; once eps is 0 this is pymoo's survival itself (``RankAndCrowding.do``). Early on,
+    for, as ``eps0 (1 - t / eps_until)^eps_power`` (t = generation / n_gen; Takahama and Sakai's
+    control with ``cp = eps_power``; 1 is linear, larger powers spend longer at small eps); once
+    eps is 0 this is pymoo's survival itself (``RankAndCrowding.do``). Early on,
     designs that are nearly feasible compete on the objectives instead of on CV alone, so the
     first lineage to reach CV = 0 does not take the whole population. The designs beyond eps
     are added by increasing CV, as in pymoo.
@@ -107,9 +110,10 @@ class EpsilonRankAndCrowding(RankAndCrowding):
     the initial population.
     """
 
-    def __init__(self, *, crowding_func: str, eps_until: float, n_gen: int):
+    def __init__(self, *, crowding_func: str, eps_until: float, n_gen: int, eps_power: float = 1.0):
         super().__init__(crowding_func=crowding_func)
         self.eps_until = float(eps_until)
+        self.eps_power = float(eps_power)
         self.n_gen = int(n_gen)
         self.eps0: float | None = None
 
@@ -117,7 +121,8 @@ class EpsilonRankAndCrowding(RankAndCrowding):
         if self.eps0 is None or algorithm is None or self.eps_until <= 0:
             return 0.0
         t = (algorithm.n_gen or 1) / max(self.n_gen, 1)
-        return self.eps0 * max(0.0, 1.0 - t / self.eps_until)
+        power = getattr(self, "eps_power", 1.0)  # 1.0 in a checkpoint from before eps_power
+        return self.eps0 * max(0.0, 1.0 - t / self.eps_until) ** power
 
     def do(self, problem, pop, *args, n_survive=None, algorithm=None, random_state=None, **kwargs):
         if len(pop) == 0:
@@ -154,7 +159,7 @@ def make_algorithm(settings: AlgorithmSettings) -> NSGA2:
                          f"available: {', '.join(CONSTRAINT_HANDLINGS)}")
     if settings.constraint_handling == "epsilon":
         survival = EpsilonRankAndCrowding(crowding_func=settings.crowding_func, eps_until=settings.eps_until,
-                                          n_gen=settings.n_gen)
+                                          n_gen=settings.n_gen, eps_power=settings.eps_power)
     else:
         survival = RankAndCrowding(crowding_func=settings.crowding_func)
     selection = (RandomSelection() if settings.selection == "random"
