@@ -67,10 +67,16 @@ PRESETS: dict[str, AlgorithmSettings] = {
     # the paper's operators with epsilon constraint handling (EpsilonRankAndCrowding): at
     # 100 x 60, seeds 1 and 2, the best feasible f1 + f2 fell from 121 / 115 N (fixed) and
     # 161 / 82 N (variable) to 22 / 47 N and 18 / 24 N (docs/optimisation.md)
+    # (linear eps to 0 at half the run; the long reference run of docs/results/reference-1000x200)
     "epsilon": AlgorithmSettings(constraint_handling="epsilon"),
-    # the README's main job: "epsilon" at 160 x 100 = 16 000 evaluations per mode, about
+    # epsilon with Takahama and Sakai's cp = 4: eps0 (1 - t / 0.8)^4, so eps is small for longer
+    # and 0 from 80 % of the run; at 160 x 100, seeds 1 and 2, the variable mode's best f1 + f2
+    # fell from 20.0 / 97.4 N (linear to 0.5) to 8.4 / 10.0 N (docs/optimisation.md)
+    "epsilon-cp4": AlgorithmSettings(constraint_handling="epsilon", eps_until=0.8, eps_power=4.0),
+    # the README's main job: "epsilon-cp4" at 160 x 100 = 16 000 evaluations per mode, about
     # 5 minutes for both modes on 2 cores
-    "quick": AlgorithmSettings(pop_size=160, n_gen=100, constraint_handling="epsilon"),
+    "quick": AlgorithmSettings(pop_size=160, n_gen=100, constraint_handling="epsilon", eps_until=0.8,
+                               eps_power=4.0),
 }
 
 
