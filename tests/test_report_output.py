@@ -100,6 +100,23 @@ def test_rendering_shows_the_object():
     assert red.mean() > 0.005  # and the red phalanges
 
 
+def test_rendering_settles_with_the_runs_physics():
+    """A report renders a run's best design with the run's [physics] table, so the picture is the
+    grasp whose numbers it prints: with tendon friction 0.1 the settled box grasp needs the F_A
+    that evaluate gives with the same settings, not the frictionless one."""
+    import dataclasses
+
+    from gripperopt import default_config, evaluate, preset
+    from gripperopt import render
+
+    design, physics = preset("paper-fixed-best"), {"tendon_friction": 0.1}
+    want = evaluate(design, numerics=dataclasses.replace(default_config(), **physics)).grasps["box"].F_A
+    plain = evaluate(design).grasps["box"].F_A
+    got = render.settled_data(design, "box", physics=physics)[2].F_A
+    assert abs(got - want) <= 1e-9 * want, f"expected F_A = {want:.4f} N (friction 0.1), got {got:.4f} N"
+    assert abs(want - plain) > 0.01 * plain, (want, plain)  # the setting matters for this design
+
+
 @needs_gl
 def test_cli_render_and_report_with_renderings(tmp_path):
     from gripperopt import grasp

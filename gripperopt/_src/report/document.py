@@ -337,7 +337,8 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
                 try:
                     from .render import render_grasp_annotated
 
-                    rd = render_grasp_annotated(b.design, obj, title=f"best design, {labels[id(r)]}", task=task)
+                    rd = render_grasp_annotated(b.design, obj, title=f"best design, {labels[id(r)]}", task=task,
+                                                physics=r.config.get("physics"))
                 except Exception as e:  # RenderError, or a design the simulator cannot settle
                     msg = f"rendering of {labels[id(r)]} with the {obj} skipped: {str(e).splitlines()[0]}"
                     notes.append(msg)

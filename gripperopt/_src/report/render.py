@@ -23,6 +23,7 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any, Mapping
 
 import mujoco
 import numpy as np
@@ -32,7 +33,7 @@ from ..opt.record import FORCE_KEYS
 from ..sim.builder import OBJECT_RGBA, compile_grasp_model
 from ..sim.design_space import Design, design_from_dict
 from ..sim.grasp import GraspResult, GraspSimulator
-from ..sim.numerics import default_config
+from ..sim.numerics import run_numerics
 from ..sim.task import Task, paper_task, task_from_dict
 
 OBJECT_RGB = OBJECT_RGBA[:3]  # the object's colour in the builder
@@ -57,12 +58,15 @@ def _in_process_ok() -> bool:
     return _backend_in_process() in HEADLESS_BACKENDS or bool(os.environ.get("DISPLAY"))
 
 
-def settled_data(design: Design, obj: str, *, task: Task | None = None) -> tuple[mujoco.MjModel, mujoco.MjData, GraspResult]:
+def settled_data(design: Design, obj: str, *, task: Task | None = None,
+                 physics: Mapping[str, Any] | None = None) -> tuple[mujoco.MjModel, mujoco.MjData, GraspResult]:
     """Solves the grasp ``obj`` of ``task`` (default the paper's: 'box' or 'cylinder') for
-    ``design`` and returns (model, data at the settled pose, result)."""
+    ``design`` with a run's ``physics`` table (None: the defaults; see ``numerics.RUN_SETTINGS``)
+    and returns (model, data at the settled pose, result)."""
     spec = (task or paper_task()).grasp(obj)
-    gm = compile_grasp_model(design, spec.object)
-    res = GraspSimulator(gm, numerics=dataclasses.replace(default_config(), force_target=spec.force_target)).solve()
+    num = dataclasses.replace(run_numerics(physics), force_target=spec.force_target)
+    gm = compile_grasp_model(design, spec.object, numerics=num)
+    res = GraspSimulator(gm, numerics=num).solve()
     m = gm.model
     d = mujoco.MjData(m)
     q = np.asarray(res.q, dtype=float)  # (2, 3) rows L, R
@@ -97,8 +101,9 @@ def _meta(res: GraspResult, m: mujoco.MjModel, height: int) -> dict:
             "mm_per_pixel": float(m.vis.global_.fovy) * 1e3 / height}
 
 
-def _render_array(design: Design, obj: str, height: int, width: int, task: Task | None = None) -> tuple[np.ndarray, dict]:
-    m, d, res = settled_data(design, obj, task=task)
+def _render_array(design: Design, obj: str, height: int, width: int, task: Task | None = None,
+                  physics: Mapping[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+    m, d, res = settled_data(design, obj, task=task, physics=physics)
     m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), width)
     m.vis.global_.offheight = max(int(m.vis.global_.offheight), height)
     opt = mujoco.MjvOption()
@@ -143,23 +148,25 @@ def _framing_camera(m: mujoco.MjModel, d: mujoco.MjData, height: int, width: int
 
 
 def render_grasp(design: Design, obj: str, *, height: int = DEFAULT_SIZE[0], width: int = DEFAULT_SIZE[1],
-                 task: Task | None = None) -> np.ndarray:
+                 task: Task | None = None, physics: Mapping[str, Any] | None = None) -> np.ndarray:
     """RGB image of shape (height, width, 3), uint8, of ``design`` holding ``obj`` (a grasp of
-    ``task``; the paper's: 'box'|'cylinder') in its settled grasp, seen by the model's "front"
-    camera (along +y)."""
-    return _render(design, obj, height, width, task)[0]
+    ``task``; the paper's: 'box'|'cylinder') in its settled grasp under a run's ``physics`` table
+    (None: the defaults), seen by the model's "front" camera (along +y)."""
+    return _render(design, obj, height, width, task, physics)[0]
 
 
-def _render(design: Design, obj: str, height: int, width: int, task: Task | None = None) -> tuple[np.ndarray, dict]:
+def _render(design: Design, obj: str, height: int, width: int, task: Task | None = None,
+            physics: Mapping[str, Any] | None = None) -> tuple[np.ndarray, dict]:
     task = task or paper_task()
     if obj not in task.names:
         raise ValueError(f"object '{obj}' is not known; available: {', '.join(task.names)}")
     if _in_process_ok():
-        return _render_array(design, obj, height, width, task)
-    return _render_subprocess(design, obj, height, width, task)
+        return _render_array(design, obj, height, width, task, physics)
+    return _render_subprocess(design, obj, height, width, task, physics)
 
 
-def _render_subprocess(design: Design, obj: str, height: int, width: int, task: Task) -> tuple[np.ndarray, dict]:
+def _render_subprocess(design: Design, obj: str, height: int, width: int, task: Task,
+                       physics: Mapping[str, Any] | None = None) -> tuple[np.ndarray, dict]:
     import json
 
     env = dict(os.environ)
@@ -168,7 +175,8 @@ def _render_subprocess(design: Design, obj: str, height: int, width: int, task: 
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "img.npy"
         args = [sys.executable, "-m", "gripperopt._src.report.render", json.dumps(design.to_dict()), obj,
-                str(height), str(width), str(out), json.dumps(task.to_dict())]
+                str(height), str(width), str(out), json.dumps(task.to_dict()),
+                json.dumps(dict(physics or {}))]
         p = subprocess.run(args, env=env, capture_output=True, text=True)
         if p.returncode != 0:
             last = (p.stderr.strip().splitlines() or ["unknown error"])[-1]
@@ -220,20 +228,23 @@ def annotate(img: np.ndarray, meta: dict, *, title: str, obj: str) -> bytes:
 
 
 def render_grasp_annotated(design: Design, obj: str, *, title: str | None = None, height: int = DEFAULT_SIZE[0],
-                           width: int = DEFAULT_SIZE[1], task: Task | None = None) -> Rendering:
-    """The settled grasp of ``design`` on ``obj`` (a grasp of ``task``), rendered and annotated
-    (see :class:`Rendering`)."""
-    img, meta = _render(design, obj, height, width, task)
+                           width: int = DEFAULT_SIZE[1], task: Task | None = None,
+                           physics: Mapping[str, Any] | None = None) -> Rendering:
+    """The settled grasp of ``design`` on ``obj`` (a grasp of ``task``) under a run's ``physics``
+    table (None: the defaults), rendered and annotated (see :class:`Rendering`)."""
+    img, meta = _render(design, obj, height, width, task, physics)
     png = annotate(img, meta, title=title or f"{design.mode} stiffness design", obj=obj)
     return Rendering(png=png, image=img, feasible=meta["feasible"], reason=meta["reason"], F_A=meta["F_A"],
                      forces=meta["forces"], mm_per_pixel=meta["mm_per_pixel"])
 
 
 def render_grasp_png(design: Design, obj: str, path: str | Path | None = None, *, title: str | None = None,
-                     height: int = DEFAULT_SIZE[0], width: int = DEFAULT_SIZE[1], task: Task | None = None) -> bytes:
+                     height: int = DEFAULT_SIZE[0], width: int = DEFAULT_SIZE[1], task: Task | None = None,
+                     physics: Mapping[str, Any] | None = None) -> bytes:
     """The annotated rendering of :func:`render_grasp_annotated` as PNG bytes; also written to
     ``path`` when given."""
-    data = render_grasp_annotated(design, obj, title=title, height=height, width=width, task=task).png
+    data = render_grasp_annotated(design, obj, title=title, height=height, width=width, task=task,
+                                  physics=physics).png
     if path is not None:
         Path(path).write_bytes(data)
     return data
@@ -257,11 +268,11 @@ def object_pixel_fraction(img: np.ndarray, *, tol: float = 0.12) -> float:
 def _main(argv: list[str]) -> int:
     import json
 
-    design_json, obj, h, w, out, task_json = argv
+    design_json, obj, h, w, out, task_json, physics_json = argv
     task = task_from_dict(json.loads(task_json))
     design = design_from_dict(json.loads(design_json), task=task)
     try:
-        img, meta = _render_array(design, obj, int(h), int(w), task)
+        img, meta = _render_array(design, obj, int(h), int(w), task, json.loads(physics_json))
     except RenderError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
