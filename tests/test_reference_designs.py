@@ -1,5 +1,6 @@
 """Golden results: the best designs of the long reference run (docs/results/reference-1000x200/)
-re-evaluate to the objectives recorded in its summary.json."""
+and the best found since (docs/results/best-found/) re-evaluate to the objectives recorded in
+their summary.json."""
 
 import json
 from pathlib import Path
@@ -8,14 +9,15 @@ import pytest
 
 import gripperopt as g
 
-REF = Path(__file__).resolve().parents[1] / "docs" / "results" / "reference-1000x200"
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
 REL_TOL = 1e-9  # relative, on each objective (N): evaluation is deterministic
 
 
-@pytest.mark.parametrize("mode", ["fixed", "variable"])
-def test_reference_best_designs_reproduce(mode):
-    want = json.loads((REF / "summary.json").read_text())[mode]
-    ev = g.evaluate(g.load_design(REF / f"best_{mode}.json"))
+@pytest.mark.parametrize("folder, mode", [("reference-1000x200", "fixed"), ("reference-1000x200", "variable"),
+                                          ("best-found", "fixed")])
+def test_reference_best_designs_reproduce(folder, mode):
+    want = json.loads((RESULTS / folder / "summary.json").read_text())[mode]
+    ev = g.evaluate(g.load_design(RESULTS / folder / f"best_{mode}.json"))
     assert ev.feasible, ev.reason
     for k in ("f1", "f2", "f3", "f4"):
         got, exp = ev.objectives[k], want[f"{k}_N"]
