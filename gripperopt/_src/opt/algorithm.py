@@ -101,9 +101,9 @@ class EpsilonRankAndCrowding(RankAndCrowding):
     """Rank and crowding with an epsilon level on the constraint violation (Takahama & Sakai).
 
     pymoo's survival puts every feasible design (CV = 0) before every infeasible one. Here a
-    design counts as feasible while its CV is at most eps, and eps falls linearly from the mean
-    CV of the initial population to 0 at generation ``eps_until * n_gen`` of the run it was made
-    for, as ``eps0 (1 - t / eps_until)^eps_power`` (t = generation / n_gen; Takahama and Sakai's
+    design counts as feasible while its CV is at most eps, and eps falls from the mean CV of
+    the initial population to 0 at generation ``eps_until * n_gen`` of the run it was made for,
+    as ``eps0 (1 - t / eps_until)^eps_power`` (t = generation / n_gen; Takahama and Sakai's
     control with ``cp = eps_power``; 1 is linear, larger powers spend longer at small eps); once
     eps is 0 this is pymoo's survival itself (``RankAndCrowding.do``). Early on,
     designs that are nearly feasible compete on the objectives instead of on CV alone, so the

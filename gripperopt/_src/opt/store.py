@@ -139,7 +139,8 @@ def read_task(run: Path) -> Task:
 
 
 # [algorithm] settings added on 2026-12-14, with the values every run written before them had
-# (the paper's operators): a run's config.toml that does not name one ran with this value.
+# (the paper's operators; eps_power, added later that day: the linear schedule): a run's
+# config.toml that does not name one ran with this value.
 SETTINGS_BEFORE_EPSILON = {"selection": "random", "constraint_handling": "feasibility-first", "eps_until": 0.5,
                            "eps_power": 1.0}
 
