@@ -61,11 +61,7 @@ def register(app: typer.Typer) -> None:
         runs = [out / mode if seeds == 1 else out / f"seed{s}" / mode for (mode, s) in configs]
         # Every run folder is created first, with its settings, so that running the study again
         # after a Ctrl-C resumes them all, whatever flags are given then.
-        for run in runs:
-            if store.is_run(run) and store.read_task(run) != task:
-                raise UserError(f"--task: the run '{run}' has the task '{store.read_task(run).name}', not "
-                                f"'{task.name}'; allowed: the study's own task (or a new --out folder)")
-        for ((mode, s), cfg), run in zip(configs.items(), runs):
+        for cfg, run in zip(configs.values(), runs):
             if store.is_run(run):
                 _check_same_settings(run, cfg, asked)
         for ((mode, s), cfg), run in zip(configs.items(), runs):
@@ -91,10 +87,14 @@ def register(app: typer.Typer) -> None:
 
 
 def _check_same_settings(run: Path, cfg, asked: dict) -> None:
-    """A study folder resumes with its runs' own settings: a flag given now that asks for other
-    ones is refused (one line), rather than silently ignored."""
+    """A study folder resumes with its runs' own settings: a task or a flag given now that asks
+    for other ones is refused (one line), rather than silently ignored."""
     from ..opt import store
 
+    had = store.read_task(run)
+    if had != cfg.task:
+        raise UserError(f"--task: the run '{run}' has the task '{had.name}', not '{cfg.task.name}'; "
+                        "allowed: the study's own task (or a new --out folder)")
     old = store.read_config(run)
     have = {"--preset": (old.get("preset"), cfg.preset), "--pop": (old.get("pop_size"), cfg.algorithm.pop_size),
             "--gens": (old.get("n_gen"), cfg.n_gen),
