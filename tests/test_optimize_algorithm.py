@@ -149,6 +149,51 @@ def test_epsilon_survival_sets_eps0_from_the_initial_population():
     assert surv.eps0 == 2.0  # the mean CV of the first population it sees
 
 
+class _FourObj(Problem):
+    def __init__(self):
+        super().__init__(n_var=1, n_obj=4, n_ieq_constr=1, xl=0.0, xu=1.0)
+
+
+def test_elite_share_keeps_the_smallest_force_sum_within_eps():
+    """Six designs (f1, f2, f3, f4), four survive, elite_share 0.25 -> one elite: the design with the
+    smallest f1 + f2 among those within eps (cv <= eps), first; the other three are pymoo's rank and
+    crowding of the rest. A design beyond eps with a smaller sum is not an elite; with eps = 0 only
+    a feasible design can be one. Off (0, and a survival pickled before the setting) is the old survival."""
+    from pymoo.core.population import Population
+    from pymoo.operators.survival.rank_and_crowding import RankAndCrowding
+
+    F = np.array([[9, 9, 0.1, 0.1], [3, 4, 0.5, 0.6], [1, 1, 0.2, 0.2], [6, 6, 0.05, 0.3],
+                  [8, 2, 0.3, 0.05], [4, 5, 0.4, 0.4]], float)
+    cv = np.array([0, 0.5, 3.0, 0, 0, 0], float)
+
+    def pop():
+        p = Population.new(X=np.arange(6, dtype=float)[:, None], F=F, G=cv[:, None])
+        p.set("CV", cv[:, None])
+        return p
+
+    def pick(surv, gen):
+        out = surv.do(_FourObj(), pop(), n_survive=4, algorithm=_Gen(gen), random_state=np.random.default_rng(0))
+        return [int(x) for x in out.get("X")[:, 0]]
+
+    surv = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.5, n_gen=100, elite_share=0.25)
+    surv.eps0 = 2.0  # eps 1 at generation 25, 0 from 50
+    early, late = pick(surv, 25), pick(surv, 50)
+    assert early[0] == 1, early  # 3 + 4 = 7 N within eps = 1; design 2 (2 N) has cv 3 > eps
+    assert late[0] == 5, late  # eps = 0: of the feasible 18, 12, 10 and 9 N, design 5's 4 + 5 = 9 N
+    rest = [i for i in range(6) if i != late[0]]
+    plain = RankAndCrowding(crowding_func="cd").do(_FourObj(), pop()[rest], n_survive=3,
+                                                   random_state=np.random.default_rng(0))
+    assert late[1:] == [int(x) for x in plain.get("X")[:, 0]], (late, plain.get("X")[:, 0])
+    off = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.5, n_gen=100)
+    off.eps0 = 2.0
+    old = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.5, n_gen=100, elite_share=0.25)
+    old.eps0 = 2.0
+    del old.elite_share  # as unpickled from a checkpoint written before elite_share
+    assert pick(off, 25) == pick(old, 25) and pick(off, 50) == pick(old, 50)
+    assert make_algorithm(AlgorithmSettings(elite_share=0.1)).survival.elite_share == 0.1
+    assert make_algorithm(AlgorithmSettings(elite_share=0.1)).survival.eps(_Gen(1)) == 0.0  # feasibility first
+
+
 def test_other_presets_find_the_planted_optimum():
     """Every preset's operators (selection, constraint handling) still solve the planted problem."""
     problem_ = Planted()

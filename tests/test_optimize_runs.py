@@ -220,6 +220,19 @@ def test_physics_settings_are_recorded_run_settings(reference, tmp_path):
             make_config(mode="fixed", physics=bad)
 
 
+@pytest.mark.parametrize("bad, msg", [
+    ({"elite_share": 0.7}, "elite_share = 0.7 is not allowed; it must be a number in [0, 0.5]"),
+    ({"eps_power": 0}, "eps_power = 0 is not allowed; it must be a number in [0.1, 20]"),
+    ({"selection": "roulette"}, "selection = 'roulette' is not known; allowed: random, tournament"),
+    ({"elites": 1}, "algorithm.elites is not a known setting"),
+])
+def test_a_bad_algorithm_setting_is_one_line_naming_it(bad, msg):
+    from gripperopt import ConfigError
+
+    with pytest.raises(ConfigError, match=msg.replace("[", r"\[").replace("]", r"\]")):
+        make_config(mode="fixed", algorithm=bad)
+
+
 # ---------------------------------------------------------------- generations done, Ctrl-C, extend, study
 
 def test_status_and_runs_agree_on_generations_done(reference, tmp_path):
@@ -394,7 +407,7 @@ def test_study_again_with_other_settings_is_refused(tmp_path):
 
 
 def test_a_run_from_before_epsilon_reads_back_as_the_paper_operators(reference, tmp_path):
-    """A config.toml written before selection / constraint_handling / eps_until / eps_power existed (and
+    """A config.toml written before selection / constraint_handling / eps_until / eps_power / elite_share existed (and
     preset "quick", which then meant the paper's operators) reads back feasibility-first, both
     as a run folder and as a --config file."""
     import shutil
@@ -405,10 +418,12 @@ def test_a_run_from_before_epsilon_reads_back_as_the_paper_operators(reference, 
     shutil.copytree(reference, old)
     text = (old / "config.toml").read_text()
     lines = [ln for ln in text.splitlines() if not ln.split("=")[0].strip() in ("selection", "constraint_handling",
-                                                                                "eps_until", "eps_power")]
+                                                                                "eps_until", "eps_power",
+                                                                                "elite_share")]
     (old / "config.toml").write_text("\n".join(lines) + "\n")
     assert 'constraint_handling = "epsilon"' in text and "constraint_handling" not in (old / "config.toml").read_text()
     assert config_from_run(old).algorithm.constraint_handling == "feasibility-first"
     d = optimize.read_config_file(old / "config.toml")
     cfg = optimize.make_config(mode=d["mode"], preset=d["preset"], algorithm=d["algorithm"])
     assert cfg.algorithm.constraint_handling == "feasibility-first" and cfg.algorithm.selection == "random"
+    assert cfg.algorithm.elite_share == 0.0 and config_from_run(old).algorithm.elite_share == 0.0

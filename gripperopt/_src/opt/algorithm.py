@@ -31,6 +31,10 @@ from pymoo.operators.selection.rnd import RandomSelection
 from pymoo.operators.selection.tournament import TournamentSelection
 from pymoo.operators.survival.rank_and_crowding import RankAndCrowding
 
+from ..sim.task import paper_task
+from .problem import PENALTY
+from .record import force_sum
+
 CROWDING_FUNCS = ("mnn", "2nn", "pcd", "cd", "ce")
 SELECTIONS = ("random", "tournament")
 CONSTRAINT_HANDLINGS = ("feasibility-first", "epsilon")
@@ -53,6 +57,7 @@ class AlgorithmSettings:
     constraint_handling: str = "feasibility-first"  # CONSTRAINT_HANDLINGS
     eps_until: float = 0.5  # epsilon handling: share of n_gen after which eps is 0
     eps_power: float = 1.0  # epsilon handling: eps = eps0 (1 - t / eps_until)^eps_power; 1 is linear
+    elite_share: float = 0.0  # share of each generation's survivors kept for the smallest f1 + f2 (0: off)
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -116,10 +121,12 @@ class EpsilonRankAndCrowding(RankAndCrowding):
     the initial population.
     """
 
-    def __init__(self, *, crowding_func: str, eps_until: float, n_gen: int, eps_power: float = 1.0):
+    def __init__(self, *, crowding_func: str, eps_until: float, n_gen: int, eps_power: float = 1.0,
+                 elite_share: float = 0.0):
         super().__init__(crowding_func=crowding_func)
         self.eps_until = float(eps_until)
         self.eps_power = float(eps_power)
+        self.elite_share = float(elite_share)
         self.n_gen = int(n_gen)
         self.eps0: float | None = None
 
@@ -137,10 +144,38 @@ class EpsilonRankAndCrowding(RankAndCrowding):
         if self.eps0 is None:  # the first call: the initial population
             self.eps0 = float(np.mean(cv[np.isfinite(cv)])) if np.isfinite(cv).any() else 0.0
         eps = self.eps(algorithm)
+        n_survive = min(len(pop) if n_survive is None else n_survive, len(pop))
+        elite = self._elite(problem, pop, cv, eps, n_survive)
+        if len(elite) == 0:
+            return self._survive(problem, pop, cv, eps, n_survive, *args, algorithm=algorithm,
+                                 random_state=random_state, **kwargs)
+        rest = np.setdiff1d(np.arange(len(pop)), elite)
+        kept = pop[elite]
+        kept.set(rank=0, crowding=np.inf)
+        if n_survive - len(elite) <= 0 or len(rest) == 0:
+            return kept
+        others = self._survive(problem, pop[rest], cv[rest], eps, n_survive - len(elite), *args,
+                               algorithm=algorithm, random_state=random_state, **kwargs)
+        return Population.merge(kept, others)
+
+    def _elite(self, problem, pop, cv, eps, n_survive) -> np.ndarray:
+        """The ``elite_share`` of ``n_survive`` with the smallest sum of the F_A objectives among
+        designs within eps (feasible once eps is 0), by increasing sum; empty when off."""
+        share = getattr(self, "elite_share", 0.0)  # 0 in a checkpoint from before elite_share
+        k = int(round(share * n_survive))
+        if k <= 0:
+            return np.empty(0, dtype=int)
+        task = getattr(problem, "task", None) or paper_task()
+        F = pop.get("F")
+        total = force_sum(F[:, :len(task.objective_names)], task)
+        total = np.where((cv <= eps) & np.isfinite(total) & (total < PENALTY), total, np.inf)
+        order = np.argsort(total, kind="stable")
+        return order[:min(k, int(np.isfinite(total).sum()))]
+
+    def _survive(self, problem, pop, cv, eps, n_survive, *args, algorithm=None, random_state=None, **kwargs):
         if eps <= 0.0:
             return super().do(problem, pop, *args, n_survive=n_survive, algorithm=algorithm,
                               random_state=random_state, **kwargs)
-        n_survive = min(len(pop) if n_survive is None else n_survive, len(pop))
         ok = np.flatnonzero(cv <= eps)
         rest = np.setdiff1d(np.arange(len(pop)), ok)
         rest = rest[np.argsort(cv[rest], kind="stable")]
@@ -163,9 +198,11 @@ def make_algorithm(settings: AlgorithmSettings) -> NSGA2:
     if settings.constraint_handling not in CONSTRAINT_HANDLINGS:
         raise ValueError(f"constraint_handling '{settings.constraint_handling}' is not known; "
                          f"available: {', '.join(CONSTRAINT_HANDLINGS)}")
-    if settings.constraint_handling == "epsilon":
-        survival = EpsilonRankAndCrowding(crowding_func=settings.crowding_func, eps_until=settings.eps_until,
-                                          n_gen=settings.n_gen, eps_power=settings.eps_power)
+    if settings.constraint_handling == "epsilon" or settings.elite_share > 0:
+        eps_until = settings.eps_until if settings.constraint_handling == "epsilon" else 0.0
+        survival = EpsilonRankAndCrowding(crowding_func=settings.crowding_func, eps_until=eps_until,
+                                          n_gen=settings.n_gen, eps_power=settings.eps_power,
+                                          elite_share=settings.elite_share)
     else:
         survival = RankAndCrowding(crowding_func=settings.crowding_func)
     selection = (RandomSelection() if settings.selection == "random"

@@ -119,6 +119,7 @@ def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None
                           f"allowed: {', '.join(CONSTRAINT_HANDLINGS)}")
     _check_float("eps_until", alg["eps_until"], 0.0, 1.0)
     _check_float("eps_power", alg["eps_power"], 0.1, 20.0)
+    _check_float("elite_share", alg["elite_share"], 0.0, 0.5)
     if not isinstance(alg["eliminate_duplicates"], bool):
         raise ConfigError(f"eliminate_duplicates = {alg['eliminate_duplicates']!r} is not allowed; it must be true or false")
     seed = 1 if seed is None else seed
