@@ -76,6 +76,51 @@ def test_w_left_out_and_put_back():
         assert design_from_vector(full[0], mode)["W"] == 15.0
 
 
+def test_stiffness_on_a_log_scale_known_answers():
+    """stiffness_base b = 1000: u = 0, 0.5, 1 -> S = 0, 2 (sqrt(1000) - 1) / 999 = 0.06131, 2 N·m/rad;
+    the inverse gives u back; the columns are the three (fixed) or six (variable) stiffnesses."""
+    lo, hi = np.zeros(3), np.full(3, 2.0)
+    S = problem.stiffness_from_u(np.array([0.0, 0.5, 1.0]), lo, hi, 1000.0)
+    expect = np.array([0.0, 2 * (1000 ** 0.5 - 1) / 999, 2.0])
+    assert np.max(np.abs(S - expect)) < 1e-12, f"expected S = {expect} N·m/rad, got {S}"
+    u = np.linspace(0, 1, 11)
+    back = problem.u_from_stiffness(problem.stiffness_from_u(u, 0.0, 2.0, 1000.0), 0.0, 2.0, 1000.0)
+    assert np.max(np.abs(back - u)) < 1e-12
+    from gripperopt import parameters
+
+    for mode, n in (("fixed", 3), ("variable", 6)):
+        cols = problem.stiffness_columns(mode)
+        free = [q for q in parameters(mode) if q.upper > q.lower]
+        assert len(cols) == n and all(free[i].unit == "N·m/rad" for i in cols), (mode, cols)
+
+
+def test_the_problem_evaluates_the_decoded_stiffness():
+    """With stiffness_base 1000 the optimiser's stiffness columns are u in [0, 1]; the runner gets
+    S = stiffness_from_u(u) and every other parameter as it was; with base 1 (the paper) it gets X."""
+    captured = []
+
+    class Capture:
+        def evaluate(self, X_full, mode, **kw):
+            captured.append(np.array(X_full))
+            return [failed_row_fields("not evaluated") for _ in X_full]
+
+    for base in (1000.0, 1.0):
+        pr = problem.GripperProblem("variable", runner=Capture(), stiffness_base=base)
+        cols = problem.stiffness_columns("variable")
+        lo, hi = optimiser_bounds("variable")
+        if base > 1:
+            assert np.all(pr.xl[cols] == 0) and np.all(pr.xu[cols] == 1)
+        others = np.setdiff1d(np.arange(len(lo)), cols)
+        assert np.all(pr.xl[others] == lo[others]) and np.all(pr.xu[others] == hi[others])
+        X = pr.xl + np.random.default_rng(3).random((5, pr.n_var)) * (pr.xu - pr.xl)
+        pr.evaluate(X)
+        got = captured[-1][:, problem.free_mask("variable")]
+        want = X.copy()
+        if base > 1:
+            want[:, cols] = problem.stiffness_from_u(X[:, cols], lo[cols], hi[cols], base)
+        assert np.array_equal(got, want), (base, got - want)
+
+
 def test_penalties_are_finite_and_failures_infeasible():
     row = failed_row_fields("evaluation failed: boom")
     F, G = rows_to_FG([row])

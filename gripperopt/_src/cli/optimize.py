@@ -68,7 +68,7 @@ def register(app: typer.Typer) -> None:
         out: Optional[Path] = typer.Option(None, "--out", metavar="DIR",
                                            help="run folder to write, new or empty (both: DIR/fixed and DIR/variable)"),
         preset: Optional[str] = typer.Option(None, "--preset", metavar="NAME",
-                                             help="paper (1000 x 500), epsilon (1000 x 500, epsilon constraint handling, linear), epsilon-cp4 (1000 x 500, epsilon falling as a 4th power) or quick (epsilon-cp4 at 160 x 100); default: quick"),
+                                             help="paper (1000 x 500), epsilon (1000 x 500, epsilon constraint handling, linear), epsilon-cp4 (1000 x 500, epsilon falling as a 4th power), epsilon-cp4-log-stiffness (epsilon-cp4, stiffness searched on a log scale) or quick (epsilon-cp4-log-stiffness at 160 x 100); default: quick"),
         pop: Optional[int] = typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's"),
         gens: Optional[int] = typer.Option(None, "--gens", metavar="N",
                                            help="generations (>= 1; generation 0 is the initial population); default: "

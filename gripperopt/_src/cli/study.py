@@ -19,7 +19,7 @@ def register(app: typer.Typer) -> None:
     def study(
         out: Path = typer.Option(..., "--out", metavar="DIR", help="study folder: DIR/fixed, DIR/variable, DIR/report"),
         preset: Optional[str] = typer.Option(None, "--preset", metavar="NAME",
-                                   help="quick (the default: 160 x 100, epsilon constraint handling, minutes on 2 cores), epsilon or epsilon-cp4 (1000 x 500) or paper (1000 x 500, the paper's algorithm)"),
+                                   help="quick (the default: 160 x 100, epsilon constraint handling, stiffness on a log scale, minutes on 2 cores), epsilon, epsilon-cp4 or epsilon-cp4-log-stiffness (1000 x 500) or paper (1000 x 500, the paper's algorithm)"),
         pop: Optional[int] = typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's"),
         gens: Optional[int] = typer.Option(None, "--gens", metavar="N", help="generations (>= 1); default: the preset's"),
         seed: int = typer.Option(1, "--seed", metavar="N", help="random seed (>= 0); the first one with --seeds"),

@@ -58,6 +58,7 @@ class AlgorithmSettings:
     eps_until: float = 0.5  # epsilon handling: share of n_gen after which eps is 0
     eps_power: float = 1.0  # epsilon handling: eps = eps0 (1 - t / eps_until)^eps_power; 1 is linear
     elite_share: float = 0.0  # share of each generation's survivors kept for the smallest f1 + f2 (0: off)
+    stiffness_base: float = 1.0  # stiffness searched as u in [0, 1], S = lo + (hi - lo)(b^u - 1)/(b - 1); 1: S itself
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -78,10 +79,16 @@ PRESETS: dict[str, AlgorithmSettings] = {
     # and 0 from 80 % of the run; at 160 x 100, seeds 1 and 2, the variable mode's best f1 + f2
     # fell from 20.0 / 97.4 N (linear to 0.5) to 8.4 / 10.0 N (docs/optimisation.md)
     "epsilon-cp4": AlgorithmSettings(constraint_handling="epsilon", eps_until=0.8, eps_power=4.0),
-    # the README's main job: "epsilon-cp4" at 160 x 100 = 16 000 evaluations per mode, about
-    # 5 minutes for both modes on 2 cores
+    # epsilon-cp4 searching each joint stiffness on a log-like scale (stiffness_base 1000: half of
+    # the optimiser's range maps onto [0, 0.061] N·m/rad, where the good designs' stiffnesses lie;
+    # problem.py): at 160 x 100 over seeds 1-5 the median best f1 + f2 fell from 17.33 to 14.51 N
+    # (fixed) and from 12.18 to 8.80 N (variable) (docs/optimisation.md)
+    "epsilon-cp4-log-stiffness": AlgorithmSettings(constraint_handling="epsilon", eps_until=0.8, eps_power=4.0,
+                                                   stiffness_base=1000.0),
+    # the README's main job: "epsilon-cp4-log-stiffness" at 160 x 100 = 16 000 evaluations per mode,
+    # about 5 minutes for both modes on 2 cores
     "quick": AlgorithmSettings(pop_size=160, n_gen=100, constraint_handling="epsilon", eps_until=0.8,
-                               eps_power=4.0),
+                               eps_power=4.0, stiffness_base=1000.0),
 }
 
 

@@ -120,6 +120,7 @@ def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None
     _check_float("eps_until", alg["eps_until"], 0.0, 1.0)
     _check_float("eps_power", alg["eps_power"], 0.1, 20.0)
     _check_float("elite_share", alg["elite_share"], 0.0, 0.5)
+    _check_float("stiffness_base", alg["stiffness_base"], 1.0, 1e6)
     if not isinstance(alg["eliminate_duplicates"], bool):
         raise ConfigError(f"eliminate_duplicates = {alg['eliminate_duplicates']!r} is not allowed; it must be true or false")
     seed = 1 if seed is None else seed
@@ -286,7 +287,7 @@ def _start_and_loop(out: Path, config: RunConfig, runner, *, progress: bool, eve
                          f"runner {getattr(runner, 'name', runner)}")
     np.random.seed(config.seed)  # pymoo 0.6.2 uses algorithm.random_state, this is belt and braces
     problem = GripperProblem(config.mode, runner=runner, numerics=config.numerics, task=config.task,
-                             robust=config.robust)
+                             robust=config.robust, stiffness_base=config.algorithm.stiffness_base)
     algorithm = make_algorithm(config.algorithm)
     algorithm.setup(problem, termination=("n_gen", config.n_gen), seed=config.seed, verbose=False)
     store.write_status(out, _status(config, 0, False, 0.0, 0))

@@ -6,6 +6,13 @@ produce NaN for such a variable. :func:`full_vector` puts the fixed values back 
 :class:`~gripperopt._src.sim.design_space.Design` is made, so a stored design always has all
 21 (fixed) or 24 (variable, the paper's task; 18 + 3 per grasp of another) parameters.
 
+Stiffness on a log-like scale (``stiffness_base`` b > 1, the ``quick`` preset's 1000). The
+optimiser may search every joint stiffness (unit N·m/rad, Table I's [0, 2]) as u in [0, 1] with
+``S = lo + (hi - lo) (b^u - 1) / (b - 1)`` (:func:`stiffness_from_u`): the same bounds, 0 and 2
+reachable, but half of u maps onto [0, 0.061] for b = 1000, where the good designs' stiffnesses
+lie (docs/optimisation.md). b = 1 (the paper, and every run from before the setting) searches
+S itself. Only the problem knows: what it evaluates and records is always S.
+
 How a population is evaluated is passed in: a *runner* (see ``runners.py``) maps a
 ``(n, n_full)`` array of full design vectors to ``n`` result rows (plain dicts, see
 :func:`evaluate_rows`) in order. The problem turns rows into pymoo's ``F`` (n, K: the task's
@@ -64,6 +71,22 @@ def full_vector(X: np.ndarray, mode: str, task: Task | None = None) -> np.ndarra
     out = np.tile(lo, (X.shape[0], 1))
     out[:, m] = X
     return out
+
+
+def stiffness_columns(mode: str, task: Task | None = None) -> np.ndarray:
+    """Positions in the optimiser's vector (n_var,) of the joint stiffnesses (unit N·m/rad)."""
+    free = [p for p, m in zip(parameters(mode, task), free_mask(mode, task)) if m]
+    return np.array([i for i, p in enumerate(free) if p.unit == "N·m/rad"], dtype=int)
+
+
+def stiffness_from_u(u: np.ndarray, lo: np.ndarray, hi: np.ndarray, base: float) -> np.ndarray:
+    """u in [0, 1] -> stiffness ``lo + (hi - lo) (base^u - 1) / (base - 1)`` (base > 1)."""
+    return lo + (hi - lo) * np.expm1(np.asarray(u, dtype=float) * np.log(base)) / np.expm1(np.log(base))
+
+
+def u_from_stiffness(S: np.ndarray, lo: np.ndarray, hi: np.ndarray, base: float) -> np.ndarray:
+    """The inverse of :func:`stiffness_from_u`."""
+    return np.log1p((np.asarray(S, dtype=float) - lo) / (hi - lo) * np.expm1(np.log(base))) / np.log(base)
 
 
 class Runner(Protocol):
@@ -169,9 +192,14 @@ class GripperProblem(Problem):
     """
 
     def __init__(self, mode: str, *, runner: Runner | None, numerics: Numerics | None = None,
-                 task: Task | None = None, robust: RobustSetting | None = None):
+                 task: Task | None = None, robust: RobustSetting | None = None, stiffness_base: float = 1.0):
         task = task or paper_task()
         xl, xu = optimiser_bounds(mode, task)
+        self.stiffness_base = float(stiffness_base)
+        self.stiffness_cols = stiffness_columns(mode, task) if self.stiffness_base > 1 else np.empty(0, dtype=int)
+        self.stiffness_bounds = (xl[self.stiffness_cols].copy(), xu[self.stiffness_cols].copy())
+        xl, xu = xl.copy(), xu.copy()
+        xl[self.stiffness_cols], xu[self.stiffness_cols] = 0.0, 1.0
         super().__init__(n_var=len(xl), n_obj=len(objective_columns(task, robust)),
                          n_ieq_constr=len(constraint_names(task, robust)), xl=xl, xu=xu)
         self.mode = mode
@@ -181,6 +209,15 @@ class GripperProblem(Problem):
         self.numerics = numerics  # None: default_config()
         self.generation = -1
         self.last_rows: list[dict] = []
+
+    def design_vector(self, X: np.ndarray) -> np.ndarray:
+        """The optimiser's vectors (n, n_var) -> the parameters they stand for (stiffness decoded)."""
+        cols = getattr(self, "stiffness_cols", ())  # none in a checkpoint from before stiffness_base
+        if len(cols) == 0:
+            return X
+        X = np.array(X, dtype=float, copy=True)
+        X[:, cols] = stiffness_from_u(X[:, cols], *self.stiffness_bounds, self.stiffness_base)
+        return X
 
     def __getstate__(self):
         state = self.__dict__.copy()
@@ -194,7 +231,8 @@ class GripperProblem(Problem):
         task = getattr(self, "task", None)  # None in a checkpoint from before tasks: the paper's
         robust = getattr(self, "robust", None)  # likewise, from before the robust option: off
         kw = {"robust": robust} if robust is not None else {}  # off: the runner is called as before
-        rows = self.runner.evaluate(full_vector(X, self.mode, task), self.mode, generation=self.generation,
+        rows = self.runner.evaluate(full_vector(self.design_vector(X), self.mode, task), self.mode,
+                                    generation=self.generation,
                                     numerics=self.numerics, task=task, **kw)
         if len(rows) != len(X):
             raise RuntimeError(f"runner returned {len(rows)} rows for {len(X)} designs")
