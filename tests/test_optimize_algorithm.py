@@ -58,6 +58,7 @@ def test_at_least_one_variable_mutates():
 def test_paper_preset_is_the_paper():
     p = PRESETS["paper"]
     assert (p.pop_size, p.n_gen, p.sbx_prob, p.crowding_func) == (1000, 500, 0.5, "mnn")
+    assert (p.stiffness_base, p.elite_share) == (1.0, 0.0)  # the paper searches S itself, no elite
     alg = make_algorithm(p)
     assert type(alg.mating.selection).__name__ == "RandomSelection"
     assert type(alg.initialization.sampling).__name__ == "FloatRandomSampling"
