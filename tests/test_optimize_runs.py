@@ -95,6 +95,31 @@ def test_worker_death_is_survived(reference, tmp_path, monkeypatch):
     assert_same(contents(reference), contents(run))
 
 
+WORKER_EXIT_S = 10.0  # s: a pool worker checks its parent every second
+
+
+def _children(pid: int) -> list[int]:
+    """Processes whose parent is ``pid`` (Linux /proc)."""
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                fields = (d / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(d.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
 def test_kill_9_then_resume(tmp_path):
     gens = 6
     args = ["optimize", "--mode", "fixed", "--pop", str(POP), "--gens", str(gens), "--seed", str(SEED),
@@ -122,6 +147,26 @@ def test_kill_9_then_resume(tmp_path):
     assert_same(contents(full), contents(killed))
     assert not list(killed.rglob("*.tmp"))
     assert store.open_run(killed).finished
+
+
+def test_pool_workers_exit_when_the_run_is_killed(tmp_path):
+    """kill -9 (or SIGTERM) of a run leaves no pool worker behind waiting for work forever."""
+    args = ["optimize", "--mode", "fixed", "--pop", "16", "--gens", "50", "--seed", str(SEED), "--workers", "2",
+            "--quiet", "--out", str(tmp_path / "run")]
+    p = subprocess.Popen(CLI + args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    t0 = time.time()
+    workers: list[int] = []
+    while len(workers) < 2 and time.time() - t0 < 60 and p.poll() is None:
+        workers = [c for c in _children(p.pid) if "spawn_main" in Path(f"/proc/{c}/cmdline").read_text(errors="replace")]
+        time.sleep(0.05)
+    assert len(workers) == 2, f"expected 2 pool workers to start within 60 s, found {workers}"
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    t0 = time.time()
+    while [c for c in workers if _alive(c)] and time.time() - t0 < WORKER_EXIT_S:
+        time.sleep(0.1)
+    left = [c for c in workers if _alive(c)]
+    assert not left, f"expected the pool workers to exit within {WORKER_EXIT_S:g} s of kill -9; still running: {left}"
 
 
 def test_resume_in_process_matches(reference, tmp_path):

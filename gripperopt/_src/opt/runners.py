@@ -16,6 +16,8 @@ import contextlib
 import multiprocessing as mp
 import os
 import signal
+import threading
+import time
 from typing import Callable
 
 import numpy as np
@@ -37,12 +39,28 @@ def _eval_chunk(vectors: np.ndarray, mode: str, generation: int, start: int, num
                          robust=robust)
 
 
-def _worker_init() -> None:
+PARENT_CHECK_S = 1.0  # s: how often a pool worker checks that the process that started it lives
+
+
+def _exit_with_parent(parent: int) -> None:
+    while True:
+        time.sleep(PARENT_CHECK_S)
+        if os.getppid() != parent:  # the main process is gone (kill -9, SIGTERM): re-parented
+            os._exit(1)
+
+
+def _worker_init(parent: int) -> None:
     """Pool workers ignore SIGINT: a Ctrl-C reaches the whole process group, and the main
-    process, not each worker, decides what happens (it stops the workers)."""
+    process, not each worker, decides what happens (it stops the workers). A worker whose main
+    process died without stopping it (kill -9, SIGTERM) exits within PARENT_CHECK_S instead of
+    waiting for work forever."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(signal, "pthread_sigmask"):
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    # ``parent`` is the pool's process id, passed in: a worker whose parent died while it was
+    # starting already has another parent here
+    threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True,
+                     name="gripperopt-parent-watch").start()
 
 
 @contextlib.contextmanager
@@ -135,7 +153,7 @@ class LocalPoolRunner(SerialRunner):
     def _get_pool(self) -> cf.ProcessPoolExecutor:
         if self._pool is None:
             self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
-                                                initializer=_worker_init)
+                                                initializer=_worker_init, initargs=(os.getpid(),))
         return self._pool
 
     def warm_up(self) -> None:
