@@ -81,8 +81,8 @@ PRESETS: dict[str, AlgorithmSettings] = {
     "epsilon-cp4": AlgorithmSettings(constraint_handling="epsilon", eps_until=0.8, eps_power=4.0),
     # epsilon-cp4 searching each joint stiffness on a log-like scale (stiffness_base 1000: half of
     # the optimiser's range maps onto [0, 0.061] N·m/rad, where the good designs' stiffnesses lie;
-    # problem.py): at 160 x 100 over seeds 1-5 the median best f1 + f2 fell from 17.33 to 14.51 N
-    # (fixed) and from 12.18 to 8.80 N (variable) (docs/optimisation.md)
+    # problem.py): at 160 x 100 over seeds 1-5 the median best f1 + f2 fell from 17.33 to 12.49 N
+    # (fixed) and from 12.18 to 10.48 N (variable) (docs/optimisation.md)
     "epsilon-cp4-log-stiffness": AlgorithmSettings(constraint_handling="epsilon", eps_until=0.8, eps_power=4.0,
                                                    stiffness_base=1000.0),
     # the README's main job: "epsilon-cp4-log-stiffness" at 160 x 100 = 16 000 evaluations per mode,
