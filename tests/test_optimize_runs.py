@@ -112,6 +112,14 @@ def _children(pid: int) -> list[int]:
     return out
 
 
+def _cmdline(pid: int) -> str:
+    """The command line of ``pid``; "" once it is gone (it may exit between listing and reading)."""
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_text(errors="replace")
+    except OSError:
+        return ""
+
+
 def _alive(pid: int) -> bool:
     try:
         state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
@@ -157,7 +165,7 @@ def test_pool_workers_exit_when_the_run_is_killed(tmp_path):
     t0 = time.time()
     workers: list[int] = []
     while len(workers) < 2 and time.time() - t0 < 60 and p.poll() is None:
-        workers = [c for c in _children(p.pid) if "spawn_main" in Path(f"/proc/{c}/cmdline").read_text(errors="replace")]
+        workers = [c for c in _children(p.pid) if "spawn_main" in _cmdline(c)]
         time.sleep(0.05)
     assert len(workers) == 2, f"expected 2 pool workers to start within 60 s, found {workers}"
     p.send_signal(signal.SIGKILL)
