@@ -80,12 +80,14 @@ def start_height(obj: GraspObject, layout: FingerLayout) -> float:
 
     On the palm (z = bottom offset) where it fits; otherwise the first height of a
     0.5 mm scan upward that clears it, refined on a 1 µm grid, with
-    ``START_CLEARANCE`` to spare. (Vectorised: ~0.1 ms.)
+    ``START_CLEARANCE`` to spare. (Vectorised: ~0.2 ms with a scan, ~30 µs without.)
     """
     z0 = obj.bottom_offset
+    if object_gaps(obj, layout, z0)[0] >= START_CLEARANCE:  # on the palm (most boxes): no scan
+        return z0
     coarse = z0 + np.arange(0, 601) * 0.5e-3  # up to 0.3 m, far above any finger (L_F <= 170 mm)
     ok = object_gaps(obj, layout, coarse) >= START_CLEARANCE
-    if ok[0]:
+    if ok[0]:  # pragma: no cover - the same test as above, evaluated in a batch
         return z0
     first = int(np.argmax(ok))
     if not ok[first]:  # pragma: no cover - a finger is at most 170 mm long
