@@ -1,5 +1,6 @@
-"""Golden results: the best designs of the long reference run (docs/results/reference-1000x200/)
-and the best found since (docs/results/best-found/) re-evaluate to the objectives recorded in
+"""Golden results: the best designs of the long reference run (docs/results/reference-1000x200/),
+of the paper-scale study (docs/results/paper-scale/) and the best found since
+(docs/results/best-found/) re-evaluate to the objectives recorded in
 their summary.json."""
 
 import json
@@ -14,7 +15,7 @@ REL_TOL = 1e-9  # relative, on each objective (N): evaluation is deterministic
 
 
 @pytest.mark.parametrize("folder, mode", [("reference-1000x200", "fixed"), ("reference-1000x200", "variable"),
-                                          ("best-found", "fixed")])
+                                          ("best-found", "fixed"), ("paper-scale", "fixed"), ("paper-scale", "variable")])
 def test_reference_best_designs_reproduce(folder, mode):
     want = json.loads((RESULTS / folder / "summary.json").read_text())[mode]
     ev = g.evaluate(g.load_design(RESULTS / folder / f"best_{mode}.json"))
