@@ -296,7 +296,7 @@ def build_spec(design: Design, obj: GraspObject | str | None, *, numerics: Numer
     spec.option.iterations = num.solver_iterations
     spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
     # No constraint islands: a held object couples both fingers into one island, so finding
-    # islands every step only costs time (~8 % of a grasp; the same equilibria to the
+    # islands every step only costs time (4-7 % of a design; the same equilibria to the
     # solver's tolerance, docs/model.md "Speed"). In the spec, so that exported MJCF has it too.
     spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_ISLAND
     spec.compiler.degree = False
