@@ -262,3 +262,76 @@ def test_epsilon_preset_runs_with_any_termination():
     s = AlgorithmSettings(**{**PRESETS["quick"].to_dict(), "pop_size": 20, "n_gen": 10, "pm_prob_var": None})
     res = minimize(Planted(), make_algorithm(s), ("n_eval", 200), seed=1, verbose=False)
     assert res.algorithm.evaluator.n_eval >= 200
+
+
+def _prune_from_scratch(F, U, n_remove, weight, k=2):
+    """The pruning of ``algorithm.prune_by_crowding`` written the slow way: every crowding value
+    recomputed from all pairwise distances after each removal."""
+    span = F.max(0) - F.min(0)
+    span[span == 0] = 1
+    Z = np.hstack([(F - F.min(0)) / span, U * np.sqrt(weight * F.shape[1] / U.shape[1])])
+    D = ((Z[:, None, :] - Z[None, :, :]) ** 2).sum(-1)
+    np.fill_diagonal(D, np.inf)
+    alive = np.ones(len(F), bool)
+    ends = np.unique(np.concatenate([np.argmin(F, 0), np.argmax(F, 0)]))
+    for _ in range(n_remove):
+        idx = np.flatnonzero(alive)
+        d = np.prod(np.sort(D[np.ix_(idx, idx)], axis=1)[:, :k], axis=1)
+        d[np.isin(idx, ends)] = np.inf
+        alive[idx[np.argmin(d)]] = False
+    return np.flatnonzero(alive)
+
+
+def test_decision_crowding_prunes_twins_in_design_space():
+    """Five designs along a front at t = 0, 0.2, 0.5, 0.75, 1 in objective space; designs 2 and 3
+    have the same design vector, the others lie far apart. One must go. Crowded by the objectives
+    alone (a weight of 1e-9) design 1, the closest to an end, goes; with the design vector weighed
+    in (0.1, 1, 4) one of the twins goes; the two ends of the front are kept either way."""
+    t = np.array([0.0, 0.2, 0.5, 0.75, 1.0])
+    F = np.column_stack([t, 1 - t])
+    U = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 0.5], [0.5, 0.5], [0.0, 1.0]])
+    assert list(algorithm.prune_by_crowding(F, U, 1, weight=1e-9)) == [0, 2, 3, 4]
+    for w in (0.1, 1.0, 4.0):
+        kept = algorithm.prune_by_crowding(F, U, 1, weight=w)
+        assert len(kept) == 4 and {0, 1, 4} <= set(kept) and not {2, 3} <= set(kept), (w, kept)
+
+
+def test_decision_crowding_pruning_equals_the_slow_way():
+    """The incremental update of the neighbours' crowding gives what recomputing from scratch
+    gives, on random fronts of 4 objectives and 20 design variables."""
+    rng = np.random.default_rng(3)
+    for n, n_remove, w in [(30, 10, 1.0), (120, 60, 0.3), (200, 99, 4.0)]:
+        F, U = rng.random((n, 4)), rng.random((n, 20))
+        got = algorithm.prune_by_crowding(F, U, n_remove, weight=w)
+        assert np.array_equal(got, _prune_from_scratch(F, U, n_remove, w)), (n, n_remove, w)
+        assert len(got) == n - n_remove
+
+
+def test_decision_crowding_setting_reaches_the_survival_and_off_is_pymoo():
+    """decision_crowding > 0 makes the survival crowd in the joint space (with feasibility first
+    too); 0, and a survival pickled before the setting, is the survival as before."""
+    s = make_algorithm(AlgorithmSettings(decision_crowding=1.0)).survival
+    assert isinstance(s, algorithm.EpsilonRankAndCrowding) and s.decision_crowding == 1.0
+    assert s.eps(_Gen(1)) == 0.0  # feasibility first: eps is 0
+    from pymoo.core.population import Population
+
+    F = np.array([[0.0, 1.0], [0.25, 0.75], [0.5, 0.5], [0.75, 0.25], [1.0, 0.0], [0.1, 0.95]])
+
+    class _P(Problem):
+        def __init__(self):
+            super().__init__(n_var=2, n_obj=2, n_ieq_constr=1, xl=0.0, xu=1.0)
+
+    def pop():
+        X = np.array([[0, 0], [0.5, 0.5], [0.5, 0.5], [1, 0], [0, 1], [0.9, 0.9]], float)
+        p = Population.new(X=X, F=F, G=np.zeros((6, 1)))
+        p.set("CV", np.zeros((6, 1)))
+        return p
+
+    on = s.do(_P(), pop(), n_survive=4, algorithm=_Gen(1), random_state=np.random.default_rng(0))
+    assert len(on) == 4
+    off = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.0, n_gen=10)
+    old = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.0, n_gen=10, decision_crowding=1.0)
+    del old.decision_crowding  # as unpickled from a checkpoint written before the setting
+    pick = lambda surv: sorted(map(tuple, surv.do(_P(), pop(), n_survive=4, algorithm=_Gen(1),
+                                                  random_state=np.random.default_rng(0)).get("F")))
+    assert pick(off) == pick(old)

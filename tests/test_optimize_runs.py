@@ -279,6 +279,7 @@ def test_physics_settings_are_recorded_run_settings(reference, tmp_path):
     ({"selection": "roulette"}, "selection = 'roulette' is not known; allowed: random, tournament"),
     ({"elites": 1}, "algorithm.elites is not a known setting"),
     ({"stiffness_base": 0.5}, "stiffness_base = 0.5 is not allowed; it must be a number in [1, 1e+06]"),
+    ({"decision_crowding": -1}, "decision_crowding = -1 is not allowed; it must be a number in [0, 100]"),
 ])
 def test_a_bad_algorithm_setting_is_one_line_naming_it(bad, msg):
     import re
@@ -463,7 +464,7 @@ def test_study_again_with_other_settings_is_refused(tmp_path):
 
 
 def test_a_run_from_before_epsilon_reads_back_as_the_paper_operators(reference, tmp_path):
-    """A config.toml written before selection / constraint_handling / eps_until / eps_power / elite_share / stiffness_base existed (and
+    """A config.toml written before selection / constraint_handling / eps_until / eps_power / elite_share / stiffness_base / decision_crowding existed (and
     preset "quick", which then meant the paper's operators) reads back feasibility-first, both
     as a run folder and as a --config file."""
     import shutil
@@ -475,7 +476,8 @@ def test_a_run_from_before_epsilon_reads_back_as_the_paper_operators(reference, 
     text = (old / "config.toml").read_text()
     lines = [ln for ln in text.splitlines() if not ln.split("=")[0].strip() in ("selection", "constraint_handling",
                                                                                 "eps_until", "eps_power",
-                                                                                "elite_share", "stiffness_base")]
+                                                                                "elite_share", "stiffness_base",
+                                                                                "decision_crowding")]
     (old / "config.toml").write_text("\n".join(lines) + "\n")
     assert 'constraint_handling = "epsilon"' in text and "constraint_handling" not in (old / "config.toml").read_text()
     assert config_from_run(old).algorithm.constraint_handling == "feasibility-first"
@@ -484,3 +486,4 @@ def test_a_run_from_before_epsilon_reads_back_as_the_paper_operators(reference, 
     assert cfg.algorithm.constraint_handling == "feasibility-first" and cfg.algorithm.selection == "random"
     assert cfg.algorithm.elite_share == 0.0 and config_from_run(old).algorithm.elite_share == 0.0
     assert cfg.algorithm.stiffness_base == 1.0 and config_from_run(old).algorithm.stiffness_base == 1.0
+    assert cfg.algorithm.decision_crowding == 0.0 and config_from_run(old).algorithm.decision_crowding == 0.0

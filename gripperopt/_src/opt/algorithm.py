@@ -59,6 +59,7 @@ class AlgorithmSettings:
     eps_power: float = 1.0  # epsilon handling: eps = eps0 (1 - t / eps_until)^eps_power; 1 is linear
     elite_share: float = 0.0  # share of each generation's survivors kept for the smallest f1 + f2 (0: off)
     stiffness_base: float = 1.0  # stiffness searched as u in [0, 1], S = lo + (hi - lo)(b^u - 1)/(b - 1); 1: S itself
+    decision_crowding: float = 0.0  # weight of the design vector in the last front's crowding (0: objectives only)
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -109,6 +110,48 @@ class AtLeastOnePM(PM):
         super().__init__(prob=1.0, eta=eta, prob_var=prob_var, at_least_once=True)
 
 
+def prune_by_crowding(F: np.ndarray, U: np.ndarray, n_remove: int, *, weight: float, k: int = 2) -> np.ndarray:
+    """The rows of one front to keep when ``n_remove`` of them must go, removed one at a time.
+
+    Each member's crowding is the product of its squared distances to its ``k`` nearest
+    neighbours in a joint space: the objectives ``F`` (n, M), each scaled to [0, 1] over the
+    front, beside the design vectors ``U`` (n, D), already scaled to [0, 1] by the bounds, times
+    ``sqrt(weight * M / D)``, so that with ``weight`` 1 both blocks count alike. The most crowded
+    member goes first and its neighbours' crowding is recomputed (Kukkonen and Deb's pruning, in
+    objective and decision space as Deb and Tiwari's omni-optimizer measures it). The members at
+    the minimum or maximum of any objective are never removed. Ties go to the lowest index, so the
+    result is deterministic. Returns the kept row indices, increasing.
+    """
+    F = np.asarray(F, dtype=float)
+    U = np.asarray(U, dtype=float)
+    n = len(F)
+    span = F.max(axis=0) - F.min(axis=0)
+    span[span == 0] = 1.0
+    Z = np.hstack([(F - F.min(axis=0)) / span, U * np.sqrt(weight * F.shape[1] / max(U.shape[1], 1))])
+    D = np.zeros((n, n))
+    for z in Z.T:  # column by column: n x n memory, not n x n x (M + D)
+        D += (z[:, None] - z[None, :]) ** 2
+    np.fill_diagonal(D, np.inf)
+    kk = max(min(k, n - 1), 1)
+    protected = np.zeros(n, dtype=bool)
+    protected[np.concatenate([np.argmin(F, axis=0), np.argmax(F, axis=0)])] = True
+    alive = np.ones(n, dtype=bool)
+    nbr = np.argsort(D, axis=1, kind="stable")[:, :kk]
+    crowd = np.prod(np.take_along_axis(D, nbr, axis=1), axis=1)
+    for _ in range(min(n_remove, n)):
+        j = int(np.argmin(np.where(alive & ~protected, crowd, np.inf)))
+        if not alive[j] or protected[j]:  # only protected members are left
+            j = int(np.flatnonzero(alive)[-1])
+        alive[j] = False
+        D[:, j] = np.inf
+        hit = np.flatnonzero(alive & (nbr == j).any(axis=1))
+        if len(hit):
+            nb = np.argsort(D[hit], axis=1, kind="stable")[:, :kk]
+            nbr[hit] = nb
+            crowd[hit] = np.prod(np.take_along_axis(D[hit], nb, axis=1), axis=1)
+    return np.flatnonzero(alive)
+
+
 class EpsilonRankAndCrowding(RankAndCrowding):
     """Rank and crowding with an epsilon level on the constraint violation (Takahama & Sakai).
 
@@ -129,11 +172,12 @@ class EpsilonRankAndCrowding(RankAndCrowding):
     """
 
     def __init__(self, *, crowding_func: str, eps_until: float, n_gen: int, eps_power: float = 1.0,
-                 elite_share: float = 0.0):
+                 elite_share: float = 0.0, decision_crowding: float = 0.0):
         super().__init__(crowding_func=crowding_func)
         self.eps_until = float(eps_until)
         self.eps_power = float(eps_power)
         self.elite_share = float(elite_share)
+        self.decision_crowding = float(decision_crowding)
         self.n_gen = int(n_gen)
         self.eps0: float | None = None
 
@@ -179,6 +223,25 @@ class EpsilonRankAndCrowding(RankAndCrowding):
         order = np.argsort(total, kind="stable")
         return order[:min(k, int(np.isfinite(total).sum()))]
 
+    def _do(self, problem, pop, *args, random_state=None, n_survive=None, **kwargs):
+        weight = getattr(self, "decision_crowding", 0.0)  # 0 in a checkpoint from before the setting
+        if weight <= 0:
+            return super()._do(problem, pop, *args, random_state=random_state, n_survive=n_survive, **kwargs)
+        F = pop.get("F").astype(float, copy=False)
+        U = (pop.get("X") - problem.xl) / (problem.xu - problem.xl)
+        survivors: list[int] = []
+        for rank, front in enumerate(self.nds.do(F, n_stop_if_ranked=n_survive)):
+            n_remove = len(survivors) + len(front) - n_survive
+            if n_remove > 0:
+                front = front[prune_by_crowding(F[front], U[front], n_remove, weight=weight)]
+            for i in front:
+                pop[i].set("rank", rank)
+                pop[i].set("crowding", 0.0)
+            survivors.extend(front)
+            if len(survivors) >= n_survive:
+                break
+        return pop[survivors]
+
     def _survive(self, problem, pop, cv, eps, n_survive, *args, algorithm=None, random_state=None, **kwargs):
         if eps <= 0.0:
             return super().do(problem, pop, *args, n_survive=n_survive, algorithm=algorithm,
@@ -205,11 +268,12 @@ def make_algorithm(settings: AlgorithmSettings) -> NSGA2:
     if settings.constraint_handling not in CONSTRAINT_HANDLINGS:
         raise ValueError(f"constraint_handling '{settings.constraint_handling}' is not known; "
                          f"available: {', '.join(CONSTRAINT_HANDLINGS)}")
-    if settings.constraint_handling == "epsilon" or settings.elite_share > 0:
+    if settings.constraint_handling == "epsilon" or settings.elite_share > 0 or settings.decision_crowding > 0:
         eps_until = settings.eps_until if settings.constraint_handling == "epsilon" else 0.0
         survival = EpsilonRankAndCrowding(crowding_func=settings.crowding_func, eps_until=eps_until,
                                           n_gen=settings.n_gen, eps_power=settings.eps_power,
-                                          elite_share=settings.elite_share)
+                                          elite_share=settings.elite_share,
+                                          decision_crowding=settings.decision_crowding)
     else:
         survival = RankAndCrowding(crowding_func=settings.crowding_func)
     selection = (RandomSelection() if settings.selection == "random"

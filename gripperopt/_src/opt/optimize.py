@@ -121,6 +121,7 @@ def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None
     _check_float("eps_power", alg["eps_power"], 0.1, 20.0)
     _check_float("elite_share", alg["elite_share"], 0.0, 0.5)
     _check_float("stiffness_base", alg["stiffness_base"], 1.0, 1e6)
+    _check_float("decision_crowding", alg["decision_crowding"], 0.0, 100.0)
     if not isinstance(alg["eliminate_duplicates"], bool):
         raise ConfigError(f"eliminate_duplicates = {alg['eliminate_duplicates']!r} is not allowed; it must be true or false")
     seed = 1 if seed is None else seed

@@ -140,10 +140,10 @@ def read_task(run: Path) -> Task:
 
 # [algorithm] settings added on 2026-12-14, with the values every run written before them had
 # (the paper's operators; eps_power, added later that day: the linear schedule; elite_share and
-# stiffness_base, 2026-12-15: no elite, stiffness searched as itself): a run's config.toml that
-# does not name one ran with this value.
+# stiffness_base, 2026-12-15: no elite, stiffness searched as itself; decision_crowding, 2026-12-15:
+# crowding in objective space only): a run's config.toml that does not name one ran with this value.
 SETTINGS_BEFORE_EPSILON = {"selection": "random", "constraint_handling": "feasibility-first", "eps_until": 0.5,
-                           "eps_power": 1.0, "elite_share": 0.0, "stiffness_base": 1.0}
+                           "eps_power": 1.0, "elite_share": 0.0, "stiffness_base": 1.0, "decision_crowding": 0.0}
 
 
 def as_written_by_a_run(cfg: dict[str, Any]) -> dict[str, Any]:
