@@ -1,5 +1,6 @@
 """Search quality over seeds, against random sampling at the same budget:
-`python benchmarks/search_quality.py --mode fixed --pop 100 --gens 40 --seeds 1,2 --methods quick,random`.
+`python benchmarks/search_quality.py --mode fixed --pop 100 --gens 40 --seeds 1,2 --methods quick,random`
+(a method may change a preset's settings: `quick+decision_crowding=1`).
 
 Prints a table (per seed, then median and range per method) and writes it as CSV (--csv). What
 each column means: gripperopt.search_quality (opt/search_quality.py).
@@ -7,7 +8,9 @@ each column means: gripperopt.search_quality (opt/search_quality.py).
 
 import argparse
 
-from gripperopt import LocalPoolRunner, search_quality
+import sys
+
+from gripperopt import ConfigError, LocalPoolRunner, make_config, search_quality
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
@@ -15,11 +18,19 @@ if __name__ == "__main__":
     ap.add_argument("--pop", type=int, default=100)
     ap.add_argument("--gens", type=int, default=40)
     ap.add_argument("--seeds", default="1,2,3")
-    ap.add_argument("--methods", default="quick,random", help="algorithm presets and/or 'random'")
+    ap.add_argument("--methods", default="quick,random", help="algorithm presets, a preset with settings changed "
+                    "(quick+decision_crowding=1+pm_eta=10), and/or 'random'")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--csv", default="search_quality.csv")
     a = ap.parse_args()
     seeds = [int(s) for s in a.seeds.split(",")]
+    for method in a.methods.split(","):  # every method checked before the first run starts
+        if method != "random":
+            try:
+                preset, settings = search_quality.parse_method(method)
+                make_config(mode=a.mode, preset=preset, algorithm=settings)
+            except (ValueError, ConfigError) as e:
+                sys.exit(f"search_quality: {e}")
     with LocalPoolRunner(a.workers) as runner:
         rows = search_quality.search_quality(a.mode, pop=a.pop, gens=a.gens, seeds=seeds,
                                              methods=a.methods.split(","), runner=runner,

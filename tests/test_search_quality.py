@@ -35,3 +35,20 @@ def test_a_tiny_comparison_with_random_sampling(tmp_path):
     path = search_quality.write_csv(table, tmp_path / "q.csv")
     assert path.read_text().splitlines()[0].startswith("mode,method,seed,pop,gens,first_feasible_gen")
     assert "hypervolume" in search_quality.format_table(table)
+
+
+def test_a_method_may_change_a_presets_settings():
+    import pytest
+
+    from gripperopt import ConfigError, make_config
+
+    assert search_quality.parse_method("quick") == ("quick", {})
+    preset, settings = search_quality.parse_method("quick+decision_crowding=1+selection=tournament+pm_eta=10.5")
+    assert preset == "quick" and settings == {"decision_crowding": 1, "selection": "tournament", "pm_eta": 10.5}
+    cfg = make_config(mode="fixed", preset=preset, algorithm=settings)
+    assert cfg.algorithm.decision_crowding == 1.0 and cfg.algorithm.selection == "tournament"
+    assert cfg.algorithm.stiffness_base == 1000.0  # the rest is the preset's
+    with pytest.raises(ValueError, match="is not SETTING=VALUE"):
+        search_quality.parse_method("quick+decision_crowding")
+    with pytest.raises(ConfigError, match="decision_crowding = -2 is not allowed"):
+        make_config(mode="fixed", preset="quick", algorithm=search_quality.parse_method("quick+decision_crowding=-2")[1])

@@ -1,7 +1,8 @@
 """How well the search does at a budget, over seeds, against random sampling at the same budget.
 
 For a mode, a budget (population x generations) and k seeds, each method (an algorithm preset
-of ``algorithm.PRESETS``, or ``"random"``: the same number of designs drawn uniformly within the
+of ``algorithm.PRESETS``, a preset with settings changed, ``"quick+decision_crowding=1"``
+(:func:`parse_method`), or ``"random"``: the same number of designs drawn uniformly within the
 bounds) is scored on its evaluations:
 
 * ``first_feasible_gen``: the first generation (batch of ``pop`` designs) with a feasible design;
@@ -62,6 +63,25 @@ def _run_scores(run: Path) -> dict:
     return score(F, ev["feasible"], ev["generation"], float(np.mean(last["feasible"])))
 
 
+def parse_method(method: str) -> tuple[str, dict]:
+    """``"PRESET[+SETTING=VALUE...]"`` -> (preset, the [algorithm] settings it changes). A value is
+    read as TOML (``1``, ``0.5``, ``true``, ``"mnn"``), else kept as text (``tournament``). Which
+    names and values are allowed is checked by ``make_config``."""
+    import tomllib
+
+    preset, *changes = method.split("+")
+    settings = {}
+    for change in changes:
+        key, sep, text = change.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"method '{method}': '{change}' is not SETTING=VALUE")
+        try:
+            settings[key.strip()] = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            settings[key.strip()] = text.strip()
+    return preset, settings
+
+
 def search_quality(mode: str, *, pop: int, gens: int, seeds: Sequence[int], methods: Sequence[str], runner,
                    work_dir: str | Path | None = None, progress=None) -> list[dict]:
     """One row per (method, seed): the method, the seed and the METRICS."""
@@ -79,7 +99,9 @@ def search_quality(mode: str, *, pop: int, gens: int, seeds: Sequence[int], meth
                     m = score(F, feas, np.arange(len(out)) // pop, float(np.mean(feas)))
                 else:
                     run = Path(tmp) / f"{method}_{seed}"
-                    cfg = make_config(mode=mode, preset=method, pop_size=pop, n_gen=gens, seed=seed)
+                    preset, settings = parse_method(method)
+                    cfg = make_config(mode=mode, preset=preset, pop_size=pop, n_gen=gens, seed=seed,
+                                      algorithm=settings)
                     run_optimization(cfg, run, runner=runner, progress=False)
                     m = _run_scores(run)
                 rows.append({"mode": mode, "method": method, "seed": seed, "pop": pop, "gens": gens, **m})
@@ -116,17 +138,18 @@ def write_csv(rows: list[dict], path: str | Path) -> Path:
 
 
 def format_table(rows: list[dict]) -> str:
-    head = f"{'method':8s} {'seed':>7s} {'1st feas. gen':>13s} {'best f1+f2':>10s} {'rule f1+f2':>10s} " \
+    w = max([8, *(len(str(r["method"])) for r in rows)])
+    head = f"{'method':{w}s} {'seed':>7s} {'1st feas. gen':>13s} {'best f1+f2':>10s} {'rule f1+f2':>10s} " \
            f"{'feasible':>8s} {'hypervolume':>18s}"
     lines = [head]
     for r in rows:
         def f(k, fmt):
             v = r[k]
             return v if isinstance(v, str) else ("-" if not math.isfinite(v) else format(v, fmt))
-        lines.append(f"{r['method']:8s} {str(r['seed']):>7s} {f('first_feasible_gen', '.0f'):>13s} "
+        lines.append(f"{r['method']:{w}s} {str(r['seed']):>7s} {f('first_feasible_gen', '.0f'):>13s} "
                      f"{f('best_f1f2', '.2f'):>10s} {f('best_f1f2_rule', '.2f'):>10s} "
                      f"{f('feasible_share', '.2f'):>8s} {f('hypervolume', '.4g'):>18s}")
     return "\n".join(lines)
 
 
-__all__ = ["METRICS", "REFERENCE_POINT", "format_table", "score", "search_quality", "with_medians", "write_csv"]
+__all__ = ["METRICS", "REFERENCE_POINT", "format_table", "parse_method", "score", "search_quality", "with_medians", "write_csv"]
