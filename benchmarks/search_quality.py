@@ -7,7 +7,6 @@ each column means: gripperopt.search_quality (opt/search_quality.py).
 """
 
 import argparse
-
 import sys
 
 from gripperopt import ConfigError, LocalPoolRunner, make_config, search_quality

@@ -234,7 +234,7 @@ class EpsilonRankAndCrowding(RankAndCrowding):
             n_remove = len(survivors) + len(front) - n_survive
             if n_remove > 0:
                 front = front[prune_by_crowding(F[front], U[front], n_remove, weight=weight)]
-            for i in front:
+            for i in front:  # no crowding value is kept: a binary tournament breaks such ties at random
                 pop[i].set("rank", rank)
                 pop[i].set("crowding", 0.0)
             survivors.extend(front)
