@@ -9,7 +9,7 @@ each column means: gripperopt.search_quality (opt/search_quality.py).
 import argparse
 import sys
 
-from gripperopt import ConfigError, LocalPoolRunner, make_config, search_quality
+from gripperopt import ConfigError, LocalPoolRunner, search_quality
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
@@ -23,18 +23,14 @@ if __name__ == "__main__":
     ap.add_argument("--csv", default="search_quality.csv")
     a = ap.parse_args()
     seeds = [int(s) for s in a.seeds.split(",")]
-    for method in a.methods.split(","):  # every method checked before the first run starts
-        if method != "random":
-            try:
-                preset, settings = search_quality.parse_method(method)
-                make_config(mode=a.mode, preset=preset, algorithm=settings)
-            except (ValueError, ConfigError) as e:
-                sys.exit(f"search_quality: {e}")
     with LocalPoolRunner(a.workers) as runner:
-        rows = search_quality.search_quality(a.mode, pop=a.pop, gens=a.gens, seeds=seeds,
-                                             methods=a.methods.split(","), runner=runner,
-                                             progress=lambda r: print(f"  {r['method']} seed {r['seed']} done",
-                                                                      flush=True))
+        try:  # every method is checked before the first run starts
+            rows = search_quality.search_quality(a.mode, pop=a.pop, gens=a.gens, seeds=seeds,
+                                                 methods=a.methods.split(","), runner=runner,
+                                                 progress=lambda r: print(f"  {r['method']} seed {r['seed']} done",
+                                                                          flush=True))
+        except (ValueError, ConfigError) as e:
+            sys.exit(f"search_quality: {e}")
     rows = search_quality.with_medians(rows)
     print(f"{a.mode}, {a.pop} x {a.gens} per seed; hypervolume against (f1, f2, f3, f4) = "
           f"{search_quality.REFERENCE_POINT} N")

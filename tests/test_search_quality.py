@@ -52,3 +52,17 @@ def test_a_method_may_change_a_presets_settings():
         search_quality.parse_method("quick+decision_crowding")
     with pytest.raises(ConfigError, match="decision_crowding = -2 is not allowed"):
         make_config(mode="fixed", preset="quick", algorithm=search_quality.parse_method("quick+decision_crowding=-2")[1])
+
+
+def test_a_bad_method_is_refused_before_any_run(tmp_path):
+    import pytest
+
+    from gripperopt import ConfigError
+
+    class _NoRuns:
+        def evaluate(self, *a, **k):
+            raise AssertionError("no design may be evaluated before every method is checked")
+
+    with pytest.raises(ConfigError, match="algorithm.x is not a known setting"):
+        search_quality.search_quality("fixed", pop=6, gens=1, seeds=[1], methods=["random", "quick+x=1"],
+                                      runner=_NoRuns(), work_dir=tmp_path)

@@ -84,9 +84,14 @@ def parse_method(method: str) -> tuple[str, dict]:
 
 def search_quality(mode: str, *, pop: int, gens: int, seeds: Sequence[int], methods: Sequence[str], runner,
                    work_dir: str | Path | None = None, progress=None) -> list[dict]:
-    """One row per (method, seed): the method, the seed and the METRICS."""
+    """One row per (method, seed): the method, the seed and the METRICS. Every method is checked
+    before the first run starts: an unknown preset or setting raises ``ValueError`` (a malformed
+    method) or ``ConfigError`` (one line) at once."""
     from .optimize import make_config, run_optimization
 
+    changes = {m: parse_method(m) for m in methods if m != "random"}
+    for preset, settings in changes.values():
+        make_config(mode=mode, preset=preset, pop_size=pop, n_gen=gens, algorithm=settings)
     rows = []
     with tempfile.TemporaryDirectory(dir=work_dir) as tmp:
         for method in methods:
@@ -99,7 +104,7 @@ def search_quality(mode: str, *, pop: int, gens: int, seeds: Sequence[int], meth
                     m = score(F, feas, np.arange(len(out)) // pop, float(np.mean(feas)))
                 else:
                     run = Path(tmp) / f"{method}_{seed}"
-                    preset, settings = parse_method(method)
+                    preset, settings = changes[method]
                     cfg = make_config(mode=mode, preset=preset, pop_size=pop, n_gen=gens, seed=seed,
                                       algorithm=settings)
                     run_optimization(cfg, run, runner=runner, progress=False)
