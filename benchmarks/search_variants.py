@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+from types import SimpleNamespace
 
 import numpy as np
 from pymoo.core.mutation import Mutation
@@ -53,12 +54,15 @@ def _setup(settings, prob, seed, *, pop_size=None):
     return alg
 
 
-def run_quick(settings, prob, seed):
-    alg = _setup(settings, prob, seed)
-    for g in range(settings.n_gen):
+def _generations(alg, prob, n_gen):
+    for g in range(n_gen):
         prob.generation = g
         alg.next()
     return alg
+
+
+def run_quick(settings, prob, seed):
+    return _generations(_setup(settings, prob, seed), prob, settings.n_gen)
 
 
 def run_islands(settings, prob, seed, k: int, until: float):
@@ -75,15 +79,8 @@ def run_islands(settings, prob, seed, k: int, until: float):
     alg.initialization.sampling = Population.merge(*[isl.pop for isl in islands])
     surv = alg.survival
     surv.eps0 = float(np.mean([isl.survival.eps0 for isl in islands]))
-    shifted = type("Gen", (), {})
-    base_eps = type(surv).eps
-
-    def eps(alg_now, _surv=surv):
-        now = shifted()
-        now.n_gen = (alg_now.n_gen or 1) + merge
-        return base_eps(_surv, now)
-
-    surv.eps = eps
+    run_eps = type(surv).eps  # the schedule of the whole run, at the merged algorithm's count + merge
+    surv.eps = lambda alg_now: run_eps(surv, SimpleNamespace(n_gen=(getattr(alg_now, "n_gen", None) or 1) + merge))
     alg.setup(prob, termination=("n_gen", n_gen - merge + 1), seed=seed, verbose=False)
     g = merge - 1  # the first step only takes the merged population in
     while alg.has_next():
@@ -143,13 +140,9 @@ class MirrorMutation(Mutation):
 
 
 def run_mirror(settings, prob, seed, p: float):
-    alg = algorithm.make_algorithm(settings)
+    alg = _setup(settings, prob, seed)
     alg.mating.mutation = MirrorMutation(alg.mating.mutation, p)
-    alg.setup(prob, termination=("n_gen", settings.n_gen), seed=seed, verbose=False)
-    for g in range(settings.n_gen):
-        prob.generation = g
-        alg.next()
-    return alg
+    return _generations(alg, prob, settings.n_gen)
 
 
 def lpsr_sizes(p0: int, p1: int, n_gen: int) -> list[int]:
