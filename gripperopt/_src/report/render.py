@@ -98,7 +98,8 @@ class Rendering:
 def _meta(res: GraspResult, m: mujoco.MjModel, height: int) -> dict:
     return {"feasible": bool(res.feasible), "reason": res.reason, "F_A": float(res.F_A),
             "forces": {k: float(v) for k, v in res.forces.items()},
-            "mm_per_pixel": float(m.vis.global_.fovy) * 1e3 / height}
+            "mm_per_pixel": float(m.cam_fovy[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, FRAMING_CAMERA)])
+            * 1e3 / height}
 
 
 def _render_array(design: Design, obj: str, height: int, width: int, task: Task | None = None,
@@ -123,8 +124,19 @@ def _render_array(design: Design, obj: str, height: int, width: int, task: Task 
         r.close()
 
 
-def _framing_camera(m: mujoco.MjModel, d: mujoco.MjData, height: int, width: int) -> mujoco.MjvCamera:
-    """A free camera looking along +y, like the model's "front" camera, framing every geom."""
+FRAMING_CAMERA = "front"  # the builder's fixed camera on the world body, looking along +y
+
+
+def _framing_camera(m: mujoco.MjModel, d: mujoco.MjData, height: int, width: int) -> int:
+    """Turns the model's fixed "front" camera (looking along +y) into an orthographic one that
+    frames every geom, and returns its id.
+
+    A *fixed* orthographic camera reads ``cam_fovy`` as the view height in length units in every
+    MuJoCo release since orthographic cameras exist (mjmodel.h: "ortho ? len : deg"). The *free*
+    camera does not: MuJoCo 4.1.0 (changelog, commit ed8323d45) derives an orthographic free
+    camera's view height from its distance and ``vis.global.fovy`` read as an angle, where 4.0.x
+    read ``vis.global.fovy`` as the height itself. The fixed camera renders the same under both.
+    """
     lo = np.full(3, np.inf)
     hi = np.full(3, -np.inf)
     for g in range(m.ngeom):
@@ -133,17 +145,18 @@ def _framing_camera(m: mujoco.MjModel, d: mujoco.MjData, height: int, width: int
             continue
         lo = np.minimum(lo, d.geom_xpos[g] - r)
         hi = np.maximum(hi, d.geom_xpos[g] + r)
-    cam = mujoco.MjvCamera()
-    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.lookat[:] = (lo + hi) / 2
-    cam.azimuth = 90.0  # forward = +y
-    cam.elevation = 0.0
+    cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, FRAMING_CAMERA)
+    if cam < 0:
+        raise RenderError(f"the model has no camera '{FRAMING_CAMERA}' to render with")
     half_h = max((hi[2] - lo[2]) / 2, (hi[0] - lo[0]) / 2 * height / width) * 1.1
-    # orthographic, so that the object (deeper than the 15 mm fingers) is not magnified;
-    # for an orthographic free camera, vis.global.fovy is the view height in metres
-    cam.orthographic = 1
-    m.vis.global_.fovy = float(2 * half_h)
-    cam.distance = 0.5
+    # orthographic, so that the object (deeper than the 15 mm fingers) is not magnified
+    m.cam_projection[cam] = mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC
+    m.cam_fovy[cam] = float(2 * half_h)  # metres: the view height
+    m.cam_mode[cam] = mujoco.mjtCamLight.mjCAMLIGHT_FIXED
+    centre = (lo + hi) / 2
+    m.cam_pos[cam] = centre - np.array([0.0, 0.5, 0.0])  # 0.5 m in front, on the -y side
+    m.cam_pos0[cam] = m.cam_pos[cam]
+    mujoco.mj_camlight(m, d)  # the camera's world pose from the new position
     return cam
 
 
