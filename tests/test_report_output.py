@@ -85,19 +85,86 @@ needs_gl = pytest.mark.skipif(not _can_render(), reason="no headless OpenGL (ins
 
 @needs_gl
 def test_rendering_shows_the_object():
+    """Content, not statistics: many colours (a flat fill fails), the object's width in pixels at
+    the claimed scale equals its size, and the red phalanges are there."""
     import numpy as np
 
     from gripperopt import preset
     from gripperopt import render
 
-    object_pixel_fraction, render_grasp = render.object_pixel_fraction, render.render_grasp
-
-    img = render_grasp(preset("paper-fixed-best"), "box", height=240, width=320)
+    r = render.render_grasp_annotated(preset("paper-fixed-best"), "box", height=240, width=320)
+    img = r.image
     assert img.shape == (240, 320, 3) and img.dtype == np.uint8
-    assert img.std() > 10  # not blank
-    assert object_pixel_fraction(img) > 0.01  # the blue object is there
+    _, counts = np.unique((img // 16).reshape(-1, 3), axis=0, return_counts=True)
+    top = counts.max() / counts.sum()
+    assert top < 0.9 and (counts > 0.005 * counts.sum()).sum() >= 4, f"nearly flat: top colour {top:.2f}"
+    x = img.astype(float) / 255.0
+    blue = (x[..., 2] > x[..., 1]) & (x[..., 1] > x[..., 0]) & (x[..., 2] - x[..., 0] > 0.12)
+    cols = np.flatnonzero(blue.mean(axis=0) > 0.05)  # columns the box's face fills
+    width_mm = (cols[-1] - cols[0] + 1) * r.mm_per_pixel
+    assert abs(width_mm - 30.0) <= 0.05 * 30.0, f"expected the box 30.0 ± 1.5 mm wide, got {width_mm:.1f} mm"
     red = (img[..., 0] > 150) & (img[..., 1] < 120) & (img[..., 2] < 120)
-    assert red.mean() > 0.005  # and the red phalanges
+    assert red.mean() > 0.005, f"the phalanges cover {100 * red.mean():.2f} % of the image, expected > 0.5 %"
+
+
+def _seg(h=240, w=320, obj=(0, 0, 0, 0), phalanx=None, gm=None):
+    """A segmentation image: background -1, the object geom's id in the rectangle obj
+    (row0, row1, col0, col1), a phalanx geom's id in the rectangle phalanx."""
+    import mujoco
+    import numpy as np
+
+    seg = np.full((h, w, 2), -1, dtype=np.int32)
+    r0, r1, c0, c1 = obj
+    seg[r0:r1, c0:c1] = (gm.object_geom, int(mujoco.mjtObj.mjOBJ_GEOM))
+    if phalanx is not None:
+        r0, r1, c0, c1 = phalanx
+        seg[r0:r1, c0:c1] = (int(gm.phalanx_geoms[0, 0]), int(mujoco.mjtObj.mjOBJ_GEOM))
+    return seg
+
+
+def test_render_check_refuses_a_flat_frame_a_wrong_scale_and_no_fingers():
+    """The guard behind every rendering: a one-colour frame, an object whose measured width is off
+    by more than 5 % and a frame without phalanges are each a RenderError with the reason."""
+    import numpy as np
+
+    from gripperopt import compile_grasp_model, preset
+    from gripperopt import render
+
+    gm = compile_grasp_model(preset("paper-fixed-best"), "box")
+    rng = np.random.default_rng(0)
+    busy = rng.integers(0, 256, (240, 320, 3), dtype=np.uint8)
+    ok_seg = _seg(obj=(50, 150, 100, 130), phalanx=(10, 40, 10, 40), gm=gm)  # 30 px = 30 mm at 1 mm/px
+    render.check_rendering(busy, ok_seg, gm, mm_per_pixel=1.0)  # passes
+    flat = np.empty((240, 320, 3), dtype=np.uint8)
+    flat[:] = (51, 115, 217)  # the object's blue everywhere: what MuJoCo 4.1 drew with the old camera
+    with pytest.raises(render.RenderError, match="nearly one colour"):
+        render.check_rendering(flat, ok_seg, gm, mm_per_pixel=1.0)
+    with pytest.raises(render.RenderError, match=r"measures 3450\.0 mm wide .* where it is 30\.0 mm"):
+        render.check_rendering(busy, ok_seg, gm, mm_per_pixel=115.0)
+    render.check_rendering(busy, ok_seg, gm, mm_per_pixel=1.04)  # 31.2 mm: inside 5 %
+    with pytest.raises(render.RenderError, match="measures 32.1 mm"):
+        render.check_rendering(busy, ok_seg, gm, mm_per_pixel=1.07)
+    with pytest.raises(render.RenderError, match="no phalanx"):
+        render.check_rendering(busy, _seg(obj=(50, 150, 100, 130), gm=gm), gm, mm_per_pixel=1.0)
+
+
+@needs_gl
+def test_a_rendering_at_a_wrong_scale_is_an_error(monkeypatch):
+    """If the scale the image claims is not the scale MuJoCo drew (the 4.1 free-camera change made
+    it 115x off), render raises instead of writing a picture with a false scale bar."""
+    from gripperopt import preset
+    from gripperopt import render
+
+    real = render._meta
+
+    def wrong(res, m, height):
+        meta = real(res, m, height)
+        meta["mm_per_pixel"] /= 115.0
+        return meta
+
+    monkeypatch.setattr(render, "_meta", wrong)
+    with pytest.raises(render.RenderError, match="the camera's scale is wrong"):
+        render.render_grasp(preset("paper-fixed-best"), "cylinder", height=120, width=160)
 
 
 def test_rendering_settles_with_the_runs_physics():

@@ -63,6 +63,10 @@ def settled_data(design: Design, obj: str, *, task: Task | None = None,
     """Solves the grasp ``obj`` of ``task`` (default the paper's: 'box' or 'cylinder') for
     ``design`` with a run's ``physics`` table (None: the defaults; see ``numerics.RUN_SETTINGS``)
     and returns (model, data at the settled pose, result)."""
+    return _settled(design, obj, task=task, physics=physics)[:3]
+
+
+def _settled(design: Design, obj: str, *, task: Task | None = None, physics: Mapping[str, Any] | None = None):
     spec = (task or paper_task()).grasp(obj)
     num = dataclasses.replace(run_numerics(physics), force_target=spec.force_target)
     gm = compile_grasp_model(design, spec.object, numerics=num)
@@ -75,7 +79,7 @@ def settled_data(design: Design, obj: str, *, task: Task | None = None,
     if gm.object_qadr >= 0 and np.isfinite(res.object_z):
         d.qpos[gm.object_qadr] = res.object_z - gm.start_z
     mujoco.mj_forward(m, d)
-    return m, d, res
+    return m, d, res, gm
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,7 +108,7 @@ def _meta(res: GraspResult, m: mujoco.MjModel, height: int) -> dict:
 
 def _render_array(design: Design, obj: str, height: int, width: int, task: Task | None = None,
                   physics: Mapping[str, Any] | None = None) -> tuple[np.ndarray, dict]:
-    m, d, res = settled_data(design, obj, task=task, physics=physics)
+    m, d, res, gm = _settled(design, obj, task=task, physics=physics)
     m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), width)
     m.vis.global_.offheight = max(int(m.vis.global_.offheight), height)
     opt = mujoco.MjvOption()
@@ -119,9 +123,47 @@ def _render_array(design: Design, obj: str, height: int, width: int, task: Task 
         ) from None
     try:
         r.update_scene(d, camera=_framing_camera(m, d, height, width), scene_option=opt)
-        return r.render().copy(), _meta(res, m, height)
+        img = r.render().copy()
+        r.enable_segmentation_rendering()
+        seg = r.render().copy()  # (h, w, 2): object id, object type
+        r.disable_segmentation_rendering()
     finally:
         r.close()
+    meta = _meta(res, m, height)
+    check_rendering(img, seg, gm, mm_per_pixel=meta["mm_per_pixel"])
+    return img, meta
+
+
+# A rendering is refused when one quantised colour covers more than this share of its pixels
+# (a flat fill), or when the object's width measured in it disagrees with the object's size by
+# more than WIDTH_TOLERANCE (a wrong camera scale).
+FLAT_SHARE = 0.97
+WIDTH_TOLERANCE = 0.05
+
+
+def check_rendering(img: np.ndarray, seg: np.ndarray, gm, *, mm_per_pixel: float) -> None:
+    """Raises :class:`RenderError` (one line, with the reason) unless ``img`` shows a scene at the
+    scale it claims: not nearly one colour, the object's width in pixels (from MuJoCo's
+    segmentation rendering ``seg``) times ``mm_per_pixel`` within 5 % of the object's size, and
+    the phalanges in view."""
+    q = (img[..., :3] // 16).reshape(-1, 3)
+    _, counts = np.unique(q, axis=0, return_counts=True)
+    top = counts.max() / q.shape[0]
+    if top > FLAT_SHARE:
+        raise RenderError(f"the rendering is nearly one colour ({100 * top:.1f} % of its pixels; allowed: at most "
+                          f"{100 * FLAT_SHARE:.0f} %); the camera does not frame the grasp")
+    geom_type = int(mujoco.mjtObj.mjOBJ_GEOM)
+    is_geom = seg[..., 1] == geom_type
+    obj_px = is_geom & (seg[..., 0] == gm.object_geom)
+    cols = np.flatnonzero(obj_px.any(axis=0))
+    want_mm = 2e3 * gm.obj.half_width
+    got_mm = (cols[-1] - cols[0] + 1) * mm_per_pixel if cols.size else 0.0
+    if abs(got_mm - want_mm) > WIDTH_TOLERANCE * want_mm:
+        raise RenderError(f"the {gm.obj.name} measures {got_mm:.1f} mm wide in the rendering where it is "
+                          f"{want_mm:.1f} mm (allowed: within {100 * WIDTH_TOLERANCE:.0f} %); the camera's scale "
+                          "is wrong")
+    if not np.isin(seg[..., 0][is_geom], np.asarray(gm.phalanx_geoms).ravel()).any():
+        raise RenderError("no phalanx is in view in the rendering; the camera does not frame the grasp")
 
 
 FRAMING_CAMERA = "front"  # the builder's fixed camera on the world body, looking along +y
@@ -298,4 +340,4 @@ if __name__ == "__main__":
     sys.exit(_main(sys.argv[1:]))
 
 
-__all__ = ["render_grasp", "render_grasp_png", "render_grasp_annotated", "Rendering", "annotate", "settled_data", "object_pixel_fraction", "RenderError", "OBJECT_RGB"]
+__all__ = ["render_grasp", "render_grasp_png", "render_grasp_annotated", "Rendering", "annotate", "settled_data", "object_pixel_fraction", "check_rendering", "RenderError", "OBJECT_RGB"]

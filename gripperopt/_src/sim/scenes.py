@@ -34,6 +34,11 @@ class GraspObject:
         """Height of the object's centre above its lowest point."""
         return self.radius if self.shape == "cylinder" else self.half_z
 
+    @property
+    def half_width(self) -> float:
+        """Half the object's extent along x (m), as the front camera sees it."""
+        return self.radius if self.shape == "cylinder" else self.half_x
+
 
 def cylinder() -> GraspObject:
     """Enveloping grasp: a cylinder of radius 40 mm, axis along y."""
