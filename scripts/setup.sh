@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # One-time set-up on a fresh machine: headless OpenGL for the renderings (Debian packages),
-# then a virtual environment with the package and its test dependencies.
+# then a virtual environment with exactly the locked dependencies (requirements.lock, hashes
+# checked) and the package itself, editable, without resolving anything anew.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if command -v apt-get >/dev/null 2>&1; then
@@ -11,6 +12,9 @@ if command -v apt-get >/dev/null 2>&1; then
 fi
 python3 -m venv .venv
 . .venv/bin/activate
-python -m pip install -q --upgrade pip
-python -m pip install -q -e ".[test]"
+python -m pip install -q "pip==26.3.1"
+python -m pip install -q --require-hashes -r requirements.lock
+python -m pip install -q --no-deps --no-build-isolation -e .
+python -m pip check
+touch .venv/.gripperopt-locked  # tests/test_lock.py: this venv holds exactly the lock
 echo "set-up done: . .venv/bin/activate"
