@@ -406,3 +406,25 @@ def test_fig3_has_units_and_the_offspring_on_its_own_log_panel(study_report, mon
     assert len(off) == 2 and all(a.get_yscale() == "log" for a in off)
     for a in cv:  # the population's panel holds no offspring line
         assert not any("offspring" in (ln.get_label() or "") for ln in a.get_lines())
+
+
+def test_the_report_says_its_answer_first(report):
+    """The first section after the provenance line is the summary: the question, the answer with
+    the two best f1 + f2 values the best-designs table holds, and how many seeds it rests on;
+    the run settings sit in an appendix after every result."""
+    md = report.md_path.read_text()
+    sections = [line for line in md.splitlines() if line.startswith("## ")]
+    assert sections[0] == "## Summary", sections[:3]
+    assert sections[-2:] == ["## Appendix: run settings", "## Notes"] or sections[-1] == "## Appendix: run settings"
+    summary = md.split("## Summary", 1)[1].split("\n## ", 1)[0]
+    assert "Does variable joint stiffness lower the actuation force" in summary
+    best = {}
+    for line in (report.md_path.parent / "tables" / "best_designs.csv").read_text().splitlines()[1:]:
+        run, _, f1, f2, *_ = line.split(",")
+        best[run] = float(f1) + float(f2)
+    said = [float(x) for x in re.findall(r"([0-9]+\.[0-9]+) N", summary)]
+    for mode in ("fixed", "variable"):  # the CSV holds 4 significant digits of f1 and of f2
+        assert any(abs(v - best[mode]) <= 0.02 for v in said), \
+            f"the answer's numbers {said} lack the {mode} best f1 + f2 = {best[mode]:.2f} N"
+    assert "rests on one run per mode" in summary or "rests on one seed" in summary
+    assert md.index("## Appendix: run settings") > md.index("## Parameters of the last population")

@@ -36,7 +36,8 @@ from ..sim.design_space import MODES, design_from_dict, parameters, save_design
 from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
 from ..sim.task import Task, load_task, paper_task
 from .problem import PENALTY, GripperProblem
-from .record import STD_LIMIT_N, best_row, force_sum, objective_columns, rows_to_table
+from .record import best_row, force_sum, objective_columns, rows_to_table, rule_text
+from ..versions import package_versions, version_drift
 from .robust import KEYS as ROBUST_KEYS, RobustError, RobustSetting, check_robust
 from . import store
 
@@ -199,15 +200,6 @@ def read_config_file(path: str | Path) -> dict[str, Any]:
 
 
 def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
-    import mujoco
-    import pymoo
-
-    try:
-        from importlib.metadata import version
-
-        gv = version("gripperopt")
-    except Exception:  # noqa: BLE001
-        gv = "unknown"
     out = {
         "mode": config.mode,
         "preset": config.preset,
@@ -221,7 +213,7 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
         "penalty": PENALTY,
         "generation_meaning": "generation 0 is the random initial population; n_gen batches of pop_size designs",
         "algorithm": config.algorithm.to_dict(),
-        "versions": {"gripperopt": gv, "mujoco": mujoco.__version__, "pymoo": pymoo.__version__, "numpy": np.__version__},
+        "versions": package_versions(),
     }
     if config.robust.on:  # off: no table, config.toml as without the option
         out["robustness"] = config.robust.table()
@@ -324,6 +316,10 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True) -> Path:
     config = config_from_run(out)
     for stale in list(out.rglob(".*.tmp")):  # left by a kill between mkstemp and os.replace
         stale.unlink()
+    drift = version_drift(store.read_config(out).get("versions"), what=f"the run '{out}'")
+    if drift and not info.finished:
+        store.log_event(out, f"warning: {drift}")
+        print(f"warning: {drift}", file=sys.stderr, flush=True)
     if info.finished:
         store.log_event(out, "resume asked for a finished run: nothing to do")
         return out
@@ -398,17 +394,30 @@ def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float
 
 
 def _progress(gen, config, rows, survivors, t_eval, gen_times) -> None:
-    task = config.task
+    print(f"[{config.mode}] gen {gen + 1}/{config.n_gen}  {len(rows) / max(t_eval, 1e-9):.0f} designs/s  "
+          f"{progress_state(survivors, config.task)}  left {_left(gen, config, gen_times)}", file=sys.stderr, flush=True)
+
+
+def progress_state(survivors: list[dict], task: Task) -> str:
+    """What the search has reached, for the progress line: the feasible share and the best by the
+    paper's rule; while no member meets the rule, the least f1 + f2 of the feasible members marked
+    as the fallback; while none is feasible, the mean constraint violation (which must fall)."""
     feas = np.array([r["feasible"] for r in survivors], dtype=bool)
     F = np.array([[r[o] for o in task.objective_names] for r in survivors], dtype=float)
-    found = best_row(F, feas, fallback=False, task=task)
-    best = f"{force_sum(F[found[0]], task)[0]:.2f} N" if found is not None else "-"
+    found = best_row(F, feas, fallback=True, task=task)
+    limits, total = rule_text(task)
+    share = f"feasible {feas.mean() * 100:.0f}%"
+    if found is None:
+        cv = np.array([float(r["cv"]) for r in survivors], dtype=float)
+        cv = cv[np.isfinite(cv)]
+        return f"{share}  mean violation {cv.mean():.3g}" if cv.size else f"{share}  no member simulated"
+    value = f"{force_sum(F[found[0]], task)[0]:.2f} N"
+    return f"{share}  best {total} {value}" + ("" if found[1] else f" (fallback: none has {limits})")
+
+
+def _left(gen, config, gen_times) -> str:
     recent = gen_times[-5:]
-    left = (config.n_gen - gen - 1) * (sum(recent) / len(recent))
-    sigmas, total = ",".join(task.objectives_of("sigma")), "+".join(task.objectives_of("F_A"))
-    print(f"[{config.mode}] gen {gen + 1}/{config.n_gen}  {len(rows) / max(t_eval, 1e-9):.0f} designs/s  "
-          f"feasible {feas.mean() * 100:.0f}%  best {total} ({sigmas}<{STD_LIMIT_N:g}) {best}  left {_hms(left)}",
-          file=sys.stderr, flush=True)
+    return _hms((config.n_gen - gen - 1) * (sum(recent) / len(recent)))
 
 
 def _hms(s: float) -> str:

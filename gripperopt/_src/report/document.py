@@ -14,6 +14,7 @@ import dataclasses
 import datetime as _dt
 import html
 import json
+import sys
 from pathlib import Path
 from typing import Sequence
 
@@ -25,7 +26,9 @@ from ..sim.task import is_paper
 from ..sim.design_space import MODES
 from ..errors import GripperoptError
 from ..opt.store import Run, RunError, read_run
-from .summary import best_grasps, best_member, grasp_stats, parameter_stats, reductions, seed_comparison
+from .summary import (QUESTION, answer_summary, best_grasps, best_member, grasp_stats, parameter_stats, reductions,
+                      seed_comparison)
+from ..versions import version_drift
 
 
 @dataclasses.dataclass
@@ -148,15 +151,15 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
                   f"<figcaption>{html.escape(caption)}</figcaption></figure>")
 
     labels = _unique_labels(runs)
-
-    section("Runs")
+    summary_at = (len(md), len(hb))  # the summary goes first; it is written last, from what follows
     for run in runs:
-        md.extend([f"### {labels[id(run)]}", ""])
-        hb.append(f"<h3>{html.escape(labels[id(run)])}</h3>")
+        drift = version_drift(run.config.get("versions"), what=f"the run {labels[id(run)]}")
+        if drift:
+            notes.append(drift)
+            print(f"warning: {drift}", file=sys.stderr, flush=True)
         if not run.finished:
-            para(f"Note: this run is incomplete; {run.progress_text()}. The figures and tables use the last "
-                 f"stored population (generation {run.last_generation if run.population else 'none'}).")
-        table(tables.simple_table(["setting", "value"], _run_settings(run)))
+            para(f"Note: the run {labels[id(run)]} is incomplete; {run.progress_text()}. The figures and tables use "
+                 f"the last stored population (generation {run.last_generation if run.population else 'none'}).")
 
     with_pop = [r for r in runs if r.population]
     for r in runs:
@@ -232,6 +235,7 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
                                    "σ(F) (N)", "grasp held"], grasp_rows), "best_grasps")
 
     robust = [(r, bests[id(r)]) for r in with_pop if bests.get(id(r)) is not None]
+    robust_shares: dict[int, float] = {}
     if robust and robustness_samples > 0:
         from ..sim.robustness import Perturbation, robustness
 
@@ -247,6 +251,7 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
             res = robustness(b.design, samples=robustness_samples, seed=0, perturbation=p,
                              numerics=run_numerics(r.config.get("physics")), task=task)
             summ = res.summary()
+            robust_shares[id(r)] = float(summ["feasible_share"])
             for obj, g in summ["grasps"].items():
                 rob_rows.append([labels[id(r)], obj, 100 * summ["feasible_share"], 100 * g["reached_share"],
                                  g["nominal_F_A"], g["F_A_median"], g["F_A_p5"], g["F_A_p95"],
@@ -295,7 +300,7 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
             which = f"seed {sf}" if sf == sv else f"seed {sf} for fixed, {sv} for variable"
             para(f"This comparison rests on one seed ({which}); `gripperopt study --seeds N` gives its spread.")
             paper_says = (f"The paper reports best f1 {pf['f1']} -> {pv['f1']} N, best f2 {pf['f2']} -> {pv['f2']} N "
-                          f"and a mean f2 of the last population {PAPER_MEAN_F2_REDUCTION_PCT} % lower. "
+                          f"and a mean f2 of the last population {PAPER_MEAN_F2_REDUCTION_PCT} % lower. {PAPER_DIFFERS} "
                           if is_paper(task) else "")
             para(f"Reduction = (fixed - variable) / fixed. {paper_says}A value marked "
                  "\"(fallback)\" is not from a design the paper's rule selects: no member of that run meets "
@@ -309,10 +314,17 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
                     notes.append(f"variable vs fixed, {k}: compares a fallback design, not one the paper's rule selects")
             table(tables.simple_table(["quantity", "fixed", "variable", "reduction (%)", "values from"], red_rows),
                   "reductions")
+            shares = [f"{r.mode} {100 * robust_shares[id(r)]:.0f} %" for r in (fixed[0], variable[0])
+                      if id(r) in robust_shares]
+            if shares:
+                para("The best designs compared here stay feasible under the perturbations of 'Robustness of the "
+                     f"best designs' in: {', '.join(shares)} of the samples.")
 
     section("Parameters of the last population (Tables II-V)")
     para("Average and StdDev over all members of the last population (StdDev is the population standard "
-         "deviation, ddof = 0); Best is the best design above.")
+         "deviation, ddof = 0); Best is the best design above, marked where it lies within 1 % of its range "
+         "from a Table I bound. Stiffnesses (N·m/rad) with 3 significant digits: they are searched on a log "
+         "scale and span decades.")
     for r in with_pop:
         st = parameter_stats(r.last_population(), r.mode, bests[id(r)], task)
         tabs = tables.parameter_tables(st, r.mode, task)
@@ -345,11 +357,21 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
                     para(msg)
                     continue
                 caption = (f"Best design of {labels[id(r)]} grasping the {obj} (simulation; F_A and the forces "
-                           "in the header, 10 mm scale bar).")
+                           "in the header, 10 mm scale bar; orthographic view along +y).")
+                if task.grasp(obj).object.shape == "cylinder":
+                    caption += " The cylinder is modelled as a capsule along y, seen end-on (docs/model.md)."
                 if not rd.feasible:
                     caption += f" The grasp failed: {rd.reason}; the image shows its last settled state."
                     notes.append(f"{labels[id(r)]} with the {obj}: {rd.failure_line()}")
                 figure(f"render_{slug}_{obj}", caption, rd.png)
+
+    section("Appendix: run settings")
+    for run in runs:
+        md.extend([f"### {labels[id(run)]}", ""])
+        hb.append(f"<h3>{html.escape(labels[id(run)])}</h3>")
+        table(tables.simple_table(["setting", "value"], _run_settings(run)))
+
+    _insert_summary(md, hb, summary_at, runs, robust_shares, task)
 
     if notes:
         section("Notes")
@@ -362,6 +384,30 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
     html_path = out / "report.html"
     html_path.write_text(_HTML.format(body="\n".join(hb)))
     return ReportResult(html_path=html_path, md_path=md_path, figures=figs, notes=notes)
+
+
+# One line on why our numbers differ from the paper's, wherever the paper's are quoted.
+PAPER_DIFFERS = ("Ours differ because this model reads what the paper leaves open in its own way (frictionless "
+                 "contacts, the quasi-static grasp protocol, the force definition; docs/model.md), so the same "
+                 "design needs another F_A here.")
+
+
+def _insert_summary(md: list[str], hb: list[str], at: tuple[int, int], runs, robust_shares, task) -> None:
+    """Puts the summary (question, answer with numbers, seeds, fallbacks, what next) right after
+    the provenance line."""
+    text = answer_summary(runs, robust_shares=robust_shares,
+                          paper_mean_reduction_pct=PAPER_MEAN_F2_REDUCTION_PCT if is_paper(task) else None)
+    m = ["## Summary", "", f"**{QUESTION}**", ""]
+    h = ['<section class="summary"><h2>Summary</h2>', f"<p><strong>{html.escape(QUESTION)}</strong></p>"]
+    if text is None:
+        text = ["No answer in this report: it needs a fixed and a variable run of the same seed "
+                "(`gripperopt study` runs both)."]
+    for k, t in enumerate(text):
+        m.extend([f"**{t}**" if k == 0 else t, ""])
+        h.append(f"<p><strong>{html.escape(t)}</strong></p>" if k == 0 else f"<p>{html.escape(t)}</p>")
+    h.append("</section>")
+    md[at[0]:at[0]] = m
+    hb[at[1]:at[1]] = h
 
 
 _SOURCE = {"rule": "best by the rule", "fallback": "fallback, no member meets the rule",
@@ -416,6 +462,7 @@ th:first-child, td:first-child {{ text-align: left; }}
 figure {{ margin: 1em 0; }} img {{ max-width: 100%; }}
 figcaption {{ font-size: 0.85em; color: #555; }}
 .provenance {{ color: #555; }}
+.summary {{ background: #f3f6fb; border-left: 4px solid #2a5db0; padding: 0.2em 1em; }}
 </style></head><body>
 <h1>Gripper design optimisation report</h1>
 {body}

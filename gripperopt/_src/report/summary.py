@@ -12,7 +12,7 @@ import numpy as np
 
 from ..sim.design_space import Design, design_from_dict, parameters
 from ..sim.task import Task, paper_task
-from ..opt.record import FORCE_KEYS, OBJECTIVES, STD_LIMIT_N, best_row
+from ..opt.record import FORCE_KEYS, OBJECTIVES, STD_LIMIT_N, best_row, rule_text
 from ..opt.store import Columns, Run
 # ---------------------------------------------------------------- statistics
 
@@ -192,3 +192,101 @@ def grasp_stats(pop: Columns, task: Task | None = None) -> dict[str, dict[str, f
 
 __all__ = ["generation_stats", "grasp_stats", "best_member", "Best", "parameter_stats",
            "reductions", "best_grasps", "OBJECTIVES", "STD_LIMIT_N"]
+
+
+# ---------------------------------------------------------------- the answer, first
+
+
+QUESTION = "Does variable joint stiffness lower the actuation force F_A the gripper needs?"
+
+
+def _pct(a: float, b: float) -> float:
+    """(a - b) / a in %, NaN where it is not defined."""
+    return 100.0 * (a - b) / a if np.isfinite(a) and np.isfinite(b) and a != 0 else float("nan")
+
+
+def answer_summary(runs, *, robust_shares: dict[int, float] | None = None,
+                   paper_mean_reduction_pct: float | None = None) -> list[str] | None:
+    """The report's first section as sentences: the answer to :data:`QUESTION` with its numbers
+    (the best design's sum of F_A objectives, the paper's f1 + f2, fixed against variable; per
+    seed and as a median over seeds), how the mean enveloping-grasp F_A reads beside it, how many
+    seeds it rests on, whether the best designs are the rule's or fallbacks, how robust they are
+    (``robust_shares``: id(run) -> feasible share under perturbations), and what to read next.
+    None when the runs hold no fixed/variable pair of one seed."""
+    pairs = seed_pairs(runs)
+    if not pairs:  # one run per mode of different seeds: compare them, saying so
+        with_pop = [r for r in runs if r.last_population() is not None]
+        f = [r for r in with_pop if r.mode == "fixed"]
+        v = [r for r in with_pop if r.mode == "variable"]
+        if len(f) != 1 or len(v) != 1:
+            return None
+        pairs = [(f"{f[0].config.get('seed', '?')}/{v[0].config.get('seed', '?')}", f[0], v[0])]
+    task = pairs[0][1].task
+    fa = task.objectives_of("F_A")
+    total = " + ".join(fa)
+    rows = []  # (seed, best sum fixed, variable, mean-env reductions, bests)
+    for seed, rf, rv in pairs:
+        bf = best_member(rf.last_population(), "fixed", task=task)
+        bv = best_member(rv.last_population(), "variable", task=task)
+        sf = sum(bf.objectives[f] for f in fa) if bf else float("nan")
+        sv = sum(bv.objectives[f] for f in fa) if bv else float("nan")
+        red = reductions(rf, rv) or {}
+        mean_red = [v["reduction_pct"] for k, v in red.items() if k.startswith("mean ")]
+        rows.append((seed, sf, sv, mean_red, (rf, bf), (rv, bv)))
+    best_red = np.array([_pct(sf, sv) for _, sf, sv, *_ in rows], dtype=float)
+    n = len(rows)
+    ok = best_red[np.isfinite(best_red)]
+    out = []
+    if not ok.size:
+        out.append(f"No answer yet: no seed has a feasible design in both modes ({n} seed(s) run).")
+        return out
+    lower = int((ok > 0).sum())
+    med = float(np.median(ok))
+    if n == 1:
+        _, sf, sv, *_ = rows[0]
+        verdict = "Yes" if med > 0 else "No"
+        where = "on this seed" if not isinstance(rows[0][0], str) else f"on these runs (seeds {rows[0][0]})"
+        out.append(f"{verdict}, {where}: the best design needs {total} = {sv:.2f} N with variable stiffness "
+                   f"against {sf:.2f} N with fixed stiffness ({abs(med):.1f} % {'lower' if med > 0 else 'higher'}).")
+    else:
+        verdict = "Yes" if lower == ok.size else ("No" if lower == 0 else "Not on every seed")
+        fx = np.array([r[1] for r in rows]); vx = np.array([r[2] for r in rows])
+        out.append(f"{verdict}: with variable stiffness the best design's {total} is lower on {lower} of {ok.size} "
+                   f"seeds, by {med:.1f} % (median; range {ok.min():.1f} to {ok.max():.1f} %); median "
+                   f"{np.nanmedian(vx):.2f} N variable against {np.nanmedian(fx):.2f} N fixed.")
+    means = [m for r in rows for m in r[3] if np.isfinite(m)]
+    if means:
+        mm = float(np.median(means))
+        paper = (f" (the paper: {paper_mean_reduction_pct:g} % lower)" if paper_mean_reduction_pct is not None else "")
+        agree = (mm > 0) == (med > 0)
+        out.append(f"The mean F_A of the enveloping grasp over the feasible members of the last population is "
+                   f"{abs(mm):.1f} % {'lower' if mm > 0 else 'higher'} with variable stiffness{paper}"
+                   + ("." if agree else "; it reads the other way because it averages wherever the last population "
+                                        "sits on the front, while the best design is one point at its low-force end."))
+    if n == 1:
+        one = "one seed" if not isinstance(rows[0][0], str) else f"one run per mode (seeds {rows[0][0]})"
+        out.append(f"This rests on {one}. One seed's best design at a small budget is a draw between basins "
+                   "(docs/optimisation.md); `gripperopt study --seeds 5` gives the spread.")
+    else:
+        out.append(f"This rests on {n} seeds ({', '.join(str(r[0]) for r in rows)}).")
+    fallback = [f"{r.mode} (seed {seed})" for seed, _, _, _, *pair in rows for r, b in pair if b and not b.by_rule]
+    limits, _ = rule_text(task)
+    if fallback:
+        out.append(f"Fallbacks: no member of {', '.join(fallback)} meets the paper's rule ({limits}), so the best "
+                   f"design there is the feasible member with the least {total}; the figures and tables marked "
+                   "'(fallback)' use it (docs/model.md says why the rule selects nothing in this model).")
+    else:
+        out.append(f"Every best design is the one the paper's rule selects ({limits}, least {total}).")
+    if robust_shares:
+        parts = []
+        for seed, _, _, _, *pair in rows:
+            for r, b in pair:
+                if b is not None and id(r) in robust_shares:
+                    parts.append(f"{r.mode} (seed {seed}) {100 * robust_shares[id(r)]:.0f} %")
+        if parts:
+            out.append("How robust the best designs are (feasible share under the report's perturbations of "
+                       "stiffness, object size and target force): " + ", ".join(parts) + "; a design that rarely "
+                       "stays feasible is a weak basis for the comparison above.")
+    out.append("Read next: Fig. 6 (the last populations' trade-offs), 'Best designs' (their forces), "
+               "'Robustness of the best designs', and the run settings in the appendix.")
+    return out

@@ -25,21 +25,44 @@ def _length_names(mode: str) -> list[str]:
 def _fmt(v: float, unit: str) -> str:
     if not math.isfinite(v):
         return "n/a"
-    return f"{v:.3f}" if unit == "N·m/rad" else f"{v:.2f}"  # stiffnesses with 3 decimals
+    # stiffnesses span decades (searched on a log scale): 3 significant digits, never '0.000'
+    return f"{v:.3g}" if unit == "N·m/rad" else f"{v:.2f}"
+
+
+BOUND_SHARE = 0.01  # a best value within 1 % of its range from a bound is flagged
+
+
+def at_bound(value: float, lower: float, upper: float) -> str:
+    """'lower' or 'upper' when ``value`` lies within BOUND_SHARE of the range from that bound, else ''."""
+    if not math.isfinite(value):
+        return ""
+    span = upper - lower
+    if value - lower <= BOUND_SHARE * span:
+        return "lower"
+    if upper - value <= BOUND_SHARE * span:
+        return "upper"
+    return ""
 
 
 def parameter_tables(stats: dict[str, dict[str, float]], mode: str, task=None) -> dict[str, Table]:
     """Two tables like the paper's: 'joints' (Table II / IV) and 'lengths' (Table III / V).
 
     Header: 'statistic' then 'name (unit)' per parameter; rows Average, StdDev, Best.
+    The Best row marks a value within 1 % of its range from a Table I bound with "(at lower
+    bound)" / "(at upper bound)".
     """
-    units = {p.name: p.unit for p in parameters(mode, task)}
+    params = {p.name: p for p in parameters(mode, task)}
     out = {}
     for key, names in (("joints", _joint_names(mode, task)), ("lengths", _length_names(mode))):
-        header = ["statistic"] + [f"{n} ({units[n]})" for n in names]
+        header = ["statistic"] + [f"{n} ({params[n].unit})" for n in names]
         rows = []
         for label, k in (("Average", "mean"), ("StdDev", "std"), ("Best", "best")):
-            rows.append([label] + [_fmt(stats[n][k], units[n]) for n in names])
+            cells = []
+            for n in names:
+                cell = _fmt(stats[n][k], params[n].unit)
+                side = at_bound(stats[n][k], params[n].lower, params[n].upper) if k == "best" else ""
+                cells.append(f"{cell} (at {side} bound)" if side else cell)
+            rows.append([label] + cells)
         out[key] = (header, rows)
     return out
 
@@ -77,4 +100,4 @@ def simple_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> Tab
     return list(header), [[cell(v) for v in r] for r in rows]
 
 
-__all__ = ["parameter_tables", "to_markdown", "to_csv", "to_html", "simple_table"]
+__all__ = ["parameter_tables", "at_bound", "to_markdown", "to_csv", "to_html", "simple_table"]
