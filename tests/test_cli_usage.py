@@ -86,3 +86,64 @@ def test_every_flag_has_complete_help_and_shows_its_default(capsys):
         assert text in flat, text
     code, out, _ = call(capsys, "export-mjcf", "--help")
     assert "named design instead of a file: paper-fixed-best" in " ".join(out.split())
+
+
+# ---------------------------------------------------------------- issue 20's rough edges
+
+BAD_OUTS = {"/proc/run": "No such file or directory", "/sys/run": "not permitted", "{file}/run": "Not a directory"}
+
+
+@pytest.mark.parametrize("command", ["optimize", "study", "report"])
+@pytest.mark.parametrize("bad", list(BAD_OUTS))
+def test_a_bad_out_folder_is_one_line_exit_2(tmp_path, command, bad):
+    """Every command that writes a folder refuses one it cannot create or write, in one line
+    that names --out, the path and the reason; nothing runs first."""
+    from report_fixtures import make_run
+
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    out = bad.format(file=afile)
+    args = {"optimize": ["optimize", "--mode", "fixed", "--pop", "4", "--gens", "1", "--workers", "1"],
+            "study": ["study", "--pop", "4", "--gens", "1", "--workers", "1", "--no-render"],
+            "report": ["report", str(make_run(tmp_path, "fixed")), "--no-render"]}[command]
+    p = subprocess.run(CLI + args + ["--out", out], capture_output=True, text=True, timeout=120)
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2, (p.returncode, p.stderr[-500:])
+    assert len(lines) == 1, lines
+    assert f"--out '{out}" in lines[0] and "cannot be used as a folder" in lines[0], lines[0]
+    assert BAD_OUTS[bad].lower() in lines[0].lower(), lines[0]
+
+
+def test_evaluate_names_a_violated_constraint_with_units():
+    """'constraint box.FL2 violated by 19.1' summed N and mm; the reason names the force, its
+    value and its bound in N (or the finger length and its limit in mm). Seed 3's designs 2 and 6
+    are known to violate L_F (120.3 mm) and box.FL2 (not touching) respectively."""
+    import re
+
+    from gripperopt import evaluate, random_designs
+
+    reasons = [evaluate(d).reason for d in random_designs(6, "fixed", seed=3)]
+    lf = [r for r in reasons if r.startswith("constraint L_F")]
+    contact = [r for r in reasons if re.match(r"constraint \w+\.F", r)]
+    assert lf and contact, reasons
+    assert re.fullmatch(r"constraint L_F: the finger is [0-9.]+ mm long, [0-9.]+ mm over the limit of [0-9.]+ mm",
+                        lf[0]), lf[0]
+    assert re.fullmatch(r"constraint \w+\.(F\w+): the contact force \1 is [0-9.]+ N, below the minimum of [0-9.]+ N"
+                        r"( \(it does not touch: [0-9.]+ mm from the object\))?", contact[0]), contact[0]
+    assert not any("violated by" in r for r in reasons), reasons
+
+
+def test_both_a_design_file_and_a_preset_is_refused_by_name(capsys, tmp_path):
+    code, _, err = call(capsys, "evaluate", str(tmp_path / "typo.json"), "--preset", "paper-fixed-best")
+    assert code == 2
+    assert err.count("\n") == 1 and "both DESIGN.json" in err and "--preset 'paper-fixed-best'" in err, err
+
+
+def test_help_shows_plain_metavars(capsys):
+    for cmd, want in (("report", "RUN_DIR..."), ("runs", "DIR")):
+        with pytest.raises(SystemExit):
+            main([cmd, "--help"])
+        text = capsys.readouterr().out
+        usage = text.splitlines()[0]
+        assert usage.endswith(f"[OPTIONS] {want}"), usage
+        assert "{" not in text and "<list" not in text and "<path>" not in text, text

@@ -487,3 +487,28 @@ def test_a_run_from_before_epsilon_reads_back_as_the_paper_operators(reference, 
     assert cfg.algorithm.elite_share == 0.0 and config_from_run(old).algorithm.elite_share == 0.0
     assert cfg.algorithm.stiffness_base == 1.0 and config_from_run(old).algorithm.stiffness_base == 1.0
     assert cfg.algorithm.decision_crowding == 0.0 and config_from_run(old).algorithm.decision_crowding == 0.0
+
+
+def test_resume_under_other_versions_warns_in_one_line(reference, tmp_path):
+    """A run resumed under another mujoco than it was made with says so: one warning line on
+    stderr naming both versions (and in log.txt); the run still resumes."""
+    import shutil
+    import tomllib
+
+    import mujoco
+    import tomli_w
+
+    run = tmp_path / "run"
+    shutil.copytree(reference, run)
+    cfg = tomllib.loads((run / "config.toml").read_text())
+    cfg["versions"]["mujoco"] = "0.0.1"
+    (run / "config.toml").write_text(tomli_w.dumps(cfg))
+    r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--gens", str(GENS + 1), "--workers", "1", "--quiet"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    warnings = [line for line in r.stderr.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 1, r.stderr
+    assert "mujoco 0.0.1" in warnings[0] and f"mujoco {mujoco.__version__}" in warnings[0], warnings[0]
+    assert "pymoo" not in warnings[0]  # only what changed
+    assert warnings[0][len("warning: "):] in (run / "log.txt").read_text()
+    assert store.open_run(run).finished

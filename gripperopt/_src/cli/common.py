@@ -114,12 +114,32 @@ def check_out_file(path: Path, flag: str = "-o/--out") -> Path:
     return path
 
 
+def writable_dir(path: Path, flag: str = "--out") -> Path:
+    """``path`` is a folder this process can write into; it is created (with its parents) when
+    missing. Anything else (a path through a file, /proc, a read-only place) is a user's mistake
+    about ``flag``: one line."""
+    import tempfile
+
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write-test-", dir=path)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        raise UserError(f"{flag} '{path}' cannot be used as a folder: {e.strerror or e}; allowed: a folder you can "
+                        "create and write") from None
+    return path
+
+
 def resolve_design(design: Optional[Path], preset_name: Optional[str], task: Task | None = None) -> Design:
     """The design named on the command line: a JSON file or a preset, not both; a variable
     design must have the stiffness sets of ``task`` (default the paper's)."""
     from ..sim.evaluate import check_design_for_task
 
-    if (design is None) == (preset_name is None):
+    if design is not None and preset_name is not None:
+        raise UserError(f"both DESIGN.json ('{design}') and --preset '{preset_name}' were given; allowed: one of them")
+    if design is None and preset_name is None:
         raise UserError(f"give a DESIGN.json or --preset NAME (one of: {', '.join(preset_names())})")
     d = preset(preset_name) if preset_name is not None else load_design(design, task=task)
     check_design_for_task(d, task or paper_task())

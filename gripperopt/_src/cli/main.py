@@ -22,6 +22,24 @@ from .study import register as register_study
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                   pretty_exceptions_enable=False, help="Design underactuated tendon-driven grippers by simulation.")
 
+def _plain_argument_help() -> None:
+    """Arguments in help as a user types them: 'RUN_DIR...' and 'DIR', not typer 0.29's
+    '{RUN_DIR}...' and 'RUN_DIR <list[Path]>' (its type shown beside a metavar we chose)."""
+    from typer.core import TyperArgument
+
+    def usage_name(self) -> str:
+        name = self.display_name_raw if self.required else f"[{self.display_name_raw}]"
+        return name + ("..." if self.nargs != 1 else "")
+
+    if hasattr(TyperArgument, "_usage_display_name"):
+        TyperArgument._usage_display_name = usage_name
+    if hasattr(TyperArgument, "display_type_rich"):
+        TyperArgument.display_type_rich = lambda self, ctx: None if self.metavar else self.display_type(ctx)
+
+
+_plain_argument_help()
+
+
 def version_text() -> str:
     from importlib.metadata import PackageNotFoundError, version
 

@@ -8,7 +8,7 @@ from typing import Optional
 import typer
 
 from ..sim.design_space import MODES
-from .common import UserError, flags, resolve_task, run_or_resume, runner_spec, task_option
+from .common import UserError, flags, resolve_task, run_or_resume, runner_spec, task_option, writable_dir
 
 
 # the flags of the run settings (the messages of a bad setting name them)
@@ -144,6 +144,8 @@ def register(app: typer.Typer) -> None:
                 raise ConfigError(f"--out '{out}' already holds a run; allowed: a new or empty folder")
             for o in outs:
                 check_out_dir(o)
+        for o in outs:
+            writable_dir(o)
         # Every run folder is created first, so that `--resume OUT` finds them all after a Ctrl-C.
         for c, o in zip(cfgs, outs):
             prepare_run(c, o, runner_name=spec)

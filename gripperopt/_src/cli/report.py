@@ -9,7 +9,7 @@ from typing import List, Optional
 import typer
 
 from .common import (Stopped, UserError, check_object, check_out_file, design_argument, object_option, preset_option,
-                     resolve_design, resolve_task, task_option, write_out)
+                     resolve_design, resolve_task, task_option, write_out, writable_dir)
 
 
 def register(app: typer.Typer) -> None:
@@ -31,6 +31,7 @@ def register(app: typer.Typer) -> None:
         if robustness_samples < 0:
             raise UserError(f"--robustness-samples = {robustness_samples} is not allowed; it must be >= 0")
         t0 = time.perf_counter()
+        writable_dir(out)
         res = build_report(run_dirs, out, render=not no_render, robustness_samples=robustness_samples)
         typer.echo(f"wrote {res.html_path} and {res.md_path} ({len(res.figures)} figures, "
                    f"{time.perf_counter() - t0:.1f} s)")

@@ -61,5 +61,7 @@ def register(app: typer.Typer) -> None:
         from ..report.text_report import robustness_table
 
         typer.echo(robustness_table(summary))
+        if not res.nominal.feasible:  # the samples then say how often a perturbation repairs it
+            typer.echo(f"note: the design itself (unperturbed) is infeasible: {res.nominal.reason}")
         if out is not None:
             typer.echo(f"wrote {out}")

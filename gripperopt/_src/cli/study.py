@@ -9,7 +9,7 @@ from typing import Optional
 import typer
 
 from ..sim.design_space import MODES
-from .common import UserError, flags, resolve_task, run_or_resume, runner_spec, task_option
+from .common import UserError, flags, resolve_task, run_or_resume, runner_spec, task_option, writable_dir
 from .optimize import SETTING_FLAGS, robust_samples_option, robustness_table
 
 
@@ -57,6 +57,7 @@ def register(app: typer.Typer) -> None:
                        for s in seed_list for m in MODES}
         if store.is_run(out):
             raise UserError(f"--out '{out}' holds a single run; allowed: a new folder or a study folder")
+        writable_dir(out)
         # one seed: DIR/fixed, DIR/variable; several: DIR/seedS/fixed, DIR/seedS/variable
         runs = [out / mode if seeds == 1 else out / f"seed{s}" / mode for (mode, s) in configs]
         # Every run folder is created first, with its settings, so that running the study again

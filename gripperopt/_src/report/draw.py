@@ -4,7 +4,7 @@ Palm and phalanges are red boxes, joints magenta circles with a black dot at
 the rotation point, tendons green (pulley -> pulley, wrapping a joint circle on
 its inner side where the straight line would cut it, and down into the palm).
 The right finger carries the lengths (L0..L6, theta), the left one the joint
-parameters (R, H, K), each label in a column beside the drawing with a leader.
+parameters (R, H, K, the stiffness), the width W, each label in a column beside the drawing with a leader.
 
 Everything is drawn in millimetres in the world x-z plane of
 :mod:`gripperopt._src.sim.geometry` (x across the palm, z up, palm top at z = 0).
@@ -211,12 +211,13 @@ def _label_fingers(ax, design: Design, lay: FingerLayout, q) -> None:
     parameters R, H, K on the left finger (labels in a column on the left): the fingers are
     mirror images, so each parameter is shown once, and no label sits in the drawing."""
     v = design.values
+    right: list[tuple[np.ndarray, str, str]] = []
+    left: list[tuple[np.ndarray, str, str]] = []
     L0 = lay.palm_half * MM
     m = _dim(ax, np.array([0.0, -PALM_THICKNESS_MM]), np.array([L0, -PALM_THICKNESS_MM]), offset=np.array([0.0, -5.0]))
     ax.text(m[0], m[1] - 2.5, f"L0 = {v['L0']:.1f} mm", fontsize=LABEL_PT, ha="center", va="top")
+    left.append((np.array([-L0 / 2, -PALM_THICKNESS_MM / 2]), f"W = {v['W']:.1f} mm (width, out of plane)", "k"))
     w2 = lay.width / 2
-    right: list[tuple[np.ndarray, str, str]] = []
-    left: list[tuple[np.ndarray, str, str]] = []
     gaps: dict[str, list[np.ndarray]] = {}  # L1, L3, L5: the arrows of each (L3, L5: one each side of a joint)
     for side, frames in ((+1, phalanx_frames(lay, q, +1)), (-1, phalanx_frames(lay, q, -1))):
         for i, ((o, u, n), ph) in enumerate(zip(frames, lay.phalanges)):
@@ -241,6 +242,10 @@ def _label_fingers(ax, design: Design, lay: FingerLayout, q) -> None:
             tip = o_mm + r * d
             ax.plot([o_mm[0], tip[0]], [o_mm[1], tip[1]], color=JOINT_MAGENTA, lw=0.8)
             left.append((tip, f"R{j} = {v[f'R{j}']:.1f} mm", "purple"))
+            sets = ("S",) if design.mode == "fixed" else tuple(design.stiffness_sets)
+            # the stiffness in the right column, at the right finger's (mirror) joint, where there is room
+            right.append((o_mm * np.array([-1.0, 1.0]),
+                          ", ".join(f"{st}{j} = {v[f'{st}{j}']:.3g}" for st in sets) + " N·m/rad", "purple"))
             c = at(0.0, ph.n_centre)
             ax.plot([c[0], o_mm[0]], [c[1], o_mm[1]], color="k", lw=0.7, ls=":")
             left.append(((c + o_mm) / 2, f"H{j} = {v[f'H{j}']:.1f} mm", "k"))

@@ -159,6 +159,22 @@ def objectives_and_constraints(design: Design, grasps: dict[str, GraspResult], n
     return obj, con
 
 
+def describe_violation(name: str, design: Design, grasps: dict[str, GraspResult], task: Task) -> str:
+    """A violated constraint in words, with its value and its bound in their units."""
+    if name == "L_F":
+        length = finger_length_mm(design)
+        return (f"constraint L_F: the finger is {length:.1f} mm long, {length - L_FINGER_MAX_MM:.1f} mm over the "
+                f"limit of {L_FINGER_MAX_MM:g} mm")
+    if name == "bounds":
+        return "constraint bounds: a parameter lies outside its Table I range"
+    grasp_name, key = name.rsplit(".", 1)
+    spec, g = task.grasp(grasp_name), grasps[grasp_name]
+    gap = g.gaps.get(key, 0.0)
+    where = f" (it does not touch: {1e3 * gap:.1f} mm from the object)" if gap > 0 else ""
+    return (f"constraint {name}: the contact force {key} is {g.forces[key]:.3f} N, below the minimum of "
+            f"{spec.force_min:g} N{where}")
+
+
 def check_design_for_task(design: Design, task: Task) -> None:
     """A variable design must have the task's stiffness sets; raises DesignError (one line)."""
     if design.mode == "variable" and tuple(design.stiffness_sets) != task.stiffness_sets:
@@ -182,7 +198,8 @@ def evaluate(design: Design, *, numerics: Numerics | None = None, task: Task | N
     grasps = {g.name: grasp(design, g, numerics=num) for g in task.grasps}
     objectives, constraints = objectives_and_constraints(design, grasps, num, task)
     reasons = [f"{n}: {g.reason}" for n, g in grasps.items() if not g.feasible]
-    reasons += [f"constraint {k} violated by {v:.3g}" for k, v in constraints.items() if v > 0 and not k.endswith(".norm")]
+    reasons += [describe_violation(k, design, grasps, task) for k, v in constraints.items()
+                if v > 0 and not k.endswith(".norm")]
     return Evaluation(
         design=design,
         grasps=grasps,
