@@ -512,3 +512,25 @@ def test_resume_under_other_versions_warns_in_one_line(reference, tmp_path):
     assert "pymoo" not in warnings[0]  # only what changed
     assert warnings[0][len("warning: "):] in (run / "log.txt").read_text()
     assert store.open_run(run).finished
+
+
+def test_resume_on_another_cpu_class_warns_in_one_line(reference, tmp_path):
+    """A run records the machine facts that decide its last bits (CPU SIMD class, libc); resumed
+    where they differ, it says so in one line naming both."""
+    import shutil
+    import tomllib
+
+    import tomli_w
+
+    run = tmp_path / "run"
+    shutil.copytree(reference, run)
+    cfg = tomllib.loads((run / "config.toml").read_text())
+    assert set(cfg["machine"]) >= {"arch", "cpu", "simd", "libc"}, cfg.get("machine")
+    was = cfg["machine"]["simd"]
+    cfg["machine"]["simd"] = "avx9000"
+    (run / "config.toml").write_text(tomli_w.dumps(cfg))
+    r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--gens", str(GENS + 1), "--workers", "1", "--quiet"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    warnings = [line for line in r.stderr.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 1 and "simd avx9000" in warnings[0] and f"simd {was}" in warnings[0], r.stderr

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import platform
 from importlib.metadata import PackageNotFoundError, version
 from typing import Mapping
 
@@ -19,6 +20,45 @@ def package_versions() -> dict[str, str]:
         except PackageNotFoundError:
             out[name] = "unknown"
     return out
+
+
+def machine_info() -> dict[str, str]:
+    """The machine facts that decide the last bits of a run's numbers besides the versions: the
+    CPU (numpy's OpenBLAS picks its kernels for it when it loads: AVX2, AVX-512 and older CPUs
+    give different last bits in the static solve's pseudo-inverse), and the C library (libm)."""
+    cpu = "unknown"
+    flags: set[str] = set()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                key, _, value = line.partition(":")
+                if key.strip() == "model name" and cpu == "unknown":
+                    cpu = value.strip()
+                elif key.strip() == "flags":
+                    flags = set(value.split())
+                    break
+    except OSError:
+        cpu = platform.processor() or "unknown"
+    simd = "avx512f" if "avx512f" in flags else ("avx2" if "avx2" in flags else ("sse" if flags else "unknown"))
+    libc, libc_version = platform.libc_ver()
+    return {"arch": platform.machine(), "cpu": cpu, "simd": simd,
+            "libc": f"{libc} {libc_version}".strip() or "unknown"}
+
+
+def machine_drift(recorded: Mapping[str, str] | None, *, what: str = "this run") -> str:
+    """One line when ``recorded`` (a run's ``machine`` table) has another architecture, SIMD
+    class or C library than this machine; '' otherwise (another CPU model of the same class
+    gives the same bits)."""
+    if not isinstance(recorded, Mapping):
+        return ""
+    now = machine_info()
+    changed = [k for k in ("arch", "simd", "libc") if k in recorded and str(recorded[k]) != now[k]]
+    if not changed:
+        return ""
+    then = ", ".join(f"{k} {recorded[k]}" for k in changed)
+    here = ", ".join(f"{k} {now[k]}" for k in changed)
+    return (f"{what} was made on a machine with {then} and is read on one with {here}; its numbers agree to "
+            "about 1e-11 relative per evaluation, but a resumed search can take another path")
 
 
 def version_drift(recorded: Mapping[str, str] | None, *, what: str = "this run") -> str:

@@ -37,7 +37,7 @@ from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, 
 from ..sim.task import Task, load_task, paper_task
 from .problem import PENALTY, GripperProblem
 from .record import best_row, force_sum, objective_columns, rows_to_table, rule_text
-from ..versions import package_versions, version_drift
+from ..versions import machine_drift, machine_info, package_versions, version_drift
 from .robust import KEYS as ROBUST_KEYS, RobustError, RobustSetting, check_robust
 from . import store
 
@@ -214,6 +214,7 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
         "generation_meaning": "generation 0 is the random initial population; n_gen batches of pop_size designs",
         "algorithm": config.algorithm.to_dict(),
         "versions": package_versions(),
+        "machine": machine_info(),  # the CPU class and libc decide the last bits (docs/model.md)
     }
     if config.robust.on:  # off: no table, config.toml as without the option
         out["robustness"] = config.robust.table()
@@ -316,10 +317,12 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True) -> Path:
     config = config_from_run(out)
     for stale in list(out.rglob(".*.tmp")):  # left by a kill between mkstemp and os.replace
         stale.unlink()
-    drift = version_drift(store.read_config(out).get("versions"), what=f"the run '{out}'")
-    if drift and not info.finished:
-        store.log_event(out, f"warning: {drift}")
-        print(f"warning: {drift}", file=sys.stderr, flush=True)
+    cfg = store.read_config(out)
+    for drift in (version_drift(cfg.get("versions"), what=f"the run '{out}'"),
+                  machine_drift(cfg.get("machine"), what=f"the run '{out}'")):
+        if drift and not info.finished:
+            store.log_event(out, f"warning: {drift}")
+            print(f"warning: {drift}", file=sys.stderr, flush=True)
     if info.finished:
         store.log_event(out, "resume asked for a finished run: nothing to do")
         return out

@@ -28,7 +28,7 @@ from ..errors import GripperoptError
 from ..opt.store import Run, RunError, read_run
 from .summary import (QUESTION, answer_summary, best_grasps, best_member, grasp_stats, parameter_stats, reductions,
                       seed_comparison)
-from ..versions import version_drift
+from ..versions import machine_drift, version_drift
 
 
 @dataclasses.dataclass
@@ -85,6 +85,9 @@ def _run_settings(run: Run) -> list[tuple[str, str]]:
     versions = c.get("versions", {})
     if isinstance(versions, dict):
         rows += [(f"version of {k}", str(v)) for k, v in versions.items()]
+    machine = c.get("machine", {})
+    if isinstance(machine, dict):  # what decides the last bits besides the versions
+        rows += [(f"machine: {k}", str(v)) for k, v in machine.items()]
     physics = c.get("physics", {})
     if isinstance(physics, dict):  # |F|'s definition, spring torque limit, tendon friction
         rows += [(f"physics: {k}", _physics_text(k, v)) for k, v in physics.items()]
@@ -95,7 +98,7 @@ def _run_settings(run: Run) -> list[tuple[str, str]]:
     if isinstance(robust, dict):  # the robust-design option, when on (opt/robust.py)
         rows.append(("robust designs", _robust_text(robust)))
     # any other scalar settings of config.toml
-    shown = {"preset", "pop_size", "n_gen", "seed", "created", "versions", "mode", "task"}
+    shown = {"preset", "pop_size", "n_gen", "seed", "created", "versions", "machine", "mode", "task"}
     rows += [(k, str(v)) for k, v in c.items() if k not in shown and not isinstance(v, (dict, list))]
     return rows
 
@@ -153,10 +156,11 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
     labels = _unique_labels(runs)
     summary_at = (len(md), len(hb))  # the summary goes first; it is written last, from what follows
     for run in runs:
-        drift = version_drift(run.config.get("versions"), what=f"the run {labels[id(run)]}")
-        if drift:
-            notes.append(drift)
-            print(f"warning: {drift}", file=sys.stderr, flush=True)
+        for drift in (version_drift(run.config.get("versions"), what=f"the run {labels[id(run)]}"),
+                      machine_drift(run.config.get("machine"), what=f"the run {labels[id(run)]}")):
+            if drift:
+                notes.append(drift)
+                print(f"warning: {drift}", file=sys.stderr, flush=True)
         if not run.finished:
             para(f"Note: the run {labels[id(run)]} is incomplete; {run.progress_text()}. The figures and tables use "
                  f"the last stored population (generation {run.last_generation if run.population else 'none'}).")
