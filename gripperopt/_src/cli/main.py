@@ -208,7 +208,7 @@ def _parser_errors() -> tuple[type, ...]:
 
 def main(argv: list[str] | None = None) -> None:
     """The ``gripperopt`` command. Exit codes: 0 done (also bare ``gripperopt``, which prints the
-    help), 1 a failed render (image still written), 2 a user's mistake (one line on stderr),
+    help), 1 a failed render (image still written) or a run whose workers kept dying, 2 a user's mistake (one line on stderr),
     130 interrupted (Ctrl-C)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     try:

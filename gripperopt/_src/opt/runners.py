@@ -27,6 +27,11 @@ from .problem import evaluate_rows
 LogFn = Callable[[str], None]
 
 
+class WorkersLost(RuntimeError):
+    """The worker processes kept dying (killed, out of memory, their environment removed); the
+    run folder keeps every complete generation and resumes. The message is one line."""
+
+
 def _chunks(n: int, n_chunks: int) -> list[tuple[int, int]]:
     n_chunks = max(1, min(n, n_chunks))
     edges = np.linspace(0, n, n_chunks + 1).round().astype(int)
@@ -190,7 +195,7 @@ class LocalPoolRunner(SerialRunner):
                 self._pool.shutdown(wait=False, cancel_futures=True)
                 self._pool = None
                 if attempts > self.max_rebuilds:
-                    raise RuntimeError(f"{msg}; gave up after {self.max_rebuilds} rebuilds") from None
+                    raise WorkersLost(f"{msg}; gave up after {self.max_rebuilds} rebuilds") from None
         return [row for k in range(len(spans)) for row in done[k]]
 
     def close(self) -> None:
