@@ -9,18 +9,22 @@ tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 python3 -m venv "$tmp/venv"
 "$tmp/venv/bin/pip" install -q --upgrade pip
 extras=$(python3 -c "import tomllib; print(','.join(tomllib.load(open('pyproject.toml','rb'))['project'].get('optional-dependencies', {})))")
-"$tmp/venv/bin/pip" install -q -e ".[${extras}]" || { echo "drift: the newest versions do not install"; exit 1; }
+"$tmp/venv/bin/pip" install -q -e ".[${extras}]" >"$tmp/install.log" 2>&1 \
+  || { tail -20 "$tmp/install.log"; echo "drift: the newest versions do not install"; exit 1; }
 echo "== versions that differ from requirements.lock (package: locked -> newest)"
 "$tmp/venv/bin/python" - <<'PY'
 import importlib.metadata as md
+import tomllib
 from packaging.requirements import Requirement
+# the build back-end is locked for the set-up's editable install; a plain install builds in isolation
+build = {Requirement(r).name for r in tomllib.load(open("pyproject.toml", "rb"))["build-system"]["requires"]}
 diff = 0
 for line in open("requirements.lock"):
     line = line.strip().rstrip("\\").strip()
     if not line or line.startswith(("#", "--")):
         continue
     r = Requirement(line)
-    if r.marker and not r.marker.evaluate():
+    if (r.marker and not r.marker.evaluate()) or r.name in build:
         continue
     locked = next(iter(r.specifier)).version
     try:

@@ -489,34 +489,11 @@ def test_a_run_from_before_epsilon_reads_back_as_the_paper_operators(reference, 
     assert cfg.algorithm.decision_crowding == 0.0 and config_from_run(old).algorithm.decision_crowding == 0.0
 
 
-def test_resume_under_other_versions_warns_in_one_line(reference, tmp_path):
-    """A run resumed under another mujoco than it was made with says so: one warning line on
-    stderr naming both versions (and in log.txt); the run still resumes."""
-    import shutil
-    import tomllib
-
-    import mujoco
-    import tomli_w
-
-    run = tmp_path / "run"
-    shutil.copytree(reference, run)
-    cfg = tomllib.loads((run / "config.toml").read_text())
-    cfg["versions"]["mujoco"] = "0.0.1"
-    (run / "config.toml").write_text(tomli_w.dumps(cfg))
-    r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--gens", str(GENS + 1), "--workers", "1", "--quiet"],
-                       capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    warnings = [line for line in r.stderr.splitlines() if line.startswith("warning:")]
-    assert len(warnings) == 1, r.stderr
-    assert "mujoco 0.0.1" in warnings[0] and f"mujoco {mujoco.__version__}" in warnings[0], warnings[0]
-    assert "pymoo" not in warnings[0]  # only what changed
-    assert warnings[0][len("warning: "):] in (run / "log.txt").read_text()
-    assert store.open_run(run).finished
-
-
-def test_resume_on_another_cpu_class_warns_in_one_line(reference, tmp_path):
-    """A run records the machine facts that decide its last bits (CPU SIMD class, libc); resumed
-    where they differ, it says so in one line naming both."""
+@pytest.mark.parametrize("table, key, value", [("versions", "mujoco", "0.0.1"), ("machine", "simd", "avx9000")])
+def test_resume_under_other_versions_or_cpu_class_warns_in_one_line(reference, tmp_path, table, key, value):
+    """A run records the versions and the machine facts that decide its last bits (SIMD class,
+    libc); resumed where one differs, it says so in one warning line on stderr naming both values
+    (and in log.txt), and only that one; the run still resumes."""
     import shutil
     import tomllib
 
@@ -526,11 +503,14 @@ def test_resume_on_another_cpu_class_warns_in_one_line(reference, tmp_path):
     shutil.copytree(reference, run)
     cfg = tomllib.loads((run / "config.toml").read_text())
     assert set(cfg["machine"]) >= {"arch", "cpu", "simd", "libc"}, cfg.get("machine")
-    was = cfg["machine"]["simd"]
-    cfg["machine"]["simd"] = "avx9000"
+    was = cfg[table][key]
+    cfg[table][key] = value
     (run / "config.toml").write_text(tomli_w.dumps(cfg))
     r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--gens", str(GENS + 1), "--workers", "1", "--quiet"],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     warnings = [line for line in r.stderr.splitlines() if line.startswith("warning:")]
-    assert len(warnings) == 1 and "simd avx9000" in warnings[0] and f"simd {was}" in warnings[0], r.stderr
+    assert len(warnings) == 1, r.stderr
+    assert f"{key} {value}" in warnings[0] and f"{key} {was}" in warnings[0], warnings[0]
+    assert warnings[0][len("warning: "):] in (run / "log.txt").read_text()
+    assert store.open_run(run).finished

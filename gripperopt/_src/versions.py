@@ -45,34 +45,34 @@ def machine_info() -> dict[str, str]:
             "libc": f"{libc} {libc_version}".strip() or "unknown"}
 
 
+def _changed(recorded, now: Mapping[str, str], keys) -> tuple[str, str] | None:
+    """("k1 old, k2 old", "k1 new, k2 new") over the ``keys`` whose recorded value differs from
+    ``now``; None when none does or nothing was recorded."""
+    if not isinstance(recorded, Mapping):
+        return None
+    changed = [k for k in keys if k in recorded and str(recorded[k]) != now[k]]
+    if not changed:
+        return None
+    return ", ".join(f"{k} {recorded[k]}" for k in changed), ", ".join(f"{k} {now[k]}" for k in changed)
+
+
 def machine_drift(recorded: Mapping[str, str] | None, *, what: str = "this run") -> str:
     """One line when ``recorded`` (a run's ``machine`` table) has another architecture, SIMD
     class or C library than this machine; '' otherwise (another CPU model of the same class
     gives the same bits)."""
-    if not isinstance(recorded, Mapping):
+    diff = _changed(recorded, machine_info(), ("arch", "simd", "libc"))
+    if diff is None:
         return ""
-    now = machine_info()
-    changed = [k for k in ("arch", "simd", "libc") if k in recorded and str(recorded[k]) != now[k]]
-    if not changed:
-        return ""
-    then = ", ".join(f"{k} {recorded[k]}" for k in changed)
-    here = ", ".join(f"{k} {now[k]}" for k in changed)
-    return (f"{what} was made on a machine with {then} and is read on one with {here}; its numbers agree to "
-            "about 1e-11 relative per evaluation, but a resumed search can take another path")
+    return (f"{what} was made on a machine with {diff[0]} and is read on one with {diff[1]}; its numbers agree "
+            "to about 1e-11 relative per evaluation, but a resumed search can take another path")
 
 
 def version_drift(recorded: Mapping[str, str] | None, *, what: str = "this run") -> str:
     """One line naming every watched package whose version differs from the one ``recorded``
-    (a run's ``versions`` table), e.g. "this run was made with mujoco 4.0.1 and runs now with
-    mujoco 4.1.0; its numbers may differ in the last digits"; '' when none differs or nothing
-    was recorded."""
-    if not isinstance(recorded, Mapping):
+    (a run's ``versions`` table): "this run was made with mujoco 4.0.1 and is read now with
+    mujoco 4.1.0; ..."; '' when none differs or nothing was recorded."""
+    diff = _changed(recorded, package_versions(), WATCHED)
+    if diff is None:
         return ""
-    now = package_versions()
-    changed = [k for k in WATCHED if k in recorded and str(recorded[k]) != now[k]]
-    if not changed:
-        return ""
-    then = ", ".join(f"{k} {recorded[k]}" for k in changed)
-    here = ", ".join(f"{k} {now[k]}" for k in changed)
-    return (f"{what} was made with {then} and is read now with {here}; a resumed or re-simulated run "
+    return (f"{what} was made with {diff[0]} and is read now with {diff[1]}; a resumed or re-simulated run "
             "need not reproduce its numbers bit for bit")
