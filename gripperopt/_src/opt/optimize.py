@@ -79,7 +79,7 @@ class RunConfig:
 _ALG_FIELDS = {f.name: f for f in dataclasses.fields(AlgorithmSettings)}
 _TOP_KEYS = {"mode", "preset", "pop_size", "n_gen", "seed", "algorithm", "physics", "task", "robustness"}
 _RUNNER_KEYS = {"workers", "scheduler"}  # where to evaluate; results do not depend on them
-_IGNORED_KEYS = {"created", "runner", "versions", "penalty", "generation_meaning"}  # written by a run
+_IGNORED_KEYS = {"created", "runner", "versions", "machine", "penalty", "generation_meaning"}  # written by a run
 
 
 def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None, n_gen: int | None = None,
