@@ -9,6 +9,8 @@ paper                        pymoo
 population 1000              ``pop_size=1000``, ``n_offsprings=1000``
 500 generations              500 batches of evaluations, the initial population first
 random initial population    ``FloatRandomSampling()`` (uniform within the bounds)
+                             (``initial_population = "feasible-designs"``: the shipped
+                             feasible designs instead, :class:`FeasibleDesignsSampling`)
 random mating selection      ``RandomSelection()``
 crossover probability 0.5    ``SBX(prob=0.5, prob_var=0.5, eta=15)``: 0.5 per parent pair
 at least one PM per child    ``AtLeastOnePM(prob=1.0, prob_var=1/n_var, eta=20)``
@@ -24,6 +26,7 @@ from typing import Any
 import numpy as np
 from pymoo.algorithms.moo.nsga2 import NSGA2, binary_tournament
 from pymoo.core.population import Population
+from pymoo.core.sampling import Sampling
 from pymoo.operators.crossover.sbx import SBX
 from pymoo.operators.mutation.pm import PM
 from pymoo.operators.sampling.rnd import FloatRandomSampling
@@ -32,12 +35,13 @@ from pymoo.operators.selection.tournament import TournamentSelection
 from pymoo.operators.survival.rank_and_crowding import RankAndCrowding
 
 from ..sim.task import paper_task
-from .problem import PENALTY
+from .problem import PENALTY, free_mask
 from .record import force_sum
 
 CROWDING_FUNCS = ("mnn", "2nn", "pcd", "cd", "ce")
 SELECTIONS = ("random", "tournament")
 CONSTRAINT_HANDLINGS = ("feasibility-first", "epsilon")
+INITIAL_POPULATIONS = ("random", "feasible-designs")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,6 +64,7 @@ class AlgorithmSettings:
     elite_share: float = 0.0  # share of each generation's survivors kept for the smallest f1 + f2 (0: off)
     stiffness_base: float = 1.0  # stiffness searched as u in [0, 1], S = lo + (hi - lo)(b^u - 1)/(b - 1); 1: S itself
     decision_crowding: float = 0.0  # weight of the design vector in the last front's crowding (0: objectives only)
+    initial_population: str = "random"  # INITIAL_POPULATIONS; "feasible-designs": FeasibleDesignsSampling
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -259,6 +264,36 @@ class EpsilonRankAndCrowding(RankAndCrowding):
         return survivors
 
 
+class FeasibleDesignsSampling(Sampling):
+    """The initial population drawn from the shipped feasible designs of the problem's mode
+    (``sim/feasible_designs.json``: 50 per mode, every 8th member of the converged last
+    populations of a 400 x 150 run, feasible in the paper's task), so that a run is in the
+    feasible region from generation 0 (``initial_population = "feasible-designs"``; the tests'
+    tiny runs use it to compare feasible rows, Pareto sets and best designs).
+
+    With ``n_samples`` up to 50, a seeded choice of that many of them without repetition (the
+    algorithm's ``random_state``: the run's seed decides which); with more, all 50 in a seeded
+    order and the rest uniform within the bounds, as ``FloatRandomSampling``. The designs are in
+    the paper's parameters: a run of another task with other parameters cannot use them
+    (``make_config`` refuses it).
+    """
+
+    def _do(self, problem, n_samples, *args, random_state=None, **kwargs):
+        from ..sim.bench import feasible_designs
+        from ..sim.design_space import design_to_vector
+
+        task = getattr(problem, "task", None)
+        full = np.array([design_to_vector(d) for d in feasible_designs() if d.mode == problem.mode])
+        X = problem.optimiser_vector(full[:, free_mask(problem.mode, task)])
+        X = np.clip(X, problem.xl, problem.xu)
+        pick = random_state.permutation(len(X))[:n_samples]
+        X = X[pick]
+        if n_samples > len(X):
+            rest = random_state.random((n_samples - len(X), problem.n_var))
+            X = np.vstack([X, problem.xl + (problem.xu - problem.xl) * rest])
+        return X
+
+
 def make_algorithm(settings: AlgorithmSettings) -> NSGA2:
     """The configured NSGA-II (not yet set up with a problem)."""
     if settings.crowding_func not in CROWDING_FUNCS:
@@ -268,6 +303,9 @@ def make_algorithm(settings: AlgorithmSettings) -> NSGA2:
     if settings.constraint_handling not in CONSTRAINT_HANDLINGS:
         raise ValueError(f"constraint_handling '{settings.constraint_handling}' is not known; "
                          f"available: {', '.join(CONSTRAINT_HANDLINGS)}")
+    if settings.initial_population not in INITIAL_POPULATIONS:
+        raise ValueError(f"initial_population '{settings.initial_population}' is not known; "
+                         f"available: {', '.join(INITIAL_POPULATIONS)}")
     if settings.constraint_handling == "epsilon" or settings.elite_share > 0 or settings.decision_crowding > 0:
         eps_until = settings.eps_until if settings.constraint_handling == "epsilon" else 0.0
         survival = EpsilonRankAndCrowding(crowding_func=settings.crowding_func, eps_until=eps_until,
@@ -281,7 +319,7 @@ def make_algorithm(settings: AlgorithmSettings) -> NSGA2:
     return NSGA2(
         pop_size=settings.pop_size,
         n_offsprings=settings.pop_size,
-        sampling=FloatRandomSampling(),
+        sampling=FloatRandomSampling() if settings.initial_population == "random" else FeasibleDesignsSampling(),
         selection=selection,
         crossover=SBX(prob=settings.sbx_prob, prob_var=settings.sbx_prob_var, eta=settings.sbx_eta),
         mutation=AtLeastOnePM(eta=settings.pm_eta, prob_var=settings.pm_prob_var),

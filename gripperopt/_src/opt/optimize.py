@@ -31,7 +31,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import GripperoptError
-from .algorithm import CONSTRAINT_HANDLINGS, CROWDING_FUNCS, PRESETS, SELECTIONS, AlgorithmSettings, make_algorithm
+from .algorithm import CONSTRAINT_HANDLINGS, CROWDING_FUNCS, INITIAL_POPULATIONS, PRESETS, SELECTIONS, \
+    AlgorithmSettings, make_algorithm
 from ..sim.design_space import MODES, design_from_dict, parameters, save_design
 from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
 from ..sim.task import Task, load_task, paper_task
@@ -122,6 +123,13 @@ def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None
     _check_float("elite_share", alg["elite_share"], 0.0, 0.5)
     _check_float("stiffness_base", alg["stiffness_base"], 1.0, 1e6)
     _check_float("decision_crowding", alg["decision_crowding"], 0.0, 100.0)
+    if alg["initial_population"] not in INITIAL_POPULATIONS:
+        raise ConfigError(f"initial_population = {alg['initial_population']!r} is not known; allowed: "
+                          f"{', '.join(INITIAL_POPULATIONS)}", setting="initial_population")
+    if alg["initial_population"] == "feasible-designs" and task is not None and isinstance(task, Task) and \
+            [p.name for p in parameters(mode, task)] != [p.name for p in parameters(mode)]:
+        raise ConfigError(f"initial_population = 'feasible-designs' is not allowed for the task '{task.name}': the "
+                          f"shipped designs have the paper's parameters; allowed: random", setting="initial_population")
     if not isinstance(alg["eliminate_duplicates"], bool):
         raise ConfigError(f"eliminate_duplicates = {alg['eliminate_duplicates']!r} is not allowed; it must be true or false")
     seed = 1 if seed is None else seed

@@ -219,6 +219,15 @@ class GripperProblem(Problem):
         X[:, cols] = stiffness_from_u(X[:, cols], *self.stiffness_bounds, self.stiffness_base)
         return X
 
+    def optimiser_vector(self, P: np.ndarray) -> np.ndarray:
+        """The inverse of :meth:`design_vector`: parameters (n, n_var) -> the optimiser's vectors."""
+        cols = getattr(self, "stiffness_cols", ())
+        if len(cols) == 0:
+            return np.asarray(P, dtype=float)
+        X = np.array(P, dtype=float, copy=True)
+        X[:, cols] = u_from_stiffness(X[:, cols], *self.stiffness_bounds, self.stiffness_base)
+        return X
+
     def __getstate__(self):
         state = self.__dict__.copy()
         state["runner"] = None
