@@ -1,8 +1,14 @@
-"""Optimisation runs on the real simulator, tiny: determinism, runners, kill and resume."""
+"""Optimisation runs on the real simulator, tiny: determinism, runners, kill and resume.
+
+The runs start from the shipped feasible designs (``initial_population = "feasible-designs"``),
+so every comparison below covers feasible rows, the Pareto files and the best design too (a
+random start at this size has no feasible design: 0 of 48 rows of the 6-generation run). A
+resume is checked to have evaluated only the generations that were missing: the files of the
+kept generations are not rewritten (their ``eval_time_s`` and modification time stay), and an
+in-process runner counts the designs it is given."""
 
 import dataclasses
 import json
-import random
 import signal
 import subprocess
 import sys
@@ -13,22 +19,87 @@ import pyarrow.parquet as pq
 import pytest
 
 from gripperopt import store
-from gripperopt import make_config, resume, run_optimization
+from gripperopt import best_member, make_config, read_run, resume, run_optimization
 from gripperopt import DaskRunner, LocalPoolRunner, SerialRunner
 
 POP, GENS, SEED = 8, 3, 5
 CLI = [sys.executable, "-m", "gripperopt"]
+FEASIBLE_START = {"initial_population": "feasible-designs"}
+RUN_FILE = '[algorithm]\ninitial_population = "feasible-designs"\n'
+
+
+def config(**kw):
+    """The tests' run: fixed, POP x GENS, seed SEED, from the shipped feasible designs."""
+    return make_config(**{"mode": "fixed", "pop_size": POP, "n_gen": GENS, "seed": SEED, "algorithm": FEASIBLE_START,
+                          **kw})
+
+
+def run_file(folder: Path) -> str:
+    """A run file that sets the feasible start for the CLI (the flags set the rest)."""
+    f = folder / "feasible_start.toml"
+    f.write_text(RUN_FILE)
+    return str(f)
 
 
 def contents(run: Path) -> dict:
-    """Every Parquet file of a run without the timing column, plus the Pareto designs."""
+    """Every Parquet file of a run without the timing column, the Pareto designs and the best
+    design of the last population (row, by the rule or not, objectives)."""
     out = {}
     for f in sorted(run.rglob("*.parquet")):
         t = pq.read_table(f)
         out[str(f.relative_to(run))] = t.drop_columns(["eval_time_s"]).to_pydict()
     for f in sorted((run / "pareto").glob("design_*.json")):
         out[str(f.relative_to(run))] = f.read_text()
+    r = read_run(run)
+    b = best_member(r.last_population(), r.mode) if r.last_population() is not None else None
+    out["best"] = None if b is None else (b.row, b.by_rule, b.objectives)
     return out
+
+
+def stamps(run: Path) -> dict[str, tuple[int, list]]:
+    """Per stored generation file: its modification time (ns) and its rows' eval_time_s."""
+    return {str(f.relative_to(run)): (f.stat().st_mtime_ns, pq.read_table(f).column("eval_time_s").to_pylist())
+            for kind in ("evaluations", "population") for f in sorted((run / kind).glob("gen_*.parquet"))}
+
+
+def assert_resumed_after(run: Path, before: dict, kept: int, t_resume_ns: int, n_gen: int):
+    """The generations below ``kept`` were not evaluated again (their files untouched), the
+    others were written by the resume, and only their designs were evaluated."""
+    after = stamps(run)
+    for name, st in after.items():
+        gen = int(name.rsplit("_", 1)[1].split(".")[0])
+        if gen < kept:
+            assert st == before[name], f"{name}: generation {gen} < {kept} was written again by the resume"
+        else:
+            assert st[0] >= t_resume_ns, f"{name}: generation {gen} >= {kept} was not written by the resume"
+    fresh = sum(len(st[1]) for name, st in after.items() if name.startswith("evaluations") and st[0] >= t_resume_ns)
+    assert fresh == (n_gen - kept) * POP, (
+        f"expected the resume to evaluate generations {kept}..{n_gen - 1} ({(n_gen - kept) * POP} designs), "
+        f"it wrote {fresh}")
+    assert store.read_status(run).evaluations == n_gen * POP
+
+
+class CountingRunner(SerialRunner):
+    """The serial runner, counting the designs it evaluates per generation."""
+
+    def __init__(self):
+        super().__init__()
+        self.generations: list[int] = []
+        self.designs = 0
+
+    def evaluate(self, vectors, mode, *, generation=-1, **kw):
+        self.generations.append(generation)
+        self.designs += len(vectors)
+        return super().evaluate(vectors, mode, generation=generation, **kw)
+
+
+def assert_feasible_fixture(run: Path, n_gen: int = GENS):
+    """The run has feasible members in every generation, a Pareto set and a best design."""
+    r = read_run(run)
+    for g in range(n_gen):
+        assert any(r.population[g]["feasible"]), f"{run}: generation {g} has no feasible member"
+    assert len(list((run / "pareto").glob("design_*.json"))) >= 2, f"{run}: expected a Pareto set of 2 or more"
+    assert best_member(r.last_population(), r.mode) is not None
 
 
 def assert_same(a: dict, b: dict):
@@ -40,7 +111,8 @@ def assert_same(a: dict, b: dict):
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     run = tmp_path_factory.mktemp("ref") / "run"
-    run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS, seed=SEED), run, runner=SerialRunner(), progress=False)
+    run_optimization(config(), run, runner=SerialRunner(), progress=False)
+    assert_feasible_fixture(run)
     return run
 
 
@@ -60,7 +132,7 @@ def test_run_folder_layout(reference):
 
 
 def test_same_seed_same_result_and_pool_sizes(reference, tmp_path):
-    cfg = make_config(mode="fixed", pop_size=POP, n_gen=GENS, seed=SEED)
+    cfg = config()
     with LocalPoolRunner(1) as r1:
         run_optimization(cfg, tmp_path / "w1", runner=r1, progress=False)
     with LocalPoolRunner(2) as r2:
@@ -68,7 +140,7 @@ def test_same_seed_same_result_and_pool_sizes(reference, tmp_path):
     ref = contents(reference)
     assert_same(ref, contents(tmp_path / "w1"))
     assert_same(ref, contents(tmp_path / "w2"))
-    run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS, seed=SEED + 1), tmp_path / "other",
+    run_optimization(config(seed=SEED + 1), tmp_path / "other",
                      runner=SerialRunner(), progress=False)
     assert contents(tmp_path / "other") != ref
 
@@ -78,7 +150,7 @@ def test_dask_local_cluster_same_result(reference, tmp_path):
 
     with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster, \
             Client(cluster) as client:
-        run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS, seed=SEED), tmp_path / "dask",
+        run_optimization(config(), tmp_path / "dask",
                          runner=DaskRunner(client=client), progress=False)
     assert_same(contents(reference), contents(tmp_path / "dask"))
 
@@ -88,7 +160,7 @@ def test_worker_death_is_survived(reference, tmp_path, monkeypatch):
     monkeypatch.setenv("GRIPPEROPT_TEST_WORKER_EXIT", f"{flag}:1:3")  # design 3 of generation 1
     run = tmp_path / "run"
     with LocalPoolRunner(2) as r:
-        run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS, seed=SEED), run, runner=r, progress=False)
+        run_optimization(config(), run, runner=r, progress=False)
         assert r.rebuilds == 1
     assert flag.exists()
     assert "worker process died in generation 1" in (run / "log.txt").read_text()
@@ -128,30 +200,53 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
-def test_kill_9_then_resume(tmp_path):
+def _generations_done(run: Path) -> int:
+    try:
+        return int(json.loads((run / "status.json").read_text())["generations_done"])
+    except (FileNotFoundError, ValueError, KeyError):
+        return 0
+
+
+KILL_AFTER = 2  # kill -9 once this many generations are on disk
+
+
+def test_kill_9_after_a_chosen_generation_then_resume_evaluates_only_the_rest(tmp_path):
+    """kill -9 lands after generation KILL_AFTER is stored (the run is stopped with SIGSTOP as
+    soon as status.json says so, the state on disk read, then SIGKILL): the folder reads, and
+    the resume evaluates only the generations after the checkpoint and ends identical to an
+    uninterrupted run."""
     gens = 6
     args = ["optimize", "--mode", "fixed", "--pop", str(POP), "--gens", str(gens), "--seed", str(SEED),
-            "--workers", "1", "--quiet"]
+            "--workers", "1", "--quiet", "--config", run_file(tmp_path)]
     full = tmp_path / "full"
     subprocess.run(CLI + args + ["--out", str(full)], check=True, capture_output=True)
+    assert_feasible_fixture(full, gens)
     killed = tmp_path / "killed"
     p = subprocess.Popen(CLI + args + ["--out", str(killed)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    # wait until it is working, then kill -9 at a random moment within the run
     t0 = time.time()
-    while not (killed / "status.json").exists() and time.time() - t0 < 60:
-        time.sleep(0.02)
-    time.sleep(random.Random().uniform(0.0, 1.0))
-    p.send_signal(signal.SIGKILL)
-    p.wait()
+    while _generations_done(killed) < KILL_AFTER and time.time() - t0 < 60 and p.poll() is None:
+        time.sleep(0.002)
+    p.send_signal(signal.SIGSTOP)
+    try:
+        ck = store.read_checkpoint(killed)
+        kept = int(ck["generation"]) + 1 if ck is not None else 0
+        before = stamps(killed)
+    finally:
+        p.send_signal(signal.SIGKILL)
+        p.wait()
+    assert KILL_AFTER <= kept < gens, (
+        f"expected the kill after generation {KILL_AFTER} and before the end ({gens}); the checkpoint holds {kept}")
     # whatever is there is complete: every Parquet file reads, the checkpoint loads
     for f in killed.rglob("*.parquet"):
         pq.read_table(f)
     st = store.read_status(killed)
-    assert st is not None
-    if (killed / "checkpoint.pkl").exists():  # written before status.json
-        assert store.read_checkpoint(killed)["generation"] + 1 >= st.generations_done
+    assert st is not None and kept - 1 <= st.generations_done <= kept  # status.json is written after the checkpoint
+    (killed / "evaluations" / ".gen_00099.parquet.tmp").write_bytes(b"left by a kill during a write")
+    t_resume = time.time_ns()
     r = subprocess.run(CLI + ["optimize", "--resume", str(killed), "--workers", "1", "--quiet"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+    assert f"resumed after generation {kept} of {gens}" in (killed / "log.txt").read_text()
+    assert_resumed_after(killed, before, kept, t_resume, gens)
     assert_same(contents(full), contents(killed))
     assert not list(killed.rglob("*.tmp"))
     assert store.open_run(killed).finished
@@ -180,7 +275,7 @@ def test_pool_workers_exit_when_the_run_is_killed(tmp_path):
 def test_resume_in_process_matches(reference, tmp_path):
     """Stop after generation 1 by running a 2-generation copy of the run, then resume it to 3."""
     run = tmp_path / "run"
-    run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS, seed=SEED), run, runner=SerialRunner(), progress=False)
+    run_optimization(config(), run, runner=SerialRunner(), progress=False)
     # rewind: pretend the process died after generation 1
     for kind in ("evaluations", "population"):
         (run / kind / f"gen_{GENS - 1:05d}.parquet").unlink()
@@ -188,15 +283,21 @@ def test_resume_in_process_matches(reference, tmp_path):
     ck = store.read_checkpoint(run)
     # rebuild a generation-1 checkpoint by a fresh 2-generation run with the same seed
     short = tmp_path / "short"
-    run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS - 1, seed=SEED), short, runner=SerialRunner(), progress=False)
+    run_optimization(config(n_gen=GENS - 1), short, runner=SerialRunner(), progress=False)
     state = store.read_checkpoint(short)
     assert state["generation"] == GENS - 2 and ck["generation"] == GENS - 1
     state["algorithm"].termination.n_max_gen = GENS
     state["algorithm"].survival.n_gen = GENS  # the 3-generation run's eps schedule (quick: epsilon)
     store.write_checkpoint(run, state)
     store.write_status(run, dataclasses.replace(st, generations_done=GENS - 1, finished=False))
-    resume(run, runner=SerialRunner(), progress=False)
+    before = stamps(run)
+    counting, t_resume = CountingRunner(), time.time_ns()
+    resume(run, runner=counting, progress=False)
+    assert (counting.generations, counting.designs) == ([GENS - 1], POP), (
+        f"expected the resume to evaluate generation {GENS - 1} only ({POP} designs), got generations "
+        f"{counting.generations} ({counting.designs} designs)")
     assert f"resumed after generation {GENS - 1} of {GENS}" in (run / "log.txt").read_text()
+    assert_resumed_after(run, before, GENS - 1, t_resume, GENS)
     assert_same(contents(reference), contents(run))
 
 
@@ -222,7 +323,7 @@ def test_bad_settings_exit_2_one_line(tmp_path, reference, args, field):
 def test_run_file_sets_the_runner(tmp_path, reference):
     """workers / scheduler may come from the run file; the results do not depend on them."""
     (tmp_path / "run.toml").write_text(f'mode = "fixed"\npreset = "quick"\npop_size = {POP}\nn_gen = {GENS}\n'
-                                       f'seed = {SEED}\nworkers = 2\n')
+                                       f'seed = {SEED}\nworkers = 2\n' + RUN_FILE)
     r = subprocess.run(CLI + ["optimize", "--out", str(tmp_path / "r"), "--config", str(tmp_path / "run.toml"),
                               "--quiet"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
@@ -332,13 +433,18 @@ def test_interrupted_run_logs_and_resumes(reference, tmp_path, monkeypatch):
     run = tmp_path / "run"
     _interrupt_after_first_generation(monkeypatch)
     with pytest.raises(Interrupted) as e:
-        run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS, seed=SEED), run, runner=SerialRunner())
+        run_optimization(config(), run, runner=SerialRunner())
     assert (e.value.done, e.value.n_gen) == (1, GENS)
     assert str(e.value) == f"interrupted after generation 1 of {GENS}; resume with: gripperopt optimize --resume {run}"
     assert f"interrupted after generation 1 of {GENS}" in (run / "log.txt").read_text()
     assert store.read_status(run).generations_done == 1 and not store.open_run(run).finished
     monkeypatch.undo()
-    resume(run, runner=SerialRunner(), progress=False)
+    before = stamps(run)
+    counting, t_resume = CountingRunner(), time.time_ns()
+    resume(run, runner=counting, progress=False)
+    assert counting.generations == list(range(1, GENS)) and counting.designs == (GENS - 1) * POP, (
+        f"expected the resume to evaluate generations 1..{GENS - 1}, got {counting.generations}")
+    assert_resumed_after(run, before, 1, t_resume, GENS)
     assert_same(contents(reference), contents(run))
 
 
@@ -348,7 +454,7 @@ INT_GENS = 20
 @pytest.fixture(scope="module")
 def long_reference(tmp_path_factory):
     run = tmp_path_factory.mktemp("long") / "run"
-    run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=INT_GENS, seed=SEED), run, runner=SerialRunner(),
+    run_optimization(config(n_gen=INT_GENS), run, runner=SerialRunner(),
                      progress=False)
     return run
 
@@ -363,7 +469,7 @@ def test_sigint_exits_130_with_one_line_and_resumes(long_reference, tmp_path, ta
 
     run = tmp_path / "run"
     args = ["optimize", "--mode", "fixed", "--pop", str(POP), "--gens", str(INT_GENS), "--seed", str(SEED),
-            "--workers", str(workers), "--out", str(run)]
+            "--workers", str(workers), "--out", str(run), "--config", run_file(tmp_path)]
     # A foreground process gets SIGINT's default action; a test run from a background job of a
     # non-interactive shell (as CI may do) inherits SIGINT ignored, so restore the default in the child.
     p = subprocess.Popen(CLI + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
@@ -393,8 +499,10 @@ def test_sigint_exits_130_with_one_line_and_resumes(long_reference, tmp_path, ta
     assert store.read_checkpoint(run)["generation"] == done - 1
     for f in run.rglob("*.parquet"):
         pq.read_table(f)
+    before, t_resume = stamps(run), time.time_ns()
     r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--workers", "1", "--quiet"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+    assert_resumed_after(run, before, done, t_resume, INT_GENS)
     assert_same(contents(long_reference), contents(run))
 
 
@@ -403,18 +511,20 @@ def test_extend_a_finished_run(reference, tmp_path):
     a run asked for N from the start (for the paper's feasibility-first survival; an epsilon run
     keeps the eps schedule of its first length, see test_optimize_algorithm)."""
     reference = tmp_path / "reference"
-    run_optimization(make_config(mode="fixed", preset="paper", pop_size=POP, n_gen=GENS, seed=SEED), reference,
+    run_optimization(config(preset="paper"), reference,
                      runner=SerialRunner(), progress=False)
     run = tmp_path / "run"
-    run_optimization(make_config(mode="fixed", preset="paper", pop_size=POP, n_gen=GENS - 1, seed=SEED), run,
+    run_optimization(config(preset="paper", n_gen=GENS - 1), run,
                      runner=SerialRunner(), progress=False)
     assert store.open_run(run).finished
     r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--gens", str(GENS - 2)], capture_output=True, text=True)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert f"--gens (n_gen) = {GENS - 2} is not allowed" in r.stderr and f"at least its n_gen = {GENS - 1}" in r.stderr
+    before, t_resume = stamps(run), time.time_ns()
     r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--gens", str(GENS), "--workers", "1", "--quiet"],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+    assert_resumed_after(run, before, GENS - 1, t_resume, GENS)
     info = store.open_run(run)
     assert info.finished and info.n_gen == GENS and info.generations_done == GENS
     assert f"extended from {GENS - 1} to {GENS} generations" in (run / "log.txt").read_text()
@@ -429,15 +539,18 @@ def test_study_again_resumes_an_unfinished_run(reference, tmp_path, monkeypatch)
     study = tmp_path / "study"
     _interrupt_after_first_generation(monkeypatch)
     with pytest.raises(KeyboardInterrupt):
-        run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=GENS, seed=SEED), study / "fixed",
+        run_optimization(config(), study / "fixed",
                          runner=SerialRunner())
     monkeypatch.undo()
-    run_optimization(make_config(mode="variable", pop_size=POP, n_gen=2, seed=SEED), study / "variable",
+    run_optimization(config(mode="variable", n_gen=2), study / "variable",
                      runner=SerialRunner(), progress=False)
+    before_fixed, before_variable, t_resume = stamps(study / "fixed"), stamps(study / "variable"), time.time_ns()
     r = subprocess.run(CLI + ["study", "--out", str(study), "--no-render", "--workers", "1", "--quiet"],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert f"{study / 'fixed'}: resuming after generation 1 of {GENS}" in r.stdout
+    assert_resumed_after(study / "fixed", before_fixed, 1, t_resume, GENS)
+    assert stamps(study / "variable") == before_variable, "the finished run was evaluated again"
     assert f"{study / 'variable'}: already finished, kept" in r.stdout
     assert store.open_run(study / "fixed").finished and (study / "report" / "report.html").is_file()
     assert_same(contents(reference), contents(study / "fixed"))
