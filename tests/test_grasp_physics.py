@@ -17,8 +17,10 @@ from gripperopt import preset
 from physics_checks import joint_balance, object_z_balance
 
 BALANCE_REL_TOL = 0.01  # joint torque and object force balance: 1 % of the largest term
-SYMMETRY_REL_TOL = 0.01  # left vs right finger forces: 1 %
-SYMMETRY_ABS_TOL = 1e-4  # N, for forces that are zero on both sides
+COUPLING_REL_TOL = 0.01  # the mirror coupling's torque: 1 % of the largest other torque at the joint
+PRESET_F_A_TOL = 0.01  # N: docs/model.md's F_A of the paper's designs (2 decimals, and the search's tolerance)
+PRESET_F_A = {("paper-fixed-best", "box"): 4.35, ("paper-fixed-best", "cylinder"): 6.52,
+              ("paper-variable-best", "box"): 6.53, ("paper-variable-best", "cylinder"): 15.09}
 CONVERGENCE_REL_TOL = 0.005  # F_A under a halved time step and 10x tighter tolerances: 0.5 %
 PENETRATION_MAX = 0.2e-3  # m, at |F| = 2 N
 FORCE_TARGET_TOL = 0.02  # N, ||F| - 2 N| <= eps (the configured eps is 0.002 N)
@@ -69,21 +71,22 @@ def test_joint_torque_balance(case):
                 f"{obj} side {side} joint {i + 1}: expected tendon + spring + contact + limit = 0 "
                 f"within {BALANCE_REL_TOL:.0%} of {scale:.4g} N·m, got residual {resid:.3g} N·m ({t})"
             )
-            # the mirror coupling must not carry load at a symmetric equilibrium
-            assert abs(t["coupling"]) <= BALANCE_REL_TOL * scale, f"coupling torque {t['coupling']:.3g} N·m"
+            # the mirror coupling must not carry load at a symmetric equilibrium: the left and right
+            # fingers then balance on their own (their forces are equal by the coupling's construction,
+            # so FL = FR says nothing; a coupling torque would)
+            own = max(abs(v) for v in terms[:4])
+            assert abs(t["coupling"]) <= COUPLING_REL_TOL * own, (
+                f"{obj} side {side} joint {i + 1}: expected the coupling torque within {COUPLING_REL_TOL:.0%} of "
+                f"{own:.4g} N·m, got {t['coupling']:.3g} N·m")
 
 
 @pytest.mark.parametrize("case", range(15))
-def test_object_force_balance_and_symmetry(case):
+def test_object_force_balance(case):
     design, obj = _cases()[case]
     sim, r = _solved(design, obj)
     net, biggest = object_z_balance(sim)
     assert abs(net) <= BALANCE_REL_TOL * max(biggest, 1e-9), (
         f"object z-force: expected 0 within {BALANCE_REL_TOL:.0%} of {biggest:.4g} N, got {net:.3g} N")
-    for i in (1, 2, 3):
-        fl, fr = r.forces[f"FL{i}"], r.forces[f"FR{i}"]
-        tol = max(SYMMETRY_ABS_TOL, SYMMETRY_REL_TOL * max(fl, fr))
-        assert abs(fl - fr) <= tol, f"phalanx {i}: expected FL = FR within {tol:.3g} N, got {fl:.4f} vs {fr:.4f} N"
     assert abs(r.norm - 2.0) <= FORCE_TARGET_TOL, f"expected |F| = 2.00 ± {FORCE_TARGET_TOL} N, got {r.norm:.4f} N"
     assert r.penetration < PENETRATION_MAX, (
         f"expected penetration < {PENETRATION_MAX * 1e3:.1f} mm, got {r.penetration * 1e3:.4f} mm")
@@ -155,12 +158,13 @@ def test_hand_check_straight_tendon_moment_arm():
     assert abs(arm - 0.005) < ARM_TOL, f"expected joint-2 moment arm 5.000 mm, got {arm * 1e3:.4f} mm"
 
 
-def test_paper_presets_reach_the_target():
-    for name in ("paper-fixed-best", "paper-variable-best"):
-        _, r = _solved(preset(name), "box")
-        assert r.feasible, f"{name} box: {r.reason}"
-        assert abs(r.norm - 2.0) <= FORCE_TARGET_TOL
-        assert 0.5 < r.F_A < 100, f"{name} box F_A = {r.F_A} N"
+def test_paper_presets_reach_the_target_at_their_known_F_A():
+    for (name, obj), want in PRESET_F_A.items():
+        _, r = _solved(preset(name), obj)
+        assert r.feasible, f"{name} {obj}: {r.reason}"
+        assert abs(r.norm - 2.0) <= FORCE_TARGET_TOL, f"expected |F| = 2.00 ± {FORCE_TARGET_TOL} N, got {r.norm:.4f} N"
+        assert abs(r.F_A - want) <= PRESET_F_A_TOL, (
+            f"{name} {obj}: expected F_A = {want:.2f} ± {PRESET_F_A_TOL} N (docs/model.md), got {r.F_A:.4f} N")
 
 
 def test_no_mujoco_warnings_under_noise():

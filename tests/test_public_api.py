@@ -18,10 +18,36 @@ def test_no_test_or_benchmark_imports_src():
     assert not offenders, offenders
 
 
+def _readme_api_names() -> set[str]:
+    """The names in code spans of the README's "Python API" list (its "- " lines)."""
+    text = (ROOT / "README.md").read_text()
+    api = text[text.index("## Python API"):text.index("## Documentation")]
+    items = re.split(r"\n- ", api.split("```")[-1])[1:]
+    return {m for item in items for m in re.findall(r"`(?:g\.)?([A-Za-z_][A-Za-z0-9_]*)(?:\(\))?`", item)}
+
+
 def test_every_public_name_resolves():
-    for name in dir(gripperopt):
-        if not name.startswith("_"):
-            assert getattr(gripperopt, name) is not None, name
+    """Every public name is a gripperopt function, class or module (or a constant), and every name
+    the README's "Python API" lists is one of them."""
+    import types
+
+    public = [n for n in dir(gripperopt) if not n.startswith("_")]
+    assert len(public) >= 60, f"expected the public face's 60+ names, got {len(public)}"
+    for name in public:
+        obj = getattr(gripperopt, name)
+        if isinstance(obj, types.ModuleType):
+            assert obj.__name__.startswith("gripperopt"), (name, obj.__name__)
+        elif callable(obj):
+            assert getattr(obj, "__module__", "").startswith("gripperopt"), (name, getattr(obj, "__module__", None))
+        else:
+            assert isinstance(obj, (int, float, str, tuple, dict, frozenset)), (name, type(obj))
+    listed = _readme_api_names()
+    assert len(listed) >= 40, f"expected the README to list 40+ names, found {sorted(listed)}"
+    missing = sorted(n for n in listed if not hasattr(gripperopt, n) and not hasattr(gripperopt.store, n))
+    assert not missing, f"the README's Python API names these, which gripperopt lacks: {missing}"
+    for name in ("GripperoptError", "DesignError", "ConfigError", "RunError", "Run", "Status", "RunInfo"):
+        assert hasattr(gripperopt, name) or hasattr(gripperopt.store, name), name
+    assert issubclass(gripperopt.ConfigError, gripperopt.GripperoptError)
 
 
 def test_the_example_runs(tmp_path):

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from gripperopt import Perturbation, get_object, perturbed_samples, preset, robustness
+from gripperopt import Perturbation, evaluate, get_object, perturbed_samples, preset, robustness
 from gripperopt import feasible_designs
 
 CLI = [sys.executable, "-m", "gripperopt"]
@@ -32,10 +32,16 @@ def test_the_perturbations_have_the_asked_sizes():
     assert np.all(np.abs(ratios - 1) <= 0.2) and np.ptp(ratios) > 0.3  # spread over most of +-20 %
     radii = np.array([s[1].grasp("cylinder").object.radius - cyl.radius for s in samples]) * 1e3
     widths = np.array([2 * (s[1].grasp("box").object.half_x - box.half_x) for s in samples]) * 1e3
+    heights = np.array([2 * (s[1].grasp("box").object.half_z - box.half_z) for s in samples]) * 1e3
     forces = np.array([s[1].grasp("box").force_target - 2.0 for s in samples])
     assert all(s[1].grasp("cylinder").force_target == s[1].grasp("box").force_target for s in samples)
-    for name, v, lim in (("radius", radii, 2.0), ("width", widths, 2.0), ("F_C", forces, 0.3)):
+    for name, v, lim in (("radius", radii, 2.0), ("width", widths, 2.0), ("height", heights, 2.0), ("F_C", forces, 0.3)):
         assert np.all(np.abs(v) <= lim) and np.ptp(v) > lim, f"{name}: range {v.min():.3g}..{v.max():.3g}"
+    # each size is its own draw: independent (uniform draws of 200 samples: |r| < 0.3 by far)
+    for (na, a), (nb, b) in [(("radius", radii), ("width", widths)), (("width", widths), ("height", heights)),
+                             (("radius", radii), ("F_C", forces))]:
+        r = np.corrcoef(a, b)[0, 1]
+        assert abs(r) < 0.3, f"{na} and {nb} changes should be independent draws, correlation {r:.2f}"
     assert samples[0][0]["SE2"] == 0.0  # a zero stiffness stays zero
 
 
@@ -50,7 +56,15 @@ def test_a_seed_run_twice_gives_the_same_samples_and_a_converged_design_spreads(
     spread = np.nanmax(a.F_A["cylinder"]) - np.nanmin(a.F_A["cylinder"])
     assert spread > 0.01 * a.nominal.grasps["cylinder"].F_A, "perturbations should move F_A"
     s = a.summary()
-    assert 0.0 <= s["feasible_share"] <= 1.0 and s["samples"] == 12
+    assert s["samples"] == 12 and a.feasible.shape == (12,)
+    assert s["feasible_share"] == a.feasible_share == np.count_nonzero(a.feasible) / 12, (
+        f"expected the share {np.count_nonzero(a.feasible)} / 12 of feasible samples, got {s['feasible_share']}")
+    # a sample is feasible when every grasp reaches F_C and every contact and length constraint holds
+    for k in (0, 1):
+        sample, task = perturbed_samples(d, samples=12, seed=7, perturbation=Perturbation())[k]
+        ev = evaluate(sample, task=task)
+        want = all(g.feasible for g in ev.grasps.values()) and all(v <= 0 for n, v in ev.constraints.items() if n != "bounds")
+        assert bool(a.feasible[k]) == want, (k, ev.reason)
 
 
 def test_cli_robustness_json_and_bad_input(tmp_path):
