@@ -9,6 +9,7 @@ in-process runner counts the designs it is given."""
 
 import dataclasses
 import json
+import math
 import signal
 import subprocess
 import sys
@@ -129,6 +130,60 @@ def test_run_folder_layout(reference):
     assert st.generations_done == GENS and st.evaluations == POP * GENS
     with pytest.raises(store.RunError):
         store.open_run(reference / "evaluations")
+
+
+def test_stored_rows_hold_each_grasps_F_A_and_norm(reference):
+    """The per-grasp columns are the grasp's own: F_A is the objective, |F| is 2 N within eps."""
+    ev = store.read_evaluations(reference).to_pydict()
+    feasible = [i for i, f in enumerate(ev["feasible"]) if f]
+    assert len(feasible) >= POP, "the fixture's first generation is feasible"
+    for i in feasible:
+        assert (ev["box_F_A"][i], ev["cylinder_F_A"][i]) == (ev["f1"][i], ev["f2"][i]), i
+        for o in ("box", "cylinder"):
+            assert abs(ev[f"{o}_norm"][i] - 2.0) <= 0.002, f"row {i} {o}: expected |F| = 2 ± 0.002 N, got {ev[f'{o}_norm'][i]}"
+
+
+def _dominates(a, b):
+    return all(x <= y for x, y in zip(a, b)) and any(x < y for x, y in zip(a, b))
+
+
+def test_pareto_rows_known_answer():
+    """The non-dominated feasible rows with finite objectives, first of duplicate designs kept."""
+    from gripperopt import optimize, parameters
+
+    names = [p.name for p in parameters("fixed")]
+
+    def row(x, f, feasible=True):
+        return {**{n: float(x) for n in names}, "f1": f[0], "f2": f[1], "f3": f[2], "f4": f[3], "feasible": feasible}
+
+    rows = [row(1, (5, 5, 0.1, 0.1)),                 # 0 front
+            row(2, (6, 6, 0.2, 0.2)),                 # 1 dominated by 0
+            row(3, (1, 1, 0.0, 0.0), feasible=False),  # 2 infeasible (would dominate all)
+            row(4, (4, 9, 0.1, 0.1)),                 # 3 front
+            row(1, (5, 5, 0.1, 0.1)),                 # 4 duplicate design of 0
+            row(5, (math.nan, 1, 0.0, 0.0)),          # 5 non-finite
+            row(6, (5, 5, 0.1, 0.1))]                 # 6 same objectives, other design: front
+    got = optimize.pareto_rows(rows, "fixed")
+    assert [r["L0"] for r in got] == [1.0, 4.0, 6.0], [r["L0"] for r in got]
+
+
+def test_the_pareto_files_are_the_non_dominated_feasible_members_of_the_last_population(reference):
+    from gripperopt import load_design
+
+    pop = store.read_population(reference).to_pylist()
+    fs = ("f1", "f2", "f3", "f4")
+    cand = [r for r in pop if r["feasible"] and all(math.isfinite(r[f]) for f in fs)]
+    front = [r for r in cand if not any(_dominates([o[f] for f in fs], [r[f] for f in fs]) for o in cand)]
+    assert len(front) >= 2, f"the fixture should have a front of 2 or more, got {len(front)} of {len(pop)}"
+    stored = pq.read_table(reference / "pareto" / "pareto.parquet").to_pylist()
+    key = lambda r: tuple(r[p] for p in ("L0", "L1", "S1", "S2", "S3", "theta"))  # noqa: E731
+    assert sorted(map(key, stored)) == sorted(map(key, front))
+    assert all(r["feasible"] for r in stored)
+    files = sorted((reference / "pareto").glob("design_*.json"))
+    assert len(files) == len(stored)
+    for f, r in zip(files, stored):
+        d = load_design(f)
+        assert all(abs(d[n] - r[n]) <= 1e-9 for n in ("L0", "S1", "theta")), f.name
 
 
 def test_same_seed_same_result_and_pool_sizes(reference, tmp_path):
