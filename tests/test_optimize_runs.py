@@ -436,6 +436,7 @@ def test_physics_settings_are_recorded_run_settings(reference, tmp_path):
     ({"elites": 1}, "algorithm.elites is not a known setting"),
     ({"stiffness_base": 0.5}, "stiffness_base = 0.5 is not allowed; it must be a number in [1, 1e+06]"),
     ({"decision_crowding": -1}, "decision_crowding = -1 is not allowed; it must be a number in [0, 100]"),
+    ({"initial_population": "best"}, "initial_population = 'best' is not known; allowed: random, feasible-designs"),
 ])
 def test_a_bad_algorithm_setting_is_one_line_naming_it(bad, msg):
     import re
@@ -444,6 +445,34 @@ def test_a_bad_algorithm_setting_is_one_line_naming_it(bad, msg):
 
     with pytest.raises(ConfigError, match=re.escape(msg)):
         make_config(mode="fixed", algorithm=bad)
+
+
+def test_the_feasible_start_is_the_shipped_designs_seeded_and_refused_for_other_parameters(tmp_path):
+    """Generation 0 of a feasible-start run is a seeded choice of the shipped designs of its mode
+    (another seed: another choice); a task with other parameters is refused in one line (exit 2)."""
+    import re
+
+    from gripperopt import ConfigError, feasible_designs, load_task
+
+    shipped = {tuple(round(d[p], 6) for p in ("L0", "L1", "S1", "theta")) for d in feasible_designs() if d.mode == "fixed"}
+    picks = []
+    for seed in (SEED, SEED + 1):
+        run = tmp_path / f"s{seed}"
+        run_optimization(config(seed=seed, n_gen=1), run, runner=SerialRunner(), progress=False)
+        gen0 = store.read_evaluations(run).to_pylist()
+        got = [tuple(round(r[p], 6) for p in ("L0", "L1", "S1", "theta")) for r in gen0]
+        assert len(set(got)) == POP and set(got) <= shipped, "generation 0 should be POP distinct shipped designs"
+        assert all(r["feasible"] for r in gen0), [r["reason"] for r in gen0 if not r["feasible"]]
+        picks.append(got)
+    assert picks[0] != picks[1], "another seed should choose other shipped designs"
+    task = load_task(Path(__file__).resolve().parent.parent / "examples" / "tasks" / "three_grasps.toml")
+    with pytest.raises(ConfigError, match=re.escape("initial_population = 'feasible-designs' is not allowed for the task")):
+        config(mode="variable", task=task)
+    (tmp_path / "bad.toml").write_text('[algorithm]\ninitial_population = "best"\n')
+    r = subprocess.run(CLI + ["optimize", "--mode", "fixed", "--out", str(tmp_path / "x"), "--config",
+                              str(tmp_path / "bad.toml")], capture_output=True, text=True)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and "initial_population = 'best' is not known" in lines[0], r.stderr
 
 
 # ---------------------------------------------------------------- generations done, Ctrl-C, extend, study
