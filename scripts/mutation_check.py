@@ -18,6 +18,7 @@ pass; one that does not is reported and its mutations are not counted.
     python scripts/mutation_check.py --list          # the names
     python scripts/mutation_check.py rule-le resume-from-0
     python scripts/mutation_check.py --root /tmp/old --json before.json   # another tree, e.g. an older commit
+    python scripts/mutation_check.py --check         # every snippet still there once (tests/test_mutation_check.py)
 
 Not run by CI (it takes minutes); exit code 0 when every counted mutation was killed, 1 otherwise.
 """
@@ -215,11 +216,25 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--list", action="store_true", help="list the mutations and exit")
     ap.add_argument("--json", type=Path, help="write the results here")
     ap.add_argument("--timeout", type=float, default=600.0, help="seconds per test run")
+    ap.add_argument("--check", action="store_true",
+                    help="only check that every snippet occurs once and every test file exists (fast; a test runs it)")
     a = ap.parse_args(argv)
     if a.list:
         for m in MUTATIONS:
             print(f"{m.name:32s} {m.file}: {m.why}")
         return 0
+    if a.check:
+        problems = [f"{m.name}: the original snippet occurs {n} times in {m.file}; allowed: once"
+                    for m in MUTATIONS if (n := (a.root / m.file).read_text().count(m.original)) != 1]
+        problems += [f"{m.name}: test file {t} does not exist" for m in MUTATIONS for t in m.tests
+                     if not (a.root / t.split("::")[0]).exists()]
+        problems += [f"{m.name}: the mutation changes nothing" for m in MUTATIONS if m.original == m.replacement]
+        if len({m.name for m in MUTATIONS}) != len(MUTATIONS):
+            problems.append("two mutations share a name")
+        for line in problems:
+            print(f"error: {line}", file=sys.stderr)
+        print(f"{len(MUTATIONS)} mutations, {len(problems)} problems")
+        return 2 if problems else 0
     known = {m.name: m for m in MUTATIONS}
     bad = [n for n in a.names if n not in known]
     if bad:
