@@ -98,6 +98,14 @@ _LAZY = {
     "ReportResult": ("gripperopt._src.report.document", "ReportResult"),
     "build_report": ("gripperopt._src.report.document", "build_report"),
     "best_member": ("gripperopt._src.report.summary", "best_member"),
+    # the explorer page and the rule's pick on the command line
+    "ExplorerResult": ("gripperopt._src.report.explorer", "ExplorerResult"),
+    "PickError": ("gripperopt._src.report.explorer", "PickError"),
+    "Picked": ("gripperopt._src.report.explorer", "Picked"),
+    "build_explorer": ("gripperopt._src.report.explorer", "build_explorer"),
+    "make_pool": ("gripperopt._src.report.explorer", "make_pool"),
+    "pick_design": ("gripperopt._src.report.explorer", "pick"),
+    "read_runs": ("gripperopt._src.report.explorer", "read_runs"),
     # the layers' modules, for what the names above leave out (tests, benchmarks, tinkering)
     "builder": ("gripperopt._src.sim.builder", None),
     "geometry": ("gripperopt._src.sim.geometry", None),
@@ -112,6 +120,7 @@ _LAZY = {
     "study_bench": ("gripperopt._src.opt.study_bench", None),
     "search_quality": ("gripperopt._src.opt.search_quality", None),
     "draw": ("gripperopt._src.report.draw", None),
+    "explorer": ("gripperopt._src.report.explorer", None),
     "figures": ("gripperopt._src.report.figures", None),
     "render": ("gripperopt._src.report.render", None),
     "summary": ("gripperopt._src.report.summary", None),

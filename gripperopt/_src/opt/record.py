@@ -166,14 +166,18 @@ def rows_to_table(rows: Sequence[dict], mode: str, generation: int, task: Task |
 
 
 def best_row(F: np.ndarray, feasible: np.ndarray, *, std_limit: float = STD_LIMIT_N,
-             fallback: bool = True, task: Task | None = None) -> tuple[int, bool] | None:
+             fallback: bool = True, task: Task | None = None,
+             weights: Sequence[float] | None = None) -> tuple[int, bool] | None:
     """The paper's best design (Section III-A): among feasible rows with finite objectives and
     every σ objective (the paper: f3, f4) < ``std_limit`` (N), the one with the smallest sum of
-    the F_A objectives (the paper: f1 + f2).
+    the F_A objectives (the paper: f1 + f2; with ``weights``, one per F_A objective in order, the
+    smallest weighted sum, see :func:`force_sum`).
 
     ``F`` has shape (n, K) (the task's f1..fK), ``feasible`` (n,). Returns ``(row, by_rule)``:
     when no row meets the std limits and ``fallback`` is true, the feasible row with the
-    smallest sum with ``by_rule=False``; None when there is no such row.
+    smallest sum with ``by_rule=False``; None when there is no such row. Of equal sums the
+    first row wins. (The explorer page runs this rule in JavaScript, ``report/explorer.py``
+    ``RULE_JS``, step for step; a test holds the two to the same answers.)
     """
     task = _task(task)
     names = task.objective_names
@@ -186,17 +190,27 @@ def best_row(F: np.ndarray, feasible: np.ndarray, *, std_limit: float = STD_LIMI
     pool = ok if by_rule else (feas if fallback else ok)
     if not pool.any():
         return None
-    total = np.where(pool, force_sum(F, task), np.inf)
+    total = np.where(pool, force_sum(F, task, weights), np.inf)
     return int(np.argmin(total)), by_rule
 
 
-def force_sum(F: np.ndarray, task: Task | None = None) -> np.ndarray:
-    """The sum of the F_A objectives (the paper's f1 + f2) of every row of ``F`` (n, K), shape (n,)."""
+def force_sum(F: np.ndarray, task: Task | None = None, weights: Sequence[float] | None = None) -> np.ndarray:
+    """The sum of the F_A objectives (the paper's f1 + f2) of every row of ``F`` (n, K), shape (n,).
+    With ``weights`` (one per F_A objective, in order): w1 * f1 + w2 * f2 + ..., added left to
+    right (so that the explorer's JavaScript gets the same floating-point numbers)."""
     task = _task(task)
     names = task.objective_names
     cols = [names.index(f) for f in task.objectives_of("F_A")]
     F = np.asarray(F, dtype=float).reshape(-1, len(names))
-    return F[:, cols].sum(axis=1) if cols else np.zeros(len(F))
+    if weights is None:
+        return F[:, cols].sum(axis=1) if cols else np.zeros(len(F))
+    w = [float(v) for v in weights]
+    if len(w) != len(cols):
+        raise ValueError(f"{len(w)} weights for {len(cols)} F_A objectives ({', '.join(task.objectives_of('F_A'))})")
+    total = np.zeros(len(F))
+    for c, wc in zip(cols, w):
+        total = total + wc * F[:, c]
+    return total
 
 
 def rule_text(task: Task | None = None, std_limit: float = STD_LIMIT_N) -> tuple[str, str]:
