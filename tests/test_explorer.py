@@ -296,3 +296,48 @@ def test_page_rule_agrees_with_best_row(browser, page, runs):
         assert got["total"] == g.record.force_sum(F[want[0]:want[0] + 1], weights=w)[0]
         by_rule_seen.add(want[1])
     assert by_rule_seen == {True, False}  # both the rule and its fallback were compared
+
+
+# ---------------------------------------------------------------- the study writes it; the Pareto index
+
+
+def test_study_writes_the_explorer_beside_the_report_and_links_it(tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "study"
+    for mode in ("fixed", "variable"):  # finished runs in the study's layout: the study keeps them
+        src = make_run(tmp_path / "src", mode, seed=3)
+        out.mkdir(exist_ok=True)
+        shutil.move(str(src), str(out / mode))
+    r = subprocess.run([sys.executable, "-m", "gripperopt", "study", "--out", str(out), "--no-render", "--quiet"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    page = out / "report" / "explorer.html"
+    assert page.is_file() and f"explorer: {page}" in r.stdout
+    assert '"label":"fixed, seed 3"' in page.read_text() and '"label":"variable, seed 3"' in page.read_text()
+    assert '<a href="explorer.html">' in (out / "report" / "report.html").read_text()
+    assert "](explorer.html)" in (out / "report" / "report.md").read_text()
+
+
+def test_pareto_index_names_each_file_with_its_objectives(tmp_path):
+    import csv
+
+    from report_fixtures import population_columns
+
+    cols = population_columns("fixed", 40, 5, np.random.default_rng(4))  # a final population, some feasible
+    rows = [{k: v[i].item() if hasattr(v[i], "item") else v[i] for k, v in cols.items()} for i in range(40)]
+    run = tmp_path / "run"
+    run.mkdir()
+    g.optimize.finish(run, g.make_config(mode="fixed", pop_size=40, n_gen=6, seed=3), rows)
+    pdir = run / "pareto"
+    index = list(csv.DictReader((pdir / "index.csv").open()))
+    files = sorted(p.name for p in pdir.glob("design_*.json"))
+    assert [r["file"] for r in index] == files and len(files) > 1
+    par = pq.read_table(pdir / "pareto.parquet").to_pydict()
+    for k, r in enumerate(index):
+        d = json.loads((pdir / r["file"]).read_text())
+        assert d["L1"] == par["L1"][k]  # the file of row k is the k-th Pareto member
+        for f in g.OBJECTIVES:
+            assert float(r[f]) == par[f][k]
+        assert float(r["f1+f2"]) == par["f1"][k] + par["f2"][k]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 from typing import Optional
@@ -80,6 +81,13 @@ def register(app: typer.Typer) -> None:
             if info.status is not None:
                 typer.echo(f"{run}: resuming after generation {info.generations_done} of {info.n_gen}")
             run_or_resume(run, spec, quiet, resume_command=again)
+        # the explorer first, so that the report links to it
+        from ..report.explorer import build_explorer
+
+        (out / "report").mkdir(parents=True, exist_ok=True)
+        ex = build_explorer(runs, out / "report" / "explorer.html", render=not no_render,
+                            progress=None if quiet else lambda line: print(line, file=sys.stderr, flush=True))
+        typer.echo(f"explorer: {ex.path} ({ex.size_bytes / 1e6:.1f} MB, {ex.precomputed} designs with renderings)")
         res = build_report(runs, out / "report", render=not no_render)
         typer.echo(f"study finished in {time.perf_counter() - t0:.0f} s: {res.html_path}")
         for n in res.notes:

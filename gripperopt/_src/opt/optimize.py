@@ -438,8 +438,27 @@ def pareto_rows(rows: list[dict], mode: str, task: Task | None = None,
     return out
 
 
+PARETO_INDEX = "index.csv"  # pareto/index.csv: which design_NNN.json holds which objectives
+
+
+def pareto_index_csv(prows: list[dict], objectives: tuple[str, ...], force_objectives: tuple[str, ...]) -> str:
+    """The Pareto set's index: one line per ``design_NNN.json`` with its objectives and the sum of its
+    F_A objectives (the paper's f1 + f2), in file order."""
+    import csv
+    import io
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["file", *objectives, "+".join(force_objectives) or "F_A_sum"])
+    for k, r in enumerate(prows):
+        w.writerow([f"design_{k:03d}.json", *(repr(float(r[f])) for f in objectives),
+                    repr(float(sum(float(r[f]) for f in force_objectives)))])
+    return buf.getvalue()
+
+
 def finish(out: Path, config: RunConfig, final_rows: list[dict]) -> None:
-    """Writes pareto/design_NNN.json and pareto/pareto.parquet from the final population."""
+    """Writes pareto/design_NNN.json, pareto/pareto.parquet and pareto/index.csv (the files and
+    their objectives) from the final population."""
     pdir = out / "pareto"
     pdir.mkdir(exist_ok=True)
     for old in pdir.glob("design_*.json"):
@@ -453,3 +472,5 @@ def finish(out: Path, config: RunConfig, final_rows: list[dict]) -> None:
         tmp.replace(pdir / f"design_{k:03d}.json")
     store.write_table_atomic(pdir / "pareto.parquet", rows_to_table(prows, config.mode, config.n_gen - 1, config.task,
                                                                   config.robust))
+    store.write_text_atomic(pdir / PARETO_INDEX, pareto_index_csv(prows, objective_columns(config.task, config.robust),
+                                                                 config.task.objectives_of("F_A")))

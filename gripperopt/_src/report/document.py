@@ -351,6 +351,9 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
                     notes.append(f"{labels[id(r)]} with the {obj}: {rd.failure_line()}")
                 figure(f"render_{slug}_{obj}", caption, rd.png)
 
+    if (out / "explorer.html").exists():  # `gripperopt study` writes it first (report/explorer.py)
+        md.extend(["[Explore the runs in the browser: explorer.html](explorer.html)", ""])
+        hb.append('<p><a href="explorer.html">Explore the runs in the browser: explorer.html</a></p>')
     if notes:
         section("Notes")
         md.extend(f"- {n}" for n in notes)
