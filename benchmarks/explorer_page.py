@@ -68,7 +68,10 @@ def main(argv=None) -> int:
                 d.save_screenshot(f"{a.shots}_first.png")
                 d.execute_script("""const gd = document.getElementById("pairs"), fl = gd._fullLayout;
                   const t = gd.data.find(t => t.xaxis === "x" && t.customdata && t.visible === true);
-                  const k = t.customdata.length - 1;  // a design at the end of the first feasible trace
+                  // a precomputed design (renderings, MJCF) other than the rule's pick, the last of the trace
+                  const ks = t.customdata.map((id, k) => k).filter(k => window.explorer.data.precomputed[String(t.customdata[k])]
+                    && t.customdata[k] !== window.explorer.state.rulePick);
+                  const k = ks.length ? ks[ks.length - 1] : t.customdata.length - 1;
                   window.__target = [t.customdata[k], gd.getBoundingClientRect().left + fl.xaxis._offset + fl.xaxis.l2p(t.x[k]),
                                      gd.getBoundingClientRect().top + fl.yaxis._offset + fl.yaxis.l2p(t.y[k])];""")
                 from selenium.webdriver.common.actions.action_builder import ActionBuilder

@@ -298,26 +298,8 @@ def test_page_rule_agrees_with_best_row(browser, page, runs):
     assert by_rule_seen == {True, False}  # both the rule and its fallback were compared
 
 
-# ---------------------------------------------------------------- the study writes it; the Pareto index
-
-
-def test_study_writes_the_explorer_beside_the_report_and_links_it(tmp_path):
-    import subprocess
-    import sys
-
-    out = tmp_path / "study"
-    for mode in ("fixed", "variable"):  # finished runs in the study's layout: the study keeps them
-        src = make_run(tmp_path / "src", mode, seed=3)
-        out.mkdir(exist_ok=True)
-        shutil.move(str(src), str(out / mode))
-    r = subprocess.run([sys.executable, "-m", "gripperopt", "study", "--out", str(out), "--no-render", "--quiet"],
-                       capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    page = out / "report" / "explorer.html"
-    assert page.is_file() and f"explorer: {page}" in r.stdout
-    assert '"label":"fixed, seed 3"' in page.read_text() and '"label":"variable, seed 3"' in page.read_text()
-    assert '<a href="explorer.html">' in (out / "report" / "report.html").read_text()
-    assert "](explorer.html)" in (out / "report" / "report.md").read_text()
+# ---------------------------------------------------------------- the Pareto index (that `study` writes the page
+# beside the report and links it: tests/test_seeds.py, whose study has two seeds of both modes)
 
 
 def test_pareto_index_names_each_file_with_its_objectives(tmp_path):

@@ -51,6 +51,11 @@ def test_a_study_of_several_seeds_reports_over_them(tmp_path):
     md = (out / "report" / "report.md").read_text()
     assert "## Variable vs fixed stiffness over seeds" in md and "rests on 2 seeds (1, 2)" in md
     assert (out / "report" / "tables" / "reductions_over_seeds.csv").is_file()
+    # the explorer beside the report, of every run, linked from both report files
+    page = (out / "report" / "explorer.html").read_text()
+    for s in (1, 2):
+        assert f'"label":"fixed, seed {s}"' in page and f'"label":"variable, seed {s}"' in page
+    assert '<a href="explorer.html">' in (out / "report" / "report.html").read_text() and "](explorer.html)" in md
     bad = subprocess.run(CLI + ["study", "--out", str(tmp_path / "x"), "--seeds", "0"], capture_output=True, text=True)
     assert bad.returncode == 2 and "--seeds = 0 is not allowed" in bad.stderr
 

@@ -458,13 +458,15 @@ svg.schem{background:#fff;border:1px solid #ddd}
 <div id="main">
  <div>
   <div class="card"><h2>Objectives of the last population (Fig. 6), linked: click to pick, hover to find it in every panel, box-select to highlight</h2><div id="pairs" style="height:600px"></div></div>
-  <div class="card" style="margin-top:8px"><h2>Parameters scaled to their bounds (0 = lower, 1 = upper), coloured by the weighted sum of the F_A objectives; drag on an axis to brush</h2>
+  <div class="card" style="margin-top:8px"><h2>Parallel coordinates of the feasible designs: the objectives (N), then the parameters scaled to their bounds (lower to upper), coloured by the weighted sum of the F_A objectives; drag along an axis to brush (the brushed designs are highlighted in the plots above)</h2>
    <div id="pc-modes"></div><div id="parcoords" style="height:330px"></div></div>
   <div class="card" id="compare" style="margin-top:8px"><h2>Compare pinned designs</h2><div id="compare-body" class="small">Pin two designs (buttons in the panel) to compare them.</div></div>
  </div>
  <div class="card" id="panel"><h2>Picked design</h2><div id="panel-body"></div></div>
 </div>
+<script>window.explorerLoad = {head: performance.now()};</script>
 <script>%%PLOTLY%%</script>
+<script>window.explorerLoad.plotly = performance.now();</script>
 <script id="explorer-data" type="application/json">%%DATA%%</script>
 <script>%%RULE_JS%%</script>
 <script>%%APP_JS%%</script>
@@ -498,7 +500,7 @@ document.getElementById("provenance").textContent = "Runs: " + D.runs.map(r =>
 const npre = Object.keys(D.precomputed).length;
 document.getElementById("capnote").textContent = `Renderings and MJCF scenes are precomputed for ${npre} designs `
   + `(the rule's picks for σ limits 0.1-1 N and the Pareto sets by f1 + f2; cap: ${D.cap} designs per page`
-  + (D.rendered ? "" : "; renderings were switched off") + `). Every design has its parameters, forces, schematic and JSON.`
+  + (D.rendered ? "" : "; renderings were switched off") + `; outlined in black in the plots). Every design has its parameters, forces, schematic and JSON.`
   + (D.notes.length ? " Notes: " + D.notes.join("; ") : "");
 const wspan = document.getElementById("weights");
 wspan.innerHTML = "least " + FA.map((f, k) => `<label><input type="number" id="w-${f}" min="0" step="0.1" value="1"> ${f}</label>`).join(" + ");
@@ -566,7 +568,7 @@ function buildPairs() {
         customdata: ids, name: r.label + (feas ? "" : " (infeasible)"), legendgroup: r.label + feas,
         showlegend: p === 0, visible: feas ? true : false, xaxis: axisName(p, "x"), yaxis: axisName(p, "y"),
         marker: {size: 7, color: COLORS[ri % COLORS.length], symbol: feas ? "circle" : "x-thin-open", opacity: 0.8,
-                 line: {width: 0}},
+                 line: {width: ids.map(i => D.precomputed[String(i)] ? 1.5 : 0), color: "#000"}},
         selected: {marker: {opacity: 1}}, unselected: {marker: {opacity: 0.15}},
         hovertemplate: "%{customdata}: " + OBJ[a] + " %{x:.3f}, " + OBJ[b] + " %{y:.3f}<extra>" + esc(r.label) + "</extra>"});
     });
@@ -622,9 +624,10 @@ function buildParcoords() {
   const params = D.runs[runsOfMode[0]].params;
   pcIds = POOL.map((_, i) => i).filter(i => runsOfMode.includes(POOL[i].run) && val(i, "feasible") === true
     && FMAT[i].every(v => v !== null));
-  const dims = params.filter(p => p.hi > p.lo).map(p => ({label: p.name + (p.unit ? ` (${p.unit})` : ""), range: [0, 1],
+  const objDims = OBJ.map((f, k) => ({label: f + " (N)", tickformat: ".3~g", values: pcIds.map(i => FMAT[i][k])}));
+  const dims = objDims.concat(params.filter(p => p.hi > p.lo).map(p => ({label: p.name + (p.unit ? ` (${p.unit})` : ""), range: [0, 1],
     tickvals: [0, 0.5, 1], ticktext: [String(p.lo), "", String(p.hi)],
-    values: pcIds.map(i => (val(i, p.name) - p.lo) / (p.hi - p.lo))}));
+    values: pcIds.map(i => (val(i, p.name) - p.lo) / (p.hi - p.lo))})));
   const sums = pcIds.map(weightedSum);
   Plotly.react(pc, [{type: "parcoords", dimensions: dims, labelangle: -30, labelfont: {size: 10}, tickfont: {size: 9},
     line: {color: sums, colorscale: "Viridis", reversescale: true, showscale: true,
@@ -652,7 +655,8 @@ function schematicSvg(items, w, h) {
   let x0 = Infinity, x1 = -Infinity, z0 = Infinity, z1 = -Infinity;
   const grow = (x, z) => { x0 = Math.min(x0, x); x1 = Math.max(x1, x); z0 = Math.min(z0, z); z1 = Math.max(z1, z); };
   items.forEach(it => { const g = D.schematics[it.id]; if (!g) return; grow(-g.palm[0], -g.palm[1]); grow(g.palm[0], 0);
-    g.phalanges.forEach(ph => ph.forEach(([x, z]) => grow(x, z))); });
+    g.phalanges.forEach(ph => ph.forEach(([x, z]) => grow(x, z))); g.tendons.forEach(t => t.forEach(([x, z]) => grow(x, z)));
+    g.joints.forEach(([x, z, r]) => { grow(x - r, z - r); grow(x + r, z + r); }); });
   if (!Number.isFinite(x0)) return "<i>no schematic</i>";
   const pad = 5; x0 -= pad; x1 += pad; z0 -= pad; z1 += pad;
   const T = (x, z) => `${(x - x0).toFixed(2)},${(z1 - z).toFixed(2)}`;
@@ -749,7 +753,7 @@ function renderCompare() {
     + `<div class="imgs">A: ${imgs(a)}<br>B: ${imgs(b)}</div></div></div>`;
 }
 
-const T = {start: performance.now()};
+const T = Object.assign({start: performance.now()}, window.explorerLoad);
 buildPairs(); T.pairs = performance.now();
 // the parallel coordinates (WebGL) are drawn when they first scroll into view, so that the first view opens fast
 let pcBuilt = false;
