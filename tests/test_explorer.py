@@ -44,7 +44,7 @@ def runs(tmp_path_factory):
 @pytest.fixture(scope="module")
 def page(runs, tmp_path_factory):
     out = tmp_path_factory.mktemp("page") / "explorer.html"
-    res = g.build_explorer(runs, out, render=True, cap=2)
+    res = g.build_explorer(runs, out, render=True, cap=2, evaluations=True)
     return res
 
 
@@ -120,6 +120,16 @@ def test_pick_and_explore_refuse_a_non_run(tmp_path, capsys):
         assert code == 2 and err.count("\n") == 1 and str(tmp_path) in err
 
 
+def test_explore_command_writes_the_page(runs, tmp_path, capsys):
+    code, out, err = call(capsys, "explore", *runs, "-o", tmp_path / "e.html", "--no-render", "--cap", 3, "--evaluations")
+    assert code == 0, err
+    assert out.startswith(f"wrote {tmp_path / 'e.html'} (") and "32 designs, 3 with renderings and MJCF" in out
+    text = (tmp_path / "e.html").read_text()
+    assert "data:image/jpeg" not in text and '"rendered":false' in text and '"evaluations":[[' in text
+    code, _, err = call(capsys, "explore", *runs, "-o", tmp_path / "e.html", "--cap", -1)
+    assert code == 2 and "--cap = -1 is not allowed" in err and err.count("\n") == 1
+
+
 def test_page_is_one_file_with_plotly_and_the_precomputed_designs(page, runs):
     text = page.path.read_text()
     assert page.size_bytes < 10e6
@@ -156,7 +166,7 @@ def browser():
         opts.add_argument(a)
     profile = tempfile.mkdtemp(prefix="gripperopt-chromium-")
     opts.add_argument(f"--user-data-dir={profile}")
-    opts.set_capability("goog:loggingPrefs", {"performance": "ALL"})
+    opts.set_capability("goog:loggingPrefs", {"performance": "ALL", "browser": "ALL"})
     d = webdriver.Chrome(service=Service(driver_bin), options=opts)
     d.set_script_timeout(20)
     yield d
@@ -166,6 +176,7 @@ def browser():
 
 def open_page(d, path: Path) -> float:
     d.get_log("performance")  # drop what came before
+    d.get_log("browser")
     t0 = time.perf_counter()
     d.get(path.resolve().as_uri())
     while not d.execute_script("return window.explorerReady === true"):
@@ -264,6 +275,15 @@ def test_page_in_chromium(browser, page, runs, capsys, tmp_path):
     assert table.find_elements("css selector", "td.diff")
     groups = d.find_elements("css selector", "#compare-schematic svg g[data-design]")
     assert sorted(int(gr.get_attribute("data-design")) for gr in groups) == sorted([a, b])
+
+    # every feasible evaluation as the plots' background, shown on demand; infeasible designs too
+    d.find_element("id", "show-evals").click()
+    d.find_element("id", "show-infeasible").click()
+    shown = d.execute_script("return document.getElementById('pairs').data.filter(t => t.visible === true)"
+                             ".map(t => t.meta === 'evals' ? 'evals' : t.name)")
+    assert shown.count("evals") == 6 and "fixed, seed 1 (infeasible)" in shown
+    errors = [e for e in d.get_log("browser") if e["level"] == "SEVERE"]
+    assert not errors, errors
 
     # 4. no request but the file itself (data: URIs of the images are no requests); Chromium's own
     # chrome:// pages (documentURL chrome://...) are not the page's
