@@ -276,6 +276,18 @@ def test_page_in_chromium(browser, page, runs, capsys, tmp_path):
     groups = d.find_elements("css selector", "#compare-schematic svg g[data-design]")
     assert sorted(int(gr.get_attribute("data-design")) for gr in groups) == sorted([a, b])
 
+    # brushing the parallel coordinates (here the f1 axis, of the fixed mode) highlights those designs in the plots
+    F0 = np.array([r[0] for r in F])
+    cut = float(np.median(F0[feas]))
+    d.execute_script("window.explorer.buildParcoords(); Plotly.restyle(document.getElementById('parcoords'), "
+                     "{'dimensions[0].constraintrange': [[0, arguments[0]]]}, [0])", cut)
+    time.sleep(0.5)
+    want = sorted(k for k, (run, row) in enumerate(where) if run == runs[0] and feas[k] and F0[k] <= cut)
+    assert sorted(d.execute_script("return [...window.explorer.state.selected]")) == want and want
+    sel = d.execute_script("return document.getElementById('pairs').data.filter(t => t.selectedpoints && t.selectedpoints.length)"
+                           ".map(t => t.selectedpoints.map(k => t.customdata[k]))")
+    assert len(sel) == 6 and all(sorted(s) == want for s in sel)  # the same designs in every panel
+
     # every feasible evaluation as the plots' background, shown on demand; infeasible designs too
     d.find_element("id", "show-evals").click()
     d.find_element("id", "show-infeasible").click()

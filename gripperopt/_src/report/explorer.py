@@ -226,8 +226,8 @@ def schematic_geometry(design: Design) -> dict[str, Any]:
 
 
 def pareto_rows(pop: Columns, task: Task) -> list[int]:
-    """Rows of the non-dominated feasible members of a population (finite objectives), duplicates
-    kept; the run's ``pareto/`` holds the same designs."""
+    """Rows of the non-dominated feasible members of a population (finite objectives f1..fK), duplicates
+    kept; the run's ``pareto/`` holds the same designs (unless the robust option adds an objective)."""
     from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
     names = task.objective_names
