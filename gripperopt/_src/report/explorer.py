@@ -442,7 +442,7 @@ th{background:#f6f6f6} td.l,th.l{text-align:left}
 tr.atbound td{background:#fff3cd} td.diff{background:#ffe0e0;font-weight:600}
 .flag{color:#a15c00;font-weight:600} .bad{color:#b00000} .ok{color:#1a7f37}
 button{font-size:12px;margin:2px 2px 2px 0} button:disabled{color:#aaa}
-#rule-result{font-weight:600} .imgs img{width:200px;border:1px solid #ccc;margin:2px}
+#rule-result{font-weight:600} .imgs img{width:200px;max-width:48%;border:1px solid #ccc;margin:2px}
 svg.schem{background:#fff;border:1px solid #ddd}
 </style></head><body>
 <header><h1>%%TITLE%%</h1><div id="provenance" class="small"></div><div id="capnote" class="small"></div></header>
@@ -748,7 +748,7 @@ function renderCompare() {
   h += "</table>";
   const imgs = s => { const pre = D.precomputed[String(s)]; return pre && Object.keys(pre.render).length ? GR.map(g => pre.render[g] ? `<img src="${pre.render[g]}" alt="${esc(g)}">` : "").join("") : "<span class='small'>no rendering</span>"; };
   body.innerHTML = `<div style="display:flex;gap:12px;flex-wrap:wrap"><div>${h}<div class="small">highlighted: differences above ${100 * D.diff_tol} % of the parameter's range (or of the larger value)</div></div>`
-    + `<div><div id="compare-schematic">${schematicSvg([{id: String(a), stroke: "#0050d0"}, {id: String(b), stroke: "#e07000"}], 460, 300)}</div>`
+    + `<div><div id="compare-schematic">${schematicSvg([{id: String(a), stroke: "#0050d0"}, {id: String(b), stroke: "#e07000"}], 340, 250)}</div>`
     + `<div class="small">overlaid: <span style="color:#0050d0">A</span> and <span style="color:#e07000">B</span>, to scale</div>`
     + `<div class="imgs">A: ${imgs(a)}<br>B: ${imgs(b)}</div></div></div>`;
 }
