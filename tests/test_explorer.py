@@ -123,7 +123,7 @@ def test_pick_and_explore_refuse_a_non_run(tmp_path, capsys):
 def test_explore_command_writes_the_page(runs, tmp_path, capsys):
     code, out, err = call(capsys, "explore", *runs, "-o", tmp_path / "e.html", "--no-render", "--cap", 3, "--evaluations")
     assert code == 0, err
-    assert out.startswith(f"wrote {tmp_path / 'e.html'} (") and "32 designs, 3 with renderings and MJCF" in out
+    assert out.startswith(f"wrote {tmp_path / 'e.html'} (") and "32 designs, 3 with MJCF (renderings off)" in out
     text = (tmp_path / "e.html").read_text()
     assert "data:image/jpeg" not in text and '"rendered":false' in text and '"evaluations":[[' in text
     code, _, err = call(capsys, "explore", *runs, "-o", tmp_path / "e.html", "--cap", -1)

@@ -44,8 +44,9 @@ def register(app: typer.Typer) -> None:
         t0 = time.perf_counter()
         res = build_explorer(run_dirs, out, render=not no_render, cap=cap, evaluations=evaluations,
                              progress=lambda line: print(line, file=sys.stderr, flush=True))
+        what = "with renderings and MJCF" if not no_render else "with MJCF (renderings off)"
         typer.echo(f"wrote {res.path} ({res.size_bytes / 1e6:.1f} MB, {res.designs} designs, {res.precomputed} "
-                   f"with renderings and MJCF, {time.perf_counter() - t0:.1f} s)")
+                   f"{what}, {time.perf_counter() - t0:.1f} s)")
         for n in res.notes:
             typer.echo(f"note: {n}")
 

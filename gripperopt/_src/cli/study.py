@@ -87,7 +87,8 @@ def register(app: typer.Typer) -> None:
         (out / "report").mkdir(parents=True, exist_ok=True)
         ex = build_explorer(runs, out / "report" / "explorer.html", render=not no_render,
                             progress=None if quiet else lambda line: print(line, file=sys.stderr, flush=True))
-        typer.echo(f"explorer: {ex.path} ({ex.size_bytes / 1e6:.1f} MB, {ex.precomputed} designs with renderings)")
+        typer.echo(f"explorer: {ex.path} ({ex.size_bytes / 1e6:.1f} MB, {ex.designs} designs, {ex.precomputed} "
+                   f"{'with renderings and MJCF' if not no_render else 'with MJCF (renderings off)'})")
         res = build_report(runs, out / "report", render=not no_render)
         typer.echo(f"study finished in {time.perf_counter() - t0:.0f} s: {res.html_path}")
         for n in res.notes:

@@ -515,21 +515,28 @@ function setRule(s, w) {
   FA.forEach((f, k) => document.getElementById("w-" + f).value = w[k]);
   applyRule();
 }
-function applyRule() {
+function computeRule() {  // the rule's pick at the controls' setting: state and text, nothing drawn
   const [s, w] = readRule();
   const out = document.getElementById("rule-result");
-  if (!ruleOk(s, w)) { out.textContent = "σ limit must be > 0, weights >= 0 and one > 0"; out.className = "bad"; return; }
+  if (!ruleOk(s, w)) { out.textContent = "σ limit must be > 0, weights >= 0 and one > 0"; out.className = "bad"; return false; }
   state.sigma = s; state.weights = w;
   const r = window.explorer.rule(s, w);
   const wsum = FA.map((f, k) => `${w[k]} ${f}`).join(" + ");
-  if (r === null) { state.rulePick = null; out.textContent = "rule picks: nothing (no feasible design)"; }
+  if (r === null) { state.rulePick = null; out.textContent = "rule picks: nothing (no feasible design)"; out.className = "bad"; }
   else {
     state.rulePick = r.row;
     out.textContent = `rule picks: ${label(r.row)}, ${wsum} = ${fmt(r.total)} N` + (r.byRule ? "" : ` (fallback: none has ${SIG.join(", ")} < ${s} N)`);
     out.className = r.byRule ? "" : "bad";
     out.dataset.pick = String(r.row); out.dataset.byRule = String(r.byRule);
   }
-  updateMarks(); if (state.rulePick !== null) setCurrent(state.rulePick); updateParcoordsColour();
+  return true;
+}
+function applyRule() {  // the controls moved: the rule's pick becomes the picked design
+  if (!computeRule()) return;
+  if (state.rulePick !== null) state.current = state.rulePick;
+  updateMarks(["rule pick", "picked"]);
+  if (state.current !== null) renderPanel(state.current);
+  updateParcoordsColour();
 }
 document.getElementById("sigma").addEventListener("input", e => { document.getElementById("sigma-num").value = e.target.value; applyRule(); });
 document.getElementById("sigma-num").addEventListener("input", e => { document.getElementById("sigma").value = e.target.value; applyRule(); });
@@ -575,7 +582,8 @@ function buildPairs() {
   }));
   const mk = (name, marker) => { MARKS[name] = [];
     PAIRS.forEach((_, p) => { MARKS[name].push(traces.length);
-      traces.push({type: "scatter", mode: "markers", x: [], y: [], name: name, showlegend: p === 0 && name !== "hover",
+      const xy = markXY(name, p);
+      traces.push({type: "scatter", mode: "markers", x: xy[0], y: xy[1], name: name, showlegend: p === 0 && name !== "hover",
         legendgroup: name, hoverinfo: "skip", xaxis: axisName(p, "x"), yaxis: axisName(p, "y"), marker: marker}); }); };
   mk("rule pick", {size: 16, symbol: "star", color: "gold", line: {color: "black", width: 1}});
   mk("picked", {size: 18, symbol: "circle-open", color: "black", line: {width: 2.5}});
@@ -589,12 +597,14 @@ function buildPairs() {
   pairs.on("plotly_selected", e => { setSelection(e && e.points.length ? e.points.filter(q => q.customdata !== undefined).map(q => q.customdata) : null); });
   pairs.on("plotly_deselect", () => setSelection(null));
 }
-function updateMarks(which) {
-  const ids = {"rule pick": state.rulePick, "picked": state.current, "pin A": state.pins[0], "pin B": state.pins[1], "hover": state.hover};
-  const names = which || Object.keys(ids);
+function markXY(name, p) {
+  const i = {"rule pick": state.rulePick, "picked": state.current, "pin A": state.pins[0], "pin B": state.pins[1], "hover": state.hover}[name];
+  const [a, b] = PAIRS[p];
+  return i === null ? [[], []] : [[FMAT[i][a]], [FMAT[i][b]]];
+}
+function updateMarks(names) {
   const xs = [], ys = [], tr = [];
-  names.forEach(n => PAIRS.forEach(([a, b], p) => { const i = ids[n];
-    tr.push(MARKS[n][p]); xs.push(i === null ? [] : [FMAT[i][a]]); ys.push(i === null ? [] : [FMAT[i][b]]); }));
+  names.forEach(n => PAIRS.forEach((_, p) => { const xy = markXY(n, p); tr.push(MARKS[n][p]); xs.push(xy[0]); ys.push(xy[1]); }));
   Plotly.restyle(pairs, {x: xs, y: ys}, tr);
 }
 function setSelection(ids) {
@@ -687,8 +697,8 @@ function download(name, text, type) {
   document.body.appendChild(a); a.click(); setTimeout(() => { URL.revokeObjectURL(a.href); a.remove(); }, 0);
 }
 function slug(i) { return D.runs[POOL[i].run].label.replace(/[^a-z0-9]+/gi, "_") + "_row" + POOL[i].row; }
-function setCurrent(i) {
-  state.current = i; updateMarks(["picked"]);
+function setCurrent(i) { state.current = i; updateMarks(["picked"]); renderPanel(i); }
+function renderPanel(i) {
   const r = D.runs[POOL[i].run], row = POOL[i].row, pre = D.precomputed[String(i)];
   const feas = val(i, "feasible");
   let h = `<div id="pick-id" data-index="${i}" data-run="${POOL[i].run}" data-row="${row}"><b>${esc(label(i))}</b> `
@@ -754,6 +764,7 @@ function renderCompare() {
 }
 
 const T = Object.assign({start: performance.now()}, window.explorerLoad);
+computeRule(); state.current = state.rulePick;  // the first view: the rule's pick at its defaults, drawn with the plots
 buildPairs(); T.pairs = performance.now();
 // the parallel coordinates (WebGL) are drawn when they first scroll into view, so that the first view opens fast
 let pcBuilt = false;
@@ -763,7 +774,9 @@ if ("IntersectionObserver" in window) {
     .observe(document.getElementById("parcoords"));
 } else buildPcOnce();
 window.explorer.buildParcoords = buildPcOnce;
-applyRule(); renderCompare(); T.done = performance.now();
+if (state.current !== null) renderPanel(state.current);
+else document.getElementById("panel-body").textContent = "No feasible design in the runs' last populations.";
+renderCompare(); T.done = performance.now();
 window.explorerTimings = T;
 window.explorerReady = true;
 """
