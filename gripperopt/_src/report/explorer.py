@@ -551,8 +551,8 @@ const RUNTRACES = [];  // {trace, run, feasible, ids}
 const MARKS = {};  // name -> trace indices (one per panel)
 function axisName(p, xy) { return xy + (p === 0 ? "" : String(p + 1)); }
 function buildPairs() {
-  const traces = [], layout = {margin: {l: 50, r: 10, t: 10, b: 40}, hovermode: "closest", dragmode: "select",
-    showlegend: true, legend: {orientation: "h", y: -0.09}, uirevision: "keep"};
+  const traces = [], layout = {margin: {l: 50, r: 10, t: 30, b: 40}, hovermode: "closest", dragmode: "select",
+    showlegend: true, legend: {orientation: "h", x: 0, y: 1.0, yanchor: "bottom"}, uirevision: "keep"};
   PAIRS.forEach(([a, b], p) => {
     const c = p % NCOL, rw = Math.floor(p / NCOL), gap = 0.07;
     layout[axisName(p, "xaxis")] = {domain: [c / NCOL + gap * 0.6, (c + 1) / NCOL - gap * 0.2], anchor: axisName(p, "y"),
@@ -724,10 +724,11 @@ function renderPanel(i) {
   });
   h += "</table><div class='small'>" + GR.map(g => `contact set, ${esc(g)}: <span id="pick-${g}-contacts">{${contactSet(i, g).join(", ")}}</span>`
     + ` (constrained: ${D.task.contact_keys[g].join(", ")} >= ${D.task.force_min[g]} N)`).join("<br>") + "</div>";
-  h += "<h3 style='font-size:13px;margin:6px 0 2px'>Schematic (to scale, rest pose) and renderings</h3>" + schematicSvg([{id: String(i), stroke: null}], 400, 230);
+  h += "<h3 style='font-size:13px;margin:6px 0 2px'>Renderings of the settled grasps (" + GR.map(esc).join(", ") + ") and the schematic (to scale, rest pose)</h3>";
   h += `<div class="imgs">` + (pre && Object.keys(pre.render).length ? GR.map(g => pre.render[g] ?
     `<img alt="${esc(g)}" title="settled grasp: ${esc(g)}" src="${pre.render[g]}">` : "").join("") :
     `<span class="small">no rendering for this design (precomputed for ${npre} designs${D.rendered ? "" : "; renderings off"})</span>`) + "</div>";
+  h += schematicSvg([{id: String(i), stroke: null}], 410, 210);
   h += "<h3 style='font-size:13px;margin:6px 0 2px'>Parameters</h3><table><tr><th class='l'>name</th><th>value</th><th class='l'>unit</th><th>bounds</th><th class='l'></th></tr>";
   r.params.forEach(p => { const v = val(i, p.name), fl = boundFlag(p, v);
     h += `<tr class="${fl ? "atbound" : ""}" title="${esc(p.doc)}"><td class="l">${p.name}</td><td id="pick-p-${p.name}">${fmt(v, 3)}</td>`
