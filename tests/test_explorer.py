@@ -288,6 +288,11 @@ def test_page_in_chromium(browser, page, runs, capsys, tmp_path):
                            ".map(t => t.selectedpoints.map(k => t.customdata[k]))")
     assert len(sel) == 6 and all(sorted(s) == want for s in sel)  # the same designs in every panel
 
+    # the variable mode's parameters (its stiffness sets) in the parallel coordinates
+    d.find_element("css selector", "input[name=pcmode][value=variable]").click()
+    labels = d.execute_script("return document.getElementById('parcoords').data[0].dimensions.map(x => x.label)")
+    assert labels[:4] == ["f1 (N)", "f2 (N)", "f3 (N)", "f4 (N)"] and "SE1 (N·m/rad)" in labels and "S1 (N·m/rad)" not in labels
+
     # every feasible evaluation as the plots' background, shown on demand; infeasible designs too
     d.find_element("id", "show-evals").click()
     d.find_element("id", "show-infeasible").click()

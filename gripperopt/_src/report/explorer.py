@@ -457,7 +457,7 @@ svg.schem{background:#fff;border:1px solid #ddd}
 </div>
 <div id="main">
  <div>
-  <div class="card"><h2>Objectives of the last population (Fig. 6), linked: click to pick, hover to find it in every panel, box-select to highlight</h2><div id="pairs" style="height:600px"></div></div>
+  <div class="card"><h2>Objectives of the last population (Fig. 6), linked: click to pick, hover to find it in every panel, box-select to highlight</h2><div id="pairs"></div></div>
   <div class="card" style="margin-top:8px"><h2>Parallel coordinates of the feasible designs: the objectives (N), then the parameters scaled to their bounds (lower to upper), coloured by the weighted sum of the F_A objectives; drag along an axis to brush (the brushed designs are highlighted in the plots above)</h2>
    <div id="pc-modes"></div><div id="parcoords" style="height:330px"></div></div>
   <div class="card" id="compare" style="margin-top:8px"><h2>Compare pinned designs</h2><div id="compare-body" class="small">Pin two designs (buttons in the panel) to compare them.</div></div>
@@ -547,6 +547,7 @@ const PAIRS = [];
 for (let a = 0; a < OBJ.length; a++) for (let b = a + 1; b < OBJ.length; b++) PAIRS.push([a, b]);
 const NCOL = Math.min(3, PAIRS.length), NROW = Math.ceil(PAIRS.length / NCOL);
 const pairs = document.getElementById("pairs");
+pairs.style.height = (NROW * 290 + 30) + "px";  // two rows for the paper's four objectives, more for more grasps
 const RUNTRACES = [];  // {trace, run, feasible, ids}
 const MARKS = {};  // name -> trace indices (one per panel)
 function axisName(p, xy) { return xy + (p === 0 ? "" : String(p + 1)); }
