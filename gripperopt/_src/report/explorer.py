@@ -499,7 +499,7 @@ document.getElementById("provenance").textContent = "Runs: " + D.runs.map(r =>
   + ". Pool of the rule and of the plots: the last population of each run.";
 const npre = Object.keys(D.precomputed).length;
 document.getElementById("capnote").textContent = `Renderings and MJCF scenes are precomputed for ${npre} designs `
-  + `(the rule's picks for σ limits 0.1-1 N and the Pareto sets by f1 + f2; cap: ${D.cap} designs per page`
+  + `(the rule's picks for σ limits 0.1-1 N and the Pareto sets by ${FA.join(" + ")}; cap: ${D.cap} designs per page`
   + (D.rendered ? "" : "; renderings were switched off") + `; outlined in black in the plots). Every design has its parameters, forces, schematic and JSON.`
   + (D.notes.length ? " Notes: " + D.notes.join("; ") : "");
 const wspan = document.getElementById("weights");
