@@ -375,7 +375,8 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
         hb.append(f"<h3>{html.escape(labels[id(run)])}</h3>")
         table(tables.simple_table(["setting", "value"], _run_settings(run)))
 
-    _insert_summary(md, hb, summary_at, runs, robust_shares, task)
+    # `gripperopt study` writes the explorer first (report/explorer.py); the summary links it
+    _insert_summary(md, hb, summary_at, runs, robust_shares, task, explorer=(out / "explorer.html").exists())
 
     if notes:
         section("Notes")
@@ -396,7 +397,8 @@ PAPER_DIFFERS = ("Ours differ because this model reads what the paper leaves ope
                  "design needs another F_A here.")
 
 
-def _insert_summary(md: list[str], hb: list[str], at: tuple[int, int], runs, robust_shares, task) -> None:
+def _insert_summary(md: list[str], hb: list[str], at: tuple[int, int], runs, robust_shares, task, *,
+                    explorer: bool = False) -> None:
     """Puts the summary (question, answer with numbers, seeds, fallbacks, what next) right after
     the provenance line."""
     text = answer_summary(runs, robust_shares=robust_shares,
@@ -409,6 +411,9 @@ def _insert_summary(md: list[str], hb: list[str], at: tuple[int, int], runs, rob
     for k, t in enumerate(text):
         m.extend([f"**{t}**" if k == 0 else t, ""])
         h.append(f"<p><strong>{html.escape(t)}</strong></p>" if k == 0 else f"<p>{html.escape(t)}</p>")
+    if explorer:
+        m.extend(["[Explore the runs in the browser: explorer.html](explorer.html)", ""])
+        h.append('<p><a href="explorer.html">Explore the runs in the browser: explorer.html</a></p>')
     h.append("</section>")
     md[at[0]:at[0]] = m
     hb[at[1]:at[1]] = h
