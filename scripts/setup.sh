@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# One-time set-up on a fresh machine: headless OpenGL for the renderings (Debian packages),
+# One-time set-up on a fresh machine: headless OpenGL for the renderings and Chromium for the
+# explorer's browser tests (Debian packages),
 # then a virtual environment with exactly the locked dependencies (requirements.lock, hashes
 # checked) and the package itself, editable, without resolving anything anew.
 set -euo pipefail
@@ -8,7 +9,7 @@ if command -v apt-get >/dev/null 2>&1; then
   SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
   export DEBIAN_FRONTEND=noninteractive
   $SUDO apt-get update -qq
-  $SUDO apt-get install -y -qq libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 >/dev/null
+  $SUDO apt-get install -y -qq libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 chromium chromium-driver >/dev/null
 fi
 python3 -m venv .venv
 . .venv/bin/activate
