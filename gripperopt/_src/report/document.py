@@ -196,7 +196,7 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
         if b is None:
             rows.append([labels[id(r)], "none feasible", *(float("nan") for _ in objectives)])
             continue
-        rule = "yes" if b.by_rule else f"no: no member meets the std limits; least {total} of the feasible"
+        rule = "yes" if b.by_rule else f"no: {b.why_not or 'no member meets the std limits'}; least {total} of the feasible"
         rows.append([labels[id(r)], rule, *(b.objectives[k] for k in objectives)])
         slug = _slug(labels[id(r)])
         (out / f"best_{slug}.json").write_text(json.dumps(b.design.to_dict(), indent=2) + "\n")

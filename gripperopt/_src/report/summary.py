@@ -6,6 +6,7 @@ the fixed-vs-variable reductions. No simulation and no file access happen here.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -55,6 +56,7 @@ class Best:
     design: Design
     objectives: dict[str, float]
     by_rule: bool  # False: no member met the rule; this is the feasible member with least f1 + f2
+    why_not: str = ""  # by_rule False: why the rule selects nothing, in one sentence (rule_empty_reason)
 
 
 def best_member(pop: Columns, mode: str, *, std_limit: float = STD_LIMIT_N, task: Task | None = None) -> Best | None:
@@ -72,7 +74,68 @@ def best_member(pop: Columns, mode: str, *, std_limit: float = STD_LIMIT_N, task
     row, by_rule = found
     design = design_from_dict({"mode": mode, **{p.name: float(pop[p.name][row]) for p in parameters(mode, task)}},
                               check_bounds=False, task=task)
-    return Best(row=row, design=design, objectives={k: float(v[row]) for k, v in f.items()}, by_rule=by_rule)
+    why = "" if by_rule else rule_empty_reason(pop, task=task, std_limit=std_limit)
+    return Best(row=row, design=design, objectives={k: float(v[row]) for k, v in f.items()}, by_rule=by_rule,
+                why_not=why)
+
+
+# The box pinch's floor (docs/model.md, "Why the paper's rule selects nothing"): with phalanx 1 free
+# and the palm carrying what the fingertips press down (F0 = FL3 + FR3 = 2 FL3), the least
+# population std of (F0, 0, FL2, FL3) at F0 + FL2 + FL3 = F_C is F_C sqrt(3/28) / 2, at
+# (6/7, 0, 5/7, 3/7) F_C / 2: sqrt(3/28) = 0.3273 N at F_C = 2 N.
+PINCH_FLOOR_PER_N = math.sqrt(3.0 / 28.0) / 2.0  # σ floor per newton of F_C
+# How closely F0 must equal FL3 + FR3 (relative) and FL1 vanish (N) to count as that balance:
+# both are exact in the model (vertical balance of a frictionless box), to the solver's ~1e-8 N.
+BALANCE_REL_TOL = 1e-3
+FREE_PHALANX_N = 1e-6
+
+
+def rule_empty_reason(pop: Columns, *, task: Task | None = None, std_limit: float = STD_LIMIT_N) -> str:
+    """Why no feasible member of ``pop`` meets every σ limit of the paper's rule, in one sentence
+    derived from the population's columns (no simulation).
+
+    For a box pinch whose every feasible grasp has phalanx 1 free and F0 = FL3 + FR3 (the box's
+    vertical balance when it moves only along z and the palm carries what the fingertips press
+    down) the sentence names that balance and its σ floor F_C sqrt(3/28) / 2; otherwise it names the
+    σ objective no feasible member meets and its lowest value, or says that each limit is met by
+    some members but none meets all."""
+    task = task or paper_task()
+    feas = np.asarray(pop["feasible"], dtype=bool)
+    names = task.objective_names
+    F = np.column_stack([np.asarray(pop[k], dtype=float) for k in names]) if names else np.zeros((len(feas), 0))
+    feas &= np.all(np.isfinite(F), axis=1)
+    n = int(feas.sum())
+    if n == 0:
+        return "no member is feasible"
+    sigmas = [(f, g) for f, g, kind in task.objectives if kind == "sigma"]
+    unmet = []
+    for f, g in sigmas:
+        v = F[feas, names.index(f)]
+        if not (v < std_limit).any():
+            unmet.append((f, g, float(v.min())))
+    if not unmet:
+        counts = ", ".join(f"{f} < {std_limit:g} N: {int((F[feas, names.index(f)] < std_limit).sum())}"
+                           for f, _ in sigmas)
+        return f"each σ limit is met by some of the {n} feasible members ({counts}), but none meets all at once"
+    parts = []
+    for f, g, low in unmet:
+        spec = task.grasp(g)
+        col = lambda k: np.asarray(pop[f"{g}_{k}"], dtype=float)[feas]  # noqa: E731
+        balance = False
+        if spec.object.shape == "box" and spec.type == "pinch" and f"{g}_F0" in pop:
+            f0, fl1, down = col("F0"), col("FL1"), col("FL3") + col("FR3")
+            balance = bool(np.all(f0 > 0) and np.all(np.abs(fl1) < FREE_PHALANX_N)
+                           and np.all(np.abs(f0 - down) <= BALANCE_REL_TOL * f0))
+        if balance:
+            floor = PINCH_FLOOR_PER_N * spec.force_target
+            parts.append(f"every one of the {n} feasible {g} grasps rests on the palm with phalanx 1 free and "
+                         f"F0 = FL3 + FR3 (the box moves only along z, and the palm carries exactly what the "
+                         f"fingertips press down), which bounds {f} = σ(F) below by F_C √(3/28) / 2 = {floor:.4f} N "
+                         f"(lowest here {low:.4f} N), above the {std_limit:g} N limit")
+        else:
+            parts.append(f"no feasible member has {f} = σ(F, {g}) < {std_limit:g} N (lowest {low:.4g} N "
+                         f"over {n} feasible members)")
+    return "; ".join(parts)
 
 
 def parameter_stats(pop: Columns, mode: str, best: Best | None, task: Task | None = None) -> dict[str, dict[str, float]]:
@@ -190,5 +253,5 @@ def grasp_stats(pop: Columns, task: Task | None = None) -> dict[str, dict[str, f
     return out
 
 
-__all__ = ["generation_stats", "grasp_stats", "best_member", "Best", "parameter_stats",
+__all__ = ["generation_stats", "grasp_stats", "best_member", "Best", "parameter_stats", "rule_empty_reason",
            "reductions", "best_grasps", "OBJECTIVES", "STD_LIMIT_N"]
