@@ -55,6 +55,32 @@ def resolve_task(path: Optional[Path]) -> Task:
         raise
 
 
+def run_option():
+    import typer
+
+    return typer.Option(None, "--run", metavar="RUN_DIR",
+                        help="simulate under a stored run's physics and task (its config.toml and task.toml), "
+                             "e.g. for a design of its pareto/ folder")
+
+
+def resolve_run(run_dir: Optional[Path], task_file: Optional[Path]) -> tuple[Task, dict | None]:
+    """The task and the [physics] table to simulate with: a run's (``--run``), or the task of
+    ``--task`` (default the paper's) with the default physics (None)."""
+    if run_dir is None:
+        return resolve_task(task_file), None
+    if task_file is not None:
+        raise UserError("give --task or --run, not both (a run carries its own task)")
+    from ..opt.store import open_run
+
+    try:
+        info = open_run(run_dir)
+    except GripperoptError as e:
+        e.flag = e.flag or "--run"
+        raise
+    physics = info.config.get("physics")
+    return info.task, dict(physics) if isinstance(physics, dict) else None
+
+
 def check_object(obj: Optional[str], task: Task | None = None, *, all_allowed: bool = False) -> tuple[str, ...]:
     """The grasps of ``task`` that --object names (``all``: every one, where allowed; None: all
     where allowed, else the first enveloping grasp)."""

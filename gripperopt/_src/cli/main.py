@@ -12,7 +12,7 @@ import typer
 
 from ..errors import GripperoptError
 from .common import (Stopped, UserError, check_object, check_out_file, design_argument, object_option, preset_option,
-                     resolve_design, resolve_task, task_option, write_out)
+                     resolve_design, resolve_run, resolve_task, run_option, task_option, write_out)
 from .optimize import register as register_optimize
 from .report import register as register_report
 from .robustness import register as register_robustness
@@ -54,20 +54,23 @@ def evaluate(
     preset_name: Optional[str] = preset_option(),
     obj: str = object_option("all", "a grasp of the task (the paper's: box, cylinder) or all"),
     task_file: Optional[Path] = task_option(),
+    run_dir: Optional[Path] = run_option(),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object instead of the table"),
 ) -> None:
-    """Simulate the grasps of a design (those of --task, default the paper's) and print forces,
-    objectives and constraints."""
+    """Simulate the grasps of a design (those of --task, default the paper's, or of --run under its
+    physics) and print forces, objectives and constraints."""
     from ..sim.evaluate import evaluate as run_eval, grasp, grasp_to_dict
+    from ..sim.numerics import run_numerics
 
-    task = resolve_task(task_file)
+    task, physics = resolve_run(run_dir, task_file)
+    num = run_numerics(physics)
     d = resolve_design(design, preset_name, task)
     objects = check_object(obj, task, all_allowed=True)
     if obj == "all":
-        ev = run_eval(d, task=task)
+        ev = run_eval(d, task=task, numerics=num)
         out = ev.to_dict()
     else:
-        g = grasp(d, task.grasp(objects[0]))
+        g = grasp(d, task.grasp(objects[0]), numerics=num)
         out = {"design": d.to_dict(), "grasps": {objects[0]: grasp_to_dict(g)}}
     if as_json:
         typer.echo(json.dumps(out, indent=2, allow_nan=False))

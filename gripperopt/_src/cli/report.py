@@ -9,7 +9,7 @@ from typing import List, Optional
 import typer
 
 from .common import (Stopped, UserError, check_object, check_out_file, design_argument, object_option, preset_option,
-                     resolve_design, resolve_task, task_option, write_out)
+                     resolve_design, resolve_run, run_option, task_option, write_out)
 
 
 def register(app: typer.Typer) -> None:
@@ -43,6 +43,7 @@ def register(app: typer.Typer) -> None:
         preset_name: Optional[str] = preset_option(),
         obj: Optional[str] = object_option(),
         task_file: Optional[Path] = task_option(),
+        run_dir: Optional[Path] = run_option(),
         out: Path = typer.Option(..., "-o", "--out", metavar="FILE.png", help="PNG file to write (its folder must exist)"),
         width: int = typer.Option(640, "--width", metavar="PIXELS", help="image width, 16 to 4096"),
         height: int = typer.Option(480, "--height", metavar="PIXELS", help="image height, 16 to 4096"),
@@ -55,7 +56,7 @@ def register(app: typer.Typer) -> None:
         is 1."""
         from ..report.render import render_grasp_annotated
 
-        task = resolve_task(task_file)
+        task, physics = resolve_run(run_dir, task_file)
         d = resolve_design(design, preset_name, task)
         (obj,) = check_object(obj, task)
         for name, v in (("--width", width), ("--height", height)):
@@ -63,7 +64,7 @@ def register(app: typer.Typer) -> None:
                 raise UserError(f"{name} = {v} is not allowed; it must be in [16, 4096] pixels")
         check_out_file(out)
         title = preset_name if preset_name is not None else design.stem
-        r = render_grasp_annotated(d, obj, title=title, height=height, width=width, task=task)
+        r = render_grasp_annotated(d, obj, title=title, height=height, width=width, task=task, physics=physics)
         write_out(out, lambda path: path.write_bytes(r.png))
         typer.echo(f"wrote {out}")
         if not r.feasible:

@@ -9,8 +9,8 @@ from typing import Optional
 
 import typer
 
-from .common import (UserError, check_out_file, design_argument, preset_option, resolve_design, resolve_task,
-                     task_option, write_out)
+from .common import (UserError, check_out_file, design_argument, preset_option, resolve_design, resolve_run,
+                     run_option, task_option, write_out)
 
 
 def register(app: typer.Typer) -> None:
@@ -20,6 +20,7 @@ def register(app: typer.Typer) -> None:
         design: Optional[Path] = design_argument(),
         preset_name: Optional[str] = preset_option(),
         task_file: Optional[Path] = task_option(),
+        run_dir: Optional[Path] = run_option(),
         samples: int = typer.Option(100, "--samples", metavar="N", help="number of perturbed samples (>= 1)"),
         seed: int = typer.Option(0, "--seed", metavar="N", help="random seed of the perturbations (>= 0)"),
         stiffness_rel: float = typer.Option(0.1, "--stiffness-rel", metavar="REL",
@@ -36,7 +37,7 @@ def register(app: typer.Typer) -> None:
         force, and report the share that stays feasible and the spread of F_A and σ per grasp."""
         from ..sim.robustness import LIMITS, Perturbation, robustness as run_robustness
 
-        task = resolve_task(task_file)
+        task, physics = resolve_run(run_dir, task_file)
         d = resolve_design(design, preset_name, task)
         if samples < 1:
             raise UserError(f"--samples = {samples} is not allowed; it must be at least 1")
@@ -49,7 +50,10 @@ def register(app: typer.Typer) -> None:
                 raise UserError(f"--{k.replace('_', '-')} = {v:g} is not allowed; it must be in [{lo:g}, {hi:g}]")
         if out is not None:
             check_out_file(out)
-        res = run_robustness(d, samples=samples, seed=seed, perturbation=Perturbation(**given), task=task)
+        from ..sim.numerics import run_numerics
+
+        res = run_robustness(d, samples=samples, seed=seed, perturbation=Perturbation(**given), task=task,
+                             numerics=run_numerics(physics))
         summary = res.summary()
         if out is not None:
             from ..report.figures import robustness_figure
