@@ -245,9 +245,11 @@ def test_physics_settings_are_recorded_run_settings(reference, tmp_path):
     from gripperopt import ConfigError, config_from_run
 
     assert tomllib.loads((reference / "config.toml").read_text())["physics"] == {
-        "force_norm": "total", "spring_torque_max": math.inf, "tendon_friction": 0.0}
+        "force_norm": "total", "spring_torque_max": math.inf, "tendon_friction": 0.0,
+        "contact_friction": 0.0, "object_start": "palm"}
     run = tmp_path / "euclid"
-    physics = {"force_norm": "euclidean", "tendon_friction": 0.05, "spring_torque_max": 0.5}
+    physics = {"force_norm": "euclidean", "tendon_friction": 0.05, "spring_torque_max": 0.5, "contact_friction": 0.0,
+               "object_start": "palm"}
     run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=1, seed=SEED, physics=physics), run,
                      runner=SerialRunner(), progress=False)
     assert config_from_run(run).physics == physics
@@ -267,6 +269,9 @@ def test_physics_settings_are_recorded_run_settings(reference, tmp_path):
         assert abs(r[f"{o}_norm"] - math.sqrt(sum(f * f for f in F))) < 1e-9, (o, r[f"{o}_norm"], F)
     for bad, msg in (({"force_norm": "l2"}, "force_norm = 'l2' is not known; allowed: total, euclidean"),
                      ({"tendon_friction": 2.0}, "tendon_friction = 2.0 is not allowed; it must be a number in [0, 1]"),
+                     ({"contact_friction": -0.1}, "contact_friction = -0.1 is not allowed; it must be a number in [0, 2]"),
+                     ({"contact_friction": "high"}, "contact_friction = 'high' is not allowed; it must be a number in [0, 2]"),
+                     ({"object_start": "air"}, "object_start = 'air' is not known; allowed: palm, pinch"),
                      ({"spring_torque_max": 0}, "spring_torque_max = 0 is not allowed"),
                      ({"spring": 1}, "physics.spring is not a known setting")):
         with pytest.raises(ConfigError, match=msg.replace("[", r"\[").replace("]", r"\]")):

@@ -35,6 +35,7 @@ from .algorithm import CONSTRAINT_HANDLINGS, CROWDING_FUNCS, PRESETS, SELECTIONS
 from ..sim.design_space import MODES, design_from_dict, parameters, save_design
 from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
 from ..sim.task import Task, load_task, paper_task
+from ..sim.scenes import OBJECT_STARTS
 from .problem import PENALTY, GripperProblem
 from .record import STD_LIMIT_N, best_row, force_sum, objective_columns, rows_to_table
 from .robust import KEYS as ROBUST_KEYS, RobustError, RobustSetting, check_robust
@@ -136,6 +137,9 @@ def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None
                      physics=_check_physics(physics or {}), task=task or paper_task(), robust=robust)
 
 
+CONTACT_FRICTION_MAX = 2.0  # Coulomb mu of the object's contacts; rubber on rubber is ~1-2
+
+
 def _default_physics() -> dict[str, Any]:
     base = default_config()
     return {k: getattr(base, k) for k in RUN_SETTINGS}
@@ -156,7 +160,11 @@ def _check_physics(physics: Mapping[str, Any]) -> dict[str, Any]:
         raise ConfigError(f"spring_torque_max = {t!r} is not allowed; it must be a torque > 0 N·m (inf: no limit)",
                           setting="spring_torque_max")
     _check_float("tendon_friction", out["tendon_friction"], 0.0, 1.0)
-    return {k: (float(v) if k != "force_norm" else v) for k, v in out.items()}
+    _check_float("contact_friction", out["contact_friction"], 0.0, CONTACT_FRICTION_MAX)
+    if out["object_start"] not in OBJECT_STARTS:
+        raise ConfigError(f"object_start = {out['object_start']!r} is not known; allowed: {', '.join(OBJECT_STARTS)}",
+                          setting="object_start")
+    return {k: (v if k in ("force_norm", "object_start") else float(v)) for k, v in out.items()}
 
 
 def _check_int(name, v, lo):

@@ -18,7 +18,7 @@ import numpy as np
 
 from .design_space import Design, to_si
 from .geometry import FingerLayout, finger_layout
-from .numerics import Numerics, default_config, saturating_springs
+from .numerics import Numerics, contact_friction_on, default_config, saturating_springs
 from .scenes import GraspObject, get_object, start_height
 
 FINGER_DEPTH = 0.015  # m, out-of-plane depth of phalanges and palm (the prototype's 15 mm)
@@ -77,6 +77,14 @@ def _add_defaults(spec: mujoco.MjSpec, num: Numerics) -> dict[str, mujoco.MjsDef
     d["contact"].pair.condim = 1  # frictionless: normal force only
     d["contact"].pair.solref = list(num.contact_solref)
     d["contact"].pair.solimp = list(num.contact_solimp)
+    if contact_friction_on(num):
+        # the object's contacts with the palm and the phalanges (the finger-mirror pairs stay
+        # frictionless: the mirror plane stands for the other finger, which moves with this one)
+        d["object_contact"] = spec.add_default("object_contact", d["contact"])
+        d["object_contact"].pair.condim = 3  # normal + two tangential directions
+        d["object_contact"].pair.friction = [num.contact_friction, num.contact_friction, 0.0, 0.0, 0.0]
+    else:
+        d["object_contact"] = d["contact"]
     return d
 
 
@@ -233,10 +241,10 @@ def add_object(spec: mujoco.MjSpec, obj: GraspObject, z0: float, num: Numerics, 
     else:
         body.add_geom(name="object", type=mujoco.mjtGeom.mjGEOM_BOX, size=[obj.half_x, obj.depth / 2, obj.half_z],
                       contype=0, conaffinity=0, mass=obj.mass, rgba=rgba)
-    spec.add_pair(default=defaults["contact"], name="object_palm", geomname1="object", geomname2="palm")
+    spec.add_pair(default=defaults["object_contact"], name="object_palm", geomname1="object", geomname2="palm")
     for side in SIDES:
         for i in (1, 2, 3):
-            spec.add_pair(default=defaults["contact"], name=f"object_{side}{i}", geomname1="object",
+            spec.add_pair(default=defaults["object_contact"], name=f"object_{side}{i}", geomname1="object",
                           geomname2=f"{side}_phalanx{i}")
     # Force sensors for the viewer and for a cross-check (tests/test_grasp_physics.py): the net
     # contact force between the object and the palm / each phalanx. The grasp simulation
@@ -295,6 +303,10 @@ def build_spec(design: Design, obj: GraspObject | str | None, *, numerics: Numer
     spec.option.tolerance = num.solver_tolerance
     spec.option.iterations = num.solver_iterations
     spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
+    if contact_friction_on(num):  # MuJoCo's advice against slow slip in grasps (docs/model.md)
+        spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+        spec.option.impratio = num.friction_impratio
+        spec.option.noslip_iterations = num.friction_noslip_iterations
     # No constraint islands: a held object couples both fingers into one island, so finding
     # islands every step only costs time (4-7 % of a design; the same equilibria to the
     # solver's tolerance, docs/model.md "Speed"). In the spec, so that exported MJCF has it too.
@@ -308,7 +320,7 @@ def build_spec(design: Design, obj: GraspObject | str | None, *, numerics: Numer
     if num.enforce_symmetry:
         add_symmetry(spec, num)
     if obj is not None:
-        add_object(spec, obj, start_height(obj, layout), num, defaults)
+        add_object(spec, obj, start_height(obj, layout, num.object_start), num, defaults)
     spec.worldbody.add_light(name="key", pos=[0, -0.4, 0.4], dir=[0, 1, -1])
     spec.worldbody.add_camera(name="front", pos=[0, -0.45, 0.06], xyaxes=[1, 0, 0, 0, 0, 1])
     return spec

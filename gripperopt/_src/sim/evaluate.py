@@ -80,6 +80,8 @@ def grasp_to_dict(g: GraspResult) -> dict[str, Any]:
         "object_z_mm": _num(g.object_z * 1e3),
         "gaps_mm": {k: _num(v * 1e3) for k, v in g.gaps.items()},
         "penetration_mm": _num(g.penetration * 1e3),
+        # with contact friction: the spread of F_A over the perturbed loading paths (grasp.PATH_STARTS)
+        **({"path_spread": g.path_spread} if math.isfinite(g.path_spread) else {}),
     }
 
 

@@ -26,7 +26,7 @@ import mujoco
 import numpy as np
 
 from .builder import GraspModel
-from .numerics import Numerics, contact_force_norm, default_config
+from .numerics import Numerics, contact_force_norm, contact_friction_on, default_config
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,6 +47,9 @@ class GraspResult:
     steps: int  # mj_step calls
     forwards: int  # mj_forward calls (static solves, measurement)
     gaps: dict[str, float] = dataclasses.field(default_factory=dict)  # m, object to palm ('F0') / left phalanx ('FL1'..)
+    # With contact friction: (max - min) / median of F_A over the perturbed loading paths
+    # (PATH_STARTS); NaN without friction or when the search itself failed.
+    path_spread: float = math.nan
 
     @property
     def F_total_actuator(self) -> float:
@@ -72,6 +75,13 @@ FORCE_KEYS = ("F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3")
 HEIGHT_PROBE = 0.6e-3  # m
 SETTLE_LEVER = 0.05  # m: 0.1 rad/s of a joint ~ 5 mm/s of the object
 UNIQUE_Q_TOL = 1e-4  # rad
+# With contact friction the outcome depends on the loading path, which is part of the definition
+# of F_A (docs/model.md, "Contact friction"): the search's staircase of tensions from the open
+# hand, each reached from the last settled state below it. The repeatability check runs the search
+# again with its first tension scaled by these factors (other staircases) and reports the spread of
+# F_A; more than PATH_SPREAD_MAX is infeasible.
+PATH_STARTS = (0.9, 1.1)
+PATH_SPREAD_MAX = 0.02
 
 
 def _pinv(a: np.ndarray, rcond: float) -> np.ndarray:
@@ -137,6 +147,7 @@ class GraspSimulator:
         # Budgets are simulated time, not steps, so that a smaller time step gets as long to settle.
         self._dt = float(self.m.opt.timestep)
         self._friction = self.num.tendon_friction > 0.0
+        self._contact_friction = contact_friction_on(self.num)
         self._F_A = 0.0
         # Directions of the static solve's finite differences, (nv, k): every coordinate, or,
         # with the fingers coupled as mirror images, each joint pair moved together and the
@@ -368,6 +379,17 @@ class GraspSimulator:
         try:
             for attempt in range(3):
                 self._set_timestep(dt / 2 ** attempt)
+                if self._contact_friction:
+                    # No static solve: with friction the static equations leave the tangential forces
+                    # undetermined (any within the cones), and Newton on MuJoCo's soft friction walks to
+                    # a state that needs none. The settled state of the loading path is the answer:
+                    # every velocity below friction_settle_qvel, then at rest 0.16 s of dynamics must
+                    # leave it in place (no slip, no creep beyond UNIQUE_Q_TOL), measured at rest.
+                    if self.settle(F_A, self.num.friction_settle_qvel):
+                        self.d.qvel[:] = 0.0
+                        if self._stays_put():
+                            return self.measure(F_A)
+                    continue
                 settled = self.settle(F_A, self.num.settle_qvel / 10 ** attempt)
                 if self.static_solve() and (settled or self._stays_put()):
                     return self.measure(F_A)
@@ -391,76 +413,25 @@ class GraspSimulator:
         num = self.num
         self.steps = 0
         self.forwards = 0
-        self.reset()
+        self._best = None
         target, tol = num.force_target, num.force_tol
-        best: _State | None = None
+        spread = math.nan
         try:
-            lo: _State | None = None
-            hi: _State | None = None
-            glo = ghi = 0.0
-            last = ""
-            F = num.tension_start
-            found: _State | None = None
-            prev: _State | None = None
-            prev_g = 0.0
-            for _ in range(num.search_max_iter):
-                if lo is not None and hi is None:
-                    prev, prev_g = lo, glo
-                st = self.equilibrium_at(F)
-                if best is None or abs(st.norm - target) < abs(best.norm - target):
-                    best = st
-                g = self._search_value(st)
-                if abs(g) < tol:
-                    found = st
-                    break
-                # Illinois: when the same end of the bracket moves twice, halve the other's g.
-                if g < 0:
-                    lo, glo = st, g
-                    if last == "lo" and hi is not None:
-                        ghi *= 0.5
-                    last = "lo"
-                else:
-                    hi, ghi = st, g
-                    if last == "hi" and lo is not None:
-                        glo *= 0.5
-                    last = "hi"
-                if lo is not None and hi is not None:
-                    if abs(hi.F_A - lo.F_A) < 1e-6 * max(hi.F_A, lo.F_A):
-                        raise _Failure(
-                            f"|F| jumps from {lo.norm:.3g} to {hi.norm:.3g} N at F_A = {hi.F_A:.4g} N "
-                            f"(snap-through): no settled state has |F| = {target:g} N"
-                        )
-                    F = (lo.F_A * ghi - hi.F_A * glo) / (ghi - glo)
-                elif hi is None:  # still below the target: extrapolate
-                    if F >= num.tension_max:
-                        raise _Failure(
-                            f"|F| never reaches {target:g} N: {st.norm:.3g} N at F_A = {F:.4g} N"
-                        )
-                    if prev is not None and g > prev_g:  # secant through the last two states
-                        F_new = F + (F - prev.F_A) * (-g) / (g - prev_g)
-                    elif st.norm > 1e-3:  # through the origin
-                        F_new = F * target / st.norm
-                    else:
-                        F_new = 4.0 * F
-                    F = min(num.tension_max, min(4.0 * F, max(1.25 * F, 1.02 * F_new)))
-                else:  # above the target from the first tension: come down
-                    F = F * max(0.25, min(0.8, target / st.norm * 0.98))
-                    if F < 1e-3:
-                        raise _Failure("|F| exceeds the target at any tension")
-            if found is None:
-                raise _Failure(f"the tension search did not converge in {num.search_max_iter} settled states")
-            if num.check_unique:
+            found = self._search(num.tension_start)
+            if self._contact_friction:
+                spread, reason = self._path_spread(found)
+                if reason:
+                    raise _Failure(reason)
+                self._restore(found)
+            elif num.check_unique:
                 second = self._second_equilibrium(found)
                 if second:
                     raise _Failure(second)
                 # report the search's state (it meets ||F| - F_C| < eps) and leave d there
-                self.d.qpos[:] = found.qpos
-                self.d.qvel[:] = 0.0
-                self._set_tension(found.F_A)
-                mujoco.mj_forward(self.m, self.d)
-                self.forwards += 1
-            return self._result(found, feasible=True, reason="", violation=0.0)
+                self._restore(found)
+            return self._result(found, feasible=True, reason="", violation=0.0, path_spread=spread)
         except _Failure as e:
+            best = self._best
             # How far from feasible: the gap between F_C and the closest |F| of a settled state,
             # never below the tolerance so that a failed grasp always counts as violated.
             gap = abs(target - best.norm) if best is not None else target
@@ -468,7 +439,108 @@ class GraspSimulator:
                 # No contact at all: add the hand-object distance (1 N per mm), so that
                 # the search is guided toward designs that reach the object.
                 gap += GAP_SLOPE * self._object_distance(best)
-            return self._result(best, feasible=False, reason=e.reason, violation=float(max(gap, tol)))
+            return self._result(best, feasible=False, reason=e.reason, violation=float(max(gap, tol)),
+                                path_spread=spread)
+
+    def _restore(self, st: _State) -> None:
+        """Puts ``d`` at rest at the state ``st`` with its tension applied, forwarded."""
+        self.d.qpos[:] = st.qpos
+        self.d.qvel[:] = 0.0
+        self._set_tension(st.F_A)
+        mujoco.mj_forward(self.m, self.d)
+        self.forwards += 1
+
+    def _path_spread(self, found: _State) -> tuple[float, str]:
+        """With contact friction: the search again from the open hand with its first tension scaled
+        by each of PATH_STARTS; returns (spread of F_A over the paths, '' or the reason the grasp
+        is not repeatable)."""
+        values = [found.F_A]
+        best = self._best
+        for k in PATH_STARTS:
+            start = self.num.tension_start * k
+            try:
+                other = self._search(start)
+            except _Failure as e:
+                return math.nan, (f"more than one outcome along the loading path: F_A = {found.F_A:.4g} N "
+                                  f"starting at {self.num.tension_start:g} N, but starting at {start:g} N {e.reason}")
+            finally:
+                self._best = best
+            values.append(other.F_A)
+        spread = (max(values) - min(values)) / float(np.median(values))
+        if spread > PATH_SPREAD_MAX:
+            return spread, (f"F_A depends on the loading path: {min(values):.4g} to {max(values):.4g} N over "
+                            f"{len(values)} paths (spread {100 * spread:.2g} % > {100 * PATH_SPREAD_MAX:g} %)")
+        return spread, ""
+
+    def _search(self, F: float) -> _State:
+        """The tension search for |F| = F_C from the open hand, first tension ``F``. Raises _Failure.
+
+        Without contact friction each new tension starts from the last settled state. With it,
+        from the last settled state below the target (the open hand before any): every state is
+        then the end of a rising staircase of tensions from the open hand, a loading path."""
+        num = self.num
+        self.reset()
+        target, tol = num.force_target, num.force_tol
+        lo: _State | None = None
+        hi: _State | None = None
+        glo = ghi = 0.0
+        last = ""
+        found: _State | None = None
+        prev: _State | None = None
+        prev_g = 0.0
+        for _ in range(num.search_max_iter):
+            if lo is not None and hi is None:
+                prev, prev_g = lo, glo
+            if self._contact_friction:
+                if lo is None:
+                    self.reset()
+                else:
+                    self._place_object_moved(lo, 0.0)
+            st = self.equilibrium_at(F)
+            best = self._best
+            if best is None or abs(st.norm - target) < abs(best.norm - target):
+                self._best = st
+            g = self._search_value(st)
+            if abs(g) < tol:
+                found = st
+                break
+            # Illinois: when the same end of the bracket moves twice, halve the other's g.
+            if g < 0:
+                lo, glo = st, g
+                if last == "lo" and hi is not None:
+                    ghi *= 0.5
+                last = "lo"
+            else:
+                hi, ghi = st, g
+                if last == "hi" and lo is not None:
+                    glo *= 0.5
+                last = "hi"
+            if lo is not None and hi is not None:
+                if abs(hi.F_A - lo.F_A) < 1e-6 * max(hi.F_A, lo.F_A):
+                    raise _Failure(
+                        f"|F| jumps from {lo.norm:.3g} to {hi.norm:.3g} N at F_A = {hi.F_A:.4g} N "
+                        f"(snap-through): no settled state has |F| = {target:g} N"
+                    )
+                F = (lo.F_A * ghi - hi.F_A * glo) / (ghi - glo)
+            elif hi is None:  # still below the target: extrapolate
+                if F >= num.tension_max:
+                    raise _Failure(
+                        f"|F| never reaches {target:g} N: {st.norm:.3g} N at F_A = {F:.4g} N"
+                    )
+                if prev is not None and g > prev_g:  # secant through the last two states
+                    F_new = F + (F - prev.F_A) * (-g) / (g - prev_g)
+                elif st.norm > 1e-3:  # through the origin
+                    F_new = F * target / st.norm
+                else:
+                    F_new = 4.0 * F
+                F = min(num.tension_max, min(4.0 * F, max(1.25 * F, 1.02 * F_new)))
+            else:  # above the target from the first tension: come down
+                F = F * max(0.25, min(0.8, target / st.norm * 0.98))
+                if F < 1e-3:
+                    raise _Failure("|F| exceeds the target at any tension")
+        if found is None:
+            raise _Failure(f"the tension search did not converge in {num.search_max_iter} settled states")
+        return found
 
     def _height_of(self, st: _State) -> float:
         """The object's centre height (m) at the state ``st``."""
@@ -553,7 +625,8 @@ class GraspSimulator:
         g = self._gaps(st)
         return min(g["FL1"], g["FL2"], g["FL3"])
 
-    def _result(self, st: _State | None, *, feasible: bool, reason: str, violation: float) -> GraspResult:
+    def _result(self, st: _State | None, *, feasible: bool, reason: str, violation: float,
+                path_spread: float = math.nan) -> GraspResult:
         gm = self.gm
         if st is None:
             # No settled state at all: report the gaps of the open hand, so that the contact
@@ -573,4 +646,5 @@ class GraspSimulator:
             object=gm.obj.name, feasible=feasible, reason=reason, violation=violation, F_A=float(st.F_A),
             forces={k: float(v) for k, v in zip(FORCE_KEYS, F)}, norm=st.norm, std=float(np.std(F[:4])),
             q=q, object_z=z, penetration=st.penetration, steps=self.steps, forwards=self.forwards, gaps=gaps,
+            path_spread=path_spread,
         )

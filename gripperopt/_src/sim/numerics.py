@@ -49,6 +49,18 @@ class Numerics:
     # Coulomb friction coefficient of the tendon on every pulley and joint circle (capstan law:
     # the tension falls by e^(-mu phi) over a turn of phi from the actuator toward the fingertip).
     tendon_friction: float = 0.0
+    # Coulomb friction coefficient of the object's contacts (palm and phalanges); 0: frictionless,
+    # normal force only (condim 1), as the paper's force model says. > 0: condim 3 with elliptic
+    # cones (docs/model.md, "Contact friction"); the reported forces stay the normal ones.
+    contact_friction: float = 0.0
+    # friction-to-normal impedance: MuJoCo's soft friction creeps at a rate ~1/impratio; 1000 keeps
+    # the creep of a held grasp below 1e-4 rad per 0.16 s (docs/model.md, "Contact friction")
+    friction_impratio: float = 1000.0
+    friction_settle_qvel: float = 1e-3  # rad/s (and m/s over SETTLE_LEVER): settled, with friction
+    # Where a pinch grasp's object starts (scenes.OBJECT_STARTS): "palm" (as low as the open hand
+    # allows) or "pinch" (between the pads, clear of the palm; held only with contact friction).
+    object_start: str = "palm"
+    friction_noslip_iterations: int = 0  # MuJoCo's NoSlip post-processing sweeps (0: off)
     force_target: float = 2.0  # N, F_C
     force_tol: float = 2e-3  # N, eps: ||F| - F_C| < force_tol (0.1 % of F_C)
     tension_start: float = 8.0  # N, first tension tried
@@ -70,12 +82,16 @@ def contact_force_norm(forces, kind: str) -> float:
 
 
 # The settings a run may choose (its [physics] table); everything else is the project's numerics.
-RUN_SETTINGS = ("force_norm", "spring_torque_max", "tendon_friction")
+RUN_SETTINGS = ("force_norm", "spring_torque_max", "tendon_friction", "contact_friction", "object_start")
 
 
 def run_numerics(physics: Mapping[str, Any] | None) -> Numerics:
     """The simulation settings of a run: the defaults with its [physics] table (RUN_SETTINGS)."""
     return dataclasses.replace(default_config(), **{k: v for k, v in (physics or {}).items() if k in RUN_SETTINGS})
+
+
+def contact_friction_on(num: Numerics) -> bool:
+    return num.contact_friction > 0.0
 
 
 def saturating_springs(num: Numerics) -> bool:

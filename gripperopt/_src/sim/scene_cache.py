@@ -103,7 +103,7 @@ class SceneCache:
                 m.actuator_biasprm[a, 1] = -spring_gain
         for b, g in self._massive.items():
             _set_inertia(m, b, g)
-        z0 = start_height(self.obj, lay)
+        z0 = start_height(self.obj, lay, self.num.object_start)
         m.body_pos[self._object_body] = [0, 0, z0]
         mujoco.mj_setConst(m, d)
         # The tendons carry no spring (stiffness 0); keep their spring length equal to the rest

@@ -75,14 +75,33 @@ def object_gaps(obj: GraspObject, layout: FingerLayout, z: np.ndarray) -> np.nda
     return np.min([rect_rect_gaps(quad, shifts, r) for r in rects], axis=0)
 
 
-def start_height(obj: GraspObject, layout: FingerLayout) -> float:
+# Where a pinch grasp's object starts (Numerics.object_start): "palm", as low as the open hand allows
+# (the default, model-conventions.md); "pinch", between the pads, clear of the palm (pinch_height).
+OBJECT_STARTS = ("palm", "pinch")
+PINCH_PALM_CLEARANCE = 1e-3  # m: with the pinch start, the object's bottom at least this far above the palm
+
+
+def pinch_height(layout: FingerLayout) -> float:
+    """The pinch start (m): the centre height of the middle of phalanx 3's inner face in the open,
+    rest-pose hand, where the closing phalanx 3 meets the sides of an object centred there."""
+    c = phalanx_corners(layout, (0.0, 0.0, 0.0), side=+1)[2]
+    return float((c[2, 1] + c[3, 1]) / 2)  # corners 2, 3: the inner face's ends
+
+
+def start_height(obj: GraspObject, layout: FingerLayout, start: str = "palm") -> float:
     """The lowest centre height z (m) at which the object clears the open hand.
 
     On the palm (z = bottom offset) where it fits; otherwise the first height of a
     0.5 mm scan upward that clears it, refined on a 1 µm grid, with
     ``START_CLEARANCE`` to spare. (Vectorised: ~0.2 ms with a scan, ~30 µs without.)
+    With ``start = "pinch"`` a pinch grasp's object starts instead at :func:`pinch_height`, at least
+    PINCH_PALM_CLEARANCE above the palm, or higher where the open hand is in the way.
     """
+    if start not in OBJECT_STARTS:
+        raise ValueError(f"object_start = {start!r} is not known; allowed: {', '.join(OBJECT_STARTS)}")
     z0 = obj.bottom_offset
+    if start == "pinch" and obj.grasp == "pinch":
+        z0 = max(z0 + PINCH_PALM_CLEARANCE, pinch_height(layout))
     if object_gaps(obj, layout, z0)[0] >= START_CLEARANCE:  # on the palm (most boxes): no scan
         return z0
     coarse = z0 + np.arange(0, 601) * 0.5e-3  # up to 0.3 m, far above any finger (L_F <= 170 mm)
