@@ -1,0 +1,230 @@
+"""Contact friction (the physics option `contact_friction`, docs/model.md "Contact friction") and the
+pinch start (`object_start = "pinch"`): known answers, balance, slip, repeatability, and that the
+default (frictionless, on the palm) is untouched."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from gripperopt import GraspSimulator, compile_grasp_model, default_config, design_from_dict, preset
+from physics_checks import spring_torque, tendon_moment_arms_fd
+
+F_A_REL_TOL = 0.01  # hand calculations: 1 % of F_A
+BALANCE_REL_TOL = 0.01  # joint torques and the object's z forces: 1 % of the largest term
+Z_HELD_TOL = 0.1e-3  # m: a box held by friction stays where it started (contact softness only)
+Z_SLIP_MIN = 1e-3  # m: a box that slips has moved by more than this
+
+
+def _rigid(L0: float, theta: float):
+    """A finger rigid above joint 1 (S2 = S3 = 200 N·m/rad, outside Table I on purpose), S1 = 0,
+    K = H = 0 (inner face 7.5 mm inside the joints), R1 = 4 mm: the tendon's arm at joint 1 is R1."""
+    return design_from_dict(dict(mode="fixed", L0=L0, L1=5, L2=10, L3=5, L4=10, L5=5, L6=10, R1=4, R2=4, R3=4,
+                                 H1=0, H2=0, H3=0, K1=0, K2=0, K3=0, S1=0.0, S2=200.0, S3=200.0, theta=theta, W=15),
+                            check_bounds=False)
+
+
+def _rigid_numerics(mu: float, **kw):
+    # heavier, damped joints keep the 200 N·m/rad springs from chattering against the friction at
+    # the default step (gravity is off: inertia and damping do not enter the settled answer); a
+    # 100x tighter settle, since 1e-5 rad of a 200 N·m/rad spring is 2 % of its torque (of a Table I
+    # spring, S <= 2 N·m/rad, 2e-5 N·m, ~0.1 % of a joint's tendon torque)
+    return dataclasses.replace(default_config(), joint_armature=1e-2, joint_damping=0.2, settle_max_time=16.0,
+                               contact_friction=mu, object_start="pinch", friction_settle_qvel=1e-5, **kw)
+
+
+def _solved(design, obj, num):
+    sim = GraspSimulator(compile_grasp_model(design, obj, numerics=num), numerics=num)
+    return sim, sim.solve()
+
+
+def _contact_world_forces(sim):
+    """(contact, force on geom2 in the world (3,)) for every active contact: normal and friction."""
+    m, d = sim.m, sim.d
+    f6 = np.zeros(6)
+    out = []
+    for i in range(d.ncon):
+        con = d.contact[i]
+        if con.efc_address < 0:
+            continue
+        mujoco.mj_contactForce(m, d, i, f6)
+        out.append((con, con.frame.reshape(3, 3).T @ f6[:3]))
+    return out
+
+
+def _joint_balance(sim, F_A: float, side: int):
+    """Torque terms about each joint (N·m): tendon, spring, contact (normal and friction), limit,
+    mirror coupling."""
+    m, d, gm = sim.m, sim.d, sim.gm
+    arms = tendon_moment_arms_fd(sim, side)
+    s = +1 if side == 1 else -1
+    axis = np.array([0.0, -s, 0.0])
+    jids = [int(np.flatnonzero(m.jnt_qposadr == a)[0]) for a in gm.finger_qadr[side]]
+    efc_J = d.efc_J.reshape(d.nefc, m.nv)
+    forces = _contact_world_forces(sim)
+    out = []
+    for i, jid in enumerate(jids):
+        anchor = d.xanchor[jid].copy()
+        distal = {int(m.jnt_bodyid[j]) for j in jids[i:]}
+        tau_c = 0.0
+        for con, f in forces:
+            for k, sign in ((0, -1.0), (1, +1.0)):
+                if int(m.geom_bodyid[con.geom[k]]) in distal:
+                    tau_c += float(np.cross(con.pos - anchor, sign * f) @ axis)
+        dof = gm.finger_dofs[side, i]
+        lim = sum(d.efc_force[r] * efc_J[r, dof] for r in range(d.nefc)
+                  if d.efc_type[r] == mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT and d.efc_id[r] == jid)
+        eq = sum(d.efc_force[r] * efc_J[r, dof] for r in range(d.nefc)
+                 if d.efc_type[r] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+        q = d.qpos[gm.finger_qadr[side, i]]
+        out.append([F_A * arms[i], spring_torque(gm.stiffness[i], q, math.inf), tau_c, float(lim), float(eq)])
+    return out
+
+
+def _object_z_balance(sim):
+    """(net z force on the object, the scale: the largest single contact force on it), N, friction
+    included (a box squeezed between vertical faces has no z component to compare with)."""
+    m, gm = sim.m, sim.gm
+    body = int(m.geom_bodyid[gm.object_geom])
+    net, big = 0.0, 0.0
+    for con, f in _contact_world_forces(sim):
+        for k, sign in ((0, -1.0), (1, +1.0)):
+            if int(m.geom_bodyid[con.geom[k]]) == body:
+                net += sign * f[2]
+                big = max(big, float(np.linalg.norm(f)))
+    return net, big
+
+
+def _assert_balanced(sim, r, label):
+    for side in (0, 1):
+        for i, terms in enumerate(_joint_balance(sim, r.F_A, side)):
+            scale = max(abs(v) for v in terms)
+            assert abs(sum(terms)) <= BALANCE_REL_TOL * scale, (
+                f"{label}, side {side}, joint {i + 1}: expected the torques to balance within "
+                f"{BALANCE_REL_TOL:.0%} of {scale:.4g} N·m, got a residual of {sum(terms):.3g} N·m ({terms})")
+    net, big = _object_z_balance(sim)
+    assert abs(net) <= BALANCE_REL_TOL * max(big, 1e-9), (
+        f"{label}: expected the object's z forces to balance within {BALANCE_REL_TOL:.0%} of {big:.4g} N, "
+        f"got {net:.3g} N")
+
+
+def test_pads_pinching_the_box_sides_without_the_palm_match_the_hand_calculation():
+    """Two vertical rigid fingers (theta = 0, L0 = 26.94 mm) close about joint 1 until the inner
+    corner of each fingertip (u = L_F = 85 mm, 7.5 mm inside) meets the box's side (x = 15 mm); the
+    box starts between the pads (pinch start: centred at phalanx 3's middle, 75 mm, far above the
+    palm). By hand: the corner touches at 26.94 - 85 sin q - 7.5 cos q = 15 -> q = 3.005 deg, the
+    normal is the box face's (horizontal), at height z_c = 85 cos q - 7.5 sin q = 84.49 mm, so the
+    normal force N carries joint 1 alone: F_A R1 = N z_c; the box moves only along z, the pads are
+    mirror images and nothing else touches it, so friction carries nothing at rest (2 f_z = 0) and
+    |F| = N = 2 N: F_A = 2 z_c / R1 = 42.24 N, with and without friction, F0 = 0."""
+    q = 0.0
+    for _ in range(50):  # 26.94 - 85 sin q - 7.5 cos q = 15
+        g, dg = 26.94 - 85 * math.sin(q) - 7.5 * math.cos(q) - 15, -85 * math.cos(q) + 7.5 * math.sin(q)
+        q -= g / dg
+    z_c = 85 * math.cos(q) - 7.5 * math.sin(q)
+    want = 2 * z_c / 4.0
+    for mu in (0.0, 0.5):
+        sim, r = _solved(_rigid(26.94, 0), "box", _rigid_numerics(mu))
+        assert r.feasible, f"mu = {mu}: {r.reason}"
+        assert abs(r.F_A - want) <= F_A_REL_TOL * want, (
+            f"mu = {mu}: expected F_A = {want:.3f} N ± {F_A_REL_TOL:.0%} (hand calculation), got {r.F_A:.3f} N")
+        assert abs(r.q[1][0] - q) < math.radians(0.1), f"expected q1 = {math.degrees(q):.3f} deg, got {math.degrees(r.q[1][0]):.3f}"
+        assert r.forces["F0"] == 0.0 and abs(r.forces["FL3"] - 2.0) < 0.01, r.forces
+        assert abs(r.object_z - sim.gm.start_z) < Z_HELD_TOL, f"expected the box to stay at its start, moved {1e3 * (r.object_z - sim.gm.start_z):.3f} mm"
+        if mu > 0:
+            _assert_balanced(sim, r, f"pads on the sides, mu = {mu}")
+
+
+# The wedge: fingers tilted outward (theta = 20 deg, L0 = 16 mm) close until the inner face of
+# phalanx 2 meets the box's bottom corner; the face then leans outward by phi (7.75 deg), its normal
+# pushes the box up by N sin(phi) per finger, and only friction along the face (N tan(phi)) holds it:
+# held iff mu >= tan(phi) = 0.136.
+WEDGE = dict(L0=16.0, theta=20.0)
+
+
+def _wedge_phi(z_bottom_mm: float) -> float:
+    """phi with (L0 - 15) cos(phi) + z_b sin(phi) = 7.5 (the face, 7.5 mm inside joint 1, through the
+    corner (15, z_b) mm)."""
+    a, b = WEDGE["L0"] - 15.0, z_bottom_mm
+    r = math.hypot(a, b)
+    return math.asin(7.5 / r) - math.atan2(a, b)
+
+
+def test_a_wedge_holds_the_box_by_friction_with_the_hand_calculated_force():
+    """Held (mu = 0.3 > tan(phi)): the box stays at its start and, with the friction force f = N tan(phi)
+    along the face adding to the normal force's lever s (distance along the face) by a tan(phi),
+    F_A R1 = N (s + a tan(phi)) with N = |F| = 2 N."""
+    sim, r = _solved(_rigid(**WEDGE), "box", _rigid_numerics(0.3))
+    assert r.feasible, r.reason
+    z_b = (r.object_z - 0.025) * 1e3
+    phi = _wedge_phi(z_b)
+    assert abs(math.radians(WEDGE["theta"]) - r.q[1][0] - phi) < math.radians(0.2), (
+        f"expected the face at phi = {math.degrees(phi):.3f} deg, got {WEDGE['theta'] - math.degrees(r.q[1][0]):.3f} deg")
+    s = (15.0 - WEDGE["L0"]) * math.sin(phi) + z_b * math.cos(phi)
+    want = 2 * (s + 7.5 * math.tan(phi)) / 4.0
+    assert abs(r.F_A - want) <= F_A_REL_TOL * want, (
+        f"expected F_A = {want:.3f} N ± {F_A_REL_TOL:.0%} (hand calculation with friction), got {r.F_A:.3f} N")
+    assert abs(r.object_z - sim.gm.start_z) < Z_HELD_TOL, f"the box moved {1e3 * (r.object_z - sim.gm.start_z):.3f} mm"
+    assert r.forces["F0"] == 0.0 and r.forces["FL2"] > 1.99, r.forces
+    _assert_balanced(sim, r, "wedge held by friction")
+
+
+@pytest.mark.parametrize("ratio, held", [(0.0, False), (0.5, False), (0.75, False), (1.5, True)])
+def test_the_wedge_slips_below_the_friction_limit(ratio, held):
+    """mu below tan(phi) = 0.136: the box slides up out of the wedge (until the fingertips catch its
+    side); above: it stays where it started."""
+    phi = _wedge_phi((_solved(_rigid(**WEDGE), "box", _rigid_numerics(0.0))[0].gm.start_z - 0.025) * 1e3)
+    mu = ratio * math.tan(phi)
+    sim, r = _solved(_rigid(**WEDGE), "box", _rigid_numerics(mu))
+    assert r.feasible, r.reason
+    moved = r.object_z - sim.gm.start_z
+    if held:
+        assert abs(moved) < Z_HELD_TOL, f"mu = {mu:.3f} > tan(phi) = {math.tan(phi):.3f}: expected held, moved {1e3 * moved:.3f} mm"
+    else:
+        assert moved > Z_SLIP_MIN, f"mu = {mu:.3f} < tan(phi) = {math.tan(phi):.3f}: expected a slip up, moved {1e3 * moved:.3f} mm"
+
+
+@pytest.mark.parametrize("name, obj", [("paper-fixed-best", "box"), ("paper-fixed-best", "cylinder"),
+                                       ("paper-variable-best", "cylinder")])
+def test_balance_and_repeatability_with_friction_on_paper_designs(name, obj):
+    """Real designs at mu = 1: the reported state balances (friction forces included) and F_A is
+    repeatable over the perturbed loading paths (spread reported, < 2 %)."""
+    from gripperopt._src.sim.grasp import PATH_SPREAD_MAX
+
+    num = dataclasses.replace(default_config(), contact_friction=1.0)
+    sim, r = _solved(preset(name), obj, num)
+    assert r.feasible, r.reason
+    assert 0.0 <= r.path_spread <= PATH_SPREAD_MAX, f"expected a spread in [0, 2 %], got {r.path_spread}"
+    _assert_balanced(sim, r, f"{name} {obj}, mu = 1")
+    f = r.forces
+    for k in ("1", "2", "3"):
+        assert abs(f[f"FL{k}"] - f[f"FR{k}"]) <= 0.01 * max(f[f"FL{k}"], 1e-3) + 1e-4, f
+
+
+def test_friction_is_recorded_and_off_by_default(tmp_path):
+    """Default physics: condim 1 everywhere, pyramidal cones (MuJoCo's default), the palm start; with
+    the option, the object's pairs get condim 3 and mu, the mirror pairs stay frictionless."""
+    m = compile_grasp_model(preset("paper-fixed-best"), "box").model
+    assert set(m.pair_dim.tolist()) == {1} and m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+    num = dataclasses.replace(default_config(), contact_friction=0.7)
+    m = compile_grasp_model(preset("paper-fixed-best"), "box", numerics=num).model
+    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_PAIR, i) for i in range(m.npair)]
+    for i, n in enumerate(names):
+        want = 3 if n.startswith("object_") else 1
+        assert m.pair_dim[i] == want, f"pair {n}: expected condim {want}, got {m.pair_dim[i]}"
+        if want == 3:
+            assert m.pair_friction[i][0] == 0.7 and m.pair_friction[i][1] == 0.7, m.pair_friction[i]
+    assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and m.opt.impratio == num.friction_impratio
+
+
+def test_a_slipping_or_unsettled_grasp_is_a_failed_grasp_not_a_crash():
+    """A grasp that never settles under friction (the default chattering rigid finger) is a result
+    with a reason."""
+    num = dataclasses.replace(default_config(), joint_armature=1e-2, contact_friction=0.5, object_start="pinch",
+                              settle_max_time=0.4)
+    sim, r = _solved(_rigid(26.94, 0), "box", num)
+    assert not r.feasible and r.reason.startswith("no settled state"), r.reason
