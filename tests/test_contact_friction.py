@@ -228,3 +228,32 @@ def test_a_slipping_or_unsettled_grasp_is_a_failed_grasp_not_a_crash():
                               settle_max_time=0.4)
     sim, r = _solved(_rigid(26.94, 0), "box", num)
     assert not r.feasible and r.reason.startswith("no settled state"), r.reason
+
+
+def test_a_run_records_contact_friction_and_the_report_shows_it(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    import tomllib
+
+    from gripperopt import SerialRunner, build_report, config_from_run, make_config, run_optimization
+
+    run = tmp_path / "run"
+    physics = {"contact_friction": 0.5, "object_start": "pinch"}
+    run_optimization(make_config(mode="fixed", pop_size=4, n_gen=1, seed=2, physics=physics), run,
+                     runner=SerialRunner(), progress=False)
+    recorded = tomllib.loads((run / "config.toml").read_text())["physics"]
+    assert recorded["contact_friction"] == 0.5 and recorded["object_start"] == "pinch", recorded
+    assert config_from_run(run).numerics.contact_friction == 0.5
+    md = build_report([run], tmp_path / "r", render=False, robustness_samples=0).md_path.read_text()
+    for line in ("| physics: contact_friction | 0.5 |", "| physics: object_start | pinch |"):
+        assert line in md, f"the report should show the run's physics: {line}"
+    # evaluate --run reports the path spread of a grasp that reaches 2 N under friction
+    f = tmp_path / "d.json"
+    f.write_text(json.dumps(preset("paper-variable-best").to_dict()))
+    p = subprocess.run([sys.executable, "-m", "gripperopt", "evaluate", str(f), "--object", "cylinder", "--run",
+                        str(run), "--json"], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    g = json.loads(p.stdout)["grasps"]["cylinder"]
+    assert g["feasible"] and 0 <= g["path_spread"] < 0.02, g
