@@ -199,6 +199,7 @@ def test_balance_and_repeatability_with_friction_on_paper_designs(name, obj):
     sim, r = _solved(preset(name), obj, num)
     assert r.feasible, r.reason
     assert 0.0 <= r.path_spread <= PATH_SPREAD_MAX, f"expected a spread in [0, 2 %], got {r.path_spread}"
+    assert 0.0 <= r.path_force_spread <= 0.04, f"expected the forces within 0.04 N over the paths, got {r.path_force_spread:.4f} N"
     _assert_balanced(sim, r, f"{name} {obj}, mu = 1")
     f = r.forces
     for k in ("1", "2", "3"):
@@ -257,3 +258,19 @@ def test_a_run_records_contact_friction_and_the_report_shows_it(tmp_path):
     assert p.returncode == 0, p.stderr
     g = json.loads(p.stdout)["grasps"]["cylinder"]
     assert g["feasible"] and 0 <= g["path_spread"] < 0.02, g
+
+
+# The rule's pick of a 60 x 30 fixed study at mu = 0.5 (seed 1) before the forces were part of the
+# repeatability check: its box F_A agrees to 0.4 % over the three paths, its forces do not
+# (FL2 0.72 to 0.88 N; σ 0.29 to 0.33 N).
+PATH_DEPENDENT_SPLIT = {'mode': 'fixed', 'L0': 35.360874972, 'L1': 7.165606768, 'L2': 8.346773209, 'L3': 5.848178636, 'L4': 9.056013854, 'L5': 5.791846446, 'L6': 5.034804377, 'R1': 3.280260475, 'R2': 4.272735106, 'R3': 3.614363737, 'H1': -1.355421332, 'H2': 1.974380448, 'H3': 2.159685771, 'S1': 0.001515738, 'S2': 0.128515343, 'S3': 0.073271542, 'K1': -0.91920172, 'K2': 0.847822718, 'K3': 0.134559925, 'theta': 36.759402244, 'W': 15.0}
+
+
+def test_forces_that_depend_on_the_loading_path_are_not_repeatable():
+    from gripperopt._src.sim.grasp import PATH_FORCE_SPREAD_MAX
+
+    d = design_from_dict(PATH_DEPENDENT_SPLIT)
+    num = dataclasses.replace(default_config(), contact_friction=0.5)
+    sim, r = _solved(d, "box", num)
+    assert not r.feasible and r.reason.startswith("the forces depend on the loading path"), r.reason
+    assert r.path_spread < 0.02 and r.path_force_spread > PATH_FORCE_SPREAD_MAX * 2.0, (r.path_spread, r.path_force_spread)

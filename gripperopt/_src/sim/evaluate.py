@@ -81,7 +81,8 @@ def grasp_to_dict(g: GraspResult) -> dict[str, Any]:
         "gaps_mm": {k: _num(v * 1e3) for k, v in g.gaps.items()},
         "penetration_mm": _num(g.penetration * 1e3),
         # with contact friction: the spread of F_A over the perturbed loading paths (grasp.PATH_STARTS)
-        **({"path_spread": g.path_spread} if math.isfinite(g.path_spread) else {}),
+        **({"path_spread": g.path_spread, "path_force_spread_n": _num(g.path_force_spread)}
+           if math.isfinite(g.path_spread) else {}),
     }
 
 

@@ -50,6 +50,7 @@ class GraspResult:
     # With contact friction: (max - min) / median of F_A over the perturbed loading paths
     # (PATH_STARTS); NaN without friction or when the search itself failed.
     path_spread: float = math.nan
+    path_force_spread: float = math.nan  # N: the largest max - min of F0, FL1..FL3 over those paths
 
     @property
     def F_total_actuator(self) -> float:
@@ -82,6 +83,10 @@ UNIQUE_Q_TOL = 1e-4  # rad
 # F_A; more than PATH_SPREAD_MAX is infeasible.
 PATH_STARTS = (0.9, 1.1)
 PATH_SPREAD_MAX = 0.02
+# ... and each of the forces F0, FL1..FL3 (whose spread sets σ, an objective) may differ over those
+# paths by at most 2 % of F_C (0.04 N at 2 N): F_A alone can agree to 1 % while the split between the
+# palm and the phalanges, and σ with it, moves by 0.1 N (measured, docs/model.md).
+PATH_FORCE_SPREAD_MAX = 0.02  # x F_C
 
 
 def _pinv(a: np.ndarray, rcond: float) -> np.ndarray:
@@ -148,6 +153,7 @@ class GraspSimulator:
         self._dt = float(self.m.opt.timestep)
         self._friction = self.num.tendon_friction > 0.0
         self._contact_friction = contact_friction_on(self.num)
+        self._best: _State | None = None  # the settled state closest to F_C so far (solve)
         self._F_A = 0.0
         # Directions of the static solve's finite differences, (nv, k): every coordinate, or,
         # with the fingers coupled as mirror images, each joint pair moved together and the
@@ -415,11 +421,11 @@ class GraspSimulator:
         self.forwards = 0
         self._best = None
         target, tol = num.force_target, num.force_tol
-        spread = math.nan
+        spread = force_spread = math.nan
         try:
             found = self._search(num.tension_start)
             if self._contact_friction:
-                spread, reason = self._path_spread(found)
+                spread, force_spread, reason = self._path_spread(found)
                 if reason:
                     raise _Failure(reason)
                 self._restore(found)
@@ -429,7 +435,8 @@ class GraspSimulator:
                     raise _Failure(second)
                 # report the search's state (it meets ||F| - F_C| < eps) and leave d there
                 self._restore(found)
-            return self._result(found, feasible=True, reason="", violation=0.0, path_spread=spread)
+            return self._result(found, feasible=True, reason="", violation=0.0, path_spread=spread,
+                                path_force_spread=force_spread)
         except _Failure as e:
             best = self._best
             # How far from feasible: the gap between F_C and the closest |F| of a settled state,
@@ -440,7 +447,7 @@ class GraspSimulator:
                 # the search is guided toward designs that reach the object.
                 gap += GAP_SLOPE * self._object_distance(best)
             return self._result(best, feasible=False, reason=e.reason, violation=float(max(gap, tol)),
-                                path_spread=spread)
+                                path_spread=spread, path_force_spread=force_spread)
 
     def _restore(self, st: _State) -> None:
         """Puts ``d`` at rest at the state ``st`` with its tension applied, forwarded."""
@@ -450,27 +457,38 @@ class GraspSimulator:
         mujoco.mj_forward(self.m, self.d)
         self.forwards += 1
 
-    def _path_spread(self, found: _State) -> tuple[float, str]:
+    def _path_spread(self, found: _State) -> tuple[float, float, str]:
         """With contact friction: the search again from the open hand with its first tension scaled
-        by each of PATH_STARTS; returns (spread of F_A over the paths, '' or the reason the grasp
-        is not repeatable)."""
-        values = [found.F_A]
+        by each of PATH_STARTS; returns (spread of F_A over the paths, largest spread of F0, FL1..FL3
+        (N), '' or the reason the grasp is not repeatable)."""
+        states = [found]
         best = self._best
         for k in PATH_STARTS:
             start = self.num.tension_start * k
             try:
-                other = self._search(start)
+                states.append(self._search(start))
             except _Failure as e:
-                return math.nan, (f"more than one outcome along the loading path: F_A = {found.F_A:.4g} N "
-                                  f"starting at {self.num.tension_start:g} N, but starting at {start:g} N {e.reason}")
+                return math.nan, math.nan, (f"more than one outcome along the loading path: F_A = {found.F_A:.4g} N "
+                                            f"starting at {self.num.tension_start:g} N, but starting at {start:g} N "
+                                            f"{e.reason}")
             finally:
                 self._best = best
-            values.append(other.F_A)
+        values = [st.F_A for st in states]
         spread = (max(values) - min(values)) / float(np.median(values))
+        forces = np.array([st.forces[:4] for st in states])
+        df = forces.max(axis=0) - forces.min(axis=0)
+        force_spread = float(df.max())
         if spread > PATH_SPREAD_MAX:
-            return spread, (f"F_A depends on the loading path: {min(values):.4g} to {max(values):.4g} N over "
-                            f"{len(values)} paths (spread {100 * spread:.2g} % > {100 * PATH_SPREAD_MAX:g} %)")
-        return spread, ""
+            return spread, force_spread, (f"F_A depends on the loading path: {min(values):.4g} to {max(values):.4g} N "
+                                          f"over {len(values)} paths (spread {100 * spread:.2g} % > "
+                                          f"{100 * PATH_SPREAD_MAX:g} %)")
+        limit = PATH_FORCE_SPREAD_MAX * self.num.force_target
+        if force_spread > limit:
+            k = ("F0", "FL1", "FL2", "FL3")[int(np.argmax(df))]
+            return spread, force_spread, (f"the forces depend on the loading path: {k} from {forces[:, np.argmax(df)].min():.3g} "
+                                          f"to {forces[:, np.argmax(df)].max():.3g} N over {len(values)} paths "
+                                          f"(> {limit:.3g} N apart; F_A within {100 * spread:.2g} %)")
+        return spread, force_spread, ""
 
     def _search(self, F: float) -> _State:
         """The tension search for |F| = F_C from the open hand, first tension ``F``. Raises _Failure.
@@ -626,7 +644,7 @@ class GraspSimulator:
         return min(g["FL1"], g["FL2"], g["FL3"])
 
     def _result(self, st: _State | None, *, feasible: bool, reason: str, violation: float,
-                path_spread: float = math.nan) -> GraspResult:
+                path_spread: float = math.nan, path_force_spread: float = math.nan) -> GraspResult:
         gm = self.gm
         if st is None:
             # No settled state at all: report the gaps of the open hand, so that the contact
@@ -646,5 +664,5 @@ class GraspSimulator:
             object=gm.obj.name, feasible=feasible, reason=reason, violation=violation, F_A=float(st.F_A),
             forces={k: float(v) for k, v in zip(FORCE_KEYS, F)}, norm=st.norm, std=float(np.std(F[:4])),
             q=q, object_z=z, penetration=st.penetration, steps=self.steps, forwards=self.forwards, gaps=gaps,
-            path_spread=path_spread,
+            path_spread=path_spread, path_force_spread=path_force_spread,
         )
