@@ -38,6 +38,8 @@ from gripperopt._src.sim.builder import export_mjcf
 from gripperopt._src.sim.scene_cache import SceneCache
 from gripperopt._src.sim.grasp import GraspResult
 from gripperopt._src.sim.grasp import GraspSimulator
+from gripperopt._src.sim.grasp import PATH_FORCE_SPREAD_MAX
+from gripperopt._src.sim.grasp import PATH_SPREAD_MAX
 from gripperopt._src.sim.evaluate import Evaluation
 from gripperopt._src.sim.evaluate import evaluate
 from gripperopt._src.sim.evaluate import grasp

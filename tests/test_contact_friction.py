@@ -193,7 +193,7 @@ def test_the_wedge_slips_below_the_friction_limit(ratio, held):
 def test_balance_and_repeatability_with_friction_on_paper_designs(name, obj):
     """Real designs at mu = 1: the reported state balances (friction forces included) and F_A is
     repeatable over the perturbed loading paths (spread reported, < 2 %)."""
-    from gripperopt._src.sim.grasp import PATH_SPREAD_MAX
+    from gripperopt import PATH_SPREAD_MAX
 
     num = dataclasses.replace(default_config(), contact_friction=1.0)
     sim, r = _solved(preset(name), obj, num)
@@ -267,7 +267,7 @@ PATH_DEPENDENT_SPLIT = {'mode': 'fixed', 'L0': 35.360874972, 'L1': 7.165606768, 
 
 
 def test_forces_that_depend_on_the_loading_path_are_not_repeatable():
-    from gripperopt._src.sim.grasp import PATH_FORCE_SPREAD_MAX
+    from gripperopt import PATH_FORCE_SPREAD_MAX
 
     d = design_from_dict(PATH_DEPENDENT_SPLIT)
     num = dataclasses.replace(default_config(), contact_friction=0.5)

@@ -35,9 +35,9 @@ def test_the_box_pinch_floor_is_sqrt_3_over_28_at_6_0_5_3_sevenths():
     assert abs(sigma(3 / 7) - FLOOR) < 1e-12 and abs(FLOOR - 0.32733) < 1e-5, sigma(3 / 7)
     # σ scales with |F|: at the search's tolerance |F| = 2 - 0.002 N the floor is 0.3270 N
     assert abs(_sigma(np.array([6, 0, 5, 3]) / 7 * 0.999) - 0.999 * FLOOR) < 1e-12
-    from gripperopt._src.report.summary import PINCH_FLOOR_PER_N
+    from gripperopt import summary
 
-    assert abs(PINCH_FLOOR_PER_N * 2.0 - FLOOR) < 1e-15
+    assert abs(summary.PINCH_FLOOR_PER_N * 2.0 - FLOOR) < 1e-15
 
 
 def test_feasible_box_grasps_rest_on_the_palm_with_F0_equal_to_what_the_fingertips_press():

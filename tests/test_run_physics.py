@@ -25,7 +25,7 @@ def friction_run(tmp_path_factory):
 
 def _held_box_row(run):
     from gripperopt import store
-    from gripperopt._src.sim.design_space import design_from_dict, parameters
+    from gripperopt import design_from_dict, parameters
 
     rows = store.read_evaluations(run).to_pylist()
     held = [r for r in rows if r["box_feasible"]]

@@ -15,6 +15,13 @@ Protocol (reasons and measurements in docs/model.md):
    height, from the answer with the object moved down and up; if any of these
    lands on a different equilibrium, the design has more than one settled
    state and is infeasible.
+
+With contact friction (``Numerics.contact_friction``) the loading path is part of
+the definition: no static solve (the settled state of the dynamics, at rest, is
+the answer), every tension is loaded from the last settled state below the
+target, and step 4 becomes a repeatability check: the search again from two
+other first tensions, F_A and the forces compared (docs/model.md, "Contact
+friction and the pinch start").
 """
 
 from __future__ import annotations
@@ -424,15 +431,15 @@ class GraspSimulator:
         spread = force_spread = math.nan
         try:
             found = self._search(num.tension_start)
-            if self._contact_friction:
-                spread, force_spread, reason = self._path_spread(found)
-                if reason:
-                    raise _Failure(reason)
-                self._restore(found)
-            elif num.check_unique:
-                second = self._second_equilibrium(found)
-                if second:
-                    raise _Failure(second)
+            if num.check_unique:
+                if self._contact_friction:  # repeatability over perturbed loading paths
+                    spread, force_spread, reason = self._path_spread(found)
+                    if reason:
+                        raise _Failure(reason)
+                else:
+                    second = self._second_equilibrium(found)
+                    if second:
+                        raise _Failure(second)
                 # report the search's state (it meets ||F| - F_C| < eps) and leave d there
                 self._restore(found)
             return self._result(found, feasible=True, reason="", violation=0.0, path_spread=spread,
