@@ -62,7 +62,9 @@ def test_constraints_are_their_definitions(fixed_best):
         assert con[f"{o}.norm"] <= 0, f"{o}: |F| = {g.norm:.5f} N reached 2 N within eps, so the constraint holds"
     assert gaps_seen >= 1, "expected a surface off the object (the fixed best design leaves FL2 off the box)"
     assert con["bounds"] == 0.0
-    assert not ev.feasible and ev.reason.startswith("constraint box.FL2 violated"), ev.reason
+    fl2 = ev.grasps["box"].forces["FL2"]
+    assert not ev.feasible and ev.reason.startswith(
+        f"constraint box.FL2: the contact force FL2 is {fl2:.3f} N, below the minimum of {F_MIN_N:g} N"), ev.reason
 
 
 def test_the_bounds_constraint_is_the_largest_excess_as_a_share_of_the_range():

@@ -151,6 +151,11 @@ def parameter_stats(pop: Columns, mode: str, best: Best | None, task: Task | Non
     return out
 
 
+def reduction_pct(a: float, b: float) -> float:
+    """The reduction from ``a`` (fixed) to ``b`` (variable), (a - b) / a in %; NaN where it is not defined."""
+    return 100.0 * (a - b) / a if np.isfinite(a) and np.isfinite(b) and a != 0 else float("nan")
+
+
 def reductions(fixed: Run, variable: Run) -> dict[str, dict[str, Any]] | None:
     """Variable vs fixed on the last populations (of one task): the best design's value of every
     F_A objective (the paper: f1, f2) and the mean over the feasible members of every enveloping
@@ -171,7 +176,7 @@ def reductions(fixed: Run, variable: Run) -> dict[str, dict[str, Any]] | None:
 
     def add(key, a, b, sa, sb):
         out[key] = {"fixed": a, "variable": b,
-                    "reduction_pct": 100.0 * (a - b) / a if np.isfinite(a) and np.isfinite(b) and a != 0 else float("nan"),
+                    "reduction_pct": reduction_pct(a, b),
                     "fixed_source": sa, "variable_source": sb}
 
     def source(b):
@@ -263,11 +268,6 @@ __all__ = ["generation_stats", "grasp_stats", "best_member", "Best", "parameter_
 QUESTION = "Does variable joint stiffness lower the actuation force F_A the gripper needs?"
 
 
-def _pct(a: float, b: float) -> float:
-    """(a - b) / a in %, NaN where it is not defined."""
-    return 100.0 * (a - b) / a if np.isfinite(a) and np.isfinite(b) and a != 0 else float("nan")
-
-
 def answer_summary(runs, *, robust_shares: dict[int, float] | None = None,
                    paper_mean_reduction_pct: float | None = None) -> list[str] | None:
     """The report's first section as sentences: the answer to :data:`QUESTION` with its numbers
@@ -296,7 +296,7 @@ def answer_summary(runs, *, robust_shares: dict[int, float] | None = None,
         red = reductions(rf, rv) or {}
         mean_red = [v["reduction_pct"] for k, v in red.items() if k.startswith("mean ")]
         rows.append((seed, sf, sv, mean_red, (rf, bf), (rv, bv)))
-    best_red = np.array([_pct(sf, sv) for _, sf, sv, *_ in rows], dtype=float)
+    best_red = np.array([reduction_pct(sf, sv) for _, sf, sv, *_ in rows], dtype=float)
     n = len(rows)
     ok = best_red[np.isfinite(best_red)]
     out = []
