@@ -1,0 +1,557 @@
+"""The printable parts of a design: the palm and the three phalanges of the right finger (the
+left finger is its mirror image), built with build123d (OpenCASCADE), in millimetres.
+
+Every part is built in the frame of its MuJoCo body (``builder.py``): a phalanx in the frame of
+``R_phalanx{i}``, whose origin is joint i's rotation point, X = -n (n toward the inner side,
+``geometry.py``), Y the pin axis (the finger's depth), Z = u along the finger; the palm in the
+world frame. So a part placed with its body's pose is where the model puts it.
+
+How a joint is made (the same for all three):
+- a pin of ``pin_diameter_mm`` along Y through a bore of pin + ``pin_clearance_mm`` in both parts;
+- the part that carries the model's joint circle (the palm for joint 1, phalanx i for joint i >
+  1) has a *tongue* in the middle slab |Y| <= DEPTH/4: the disc around the pin of radius R_i -
+  d_tendon/2 (the tendon's centre line wraps at R_i, as in the model), joined to the part's body;
+- the other part has two *cheeks* in the outer slabs (|Y| >= DEPTH/4 + clearance): a lug of
+  radius bore + min wall around the pin, joined to its body. A lug closer to the joint than the
+  other part's body (lug < L_{2i-1}) cannot touch it anywhere in the joint's range (0..q_max,
+  whose limit the model derives from the bodies' corners meeting).
+- joint 1: the palm's cheek slabs are relieved where phalanx 1's cheeks sweep over 0..q1_max
+  (plus the clearance), and a stop on the palm touches the cheeks' outer edge in the rest pose,
+  so the spring holds the finger at the starting angle theta (the model's q1 >= 0).
+- the tendon: a slot of width d_tendon + tendon clearance in the middle plane, cut wherever the
+  model's tendon path (MuJoCo's wrap points, arcs on the joint circles) passes in any pose of the
+  joints' ranges; inside a phalanx this is the channel between its two pulley sites (n = H_i +
+  K_i, the guide holes in its end faces); in the palm the vertical exit at x = L0 - R1.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..sim.builder import FINGER_DEPTH, PALM_THICKNESS, build_spec
+from ..sim.design_space import Design, to_si
+from ..sim.geometry import FingerLayout, finger_layout, phalanx_frames
+from .settings import FabricationError, FabSettings
+
+MM = 1e3  # mm per m
+DEPTH = FINGER_DEPTH * MM  # 15 mm along Y
+TONGUE = DEPTH / 2  # the tongue's thickness (middle slab)
+PALM_T = PALM_THICKNESS * MM
+POSE_SAMPLES = 10  # poses per joint range for the tendon slots
+ARC_POINTS = 8  # points per wrapped arc
+COLLISION_VOLUME = 1e-3  # mm³: a common volume above this between two parts at rest is a collision
+PART_NAMES = ("palm", "phalanx1", "phalanx2", "phalanx3")
+
+
+def _bd():
+    try:
+        import build123d
+    except ImportError:  # pragma: no cover - depends on the install
+        raise FabricationError("fabricate needs the CAD kernel: pip install 'gripperopt[fab]' "
+                               "(build123d, trimesh, manifold3d)") from None
+    return build123d
+
+
+@dataclasses.dataclass(frozen=True)
+class Dims:
+    """The design's finger in mm (from ``geometry.finger_layout``)."""
+
+    layout: FingerLayout
+    L0: float
+    theta: float  # rad
+    W: float
+    R: tuple[float, float, float]
+    u0: tuple[float, float, float]
+    u1: tuple[float, float, float]
+    n_c: tuple[float, float, float]
+    n_p: tuple[float, float, float]
+    next_joint: tuple[tuple[float, float] | None, ...]  # (u, n) of joint i+1 in phalanx i's frame
+    q_max: tuple[float, float, float]
+    gaps: tuple[float, float, float]  # L1, L3, L5: joint to the next body
+
+
+def dims(design: Design) -> Dims:
+    lay = finger_layout(to_si(design, None))
+    ph = lay.phalanges
+    return Dims(
+        layout=lay, L0=lay.palm_half * MM, theta=lay.theta, W=lay.width * MM, R=tuple(r * MM for r in lay.radii),
+        u0=tuple(p.u0 * MM for p in ph), u1=tuple(p.u1 * MM for p in ph), n_c=tuple(p.n_centre * MM for p in ph),
+        n_p=tuple(p.n_pulley * MM for p in ph),
+        next_joint=tuple(None if p.next_joint is None else (p.next_joint[0] * MM, p.next_joint[1] * MM) for p in ph),
+        q_max=lay.q_max, gaps=tuple(design[f"L{k}"] for k in (1, 3, 5)))
+
+
+# ---------------------------------------------------------------------------------------------
+# plane geometry in a part's (X, Z) plane
+
+
+def _circle_pts(cx: float, cz: float, r: float, n: int = 48) -> list[tuple[float, float]]:
+    return [(cx + r * math.cos(2 * math.pi * k / n), cz + r * math.sin(2 * math.pi * k / n)) for k in range(n)]
+
+
+def convex_hull(points) -> list[tuple[float, float]]:
+    """Counter-clockwise convex hull (monotone chain)."""
+    pts = sorted(set((round(x, 9), round(z, 9)) for x, z in points))
+    if len(pts) <= 2:
+        return pts
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower, upper = [], []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return lower[:-1] + upper[:-1]
+
+
+def _rot(points, angle: float, centre=(0.0, 0.0)):
+    c, s = math.cos(angle), math.sin(angle)
+    cx, cz = centre
+    return [(cx + c * (x - cx) - s * (z - cz), cz + s * (x - cx) + c * (z - cz)) for x, z in points]
+
+
+# ---------------------------------------------------------------------------------------------
+# solids
+
+
+def _prism(points, y0: float, y1: float):
+    """The polygon ``points`` (X, Z) extruded over y0 <= Y <= y1."""
+    bd = _bd()
+    face = bd.Face(bd.Wire.make_polygon([bd.Vector(x, y0, z) for x, z in points], close=True))
+    return bd.Solid.extrude(face, bd.Vector(0, y1 - y0, 0))
+
+
+def _disc(cx: float, cz: float, r: float, y0: float, y1: float):
+    bd = _bd()
+    return bd.Solid.make_cylinder(r, y1 - y0, bd.Plane(origin=(cx, y0, cz), x_dir=(1, 0, 0), z_dir=(0, 1, 0)))
+
+
+def _hull_prism(circle, points, y0, y1):
+    """Convex hull of a circle (cx, cz, r) and points, extruded; the circle exact."""
+    cx, cz, r = circle
+    hull = convex_hull(_circle_pts(cx, cz, r) + list(points))
+    return _prism(hull, y0, y1).fuse(_disc(cx, cz, r, y0, y1))
+
+
+def _slabs(c: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The two cheek slabs (Y ranges) with the gap ``c`` to the tongue."""
+    return (TONGUE / 2 + c, DEPTH / 2), (-DEPTH / 2, -TONGUE / 2 - c)
+
+
+def _one_solid(shape, name: str):
+    bd = _bd()
+    solids = shape.solids()
+    if len(solids) != 1:
+        raise FabricationError(f"{name}: the part falls apart into {len(solids)} pieces; the tendon slots or "
+                               "reliefs cut it through (try a smaller tendon or pin clearance)")
+    s = solids[0]
+    if not s.is_valid:
+        raise FabricationError(f"{name}: the CAD kernel made an invalid solid")
+    return bd.Solid(s.wrapped)
+
+
+# ---------------------------------------------------------------------------------------------
+# the tendon path from the model
+
+
+def tendon_paths(design: Design, samples: int = POSE_SAMPLES) -> dict[str, list[np.ndarray]]:
+    """The right tendon's centre line in each part's frame, (X, Z) mm, one polyline per pose:
+    every joint at t q_max for t in linspace(0, 1, samples). Sites and wrap points from MuJoCo's
+    tendon path; each wrapped arc filled in on its circle."""
+    import mujoco
+
+    m = build_spec(design, None).compile()
+    d = mujoco.MjData(m)
+    lay = finger_layout(to_si(design, None))
+    jid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)  # noqa: E731
+    bid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n)  # noqa: E731
+    ten = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, "R_tendon")
+    bodies = {"palm": bid("palm"), **{f"phalanx{i}": bid(f"R_phalanx{i}") for i in (1, 2, 3)}}
+    out: dict[str, list[np.ndarray]] = {k: [] for k in bodies}
+    for t in np.linspace(0.0, 1.0, samples):
+        for side in ("L", "R"):
+            for i in (1, 2, 3):
+                d.qpos[m.jnt_qposadr[jid(f"{side}_joint{i}")]] = t * lay.q_max[i - 1]
+        mujoco.mj_forward(m, d)
+        world = tendon_world_path(m, d, ten)
+        for name, b in bodies.items():
+            local = (world - d.xpos[b]) @ d.xmat[b].reshape(3, 3)
+            out[name].append(local[:, [0, 2]] * MM)
+    return out
+
+
+def tendon_world_path(m, d, ten: int) -> np.ndarray:
+    """MuJoCo's path of tendon ``ten`` (world, m), arcs on wrapped cylinders filled in."""
+    adr, num = d.ten_wrapadr[ten], d.ten_wrapnum[ten]
+    # one point and one object per wrap point (MuJoCo 4 stores them two to a row)
+    pts = d.wrap_xpos.reshape(-1, 3)[adr:adr + num].copy()
+    obj = d.wrap_obj.reshape(-1)[adr:adr + num].copy()
+    out = []
+    k = 0
+    while k < num:
+        out.append(pts[k])
+        if obj[k] >= 0 and k + 1 < num and obj[k + 1] == obj[k]:
+            c = d.geom_xpos[obj[k]]
+            a0 = math.atan2(pts[k][2] - c[2], pts[k][0] - c[0])
+            a1 = math.atan2(pts[k + 1][2] - c[2], pts[k + 1][0] - c[0])
+            da = (a1 - a0 + math.pi) % (2 * math.pi) - math.pi  # the shorter way round
+            r = math.hypot(pts[k][2] - c[2], pts[k][0] - c[0])
+            for s in np.linspace(0, 1, ARC_POINTS)[1:-1]:
+                a = a0 + s * da
+                out.append(np.array([c[0] + r * math.cos(a), pts[k][1], c[2] + r * math.sin(a)]))
+            out.append(pts[k + 1])
+            k += 2
+            continue
+        k += 1
+    return np.array(out)
+
+
+def _signed_area(poly) -> float:
+    p = np.asarray(poly, float)
+    return 0.5 * float(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
+
+
+def _region_solids(polys, y0: float, y1: float) -> list:
+    """The union of the polygons ``polys`` (X, Z) extruded over y0 <= Y <= y1, as one solid per
+    connected piece (holes kept). The union is taken in the plane (manifold3d's CrossSection):
+    fusing dozens of overlapping thin prisms in OpenCASCADE takes minutes."""
+    import manifold3d
+
+    bd = _bd()
+    if not polys:
+        return []
+    sections = []
+    for poly in polys:
+        poly = [tuple(map(float, p)) for p in poly]
+        if _signed_area(poly) < 0:
+            poly = poly[::-1]
+        sections.append(manifold3d.CrossSection([poly]))
+    union = manifold3d.CrossSection.batch_boolean(sections, manifold3d.OpType.Add).simplify(1e-5)
+    out = []
+    for piece in union.decompose():
+        rings = piece.to_polygons()
+        outer = [r for r in rings if _signed_area(r) > 0]
+        holes = [r for r in rings if _signed_area(r) < 0]
+        wire = lambda r: bd.Wire.make_polygon([bd.Vector(x, y0, z) for x, z in r], close=True)  # noqa: E731
+        for o in outer:  # decompose gives one outer ring per piece
+            face = bd.Face(wire(o), [wire(h) for h in holes])
+            out.append(bd.Solid.extrude(face, bd.Vector(0, y1 - y0, 0)))
+    return out
+
+
+def _slot_polygons(polylines, half: float, box, extend_last: float = 0.0) -> list:
+    """The slot around every segment of ``polylines`` that comes near ``box`` ((xmin, zmin, xmax,
+    zmax)): each segment thickened by ``half`` (square caps), as polygons."""
+    seen, polys = set(), []
+    x0, z0, x1, z1 = box
+    for poly in polylines:
+        n = len(poly)
+        for k in range(n - 1):
+            a, b = np.asarray(poly[k], float), np.asarray(poly[k + 1], float)
+            seg = b - a
+            length = float(np.hypot(*seg))
+            if length < 1e-6:
+                continue
+            e = seg / length
+            if k == 0 and extend_last:  # the fingertip end: out through the face
+                a = a - extend_last * e
+            key = (round(a[0], 3), round(a[1], 3), round(b[0], 3), round(b[1], 3))
+            if key in seen:
+                continue
+            seen.add(key)
+            if max(a[0], b[0]) + half < x0 or min(a[0], b[0]) - half > x1 or \
+                    max(a[1], b[1]) + half < z0 or min(a[1], b[1]) - half > z1:
+                continue
+            p = np.array([-e[1], e[0]]) * half
+            a2, b2 = a - e * half, b + e * half
+            polys.append([tuple(a2 + p), tuple(b2 + p), tuple(b2 - p), tuple(a2 - p)])
+    return polys
+
+
+def _slot_tools(polylines, half: float, box, extend_last: float = 0.0) -> list:
+    return _region_solids(_slot_polygons(polylines, half, box, extend_last), -half, half)
+
+
+# ---------------------------------------------------------------------------------------------
+# checks before building
+
+
+def check_walls(dm: Dims, st: FabSettings) -> None:
+    """Walls under the minimum: one line naming the part and the dimension."""
+    w, rb, h = st.min_wall_mm, st.bore_radius, st.channel_half
+    for i in range(3):
+        k = dm.n_p[i] - dm.n_c[i]  # K_i
+        for side, wall in (("inner", dm.W / 2 - k - h), ("outer", dm.W / 2 + k - h)):
+            if wall < w - 1e-9:
+                raise FabricationError(
+                    f"phalanx{i + 1}: the wall between the tendon channel (K{i + 1} = {k:.1f} mm, channel "
+                    f"{2 * h:.1f} mm) and the {side} face is {wall:.2f} mm, under min_wall_mm = {w:g} mm")
+    for j in range(3):
+        part = "palm" if j == 0 else f"phalanx{j + 1}"
+        boss = dm.R[j] - st.tendon_diameter_mm / 2
+        if boss - rb < w - 1e-9:
+            raise FabricationError(
+                f"{part}: joint {j + 1}'s wrap disc (R{j + 1} = {dm.R[j]:.1f} mm less half the tendon) leaves "
+                f"{boss - rb:.2f} mm around the {2 * rb:.1f} mm bore, under min_wall_mm = {w:g} mm")
+    for name, wall in (("cheeks", DEPTH / 2 - TONGUE / 2 - st.pin_clearance_mm), ("tongue beside the tendon slot",
+                                                                                  TONGUE / 2 - h)):
+        if wall < w - 1e-9:
+            raise FabricationError(f"joints: the {name} are {wall:.2f} mm thick, under min_wall_mm = {w:g} mm")
+
+
+def lug_radius(st: FabSettings) -> float:
+    return st.bore_radius + st.min_wall_mm
+
+
+# ---------------------------------------------------------------------------------------------
+# the parts
+
+
+@dataclasses.dataclass
+class Parts:
+    """The palm and the right finger's phalanges (build123d solids, mm, each in its body frame)."""
+
+    design: Design
+    settings: FabSettings
+    dims: Dims
+    palm: object
+    phalanges: tuple[object, object, object]
+    cheek_profile: list[tuple[float, float]]  # phalanx 1's proximal cheek outline (its frame)
+    profiles: dict[str, dict]  # 2-D outlines for the drawings
+
+    def by_name(self) -> dict[str, object]:
+        return {"palm": self.palm, **{f"phalanx{i + 1}": p for i, p in enumerate(self.phalanges)}}
+
+
+def _phalanx(dm: Dims, st: FabSettings, i: int, paths) -> tuple[object, dict]:
+    c = st.pin_clearance_mm
+    nI, nO = dm.n_c[i] + dm.W / 2, dm.n_c[i] - dm.W / 2
+    u0, u1 = dm.u0[i], dm.u1[i]
+    x_in, x_out = -nI, -nO  # X = -n
+    body = _prism([(x_in, u0), (x_out, u0), (x_out, u1), (x_in, u1)], -DEPTH / 2, DEPTH / 2)
+    rl = lug_radius(st)
+    (a0, a1), (b0, b1) = _slabs(c)
+    outline = {"body": [(x_in, u0), (x_out, u0), (x_out, u1), (x_in, u1)], "bores": [(0.0, 0.0)]}
+    parts = [body]
+    end0 = [(x_in, u0), (x_out, u0)]
+    if i == 0:  # joint 1's tongue is the palm's: cheeks here
+        hull = convex_hull(_circle_pts(0, 0, rl) + end0)
+        parts += [_hull_prism((0, 0, rl), end0, a0, a1), _hull_prism((0, 0, rl), end0, b0, b1)]
+        outline["proximal"] = ("cheeks", hull)
+    else:
+        rb = dm.R[i] - st.tendon_diameter_mm / 2
+        hull = convex_hull(_circle_pts(0, 0, rb) + end0)
+        parts.append(_hull_prism((0, 0, rb), end0, -TONGUE / 2, TONGUE / 2))
+        outline["proximal"] = ("tongue", hull)
+        outline["wrap"] = (0.0, 0.0, rb)
+    nj = dm.next_joint[i]
+    if nj is not None:
+        jx, jz = -nj[1], nj[0]
+        end1 = [(x_in, u1), (x_out, u1)]
+        parts += [_hull_prism((jx, jz, rl), end1, a0, a1), _hull_prism((jx, jz, rl), end1, b0, b1)]
+        outline["distal"] = ("cheeks", convex_hull(_circle_pts(jx, jz, rl) + end1))
+        outline["bores"].append((jx, jz))
+    solid = parts[0].fuse(*parts[1:]).clean()
+    bb = solid.bounding_box()
+    tools = _slot_tools(paths[f"phalanx{i + 1}"], st.channel_half, (bb.min.X, bb.min.Z, bb.max.X, bb.max.Z),
+                        extend_last=2 * st.channel_half if i == 2 else 0.0)
+    if tools:
+        solid = solid.cut(*tools)
+    if i > 0:  # the wrap disc stays whole: the tendon lies on it
+        solid = solid.fuse(_disc(0, 0, dm.R[i] - st.tendon_diameter_mm / 2, -TONGUE / 2, TONGUE / 2))
+    bores = [_disc(x, z, st.bore_radius, -DEPTH / 2 - 1, DEPTH / 2 + 1) for x, z in outline["bores"]]
+    solid = solid.cut(*bores).clean()
+    outline["channel"] = (-dm.n_p[i], u0, u1)
+    return _one_solid(solid, f"phalanx{i + 1}"), outline
+
+
+def _palm(dm: Dims, st: FabSettings, paths, cheek: list) -> tuple[object, dict]:
+    c, L0, rb1 = st.pin_clearance_mm, dm.L0, dm.R[0] - st.tendon_diameter_mm / 2
+    box = [(-L0, -PALM_T), (L0, -PALM_T), (L0, 0.0), (-L0, 0.0)]
+    solid = _prism(box, -DEPTH / 2, DEPTH / 2)
+    (a0, a1), (b0, b1) = _slabs(c)
+    relief_polys, adds = [], []
+    # phalanx 1's cheek, enlarged by the clearance, swept over 0..q1_max about joint 1
+    grown = convex_hull([(x + dx, z + dz) for x, z in cheek for dx in (-c, c) for dz in (-c, c)])
+    stop_pts = _stop_polygon(dm, st, cheek)
+    for s in (+1, -1):
+        jx = s * L0
+        for t in np.linspace(0.0, 1.0, 13):
+            phi = dm.theta - t * dm.q_max[0]  # phalanx 1's axis from +z, outward positive
+            relief_polys.append([_to_world(p, phi, s, jx) for p in grown])
+        adds.append(_disc(jx, 0.0, rb1, -TONGUE / 2, TONGUE / 2))
+        stop = [(s * x, z) for x, z in stop_pts]
+        stop = stop if s > 0 else stop[::-1]
+        adds += [_prism(stop, a0, a1), _prism(stop, b0, b1)]
+    reliefs = [r for y0, y1 in ((TONGUE / 2, DEPTH / 2 + 1), (-DEPTH / 2 - 1, -TONGUE / 2))
+               for r in _region_solids(relief_polys, y0, y1)]
+    solid = solid.cut(*reliefs).fuse(*adds).clean()
+    mirrored = [np.column_stack([-p[:, 0], p[:, 1]]) for p in paths["palm"]]
+    bb = solid.bounding_box()
+    box2 = (bb.min.X, bb.min.Z, bb.max.X, bb.max.Z)
+    tools = _region_solids(_slot_polygons(paths["palm"], st.channel_half, box2)
+                           + _slot_polygons(mirrored, st.channel_half, box2), -st.channel_half, st.channel_half)
+    solid = solid.cut(*tools)
+    solid = solid.fuse(*[_disc(s * L0, 0.0, rb1, -TONGUE / 2, TONGUE / 2) for s in (1, -1)])
+    solid = solid.cut(*[_disc(s * L0, 0.0, st.bore_radius, -DEPTH / 2 - 1, DEPTH / 2 + 1) for s in (1, -1)]).clean()
+    outline = {"body": box, "stop": stop_pts, "bores": [(L0, 0.0), (-L0, 0.0)], "wrap": (L0, 0.0, rb1),
+               "exit": (L0 - dm.R[0], -PALM_T, 0.0)}
+    return _one_solid(solid, "palm"), outline
+
+
+def _to_world(p, phi: float, s: int, jx: float) -> tuple[float, float]:
+    """A point (X, Z) of phalanx 1's frame (X = -n, Z = u) in the world (x, z), the axis at phi."""
+    x, z = p
+    n, u = -x, z
+    u_dir = (s * math.sin(phi), math.cos(phi))
+    n_dir = (-s * math.cos(phi), math.sin(phi))
+    return (jx + u * u_dir[0] + n * n_dir[0], u * u_dir[1] + n * n_dir[1])
+
+
+def _stop_polygon(dm: Dims, st: FabSettings, cheek: list) -> list[tuple[float, float]]:
+    """The joint stop (right side, world x, z): outward of phalanx 1's cheek's outer edge in the
+    rest pose, touching it along that edge, joined to the palm's lower outer corner."""
+    # the cheek's outer edge: the hull edge ending at the body's outer proximal corner
+    x_out, u0 = -(dm.n_c[0] - dm.W / 2), dm.u0[0]
+    rl = lug_radius(st)
+    # outer tangent from the corner (x_out, u0) to the lug circle (centre 0, radius rl)
+    d = math.hypot(x_out, u0)
+    base = math.atan2(u0, x_out)
+    off = math.acos(min(1.0, rl / d))
+    cands = [(rl * math.cos(base + sg * off), rl * math.sin(base + sg * off)) for sg in (1, -1)]
+    # the outer one: smaller Z for the same side (toward the palm); choose the one with larger X - Z
+    tang = max(cands, key=lambda p: p[0] - p[1])
+    e = np.array([x_out - tang[0], u0 - tang[1]])
+    length = float(np.hypot(*e))
+    e /= length
+    m = np.array([e[1], -e[0]])  # outward normal (away from the cheek)
+    u_lim = (u0 - st.pin_clearance_mm - 0.5 - tang[1]) / max(e[1], 1e-9)
+    fa, fb = 0.1 * length, min(0.45 * length, u_lim)
+    A, B = np.array(tang) + fa * e, np.array(tang) + fb * e
+    s = max(3.0, 2 * st.min_wall_mm)
+    local = [tuple(A), tuple(B), tuple(B + s * m), tuple(A + s * m)]
+    world = [_to_world(p, dm.theta, +1, dm.L0) for p in local]
+    # joined to the palm through its corner below the joint
+    world += [(dm.L0 + 0.5, -PALM_T), (dm.L0 - 6.0, -PALM_T), (dm.L0 - 6.0, -rl - st.pin_clearance_mm - 1.0)]
+    hull = convex_hull(world)
+    # only outward of the cheek's outer edge in the rest pose, which the cheek never crosses
+    # for q1 >= 0 (it turns inward about the joint): the stop touches it there and nowhere else
+    big = 200.0
+    T, far = np.array(tang), np.array(tang) + big * m
+    half = [tuple(T - big * e), tuple(T + big * e), tuple(far + big * e), tuple(far - big * e)]
+    half_w = [_to_world(p, dm.theta, +1, dm.L0) for p in half]
+    return _clip(hull, half_w)
+
+
+def _clip(poly, clip) -> list[tuple[float, float]]:
+    """The intersection of two convex polygons (manifold3d's CrossSection), counter-clockwise."""
+    import manifold3d
+
+    ccw = lambda p: p if _signed_area(p) > 0 else p[::-1]  # noqa: E731
+    a = manifold3d.CrossSection([ccw([tuple(map(float, q)) for q in poly])])
+    b = manifold3d.CrossSection([ccw([tuple(map(float, q)) for q in clip])])
+    rings = (a ^ b).to_polygons()
+    if len(rings) != 1:
+        raise FabricationError("palm: the joint stop could not be made (theta and the cheek leave no room)")
+    return [tuple(map(float, q)) for q in rings[0]]
+
+
+def build_parts(design: Design, settings: FabSettings | None = None) -> Parts:
+    """The palm and the right finger's three phalanges; raises FabricationError (one line) for a
+    wall under the minimum or parts that collide at rest."""
+    st = settings or FabSettings()
+    dm = dims(design)
+    check_walls(dm, st)
+    rl = lug_radius(st)
+    for j in range(3):
+        if rl + st.pin_clearance_mm > dm.gaps[j] - 1e-9:
+            child = f"phalanx{j + 1}"
+            raise FabricationError(
+                f"{child} collides at rest with joint {j + 1}'s lug: lug radius {rl:.2f} mm + clearance "
+                f"{st.pin_clearance_mm:g} mm reaches past L{2 * j + 1} = {dm.gaps[j]:.1f} mm")
+    paths = tendon_paths(design)
+    phalanges, profiles = [], {}
+    for i in range(3):
+        solid, outline = _phalanx(dm, st, i, paths)
+        phalanges.append(solid)
+        profiles[f"phalanx{i + 1}"] = outline
+    cheek = profiles["phalanx1"]["proximal"][1]
+    palm, outline = _palm(dm, st, paths, cheek)
+    profiles["palm"] = outline
+    parts = Parts(design=design, settings=st, dims=dm, palm=palm, phalanges=tuple(phalanges), cheek_profile=cheek,
+                  profiles=profiles)
+    check_collisions(parts)
+    return parts
+
+
+# ---------------------------------------------------------------------------------------------
+# poses and the assembly
+
+
+def placements(dm: Dims, q, side: int = +1):
+    """build123d Locations of phalanges 1..3 at joint angles ``q`` (rad), from the model's
+    planar layout (``geometry.phalanx_frames``)."""
+    bd = _bd()
+    locs = []
+    for origin, u_dir, n_dir in phalanx_frames(dm.layout, q, side=+1):
+        plane = bd.Plane(origin=(origin[0] * MM, 0.0, origin[1] * MM), x_dir=(-n_dir[0], 0.0, -n_dir[1]),
+                         z_dir=(u_dir[0], 0.0, u_dir[1]))
+        locs.append(bd.Location(plane))
+    return locs
+
+
+def posed(parts: Parts, q=(0.0, 0.0, 0.0), *, both: bool = True) -> dict[str, object]:
+    """Every part placed at joint angles ``q``: palm, R_phalanx1..3 and (``both``) their mirror
+    images L_phalanx1..3."""
+    bd = _bd()
+    out = {"palm": parts.palm}
+    for i, (p, loc) in enumerate(zip(parts.phalanges, placements(parts.dims, q)), start=1):
+        out[f"R_phalanx{i}"] = p.moved(loc)
+    if both:
+        for i in (1, 2, 3):
+            out[f"L_phalanx{i}"] = out[f"R_phalanx{i}"].mirror(bd.Plane.YZ)
+    return out
+
+
+def common_volume(a, b) -> float:
+    inter = a.intersect(b)
+    return 0.0 if inter is None else float(sum(s.volume for s in inter.solids()))
+
+
+def check_collisions(parts: Parts, q=(0.0, 0.0, 0.0)) -> None:
+    """Parts that overlap at rest: one line naming them and how much."""
+    at = posed(parts, q, both=False)
+    names = list(at)
+    for a in range(len(names)):
+        for b in range(a + 1, len(names)):
+            v = common_volume(at[names[a]], at[names[b]])
+            if v > COLLISION_VOLUME:
+                raise FabricationError(f"{names[b]} collides with {names[a]} at rest: they overlap by {v:.3g} mm³")
+    for i in (1, 2, 3):
+        x_min = at[f"R_phalanx{i}"].bounding_box().min.X
+        if x_min < -1e-6:
+            raise FabricationError(
+                f"phalanx{i} collides with the other finger at rest: it reaches x = {x_min:.1f} mm, across the "
+                "symmetry plane x = 0 (a larger L0 or theta, or a smaller H1, moves it out)")
+
+
+def assembly(parts: Parts, q=(0.0, 0.0, 0.0)):
+    """One labelled build123d Compound of the palm and both fingers at joint angles ``q``."""
+    bd = _bd()
+    children = []
+    for name, shape in posed(parts, q).items():
+        shape = bd.Solid(shape.wrapped) if not isinstance(shape, bd.Solid) else shape
+        shape.label = name
+        children.append(shape)
+    comp = bd.Compound(children=children)
+    comp.label = "gripper"
+    return comp
