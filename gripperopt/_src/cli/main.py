@@ -13,6 +13,7 @@ import typer
 from ..errors import GripperoptError
 from .common import (Stopped, UserError, check_object, check_out_file, design_argument, object_option, preset_option,
                      resolve_design, resolve_task, task_option, write_out)
+from .fabricate import register as register_fabricate
 from .optimize import register as register_optimize
 from .report import register as register_report
 from .robustness import register as register_robustness
@@ -117,6 +118,7 @@ register_optimize(app)
 register_report(app)
 register_study(app)
 register_robustness(app)
+register_fabricate(app)
 
 
 def _param_flag(param) -> str:

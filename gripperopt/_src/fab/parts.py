@@ -308,6 +308,26 @@ def check_walls(dm: Dims, st: FabSettings) -> None:
             raise FabricationError(f"joints: the {name} are {wall:.2f} mm thick, under min_wall_mm = {w:g} mm")
 
 
+def check_symmetry_plane(dm: Dims, st: FabSettings) -> None:
+    """A finger that reaches across x = 0 at rest collides with the other finger (its mirror
+    image): one line naming the phalanx and how far it reaches."""
+    rl = lug_radius(st)
+    for i, (origin, u_dir, n_dir) in enumerate(phalanx_frames(dm.layout, (0.0, 0.0, 0.0), side=+1)):
+        nI, nO = dm.n_c[i] + dm.W / 2, dm.n_c[i] - dm.W / 2
+        local = [(dm.u0[i], nI), (dm.u0[i], nO), (dm.u1[i], nI), (dm.u1[i], nO)]
+        r0 = rl if i == 0 else dm.R[i] - st.tendon_diameter_mm / 2
+        local += [(r0 * math.cos(a), r0 * math.sin(a)) for a in np.linspace(0, 2 * math.pi, 37)]
+        if dm.next_joint[i] is not None:
+            ju, jn = dm.next_joint[i]
+            local += [(ju + rl * math.cos(a), jn + rl * math.sin(a)) for a in np.linspace(0, 2 * math.pi, 37)]
+        x_min = min(origin[0] * MM + u * u_dir[0] + n * n_dir[0] for u, n in local)
+        if x_min < -1e-6:
+            raise FabricationError(
+                f"phalanx{i + 1} collides with the other finger at rest: it reaches x = {x_min:.1f} mm, across the "
+                f"symmetry plane x = 0 (L0 = {dm.L0:.1f} mm, theta = {math.degrees(dm.theta):.1f} deg; a larger L0 or "
+                "theta moves it out)")
+
+
 def lug_radius(st: FabSettings) -> float:
     return st.bore_radius + st.min_wall_mm
 
@@ -478,6 +498,7 @@ def build_parts(design: Design, settings: FabSettings | None = None) -> Parts:
             raise FabricationError(
                 f"{child} collides at rest with joint {j + 1}'s lug: lug radius {rl:.2f} mm + clearance "
                 f"{st.pin_clearance_mm:g} mm reaches past L{2 * j + 1} = {dm.gaps[j]:.1f} mm")
+    check_symmetry_plane(dm, st)
     paths = tendon_paths(design)
     phalanges, profiles = [], {}
     for i in range(3):

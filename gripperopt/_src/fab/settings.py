@@ -78,7 +78,11 @@ def load_settings(path: str | Path) -> FabSettings:
     table = doc.get("fabrication")
     if table is None:
         raise FabricationError(f"--config '{path}' has no [fabrication] table; allowed keys in it: {', '.join(LIMITS)}")
-    return settings_from_dict(table)
+    try:
+        return settings_from_dict(table)
+    except FabricationError as e:
+        e.flag = f"--config {path} [fabrication]"
+        raise
 
 
 def merge(base: FabSettings, **flags: float | None) -> FabSettings:

@@ -1,0 +1,72 @@
+"""CLI command `fabricate` (registered by main.py)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from .common import UserError, design_argument, preset_option, resolve_design, resolve_task, task_option
+
+EXTRA_HINT = "fabricate needs the CAD extra: pip install 'gripperopt[fab]' (build123d, trimesh, manifold3d)"
+
+
+def _check_extra() -> None:
+    import importlib.util
+
+    missing = [m for m in ("build123d", "trimesh", "manifold3d") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise UserError(f"{EXTRA_HINT}; missing: {', '.join(missing)}")
+
+
+def register(app: typer.Typer) -> None:
+
+    def setting(flag: str, help_text: str):
+        return typer.Option(None, flag, metavar="MM", help=help_text)
+
+    @app.command(short_help="Make a design into printable parts: STEP/STL, assembly, spring sheet, drawings, BOM.")
+    def fabricate(
+        design: Optional[Path] = design_argument(),
+        preset_name: Optional[str] = preset_option(),
+        task_file: Optional[Path] = task_option(),
+        out: Path = typer.Option(..., "-o", "--out", metavar="DIR", help="folder to write (created; files in it replaced)"),
+        config: Optional[Path] = typer.Option(None, "--config", metavar="FILE.toml",
+                                              help="manufacturing settings from the file's [fabrication] table "
+                                                   "(flags win over it)"),
+        pin_diameter: Optional[float] = setting("--pin-diameter", "pin diameter (default 2.0)"),
+        pin_clearance: Optional[float] = setting("--pin-clearance", "bore minus pin diameter; the gap between moving "
+                                                                    "parts (default 0.3)"),
+        min_wall: Optional[float] = setting("--min-wall", "thinnest wall allowed (default 1.2)"),
+        tendon_diameter: Optional[float] = setting("--tendon-diameter", "tendon diameter (default 0.8)"),
+        tendon_clearance: Optional[float] = setting("--tendon-clearance", "channel width minus tendon (default 0.4)"),
+    ) -> None:
+        """Write the palm and the phalanges of one finger (the other is its mirror image) as STEP and
+        STL, an assembly at rest and at the pinch grasp's settled angles, the spring sheet (CSV and
+        Markdown), a dimensioned SVG drawing of each part and a BOM (docs/fabrication.md)."""
+        from ..errors import GripperoptError
+
+        task = resolve_task(task_file)
+        d = resolve_design(design, preset_name, task)
+        _check_extra()
+        from ..fab.settings import FabSettings, load_settings, merge
+
+        flag_of = {"pin_diameter_mm": "--pin-diameter", "pin_clearance_mm": "--pin-clearance", "min_wall_mm": "--min-wall",
+                   "tendon_diameter_mm": "--tendon-diameter", "tendon_clearance_mm": "--tendon-clearance"}
+        base = load_settings(config) if config is not None else FabSettings()
+        try:
+            st = merge(base, pin_diameter_mm=pin_diameter, pin_clearance_mm=pin_clearance, min_wall_mm=min_wall,
+                       tendon_diameter_mm=tendon_diameter, tendon_clearance_mm=tendon_clearance)
+        except GripperoptError as e:
+            e.flag = flag_of.get(e.setting)
+            raise
+        from ..fab.fabricate import fabricate as run
+
+        try:
+            res = run(d, out, settings=st, task=task)
+        except OSError as e:
+            raise UserError(f"-o/--out '{out}' cannot be written: {e.strerror or e}") from None
+        typer.echo(f"wrote {len(res.files)} files to {out} in {res.seconds:.1f} s (see {out}/README.md)")
+        for r in res.springs:
+            if r.flags:
+                typer.echo(f"spring joint {r.joint} ({r.stiffness_set}): {' '.join(r.flags)}: {r.note}")
