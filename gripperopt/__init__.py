@@ -1,7 +1,7 @@
 """gripperopt: simulation-based design of underactuated tendon-driven grippers.
 
 The public surface, one name per line; the code lives under ``gripperopt._src`` in folders by
-role (``sim``, ``opt``, ``report``, ``cli``; see docs/architecture.md), which nothing outside
+role (``sim``, ``opt``, ``report``, ``fab``, ``cli``; see docs/architecture.md), which nothing outside
 the package imports. The README's "Python API" section and ``examples/api_tour.py`` show it in use.
 """
 
@@ -98,6 +98,16 @@ _LAZY = {
     "ReportResult": ("gripperopt._src.report.document", "ReportResult"),
     "build_report": ("gripperopt._src.report.document", "build_report"),
     "best_member": ("gripperopt._src.report.summary", "best_member"),
+    # fabrication: parts, springs, drawings, BOM (the `fab` extra: build123d, trimesh, manifold3d)
+    "FabResult": ("gripperopt._src.fab.fabricate", "FabResult"),
+    "FabSettings": ("gripperopt._src.fab.settings", "FabSettings"),
+    "FabricationError": ("gripperopt._src.fab.settings", "FabricationError"),
+    "build_parts": ("gripperopt._src.fab.parts", "build_parts"),
+    "choose_spring": ("gripperopt._src.fab.springs", "choose_spring"),
+    "fab_settings_from_dict": ("gripperopt._src.fab.settings", "settings_from_dict"),
+    "fabricate": ("gripperopt._src.fab.fabricate", "fabricate"),
+    "load_fab_settings": ("gripperopt._src.fab.settings", "load_settings"),
+    "torsion_rate": ("gripperopt._src.fab.springs", "torsion_rate"),
     # the layers' modules, for what the names above leave out (tests, benchmarks, tinkering)
     "builder": ("gripperopt._src.sim.builder", None),
     "geometry": ("gripperopt._src.sim.geometry", None),
@@ -117,6 +127,8 @@ _LAZY = {
     "summary": ("gripperopt._src.report.summary", None),
     "tables": ("gripperopt._src.report.tables", None),
     "cli": ("gripperopt._src.cli.main", None),
+    "fab_parts": ("gripperopt._src.fab.parts", None),
+    "springs": ("gripperopt._src.fab.springs", None),
 }
 
 

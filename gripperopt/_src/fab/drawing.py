@@ -78,14 +78,15 @@ def phalanx_svg(parts, i: int) -> str:
     dm, st = parts.dims, parts.settings
     o = parts.profiles[f"phalanx{i}"]
     k = i - 1
-    pts = list(o["body"]) + list(o["proximal"][1]) + (list(o["distal"][1]) if "distal" in o else [])
+    pts = list(o["body"]) + [p for key in ("proximal", "distal") if key in o for poly in o[key][1] for p in poly]
     xs, zs = [p[0] for p in pts], [p[1] for p in pts]
     s = _Svg(xs, zs, f"phalanx {i} (right finger; the left one is the same part, turned over) - mm")
     for key in ("proximal", "distal"):
         if key in o:
-            kind, hull = o[key]
-            s.poly(hull, "fill:#eef1f4;stroke:#555;stroke-width:1;stroke-dasharray:4 2" if kind == "cheeks"
-                   else "fill:#cfd8e3;stroke:#333;stroke-width:1")
+            kind, polys = o[key]
+            for hull in polys:
+                s.poly(hull, "fill:#eef1f4;stroke:#555;stroke-width:1;stroke-dasharray:4 2" if kind == "cheeks"
+                       else "fill:#cfd8e3;stroke:#333;stroke-width:1")
     s.poly(o["body"])
     if "wrap" in o:
         x, z, r = o["wrap"]

@@ -182,22 +182,34 @@ def tendon_paths(design: Design, samples: int = POSE_SAMPLES) -> dict[str, list[
             for i in (1, 2, 3):
                 d.qpos[m.jnt_qposadr[jid(f"{side}_joint{i}")]] = t * lay.q_max[i - 1]
         mujoco.mj_forward(m, d)
-        world = tendon_world_path(m, d, ten)
+        world, sites = tendon_world_path(m, d, ten, sites=True)
         for name, b in bodies.items():
-            local = (world - d.xpos[b]) @ d.xmat[b].reshape(3, 3)
+            first, last = SITE_RANGE[name]
+            piece = world[sites[first]:sites[last] + 1]
+            local = (piece - d.xpos[b]) @ d.xmat[b].reshape(3, 3)
             out[name].append(local[:, [0, 2]] * MM)
     return out
 
 
-def tendon_world_path(m, d, ten: int) -> np.ndarray:
-    """MuJoCo's path of tendon ``ten`` (world, m), arcs on wrapped cylinders filled in."""
+# The part of the tendon each part's slot is cut for, as (first, last) site of the path
+# p3b, p3a, p2b, p2a, p1b, p1a, exit (0..6): from the site before the part's proximal joint
+# to the one after its distal joint. Elsewhere the tendon is inside another part, and cutting
+# it through this one in a pose where the two would overlap (a fully curled finger) would be wrong.
+SITE_RANGE = {"phalanx3": (0, 2), "phalanx2": (1, 4), "phalanx1": (3, 6), "palm": (5, 6)}
+
+
+def tendon_world_path(m, d, ten: int, sites: bool = False):
+    """MuJoCo's path of tendon ``ten`` (world, m), arcs on wrapped cylinders filled in; with
+    ``sites``, also the index in it of each site point (fingertip first)."""
     adr, num = d.ten_wrapadr[ten], d.ten_wrapnum[ten]
     # one point and one object per wrap point (MuJoCo 4 stores them two to a row)
     pts = d.wrap_xpos.reshape(-1, 3)[adr:adr + num].copy()
     obj = d.wrap_obj.reshape(-1)[adr:adr + num].copy()
-    out = []
+    out, site_at = [], []
     k = 0
     while k < num:
+        if obj[k] < 0:
+            site_at.append(len(out))
         out.append(pts[k])
         if obj[k] >= 0 and k + 1 < num and obj[k + 1] == obj[k]:
             c = d.geom_xpos[obj[k]]
@@ -212,7 +224,7 @@ def tendon_world_path(m, d, ten: int) -> np.ndarray:
             k += 2
             continue
         k += 1
-    return np.array(out)
+    return (np.array(out), site_at) if sites else np.array(out)
 
 
 def _signed_area(poly) -> float:
@@ -364,21 +376,27 @@ def _phalanx(dm: Dims, st: FabSettings, i: int, paths) -> tuple[object, dict]:
     parts = [body]
     end0 = [(x_in, u0), (x_out, u0)]
     if i == 0:  # joint 1's tongue is the palm's: cheeks here
-        hull = convex_hull(_circle_pts(0, 0, rl) + end0)
-        parts += [_hull_prism((0, 0, rl), end0, a0, a1), _hull_prism((0, 0, rl), end0, b0, b1)]
-        outline["proximal"] = ("cheeks", hull)
+        # the lug joined to the outer corner (a full outer edge for the stop), and a triangle from the
+        # joint to the end face: its inner edge runs from the pin's centre, so at q1_max it lies on the
+        # palm top with the body's corner instead of dipping under it (the hull's tangent would)
+        outer = [(x_out, u0)]
+        tear = convex_hull(_circle_pts(0, 0, rl) + outer)
+        tri = [(0.0, 0.0), (x_out, u0), (x_in, u0)]
+        for y0, y1 in ((a0, a1), (b0, b1)):
+            parts += [_hull_prism((0, 0, rl), outer, y0, y1), _prism(tri, y0, y1)]
+        outline["proximal"] = ("cheeks", [tear, tri])
     else:
         rb = dm.R[i] - st.tendon_diameter_mm / 2
         hull = convex_hull(_circle_pts(0, 0, rb) + end0)
         parts.append(_hull_prism((0, 0, rb), end0, -TONGUE / 2, TONGUE / 2))
-        outline["proximal"] = ("tongue", hull)
+        outline["proximal"] = ("tongue", [hull])
         outline["wrap"] = (0.0, 0.0, rb)
     nj = dm.next_joint[i]
     if nj is not None:
         jx, jz = -nj[1], nj[0]
         end1 = [(x_in, u1), (x_out, u1)]
         parts += [_hull_prism((jx, jz, rl), end1, a0, a1), _hull_prism((jx, jz, rl), end1, b0, b1)]
-        outline["distal"] = ("cheeks", convex_hull(_circle_pts(jx, jz, rl) + end1))
+        outline["distal"] = ("cheeks", [convex_hull(_circle_pts(jx, jz, rl) + end1)])
         outline["bores"].append((jx, jz))
     solid = parts[0].fuse(*parts[1:]).clean()
     bb = solid.bounding_box()
@@ -400,14 +418,17 @@ def _palm(dm: Dims, st: FabSettings, paths, cheek: list) -> tuple[object, dict]:
     solid = _prism(box, -DEPTH / 2, DEPTH / 2)
     (a0, a1), (b0, b1) = _slabs(c)
     relief_polys, adds = [], []
-    # phalanx 1's cheek, enlarged by the clearance, swept over 0..q1_max about joint 1
-    grown = convex_hull([(x + dx, z + dz) for x, z in cheek for dx in (-c, c) for dz in (-c, c)])
+    # phalanx 1's cheeks swept over 0..q1_max about joint 1: the lug and outer edge enlarged by the
+    # clearance; the triangle as it is (its inner edge reaches the palm top only at q1_max, where
+    # the body's corner does too: the model's limit)
+    tear, tri = cheek
+    grown = [convex_hull([(x + dx, z + dz) for x, z in tear for dx in (-c, c) for dz in (-c, c)]), tri]
     stop_pts = _stop_polygon(dm, st, cheek)
     for s in (+1, -1):
         jx = s * L0
-        for t in np.linspace(0.0, 1.0, 13):
+        for t in np.linspace(0.0, 1.0, 25):
             phi = dm.theta - t * dm.q_max[0]  # phalanx 1's axis from +z, outward positive
-            relief_polys.append([_to_world(p, phi, s, jx) for p in grown])
+            relief_polys += [[_to_world(p, phi, s, jx) for p in poly] for poly in grown]
         adds.append(_disc(jx, 0.0, rb1, -TONGUE / 2, TONGUE / 2))
         stop = [(s * x, z) for x, z in stop_pts]
         stop = stop if s > 0 else stop[::-1]
