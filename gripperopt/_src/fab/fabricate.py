@@ -130,6 +130,7 @@ def _readme(design, parts: Parts, files, checks, lengths, seconds, pose_name) ->
         else:
             what = {"assembly_rest.step": "assembly at rest (both fingers)",
                     f"assembly_{pose_name}.step": f"assembly at the {pose_name} grasp's settled angles",
+                    "assembly.png": f"picture of the assembly at rest and at the {pose_name} grasp's settled angles",
                     "springs.csv": "spring sheet (one row per joint and stiffness set)",
                     "springs.md": "spring sheet, readable", "bom.csv": "bill of materials",
                     "design.json": "the design", "README.md": "this file"}.get(f, "")
@@ -191,6 +192,13 @@ def fabricate(design: Design, out: str | Path, *, settings: FabSettings | None =
         bd.export_step(assembly(parts), str(tmp / "assembly_rest.step"))
         bd.export_step(assembly(parts, q_pose), str(tmp / f"assembly_{pose}.step"))
         files += ["assembly_rest.step", f"assembly_{pose}.step"]
+        from .picture import assembly_png
+
+        ob = task.grasp(pose).object
+        size = (ob.radius * 1e3,) if ob.shape == "cylinder" else (ob.half_x * 1e3, ob.half_z * 1e3)
+        z_obj = float(grasps[pose].object_z) * 1e3
+        (tmp / "assembly.png").write_bytes(assembly_png(parts, q_pose, pose, (ob.shape, z_obj, size)))
+        files.append("assembly.png")
         (tmp / "palm_drawing.svg").write_text(drawing.palm_svg(parts))
         files.append("palm_drawing.svg")
         for i in (1, 2, 3):

@@ -15,9 +15,12 @@ How a joint is made (the same for all three):
   radius bore + min wall around the pin, joined to its body. A lug closer to the joint than the
   other part's body (lug < L_{2i-1}) cannot touch it anywhere in the joint's range (0..q_max,
   whose limit the model derives from the bodies' corners meeting).
-- joint 1: the palm's cheek slabs are relieved where phalanx 1's cheeks sweep over 0..q1_max
-  (plus the clearance), and a stop on the palm touches the cheeks' outer edge in the rest pose,
-  so the spring holds the finger at the starting angle theta (the model's q1 >= 0).
+- joint 1: phalanx 1's cheeks are the lug joined to the body's outer corner, plus a triangle from
+  the pin's centre to the end face (so at q1_max their inner edge lies on the palm top, with the
+  body's corner, instead of dipping under it); the palm's cheek slabs are relieved where they
+  sweep over 0..q1_max (the lug and outer edge with the clearance), and a stop on the palm touches
+  the cheeks' outer edge in the rest pose, so the spring holds the finger at the starting angle
+  theta (the model's q1 >= 0).
 - the tendon: a slot of width d_tendon + tendon clearance in the middle plane, cut wherever the
   model's tendon path (MuJoCo's wrap points, arcs on the joint circles) passes in any pose of the
   joints' ranges; inside a phalanx this is the channel between its two pulley sites (n = H_i +
