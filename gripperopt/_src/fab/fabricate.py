@@ -81,7 +81,7 @@ def spring_sheet_md(design: Design, rows, settings: FabSettings) -> str:
     if design.mode == "variable":
         lines += ["Variable mode: one spring per stiffness set; the mechanism that switches between them is not "
                   "designed here (see the ratio column).", ""]
-    lines += ["| joint | set | S (N·m/rad) | ratio | angle (deg) | torque (N·mm) | R (mm) | wire d (mm) | coil D (mm) | "
+    lines += ["| joint | set | S (N·m/rad) | ratio to the first set | angle (deg) | torque (N·mm) | R (mm) | wire d (mm) | coil D (mm) | "
               "coils | leg (mm) | k (N·m/rad) | stress / limit (MPa) | flags |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     first = {}
@@ -89,8 +89,10 @@ def spring_sheet_md(design: Design, rows, settings: FabSettings) -> str:
         first.setdefault(r.joint, r)
     for r in rows:
         ratio = ""
-        if design.mode == "variable" and r is not first[r.joint] and first[r.joint].S > 0:
-            ratio = f"{r.S / first[r.joint].S:.3g} x {first[r.joint].stiffness_set}"
+        base = first[r.joint]
+        if design.mode == "variable" and r is not base:
+            ratio = (f"{r.stiffness_set}/{base.stiffness_set} = {r.S / base.S:.3g}" if base.S > 0 else
+                     f"{r.stiffness_set}/{base.stiffness_set}: {base.stiffness_set} = 0")
         sp = r.spring
         cells = [str(r.joint), r.stiffness_set, f"{r.S:g}", ratio, f"{r.angle_deg:.1f} ({r.grasp})", f"{1e3 * r.torque:.2f}",
                  f"{r.radius_mm:.1f}"]
@@ -99,7 +101,7 @@ def spring_sheet_md(design: Design, rows, settings: FabSettings) -> str:
         else:
             cells += [f"{sp.wire_mm:.2f}", f"{sp.coil_mm:.2f}", f"{sp.coils:g}", f"{sp.leg_mm:.1f}", f"{sp.rate:.4g}",
                       f"{sp.stress_mpa:.0f} / {sp.limit_mpa:.0f}"]
-        cells.append(" ".join(r.flags) + (f": {r.note}" if r.note else ""))
+        cells.append(": ".join(t for t in (" ".join(r.flags), r.note) if t))
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "Flags: `no-fit` no catalogue spring fits the joint radius; `too-soft` S is below the softest spring "
               "that fits; `too-stiff` above the stiffest; `stress` over the stress limit at the largest angle; `rate` "

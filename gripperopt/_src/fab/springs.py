@@ -163,6 +163,9 @@ def spring_rows(design, task, grasps: dict, radii_mm, leg_mm, bore_mm: float) ->
     right-finger angles; NaN-free angles of a failed grasp still count)."""
     rows = []
     sets = {}
+    order = ("S",) if design.mode == "fixed" else tuple(design.stiffness_sets)
+    for key in order:
+        sets[key] = []
     for g in task.grasps:
         key = "S" if design.mode == "fixed" else g.object.stiffness
         sets.setdefault(key, []).append(g.name)
@@ -171,7 +174,7 @@ def spring_rows(design, task, grasps: dict, radii_mm, leg_mm, bore_mm: float) ->
             S = design.stiffness(None if key == "S" else key)[j]
             angles = [(abs(float(grasps[n].q[1][j])), n) for n in names if n in grasps and
                       math.isfinite(float(grasps[n].q[1][j]))]
-            angle, name = max(angles) if angles else (0.0, names[0])
+            angle, name = max(angles) if angles else (0.0, names[0] if names else "-")
             spring, flags, note = choose_spring(S, angle, radii_mm[j], bore_mm, leg_mm[j])
             rows.append(SpringRow(joint=j + 1, stiffness_set=key, grasp=name, S=S, angle_deg=math.degrees(angle),
                                   torque=S * angle, radius_mm=radii_mm[j], spring=spring, flags=flags, note=note))
