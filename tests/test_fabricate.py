@@ -98,8 +98,9 @@ def test_parts_lie_where_the_model_puts_joints_sites_and_geoms(name):
             assert abs(signed_distance(at[f"R_phalanx{i}"], inner)) < GEOMETRY_TOL_MM
             assert signed_distance(at[f"R_phalanx{i}"], inner + R @ np.array([-0.2, 0, 0])) > 0.1
         # the palm's contact face (top, z = 0): the middle slab up to the tendon exits; the outer slabs up
-        # to the relief around joint 1's pin for phalanx 1's lugs; beside the tendon slot (near joint 1's limit the model's tendon runs straight from phalanx 1's
-        # pulley to the palm exit, through the palm's corner)
+        # to the relief around joint 1's pin for phalanx 1's lugs; beside the tendon slot (near joint 1's
+        # limit the model's tendon runs straight from phalanx 1's pulley to the palm exit, through the
+        # palm's corner)
         dm = ps.dims
         reach = g.fab_parts.lug_radius(st) + st.pin_clearance_mm + 1.0
         y_mid = st.channel_half + 0.5

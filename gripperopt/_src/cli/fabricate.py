@@ -15,7 +15,13 @@ EXTRA_HINT = "fabricate needs the CAD extra: pip install 'gripperopt[fab]' (buil
 def _check_extra() -> None:
     import importlib.util
 
-    missing = [m for m in ("build123d", "trimesh", "manifold3d") if importlib.util.find_spec(m) is None]
+    def absent(name: str) -> bool:
+        try:
+            return importlib.util.find_spec(name) is None
+        except (ImportError, ValueError):  # a module blocked or half-installed
+            return True
+
+    missing = [m for m in ("build123d", "trimesh", "manifold3d") if absent(m)]
     if missing:
         raise UserError(f"{EXTRA_HINT}; missing: {', '.join(missing)}")
 

@@ -1,0 +1,1 @@
+"""From a design to printable parts (`gripperopt fabricate`); see docs/fabrication.md."""

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from xml.sax.saxutils import escape
 
-SCALE = 6.0  # px per mm
+SCALE = 12.0  # px per mm
 MARGIN = 60.0  # px
 
 
@@ -14,7 +14,7 @@ class _Svg:
     def __init__(self, xs, zs, title: str):
         self.x0, self.x1 = min(xs) - 8, max(xs) + 8
         self.z0, self.z1 = min(zs) - 8, max(zs) + 8
-        self.w = (self.x1 - self.x0) * SCALE + 2 * MARGIN
+        self.w = max((self.x1 - self.x0) * SCALE + 2 * MARGIN, 860.0)  # room for the notes
         self.h = (self.z1 - self.z0) * SCALE + 2 * MARGIN + 30
         self.items = [f'<text x="{MARGIN / 2:.1f}" y="24" font-size="15" font-family="sans-serif">{escape(title)}</text>']
 
@@ -98,8 +98,10 @@ def phalanx_svg(parts, i: int) -> str:
     x_in, x_out = o["body"][0][0], o["body"][1][0]
     s.dim((x_out, u0), (x_out, u1), -(4.0), mm(u1 - u0) + f" (2 L{2 * i})")
     s.dim((0.0, 0.0), (0.0, u0), 3.0, mm(u0) + f" (L{2 * i - 1})")
-    s.dim((x_in, u1), (x_out, u1), -3.0, mm(x_out - x_in) + " (W)")
-    s.dim((0.0, u1 - 0.01), (xc, u1 - 0.01), 8.0, mm(-xc) + f" (H{i}+K{i})")
+    um = (u0 + u1) / 2
+    s.dim((x_in, um), (x_out, um), 0.0, mm(x_out - x_in) + " (W)")
+    if abs(xc) > 0.05:  # the channel from the joint, across (n = H + K): drawn below the body's near end
+        s.dim((0.0, u0), (xc, u0), 2.5 if xc < 0 else -2.5, mm(-xc) + f" (H{i}+K{i})")
     if "distal" in o:
         jx, jz = o["bores"][1]
         s.dim((jx, u1), (jx, jz), -3.0, mm(jz - u1) + f" (L{2 * i + 1})")
@@ -107,11 +109,11 @@ def phalanx_svg(parts, i: int) -> str:
             s.dim((0.0, jz), (jx, jz), 5.0, mm(abs(jx)) + f" (H{i}-H{i + 1})")
     centre = -dm.n_c[k]
     s.line((centre, u0 - 1), (centre, u1 + 1), "stroke:#999;stroke-width:0.6;stroke-dasharray:8 2 2 2")
-    s.text(centre, u1 + 2.5, "centre line", 9)
+    s.text(centre, u0 - 1.5, "centre line", 9)
     s.note([f"bores {mm(2 * st.bore_radius)} for {mm(st.pin_diameter_mm)} pins; joint {i} at the origin"
             + (f"; wrap disc R{i} - tendon/2 = {mm(o['wrap'][2])}" if "wrap" in o else ""),
             f"tendon channel {mm(2 * st.channel_half)} wide (green), {mm(dm.n_p[k] - dm.n_c[k])} (K{i}) from the "
-            f"centre line; H{i} = {mm(-dm.n_c[k])} (joint from the centre line, + inner)",
+            f"centre line; the centre line is H{i} = {mm(dm.n_c[k])} from the joint (+: toward the inner side)",
             f"depth {mm(15.0)}; tongue {mm(7.5)} in the middle, cheeks (dashed) in the outer slabs;"
             f" flexion range 0..{math.degrees(dm.q_max[k]):.1f} deg"])
     return s.svg()
@@ -134,7 +136,7 @@ def palm_svg(parts) -> str:
         s.line((ex, -10.0), (ex, 0.0), "stroke:#2e7d32;stroke-width:1.4;stroke-dasharray:6 3")
     L0 = dm.L0
     s.dim((-L0, -10.0), (L0, -10.0), -4.0, mm(2 * L0) + " (2 L0), joint to joint")
-    s.dim((L0, 0.0), (L0, -10.0), -4.0, mm(10.0))
+    s.dim((-L0, -10.0), (-L0, 0.0), 8.0, mm(10.0))
     s.dim((L0 - dm.R[0], 0.0), (L0, 0.0), 4.0, mm(dm.R[0]) + " (R1)")
     s.text(L0 + 4, 6.0, f"stop: rest angle theta = {math.degrees(dm.theta):.1f} deg", 10, "start")
     s.note([f"bores {mm(2 * st.bore_radius)} for {mm(st.pin_diameter_mm)} pins at (+-L0, 0); wrap discs "

@@ -17,7 +17,7 @@ from pathlib import Path
 from ..sim.design_space import Design
 from ..sim.task import Task, paper_task
 from . import bom, drawing, springs
-from .parts import PART_NAMES, DEPTH, Parts, assembly, build_parts
+from .parts import PART_NAMES, Parts, assembly, build_parts
 from .settings import FabricationError, FabSettings
 
 STEP_VOLUME_REL = 1e-3  # a STEP read back must have its part's volume within 0.1 %
@@ -225,4 +225,4 @@ def fabricate(design: Design, out: str | Path, *, settings: FabSettings | None =
                      seconds=time.perf_counter() - t0)
 
 
-__all__ = ["FabResult", "fabricate", "DEPTH"]
+__all__ = ["FabResult", "fabricate"]

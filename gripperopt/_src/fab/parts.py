@@ -360,7 +360,7 @@ class Parts:
     dims: Dims
     palm: object
     phalanges: tuple[object, object, object]
-    cheek_profile: list[tuple[float, float]]  # phalanx 1's proximal cheek outline (its frame)
+    cheek_profile: list  # phalanx 1's proximal cheeks: [lug and outer edge, triangle] outlines (its frame)
     profiles: dict[str, dict]  # 2-D outlines for the drawings
 
     def by_name(self) -> dict[str, object]:
