@@ -178,6 +178,9 @@ def test_the_posed_assembly_touches_the_box_where_the_simulation_does():
         assert abs(dist) < CONTACT_TOL_MM, f"a box contact on {by_geom[other]} is {dist:.3f} mm from the part"
         checked += 1
     assert checked >= 2, f"only {checked} contacts with the right finger and the palm"
+    # and no part reaches into the box deeper than the model's contacts do
+    hit = g.fab_parts.object_interference(ps, gm.obj, res.q[1], res.object_z)
+    assert not hit, f"parts inside the box: {hit}"
 
 
 def test_fabricate_writes_sound_files(tmp_path):
@@ -193,6 +196,10 @@ def test_fabricate_writes_sound_files(tmp_path):
         back = build123d.import_step(str(out / f"{name}.step"))
         rel = abs(back.volume - solid.volume) / solid.volume
         assert rel < STEP_VOLUME_REL, f"{name}.step reads back {back.volume:.3f} mm³ vs {solid.volume:.3f} ({rel:.2e})"
+    # this design's box rests on the palm over joint 1 (L0 = 15 mm = the box's half width): the joint's
+    # hardware (the palm's wrap disc, phalanx 1's lugs) is where the model has only a massless circle
+    assert set(res.interference) == {"box"} and set(res.interference["box"]) == {"palm", "R_phalanx1"}, res.interference
+    assert "box: palm reaches" in (out / "README.md").read_text()
     asm = build123d.import_step(str(out / "assembly_rest.step"))
     assert len(asm.solids()) == 7, f"the assembly has {len(asm.solids())} solids, not palm + 2 x 3 phalanges"
     # spring sheet: one row per joint and stiffness set; S and the angle from the design and the grasps

@@ -73,6 +73,8 @@ def register(app: typer.Typer) -> None:
         except OSError as e:
             raise UserError(f"-o/--out '{out}' cannot be written: {e.strerror or e}") from None
         typer.echo(f"wrote {len(res.files)} files to {out} in {res.seconds:.1f} s (see {out}/README.md)")
+        for w in res.warnings():
+            typer.echo(f"warning: {w}")
         for r in res.springs:
             if r.flags:
                 typer.echo(f"spring joint {r.joint} ({r.stiffness_set}): {' '.join(r.flags)}: {r.note}")

@@ -17,7 +17,7 @@ from pathlib import Path
 from ..sim.design_space import Design
 from ..sim.task import Task, paper_task
 from . import bom, drawing, springs
-from .parts import PART_NAMES, Parts, assembly, build_parts
+from .parts import OBJECT_SHRINK, PART_NAMES, Parts, assembly, build_parts, object_interference
 from .settings import FabricationError, FabSettings
 
 STEP_VOLUME_REL = 1e-3  # a STEP read back must have its part's volume within 0.1 %
@@ -34,6 +34,12 @@ class FabResult:
     tendon_mm: dict[str, float]
     checks: dict[str, dict]
     seconds: float
+    interference: dict[str, dict[str, float]] = dataclasses.field(default_factory=dict)  # grasp -> part -> mm³
+
+    def warnings(self) -> list[str]:
+        return [f"{grasp}: {part} reaches {v:.1f} mm³ into the object (deeper than {OBJECT_SHRINK:g} mm) where the "
+                "model has no material: the printed hand would not settle as simulated"
+                for grasp, parts in self.interference.items() for part, v in parts.items()]
 
 
 def _csv_text(fields, records) -> str:
@@ -109,7 +115,7 @@ def spring_sheet_md(design: Design, rows, settings: FabSettings) -> str:
     return "\n".join(lines)
 
 
-def _readme(design, parts: Parts, files, checks, lengths, seconds, pose_name) -> str:
+def _readme(design, parts: Parts, files, checks, lengths, seconds, pose_name, warnings=()) -> str:
     st = parts.settings
     lines = ["# Fabrication files", "",
              f"Written by `gripperopt fabricate` in {seconds:.1f} s. Units: mm. CAD kernel: build123d "
@@ -143,6 +149,10 @@ def _readme(design, parts: Parts, files, checks, lengths, seconds, pose_name) ->
         lines.append(f"- {name}: STL watertight {c['stl']['watertight']}, manifold {c['stl']['manifold']}, "
                      f"volume {c['stl']['volume_mm3']:.1f} mm³ (CAD {c['stl']['cad_volume_mm3']:.1f}); STEP read back "
                      f"{c['step']['volume_mm3']:.1f} mm³ ({100 * c['step']['rel_error']:.3g} %)")
+    lines += ["", "The parts against the grasped objects at the simulation's settled states (the object made "
+              f"{OBJECT_SHRINK:g} mm smaller all round): "
+              + ("no part reaches into an object." if not warnings else "")]
+    lines += [f"- {w}" for w in warnings]
     lines += ["", "Tendon (model path, fingertip to palm exit): " + ", ".join(f"{k} {v:.1f} mm" for k, v in lengths.items()),
               ""]
     return "\n".join(lines)
@@ -173,6 +183,13 @@ def fabricate(design: Design, out: str | Path, *, settings: FabSettings | None =
     if pose is None:
         pinch = [g.name for g in task.grasps if g.type == "pinch"]
         pose = (pinch or list(task.names))[0]
+    interference = {}
+    for g in task.grasps:
+        res = grasps.get(g.name)
+        if res is not None and all(math.isfinite(float(v)) for v in res.q[1]) and math.isfinite(res.object_z):
+            hit = object_interference(parts, g.object, tuple(float(v) for v in res.q[1]), float(res.object_z))
+            if hit:
+                interference[g.name] = hit
     q_pose = tuple(float(v) for v in grasps[pose].q[1])
     if not all(math.isfinite(v) for v in q_pose):
         q_pose = (0.0, 0.0, 0.0)
@@ -215,14 +232,16 @@ def fabricate(design: Design, out: str | Path, *, settings: FabSettings | None =
         (tmp / "design.json").write_text(json.dumps(design.to_dict(), indent=2) + "\n")
         files += ["springs.csv", "springs.md", "bom.csv", "design.json", "README.md"]
         seconds = time.perf_counter() - t0
-        (tmp / "README.md").write_text(_readme(design, parts, files, checks, lengths, seconds, pose))
+        result = FabResult(out=out, files=files, parts=parts, springs=rows, tendon_mm=lengths, checks=checks,
+                           seconds=seconds, interference=interference)
+        (tmp / "README.md").write_text(_readme(design, parts, files, checks, lengths, seconds, pose, result.warnings()))
         out.mkdir(parents=True, exist_ok=True)
         for f in files:
             os.replace(tmp / f, out / f)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    return FabResult(out=out, files=files, parts=parts, springs=rows, tendon_mm=lengths, checks=checks,
-                     seconds=time.perf_counter() - t0)
+    result.seconds = time.perf_counter() - t0
+    return result
 
 
 __all__ = ["FabResult", "fabricate"]

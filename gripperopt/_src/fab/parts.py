@@ -600,3 +600,34 @@ def assembly(parts: Parts, q=(0.0, 0.0, 0.0)):
     comp = bd.Compound(children=children)
     comp.label = "gripper"
     return comp
+
+
+# ---------------------------------------------------------------------------------------------
+# the parts against the grasped object
+
+OBJECT_SHRINK = 0.2  # mm: deeper than the model's contact penetration (< 0.2 mm at 2 N, docs/model.md)
+
+
+def object_solid(obj, z_mm: float, shrink: float = OBJECT_SHRINK):
+    """The grasped object (a GraspObject) centred at height z_mm, 60 mm deep along Y, made
+    smaller by ``shrink`` all round."""
+    bd = _bd()
+    depth = obj.depth * MM
+    if obj.shape == "cylinder":
+        return bd.Solid.make_cylinder(obj.radius * MM - shrink, depth, bd.Plane(origin=(0, -depth / 2, z_mm),
+                                                                                x_dir=(1, 0, 0), z_dir=(0, 1, 0)))
+    hx, hz = obj.half_x * MM - shrink, obj.half_z * MM - shrink
+    return bd.Solid.make_box(2 * hx, depth, 2 * hz, bd.Plane(origin=(-hx, -depth / 2, z_mm - hz)))
+
+
+def object_interference(parts: Parts, obj, q, z_m: float) -> dict[str, float]:
+    """mm³ of each part (palm, right phalanges at angles ``q``) inside the object at height z_m
+    (m) deeper than OBJECT_SHRINK: material where the model has none (its joint circles have no
+    contacts, its phalanges are boxes), which the printed hand would push into the object."""
+    o = object_solid(obj, z_m * MM)
+    out = {}
+    for name, shape in posed(parts, q, both=False).items():
+        v = common_volume(shape, o)
+        if v > COLLISION_VOLUME:
+            out[name] = v
+    return out
