@@ -273,3 +273,16 @@ def test_errors_are_one_line_and_write_nothing(tmp_path):
         g.load_fab_settings(tmp_path / "bad.toml")
     with pytest.raises(g.FabricationError, match="phalanx3: joint 3's wrap disc"):
         g.build_parts(g.preset("paper-fixed-best"), g.fab_settings_from_dict({"min_wall_mm": 1.5, "tendon_clearance_mm": 0.0}))
+
+
+def test_study_fabricate_writes_a_folder_or_says_why_per_run(tmp_path):
+    r = run_cli("study", "--out", str(tmp_path / "s"), "--pop", "8", "--gens", "2", "--no-render", "--workers", "1",
+                "--quiet", "--fabricate")
+    assert r.returncode == 0, r.stderr
+    for mode in ("fixed", "variable"):
+        line = next((ln for ln in r.stdout.splitlines() if ln.startswith(str(tmp_path / "s" / mode) + ":")), None)
+        assert line is not None, r.stdout
+        if "best design fabricated in" in line:
+            assert (tmp_path / "s" / "fabrication" / mode / "README.md").is_file(), line
+        else:
+            assert "no feasible member" in line or "best design not fabricated: " in line, line

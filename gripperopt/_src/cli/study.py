@@ -34,6 +34,9 @@ def register(app: typer.Typer) -> None:
         robust_samples: Optional[int] = robust_samples_option(),
         no_render: bool = typer.Option(False, "--no-render", help="skip the renderings in the report"),
         quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
+        fabricate: bool = typer.Option(False, "--fabricate",
+                                       help="also write each run's best design as parts, springs, drawings and BOM to "
+                                            "DIR/fabrication/<run> (gripperopt fabricate, ~15 s a design; the fab extra)"),
     ) -> None:
         """Optimise fixed and variable stiffness with the same settings, then write the report.
 
@@ -44,6 +47,10 @@ def register(app: typer.Typer) -> None:
 
         from ..report.document import build_report
 
+        if fabricate:
+            from .fabricate import _check_extra
+
+            _check_extra()
         spec = runner_spec(workers, scheduler)
         t0 = time.perf_counter()
         if seeds < 1:
@@ -84,6 +91,38 @@ def register(app: typer.Typer) -> None:
         typer.echo(f"study finished in {time.perf_counter() - t0:.0f} s: {res.html_path}")
         for n in res.notes:
             typer.echo(f"note: {n}")
+        if fabricate:
+            for run, folder, line in fabricate_best(runs, out / "fabrication", task):
+                typer.echo(f"{run}: {line}")
+
+
+def fabricate_best(runs, root: Path, task=None) -> list[tuple[Path, Path | None, str]]:
+    """Each run's best design (the report's rule) made into a fabrication folder ``root/<run>``:
+    [(run, folder or None, one line)]. A design that cannot be made, or a run without a feasible
+    member, is a line, not an error: the study itself has finished."""
+    from ..fab.fabricate import fabricate
+    from ..fab.settings import FabricationError
+    from ..opt.store import read_run
+    from ..report.summary import best_member
+
+    out = []
+    for run in runs:
+        run = Path(run)
+        name = f"{run.parent.name}_{run.name}" if run.parent.name.startswith("seed") else run.name
+        r = read_run(run)
+        pop = r.last_population()
+        best = None if pop is None else best_member(pop, r.mode, task=task)
+        if best is None:
+            out.append((run, None, "no feasible member: nothing to fabricate"))
+            continue
+        try:
+            res = fabricate(best.design, root / name, task=task)
+        except FabricationError as e:
+            out.append((run, None, f"best design not fabricated: {e}"))
+            continue
+        extra = "".join(f"; warning: {w}" for w in res.warnings())
+        out.append((run, res.out, f"best design fabricated in {res.out} ({res.seconds:.1f} s){extra}"))
+    return out
 
 
 def _check_same_settings(run: Path, cfg, asked: dict) -> None:
