@@ -14,7 +14,7 @@ COLOURS = {"palm": (0.55, 0.57, 0.62), "phalanx1": (0.85, 0.35, 0.3), "phalanx2"
 LIGHT = np.array([0.3, -1.0, 0.6]) / np.linalg.norm([0.3, -1.0, 0.6])
 
 
-def _draw(ax, shapes: dict, title: str, obj=None) -> None:
+def _draw(ax, shapes: dict, title: str, obj=None) -> list[float]:
     from matplotlib.collections import PolyCollection
 
     polys, colours, depth = [], [], []
@@ -32,6 +32,8 @@ def _draw(ax, shapes: dict, title: str, obj=None) -> None:
             polys.append(np.array([a[k, [0, 2]], b[k, [0, 2]], c[k, [0, 2]]]))
             colours.append(tuple(base * shade[k]))
             depth.append(min(a[k, 1], b[k, 1], c[k, 1]))
+    allpts = np.vstack(polys)
+    ext = [allpts[:, 0].min(), allpts[:, 0].max(), allpts[:, 1].min(), allpts[:, 1].max()]
     order = np.argsort(-np.array(depth))  # far first
     ax.add_collection(PolyCollection([polys[k] for k in order], facecolors=[colours[k] for k in order],
                                      edgecolors="none"))
@@ -46,11 +48,16 @@ def _draw(ax, shapes: dict, title: str, obj=None) -> None:
 
             ax.add_patch(Rectangle((-size[0], z - size[1]), 2 * size[0], 2 * size[1], fill=False,
                                    ec=(0.2, 0.45, 0.85), lw=1.5))
+    if obj is not None:
+        kind, z, size = obj
+        half_w, half_h = (size[0], size[0]) if kind == "cylinder" else size
+        ext = [min(ext[0], -half_w), max(ext[1], half_w), min(ext[2], z - half_h), max(ext[3], z + half_h)]
     ax.set_title(title, fontsize=10)
     ax.set_aspect("equal")
     ax.autoscale_view()
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("z (mm)")
+    return ext
 
 
 def assembly_png(parts: Parts, q_grasp, grasp_name: str, obj=None) -> bytes:
@@ -62,9 +69,8 @@ def assembly_png(parts: Parts, q_grasp, grasp_name: str, obj=None) -> bytes:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 5.2), dpi=130)
-    _draw(axes[0], posed(parts, (0.0, 0.0, 0.0)), "assembly at rest")
-    _draw(axes[1], posed(parts, q_grasp), f"at the {grasp_name} grasp's settled angles", obj)
-    lims = [ax.get_xlim() + ax.get_ylim() for ax in axes]
+    lims = [_draw(axes[0], posed(parts, (0.0, 0.0, 0.0)), "assembly at rest"),
+            _draw(axes[1], posed(parts, q_grasp), f"at the {grasp_name} grasp's settled angles", obj)]
     x0, x1 = min(l[0] for l in lims), max(l[1] for l in lims)
     z0, z1 = min(l[2] for l in lims), max(l[3] for l in lims)
     for ax in axes:
