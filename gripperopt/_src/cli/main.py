@@ -14,6 +14,7 @@ from ..errors import GripperoptError
 from .common import (Stopped, UserError, check_object, check_out_file, design_argument, object_option, preset_option,
                      resolve_design, resolve_run, resolve_task, run_option, task_option, write_out)
 from .explore import register as register_explore
+from .fabricate import register as register_fabricate
 from .optimize import register as register_optimize
 from .report import register as register_report
 from .robustness import register as register_robustness
@@ -140,6 +141,7 @@ register_report(app)
 register_study(app)
 register_robustness(app)
 register_explore(app)
+register_fabricate(app)
 
 
 def _param_flag(param) -> str:
