@@ -52,6 +52,9 @@ from gripperopt._src.sim.robustness import RobustnessResult
 from gripperopt._src.sim.robustness import perturbed_samples
 from gripperopt._src.sim.robustness import robustness
 from gripperopt._src.sim.scenes import GraspObject
+from gripperopt._src.sim.shapes import SHAPES
+from gripperopt._src.sim.shapes import Shape
+from gripperopt._src.sim.shapes import ShapeError
 from gripperopt._src.sim.scenes import get_object
 # the grasps of a study (tasks)
 from gripperopt._src.sim.task import Grasp

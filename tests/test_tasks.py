@@ -55,7 +55,7 @@ def _toml(grasps: list[dict]) -> str:
 
 
 @pytest.mark.parametrize("grasps, expected", [
-    ([{**_GOOD, "object": "sphere"}], "grasp 1 ('a'): field 'object' = 'sphere' is not known; allowed: cylinder, box"),
+    ([{**_GOOD, "object": "cone"}], f"grasp 1 ('a'): field 'object' = 'cone' is not known; allowed: {', '.join(g.SHAPES)}"),
     ([{**_GOOD, "radius_mm": 200}], "field 'radius_mm' = 200.0 is not allowed; allowed: a number in [5, 150] mm"),
     ([{**_GOOD, "radius_mm": 4}], "field 'radius_mm' = 4.0 is not allowed; allowed: a number in [5, 150] mm"),
     ([{**_GOOD, "object": "box", "radius_mm": None, "width_mm": 30, "height_mm": 151}],
@@ -232,3 +232,22 @@ def test_a_grasp_name_that_would_clash_with_constraint_columns_is_refused(tmp_pa
                        text=True)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert "'name' = 'g_box'" in r.stderr and "g_" in r.stderr, r.stderr
+
+
+def test_a_shape_not_in_the_registry_is_an_error_naming_the_valid_shapes():
+    """No shape falls silently into another's branch: an object, a task dict and the task file's
+    fields all come from the registry (``g.SHAPES``)."""
+    allowed = ", ".join(g.SHAPES)
+    with pytest.raises(g.ShapeError, match=f"^shape 'cone' is not known; allowed: {allowed}$"):
+        g.GraspObject(name="c", shape="cone", radius=0.01)
+    with pytest.raises(g.TaskError, match=f"field 'object' = 'cone' is not known; allowed: {allowed}"):
+        g.task_from_dict({"grasp": [{**_GOOD, "object": "cone"}]})
+    fields = {f for s in g.SHAPES.values() for f in s.fields}
+    assert {"radius_mm", "width_mm", "height_mm"} <= fields
+    for name, shape in g.SHAPES.items():  # every registered shape round-trips through its task fields
+        sizes = {f: 20.0 + 5 * k for k, f in enumerate(shape.fields)}
+        grasp = {**_GOOD, "object": name, **sizes}
+        del grasp["radius_mm"]
+        grasp.update(sizes)
+        task = g.task_from_dict({"grasp": [grasp]})
+        assert task.grasps[0].size_mm() == sizes and g.task_from_dict(task.to_dict()) == task

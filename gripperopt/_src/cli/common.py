@@ -11,6 +11,7 @@ from typing import Iterator, Mapping, Optional
 from ..errors import GripperoptError
 from ..sim.design_space import Design, load_design
 from ..sim.presets import preset, preset_names
+from ..sim.shapes import describe_sizes
 from ..sim.task import Task, paper_task
 
 PRESET_HELP = f"named design instead of a file: {', '.join(preset_names())}"
@@ -40,7 +41,8 @@ def task_option():
     import typer
 
     return typer.Option(None, "--task", metavar="TASK.toml",
-                        help="the grasps to simulate (see docs/tasks.md); default: the paper's box and cylinder")
+                        help=f"the grasps to simulate (see docs/tasks.md), objects of the shapes {describe_sizes()}; "
+                             "default: the paper's box and cylinder")
 
 
 def resolve_task(path: Optional[Path]) -> Task:

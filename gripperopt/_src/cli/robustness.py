@@ -9,6 +9,7 @@ from typing import Optional
 
 import typer
 
+from ..sim.shapes import perturbed_sizes
 from .common import (UserError, check_out_file, design_argument, preset_option, resolve_design, resolve_run,
                      run_option, task_option, write_out)
 
@@ -26,7 +27,7 @@ def register(app: typer.Typer) -> None:
         stiffness_rel: float = typer.Option(0.1, "--stiffness-rel", metavar="REL",
                                             help="each joint stiffness x (1 + U(-REL, REL)); 0 <= REL <= 0.9"),
         size_mm: float = typer.Option(1.0, "--size-mm", metavar="MM",
-                                      help="each object size (cylinder radius, box width and height) + U(-MM, MM); "
+                                      help=f"each object size ({perturbed_sizes()}) + U(-MM, MM); "
                                            "0 <= MM <= 10"),
         force_n: float = typer.Option(0.1, "--force-n", metavar="N", help="target force F_C + U(-N, N); 0 <= N <= 1"),
         out: Optional[Path] = typer.Option(None, "-o", "--out", metavar="FILE.png",

@@ -22,6 +22,7 @@ from . import figures, tables
 from ..sim.numerics import run_numerics
 from ..sim.presets import PAPER_MEAN_F2_REDUCTION_PCT, PAPER_REPORTED
 from ..opt.record import STD_LIMIT_N, rule_text
+from ..sim.shapes import perturbed_sizes, shape_of
 from ..sim.task import is_paper
 from ..sim.design_space import MODES
 from ..errors import GripperoptError
@@ -246,8 +247,8 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
         section("Robustness of the best designs")
         p = Perturbation()
         para(f"Each best design evaluated under {robustness_samples} seeded perturbations (seed 0): every joint "
-             f"stiffness x (1 + U(-{p.stiffness_rel:g}, {p.stiffness_rel:g})), every object size (cylinder "
-             f"radius, box width and height) + U(-{p.size_mm:g}, {p.size_mm:g}) mm, the target force "
+             f"stiffness x (1 + U(-{p.stiffness_rel:g}, {p.stiffness_rel:g})), every object size "
+             f"({perturbed_sizes(g.object for g in task.grasps)}) + U(-{p.size_mm:g}, {p.size_mm:g}) mm, the target force "
              f"F_C + U(-{p.force_n:g}, {p.force_n:g}) N. Feasible: every grasp reaches F_C and every contact and "
              "length constraint holds. `gripperopt robustness DESIGN --samples N` does this for any design.")
         rob_rows = []
@@ -362,8 +363,9 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
                     continue
                 caption = (f"Best design of {labels[id(r)]} grasping the {obj} (simulation; F_A and the forces "
                            "in the header, 10 mm scale bar; orthographic view along +y).")
-                if task.grasp(obj).object.shape == "cylinder":
-                    caption += " The cylinder is modelled as a capsule along y, seen end-on (docs/model.md)."
+                note = shape_of(task.grasp(obj).object).render_note
+                if note:
+                    caption += " " + note
                 if not rd.feasible:
                     caption += f" The grasp failed: {rd.reason}; the image shows its last settled state."
                     notes.append(f"{labels[id(r)]} with the {obj}: {rd.failure_line()}")

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..sim.design_space import Design, design_from_dict, parameters
+from ..sim.shapes import shape_of
 from ..sim.task import Task, paper_task
 from ..opt.record import FORCE_KEYS, OBJECTIVES, STD_LIMIT_N, best_row, rule_text
 from ..opt.store import Columns, Run
@@ -94,7 +95,7 @@ def rule_empty_reason(pop: Columns, *, task: Task | None = None, std_limit: floa
     """Why no feasible member of ``pop`` meets every σ limit of the paper's rule, in one sentence
     derived from the population's columns (no simulation).
 
-    For a box pinch whose every feasible grasp has phalanx 1 free and F0 = FL3 + FR3 (the box's
+    For a pinch of a flat-sided object (a box; ``Shape.flat_sides``) whose every feasible grasp has phalanx 1 free and F0 = FL3 + FR3 (the box's
     vertical balance when it moves only along z and the palm carries what the fingertips press
     down) the sentence names that balance and its σ floor F_C sqrt(3/28) / 2; otherwise it names the
     σ objective no feasible member meets and its lowest value, or says that each limit is met by
@@ -122,7 +123,7 @@ def rule_empty_reason(pop: Columns, *, task: Task | None = None, std_limit: floa
         spec = task.grasp(g)
         col = lambda k: np.asarray(pop[f"{g}_{k}"], dtype=float)[feas]  # noqa: E731
         balance = False
-        if spec.object.shape == "box" and spec.type == "pinch" and f"{g}_F0" in pop:
+        if shape_of(spec.object).flat_sides and spec.type == "pinch" and f"{g}_F0" in pop:
             f0, fl1, down = col("F0"), col("FL1"), col("FL3") + col("FR3")
             balance = bool(np.all(f0 > 0) and np.all(np.abs(fl1) < FREE_PHALANX_N)
                            and np.all(np.abs(f0 - down) <= BALANCE_REL_TOL * f0))

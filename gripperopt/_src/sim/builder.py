@@ -20,6 +20,7 @@ from .design_space import Design, to_si
 from .geometry import FingerLayout, finger_layout
 from .numerics import Numerics, contact_friction_on, default_config, saturating_springs
 from .scenes import GraspObject, get_object, start_height
+from .shapes import Y_AXIS_QUAT, shape_of
 
 FINGER_DEPTH = 0.015  # m, out-of-plane depth of phalanges and palm (the prototype's 15 mm)
 PALM_THICKNESS = 0.010  # m, the palm spans z in [-10 mm, 0]
@@ -42,7 +43,7 @@ def _quat_y(angle: float) -> list[float]:
     return [math.cos(angle / 2), 0.0, math.sin(angle / 2), 0.0]
 
 
-_WRAP_QUAT = [math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0]  # cylinder z-axis -> world y
+_WRAP_QUAT = Y_AXIS_QUAT  # cylinder z-axis -> world y
 
 
 def _add_defaults(spec: mujoco.MjSpec, num: Numerics) -> dict[str, mujoco.MjsDefault]:
@@ -232,15 +233,8 @@ def add_tendon_segments(spec: mujoco.MjSpec, side_name: str, num: Numerics) -> N
 def add_object(spec: mujoco.MjSpec, obj: GraspObject, z0: float, num: Numerics, defaults) -> None:
     body = spec.worldbody.add_body(name="object", pos=[0, 0, z0])
     body.add_joint(name="object_z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1], damping=[num.object_damping, 0.0, 0.0])
-    rgba = list(OBJECT_RGBA)
-    if obj.shape == "cylinder":
-        # A capsule along y whose straight part is longer than the fingers are deep: in the
-        # contact region it is exactly the 40 mm cylinder, and capsule-box collision is analytic.
-        body.add_geom(name="object", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[obj.radius, obj.depth / 2, 0],
-                      quat=_WRAP_QUAT, contype=0, conaffinity=0, mass=obj.mass, rgba=rgba)
-    else:
-        body.add_geom(name="object", type=mujoco.mjtGeom.mjGEOM_BOX, size=[obj.half_x, obj.depth / 2, obj.half_z],
-                      contype=0, conaffinity=0, mass=obj.mass, rgba=rgba)
+    body.add_geom(name="object", **shape_of(obj).geom(obj), contype=0, conaffinity=0, mass=obj.mass,
+                  rgba=list(OBJECT_RGBA))
     spec.add_pair(default=defaults["object_contact"], name="object_palm", geomname1="object", geomname2="palm")
     for side in SIDES:
         for i in (1, 2, 3):

@@ -1,8 +1,8 @@
 """Robustness of a design: its grasps under seeded perturbations of what a real hand gets wrong.
 
 Each sample scales every joint stiffness of the design by its own factor 1 + U(-rel, rel)
-(a spring made to within +-rel), changes every object dimension by U(-size, size) mm (the
-cylinder's radius; the box's width and height) and the target force F_C by U(-force, force) N,
+(a spring made to within +-rel), changes every object dimension by U(-size, size) mm (each
+shape's size fields, ``shapes.py``: the cylinder's radius; the box's width and height) and the target force F_C by U(-force, force) N,
 and evaluates every grasp of the task. A sample is feasible when every grasp reaches the (perturbed) target
 force as a unique settled state and every contact and length constraint holds; the Table I
 bounds are not applied to the perturbed stiffnesses (a spring 10 % stiffer than the bound is
@@ -21,6 +21,7 @@ import numpy as np
 from .design_space import MM, Design, design_from_dict
 from .evaluate import Evaluation, evaluate
 from .numerics import Numerics, default_config
+from .shapes import SHAPES
 from .task import Task, paper_task
 
 
@@ -85,30 +86,27 @@ def perturbed_samples(design: Design, *, samples: int, seed: int, perturbation: 
     """The ``samples`` perturbed (design, task), drawn from one seeded generator.
 
     Per sample, in this order: the stiffness factors (in parameter order), the object sizes
-    (every cylinder's radius in task order, then every box's width and height), the change of
-    F_C (one for every grasp)."""
+    (shape by shape in the registry's order, ``shapes.SHAPES``, each shape's objects in task order:
+    every cylinder's radius, then every box's width and height), the change of F_C (one for every
+    grasp)."""
     task = task or paper_task()
     rng = np.random.default_rng(seed)
     names = _stiffness_names(design)
-    cyls = [g.name for g in task.grasps if g.object.shape == "cylinder"]
-    boxes = [g.name for g in task.grasps if g.object.shape == "box"]
+    sized = [(g.name, s) for s in SHAPES.values() for g in task.grasps if g.object.shape == s.name]
     p = perturbation
     floor = MIN_SIZE_MM * MM
     out = []
     for _ in range(samples):
         factors = 1.0 + rng.uniform(-p.stiffness_rel, p.stiffness_rel, len(names))
-        dims = rng.uniform(-p.size_mm, p.size_mm, len(cyls) + 2 * len(boxes)) * MM
+        dims = rng.uniform(-p.size_mm, p.size_mm, sum(len(s.fields) for _, s in sized)) * MM
         df = rng.uniform(-p.force_n, p.force_n)
         d = design_from_dict({**design.to_dict(), **{n: design[n] * f for n, f in zip(names, factors)}},
                              check_bounds=False, stiffness_sets=design.stiffness_sets)
-        objects = {}
-        for k, n in enumerate(cyls):
+        objects, k = {}, 0
+        for n, s in sized:
             o = task.grasp(n).object
-            objects[n] = dataclasses.replace(o, radius=max(o.radius + dims[k], floor))
-        for k, n in enumerate(boxes):
-            o, dw, dh = task.grasp(n).object, dims[len(cyls) + 2 * k], dims[len(cyls) + 2 * k + 1]
-            objects[n] = dataclasses.replace(o, half_x=max(o.half_x + dw / 2, floor / 2),
-                                             half_z=max(o.half_z + dh / 2, floor / 2))
+            objects[n] = dataclasses.replace(o, **s.perturbed(o, dims[k:k + len(s.fields)], floor))
+            k += len(s.fields)
         moved = task.with_objects(objects)
         moved = dataclasses.replace(moved, grasps=tuple(dataclasses.replace(g, force_target=g.force_target + df)
                                                         for g in moved.grasps))

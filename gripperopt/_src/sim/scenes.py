@@ -12,16 +12,18 @@ import dataclasses
 import numpy as np
 
 from .design_space import PAPER_OBJECT_SETS, DesignError
-from .geometry import FingerLayout, circle_rect_gaps, phalanx_corners, rect_rect_gaps
+from .geometry import FingerLayout, phalanx_corners
+from .shapes import shape_of
 
 
 @dataclasses.dataclass(frozen=True)
 class GraspObject:
-    """An object of the study. Sizes in metres; ``depth`` is along y."""
+    """An object of the study. Sizes in metres; ``depth`` is along y. What its shape means (which
+    sizes it uses, its geom, its gaps) is the shape's, in the registry of ``shapes.py``."""
 
     name: str
-    shape: str  # 'cylinder' or 'box'
-    radius: float = 0.0  # cylinder
+    shape: str  # a name of shapes.SHAPES
+    radius: float = 0.0  # round shapes (cylinder)
     half_x: float = 0.0  # box half-width
     half_z: float = 0.0  # box half-height
     depth: float = 0.060  # deeper than the 15 mm fingers, as the conventions ask
@@ -29,15 +31,18 @@ class GraspObject:
     grasp: str = ""  # 'enveloping' or 'pinch'
     stiffness: str = ""  # variable mode: the prefix of this grasp's stiffness parameters (SE -> SE1..SE3)
 
+    def __post_init__(self):
+        shape_of(self)  # a shape not in the registry is a ShapeError naming the valid ones
+
     @property
     def bottom_offset(self) -> float:
         """Height of the object's centre above its lowest point."""
-        return self.radius if self.shape == "cylinder" else self.half_z
+        return shape_of(self).bottom_offset(self)
 
     @property
     def half_width(self) -> float:
         """Half the object's extent along x (m), as the front camera sees it."""
-        return self.radius if self.shape == "cylinder" else self.half_x
+        return shape_of(self).half_width(self)
 
 
 def cylinder() -> GraspObject:
@@ -53,7 +58,6 @@ def box() -> GraspObject:
 
 
 OBJECTS = {"box": box, "cylinder": cylinder}  # the paper's two objects
-SHAPES = ("cylinder", "box")  # the shapes the model knows (builder.add_object, object_gaps)
 
 
 def get_object(name: str) -> GraspObject:
@@ -71,13 +75,7 @@ def object_gaps(obj: GraspObject, layout: FingerLayout, z: np.ndarray) -> np.nda
     """Smallest gap (m) between the object centred at (0, z_k) and the rest-pose hand, shape (K,)."""
     z = np.atleast_1d(np.asarray(z, dtype=float))
     rects = phalanx_corners(layout, (0.0, 0.0, 0.0), side=+1)  # the hand is symmetric
-    if obj.shape == "cylinder":
-        centres = np.column_stack([np.zeros_like(z), z])
-        return np.min([circle_rect_gaps(centres, obj.radius, r) for r in rects], axis=0)
-    hx, hz = obj.half_x, obj.half_z
-    quad = np.array([[-hx, -hz], [hx, -hz], [hx, hz], [-hx, hz]])
-    shifts = np.column_stack([np.zeros_like(z), z])
-    return np.min([rect_rect_gaps(quad, shifts, r) for r in rects], axis=0)
+    return shape_of(obj).gaps(obj, rects, z)
 
 
 # Where a pinch grasp's object starts (Numerics.object_start): "palm", as low as the open hand allows

@@ -1,7 +1,8 @@
 """The task of a study: the grasps a design is asked to do, and what each contributes.
 
-A :class:`Task` names its grasps (:class:`Grasp`): for each, the object (a cylinder of radius
-r or a box of width x height, 60 mm deep, so deeper than the fingers), the grasp type
+A :class:`Task` names its grasps (:class:`Grasp`): for each, the object (one of the shapes of
+``shapes.SHAPES`` with its size fields: a cylinder of radius r or a box of width x height, 60 mm
+deep, so deeper than the fingers, ...), the grasp type
 (``enveloping`` or ``pinch``), the target total contact force F_C, the minimum contact force
 of its contact constraints, the objectives it contributes (``F_A`` and/or ``sigma``) and, for
 variable stiffness, the name of its own stiffness set (prefix ``SE`` -> ``SE1..SE3``).
@@ -33,18 +34,17 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from ..errors import GripperoptError
-from .design_space import GEOMETRY_NAMES, MM, PAPER_STIFFNESS_SETS, stiffness_names
-from .scenes import SHAPES, GraspObject, box, cylinder
+from .design_space import GEOMETRY_NAMES, PAPER_STIFFNESS_SETS, stiffness_names
+from .scenes import GraspObject, box, cylinder
+from .shapes import SHAPES, shape, shape_of, size_fields
 
 GRASP_TYPES = ("enveloping", "pinch")
 OBJECTIVE_KINDS = ("F_A", "sigma")  # the tendon tension at F_C, and σ(F) of the four contact forces
-SIZE_RANGE_MM = (5.0, 150.0)  # every object dimension
 F_MIN_CONTACT = 0.4  # N, paper Section II-B
 F_TARGET = 2.0  # N, F_C
 MAX_GRASPS = 8
-_SIZE_FIELDS = {"cylinder": ("radius_mm",), "box": ("width_mm", "height_mm")}
-_GRASP_FIELDS = ("name", "object", *dict.fromkeys(f for fs in _SIZE_FIELDS.values() for f in fs), "type",
-                 "target_force_n", "min_contact_force_n", "objectives", "stiffness")
+_GRASP_FIELDS = ("name", "object", *size_fields(), "type", "target_force_n", "min_contact_force_n", "objectives",
+                 "stiffness")
 _REQUIRED = ("name", "object", "type", "target_force_n", "min_contact_force_n")
 _TOP_FIELDS = ("name", "description", "grasp")
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,31}$")
@@ -80,19 +80,11 @@ class Grasp:
         return ("FL2", "FL3", "F0") if self.type == "enveloping" else ("FL2", "FL3")
 
     def size_mm(self) -> dict[str, float]:
-        o = self.object
-        if o.shape == "cylinder":
-            return {"radius_mm": _mm(o.radius)}
-        return {"width_mm": _mm(2 * o.half_x), "height_mm": _mm(2 * o.half_z)}
+        """The object's task-file size fields (mm)."""
+        return shape_of(self.object).size_mm(self.object)
 
     def describe(self) -> str:
-        size = " x ".join(f"{v:g}" for v in self.size_mm().values())
-        what = f"r = {size} mm" if self.object.shape == "cylinder" else f"{size} mm"
-        return f"{self.name}: {self.object.shape} {what}, {self.type}"
-
-
-def _mm(v: float) -> float:
-    return round(v / MM, 9)
+        return f"{self.name}: {shape_of(self.object).describe(self.object)}, {self.type}"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -241,18 +233,18 @@ def _grasp_from_dict(d: Mapping[str, Any], where: str) -> Grasp:
     if not isinstance(name, str) or not _NAME.match(name) or name == "all" or name.lower().startswith("g_"):
         raise TaskError(f"{where}: field 'name' = {name!r} is not allowed; {_allowed('name')}")
     where = f"{where} ('{name}')"
-    shape = d["object"]
-    if shape not in SHAPES:
-        raise TaskError(f"{where}: field 'object' = {shape!r} is not known; allowed: {', '.join(SHAPES)}")
+    if not isinstance(d["object"], str) or d["object"] not in SHAPES:
+        raise TaskError(f"{where}: field 'object' = {d['object']!r} is not known; allowed: {', '.join(SHAPES)}")
+    kind = shape(d["object"])
     sizes = {}
-    for k in _SIZE_FIELDS[shape]:
+    for k in kind.fields:
         if k not in d:
-            raise TaskError(f"{where}: field '{k}' is missing; allowed: {_allowed(k)}")
-        sizes[k] = _number(d[k], k, where, *SIZE_RANGE_MM, "mm")
-    wrong = [k for fs in _SIZE_FIELDS.values() for k in fs if k in d and k not in _SIZE_FIELDS[shape]]
+            raise TaskError(f"{where}: field '{k}' is missing; allowed: {kind.allowed(k)}")
+        sizes[k] = _number(d[k], k, where, *kind.size_range_mm, "mm", allowed=kind.allowed(k))
+    wrong = [k for k in size_fields() if k in d and k not in kind.fields]
     if wrong:
-        raise TaskError(f"{where}: field '{wrong[0]}' is not a size of a {shape}; "
-                        f"allowed: {', '.join(_SIZE_FIELDS[shape])}")
+        raise TaskError(f"{where}: field '{wrong[0]}' is not a size of a {kind.name}; "
+                        f"allowed: {', '.join(kind.fields)}")
     gtype = d["type"]
     if gtype not in GRASP_TYPES:
         raise TaskError(f"{where}: field 'type' = {gtype!r} is not known; allowed: {', '.join(GRASP_TYPES)}")
@@ -265,23 +257,15 @@ def _grasp_from_dict(d: Mapping[str, Any], where: str) -> Grasp:
     stiffness = d.get("stiffness", f"{name}_S")
     if not isinstance(stiffness, str) or not _PREFIX.match(stiffness) or set(stiffness_names(stiffness)) & set(GEOMETRY_NAMES):
         raise TaskError(f"{where}: field 'stiffness' = {stiffness!r} is not allowed; {_allowed('stiffness')}")
-    if shape == "cylinder":
-        obj = GraspObject(name=name, shape="cylinder", radius=sizes["radius_mm"] * MM, grasp=gtype, stiffness=stiffness)
-    else:
-        obj = GraspObject(name=name, shape="box", half_x=sizes["width_mm"] * MM / 2, half_z=sizes["height_mm"] * MM / 2,
-                          grasp=gtype, stiffness=stiffness)
+    obj = GraspObject(name=name, shape=kind.name, **kind.sizes(sizes), grasp=gtype, stiffness=stiffness)
     return Grasp(object=obj, force_target=target, force_min=fmin, objectives=tuple(objectives))
 
 
 def _allowed(field: str) -> str:
-    lo, hi = SIZE_RANGE_MM
     return {
         "name": "a name of letters, digits and _ (starting with a letter, at most 32, not 'all', not starting "
                 "with 'g_', the prefix of the record's constraint columns)",
         "object": ", ".join(SHAPES),
-        "radius_mm": f"a number in [{lo:g}, {hi:g}] mm (a cylinder's radius)",
-        "width_mm": f"a number in [{lo:g}, {hi:g}] mm (a box's width along x)",
-        "height_mm": f"a number in [{lo:g}, {hi:g}] mm (a box's height along z)",
         "type": ", ".join(GRASP_TYPES),
         "target_force_n": "a force > 0 N (the total contact force F_C, the paper's 2 N)",
         "min_contact_force_n": "a force > 0 N and at most target_force_n (the paper's 0.4 N)",
@@ -291,13 +275,14 @@ def _allowed(field: str) -> str:
     }[field]
 
 
-def _number(v: Any, field: str, where: str, lo: float, hi: float, unit: str, *, open_low: bool = False) -> float:
+def _number(v: Any, field: str, where: str, lo: float, hi: float, unit: str, *, open_low: bool = False,
+            allowed: str | None = None) -> float:
     ok = not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
     if ok:
         v = float(v)
         ok = (v > lo if open_low else v >= lo) and v <= hi
     if not ok:
-        raise TaskError(f"{where}: field '{field}' = {v!r} is not allowed; allowed: {_allowed(field)}")
+        raise TaskError(f"{where}: field '{field}' = {v!r} is not allowed; allowed: {allowed or _allowed(field)}")
     return v
 
 
