@@ -158,7 +158,21 @@ class Box(Shape):
         return {"half_x": max(obj.half_x + dims[0] / 2, floor / 2), "half_z": max(obj.half_z + dims[1] / 2, floor / 2)}
 
 
-SHAPES: dict[str, Shape] = {s.name: s for s in (Cylinder(), Box())}  # the registry, in draw order
+class Sphere(Cylinder):
+    """A sphere of radius r (an enveloping grasp of a ball). Its section in the plane of the hand is
+    the circle of radius r, so its gaps to the open hand are the cylinder's circle formula (the
+    hand is planar: every phalanx spans the same y range around y = 0, where the sphere is widest)."""
+
+    name = "sphere"
+    fields = {"radius_mm": "a sphere's radius"}
+    perturbed_sizes = "sphere radius"
+    render_note = ""
+
+    def geom(self, obj):
+        return {"type": mujoco.mjtGeom.mjGEOM_SPHERE, "size": [obj.radius, 0, 0]}
+
+
+SHAPES: dict[str, Shape] = {s.name: s for s in (Cylinder(), Box(), Sphere())}  # the registry, in draw order
 
 
 def shape(name: str) -> Shape:
