@@ -75,8 +75,8 @@ _LAZY = {
     "FORCE_KEYS": ("gripperopt._src.opt.record", "FORCE_KEYS"),
     "OBJECTIVES": ("gripperopt._src.opt.record", "OBJECTIVES"),
     "OBJECTS": ("gripperopt._src.opt.record", "OBJECTS"),
-    "STD_LIMIT_N": ("gripperopt._src.opt.record", "STD_LIMIT_N"),
-    "best_row": ("gripperopt._src.opt.record", "best_row"),
+    "STD_LIMIT_N": ("gripperopt._src.opt.selection", "STD_LIMIT_N"),
+    "best_row": ("gripperopt._src.opt.selection", "best_row"),
     # runs (opt)
     "ConfigError": ("gripperopt._src.opt.optimize", "ConfigError"),
     "Interrupted": ("gripperopt._src.opt.optimize", "Interrupted"),
@@ -119,6 +119,7 @@ _LAZY = {
     "optimize": ("gripperopt._src.opt.optimize", None),
     "problem": ("gripperopt._src.opt.problem", None),
     "record": ("gripperopt._src.opt.record", None),
+    "selection": ("gripperopt._src.opt.selection", None),
     "robust": ("gripperopt._src.opt.robust", None),
     "runners": ("gripperopt._src.opt.runners", None),
     "store": ("gripperopt._src.opt.store", None),

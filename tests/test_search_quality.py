@@ -1,6 +1,7 @@
 """The search-quality benchmark: its statistics against numpy on planted points, and a tiny run."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -24,6 +25,24 @@ def test_scores_on_planted_points():
     assert math.isclose(s["hypervolume"], a + b - overlap, rel_tol=1e-9), (s["hypervolume"], a + b - overlap)
     none = search_quality.score(F, np.zeros(4, bool), gen, 0.0)
     assert math.isnan(none["best_f1f2"]) and none["hypervolume"] == 0.0
+
+
+def test_scores_follow_the_selection_rule_for_any_task():
+    """For a task of three grasps (f1..f3 F_A, f4..f6 σ) the score reads the task's columns and the
+    rule of gripperopt.selection: the same row as best_row, the same σ limit."""
+    import gripperopt as g
+
+    task = g.load_task(Path(__file__).resolve().parent.parent / "examples" / "tasks" / "three_grasps.toml")
+    lim = g.STD_LIMIT_N
+    F = np.array([[1.0, 1.0, 1.0, lim, 0.1, 0.1],          # sum 3, f4 at the limit: not by the rule
+                  [2.0, 2.0, 2.0, 0.1, 0.1, lim - 1e-3],  # sum 6, meets the rule
+                  [0.5, 0.5, 0.5, 0.1, 0.1, 0.1]])        # infeasible
+    feasible = np.array([True, True, False])
+    s = search_quality.score(F, feasible, np.array([0, 1, 0]), 0.5, task)
+    assert s["best_f1f2"] == 3.0 and s["best_f1f2_rule"] == 6.0 and s["first_feasible_gen"] == 0
+    assert g.best_row(F, feasible, task=task) == (1, True)
+    assert search_quality.reference_point(task) == (300.0,) * 3 + (1.0,) * 3
+    assert search_quality.REFERENCE_POINT == (300.0, 300.0, 1.0, 1.0)
 
 
 def test_a_tiny_comparison_with_random_sampling(tmp_path):

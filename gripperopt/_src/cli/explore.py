@@ -10,6 +10,7 @@ from typing import List, Optional
 
 import typer
 
+from ..opt.selection import STD_LIMIT_N
 from .common import UserError, check_out_file, write_out
 
 MAX_SIGMA_HELP = "the σ limit of the rule (N, > 0): every σ objective (the paper's f3, f4) below it"
@@ -54,7 +55,7 @@ def register(app: typer.Typer) -> None:
     def pick(
         run_dirs: List[Path] = typer.Argument(..., metavar="RUN_DIR",
                                               help="one or more run folders; the rule chooses from their last populations"),
-        max_sigma: float = typer.Option(None, "--max-sigma", metavar="N", help=MAX_SIGMA_HELP + "; default 0.3"),
+        max_sigma: float = typer.Option(None, "--max-sigma", metavar="N", help=MAX_SIGMA_HELP + f"; default {STD_LIMIT_N:g}"),
         weights: str = typer.Option(None, "--weights", metavar="W1,W2", help=WEIGHTS_HELP + "; default 1,1"),
         out: Optional[Path] = typer.Option(None, "-o", "--out", metavar="FILE.json",
                                            help="write the design's JSON (what evaluate and export-mjcf accept)"),
@@ -62,9 +63,8 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Pick the design the selection rule gives: among the feasible designs of the runs' last
         populations with every σ objective below --max-sigma, the least weighted sum of the F_A
-        objectives (--weights; the paper: f3, f4 < 0.3 N, least f1 + f2). When none meets the σ limit,
+        objectives (--weights; the paper: f3, f4 below the default σ limit, least f1 + f2). When none meets the σ limit,
         the feasible design with the least weighted sum (said so). The explorer page applies the same rule."""
-        from ..opt.record import STD_LIMIT_N
         from ..report.explorer import check_rule, make_pool, parse_weights, pick as pick_design, pick_text, read_runs
 
         runs = read_runs(run_dirs)

@@ -38,7 +38,8 @@ from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, 
 from ..sim.task import Task, load_task, paper_task
 from ..sim.scenes import OBJECT_STARTS
 from .problem import PENALTY, GripperProblem
-from .record import best_row, force_sum, objective_columns, rows_to_table, rule_text
+from .record import objective_columns, rows_to_table
+from .selection import best_row, force_sum, rule_text
 from ..versions import machine_drift, machine_info, package_versions, version_drift
 from .robust import KEYS as ROBUST_KEYS, RobustError, RobustSetting, check_robust
 from . import store

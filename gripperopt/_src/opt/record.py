@@ -12,8 +12,8 @@ Objective values are as evaluated (NaN kept). Every function takes the run's ``t
 (``sim/task.py``; None: the paper's) and, where the option matters, its ``robust`` setting
 (None: off; then nothing differs from a run without it).
 
-The best-design rule of the paper (Section III-A) is here too, since it reads the record's
-objectives: :func:`best_row`.
+The best-design rule of the paper (Section III-A) is ``selection.py``'s; :func:`best_row`,
+``STD_LIMIT_N``, ``force_sum`` and ``rule_text`` are re-exported here.
 """
 
 from __future__ import annotations
@@ -21,19 +21,17 @@ from __future__ import annotations
 import math
 from typing import Any, Sequence
 
-import numpy as np
-
 from ..sim.design_space import parameters
 from ..sim.evaluate import CONSTRAINT_NAMES, OBJECT_NAMES, OBJECTIVE_NAMES
 from ..sim.grasp import FORCE_KEYS
 from ..sim.task import Task, paper_task
 from .robust import SHARE, RobustSetting
+from .selection import STD_LIMIT_N, best_row, force_sum, rule_text  # the rule lives in selection.py
 
 # the paper task's names; a run's own come from its task (Task.names, .objective_names, .constraint_names)
 OBJECTS = OBJECT_NAMES  # ("box", "cylinder")
 OBJECTIVES = OBJECTIVE_NAMES  # ("f1", "f2", "f3", "f4")
 CONSTRAINTS = CONSTRAINT_NAMES
-STD_LIMIT_N = 0.3  # paper Section III-A: f3 and f4 below 0.3 N
 
 __all__ = ["OBJECTS", "OBJECTIVES", "CONSTRAINTS", "FORCE_KEYS", "STD_LIMIT_N", "constraint_column", "schema",
            "evaluation_fields", "failed_row_fields", "robust_fields", "objective_columns", "constraint_names",
@@ -163,58 +161,3 @@ def rows_to_table(rows: Sequence[dict], mode: str, generation: int, task: Task |
         else:
             cols[name] = [r[name] for r in rows]
     return pa.Table.from_pydict(cols, schema=sch)
-
-
-def best_row(F: np.ndarray, feasible: np.ndarray, *, std_limit: float = STD_LIMIT_N,
-             fallback: bool = True, task: Task | None = None,
-             weights: Sequence[float] | None = None) -> tuple[int, bool] | None:
-    """The paper's best design (Section III-A): among feasible rows with finite objectives and
-    every σ objective (the paper: f3, f4) < ``std_limit`` (N), the one with the smallest sum of
-    the F_A objectives (the paper: f1 + f2; with ``weights``, one per F_A objective in order, the
-    smallest weighted sum, see :func:`force_sum`).
-
-    ``F`` has shape (n, K) (the task's f1..fK), ``feasible`` (n,). Returns ``(row, by_rule)``:
-    when no row meets the std limits and ``fallback`` is true, the feasible row with the
-    smallest sum with ``by_rule=False``; None when there is no such row. Of equal sums the
-    first row wins. (The explorer page runs this rule in JavaScript, ``report/explorer.py``
-    ``RULE_JS``, step for step; a test holds the two to the same answers.)
-    """
-    task = _task(task)
-    names = task.objective_names
-    F = np.asarray(F, dtype=float).reshape(-1, len(names))
-    feas = np.asarray(feasible, dtype=bool) & np.all(np.isfinite(F), axis=1)
-    ok = feas.copy()
-    for f in task.objectives_of("sigma"):
-        ok &= F[:, names.index(f)] < std_limit
-    by_rule = bool(ok.any())
-    pool = ok if by_rule else (feas if fallback else ok)
-    if not pool.any():
-        return None
-    total = np.where(pool, force_sum(F, task, weights), np.inf)
-    return int(np.argmin(total)), by_rule
-
-
-def force_sum(F: np.ndarray, task: Task | None = None, weights: Sequence[float] | None = None) -> np.ndarray:
-    """The sum of the F_A objectives (the paper's f1 + f2) of every row of ``F`` (n, K), shape (n,).
-    With ``weights`` (one per F_A objective, in order): w1 * f1 + w2 * f2 + ..., added left to
-    right (so that the explorer's JavaScript gets the same floating-point numbers)."""
-    task = _task(task)
-    names = task.objective_names
-    cols = [names.index(f) for f in task.objectives_of("F_A")]
-    F = np.asarray(F, dtype=float).reshape(-1, len(names))
-    if weights is None:
-        return F[:, cols].sum(axis=1) if cols else np.zeros(len(F))
-    w = [float(v) for v in weights]
-    if len(w) != len(cols):
-        raise ValueError(f"{len(w)} weights for {len(cols)} F_A objectives ({', '.join(task.objectives_of('F_A'))})")
-    total = np.zeros(len(F))
-    for c, wc in zip(cols, w):
-        total = total + wc * F[:, c]
-    return total
-
-
-def rule_text(task: Task | None = None, std_limit: float = STD_LIMIT_N) -> tuple[str, str]:
-    """The rule's words for the task: ("f3 < 0.3 N and f4 < 0.3 N", "f1 + f2")."""
-    task = _task(task)
-    limits = " and ".join(f"{f} < {std_limit:g} N" for f in task.objectives_of("sigma")) or "no σ limit"
-    return limits, " + ".join(task.objectives_of("F_A")) or "0"

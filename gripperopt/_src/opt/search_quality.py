@@ -6,12 +6,16 @@ of ``algorithm.PRESETS``, a preset with settings changed, ``"quick+decision_crow
 bounds) is scored on its evaluations:
 
 * ``first_feasible_gen``: the first generation (batch of ``pop`` designs) with a feasible design;
-* ``best_f1f2``: the smallest f1 + f2 (N) of any feasible evaluation;
-* ``best_f1f2_rule``: the same among those with f3, f4 < 0.3 N (the paper's rule);
+* ``best_f1f2``: the smallest sum of the F_A objectives (N; the paper's f1 + f2) of any feasible
+  evaluation;
+* ``best_f1f2_rule``: the same among those that meet the rule's σ limit (``selection.py``: the
+  paper's f3, f4 < ``STD_LIMIT_N``);
 * ``feasible_share``: the feasible share of the last population (random: of all samples);
-* ``hypervolume``: of the feasible evaluations' objectives (f1, f2, f3, f4, all in N) against
-  ``REFERENCE_POINT``, which holds every feasible point (N^4; comparable between methods and
-  seeds of one mode).
+* ``hypervolume``: of the feasible evaluations' objectives (the paper's f1, f2, f3, f4, all in N)
+  against :func:`reference_point` (the paper's: ``REFERENCE_POINT``), which holds every feasible
+  point (N^K; comparable between methods and seeds of one mode).
+
+Every metric is computed for the run's task (the paper's by default).
 
 NaN where a method found no (rule-meeting) feasible design.
 """
@@ -27,25 +31,38 @@ from typing import Sequence
 import numpy as np
 
 from ..sim.design_space import design_to_vector, random_designs
-from .record import OBJECTIVES, STD_LIMIT_N
-from .store import read_evaluations, read_population, table_to_arrays
+from ..sim.numerics import default_config
+from ..sim.task import Task, paper_task
+from .selection import feasible_rows, force_sum, meets_rule
+from .store import open_run, read_evaluations, read_population, table_to_arrays
 
-# N: f1, f2 (F_A, box and cylinder), f3, f4 (σ). Every feasible point lies inside it: F_A <= 300 N
-# (Numerics.tension_max, the search's limit) and σ <= 0.866 N for four forces >= 0 that sum to 2 N.
-REFERENCE_POINT = (300.0, 300.0, 1.0, 1.0)
+SIGMA_REFERENCE_N = 1.0  # above every σ: σ <= 0.866 F_C / 2 for four forces >= 0 that sum to F_C = 2 N
+
+
+def reference_point(task: Task | None = None) -> tuple[float, ...]:
+    """The hypervolume's reference point (N), one entry per objective of the task: every feasible
+    point lies inside it, F_A <= Numerics.tension_max (the search's limit, 300 N) and σ below
+    SIGMA_REFERENCE_N (for target forces up to 2 N)."""
+    task = task or paper_task()
+    return tuple(default_config().tension_max if kind == "F_A" else SIGMA_REFERENCE_N for _, _, kind in task.objectives)
+
+
+REFERENCE_POINT = reference_point()  # the paper's: f1, f2 (F_A, box and cylinder), f3, f4 (σ)
 METRICS = ("first_feasible_gen", "best_f1f2", "best_f1f2_rule", "feasible_share", "hypervolume")
 
 
-def score(F: np.ndarray, feasible: np.ndarray, generation: np.ndarray, last_feasible_share: float) -> dict:
-    """The metrics of one method's evaluations: objectives ``F`` (n, 4), ``feasible`` (n,),
-    ``generation`` (n,)."""
+def score(F: np.ndarray, feasible: np.ndarray, generation: np.ndarray, last_feasible_share: float,
+          task: Task | None = None) -> dict:
+    """The metrics of one method's evaluations: objectives ``F`` (n, K: the task's f1..fK; the
+    paper's four by default), ``feasible`` (n,), ``generation`` (n,)."""
     from pymoo.indicators.hv import HV
 
-    F = np.asarray(F, dtype=float)
-    ok = np.asarray(feasible, dtype=bool) & np.all(np.isfinite(F), axis=1)
-    s = F[:, 0] + F[:, 1]
-    rule = ok & (F[:, 2] < STD_LIMIT_N) & (F[:, 3] < STD_LIMIT_N)
-    ref = np.array(REFERENCE_POINT)
+    task = task or paper_task()
+    F = np.asarray(F, dtype=float).reshape(-1, len(task.objective_names))
+    ok = feasible_rows(F, feasible, task)
+    s = force_sum(F, task)
+    rule = meets_rule(F, feasible, task=task)
+    ref = np.array(reference_point(task))
     inside = F[ok][np.all(F[ok] < ref, axis=1)]
     return {
         "first_feasible_gen": float(np.min(generation[ok])) if ok.any() else math.nan,
@@ -57,10 +74,11 @@ def score(F: np.ndarray, feasible: np.ndarray, generation: np.ndarray, last_feas
 
 
 def _run_scores(run: Path) -> dict:
+    task = open_run(run).task
     ev = table_to_arrays(read_evaluations(run))
     last = table_to_arrays(read_population(run))
-    F = np.column_stack([ev[k] for k in OBJECTIVES])
-    return score(F, ev["feasible"], ev["generation"], float(np.mean(last["feasible"])))
+    F = np.column_stack([ev[k] for k in task.objective_names])
+    return score(F, ev["feasible"], ev["generation"], float(np.mean(last["feasible"])), task)
 
 
 def parse_method(method: str) -> tuple[str, dict]:
@@ -99,7 +117,7 @@ def search_quality(mode: str, *, pop: int, gens: int, seeds: Sequence[int], meth
                 if method == "random":
                     designs = random_designs(pop * gens, mode, seed=seed)
                     out = runner.evaluate(np.array([design_to_vector(d) for d in designs]), mode)
-                    F = np.array([[r[k] for k in OBJECTIVES] for r in out], dtype=float)
+                    F = np.array([[r[k] for k in paper_task().objective_names] for r in out], dtype=float)
                     feas = np.array([r["feasible"] for r in out], dtype=bool)
                     m = score(F, feas, np.arange(len(out)) // pop, float(np.mean(feas)))
                 else:
@@ -157,4 +175,4 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["METRICS", "REFERENCE_POINT", "format_table", "parse_method", "score", "search_quality", "with_medians", "write_csv"]
+__all__ = ["METRICS", "REFERENCE_POINT", "reference_point", "format_table", "parse_method", "score", "search_quality", "with_medians", "write_csv"]

@@ -21,7 +21,7 @@ from typing import Sequence
 from . import figures, tables
 from ..sim.numerics import run_numerics
 from ..sim.presets import PAPER_MEAN_F2_REDUCTION_PCT, PAPER_REPORTED
-from ..opt.record import STD_LIMIT_N, rule_text
+from ..opt.selection import STD_LIMIT_N, rule_text
 from ..sim.shapes import perturbed_sizes, shape_of
 from ..sim.task import is_paper
 from ..sim.design_space import MODES

@@ -8,7 +8,7 @@ forces), each design's schematic as geometry (drawn in the browser, so two can b
 for a capped set of designs (the runs' Pareto sets and the rule's picks), the renderings of its
 grasps and its MJCF scenes.
 
-The selection rule is the project's one (``opt/record.py``: :func:`best_row`, ``STD_LIMIT_N``)
+The selection rule is the project's one (``opt/selection.py``: :func:`best_row`, ``STD_LIMIT_N``)
 with a σ limit and weights of the F_A objectives as parameters. :func:`pick` calls it; the page
 runs ``RULE_JS``, the same steps in JavaScript on the same numbers in the same order (the pool:
 the runs' last populations, in the order the runs are given, rows in stored order), and
@@ -30,7 +30,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ..errors import GripperoptError
-from ..opt.record import FORCE_KEYS, STD_LIMIT_N, best_row, force_sum
+from ..opt.record import FORCE_KEYS
+from ..opt.selection import STD_LIMIT_N, best_row, force_sum
 from ..opt.store import Columns, Run, RunError, read_run
 from ..sim.design_space import Design, design_from_dict, parameters
 from ..sim.task import Task
@@ -386,6 +387,7 @@ def build_explorer(run_dirs: Sequence[str | Path], out_path: str | Path, *, rend
     }
     payload = json.dumps(data, allow_nan=False, separators=(",", ":")).replace("</", "<\\/")
     page = (_PAGE.replace("%%TITLE%%", html.escape(data["title"]))
+            .replace("%%STD_LIMIT%%", f"{STD_LIMIT_N:g}")
             .replace("%%PLOTLY%%", get_plotlyjs())
             .replace("%%DATA%%", payload)
             .replace("%%RULE_JS%%", RULE_JS)
@@ -448,8 +450,8 @@ svg.schem{background:#fff;border:1px solid #ddd}
 <header><h1>%%TITLE%%</h1><div id="provenance" class="small"></div><div id="capnote" class="small"></div></header>
 <div id="controls">
  <span><b>Selection rule</b>: among feasible designs with every σ objective &lt;</span>
- <label><input type="range" id="sigma" min="0.01" max="1.5" step="0.01" value="0.3">
- <input type="number" id="sigma-num" min="0.01" step="0.01" value="0.3"> N</label>
+ <label><input type="range" id="sigma" min="0.01" max="1.5" step="0.01" value="%%STD_LIMIT%%">
+ <input type="number" id="sigma-num" min="0.01" step="0.01" value="%%STD_LIMIT%%"> N</label>
  <span id="weights"></span>
  <span id="rule-result"></span>
  <label><input type="checkbox" id="show-infeasible"> show infeasible</label>

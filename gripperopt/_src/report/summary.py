@@ -14,7 +14,8 @@ import numpy as np
 from ..sim.design_space import Design, design_from_dict, parameters
 from ..sim.shapes import shape_of
 from ..sim.task import Task, paper_task
-from ..opt.record import FORCE_KEYS, OBJECTIVES, STD_LIMIT_N, best_row, rule_text
+from ..opt.record import FORCE_KEYS, OBJECTIVES
+from ..opt.selection import STD_LIMIT_N, best_row, rule_text
 from ..opt.store import Columns, Run
 # ---------------------------------------------------------------- statistics
 
