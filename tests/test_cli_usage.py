@@ -88,6 +88,24 @@ def test_every_flag_has_complete_help_and_shows_its_default(capsys):
     assert "named design instead of a file: paper-fixed-best" in " ".join(out.split())
 
 
+def test_the_algorithm_presets_help_is_the_registrys_in_optimize_and_study(capsys):
+    """optimize and study show one --preset help, built from gripperopt.algorithm.PRESETS: every
+    preset with its budget, and the default preset."""
+    from gripperopt import algorithm
+
+    helps = []
+    for name in ("optimize", "study"):
+        code, out, _ = call(capsys, name, "--help")
+        assert code == 0
+        flat = " ".join(out.split())
+        text = flat[flat.index("--preset NAME") + len("--preset NAME"):flat.index("--pop N")].strip()
+        for preset, s in algorithm.PRESETS.items():
+            assert f"{preset} ({s.pop_size} x {s.n_gen}:" in text, (name, preset, text)
+        assert text.endswith(f"default: {algorithm.DEFAULT_PRESET}"), text
+        helps.append(text)
+    assert helps[0] == helps[1]
+
+
 # ---------------------------------------------------------------- issue 20's rough edges
 
 BAD_OUTS = {"/proc/run": "No such file or directory", "/sys/run": "not permitted", "{file}/run": "Not a directory"}

@@ -7,6 +7,7 @@ from typing import Optional
 
 import typer
 
+from ..opt.algorithm_settings import DEFAULT_PRESET, preset_help
 from ..sim.design_space import MODES
 from .common import UserError, flags, resolve_task, run_or_resume, runner_spec, task_option, writable_dir
 
@@ -68,7 +69,7 @@ def register(app: typer.Typer) -> None:
         out: Optional[Path] = typer.Option(None, "--out", metavar="DIR",
                                            help="run folder to write, new or empty (both: DIR/fixed and DIR/variable)"),
         preset: Optional[str] = typer.Option(None, "--preset", metavar="NAME",
-                                             help="paper (1000 x 500), epsilon (1000 x 500, epsilon constraint handling, linear), epsilon-cp4 (1000 x 500, epsilon falling as a 4th power), epsilon-cp4-log-stiffness (epsilon-cp4, stiffness searched on a log scale) or quick (epsilon-cp4-log-stiffness at 160 x 100); default: quick"),
+                                             help=preset_help()),
         pop: Optional[int] = typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's"),
         gens: Optional[int] = typer.Option(None, "--gens", metavar="N",
                                            help="generations (>= 1; generation 0 is the initial population); default: "
@@ -132,7 +133,7 @@ def register(app: typer.Typer) -> None:
         modes = MODES if mode == "both" else (mode,)
         task = resolve_task(task_file) if task_file is not None else file_cfg.get("task")
         with flags(SETTING_FLAGS):
-            cfgs = [make_config(mode=m, preset=preset or file_cfg.get("preset", "quick"),
+            cfgs = [make_config(mode=m, preset=preset or file_cfg.get("preset", DEFAULT_PRESET),
                                 pop_size=pop if pop is not None else file_cfg.get("pop_size"),
                                 n_gen=gens if gens is not None else file_cfg.get("n_gen"),
                                 seed=seed if seed is not None else file_cfg.get("seed"),

@@ -9,6 +9,7 @@ from typing import Optional
 
 import typer
 
+from ..opt.algorithm_settings import DEFAULT_PRESET, preset_help
 from ..sim.design_space import MODES
 from .common import UserError, flags, resolve_task, run_or_resume, runner_spec, task_option, writable_dir
 from .optimize import SETTING_FLAGS, robust_samples_option, robustness_table
@@ -20,7 +21,7 @@ def register(app: typer.Typer) -> None:
     def study(
         out: Path = typer.Option(..., "--out", metavar="DIR", help="study folder: DIR/fixed, DIR/variable, DIR/report"),
         preset: Optional[str] = typer.Option(None, "--preset", metavar="NAME",
-                                   help="quick (the default: 160 x 100, epsilon constraint handling, stiffness on a log scale, minutes on 2 cores), epsilon, epsilon-cp4 or epsilon-cp4-log-stiffness (1000 x 500) or paper (1000 x 500, the paper's algorithm)"),
+                                   help=preset_help()),
         pop: Optional[int] = typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's"),
         gens: Optional[int] = typer.Option(None, "--gens", metavar="N", help="generations (>= 1); default: the preset's"),
         seed: int = typer.Option(1, "--seed", metavar="N", help="random seed (>= 0); the first one with --seeds"),
@@ -53,7 +54,7 @@ def register(app: typer.Typer) -> None:
         task = resolve_task(task_file)
         asked = {"--preset": preset, "--pop": pop, "--gens": gens, "--robust-samples": robust_samples}
         with flags(SETTING_FLAGS):
-            configs = {(m, s): make_config(mode=m, preset=preset or "quick", seed=s, pop_size=pop, n_gen=gens, task=task,
+            configs = {(m, s): make_config(mode=m, preset=preset or DEFAULT_PRESET, seed=s, pop_size=pop, n_gen=gens, task=task,
                                            robustness=robustness_table(None, robust_samples))
                        for s in seed_list for m in MODES}
         if store.is_run(out):

@@ -31,8 +31,9 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import GripperoptError
-from .algorithm import CONSTRAINT_HANDLINGS, CROWDING_FUNCS, INITIAL_POPULATIONS, PRESETS, SELECTIONS, \
-    AlgorithmSettings, make_algorithm
+from .algorithm import make_algorithm
+from .algorithm_settings import CONSTRAINT_HANDLINGS, CROWDING_FUNCS, DEFAULT_PRESET, INITIAL_POPULATIONS, PRESETS, \
+    SELECTIONS, AlgorithmSettings
 from ..sim.design_space import MODES, design_from_dict, parameters, save_design
 from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
 from ..sim.task import Task, load_task, paper_task
@@ -54,9 +55,9 @@ class RunConfig:
     """Everything that decides a run's result."""
 
     mode: str
-    preset: str = "quick"
+    preset: str = DEFAULT_PRESET
     seed: int = 1
-    algorithm: AlgorithmSettings = PRESETS["quick"]
+    algorithm: AlgorithmSettings = PRESETS[DEFAULT_PRESET]
     # The run's [physics] table: every one of numerics.RUN_SETTINGS (|F|'s definition, the
     # spring torque limit, tendon friction), complete, as make_config checked it.
     physics: dict = dataclasses.field(default_factory=lambda: _default_physics())
@@ -85,7 +86,7 @@ _RUNNER_KEYS = {"workers", "scheduler"}  # where to evaluate; results do not dep
 _IGNORED_KEYS = {"created", "runner", "versions", "machine", "penalty", "generation_meaning"}  # written by a run
 
 
-def make_config(*, mode: str, preset: str = "quick", pop_size: int | None = None, n_gen: int | None = None,
+def make_config(*, mode: str, preset: str = DEFAULT_PRESET, pop_size: int | None = None, n_gen: int | None = None,
                 seed: int | None = None, algorithm: Mapping[str, Any] | None = None,
                 physics: Mapping[str, Any] | None = None, task: Task | None = None,
                 robustness: Mapping[str, Any] | None = None) -> RunConfig:
@@ -240,7 +241,7 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
 
 def config_from_run(run: Path) -> RunConfig:
     d = store.read_config(run)  # settings a run from before them did not write come back as it had them
-    return make_config(mode=d["mode"], preset=d.get("preset", "quick"), pop_size=d["pop_size"], n_gen=d["n_gen"],
+    return make_config(mode=d["mode"], preset=d.get("preset", DEFAULT_PRESET), pop_size=d["pop_size"], n_gen=d["n_gen"],
                        seed=d["seed"], algorithm=d.get("algorithm"), physics=d.get("physics"),
                        task=store.read_task(run), robustness=d.get("robustness"))
 

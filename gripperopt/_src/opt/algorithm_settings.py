@@ -1,0 +1,94 @@
+"""The genetic algorithm's settings (:class:`AlgorithmSettings`) and the named presets, as data.
+
+No pymoo here: the CLI builds its ``--preset`` help from :data:`PRESETS` and :data:`PRESET_NOTES`
+(:func:`preset_help`) without loading the optimiser; ``algorithm.py`` builds pymoo's NSGA-II from
+the settings and re-exports these names. :data:`DEFAULT_PRESET` is the one default preset name
+(``optimize``, ``study``, ``make_config``, a run file without ``preset``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+CROWDING_FUNCS = ("mnn", "2nn", "pcd", "cd", "ce")
+SELECTIONS = ("random", "tournament")
+CONSTRAINT_HANDLINGS = ("feasibility-first", "epsilon")
+INITIAL_POPULATIONS = ("random", "feasible-designs")
+
+
+@dataclasses.dataclass(frozen=True)
+class AlgorithmSettings:
+    """The genetic algorithm's settings. ``pm_prob_var=None`` means 1/n_var."""
+
+    pop_size: int = 1000
+    n_gen: int = 500
+    sbx_prob: float = 0.5
+    sbx_prob_var: float = 0.5
+    sbx_eta: float = 15.0
+    pm_eta: float = 20.0
+    pm_prob_var: float | None = None
+    crowding_func: str = "mnn"
+    eliminate_duplicates: bool = True
+    selection: str = "random"  # SELECTIONS
+    constraint_handling: str = "feasibility-first"  # CONSTRAINT_HANDLINGS
+    eps_until: float = 0.5  # epsilon handling: share of n_gen after which eps is 0
+    eps_power: float = 1.0  # epsilon handling: eps = eps0 (1 - t / eps_until)^eps_power; 1 is linear
+    elite_share: float = 0.0  # share of each generation's survivors kept for the smallest f1 + f2 (0: off)
+    stiffness_base: float = 1.0  # stiffness searched as u in [0, 1], S = lo + (hi - lo)(b^u - 1)/(b - 1); 1: S itself
+    decision_crowding: float = 0.0  # weight of the design vector in the last front's crowding (0: objectives only)
+    initial_population: str = "random"  # INITIAL_POPULATIONS; "feasible-designs": FeasibleDesignsSampling
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        if d["pm_prob_var"] is None:
+            d["pm_prob_var"] = "1/n_var"
+        return d
+
+
+DEFAULT_PRESET = "quick"  # the preset of a run that names none
+
+PRESETS: dict[str, AlgorithmSettings] = {
+    # the paper: 1000 x 500, feasibility first (pymoo's constraint handling)
+    "paper": AlgorithmSettings(),
+    # the paper's operators with epsilon constraint handling (EpsilonRankAndCrowding): at
+    # 100 x 60, seeds 1 and 2, the best feasible f1 + f2 fell from 121 / 115 N (fixed) and
+    # 161 / 82 N (variable) to 22 / 47 N and 18 / 24 N (docs/optimisation.md)
+    # (linear eps to 0 at half the run; the long reference run of docs/results/reference-1000x200)
+    "epsilon": AlgorithmSettings(constraint_handling="epsilon"),
+    # epsilon with Takahama and Sakai's cp = 4: eps0 (1 - t / 0.8)^4, so eps is small for longer
+    # and 0 from 80 % of the run; at 160 x 100, seeds 1 and 2, the variable mode's best f1 + f2
+    # fell from 20.0 / 97.4 N (linear to 0.5) to 8.4 / 10.0 N (docs/optimisation.md)
+    "epsilon-cp4": AlgorithmSettings(constraint_handling="epsilon", eps_until=0.8, eps_power=4.0),
+    # epsilon-cp4 searching each joint stiffness on a log-like scale (stiffness_base 1000: half of
+    # the optimiser's range maps onto [0, 0.061] N·m/rad, where the good designs' stiffnesses lie;
+    # problem.py): at 160 x 100 over seeds 1-5 the median best f1 + f2 fell from 17.33 to 12.49 N
+    # (fixed) and from 12.18 to 10.48 N (variable) (docs/optimisation.md)
+    "epsilon-cp4-log-stiffness": AlgorithmSettings(constraint_handling="epsilon", eps_until=0.8, eps_power=4.0,
+                                                   stiffness_base=1000.0),
+    # the README's main job: "epsilon-cp4-log-stiffness" at 160 x 100 = 16 000 evaluations per mode,
+    # about 5 minutes for both modes on 2 cores
+    DEFAULT_PRESET: AlgorithmSettings(pop_size=160, n_gen=100, constraint_handling="epsilon", eps_until=0.8,
+                               eps_power=4.0, stiffness_base=1000.0),
+}
+
+
+# what each preset is, for the CLI's help (its budget, pop_size x n_gen, is read from the settings)
+PRESET_NOTES: dict[str, str] = {
+    "paper": "the paper's algorithm, feasibility first",
+    "epsilon": "epsilon constraint handling, linear",
+    "epsilon-cp4": "epsilon falling as a 4th power",
+    "epsilon-cp4-log-stiffness": "epsilon-cp4, stiffness searched on a log scale",
+    DEFAULT_PRESET: "epsilon-cp4-log-stiffness at a small budget, minutes on 2 cores",
+}
+assert list(PRESET_NOTES) == list(PRESETS), "every preset has its note"
+
+
+def preset_help() -> str:
+    """The ``--preset`` help of ``optimize`` and ``study``: every preset with its budget and note."""
+    items = [f"{name} ({s.pop_size} x {s.n_gen}: {PRESET_NOTES[name]})" for name, s in PRESETS.items()]
+    return f"{', '.join(items[:-1])} or {items[-1]}; default: {DEFAULT_PRESET}"
+
+
+__all__ = ["CONSTRAINT_HANDLINGS", "CROWDING_FUNCS", "DEFAULT_PRESET", "INITIAL_POPULATIONS", "PRESETS", "PRESET_NOTES",
+           "SELECTIONS", "AlgorithmSettings", "preset_help"]
