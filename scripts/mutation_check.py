@@ -58,6 +58,8 @@ EVAL = "gripperopt/_src/sim/evaluate.py"
 ROB = "gripperopt/_src/sim/robustness.py"
 ROBOPT = "gripperopt/_src/opt/robust.py"
 SUM = "gripperopt/_src/report/summary.py"
+SEL = "gripperopt/_src/opt/selection.py"
+SHAPES = "gripperopt/_src/sim/shapes.py"
 FIG = "gripperopt/_src/report/figures.py"
 
 RULE_TESTS = ("tests/test_record_rule.py", "tests/test_report_summary.py", "tests/test_optimize_algorithm.py")
@@ -71,20 +73,21 @@ FIG_K = "fig or stats or reduction or html"
 
 MUTATIONS: tuple[Mutation, ...] = (
     # ---------------------------------------------------------------- the record and the best-design rule
-    Mutation("rule-le", REC, "ok &= F[:, names.index(f)] < std_limit", "ok &= F[:, names.index(f)] <= std_limit",
+    Mutation("rule-le", SEL, "ok &= F[:, task.objective_names.index(f)] < std_limit",
+             "ok &= F[:, task.objective_names.index(f)] <= std_limit",
              RULE_TESTS, RULE_K, "the rule's σ limit taken as <= instead of < (Section III-A: below 0.3 N)"),
-    Mutation("rule-nonfinite", REC, "feas = np.asarray(feasible, dtype=bool) & np.all(np.isfinite(F), axis=1)",
-             "feas = np.asarray(feasible, dtype=bool)", RULE_TESTS, RULE_K,
+    Mutation("rule-nonfinite", SEL, "return np.asarray(feasible, dtype=bool) & np.all(np.isfinite(F), axis=1)",
+             "return np.asarray(feasible, dtype=bool)", RULE_TESTS, RULE_K,
              "the filter for non-finite objectives dropped"),
-    Mutation("rule-feasible-ignored", REC, "feas = np.asarray(feasible, dtype=bool) & np.all",
-             "feas = np.ones(len(F), dtype=bool) & np.all", RULE_TESTS, RULE_K, "infeasible rows may be chosen"),
-    Mutation("rule-no-fallback", REC, "pool = ok if by_rule else (feas if fallback else ok)",
+    Mutation("rule-feasible-ignored", SEL, "return np.asarray(feasible, dtype=bool) & np.all",
+             "return np.ones(len(F), dtype=bool) & np.all", RULE_TESTS, RULE_K, "infeasible rows may be chosen"),
+    Mutation("rule-no-fallback", SEL, "pool = ok if by_rule else (feas if fallback else ok)",
              "pool = ok if by_rule else (ok if fallback else ok)", RULE_TESTS, RULE_K,
              "the marked fallback (no row meets the σ limits) gone"),
-    Mutation("rule-tie-last", REC, "return int(np.argmin(total)), by_rule",
+    Mutation("rule-tie-last", SEL, "return int(np.argmin(total)), by_rule",
              "return int(len(total) - 1 - np.argmin(total[::-1])), by_rule", RULE_TESTS, RULE_K,
              "a tie goes to the last row instead of the first"),
-    Mutation("force-sum-f1-only", REC, "return F[:, cols].sum(axis=1) if cols",
+    Mutation("force-sum-f1-only", SEL, "return F[:, cols].sum(axis=1) if cols",
              "return F[:, cols[:1]].sum(axis=1) if cols", RULE_TESTS, RULE_K, "f1 + f2 becomes f1"),
     Mutation("record-F_A-is-norm", REC, 'row[f"{o}_F_A"] = _f(g.F_A)', 'row[f"{o}_F_A"] = _f(g.norm)',
              RUN_TESTS, "feasible or layout or stored_rows",
@@ -140,8 +143,8 @@ MUTATIONS: tuple[Mutation, ...] = (
              "springs only ever stiffened"),
     Mutation("perturb-force-dropped", ROB, "force_target=g.force_target + df)", "force_target=g.force_target)",
              ROB_TESTS, "", "F_C never perturbed"),
-    Mutation("perturb-box-height-is-width", ROB, "dims[len(cyls) + 2 * k], dims[len(cyls) + 2 * k + 1]",
-             "dims[len(cyls) + 2 * k], dims[len(cyls) + 2 * k]", ROB_TESTS, "",
+    Mutation("perturb-box-height-is-width", SHAPES, "max(obj.half_z + dims[1] / 2", "max(obj.half_z + dims[0] / 2",
+             ROB_TESTS, "",
              "a box's height change equals its width change"),
     Mutation("robust-share-drops-a-sample", ROBOPT, "return float(np.mean(ok))", "return float(np.mean(ok[1:] or ok))",
              ROB_TESTS, "", "the feasible share ignores the first perturbation"),

@@ -96,9 +96,9 @@ def rule_empty_reason(pop: Columns, *, task: Task | None = None, std_limit: floa
     """Why no feasible member of ``pop`` meets every σ limit of the paper's rule, in one sentence
     derived from the population's columns (no simulation).
 
-    For a pinch of a flat-sided object (a box; ``Shape.flat_sides``) whose every feasible grasp has phalanx 1 free and F0 = FL3 + FR3 (the box's
-    vertical balance when it moves only along z and the palm carries what the fingertips press
-    down) the sentence names that balance and its σ floor F_C sqrt(3/28) / 2; otherwise it names the
+    For a pinch of a flat-sided object (a box; ``Shape.flat_sides``) whose every feasible grasp
+    has phalanx 1 free and F0 = FL3 + FR3 (the box's vertical balance when it moves only along z
+    and the palm carries what the fingertips press down) the sentence names that balance and its σ floor F_C sqrt(3/28) / 2; otherwise it names the
     σ objective no feasible member meets and its lowest value, or says that each limit is met by
     some members but none meets all."""
     task = task or paper_task()
