@@ -173,7 +173,7 @@ def reductions(fixed: Run, variable: Run) -> dict[str, dict[str, Any]] | None:
 
     def add(key, a, b, sa, sb):
         out[key] = {"fixed": a, "variable": b,
-                    "reduction_pct": 100.0 * (a - b) / a if np.isfinite(a) and np.isfinite(b) and a != 0 else float("nan"),
+                    "reduction_pct": _pct(a, b),
                     "fixed_source": sa, "variable_source": sb}
 
     def source(b):
