@@ -14,7 +14,7 @@ import pytest
 from gripperopt import (DesignError, bounds, design_from_dict, design_from_vector, design_to_vector,
                         finger_length_mm, load_design, parameters, random_designs, save_design)
 from gripperopt import CONSTRAINTS as CONSTRAINT_NAMES, evaluate
-from gripperopt import preset
+from gripperopt import SHAPES, preset
 
 CLI = [sys.executable, "-m", "gripperopt"]
 
@@ -139,9 +139,18 @@ def test_evaluate_json_schema(name):
     assert set(data["objectives"]) == {"f1", "f2", "f3", "f4"}
 
 
-@pytest.fixture(scope="module")
-def fixed_best_evaluation():
-    return evaluate(preset("paper-fixed-best"))
+def _grasp_of_shape(shape: str):
+    """A task with a grasp of ``shape`` and that grasp's name: the paper's own object where the paper
+    has one of that shape, else a one-grasp task with every size 40 mm (enveloping)."""
+    import gripperopt as g
+
+    paper = g.paper_task()
+    for gr in paper.grasps:
+        if gr.object.shape == shape:
+            return paper, gr.name
+    grasp = {"name": "s", "object": shape, **{f: 40.0 for f in g.SHAPES[shape].fields}, "type": "enveloping",
+             "target_force_n": 2.0, "min_contact_force_n": 0.4}
+    return g.task_from_dict({"grasp": [grasp]}), "s"
 
 
 def _sensor_forces(m, d) -> dict[str, float]:
@@ -153,19 +162,21 @@ def _sensor_forces(m, d) -> dict[str, float]:
 
 
 @pytest.mark.parametrize("writer", ["mujoco", "patched"])
-@pytest.mark.parametrize("obj", ["cylinder", "box"])
-def test_exported_mjcf_reproduces_evaluate(tmp_path, monkeypatch, fixed_best_evaluation, obj, writer):
-    """The exported file itself, loaded as a user would, held at the state and tension that
-    ``evaluate`` reports, reads every contact force that ``evaluate`` reports (within 1 %), and
-    stays there under its own dynamics. Compared with whatever the current model computes."""
+@pytest.mark.parametrize("shape", list(SHAPES))
+def test_exported_mjcf_reproduces_evaluate(tmp_path, monkeypatch, shape, writer):
+    """For every registered shape (the paper's cylinder and box as the paper has them), the
+    exported file itself, loaded as a user would, held at the state and tension that ``evaluate``
+    reports, reads every contact force that ``evaluate`` reports (within 1 %), and stays there
+    under its own dynamics. Compared with whatever the current model computes."""
     from gripperopt import builder
 
     if writer == "patched":  # a MuJoCo without its exact-number switch: the builder's own fallback
         monkeypatch.setattr(builder, "_xml_precision_setter", lambda: None)
-    g = fixed_best_evaluation.grasps[obj]
+    task, obj = _grasp_of_shape(shape)
+    g = evaluate(preset("paper-fixed-best"), task=task).grasps[obj]
     assert g.feasible, g.reason
     f = tmp_path / "m.xml"
-    builder.export_mjcf(preset("paper-fixed-best"), obj, f)
+    builder.export_mjcf(preset("paper-fixed-best"), task.grasp(obj).object, f)
     m = mujoco.MjModel.from_xml_path(str(f))
     d = mujoco.MjData(m)
 

@@ -68,3 +68,38 @@ def test_joint_limits_by_hand():
     layout = finger_layout(to_si(preset("paper-fixed-best"), "box"))
     want = (math.radians(44.5) + math.atan2(10.0, 3.0), 2 * math.atan2(7.5, 3.9), 2 * math.atan2(9.5, 7.1))
     assert np.allclose(layout.q_max, want, atol=1e-12), (layout.q_max, want)
+
+
+def _object_of(shape: str, size_mm: float = 40.0):
+    """An object of a registered shape with every size field ``size_mm``."""
+    import gripperopt as g
+
+    grasp = {"name": "s", "object": shape, **{f: size_mm for f in g.SHAPES[shape].fields}, "type": "enveloping",
+             "target_force_n": 2.0, "min_contact_force_n": 0.4, "stiffness": "SE"}  # the paper's variable set
+    return g.task_from_dict({"grasp": [grasp]}).grasps[0].object
+
+
+@pytest.mark.parametrize("name", ["paper-fixed-best", "paper-variable-best"])
+@pytest.mark.parametrize("shape", list(__import__("gripperopt").SHAPES))
+def test_every_shapes_planar_gap_is_mujocos_distance_at_the_start(shape, name):
+    """For every registered shape, the gap that its planar formula gives at the start height is the
+    distance MuJoCo itself measures between the object's geom and the nearest phalanx of the
+    compiled rest-pose model (mj_geomDistance), so the start is clear and as low as it can be."""
+    import mujoco
+
+    from gripperopt import compile_grasp_model
+
+    obj = _object_of(shape)
+    d = preset(name)
+    gm = compile_grasp_model(d, obj)
+    z = gm.start_z
+    assert z >= obj.bottom_offset > 0 and obj.half_width > 0
+    gap = object_gaps(obj, gm.layout, np.array([z]))[0]
+    assert gap >= START_CLEARANCE - 1e-12
+    if z > obj.bottom_offset:  # raised off the palm: a lower start would not clear
+        assert object_gaps(obj, gm.layout, np.array([z - 2e-6]))[0] < START_CLEARANCE
+    m, data = gm.model, mujoco.MjData(gm.model)
+    mujoco.mj_forward(m, data)
+    fromto = np.zeros(6)
+    seen = min(mujoco.mj_geomDistance(m, data, gm.object_geom, int(p), 0.1, fromto) for p in gm.phalanx_geoms.ravel())
+    assert abs(seen - gap) < 1e-5, f"{shape}: the planar formula gives {gap * 1e3:.4f} mm, MuJoCo {seen * 1e3:.4f} mm"
