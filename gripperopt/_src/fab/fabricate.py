@@ -213,10 +213,12 @@ def fabricate(design: Design, out: str | Path, *, settings: FabSettings | None =
         files += ["assembly_rest.step", f"assembly_{pose}.step"]
         from .picture import assembly_png
 
+        from ..sim.shapes import shape_of
+
         ob = task.grasp(pose).object
-        size = (ob.radius * 1e3,) if ob.shape == "cylinder" else (ob.half_x * 1e3, ob.half_z * 1e3)
+        round_, hx, hz = shape_of(ob).section(ob)
         z_obj = float(grasps[pose].object_z) * 1e3
-        (tmp / "assembly.png").write_bytes(assembly_png(parts, q_pose, pose, (ob.shape, z_obj, size)))
+        (tmp / "assembly.png").write_bytes(assembly_png(parts, q_pose, pose, (round_, z_obj, (hx * 1e3, hz * 1e3))))
         files.append("assembly.png")
         (tmp / "palm_drawing.svg").write_text(drawing.palm_svg(parts))
         files.append("palm_drawing.svg")

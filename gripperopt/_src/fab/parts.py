@@ -611,12 +611,18 @@ OBJECT_SHRINK = 0.2  # mm: deeper than the model's contact penetration (< 0.2 mm
 def object_solid(obj, z_mm: float, shrink: float = OBJECT_SHRINK):
     """The grasped object (a GraspObject) centred at height z_mm, 60 mm deep along Y, made
     smaller by ``shrink`` all round."""
+    from ..sim.shapes import shape_of
+
     bd = _bd()
     depth = obj.depth * MM
-    if obj.shape == "cylinder":
-        return bd.Solid.make_cylinder(obj.radius * MM - shrink, depth, bd.Plane(origin=(0, -depth / 2, z_mm),
-                                                                                x_dir=(1, 0, 0), z_dir=(0, 1, 0)))
-    hx, hz = obj.half_x * MM - shrink, obj.half_z * MM - shrink
+    sh = shape_of(obj)
+    round_, hx, hz = sh.section(obj)
+    hx, hz = hx * MM - shrink, hz * MM - shrink
+    if round_ and not sh.prism:  # a solid of revolution about z (the sphere)
+        return bd.Solid.make_sphere(hx, bd.Plane(origin=(0, 0, z_mm)))
+    if round_:
+        return bd.Solid.make_cylinder(hx, depth, bd.Plane(origin=(0, -depth / 2, z_mm),
+                                                          x_dir=(1, 0, 0), z_dir=(0, 1, 0)))
     return bd.Solid.make_box(2 * hx, depth, 2 * hz, bd.Plane(origin=(-hx, -depth / 2, z_mm - hz)))
 
 

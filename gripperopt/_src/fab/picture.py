@@ -38,19 +38,16 @@ def _draw(ax, shapes: dict, title: str, obj=None) -> list[float]:
     ax.add_collection(PolyCollection([polys[k] for k in order], facecolors=[colours[k] for k in order],
                                      edgecolors="none"))
     if obj is not None:
-        kind, z, size = obj
-        if kind == "cylinder":
+        round_, z, (half_w, half_h) = obj
+        if round_:
             from matplotlib.patches import Circle
 
-            ax.add_patch(Circle((0, z), size[0], fill=False, ec=(0.2, 0.45, 0.85), lw=1.5))
+            ax.add_patch(Circle((0, z), half_w, fill=False, ec=(0.2, 0.45, 0.85), lw=1.5))
         else:
             from matplotlib.patches import Rectangle
 
-            ax.add_patch(Rectangle((-size[0], z - size[1]), 2 * size[0], 2 * size[1], fill=False,
+            ax.add_patch(Rectangle((-half_w, z - half_h), 2 * half_w, 2 * half_h, fill=False,
                                    ec=(0.2, 0.45, 0.85), lw=1.5))
-    if obj is not None:
-        kind, z, size = obj
-        half_w, half_h = (size[0], size[0]) if kind == "cylinder" else size
         ext = [min(ext[0], -half_w), max(ext[1], half_w), min(ext[2], z - half_h), max(ext[3], z + half_h)]
     ax.set_title(title, fontsize=10)
     ax.set_aspect("equal")
@@ -61,8 +58,8 @@ def _draw(ax, shapes: dict, title: str, obj=None) -> list[float]:
 
 
 def assembly_png(parts: Parts, q_grasp, grasp_name: str, obj=None) -> bytes:
-    """PNG bytes: the assembly at rest and at ``q_grasp`` (rad) with ``obj`` = (shape, centre z
-    mm, (half width, half height) mm) drawn as an outline."""
+    """PNG bytes: the assembly at rest and at ``q_grasp`` (rad) with ``obj`` = (round, centre z
+    mm, (half width, half height) mm) drawn as an outline (a circle when round, else a rectangle)."""
     import matplotlib
 
     matplotlib.use("Agg")
