@@ -270,6 +270,26 @@ __all__ = ["generation_stats", "grasp_stats", "best_member", "Best", "parameter_
 QUESTION = "Does variable joint stiffness lower the actuation force F_A the gripper needs?"
 
 
+def _why_text(rows) -> str:
+    """Why the rule selected nothing: the first fallback run's reason in full, the others' as
+    'likewise' when they say the same but for their numbers."""
+    import re
+
+    whys = [(f"{r.mode} (seed {seed})", b.why_not) for seed, _, _, _, *pair in rows for r, b in pair
+            if b and not b.by_rule and b.why_not]
+    if not whys:
+        return "Why: docs/model.md, 'Why the paper's rule selects nothing'."
+    shape = lambda w: re.sub(r"[0-9.]+", "#", w)  # noqa: E731 - the reason with its numbers blanked
+    first_label, first = whys[0]
+    text = f"Why, in {first_label}: {first[0].upper()}{first[1:].rstrip('.')}."
+    same = [label for label, w in whys[1:] if shape(w) == shape(first)]
+    other = [(label, w) for label, w in whys[1:] if shape(w) != shape(first)]
+    if same:
+        text += f" Likewise in {', '.join(same)}."
+    text += "".join(f" In {label}: {w.rstrip('.')}." for label, w in other)
+    return text
+
+
 def answer_summary(runs, *, robust_shares: dict[int, float] | None = None,
                    paper_mean_reduction_pct: float | None = None) -> list[str] | None:
     """The report's first section as sentences: the answer to :data:`QUESTION` with its numbers
@@ -337,11 +357,9 @@ def answer_summary(runs, *, robust_shares: dict[int, float] | None = None,
     fallback = [f"{r.mode} (seed {seed})" for seed, _, _, _, *pair in rows for r, b in pair if b and not b.by_rule]
     limits, _ = rule_text(task)
     if fallback:
-        why = sorted({b.why_not for _, _, _, _, *pair in rows for _, b in pair if b and not b.by_rule and b.why_not})
         out.append(f"Fallbacks: no member of {', '.join(fallback)} meets the paper's rule ({limits}), so the best "
                    f"design there is the feasible member with the least {total}; the figures and tables marked "
-                   "'(fallback)' use it. Why: " + (" ".join(w.rstrip(".") + "." for w in why) if why else
-                                                   "docs/model.md, 'Why the paper's rule selects nothing'."))
+                   "'(fallback)' use it. " + _why_text(rows))
     else:
         out.append(f"Every best design is the one the paper's rule selects ({limits}, least {total}).")
     if robust_shares:
