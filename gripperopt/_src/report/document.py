@@ -21,7 +21,7 @@ from typing import Sequence
 from . import figures, tables
 from ..sim.numerics import run_numerics
 from ..sim.presets import PAPER_MEAN_F2_REDUCTION_PCT, PAPER_REPORTED
-from ..opt.selection import STD_LIMIT_N, rule_text
+from ..opt.selection import rule_text
 from ..sim.shapes import perturbed_sizes, shape_of
 from ..sim.task import is_paper
 from ..sim.design_space import MODES
@@ -109,7 +109,11 @@ ROBUSTNESS_SAMPLES = 20  # per best design, in a report
 
 def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render: bool = True,
                  robustness_samples: int = ROBUSTNESS_SAMPLES) -> ReportResult:
-    """Writes the report of ``run_dirs`` into ``out_dir``; raises RunError (one line) for a non-run folder."""
+    """Writes the report of ``run_dirs`` into ``out_dir``; raises RunError (one line) for a non-run folder.
+
+    The report is a sequence of sections, each a function of the runs' data (:class:`_Context`)
+    that writes into the one document (:class:`_Doc`, Markdown and HTML together); the summary is
+    written last, from what the sections found, and put first."""
     runs = [read_run(p) for p in run_dirs]
     if not runs:
         raise RunError("give at least one run folder")
@@ -118,43 +122,93 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
         if r.task != task:
             raise RunError(f"the runs '{runs[0].path}' and '{r.path}' have different tasks ('{task.name}' and "
                            f"'{r.task.name}'); allowed: runs of one task in one report")
-    objectives = task.objective_names
     limits, total = rule_text(task)
-    out = Path(out_dir)
-    (out / "figures").mkdir(parents=True, exist_ok=True)
-    (out / "tables").mkdir(parents=True, exist_ok=True)
-    figs: list[Figure] = []
-    notes: list[str] = []
-    generated = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
-    provenance = f"Generated {generated} from {len(runs)} run(s): " + ", ".join(str(r.path) for r in runs) + "."
-    md: list[str] = ["# Gripper design optimisation report", "", provenance, ""]
-    hb: list[str] = [f'<p class="provenance">{html.escape(provenance)}</p>']  # html body parts
+    doc = _Doc(Path(out_dir), runs)
+    c = _Context(runs=runs, task=task, labels=_unique_labels(runs), objectives=task.objective_names, limits=limits,
+                 total=total, render=render, robustness_samples=robustness_samples)
+    for section in (_preamble, _figures_section, _best_designs_section, _robustness_section, _comparison_sections,
+                    _parameters_section, _drawings_section, _appendix_and_summary):
+        section(doc, c)
+    return doc.write()
 
-    def section(title):
-        md.extend([f"## {title}", ""])
-        hb.append(f"<h2>{html.escape(title)}</h2>")
 
-    def para(text):
-        md.extend([text, ""])
-        hb.append(f"<p>{html.escape(text)}</p>")
+@dataclasses.dataclass
+class _Context:
+    """What the sections share: the runs, their task and labels, and what earlier sections found."""
 
-    def table(t, csv_name=None):
-        md.append(tables.to_markdown(t))
-        hb.append(tables.to_html(t))
+    runs: list
+    task: object
+    labels: dict
+    objectives: tuple
+    limits: str
+    total: str
+    render: bool
+    robustness_samples: int
+    summary_at: tuple = (0, 0)  # where the summary goes (md, hb positions), set by _preamble
+    with_pop: list = dataclasses.field(default_factory=list)  # the runs with a stored generation
+    bests: dict = dataclasses.field(default_factory=dict)  # id(run) -> its best member (or None)
+    robust_shares: dict = dataclasses.field(default_factory=dict)  # id(run) -> feasible share under perturbation
+
+
+class _Doc:
+    """The report being written: Markdown lines and HTML parts side by side, its figures (also
+    written under figures/), its tables (also as CSV under tables/) and its notes."""
+
+    def __init__(self, out: Path, runs) -> None:
+        self.out = out
+        (out / "figures").mkdir(parents=True, exist_ok=True)
+        (out / "tables").mkdir(parents=True, exist_ok=True)
+        self.figs: list[Figure] = []
+        self.notes: list[str] = []
+        generated = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
+        provenance = f"Generated {generated} from {len(runs)} run(s): " + ", ".join(str(r.path) for r in runs) + "."
+        self.md: list[str] = ["# Gripper design optimisation report", "", provenance, ""]
+        self.hb: list[str] = [f'<p class="provenance">{html.escape(provenance)}</p>']  # html body parts
+
+    def section(self, title):
+        self.md.extend([f"## {title}", ""])
+        self.hb.append(f"<h2>{html.escape(title)}</h2>")
+
+    def para(self, text):
+        self.md.extend([text, ""])
+        self.hb.append(f"<p>{html.escape(text)}</p>")
+
+    def table(self, t, csv_name=None):
+        self.md.append(tables.to_markdown(t))
+        self.hb.append(tables.to_html(t))
         if csv_name:
-            (out / "tables" / f"{csv_name}.csv").write_text(tables.to_csv(t))
-            (out / "tables" / f"{csv_name}.md").write_text(tables.to_markdown(t))
+            (self.out / "tables" / f"{csv_name}.csv").write_text(tables.to_csv(t))
+            (self.out / "tables" / f"{csv_name}.md").write_text(tables.to_markdown(t))
 
-    def figure(name, caption, data):
-        f = Figure(name, caption, data)
-        figs.append(f)
-        (out / "figures" / f"{name}.png").write_bytes(data)
-        md.extend([f"![{caption}](figures/{name}.png)", "", f"*{caption}*", ""])
+    def figure(self, name, caption, data):
+        self.figs.append(Figure(name, caption, data))
+        (self.out / "figures" / f"{name}.png").write_bytes(data)
+        self.md.extend([f"![{caption}](figures/{name}.png)", "", f"*{caption}*", ""])
         b64 = base64.b64encode(data).decode("ascii")
-        hb.append(f'<figure><img alt="{html.escape(name)}" src="data:image/png;base64,{b64}">'
-                  f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+        self.hb.append(f'<figure><img alt="{html.escape(name)}" src="data:image/png;base64,{b64}">'
+                       f"<figcaption>{html.escape(caption)}</figcaption></figure>")
 
-    labels = _unique_labels(runs)
+    def write(self) -> ReportResult:
+        """The notes, then report.md and report.html."""
+        md, hb, notes, out = self.md, self.hb, self.notes, self.out
+        if notes:
+            self.section("Notes")
+            md.extend(f"- {n}" for n in notes)
+            md.append("")
+            hb.append("<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
+
+        md_path = out / "report.md"
+        md_path.write_text("\n".join(md))
+        html_path = out / "report.html"
+        html_path.write_text(_HTML.format(body="\n".join(hb)))
+        return ReportResult(html_path=html_path, md_path=md_path, figures=self.figs, notes=notes)
+
+
+def _preamble(doc: "_Doc", c: "_Context") -> None:
+    """Version and machine warnings, and a line for each incomplete run; marks where the summary goes."""
+    para = doc.para
+    md, hb, notes = doc.md, doc.hb, doc.notes
+    runs, labels = c.runs, c.labels
     summary_at = (len(md), len(hb))  # the summary goes first; it is written last, from what follows
     for run in runs:
         for drift in (version_drift(run.config.get("versions"), what=f"the run {labels[id(run)]}"),
@@ -165,7 +219,14 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
         if not run.finished:
             para(f"Note: the run {labels[id(run)]} is incomplete; {run.progress_text()}. The figures and tables use "
                  f"the last stored population (generation {run.last_generation if run.population else 'none'}).")
+    c.summary_at = summary_at
 
+
+def _figures_section(doc: "_Doc", c: "_Context") -> None:
+    """Figs 3-6 of the runs that have a stored generation."""
+    section, para, figure = doc.section, doc.para, doc.figure
+    notes = doc.notes
+    runs, labels = c.runs, c.labels
     with_pop = [r for r in runs if r.population]
     for r in runs:
         if not r.population:
@@ -187,7 +248,14 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
         figure("fig6_pareto", "Pairwise objectives of the last population: fixed stiffness cyan, variable "
                "magenta (open circles: infeasible); best design red star (fixed) / blue square (variable).",
                figures.pareto_figure(with_pop, labels))
+    c.with_pop = with_pop
 
+
+def _best_designs_section(doc: "_Doc", c: "_Context") -> None:
+    """The best design of each run (the paper's rule or its fallback) and the grasps behind it."""
+    section, para, table = doc.section, doc.para, doc.table
+    out, notes = doc.out, doc.notes
+    task, labels, objectives, limits, total, with_pop = c.task, c.labels, c.objectives, c.limits, c.total, c.with_pop
     section("Best designs")
     if not is_paper(task):
         para(f"Task '{task.name}': " + "; ".join(g.describe() + f", F_C = {g.force_target:g} N, contact forces >= "
@@ -238,7 +306,13 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
              "contact forces on the palm (F0) and the left phalanges (FL1..FL3; the right ones mirror them).")
         table(tables.simple_table(["run", "object", "F_A (N)", "F0 (N)", "FL1 (N)", "FL2 (N)", "FL3 (N)", "‖F‖ (N)",
                                    "σ(F) (N)", "grasp held"], grasp_rows), "best_grasps")
+    c.bests = bests
 
+
+def _robustness_section(doc: "_Doc", c: "_Context") -> None:
+    """The best designs under seeded perturbations (skipped with robustness_samples = 0)."""
+    section, para, table, figure = doc.section, doc.para, doc.table, doc.figure
+    task, labels, with_pop, bests, robustness_samples = c.task, c.labels, c.with_pop, c.bests, c.robustness_samples
     robust = [(r, bests[id(r)]) for r in with_pop if bests.get(id(r)) is not None]
     robust_shares: dict[int, float] = {}
     if robust and robustness_samples > 0:
@@ -267,7 +341,15 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
         table(tables.simple_table(["run", "object", "feasible (%)", "reach F_C (%)", "F_A nominal (N)",
                                    "F_A median (N)", "F_A 5 % (N)", "F_A 95 % (N)", "σ nominal (N)", "σ median (N)",
                                    "σ 5 % (N)", "σ 95 % (N)"], rob_rows), "robustness")
+    c.robust_shares = robust_shares
 
+
+def _comparison_sections(doc: "_Doc", c: "_Context") -> None:
+    """Variable against fixed stiffness: over seeds, and for one run per mode."""
+    section, para, table = doc.section, doc.para, doc.table
+    notes = doc.notes
+    task, limits, total = c.task, c.limits, c.total
+    with_pop, robust_shares = c.with_pop, c.robust_shares
     fixed = [r for r in with_pop if r.mode == "fixed"]
     variable = [r for r in with_pop if r.mode == "variable"]
     comparison = seed_comparison(with_pop)
@@ -325,6 +407,12 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
                 para("The best designs compared here stay feasible under the perturbations of 'Robustness of the "
                      f"best designs' in: {', '.join(shares)} of the samples.")
 
+
+def _parameters_section(doc: "_Doc", c: "_Context") -> None:
+    """Tables II-V: mean, StdDev and best value of every parameter."""
+    section, para, table = doc.section, doc.para, doc.table
+    md, hb = doc.md, doc.hb
+    task, labels, with_pop, bests = c.task, c.labels, c.with_pop, c.bests
     section("Parameters of the last population (Tables II-V)")
     para("Average and StdDev over all members of the last population (StdDev is the population standard "
          "deviation, ddof = 0); Best is the best design above, marked where it lies within 1 % of its range "
@@ -339,6 +427,12 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
             hb.append(f"<h3>{html.escape(labels[id(r)])}: {html.escape(title)}</h3>")
             table(tabs[key], f"params_{key}_{slug}")
 
+
+def _drawings_section(doc: "_Doc", c: "_Context") -> None:
+    """The best designs' schematics and (with render) their settled grasps."""
+    section, para, figure = doc.section, doc.para, doc.figure
+    notes = doc.notes
+    task, labels, with_pop, bests, render = c.task, c.labels, c.with_pop, c.bests, c.render
     drawn = [(r, bests[id(r)]) for r in with_pop if bests.get(id(r)) is not None]
     if drawn:
         from .draw import design_png
@@ -371,6 +465,12 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
                     notes.append(f"{labels[id(r)]} with the {obj}: {rd.failure_line()}")
                 figure(f"render_{slug}_{obj}", caption, rd.png)
 
+
+def _appendix_and_summary(doc: "_Doc", c: "_Context") -> None:
+    """The run settings as an appendix, then the summary put first."""
+    section, table = doc.section, doc.table
+    md, hb, out = doc.md, doc.hb, doc.out
+    runs, task, labels, robust_shares, summary_at = c.runs, c.task, c.labels, c.robust_shares, c.summary_at
     section("Appendix: run settings")
     for run in runs:
         md.extend([f"### {labels[id(run)]}", ""])
@@ -379,18 +479,6 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
 
     # `gripperopt study` writes the explorer first (report/explorer.py); the summary links it
     _insert_summary(md, hb, summary_at, runs, robust_shares, task, explorer=(out / "explorer.html").exists())
-
-    if notes:
-        section("Notes")
-        md.extend(f"- {n}" for n in notes)
-        md.append("")
-        hb.append("<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
-
-    md_path = out / "report.md"
-    md_path.write_text("\n".join(md))
-    html_path = out / "report.html"
-    html_path.write_text(_HTML.format(body="\n".join(hb)))
-    return ReportResult(html_path=html_path, md_path=md_path, figures=figs, notes=notes)
 
 
 # One line on why our numbers differ from the paper's, wherever the paper's are quoted.
