@@ -290,14 +290,10 @@ def _why_text(rows) -> str:
     return text
 
 
-def answer_summary(runs, *, robust_shares: dict[int, float] | None = None,
-                   paper_mean_reduction_pct: float | None = None) -> list[str] | None:
-    """The report's first section as sentences: the answer to :data:`QUESTION` with its numbers
-    (the best design's sum of F_A objectives, the paper's f1 + f2, fixed against variable; per
-    seed and as a median over seeds), how the mean enveloping-grasp F_A reads beside it, how many
-    seeds it rests on, whether the best designs are the rule's or fallbacks, how robust they are
-    (``robust_shares``: id(run) -> feasible share under perturbations), and what to read next.
-    None when the runs hold no fixed/variable pair of one seed."""
+def _answer_rows(runs) -> list[tuple] | None:
+    """Per seed (or one run per mode of different seeds, labelled "f/v"): (seed, best sum of the
+    F_A objectives fixed, variable, the mean-F_A reductions, (fixed run, its best), (variable run,
+    its best)); None without a fixed/variable pair."""
     pairs = seed_pairs(runs)
     if not pairs:  # one run per mode of different seeds: compare them, saying so
         with_pop = [r for r in runs if r.last_population() is not None]
@@ -308,8 +304,7 @@ def answer_summary(runs, *, robust_shares: dict[int, float] | None = None,
         pairs = [(f"{f[0].config.get('seed', '?')}/{v[0].config.get('seed', '?')}", f[0], v[0])]
     task = pairs[0][1].task
     fa = task.objectives_of("F_A")
-    total = " + ".join(fa)
-    rows = []  # (seed, best sum fixed, variable, mean-env reductions, bests)
+    rows = []
     for seed, rf, rv in pairs:
         bf = best_member(rf.last_population(), "fixed", task=task)
         bv = best_member(rv.last_population(), "variable", task=task)
@@ -318,6 +313,22 @@ def answer_summary(runs, *, robust_shares: dict[int, float] | None = None,
         red = reductions(rf, rv) or {}
         mean_red = [v["reduction_pct"] for k, v in red.items() if k.startswith("mean ")]
         rows.append((seed, sf, sv, mean_red, (rf, bf), (rv, bv)))
+    return rows
+
+
+def answer_summary(runs, *, robust_shares: dict[int, float] | None = None,
+                   paper_mean_reduction_pct: float | None = None) -> list[str] | None:
+    """The report's first section as sentences: the answer to :data:`QUESTION` with its numbers
+    (the best design's sum of F_A objectives, the paper's f1 + f2, fixed against variable; per
+    seed and as a median over seeds), how the mean enveloping-grasp F_A reads beside it, how many
+    seeds it rests on, whether the best designs are the rule's or fallbacks, how robust they are
+    (``robust_shares``: id(run) -> feasible share under perturbations), and what to read next.
+    None when the runs hold no fixed/variable pair of one seed."""
+    rows = _answer_rows(runs)
+    if rows is None:
+        return None
+    task = rows[0][4][0].task
+    total = " + ".join(task.objectives_of("F_A"))
     best_red = np.array([reduction_pct(sf, sv) for _, sf, sv, *_ in rows], dtype=float)
     n = len(rows)
     ok = best_red[np.isfinite(best_red)]
