@@ -16,95 +16,105 @@ from .optimize import SETTING_FLAGS, robust_samples_option, robustness_table
 
 
 def register(app: typer.Typer) -> None:
+    app.command(short_help="Optimise fixed and variable stiffness, then write the report (resumable).")(study)
 
-    @app.command(short_help="Optimise fixed and variable stiffness, then write the report (resumable).")
-    def study(
-        out: Path = typer.Option(..., "--out", metavar="DIR", help="study folder: DIR/fixed, DIR/variable, DIR/report"),
-        preset: Optional[str] = typer.Option(None, "--preset", metavar="NAME",
-                                   help=preset_help()),
-        pop: Optional[int] = typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's"),
-        gens: Optional[int] = typer.Option(None, "--gens", metavar="N", help="generations (>= 1); default: the preset's"),
-        seed: int = typer.Option(1, "--seed", metavar="N", help="random seed (>= 0); the first one with --seeds"),
-        seeds: int = typer.Option(1, "--seeds", metavar="K",
-                                  help="run K seeds per mode (seed, seed + 1, ...), in DIR/seedS/fixed and "
-                                       "DIR/seedS/variable; the report gives the comparison over them (>= 1)"),
-        workers: Optional[int] = typer.Option(None, "--workers", metavar="N",
-                                              help="local worker processes (>= 1); default: one per core"),
-        scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
-                                                help="Dask scheduler tcp://HOST:PORT instead of local workers"),
-        task_file: Optional[Path] = task_option(),
-        robust_samples: Optional[int] = robust_samples_option(),
-        no_render: bool = typer.Option(False, "--no-render", help="skip the renderings in the report"),
-        quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
-        fabricate: bool = typer.Option(False, "--fabricate",
-                                       help="also write each run's best design as parts, springs, drawings and BOM to "
-                                            "DIR/fabrication/<run> (gripperopt fabricate, ~15 s a design; the fab extra)"),
-    ) -> None:
-        """Optimise fixed and variable stiffness with the same settings, then write the report.
 
-        Run it again on the same folder after an interruption: finished runs are kept,
-        unfinished ones resume from their last complete generation."""
-        from ..opt import store
-        from ..opt.optimize import check_out_dir, make_config, prepare_run
+def study(
+    out: Path = typer.Option(..., "--out", metavar="DIR", help="study folder: DIR/fixed, DIR/variable, DIR/report"),
+    preset: Optional[str] = typer.Option(None, "--preset", metavar="NAME",
+                               help=preset_help()),
+    pop: Optional[int] = typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's"),
+    gens: Optional[int] = typer.Option(None, "--gens", metavar="N", help="generations (>= 1); default: the preset's"),
+    seed: int = typer.Option(1, "--seed", metavar="N", help="random seed (>= 0); the first one with --seeds"),
+    seeds: int = typer.Option(1, "--seeds", metavar="K",
+                              help="run K seeds per mode (seed, seed + 1, ...), in DIR/seedS/fixed and "
+                                   "DIR/seedS/variable; the report gives the comparison over them (>= 1)"),
+    workers: Optional[int] = typer.Option(None, "--workers", metavar="N",
+                                          help="local worker processes (>= 1); default: one per core"),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
+                                            help="Dask scheduler tcp://HOST:PORT instead of local workers"),
+    task_file: Optional[Path] = task_option(),
+    robust_samples: Optional[int] = robust_samples_option(),
+    no_render: bool = typer.Option(False, "--no-render", help="skip the renderings in the report"),
+    quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
+    fabricate: bool = typer.Option(False, "--fabricate",
+                                   help="also write each run's best design as parts, springs, drawings and BOM to "
+                                        "DIR/fabrication/<run> (gripperopt fabricate, ~15 s a design; the fab extra)"),
+) -> None:
+    """Optimise fixed and variable stiffness with the same settings, then write the report.
 
-        from ..report.document import build_report
+    Run it again on the same folder after an interruption: finished runs are kept,
+    unfinished ones resume from their last complete generation."""
+    from ..opt import store
+    from ..opt.optimize import make_config
 
-        if fabricate:
-            from .fabricate import _check_extra
+    from ..report.document import build_report
 
-            _check_extra()
-        spec = runner_spec(workers, scheduler)
-        t0 = time.perf_counter()
-        if seeds < 1:
-            raise UserError(f"--seeds = {seeds} is not allowed; it must be at least 1")
-        seed_list = [seed + k for k in range(seeds)]
-        task = resolve_task(task_file)
-        asked = {"--preset": preset, "--pop": pop, "--gens": gens, "--robust-samples": robust_samples}
-        with flags(SETTING_FLAGS):
-            configs = {(m, s): make_config(mode=m, preset=preset or DEFAULT_PRESET, seed=s, pop_size=pop, n_gen=gens, task=task,
-                                           robustness=robustness_table(None, robust_samples))
-                       for s in seed_list for m in MODES}
-        if store.is_run(out):
-            raise UserError(f"--out '{out}' holds a single run; allowed: a new folder or a study folder")
-        writable_dir(out)
-        # one seed: DIR/fixed, DIR/variable; several: DIR/seedS/fixed, DIR/seedS/variable
-        runs = [out / mode if seeds == 1 else out / f"seed{s}" / mode for (mode, s) in configs]
-        # Every run folder is created first, with its settings, so that running the study again
-        # after a Ctrl-C resumes them all, whatever flags are given then.
-        for cfg, run in zip(configs.values(), runs):
-            if store.is_run(run):
-                _check_same_settings(run, cfg, asked)
-        for ((mode, s), cfg), run in zip(configs.items(), runs):
-            if not store.is_run(run):
-                check_out_dir(run)
-                prepare_run(cfg, run, runner_name=spec)
-                typer.echo(f"{mode} stiffness: population {cfg.algorithm.pop_size}, {cfg.n_gen} generations, seed {s}")
-        # the command that finds these runs again: the same folder, seeds and task
-        again = f"gripperopt study --out {out}" + (f" --seed {seed} --seeds {seeds}" if seeds > 1 else "") \
-            + (f" --task {task_file}" if task_file is not None else "")
-        for run in runs:
-            info = store.open_run(run)
-            if info.finished:
-                typer.echo(f"{run}: already finished, kept")
-                continue
-            if info.status is not None:
-                typer.echo(f"{run}: resuming after generation {info.generations_done} of {info.n_gen}")
-            run_or_resume(run, spec, quiet, resume_command=again)
-        # the explorer first, so that the report links to it
-        from ..report.explorer import build_explorer
+    if fabricate:
+        from .fabricate import _check_extra
 
-        (out / "report").mkdir(parents=True, exist_ok=True)
-        ex = build_explorer(runs, out / "report" / "explorer.html", render=not no_render,
-                            progress=None if quiet else lambda line: print(line, file=sys.stderr, flush=True))
-        typer.echo(f"explorer: {ex.path} ({ex.size_bytes / 1e6:.1f} MB, {ex.designs} designs, {ex.precomputed} "
-                   f"{'with renderings and MJCF' if not no_render else 'with MJCF (renderings off)'})")
-        res = build_report(runs, out / "report", render=not no_render)
-        typer.echo(f"study finished in {time.perf_counter() - t0:.0f} s: {res.html_path}")
-        for n in res.notes:
-            typer.echo(f"note: {n}")
-        if fabricate:
-            for run, folder, line in fabricate_best(runs, out / "fabrication", task):
-                typer.echo(f"{run}: {line}")
+        _check_extra()
+    spec = runner_spec(workers, scheduler)
+    t0 = time.perf_counter()
+    if seeds < 1:
+        raise UserError(f"--seeds = {seeds} is not allowed; it must be at least 1")
+    seed_list = [seed + k for k in range(seeds)]
+    task = resolve_task(task_file)
+    asked = {"--preset": preset, "--pop": pop, "--gens": gens, "--robust-samples": robust_samples}
+    with flags(SETTING_FLAGS):
+        configs = {(m, s): make_config(mode=m, preset=preset or DEFAULT_PRESET, seed=s, pop_size=pop, n_gen=gens, task=task,
+                                       robustness=robustness_table(None, robust_samples))
+                   for s in seed_list for m in MODES}
+    if store.is_run(out):
+        raise UserError(f"--out '{out}' holds a single run; allowed: a new folder or a study folder")
+    writable_dir(out)
+    runs = _prepare_runs(out, configs, seeds, spec, asked)
+    # the command that finds these runs again: the same folder, seeds and task
+    again = f"gripperopt study --out {out}" + (f" --seed {seed} --seeds {seeds}" if seeds > 1 else "") \
+        + (f" --task {task_file}" if task_file is not None else "")
+    for run in runs:
+        info = store.open_run(run)
+        if info.finished:
+            typer.echo(f"{run}: already finished, kept")
+            continue
+        if info.status is not None:
+            typer.echo(f"{run}: resuming after generation {info.generations_done} of {info.n_gen}")
+        run_or_resume(run, spec, quiet, resume_command=again)
+    # the explorer first, so that the report links to it
+    from ..report.explorer import build_explorer
+
+    (out / "report").mkdir(parents=True, exist_ok=True)
+    ex = build_explorer(runs, out / "report" / "explorer.html", render=not no_render,
+                        progress=None if quiet else lambda line: print(line, file=sys.stderr, flush=True))
+    typer.echo(f"explorer: {ex.path} ({ex.size_bytes / 1e6:.1f} MB, {ex.designs} designs, {ex.precomputed} "
+               f"{'with renderings and MJCF' if not no_render else 'with MJCF (renderings off)'})")
+    res = build_report(runs, out / "report", render=not no_render)
+    typer.echo(f"study finished in {time.perf_counter() - t0:.0f} s: {res.html_path}")
+    for n in res.notes:
+        typer.echo(f"note: {n}")
+    if fabricate:
+        for run, folder, line in fabricate_best(runs, out / "fabrication", task):
+            typer.echo(f"{run}: {line}")
+
+
+def _prepare_runs(out: Path, configs: dict, seeds: int, spec: str, asked: dict) -> list[Path]:
+    """The study's run folders, each created first with its settings (so that running the study
+    again after a Ctrl-C resumes them all, whatever flags are given then); an existing run must
+    have the settings asked for (:func:`_check_same_settings`)."""
+    from ..opt import store
+    from ..opt.optimize import check_out_dir, prepare_run
+
+    # one seed: DIR/fixed, DIR/variable; several: DIR/seedS/fixed, DIR/seedS/variable
+    runs = [out / mode if seeds == 1 else out / f"seed{s}" / mode for (mode, s) in configs]
+    for cfg, run in zip(configs.values(), runs):
+        if store.is_run(run):
+            _check_same_settings(run, cfg, asked)
+    for ((mode, s), cfg), run in zip(configs.items(), runs):
+        if not store.is_run(run):
+            check_out_dir(run)
+            prepare_run(cfg, run, runner_name=spec)
+            typer.echo(f"{mode} stiffness: population {cfg.algorithm.pop_size}, {cfg.n_gen} generations, seed {s}")
+    return runs
 
 
 def fabricate_best(runs, root: Path, task=None) -> list[tuple[Path, Path | None, str]]:
