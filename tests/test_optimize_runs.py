@@ -716,3 +716,20 @@ def test_resume_under_other_versions_or_cpu_class_warns_in_one_line(reference, t
     assert f"{key} {value}" in warnings[0] and f"{key} {was}" in warnings[0], warnings[0]
     assert warnings[0][len("warning: "):] in (run / "log.txt").read_text()
     assert store.open_run(run).finished
+
+
+def test_a_damaged_checkpoint_is_one_line_exit_2(reference, tmp_path):
+    """A truncated checkpoint (its first 1,000 bytes, as a full disk or a copy cut short leaves it)
+    ends `optimize --resume` in one line naming the file, exit 2, and nothing is evaluated."""
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(reference, run)
+    ck = run / store.CHECKPOINT
+    ck.write_bytes(ck.read_bytes()[:1000])
+    r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--gens", str(GENS + 1), "--workers", "1", "--quiet"],
+                       capture_output=True, text=True)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1, (r.returncode, r.stderr)
+    assert str(ck) in lines[0] and "damaged" in lines[0], lines[0]
+    assert not store.gen_file(run, "evaluations", GENS).exists(), "a generation was evaluated"

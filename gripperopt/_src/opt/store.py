@@ -222,10 +222,21 @@ def write_checkpoint(run: Path, state: dict[str, Any]) -> None:
 
 
 def read_checkpoint(run: Path) -> dict[str, Any] | None:
+    """The run's checkpoint; None if it has none. Raises :class:`RunError` (one line) for a damaged one."""
+    p = Path(run) / CHECKPOINT
     try:
-        return pickle.loads((Path(run) / CHECKPOINT).read_bytes())
+        data = p.read_bytes()
     except FileNotFoundError:
         return None
+    try:
+        state = pickle.loads(data)
+    except Exception as e:  # noqa: BLE001 - truncated or overwritten: any unpickling error
+        raise RunError(f"the checkpoint '{p}' is damaged and cannot be read ({type(e).__name__}: "
+                       f"{str(e).splitlines()[0] if str(e) else 'no detail'}); allowed: a complete checkpoint "
+                       f"(delete it to start the run again from generation 0)") from None
+    if not isinstance(state, dict) or "generation" not in state:
+        raise RunError(f"the checkpoint '{p}' is damaged: it does not hold a run's state")
+    return state
 
 
 @dataclasses.dataclass(frozen=True)
