@@ -177,13 +177,13 @@ def test_epsilon_survival_known_answer():
 
 def test_epsilon_schedule_power():
     """eps = eps0 (1 - t / eps_until)^eps_power: with eps0 = 8, eps_until = 0.5 and power 3,
-    a quarter of the run gives 8 * 0.5^3 = 1; power 1 (the default, and a survival pickled
-    before the setting existed) gives 4."""
+    a quarter of the run gives 8 * 0.5^3 = 1; power 1 (the default) gives 4."""
     surv = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.5, n_gen=100, eps_power=3.0)
     surv.eps0 = 8.0
     assert surv.eps(_Gen(25)) == 1.0 and surv.eps(_Gen(50)) == 0.0
-    del surv.eps_power  # as unpickled from a checkpoint written before eps_power
+    surv.eps_power = 1.0
     assert surv.eps(_Gen(25)) == 4.0
+    assert algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.5, n_gen=100).eps_power == 1.0
     s = AlgorithmSettings(constraint_handling="epsilon", eps_power=2.5)
     assert make_algorithm(s).survival.eps_power == 2.5
 
@@ -204,7 +204,7 @@ def test_elite_share_keeps_the_smallest_force_sum_within_eps():
     """Six designs (f1, f2, f3, f4), four survive, elite_share 0.25 -> one elite: the design with the
     smallest f1 + f2 among those within eps (cv <= eps), first; the other three are pymoo's rank and
     crowding of the rest. A design beyond eps with a smaller sum is not an elite; with eps = 0 only
-    a feasible design can be one. Off (0, and a survival pickled before the setting) is the old survival."""
+    a feasible design can be one. Off (0) is the survival without an elite."""
     from pymoo.core.population import Population
     from pymoo.operators.survival.rank_and_crowding import RankAndCrowding
 
@@ -232,10 +232,8 @@ def test_elite_share_keeps_the_smallest_force_sum_within_eps():
     assert late[1:] == [int(x) for x in plain.get("X")[:, 0]], (late, plain.get("X")[:, 0])
     off = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.5, n_gen=100)
     off.eps0 = 2.0
-    old = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.5, n_gen=100, elite_share=0.25)
-    old.eps0 = 2.0
-    del old.elite_share  # as unpickled from a checkpoint written before elite_share
-    assert pick(off, 25) == pick(old, 25) and pick(off, 50) == pick(old, 50)
+    whole = RankAndCrowding(crowding_func="cd").do(_FourObj(), pop(), n_survive=4, random_state=np.random.default_rng(0))
+    assert pick(off, 50) == [int(x) for x in whole.get("X")[:, 0]]  # off, eps 0: pymoo's survival of all six
     assert make_algorithm(AlgorithmSettings(elite_share=0.1)).survival.elite_share == 0.1
     assert make_algorithm(AlgorithmSettings(elite_share=0.1)).survival.eps(_Gen(1)) == 0.0  # feasibility first
 
@@ -309,11 +307,12 @@ def test_decision_crowding_pruning_equals_the_slow_way():
 
 def test_decision_crowding_setting_reaches_the_survival_and_off_is_pymoo():
     """decision_crowding > 0 makes the survival crowd in the joint space (with feasibility first
-    too); 0, and a survival pickled before the setting, is the survival as before."""
+    too); 0 is pymoo's survival."""
     s = make_algorithm(AlgorithmSettings(decision_crowding=1.0)).survival
     assert isinstance(s, algorithm.EpsilonRankAndCrowding) and s.decision_crowding == 1.0
     assert s.eps(_Gen(1)) == 0.0  # feasibility first: eps is 0
     from pymoo.core.population import Population
+    from pymoo.operators.survival.rank_and_crowding import RankAndCrowding
 
     F = np.array([[0.0, 1.0], [0.25, 0.75], [0.5, 0.5], [0.75, 0.25], [1.0, 0.0], [0.1, 0.95]])
 
@@ -330,8 +329,7 @@ def test_decision_crowding_setting_reaches_the_survival_and_off_is_pymoo():
     on = s.do(_P(), pop(), n_survive=4, algorithm=_Gen(1), random_state=np.random.default_rng(0))
     assert len(on) == 4
     off = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.0, n_gen=10)
-    old = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.0, n_gen=10, decision_crowding=1.0)
-    del old.decision_crowding  # as unpickled from a checkpoint written before the setting
+    plain = RankAndCrowding(crowding_func="cd")
     pick = lambda surv: sorted(map(tuple, surv.do(_P(), pop(), n_survive=4, algorithm=_Gen(1),
                                                   random_state=np.random.default_rng(0)).get("F")))
-    assert pick(off) == pick(old)
+    assert pick(off) == pick(plain)

@@ -341,8 +341,7 @@ def test_resume_in_process_matches(reference, tmp_path):
     run_optimization(config(n_gen=GENS - 1), short, runner=SerialRunner(), progress=False)
     state = store.read_checkpoint(short)
     assert state["generation"] == GENS - 2 and ck["generation"] == GENS - 1
-    state["algorithm"].termination.n_max_gen = GENS
-    state["algorithm"].survival.n_gen = GENS  # the 3-generation run's eps schedule (quick: epsilon)
+    state["survival"]["n_gen"] = GENS  # the 3-generation run's eps schedule (quick: epsilon); config.toml has n_gen
     store.write_checkpoint(run, state)
     store.write_status(run, dataclasses.replace(st, generations_done=GENS - 1, finished=False))
     before = stamps(run)
@@ -733,3 +732,164 @@ def test_a_damaged_checkpoint_is_one_line_exit_2(reference, tmp_path):
     assert r.returncode == 2 and len(lines) == 1, (r.returncode, r.stderr)
     assert str(ck) in lines[0] and "damaged" in lines[0], lines[0]
     assert not store.gen_file(run, "evaluations", GENS).exists(), "a generation was evaluated"
+
+
+# --------------------------------------------------------------------------------------
+# the checkpoint is data (checkpoint.npz); an older run's checkpoint.pkl only with trust
+# --------------------------------------------------------------------------------------
+
+
+def _write_pickled_checkpoint(run, state):
+    """The fixture maker: store.write_checkpoint as it was until 2026-12-16 (the pickled
+    algorithm, whose problem pickled without its runner and rows), writing checkpoint.pkl."""
+    import pickle
+
+    problem = state["algorithm"].problem
+    runner, rows = problem.runner, problem.last_rows
+    problem.runner, problem.last_rows = None, []  # GripperProblem.__getstate__ of that code
+    try:
+        data = pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+    finally:
+        problem.runner, problem.last_rows = runner, rows
+    store.write_bytes_atomic(Path(run) / "checkpoint.pkl", data)
+
+
+def _old_checkpoints(monkeypatch):
+    """Makes the runs of this process checkpoint the old way (checkpoint.pkl, pickled algorithm)."""
+    import numpy as np
+
+    from gripperopt._src.opt import optimize as opt
+
+    monkeypatch.setattr(opt, "capture", lambda algorithm, *, generation, elapsed_s, evaluations: {
+        "algorithm": algorithm, "np_random_state": np.random.get_state(), "generation": generation,
+        "elapsed_s": elapsed_s, "evaluations": evaluations})
+    monkeypatch.setattr(opt.store, "write_checkpoint", _write_pickled_checkpoint)
+
+
+_TRANSIENT = {"start_time", "off", "runner", "last_rows", "generation", "display", "perc"}
+
+
+def _same_state(a, b, path="algorithm", seen=None):
+    """Every attribute reachable from ``a`` equals ``b``'s (arrays exactly, NaN equal to NaN),
+    except what does not carry from one generation to the next (:data:`_TRANSIENT`)."""
+    import numpy as np
+    from pymoo.core.population import Population
+
+    seen = set() if seen is None else seen
+    if id(a) in seen:
+        return
+    seen.add(id(a))
+    if isinstance(a, np.random.Generator):
+        assert a.bit_generator.state == b.bit_generator.state, path
+    elif isinstance(a, Population) or isinstance(b, Population):
+        assert type(a) is type(b) and len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b)):
+            _same_state(x, y, f"{path}[{i}]", seen)
+    elif isinstance(a, (np.ndarray, np.generic)) or isinstance(b, (np.ndarray, np.generic)):
+        assert np.asarray(a).dtype == np.asarray(b).dtype or np.asarray(a).dtype.kind == np.asarray(b).dtype.kind, path
+        assert np.array_equal(np.asarray(a), np.asarray(b), equal_nan=np.asarray(a).dtype.kind == "f"), path
+    elif isinstance(a, dict):
+        assert set(a) == set(b), (path, set(a) ^ set(b))
+        for k in a:
+            if k not in _TRANSIENT:
+                _same_state(a[k], b[k], f"{path}[{k!r}]", seen)
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b)):
+            _same_state(x, y, f"{path}[{i}]", seen)
+    elif hasattr(a, "__dict__") and not callable(a) or type(a).__module__.startswith(("pymoo", "gripperopt")):
+        assert type(a) is type(b), (path, type(a), type(b))
+        _same_state(vars(a), vars(b), path, seen)
+    elif isinstance(a, float) and math.isnan(a):
+        assert isinstance(b, float) and math.isnan(b), path
+    else:
+        assert a == b, (path, a, b)
+
+
+@pytest.mark.parametrize("preset, start", [("quick", "random"), ("quick", "feasible-designs"), ("paper", "feasible-designs")])
+def test_the_checkpoint_restores_every_piece_of_the_algorithm(tmp_path, monkeypatch, preset, start):
+    """The algorithm made again from config.toml with a checkpoint's data put back equals the one
+    the old code pickled, in every attribute but the transient ones (the population member by
+    member, both RNG states, the counters, the epsilon survival's eps0 and schedule); the
+    checkpoint itself is arrays and JSON that numpy reads without pickle."""
+    import numpy as np
+
+    from gripperopt._src.opt import checkpoint, optimize as opt
+
+    cfg = config(preset=preset, n_gen=4, algorithm={"initial_population": start})
+    old = tmp_path / "old"
+    with monkeypatch.context() as m:
+        _old_checkpoints(m)
+        run_optimization(cfg, old, runner=SerialRunner(), progress=False)
+    import pickle
+
+    pickled = pickle.loads((old / "checkpoint.pkl").read_bytes())
+    data = checkpoint.from_pickled(pickled)
+    if preset == "quick" and start == "random":
+        assert data["survival"]["eps0"] > 0 and data["survival"]["n_gen"] == 4  # the epsilon schedule is in play
+    store.write_checkpoint(old, data)  # as a data checkpoint on disk, read back
+    assert not (old / "checkpoint.pkl").exists()
+    with np.load(old / store.CHECKPOINT, allow_pickle=False) as z:
+        assert all(z[k].dtype != object for k in z.files)
+    state = store.read_checkpoint(old)
+    rebuilt = opt._algorithm(cfg, None)
+    checkpoint.restore(rebuilt, state, store.population_rows(old, state["generation"]))
+    rebuilt.termination.perc = pickled["algorithm"].termination.perc
+    _same_state(pickled["algorithm"], rebuilt)
+    assert np.random.get_state()[1].tolist() == pickled["np_random_state"][1].tolist()
+
+
+@pytest.mark.parametrize("preset, start", [("quick", "random"), ("quick", "feasible-designs"), ("paper", "feasible-designs")])
+def test_resume_after_generation_k_ends_identical(tmp_path, monkeypatch, preset, start):
+    """Runs of the quick (epsilon) and paper presets stopped after generation k = 2 of 4 and
+    resumed from their data checkpoint end identical to the uninterrupted run."""
+    from gripperopt import Interrupted, optimize
+
+    cfg = config(preset=preset, n_gen=4, algorithm={"initial_population": start})
+    full, run = tmp_path / "full", tmp_path / "run"
+    run_optimization(cfg, full, runner=SerialRunner(), progress=False)
+    with monkeypatch.context() as m:
+        m.setattr(optimize, "_progress", lambda gen, *a, **k: (_ for _ in ()).throw(KeyboardInterrupt) if gen == 1 else None)
+        with pytest.raises(Interrupted):
+            run_optimization(cfg, run, runner=SerialRunner())
+    assert store.read_checkpoint(run)["generation"] == 1 and (run / store.CHECKPOINT).is_file()
+    before, t_resume = stamps(run), time.time_ns()
+    counting = CountingRunner()
+    resume(run, runner=counting, progress=False)
+    assert counting.generations == [2, 3]
+    assert_resumed_after(run, before, 2, t_resume, 4)
+    assert_same(contents(full), contents(run))
+
+
+def test_an_old_pickled_checkpoint_resumes_only_with_trust_pickle(reference, tmp_path, monkeypatch):
+    """A run folder from before data checkpoints (checkpoint.pkl, made here by the old writer):
+    `optimize --resume` refuses it in one line naming the file and --trust-pickle, exit 2, and
+    evaluates nothing; with --trust-pickle it resumes, ends identical to an uninterrupted run and
+    leaves a data checkpoint instead."""
+    from gripperopt import Interrupted, optimize
+
+    run = tmp_path / "run"
+    with monkeypatch.context() as m:
+        _old_checkpoints(m)
+        m.setattr(optimize, "_progress", lambda gen, *a, **k: (_ for _ in ()).throw(KeyboardInterrupt) if gen == 0 else None)
+        with pytest.raises(Interrupted):
+            run_optimization(config(), run, runner=SerialRunner())
+    assert (run / "checkpoint.pkl").is_file() and not (run / store.CHECKPOINT).exists()
+    before = stamps(run)
+    r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--workers", "1", "--quiet"], capture_output=True, text=True)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1, (r.returncode, r.stderr)
+    assert str(run / "checkpoint.pkl") in lines[0] and "--trust-pickle" in lines[0] and "runs code" in lines[0], lines[0]
+    assert stamps(run) == before
+    t_resume = time.time_ns()
+    r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--trust-pickle", "--workers", "1", "--quiet"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert f"resumed after generation 1 of {GENS}" in (run / "log.txt").read_text()
+    assert_resumed_after(run, before, 1, t_resume, GENS)
+    assert_same(contents(reference), contents(run))
+    assert (run / store.CHECKPOINT).is_file() and not (run / "checkpoint.pkl").exists()
+    r = subprocess.run(CLI + ["optimize", "--mode", "fixed", "--out", str(tmp_path / "new"), "--trust-pickle"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.strip().splitlines() == [
+        "error: --trust-pickle is allowed only with --resume DIR (it lets an older run's checkpoint.pkl be read)"], r.stderr

@@ -198,14 +198,15 @@ def _make_runner(spec: str, out: Path):
         raise UserError(f"--scheduler '{spec[5:]}' cannot be reached: {e}") from None
 
 
-def run_or_resume(folder: Path, spec: str, quiet: bool, *, resume_command: str) -> None:
-    """Runs (a prepared run) or resumes the run in ``folder``; Ctrl-C becomes one line, exit 130."""
+def run_or_resume(folder: Path, spec: str, quiet: bool, *, resume_command: str, trust_pickle: bool = False) -> None:
+    """Runs (a prepared run) or resumes the run in ``folder``; Ctrl-C becomes one line, exit 130.
+    ``trust_pickle``: an older run's pickled checkpoint may be read (``optimize --trust-pickle``)."""
     from ..opt.optimize import Interrupted, interrupted_message, resume
     from ..opt.runners import WorkersLost
 
     try:
         with _make_runner(spec, folder) as runner:  # on Ctrl-C the runner stops its workers at once
-            resume(folder, runner=runner, progress=not quiet)
+            resume(folder, runner=runner, progress=not quiet, trust_pickle=trust_pickle)
     except Interrupted as e:
         raise Stopped(interrupted_message(e.run, e.done, e.n_gen, resume_command), 130) from None
     except WorkersLost as e:  # not the user's mistake: exit 1, one line, how to go on

@@ -45,7 +45,7 @@ def _run_folders(path: Path, flag: str) -> list[Path]:
     return folders
 
 
-def _run_all(folders: list[Path], spec: str, quiet: bool, *, resume_command: str) -> None:
+def _run_all(folders: list[Path], spec: str, quiet: bool, *, resume_command: str, trust_pickle: bool = False) -> None:
     from ..opt import store
 
     for f in folders:
@@ -57,7 +57,7 @@ def _run_all(folders: list[Path], spec: str, quiet: bool, *, resume_command: str
         if info.finished:
             typer.echo(f"{f}: already finished ({info.n_gen} generations)")
             continue
-        run_or_resume(f, spec, quiet, resume_command=resume_command)
+        run_or_resume(f, spec, quiet, resume_command=resume_command, trust_pickle=trust_pickle)
         typer.echo(f"finished {f}: {store.open_run(f).n_pareto} Pareto designs in {f / 'pareto'}")
 
 
@@ -89,6 +89,10 @@ def register(app: typer.Typer) -> None:
                                                        "folder) from the last complete generation"),
         task_file: Optional[Path] = task_option(),
         robust_samples: Optional[int] = robust_samples_option(),
+        trust_pickle: bool = typer.Option(False, "--trust-pickle",
+                                          help="with --resume: read a checkpoint.pkl written by a gripperopt before "
+                                               "2026-12-17; unpickling it runs code from the folder, so only for a "
+                                               "folder whose maker you trust"),
         quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
     ) -> None:
         """Run NSGA-II over the grasp simulator (checkpointed every generation, resumable).
@@ -105,14 +109,18 @@ def register(app: typer.Typer) -> None:
             extra = [k for k, v in given.items() if v is not None]
             if extra:
                 raise UserError(f"{extra[0]} cannot be combined with --resume (the run's config.toml decides); "
-                                  f"allowed with --resume: --gens, --workers, --scheduler, --quiet")
+                                  f"allowed with --resume: --gens, --workers, --scheduler, --trust-pickle, --quiet")
             folders = _run_folders(resume_dir, "--resume")
             if gens is not None:
                 with flags(SETTING_FLAGS):
                     for f in folders:
                         extend(f, gens)
-            _run_all(folders, spec, quiet, resume_command=f"gripperopt optimize --resume {resume_dir}")
+            _run_all(folders, spec, quiet, resume_command=f"gripperopt optimize --resume {resume_dir}",
+                     trust_pickle=trust_pickle)
             return
+        if trust_pickle:
+            raise UserError("--trust-pickle is allowed only with --resume DIR (it lets an older run's "
+                            "checkpoint.pkl be read)")
 
         file_cfg = read_config_file(config) if config is not None else {}
         if workers is None and scheduler is None:

@@ -110,8 +110,8 @@ class EpsilonRankAndCrowding(RankAndCrowding):
     first lineage to reach CV = 0 does not take the whole population. The designs beyond eps
     are added by increasing CV, as in pymoo.
 
-    The schedule's length ``n_gen`` is fixed when the survival is made (and pickled with it in
-    a checkpoint): a resumed run follows the same schedule, and a run extended past its
+    The schedule's length ``n_gen`` is fixed when the survival is made (and kept with ``eps0`` in
+    a checkpoint, checkpoint.py): a resumed run follows the same schedule, and a run extended past its
     ``n_gen`` goes on with eps = 0. ``algorithm.n_gen`` at survival time is pymoo's count, 1 for
     the initial population.
     """
@@ -130,8 +130,7 @@ class EpsilonRankAndCrowding(RankAndCrowding):
         if self.eps0 is None or algorithm is None or self.eps_until <= 0:
             return 0.0
         t = (algorithm.n_gen or 1) / max(self.n_gen, 1)
-        power = getattr(self, "eps_power", 1.0)  # 1.0 in a checkpoint from before eps_power
-        return self.eps0 * max(0.0, 1.0 - t / self.eps_until) ** power
+        return self.eps0 * max(0.0, 1.0 - t / self.eps_until) ** self.eps_power
 
     def do(self, problem, pop, *args, n_survive=None, algorithm=None, random_state=None, **kwargs):
         if len(pop) == 0:
@@ -157,11 +156,10 @@ class EpsilonRankAndCrowding(RankAndCrowding):
     def _elite(self, problem, pop, cv, eps, n_survive) -> np.ndarray:
         """The ``elite_share`` of ``n_survive`` with the smallest sum of the F_A objectives among
         designs within eps (feasible once eps is 0), by increasing sum; empty when off."""
-        share = getattr(self, "elite_share", 0.0)  # 0 in a checkpoint from before elite_share
-        k = int(round(share * n_survive))
+        k = int(round(self.elite_share * n_survive))
         if k <= 0:
             return np.empty(0, dtype=int)
-        task = getattr(problem, "task", None) or paper_task()
+        task = getattr(problem, "task", None) or paper_task()  # a plain pymoo Problem: the paper's task
         F = pop.get("F")
         total = force_sum(F[:, :len(task.objective_names)], task)
         total = np.where((cv <= eps) & np.isfinite(total) & (total < PENALTY), total, np.inf)
@@ -169,7 +167,7 @@ class EpsilonRankAndCrowding(RankAndCrowding):
         return order[:min(k, int(np.isfinite(total).sum()))]
 
     def _do(self, problem, pop, *args, random_state=None, n_survive=None, **kwargs):
-        weight = getattr(self, "decision_crowding", 0.0)  # 0 in a checkpoint from before the setting
+        weight = self.decision_crowding
         if weight <= 0:
             return super()._do(problem, pop, *args, random_state=random_state, n_survive=n_survive, **kwargs)
         F = pop.get("F").astype(float, copy=False)
@@ -222,7 +220,7 @@ class FeasibleDesignsSampling(Sampling):
         from ..sim.bench import feasible_designs
         from ..sim.design_space import design_to_vector
 
-        task = getattr(problem, "task", None)
+        task = problem.task
         full = np.array([design_to_vector(d) for d in feasible_designs() if d.mode == problem.mode])
         X = problem.optimiser_vector(full[:, free_mask(problem.mode, task)])
         X = np.clip(X, problem.xl, problem.xu)

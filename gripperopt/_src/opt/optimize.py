@@ -32,13 +32,14 @@ import numpy as np
 
 from ..errors import GripperoptError
 from .algorithm import make_algorithm
+from .checkpoint import CheckpointError, capture, restore
 from .algorithm_settings import CONSTRAINT_HANDLINGS, CROWDING_FUNCS, DEFAULT_PRESET, INITIAL_POPULATIONS, PRESETS, \
     SELECTIONS, AlgorithmSettings
 from ..sim.design_space import MODES, design_from_dict, parameters, save_design
 from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
 from ..sim.task import Task, load_task, paper_task
 from ..sim.scenes import OBJECT_STARTS
-from .problem import PENALTY, GripperProblem
+from .problem import PENALTY, GripperProblem, full_vector
 from .record import objective_columns, rows_to_table
 from .selection import best_row, force_sum, rule_text
 from ..versions import machine_drift, machine_info, package_versions, version_drift
@@ -298,12 +299,18 @@ def _start_and_loop(out: Path, config: RunConfig, runner, *, progress: bool, eve
     store.log_event(out, f"{event}: mode {config.mode}, pop {config.pop_size} x {config.n_gen}, seed {config.seed}, "
                          f"runner {getattr(runner, 'name', runner)}")
     np.random.seed(config.seed)  # pymoo 0.6.2 uses algorithm.random_state, this is belt and braces
+    algorithm = _algorithm(config, runner)
+    store.write_status(out, _status(config, 0, False, 0.0, 0))
+    return _loop(out, config, algorithm, start=0, elapsed=0.0, evaluations=0, progress=progress)
+
+
+def _algorithm(config: RunConfig, runner):
+    """The run's NSGA-II, made from its config and set up with its problem (generation 0 next)."""
     problem = GripperProblem(config.mode, runner=runner, numerics=config.numerics, task=config.task,
                              robust=config.robust, stiffness_base=config.algorithm.stiffness_base)
     algorithm = make_algorithm(config.algorithm)
     algorithm.setup(problem, termination=("n_gen", config.n_gen), seed=config.seed, verbose=False)
-    store.write_status(out, _status(config, 0, False, 0.0, 0))
-    return _loop(out, config, algorithm, start=0, elapsed=0.0, evaluations=0, progress=progress)
+    return algorithm
 
 
 def extend(out_dir: str | Path, n_gen: int) -> Path:
@@ -327,9 +334,11 @@ def extend(out_dir: str | Path, n_gen: int) -> Path:
     return out
 
 
-def resume(out_dir: str | Path, *, runner, progress: bool = True) -> Path:
+def resume(out_dir: str | Path, *, runner, progress: bool = True, trust_pickle: bool = False) -> Path:
     """Continues the run in ``out_dir`` from its last complete generation (a prepared run
-    starts). Raises :class:`Interrupted` on Ctrl-C."""
+    starts). A run written before checkpoints were data (checkpoint.pkl) resumes only with
+    ``trust_pickle`` (unpickling runs code from the folder). Raises :class:`Interrupted` on
+    Ctrl-C, :class:`~.store.RunError` for a damaged or untrusted checkpoint."""
     out = Path(out_dir)
     info = store.open_run(out)
     config = config_from_run(out)
@@ -344,17 +353,22 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True) -> Path:
     if info.finished:
         store.log_event(out, "resume asked for a finished run: nothing to do")
         return out
-    state = store.read_checkpoint(out)
+    state = store.read_checkpoint(out, trust_pickle=trust_pickle)
     name = getattr(runner, "name", runner)
     if state is None:
         event = "started" if info.status is None else "resumed with no checkpoint: starting again from generation 0"
         return _start_and_loop(out, config, runner, progress=progress, event=event)
-    algorithm = state["algorithm"]
-    algorithm.problem.runner = runner
-    algorithm.problem.task = config.task  # a checkpoint from before tasks has none: the paper's
-    algorithm.problem.robust = config.robust if config.robust.on else None  # likewise, the robust option
-    algorithm.termination.n_max_gen = config.n_gen  # the config decides (an extended run asks for more)
-    np.random.set_state(state["np_random_state"])
+    algorithm = _algorithm(config, runner)  # made from config.toml: the checkpoint holds data only
+    rows = store.population_rows(out, int(state["generation"]))
+    try:
+        restore(algorithm, state, rows)
+    except CheckpointError as e:
+        raise store.RunError(f"the checkpoint '{out / store.CHECKPOINT}' does not fit the run: {e}") from None
+    X = np.array([[r[p.name] for p in parameters(config.mode, config.task)] for r in rows], dtype=float)
+    if not np.array_equal(X, full_vector(algorithm.problem.design_vector(algorithm.pop.get("X")), config.mode,
+                                         config.task)):
+        raise store.RunError(f"the checkpoint '{out / store.CHECKPOINT}' does not fit the run: its population's "
+                             f"designs are not those of {store.gen_file(out, 'population', int(state['generation']))}")
     done = int(state["generation"]) + 1
     store.log_event(out, f"resumed after generation {done} of {config.n_gen} (runner {name})")
     return _loop(out, config, algorithm, start=done, elapsed=float(state["elapsed_s"]),
@@ -395,8 +409,7 @@ def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float
                                      rows_to_table(survivors, config.mode, gen, config.task, config.robust))
             dt = time.perf_counter() - t0
             elapsed += dt
-            store.write_checkpoint(out, {"algorithm": algorithm, "np_random_state": np.random.get_state(),
-                                         "generation": gen, "elapsed_s": elapsed, "evaluations": evaluations})
+            store.write_checkpoint(out, capture(algorithm, generation=gen, elapsed_s=elapsed, evaluations=evaluations))
             done, saved = gen + 1, (elapsed, evaluations)
             store.write_status(out, _status(config, done, False, elapsed, evaluations))
             gen_times.append(dt)

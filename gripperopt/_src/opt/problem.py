@@ -187,8 +187,8 @@ class GripperProblem(Problem):
 
     ``_evaluate`` gets ``X`` of shape (n, n_var), evaluates all n through ``runner`` as
     one batch and keeps the rows of the last batch in :attr:`last_rows` (in order) for the
-    run store. The runner is not pickled with the problem (a checkpoint holds the problem
-    inside the algorithm); set :attr:`runner` again after loading.
+    run store. A checkpoint holds no problem (checkpoint.py): a resume makes it again from the
+    run's config.
     """
 
     def __init__(self, mode: str, *, runner: Runner | None, numerics: Numerics | None = None,
@@ -212,7 +212,7 @@ class GripperProblem(Problem):
 
     def design_vector(self, X: np.ndarray) -> np.ndarray:
         """The optimiser's vectors (n, n_var) -> the parameters they stand for (stiffness decoded)."""
-        cols = getattr(self, "stiffness_cols", ())  # none in a checkpoint from before stiffness_base
+        cols = self.stiffness_cols
         if len(cols) == 0:
             return X
         X = np.array(X, dtype=float, copy=True)
@@ -221,24 +221,17 @@ class GripperProblem(Problem):
 
     def optimiser_vector(self, P: np.ndarray) -> np.ndarray:
         """The inverse of :meth:`design_vector`: parameters (n, n_var) -> the optimiser's vectors."""
-        cols = getattr(self, "stiffness_cols", ())
+        cols = self.stiffness_cols
         if len(cols) == 0:
             return np.asarray(P, dtype=float)
         X = np.array(P, dtype=float, copy=True)
         X[:, cols] = u_from_stiffness(X[:, cols], *self.stiffness_bounds, self.stiffness_base)
         return X
 
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["runner"] = None
-        state["last_rows"] = []
-        return state
-
     def _evaluate(self, X, out, *args, **kwargs):
         if self.runner is None:
             raise RuntimeError("GripperProblem has no runner; set problem.runner first")
-        task = getattr(self, "task", None)  # None in a checkpoint from before tasks: the paper's
-        robust = getattr(self, "robust", None)  # likewise, from before the robust option: off
+        task, robust = self.task, self.robust
         kw = {"robust": robust} if robust is not None else {}  # off: the runner is called as before
         rows = self.runner.evaluate(full_vector(self.design_vector(X), self.mode, task), self.mode,
                                     generation=self.generation,

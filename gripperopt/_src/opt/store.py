@@ -39,7 +39,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import pickle
 import tempfile
 import time
 import tomllib
@@ -53,12 +52,14 @@ import pyarrow.parquet as pq
 from ..errors import GripperoptError
 from ..sim.design_space import MODES
 from ..sim.task import Task, load_task, paper_task
+from .checkpoint import FORMAT as CHECKPOINT_FORMAT
 from .record import schema
 
 CONFIG = "config.toml"
 TASK = "task.toml"
 STATUS = "status.json"
-CHECKPOINT = "checkpoint.pkl"
+CHECKPOINT = "checkpoint.npz"
+PICKLED_CHECKPOINT = "checkpoint.pkl"  # written before 2026-12-17; read only with trust
 LOG = "log.txt"
 
 
@@ -218,25 +219,87 @@ def log_event(run: Path, message: str) -> None:
 
 
 def write_checkpoint(run: Path, state: dict[str, Any]) -> None:
-    write_bytes_atomic(Path(run) / CHECKPOINT, pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))
+    """Writes the checkpoint (checkpoint.py's :func:`~.checkpoint.capture`) as one .npz file: its
+    ``"members"`` arrays and the rest as a JSON string (``"meta"``); atomic, like every file here.
+    An older run's checkpoint.pkl goes once the run has a checkpoint of its own."""
+    import io
+
+    meta = {k: v for k, v in state.items() if k != "members"}
+    buf = io.BytesIO()
+    np.savez(buf, meta=np.array(json.dumps(meta, allow_nan=False)), **state["members"])
+    write_bytes_atomic(Path(run) / CHECKPOINT, buf.getvalue())
+    (Path(run) / PICKLED_CHECKPOINT).unlink(missing_ok=True)
 
 
-def read_checkpoint(run: Path) -> dict[str, Any] | None:
-    """The run's checkpoint; None if it has none. Raises :class:`RunError` (one line) for a damaged one."""
+_CHECKPOINT_KEYS = ("format", "generation", "elapsed_s", "evaluations", "n_iter", "n_eval", "random_state",
+                    "np_random_state", "survival", "evaluated")
+_MEMBER_KEYS = ("X", "F", "G", "H", "CV", "rank", "crowding", "n_gen", "n_iter", "has_rank", "has_crowding",
+                "has_n_gen", "has_n_iter", "np_random_key")
+
+
+def read_checkpoint(run: Path, *, trust_pickle: bool = False) -> dict[str, Any] | None:
+    """The run's checkpoint (as :func:`write_checkpoint` was given it); None if it has none. A run
+    written before checkpoints were data has a checkpoint.pkl: read only with ``trust_pickle``
+    (unpickling runs code from the folder) and turned into the same dict. Raises
+    :class:`RunError` (one line) for a damaged checkpoint or an untrusted pickled one."""
+    import io
+    import zipfile
+
     p = Path(run) / CHECKPOINT
     try:
         data = p.read_bytes()
     except FileNotFoundError:
-        return None
+        return _read_pickled_checkpoint(Path(run), trust_pickle)
     try:
-        state = pickle.loads(data)
+        with np.load(io.BytesIO(data), allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        state = json.loads(str(arrays.pop("meta")))
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as e:
+        raise RunError(f"the checkpoint '{p}' is damaged and cannot be read ({type(e).__name__}: "
+                       f"{str(e).splitlines()[0] if str(e) else 'no detail'}); allowed: a complete checkpoint "
+                       f"(delete it to start the run again from generation 0)") from None
+    missing = [k for k in _CHECKPOINT_KEYS if k not in state] if isinstance(state, dict) else ["meta"]
+    missing += [k for k in _MEMBER_KEYS if k not in arrays]
+    if missing:
+        raise RunError(f"the checkpoint '{p}' is damaged: it lacks {', '.join(missing)}; allowed: a complete "
+                       f"checkpoint (delete it to start the run again from generation 0)")
+    if state["format"] != CHECKPOINT_FORMAT:
+        raise RunError(f"the checkpoint '{p}' has format {state['format']!r}; this gripperopt reads format "
+                       f"{CHECKPOINT_FORMAT}")
+    return {**state, "members": arrays}
+
+
+def _read_pickled_checkpoint(run: Path, trust_pickle: bool) -> dict[str, Any] | None:
+    p = run / PICKLED_CHECKPOINT
+    if not p.is_file():
+        return None
+    if not trust_pickle:
+        raise RunError(f"the checkpoint '{p}' is pickled (written by a gripperopt before 2026-12-17), and "
+                       f"reading it runs code from the folder; allowed: --trust-pickle if you trust who made "
+                       f"'{run}', or delete it to start the run again from generation 0")
+    import pickle
+
+    try:
+        state = pickle.loads(p.read_bytes())
     except Exception as e:  # noqa: BLE001 - truncated or overwritten: any unpickling error
         raise RunError(f"the checkpoint '{p}' is damaged and cannot be read ({type(e).__name__}: "
                        f"{str(e).splitlines()[0] if str(e) else 'no detail'}); allowed: a complete checkpoint "
                        f"(delete it to start the run again from generation 0)") from None
-    if not isinstance(state, dict) or "generation" not in state:
+    if not isinstance(state, dict) or "algorithm" not in state or "generation" not in state:
         raise RunError(f"the checkpoint '{p}' is damaged: it does not hold a run's state")
-    return state
+    from .checkpoint import from_pickled
+
+    return from_pickled(state)
+
+
+def population_rows(run: Path, generation: int) -> list[dict[str, Any]]:
+    """The result rows of ``population/gen_NNNNN.parquet`` in order, as the run made them (the
+    file's ``generation``, ``index`` and ``mode`` columns left out). Raises :class:`RunError`."""
+    f = gen_file(run, "population", generation)
+    if not f.is_file():
+        raise RunError(f"run '{run}' has no population file for generation {generation}, which its checkpoint needs")
+    return [{k: v for k, v in r.items() if k not in ("generation", "index", "mode")}
+            for r in _read_table(f).to_pylist()]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -295,7 +358,7 @@ def open_run(run: str | Path) -> RunInfo:
         generations_stored=gens,
         generations_done=st.generations_done if st else 0,
         finished=bool(st and st.finished),
-        has_checkpoint=(run / CHECKPOINT).is_file(),
+        has_checkpoint=(run / CHECKPOINT).is_file() or (run / PICKLED_CHECKPOINT).is_file(),
         n_pareto=len(list((run / "pareto").glob("design_*.json"))),
     )
 
