@@ -839,10 +839,13 @@ def test_the_checkpoint_restores_every_piece_of_the_algorithm(tmp_path, monkeypa
     assert np.random.get_state()[1].tolist() == pickled["np_random_state"][1].tolist()
 
 
-@pytest.mark.parametrize("preset, start", [("quick", "random"), ("quick", "feasible-designs"), ("paper", "feasible-designs")])
-def test_resume_after_generation_k_ends_identical(tmp_path, monkeypatch, preset, start):
+@pytest.mark.parametrize("preset, start, pool", [("quick", "random", False), ("quick", "feasible-designs", False),
+                                               ("paper", "feasible-designs", False), ("quick", "feasible-designs", True),
+                                               ("paper", "feasible-designs", True)])
+def test_resume_after_generation_k_ends_identical(tmp_path, monkeypatch, preset, start, pool):
     """Runs of the quick (epsilon) and paper presets stopped after generation k = 2 of 4 and
-    resumed from their data checkpoint end identical to the uninterrupted run."""
+    resumed from their data checkpoint, serially or on a local pool of 2, end identical to the
+    uninterrupted run."""
     from gripperopt import Interrupted, optimize
 
     cfg = config(preset=preset, n_gen=4, algorithm={"initial_population": start})
@@ -854,9 +857,13 @@ def test_resume_after_generation_k_ends_identical(tmp_path, monkeypatch, preset,
             run_optimization(cfg, run, runner=SerialRunner())
     assert store.read_checkpoint(run)["generation"] == 1 and (run / store.CHECKPOINT).is_file()
     before, t_resume = stamps(run), time.time_ns()
-    counting = CountingRunner()
-    resume(run, runner=counting, progress=False)
-    assert counting.generations == [2, 3]
+    if pool:
+        with LocalPoolRunner(2) as runner:
+            resume(run, runner=runner, progress=False)
+    else:
+        counting = CountingRunner()
+        resume(run, runner=counting, progress=False)
+        assert counting.generations == [2, 3]
     assert_resumed_after(run, before, 2, t_resume, 4)
     assert_same(contents(full), contents(run))
 

@@ -9,7 +9,16 @@
                                     "elapsed_s", "evaluations", "updated"}
       evaluations/gen_00000.parquet  every design evaluated in that generation (0 = initial)
       population/gen_00000.parquet   the population surviving that generation
-      checkpoint.pkl               pickled {"algorithm", "np_random_state", "generation", ...}
+      checkpoint.npz               the search's state after the last complete generation, as data
+                                   (checkpoint.py): one array per population field (X, F, G, H,
+                                   CV, rank, crowding, birth generation), numpy's global state,
+                                   and "meta", a JSON string: format, generation, elapsed_s,
+                                   evaluations, pymoo's n_iter and n_eval, the Generator's
+                                   bit_generator.state, the epsilon survival's eps0 and n_gen;
+                                   the members' rows are population/ of that generation
+      checkpoint.pkl               a run from before 2026-12-17: the pickled algorithm, read only
+                                   with trust (optimize --resume --trust-pickle), removed once
+                                   the run has written checkpoint.npz
       pareto/design_000.json ...   final non-dominated feasible designs (design JSON)
       pareto/pareto.parquet        the same designs with all columns
       log.txt                      events: started, resumed, worker died, finished
@@ -25,7 +34,9 @@ Every file is written atomically (a temporary file in the same folder, then
 ``os.replace``), in the order Parquet -> checkpoint -> status, so a run killed at any
 moment leaves complete files only, and the checkpoint never refers to a generation
 whose Parquet files are missing. A Parquet file of a generation later than the
-checkpoint (killed between the two) is simply written again on resume.
+checkpoint (killed between the two) is simply written again on resume. The checkpoint is
+read with ``allow_pickle=False``: opening a run folder runs none of its maker's code; a damaged
+one is a :class:`RunError` (one line).
 
 Parquet columns (one row per design): the result record, :mod:`.record` (its
 :func:`~.record.schema`). Objective values are as evaluated (NaN kept); the penalties pymoo
