@@ -93,7 +93,8 @@ MUTATIONS: tuple[Mutation, ...] = (
              RUN_TESTS, "feasible or layout or stored_rows",
              "the stored per-grasp F_A column holds |F|"),
     # ---------------------------------------------------------------- the store and resume
-    Mutation("resume-from-0", OPT, "    state = store.read_checkpoint(out, trust_pickle=trust_pickle)\n", "    state = None\n",
+    Mutation("resume-from-0", OPT, "    state = store.read_checkpoint(out, trust_pickle=trust_pickle)\n",
+             "    state, info = None, dataclasses.replace(info, generations_done=0)\n",
              RUN_TESTS, RESUME_K, "a resume that restarts from generation 0 (same final contents)"),
     Mutation("resume-keeps-stale-tmp", OPT, 'for stale in list(out.rglob(".*.tmp")):', "for stale in []:",
              RUN_TESTS, RESUME_K, "resume leaves the temporary files of a killed write"),

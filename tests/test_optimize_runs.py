@@ -900,3 +900,63 @@ def test_an_old_pickled_checkpoint_resumes_only_with_trust_pickle(reference, tmp
                        capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr.strip().splitlines() == [
         "error: --trust-pickle is allowed only with --resume DIR (it lets an older run's checkpoint.pkl be read)"], r.stderr
+
+
+@pytest.mark.parametrize("preset, start", [("quick", "random"), ("quick", "feasible-designs"), ("paper", "feasible-designs")])
+def test_without_a_checkpoint_the_state_is_rebuilt_from_the_parquet_files(tmp_path, monkeypatch, preset, start):
+    """A run stopped after generation 2 of 4 whose checkpoint is gone (deleted, say after it was
+    damaged) resumes from its Parquet files: the search is run again from the seed with each
+    generation's stored evaluations, only generations 2 and 3 are simulated, and the run ends
+    identical to the uninterrupted one. An epsilon run extended before the loss keeps its first
+    schedule. When a stored evaluation is not what the search asks for again, it starts again from
+    generation 0 instead (and says so in log.txt), still ending identical."""
+    import shutil
+
+    from gripperopt import Interrupted, optimize
+    from gripperopt._src.opt.optimize import extend
+
+    cfg = config(preset=preset, n_gen=4, algorithm={"initial_population": start})
+    full, run = tmp_path / "full", tmp_path / "run"
+    run_optimization(cfg, full, runner=SerialRunner(), progress=False)
+    with monkeypatch.context() as m:
+        m.setattr(optimize, "_progress", lambda gen, *a, **k: (_ for _ in ()).throw(KeyboardInterrupt) if gen == 1 else None)
+        with pytest.raises(Interrupted):
+            run_optimization(cfg, run, runner=SerialRunner())
+    tampered = tmp_path / "tampered"
+    shutil.copytree(run, tampered)
+    (run / store.CHECKPOINT).unlink()
+    before, t_resume = stamps(run), time.time_ns()
+    counting = CountingRunner()
+    resume(run, runner=counting, progress=False)
+    assert counting.generations == [2, 3]
+    assert "resumed after generation 2 of 4 with no checkpoint: its state rebuilt from the Parquet files" in \
+        (run / "log.txt").read_text()
+    assert_resumed_after(run, before, 2, t_resume, 4)
+    ref4 = contents(full)
+    assert_same(ref4, contents(run))
+    # extended (4 -> 5) with and without the checkpoint: the same fifth generation
+    extend(full, 5)
+    resume(full, runner=SerialRunner(), progress=False)
+    extend(run, 5)
+    (run / store.CHECKPOINT).unlink()
+    store.write_status(run, dataclasses.replace(store.read_status(run), finished=False))
+    from gripperopt import config_from_run
+
+    rebuilt, _ = optimize._replay(run, config_from_run(run), 4)
+    assert getattr(rebuilt.survival, "n_gen", 4) == 4  # the eps schedule of the run's first length, not 5
+    counting = CountingRunner()
+    resume(run, runner=counting, progress=False)
+    assert counting.generations == [4], counting.generations  # rebuilt, not started again
+    assert_same(contents(full), contents(run))
+    # a stored design that the search does not ask for again: no rebuild, generation 0 again
+    (tampered / store.CHECKPOINT).unlink()
+    f = store.gen_file(tampered, "evaluations", 1)
+    t = pq.read_table(f)
+    col = t.column_names.index("L1")
+    pq.write_table(t.set_column(col, "L1", [[v + 1e-9 for v in t.column("L1").to_pylist()]]), f)
+    counting = CountingRunner()
+    resume(tampered, runner=counting, progress=False)
+    assert counting.generations == [0, 1, 2, 3]
+    log = (tampered / "log.txt").read_text()
+    assert "resumed with no checkpoint, and the designs of" in log and "starting again from generation 0" in log
+    assert_same(ref4, contents(tampered))

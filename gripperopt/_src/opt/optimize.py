@@ -355,6 +355,18 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True, trust_pickle: 
         return out
     state = store.read_checkpoint(out, trust_pickle=trust_pickle)
     name = getattr(runner, "name", runner)
+    if state is None and info.generations_done > 0:  # deleted or never written: rebuild it from the Parquet files
+        try:
+            algorithm, evaluations = _replay(out, config, info.generations_done)
+        except _NoReplay as e:
+            event = f"resumed with no checkpoint, and {e}: starting again from generation 0"
+        else:
+            algorithm.problem.runner = runner
+            store.log_event(out, f"resumed after generation {info.generations_done} of {config.n_gen} with no "
+                                 f"checkpoint: its state rebuilt from the Parquet files (runner {name})")
+            return _loop(out, config, algorithm, start=info.generations_done,
+                         elapsed=float(info.status.elapsed_s or 0.0), evaluations=evaluations, progress=progress)
+        return _start_and_loop(out, config, runner, progress=progress, event=event)
     if state is None:
         event = "started" if info.status is None else "resumed with no checkpoint: starting again from generation 0"
         return _start_and_loop(out, config, runner, progress=progress, event=event)
@@ -373,6 +385,60 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True, trust_pickle: 
     store.log_event(out, f"resumed after generation {done} of {config.n_gen} (runner {name})")
     return _loop(out, config, algorithm, start=done, elapsed=float(state["elapsed_s"]),
                  evaluations=int(state["evaluations"]), progress=progress)
+
+
+class _NoReplay(Exception):
+    """The Parquet files do not give back the run's state (the message says why)."""
+
+
+class _StoredRows:
+    """A runner that evaluates nothing: the rows of ``evaluations/gen_g.parquet``, after checking
+    that they are of the very designs asked for."""
+
+    name = "stored rows"
+
+    def __init__(self, out: Path, config: RunConfig):
+        self.out, self.config = out, config
+
+    def evaluate(self, vectors, mode, *, generation=-1, **kw) -> list[dict]:
+        try:
+            rows = store.gen_rows(self.out, "evaluations", generation)
+        except store.RunError as e:
+            raise _NoReplay(str(e)) from None
+        names = [p.name for p in parameters(self.config.mode, self.config.task)]
+        X = np.array([[r[n] for n in names] for r in rows], dtype=float).reshape(len(rows), len(names))
+        if not np.array_equal(X, np.asarray(vectors, dtype=float)):
+            raise _NoReplay(f"the designs of {store.gen_file(self.out, 'evaluations', generation)} are not those "
+                            f"the search asks for again")
+        return rows
+
+
+def _replay(out: Path, config: RunConfig, done: int):
+    """The algorithm after generation ``done - 1`` and the evaluations so far, rebuilt without a
+    checkpoint: the search run again from its seed over generations 0..done-1, each generation's
+    evaluations read from evaluations/ instead of simulated. Identical to the run's state when
+    every generation asks for exactly the stored designs and the last population is
+    population/'s; else :class:`_NoReplay`."""
+    np.random.seed(config.seed)
+    algorithm = _algorithm(config, _StoredRows(out, config))
+    if hasattr(algorithm.survival, "eps0"):  # the epsilon schedule of the run's first length
+        algorithm.survival.n_gen = store.started_n_gen(out, config.n_gen)
+    problem, evaluations = algorithm.problem, 0
+    for gen in range(done):
+        problem.generation = gen
+        infills = algorithm.ask()
+        algorithm.evaluator.eval(problem, infills)
+        infills.set("row", problem.last_rows)
+        algorithm.tell(infills=infills)
+        evaluations += len(infills)
+    try:
+        kept = store.population_rows(out, done - 1)
+    except store.RunError as e:
+        raise _NoReplay(str(e)) from None
+    names = [p.name for p in parameters(config.mode, config.task)]
+    if [[r[n] for n in names] for r in kept] != [[ind.get("row")[n] for n in names] for ind in algorithm.pop]:
+        raise _NoReplay(f"the search's population is not that of {store.gen_file(out, 'population', done - 1)}")
+    return algorithm, evaluations
 
 
 def _status(config: RunConfig, done: int, finished: bool, elapsed: float, evaluations: int) -> store.Status:

@@ -36,7 +36,9 @@ moment leaves complete files only, and the checkpoint never refers to a generati
 whose Parquet files are missing. A Parquet file of a generation later than the
 checkpoint (killed between the two) is simply written again on resume. The checkpoint is
 read with ``allow_pickle=False``: opening a run folder runs none of its maker's code; a damaged
-one is a :class:`RunError` (one line).
+one is a :class:`RunError` (one line). A run without a checkpoint resumes by rebuilding its
+state from evaluations/ and population/ (optimize.py's ``_replay``), so the checkpoint saves
+the time of running the search again, not the run.
 
 Parquet columns (one row per design): the result record, :mod:`.record` (its
 :func:`~.record.schema`). Objective values are as evaluated (NaN kept); the penalties pymoo
@@ -268,12 +270,12 @@ def read_checkpoint(run: Path, *, trust_pickle: bool = False) -> dict[str, Any] 
     except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as e:
         raise RunError(f"the checkpoint '{p}' is damaged and cannot be read ({type(e).__name__}: "
                        f"{str(e).splitlines()[0] if str(e) else 'no detail'}); allowed: a complete checkpoint "
-                       f"(delete it to start the run again from generation 0)") from None
+                       f"(delete it to rebuild the state from the Parquet files)") from None
     missing = [k for k in _CHECKPOINT_KEYS if k not in state] if isinstance(state, dict) else ["meta"]
     missing += [k for k in _MEMBER_KEYS if k not in arrays]
     if missing:
         raise RunError(f"the checkpoint '{p}' is damaged: it lacks {', '.join(missing)}; allowed: a complete "
-                       f"checkpoint (delete it to start the run again from generation 0)")
+                       f"checkpoint (delete it to rebuild the state from the Parquet files)")
     if state["format"] != CHECKPOINT_FORMAT:
         raise RunError(f"the checkpoint '{p}' has format {state['format']!r}; this gripperopt reads format "
                        f"{CHECKPOINT_FORMAT}")
@@ -303,14 +305,34 @@ def _read_pickled_checkpoint(run: Path, trust_pickle: bool) -> dict[str, Any] | 
     return from_pickled(state)
 
 
+def started_n_gen(run: Path, n_gen: int) -> int:
+    """The n_gen the run was started with: for an extended run, the N of its first "extended from
+    N to M generations" in log.txt; else ``n_gen`` (config.toml's)."""
+    import re
+
+    try:
+        m = re.search(r" extended from (\d+) to \d+ generations$", (Path(run) / LOG).read_text(), re.MULTILINE)
+    except FileNotFoundError:
+        return n_gen
+    return int(m.group(1)) if m else n_gen
+
+
+def gen_rows(run: Path, kind: str, generation: int) -> list[dict[str, Any]]:
+    """The result rows of ``kind/gen_NNNNN.parquet`` in order, as the run made them (the file's
+    ``generation``, ``index`` and ``mode`` columns left out). Raises :class:`RunError`."""
+    f = gen_file(run, kind, generation)
+    if not f.is_file():
+        raise RunError(f"run '{run}' has no {kind} file for generation {generation}")
+    return [{k: v for k, v in r.items() if k not in ("generation", "index", "mode")}
+            for r in _read_table(f).to_pylist()]
+
+
 def population_rows(run: Path, generation: int) -> list[dict[str, Any]]:
     """The result rows of ``population/gen_NNNNN.parquet`` in order, as the run made them (the
     file's ``generation``, ``index`` and ``mode`` columns left out). Raises :class:`RunError`."""
-    f = gen_file(run, "population", generation)
-    if not f.is_file():
+    if not gen_file(run, "population", generation).is_file():
         raise RunError(f"run '{run}' has no population file for generation {generation}, which its checkpoint needs")
-    return [{k: v for k, v in r.items() if k not in ("generation", "index", "mode")}
-            for r in _read_table(f).to_pylist()]
+    return gen_rows(run, "population", generation)
 
 
 @dataclasses.dataclass(frozen=True)
