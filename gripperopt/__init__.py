@@ -126,6 +126,7 @@ _LAZY = {
     "geometry": ("gripperopt._src.sim.geometry", None),
     "scenes": ("gripperopt._src.sim.scenes", None),
     "algorithm": ("gripperopt._src.opt.algorithm", None),
+    "checkpoint": ("gripperopt._src.opt.checkpoint", None),
     "optimize": ("gripperopt._src.opt.optimize", None),
     "problem": ("gripperopt._src.opt.problem", None),
     "record": ("gripperopt._src.opt.record", None),

@@ -758,7 +758,7 @@ def _old_checkpoints(monkeypatch):
     """Makes the runs of this process checkpoint the old way (checkpoint.pkl, pickled algorithm)."""
     import numpy as np
 
-    from gripperopt._src.opt import optimize as opt
+    from gripperopt import optimize as opt
 
     monkeypatch.setattr(opt, "capture", lambda algorithm, *, generation, elapsed_s, evaluations: {
         "algorithm": algorithm, "np_random_state": np.random.get_state(), "generation": generation,
@@ -814,7 +814,7 @@ def test_the_checkpoint_restores_every_piece_of_the_algorithm(tmp_path, monkeypa
     checkpoint itself is arrays and JSON that numpy reads without pickle."""
     import numpy as np
 
-    from gripperopt._src.opt import checkpoint, optimize as opt
+    from gripperopt import checkpoint, optimize as opt
 
     cfg = config(preset=preset, n_gen=4, algorithm={"initial_population": start})
     old = tmp_path / "old"
@@ -913,7 +913,7 @@ def test_without_a_checkpoint_the_state_is_rebuilt_from_the_parquet_files(tmp_pa
     import shutil
 
     from gripperopt import Interrupted, optimize
-    from gripperopt._src.opt.optimize import extend
+    from gripperopt import extend
 
     cfg = config(preset=preset, n_gen=4, algorithm={"initial_population": start})
     full, run = tmp_path / "full", tmp_path / "run"
