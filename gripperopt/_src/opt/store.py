@@ -9,7 +9,16 @@
                                     "elapsed_s", "evaluations", "updated"}
       evaluations/gen_00000.parquet  every design evaluated in that generation (0 = initial)
       population/gen_00000.parquet   the population surviving that generation
-      checkpoint.pkl               pickled {"algorithm", "np_random_state", "generation", ...}
+      checkpoint.npz               the search's state after the last complete generation, as data
+                                   (checkpoint.py): one array per population field (X, F, G, H,
+                                   CV, rank, crowding, birth generation), numpy's global state,
+                                   and "meta", a JSON string: format, generation, elapsed_s,
+                                   evaluations, pymoo's n_iter and n_eval, the Generator's
+                                   bit_generator.state, the epsilon survival's eps0 and n_gen;
+                                   the members' rows are population/ of that generation
+      checkpoint.pkl               a run from before 2026-12-17: the pickled algorithm, read only
+                                   with trust (optimize --resume --trust-pickle), removed once
+                                   the run has written checkpoint.npz
       pareto/design_000.json ...   final non-dominated feasible designs (design JSON)
       pareto/pareto.parquet        the same designs with all columns
       log.txt                      events: started, resumed, worker died, finished
@@ -25,7 +34,11 @@ Every file is written atomically (a temporary file in the same folder, then
 ``os.replace``), in the order Parquet -> checkpoint -> status, so a run killed at any
 moment leaves complete files only, and the checkpoint never refers to a generation
 whose Parquet files are missing. A Parquet file of a generation later than the
-checkpoint (killed between the two) is simply written again on resume.
+checkpoint (killed between the two) is simply written again on resume. The checkpoint is
+read with ``allow_pickle=False``: opening a run folder runs none of its maker's code; a damaged
+one is a :class:`RunError` (one line). A run without a checkpoint resumes by rebuilding its
+state from evaluations/ and population/ (optimize.py's ``_replay``), so the checkpoint saves
+the time of running the search again, not the run.
 
 Parquet columns (one row per design): the result record, :mod:`.record` (its
 :func:`~.record.schema`). Objective values are as evaluated (NaN kept); the penalties pymoo
@@ -39,7 +52,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import pickle
 import tempfile
 import time
 import tomllib
@@ -53,12 +65,14 @@ import pyarrow.parquet as pq
 from ..errors import GripperoptError
 from ..sim.design_space import MODES
 from ..sim.task import Task, load_task, paper_task
+from .checkpoint import FORMAT as CHECKPOINT_FORMAT
 from .record import schema
 
 CONFIG = "config.toml"
 TASK = "task.toml"
 STATUS = "status.json"
-CHECKPOINT = "checkpoint.pkl"
+CHECKPOINT = "checkpoint.npz"
+PICKLED_CHECKPOINT = "checkpoint.pkl"  # written before 2026-12-17; read only with trust
 LOG = "log.txt"
 
 
@@ -218,14 +232,107 @@ def log_event(run: Path, message: str) -> None:
 
 
 def write_checkpoint(run: Path, state: dict[str, Any]) -> None:
-    write_bytes_atomic(Path(run) / CHECKPOINT, pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))
+    """Writes the checkpoint (checkpoint.py's :func:`~.checkpoint.capture`) as one .npz file: its
+    ``"members"`` arrays and the rest as a JSON string (``"meta"``); atomic, like every file here.
+    An older run's checkpoint.pkl goes once the run has a checkpoint of its own."""
+    import io
+
+    meta = {k: v for k, v in state.items() if k != "members"}
+    buf = io.BytesIO()
+    np.savez(buf, meta=np.array(json.dumps(meta, allow_nan=False)), **state["members"])
+    write_bytes_atomic(Path(run) / CHECKPOINT, buf.getvalue())
+    (Path(run) / PICKLED_CHECKPOINT).unlink(missing_ok=True)
 
 
-def read_checkpoint(run: Path) -> dict[str, Any] | None:
+_CHECKPOINT_KEYS = ("format", "generation", "elapsed_s", "evaluations", "n_iter", "n_eval", "random_state",
+                    "np_random_state", "survival", "evaluated")
+_MEMBER_KEYS = ("X", "F", "G", "H", "CV", "rank", "crowding", "n_gen", "n_iter", "has_rank", "has_crowding",
+                "has_n_gen", "has_n_iter", "np_random_key")
+
+
+def read_checkpoint(run: Path, *, trust_pickle: bool = False) -> dict[str, Any] | None:
+    """The run's checkpoint (as :func:`write_checkpoint` was given it); None if it has none. A run
+    written before checkpoints were data has a checkpoint.pkl: read only with ``trust_pickle``
+    (unpickling runs code from the folder) and turned into the same dict. Raises
+    :class:`RunError` (one line) for a damaged checkpoint or an untrusted pickled one."""
+    import io
+    import zipfile
+
+    p = Path(run) / CHECKPOINT
     try:
-        return pickle.loads((Path(run) / CHECKPOINT).read_bytes())
+        data = p.read_bytes()
     except FileNotFoundError:
+        return _read_pickled_checkpoint(Path(run), trust_pickle)
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        state = json.loads(str(arrays.pop("meta")))
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as e:
+        raise RunError(f"the checkpoint '{p}' is damaged and cannot be read ({type(e).__name__}: "
+                       f"{str(e).splitlines()[0] if str(e) else 'no detail'}); allowed: a complete checkpoint "
+                       f"(delete it to rebuild the state from the Parquet files)") from None
+    missing = [k for k in _CHECKPOINT_KEYS if k not in state] if isinstance(state, dict) else ["meta"]
+    missing += [k for k in _MEMBER_KEYS if k not in arrays]
+    if missing:
+        raise RunError(f"the checkpoint '{p}' is damaged: it lacks {', '.join(missing)}; allowed: a complete "
+                       f"checkpoint (delete it to rebuild the state from the Parquet files)")
+    if state["format"] != CHECKPOINT_FORMAT:
+        raise RunError(f"the checkpoint '{p}' has format {state['format']!r}; this gripperopt reads format "
+                       f"{CHECKPOINT_FORMAT}")
+    return {**state, "members": arrays}
+
+
+def _read_pickled_checkpoint(run: Path, trust_pickle: bool) -> dict[str, Any] | None:
+    p = run / PICKLED_CHECKPOINT
+    if not p.is_file():
         return None
+    if not trust_pickle:
+        raise RunError(f"the checkpoint '{p}' is pickled (written by a gripperopt before 2026-12-17), and "
+                       f"reading it runs code from the folder; allowed: --trust-pickle if you trust who made "
+                       f"'{run}', or delete it to start the run again from generation 0")
+    import pickle
+
+    try:
+        state = pickle.loads(p.read_bytes())
+    except Exception as e:  # noqa: BLE001 - truncated or overwritten: any unpickling error
+        raise RunError(f"the checkpoint '{p}' is damaged and cannot be read ({type(e).__name__}: "
+                       f"{str(e).splitlines()[0] if str(e) else 'no detail'}); allowed: a complete checkpoint "
+                       f"(delete it to start the run again from generation 0)") from None
+    if not isinstance(state, dict) or "algorithm" not in state or "generation" not in state:
+        raise RunError(f"the checkpoint '{p}' is damaged: it does not hold a run's state")
+    from .checkpoint import from_pickled
+
+    return from_pickled(state)
+
+
+def started_n_gen(run: Path, n_gen: int) -> int:
+    """The n_gen the run was started with: for an extended run, the N of its first "extended from
+    N to M generations" in log.txt; else ``n_gen`` (config.toml's)."""
+    import re
+
+    try:
+        m = re.search(r" extended from (\d+) to \d+ generations$", (Path(run) / LOG).read_text(), re.MULTILINE)
+    except FileNotFoundError:
+        return n_gen
+    return int(m.group(1)) if m else n_gen
+
+
+def gen_rows(run: Path, kind: str, generation: int) -> list[dict[str, Any]]:
+    """The result rows of ``kind/gen_NNNNN.parquet`` in order, as the run made them (the file's
+    ``generation``, ``index`` and ``mode`` columns left out). Raises :class:`RunError`."""
+    f = gen_file(run, kind, generation)
+    if not f.is_file():
+        raise RunError(f"run '{run}' has no {kind} file for generation {generation}")
+    return [{k: v for k, v in r.items() if k not in ("generation", "index", "mode")}
+            for r in _read_table(f).to_pylist()]
+
+
+def population_rows(run: Path, generation: int) -> list[dict[str, Any]]:
+    """The result rows of ``population/gen_NNNNN.parquet`` in order, as the run made them (the
+    file's ``generation``, ``index`` and ``mode`` columns left out). Raises :class:`RunError`."""
+    if not gen_file(run, "population", generation).is_file():
+        raise RunError(f"run '{run}' has no population file for generation {generation}, which its checkpoint needs")
+    return gen_rows(run, "population", generation)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -284,7 +391,7 @@ def open_run(run: str | Path) -> RunInfo:
         generations_stored=gens,
         generations_done=st.generations_done if st else 0,
         finished=bool(st and st.finished),
-        has_checkpoint=(run / CHECKPOINT).is_file(),
+        has_checkpoint=(run / CHECKPOINT).is_file() or (run / PICKLED_CHECKPOINT).is_file(),
         n_pareto=len(list((run / "pareto").glob("design_*.json"))),
     )
 
