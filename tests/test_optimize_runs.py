@@ -839,6 +839,25 @@ def test_the_checkpoint_restores_every_piece_of_the_algorithm(tmp_path, monkeypa
     assert np.random.get_state()[1].tolist() == pickled["np_random_state"][1].tolist()
 
 
+def _stop_after(m, gen: int, cfg, run: Path) -> None:
+    """Runs ``cfg`` into ``run`` and stops it with Ctrl-C once generation ``gen`` is stored (the
+    progress call after it raises KeyboardInterrupt), under the monkeypatch context ``m``."""
+    from gripperopt import Interrupted, optimize
+
+    m.setattr(optimize, "_progress", lambda g, *a, **k: (_ for _ in ()).throw(KeyboardInterrupt) if g == gen else None)
+    with pytest.raises(Interrupted):
+        run_optimization(cfg, run, runner=SerialRunner())
+
+
+def _full_and_stopped(tmp_path: Path, monkeypatch, cfg, *, stop_after: int) -> tuple[Path, Path]:
+    """(an uninterrupted run of ``cfg``, the same run stopped after generation ``stop_after``)."""
+    full, run = tmp_path / "full", tmp_path / "run"
+    run_optimization(cfg, full, runner=SerialRunner(), progress=False)
+    with monkeypatch.context() as m:
+        _stop_after(m, stop_after, cfg, run)
+    return full, run
+
+
 @pytest.mark.parametrize("preset, start, pool", [("quick", "random", False), ("quick", "feasible-designs", False),
                                                ("paper", "feasible-designs", False), ("quick", "feasible-designs", True),
                                                ("paper", "feasible-designs", True)])
@@ -846,15 +865,8 @@ def test_resume_after_generation_k_ends_identical(tmp_path, monkeypatch, preset,
     """Runs of the quick (epsilon) and paper presets stopped after generation k = 2 of 4 and
     resumed from their data checkpoint, serially or on a local pool of 2, end identical to the
     uninterrupted run."""
-    from gripperopt import Interrupted, optimize
-
-    cfg = config(preset=preset, n_gen=4, algorithm={"initial_population": start})
-    full, run = tmp_path / "full", tmp_path / "run"
-    run_optimization(cfg, full, runner=SerialRunner(), progress=False)
-    with monkeypatch.context() as m:
-        m.setattr(optimize, "_progress", lambda gen, *a, **k: (_ for _ in ()).throw(KeyboardInterrupt) if gen == 1 else None)
-        with pytest.raises(Interrupted):
-            run_optimization(cfg, run, runner=SerialRunner())
+    full, run = _full_and_stopped(tmp_path, monkeypatch, config(preset=preset, n_gen=4,
+                                                                algorithm={"initial_population": start}), stop_after=1)
     assert store.read_checkpoint(run)["generation"] == 1 and (run / store.CHECKPOINT).is_file()
     before, t_resume = stamps(run), time.time_ns()
     if pool:
@@ -873,14 +885,10 @@ def test_an_old_pickled_checkpoint_resumes_only_with_trust_pickle(reference, tmp
     `optimize --resume` refuses it in one line naming the file and --trust-pickle, exit 2, and
     evaluates nothing; with --trust-pickle it resumes, ends identical to an uninterrupted run and
     leaves a data checkpoint instead."""
-    from gripperopt import Interrupted, optimize
-
     run = tmp_path / "run"
     with monkeypatch.context() as m:
         _old_checkpoints(m)
-        m.setattr(optimize, "_progress", lambda gen, *a, **k: (_ for _ in ()).throw(KeyboardInterrupt) if gen == 0 else None)
-        with pytest.raises(Interrupted):
-            run_optimization(config(), run, runner=SerialRunner())
+        _stop_after(m, 0, config(), run)
     assert (run / "checkpoint.pkl").is_file() and not (run / store.CHECKPOINT).exists()
     before = stamps(run)
     r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--workers", "1", "--quiet"], capture_output=True, text=True)
@@ -912,16 +920,11 @@ def test_without_a_checkpoint_the_state_is_rebuilt_from_the_parquet_files(tmp_pa
     generation 0 instead (and says so in log.txt), still ending identical."""
     import shutil
 
-    from gripperopt import Interrupted, optimize
+    from gripperopt import optimize
     from gripperopt import extend
 
-    cfg = config(preset=preset, n_gen=4, algorithm={"initial_population": start})
-    full, run = tmp_path / "full", tmp_path / "run"
-    run_optimization(cfg, full, runner=SerialRunner(), progress=False)
-    with monkeypatch.context() as m:
-        m.setattr(optimize, "_progress", lambda gen, *a, **k: (_ for _ in ()).throw(KeyboardInterrupt) if gen == 1 else None)
-        with pytest.raises(Interrupted):
-            run_optimization(cfg, run, runner=SerialRunner())
+    full, run = _full_and_stopped(tmp_path, monkeypatch, config(preset=preset, n_gen=4,
+                                                                algorithm={"initial_population": start}), stop_after=1)
     tampered = tmp_path / "tampered"
     shutil.copytree(run, tampered)
     (run / store.CHECKPOINT).unlink()
