@@ -428,3 +428,21 @@ def test_the_report_says_its_answer_first(report):
             f"the answer's numbers {said} lack the {mode} best f1 + f2 = {best[mode]:.2f} N"
     assert "rests on one run per mode" in summary or "rests on one seed" in summary
     assert md.index("## Appendix: run settings") > md.index("## Parameters of the last population")
+
+
+def test_a_report_of_a_run_made_under_another_mujoco_warns_once(tmp_path):
+    """The fixture's run says it was made with mujoco 4.0.1: `report` prints one warning line on
+    stderr naming both versions (not a warning and a note of the same text), and the report's
+    Notes list it."""
+    import mujoco
+
+    from report_fixtures import make_run
+
+    run = make_run(tmp_path, "fixed", seed=1)
+    p = subprocess.run(CLI + ["report", str(run), "--out", str(tmp_path / "o"), "--no-render",
+                              "--robustness-samples", "0"], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    said = [line for line in (p.stdout + p.stderr).splitlines() if "mujoco 4.0.1" in line]
+    assert said == [line for line in p.stderr.splitlines() if line.startswith("warning:")], (p.stdout, p.stderr)
+    assert len(said) == 1 and f"mujoco {mujoco.__version__}" in said[0], said
+    assert said[0][len("warning: "):] in (tmp_path / "o" / "report.md").read_text().split("## Notes")[1]

@@ -35,6 +35,8 @@ def register(app: typer.Typer) -> None:
         res = build_report(run_dirs, out, render=not no_render, robustness_samples=robustness_samples)
         typer.echo(f"wrote {res.html_path} and {res.md_path} ({len(res.figures)} figures, "
                    f"{time.perf_counter() - t0:.1f} s)")
+        for w in res.warnings:  # a run made under other versions or on another machine
+            typer.echo(f"warning: {w}", err=True)
         for n in res.notes:
             typer.echo(f"note: {n}")
 

@@ -90,6 +90,8 @@ def study(
                f"{'with renderings and MJCF' if not no_render else 'with MJCF (renderings off)'})")
     res = build_report(runs, out / "report", render=not no_render)
     typer.echo(f"study finished in {time.perf_counter() - t0:.0f} s: {res.html_path}")
+    for w in res.warnings:  # a run made under other versions or on another machine
+        typer.echo(f"warning: {w}", err=True)
     for n in res.notes:
         typer.echo(f"note: {n}")
     if fabricate:

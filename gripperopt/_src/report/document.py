@@ -14,7 +14,6 @@ import dataclasses
 import datetime as _dt
 import html
 import json
-import sys
 from pathlib import Path
 from typing import Sequence
 
@@ -44,7 +43,8 @@ class ReportResult:
     html_path: Path
     md_path: Path
     figures: list[Figure]
-    notes: list[str]
+    notes: list[str]  # every note of the report's Notes section but the warnings
+    warnings: list[str] = dataclasses.field(default_factory=list)  # runs made under other versions or machines
 
 
 def _physics_text(key: str, value) -> str:
@@ -160,6 +160,7 @@ class _Doc:
         (out / "tables").mkdir(parents=True, exist_ok=True)
         self.figs: list[Figure] = []
         self.notes: list[str] = []
+        self.warnings: list[str] = []  # listed first under Notes; the command line prints them as warnings
         generated = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
         provenance = f"Generated {generated} from {len(runs)} run(s): " + ", ".join(str(r.path) for r in runs) + "."
         self.md: list[str] = ["# Gripper design optimisation report", "", provenance, ""]
@@ -190,32 +191,33 @@ class _Doc:
 
     def write(self) -> ReportResult:
         """The notes, then report.md and report.html."""
-        md, hb, notes, out = self.md, self.hb, self.notes, self.out
-        if notes:
+        md, hb, out = self.md, self.hb, self.out
+        listed = self.warnings + self.notes
+        if listed:
             self.section("Notes")
-            md.extend(f"- {n}" for n in notes)
+            md.extend(f"- {n}" for n in listed)
             md.append("")
-            hb.append("<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
+            hb.append("<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in listed) + "</ul>")
 
         md_path = out / "report.md"
         md_path.write_text("\n".join(md))
         html_path = out / "report.html"
         html_path.write_text(_HTML.format(body="\n".join(hb)))
-        return ReportResult(html_path=html_path, md_path=md_path, figures=self.figs, notes=notes)
+        return ReportResult(html_path=html_path, md_path=md_path, figures=self.figs, notes=self.notes,
+                            warnings=self.warnings)
 
 
 def _preamble(doc: "_Doc", c: "_Context") -> None:
     """Version and machine warnings, and a line for each incomplete run; marks where the summary goes."""
     para = doc.para
-    md, hb, notes = doc.md, doc.hb, doc.notes
+    md, hb = doc.md, doc.hb
     runs, labels = c.runs, c.labels
     summary_at = (len(md), len(hb))  # the summary goes first; it is written last, from what follows
     for run in runs:
         for drift in (version_drift(run.config.get("versions"), what=f"the run {labels[id(run)]}"),
                       machine_drift(run.config.get("machine"), what=f"the run {labels[id(run)]}")):
             if drift:
-                notes.append(drift)
-                print(f"warning: {drift}", file=sys.stderr, flush=True)
+                doc.warnings.append(drift)
         if not run.finished:
             para(f"Note: the run {labels[id(run)]} is incomplete; {run.progress_text()}. The figures and tables use "
                  f"the last stored population (generation {run.last_generation if run.population else 'none'}).")
