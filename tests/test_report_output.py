@@ -157,8 +157,8 @@ def test_a_rendering_at_a_wrong_scale_is_an_error(monkeypatch):
 
     real = render._meta
 
-    def wrong(res, m, height):
-        meta = real(res, m, height)
+    def wrong(*args):
+        meta = real(*args)
         meta["mm_per_pixel"] /= 115.0
         return meta
 

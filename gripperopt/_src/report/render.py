@@ -99,11 +99,12 @@ class Rendering:
         return "" if self.feasible else f"the grasp failed: {self.reason}"
 
 
-def _meta(res: GraspResult, m: mujoco.MjModel, height: int) -> dict:
+def _meta(res: GraspResult, m: mujoco.MjModel, height: int, cam: int) -> dict:
+    """The state shown and the scale of the rendering made with camera ``cam`` (its view height
+    cam_fovy over ``height`` pixels)."""
     return {"feasible": bool(res.feasible), "reason": res.reason, "F_A": float(res.F_A),
             "forces": {k: float(v) for k, v in res.forces.items()},
-            "mm_per_pixel": float(m.cam_fovy[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, FRAMING_CAMERA)])
-            * 1e3 / height}
+            "mm_per_pixel": float(m.cam_fovy[cam]) * 1e3 / height}
 
 
 def _render_array(design: Design, obj: str, height: int, width: int, task: Task | None = None,
@@ -122,14 +123,15 @@ def _render_array(design: Design, obj: str, height: int, width: int, task: Task 
             "libgl1-mesa-dri (egl) or libosmesa6 (MUJOCO_GL=osmesa)"
         ) from None
     try:
-        r.update_scene(d, camera=_framing_camera(m, d, height, width), scene_option=opt)
+        cam = _framing_camera(m, d, height, width)
+        r.update_scene(d, camera=cam, scene_option=opt)
         img = r.render().copy()
         r.enable_segmentation_rendering()
         seg = r.render().copy()  # (h, w, 2): object id, object type
         r.disable_segmentation_rendering()
     finally:
         r.close()
-    meta = _meta(res, m, height)
+    meta = _meta(res, m, height, cam)
     check_rendering(img, seg, gm, mm_per_pixel=meta["mm_per_pixel"])
     return img, meta
 
