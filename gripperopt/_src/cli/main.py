@@ -26,15 +26,10 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=N
 plain_argument_help()
 
 def version_text() -> str:
-    from importlib.metadata import PackageNotFoundError, version
+    from ..versions import package_versions
 
-    def v(name):
-        try:
-            return version(name)
-        except PackageNotFoundError:
-            return "unknown"
-
-    return f"gripperopt {v('gripperopt')} (mujoco {v('mujoco')}, pymoo {v('pymoo')}, Python {sys.version.split()[0]})"
+    v = package_versions()
+    return f"gripperopt {v['gripperopt']} (mujoco {v['mujoco']}, pymoo {v['pymoo']}, Python {sys.version.split()[0]})"
 
 
 def _show_version(value: bool) -> None:
