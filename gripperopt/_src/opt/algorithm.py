@@ -36,7 +36,8 @@ from .problem import PENALTY, free_mask
 from .selection import force_sum
 # the settings and the presets are data, without pymoo (the CLI's help reads them): algorithm_settings.py
 from .algorithm_settings import (CONSTRAINT_HANDLINGS, CROWDING_FUNCS, DEFAULT_PRESET, INITIAL_POPULATIONS,  # noqa: F401
-                                 PRESETS, SELECTIONS, AlgorithmSettings)
+                                 PRESETS, SELECTIONS, UNIQUE_CHECKS, AlgorithmSettings)
+from .deferred_checks import CheckSurvivors
 
 class AtLeastOnePM(PM):
     """Polynomial mutation that changes at least one variable of every offspring.
@@ -244,6 +245,8 @@ def make_algorithm(settings: AlgorithmSettings) -> NSGA2:
     if settings.initial_population not in INITIAL_POPULATIONS:
         raise ValueError(f"initial_population '{settings.initial_population}' is not known; "
                          f"available: {', '.join(INITIAL_POPULATIONS)}")
+    if settings.unique_check not in UNIQUE_CHECKS:
+        raise ValueError(f"unique_check '{settings.unique_check}' is not known; available: {', '.join(UNIQUE_CHECKS)}")
     if settings.constraint_handling == "epsilon" or settings.elite_share > 0 or settings.decision_crowding > 0:
         eps_until = settings.eps_until if settings.constraint_handling == "epsilon" else 0.0
         survival = EpsilonRankAndCrowding(crowding_func=settings.crowding_func, eps_until=eps_until,
@@ -252,6 +255,8 @@ def make_algorithm(settings: AlgorithmSettings) -> NSGA2:
                                           decision_crowding=settings.decision_crowding)
     else:
         survival = RankAndCrowding(crowding_func=settings.crowding_func)
+    if settings.unique_check == "survivors":
+        survival = CheckSurvivors(survival)
     selection = (RandomSelection() if settings.selection == "random"
                  else TournamentSelection(func_comp=binary_tournament))
     return NSGA2(

@@ -15,6 +15,7 @@ CROWDING_FUNCS = ("mnn", "2nn", "pcd", "cd", "ce")
 SELECTIONS = ("random", "tournament")
 CONSTRAINT_HANDLINGS = ("feasibility-first", "epsilon")
 INITIAL_POPULATIONS = ("random", "feasible-designs")
+UNIQUE_CHECKS = ("all", "survivors")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,6 +39,9 @@ class AlgorithmSettings:
     stiffness_base: float = 1.0  # stiffness searched as u in [0, 1], S = lo + (hi - lo)(b^u - 1)/(b - 1); 1: S itself
     decision_crowding: float = 0.0  # weight of the design vector in the last front's crowding (0: objectives only)
     initial_population: str = "random"  # INITIAL_POPULATIONS; "feasible-designs": FeasibleDesignsSampling
+    # UNIQUE_CHECKS: "all" runs every grasp's uniqueness check as it is evaluated; "survivors" puts it
+    # off and runs it only for the designs the survival would keep (opt/deferred_checks.py)
+    unique_check: str = "all"
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -91,4 +95,4 @@ def preset_help() -> str:
 
 
 __all__ = ["CONSTRAINT_HANDLINGS", "CROWDING_FUNCS", "DEFAULT_PRESET", "INITIAL_POPULATIONS", "PRESETS", "PRESET_NOTES",
-           "SELECTIONS", "AlgorithmSettings", "preset_help"]
+           "SELECTIONS", "UNIQUE_CHECKS", "AlgorithmSettings", "preset_help"]

@@ -34,7 +34,7 @@ from ..errors import GripperoptError
 from .algorithm import make_algorithm
 from .checkpoint import CheckpointError, capture, restore
 from .algorithm_settings import CONSTRAINT_HANDLINGS, CROWDING_FUNCS, DEFAULT_PRESET, INITIAL_POPULATIONS, PRESETS, \
-    SELECTIONS, AlgorithmSettings
+    SELECTIONS, UNIQUE_CHECKS, AlgorithmSettings
 from ..sim.design_space import MODES, design_from_dict, parameters, save_design
 from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
 from ..sim.task import Task, load_task, paper_task
@@ -135,6 +135,9 @@ def make_config(*, mode: str, preset: str = DEFAULT_PRESET, pop_size: int | None
             [p.name for p in parameters(mode, task)] != [p.name for p in parameters(mode)]:
         raise ConfigError(f"initial_population = 'feasible-designs' is not allowed for the task '{task.name}': the "
                           f"shipped designs have the paper's parameters; allowed: random", setting="initial_population")
+    if alg["unique_check"] not in UNIQUE_CHECKS:
+        raise ConfigError(f"unique_check = {alg['unique_check']!r} is not known; allowed: {', '.join(UNIQUE_CHECKS)}",
+                          setting="unique_check")
     if not isinstance(alg["eliminate_duplicates"], bool):
         raise ConfigError(f"eliminate_duplicates = {alg['eliminate_duplicates']!r} is not allowed; it must be true or false")
     seed = 1 if seed is None else seed
@@ -307,7 +310,8 @@ def _start_and_loop(out: Path, config: RunConfig, runner, *, progress: bool, eve
 def _algorithm(config: RunConfig, runner):
     """The run's NSGA-II, made from its config and set up with its problem (generation 0 next)."""
     problem = GripperProblem(config.mode, runner=runner, numerics=config.numerics, task=config.task,
-                             robust=config.robust, stiffness_base=config.algorithm.stiffness_base)
+                             robust=config.robust, stiffness_base=config.algorithm.stiffness_base,
+                             defer_unique=config.algorithm.unique_check == "survivors")
     algorithm = make_algorithm(config.algorithm)
     algorithm.setup(problem, termination=("n_gen", config.n_gen), seed=config.seed, verbose=False)
     return algorithm
@@ -466,7 +470,9 @@ def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float
                 raise RuntimeError(f"generation {gen}: {len(rows)} rows for {len(infills)} designs")
             t_eval = time.perf_counter() - t0
             infills.set("row", rows)
-            algorithm.tell(infills=infills)
+            algorithm.tell(infills=infills)  # with unique_check = "survivors", it runs their checks
+            rows = [ind.get("row") for ind in infills]  # as checked
+            t_eval = time.perf_counter() - t0
             survivors = [ind.get("row") for ind in algorithm.pop]
             evaluations += len(rows)
             store.write_table_atomic(store.gen_file(out, "evaluations", gen),

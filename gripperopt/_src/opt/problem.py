@@ -119,9 +119,12 @@ def _test_hook(generation: int, index: int) -> None:
     os._exit(17)
 
 
+PENDING = "_evaluation"  # a row's unfinished Evaluation while its uniqueness checks are deferred (not stored)
+
+
 def evaluate_rows(vectors: np.ndarray, mode: str, *, generation: int = -1, start: int = 0,
                   numerics: Numerics | None = None, task: Task | None = None,
-                  robust: RobustSetting | None = None) -> list[dict]:
+                  robust: RobustSetting | None = None, defer_unique: bool = False) -> list[dict]:
     """Evaluates full design vectors (k, n_full) of ``mode`` on ``task`` (None: the paper's);
     one row dict per design. With the robust option on (``robust``), a nominally feasible design
     is evaluated again under ``robust.samples`` perturbations seeded by its vector
@@ -131,6 +134,10 @@ def evaluate_rows(vectors: np.ndarray, mode: str, *, generation: int = -1, start
     ``reason``, the per-object grasp fields and ``eval_time_s`` (see ``record.py`` for the
     field list). Never raises: a failure becomes an infeasible row. ``start`` is the
     index of the first vector within its generation (used only by the test hook).
+
+    ``defer_unique`` (not with the robust option): the grasps' uniqueness checks are put off; a
+    row whose checks are pending has ``checked`` False and carries its unfinished evaluation under
+    :data:`PENDING` (never stored) for :func:`check_rows`.
     """
     from ..sim.evaluate import evaluate
 
@@ -142,8 +149,12 @@ def evaluate_rows(vectors: np.ndarray, mode: str, *, generation: int = -1, start
         row: dict[str, Any] = {n: float(v) for n, v in zip(names, x)}
         try:
             design = design_from_vector(x, mode, task=task)
-            row.update(evaluation_fields(evaluate(design, numerics=numerics, task=task), task))
-            if robust is not None and robust.on:
+            robust_on = robust is not None and robust.on
+            ev = evaluate(design, numerics=numerics, task=task, defer_unique=defer_unique and not robust_on)
+            row.update(evaluation_fields(ev, task))
+            if ev.unchecked:  # the grasps as left (a Design does not pickle; the row has its values)
+                row[PENDING] = (mode, ev.grasps)
+            if robust_on:
                 share = feasible_share(design, x, robust, numerics=numerics, task=task) if row["feasible"] else np.nan
                 row.update(robust_fields(row, share, robust))
         except Exception as e:  # noqa: BLE001 - a failed evaluation is an infeasible design
@@ -153,6 +164,32 @@ def evaluate_rows(vectors: np.ndarray, mode: str, *, generation: int = -1, start
         row["eval_time_s"] = time.perf_counter() - t0
         rows.append(row)
     return rows
+
+
+def check_rows(rows: Sequence[dict], *, numerics: Numerics | None = None, task: Task | None = None) -> list[dict]:
+    """Rows of :func:`evaluate_rows` with ``defer_unique`` -> the same rows with their deferred
+    uniqueness checks run: each as :func:`evaluate_rows` without ``defer_unique`` makes it, but
+    for ``eval_time_s`` (the check's time added). Rows with nothing pending come back as they are."""
+    from ..sim.design_space import design_from_dict
+    from ..sim.evaluate import checked_evaluation
+
+    out = []
+    for row in rows:
+        pending = row.get(PENDING)
+        if pending is None:
+            out.append(row)
+            continue
+        t0 = time.perf_counter()
+        mode, grasps = pending
+        row = {k: v for k, v in row.items() if k != PENDING}
+        try:
+            design = design_from_dict({"mode": mode, **{p.name: row[p.name] for p in parameters(mode, task)}}, task=task)
+            row.update(evaluation_fields(checked_evaluation(design, grasps, numerics=numerics, task=task), task))
+        except Exception as e:  # noqa: BLE001 - as evaluate_rows: a failed evaluation is an infeasible design
+            row.update(failed_row_fields(f"evaluation failed: {type(e).__name__}: {e}".splitlines()[0], task))
+        row["eval_time_s"] = row["eval_time_s"] + time.perf_counter() - t0
+        out.append(row)
+    return out
 
 
 def rows_to_FG(rows: Sequence[dict], task: Task | None = None,
@@ -192,7 +229,8 @@ class GripperProblem(Problem):
     """
 
     def __init__(self, mode: str, *, runner: Runner | None, numerics: Numerics | None = None,
-                 task: Task | None = None, robust: RobustSetting | None = None, stiffness_base: float = 1.0):
+                 task: Task | None = None, robust: RobustSetting | None = None, stiffness_base: float = 1.0,
+                 defer_unique: bool = False):
         task = task or paper_task()
         xl, xu = optimiser_bounds(mode, task)
         self.stiffness_base = float(stiffness_base)
@@ -209,6 +247,9 @@ class GripperProblem(Problem):
         self.numerics = numerics  # None: default_config()
         self.generation = -1
         self.last_rows: list[dict] = []
+        # unique_check = "survivors": evaluate with the uniqueness checks put off (rows pending,
+        # PENDING), and run them for the members the survival keeps (check_members)
+        self.defer_unique = bool(defer_unique) and self.robust is None
 
     def design_vector(self, X: np.ndarray) -> np.ndarray:
         """The optimiser's vectors (n, n_var) -> the parameters they stand for (stiffness decoded)."""
@@ -233,6 +274,8 @@ class GripperProblem(Problem):
             raise RuntimeError("GripperProblem has no runner; set problem.runner first")
         task, robust = self.task, self.robust
         kw = {"robust": robust} if robust is not None else {}  # off: the runner is called as before
+        if self.defer_unique:
+            kw["defer_unique"] = True
         rows = self.runner.evaluate(full_vector(self.design_vector(X), self.mode, task), self.mode,
                                     generation=self.generation,
                                     numerics=self.numerics, task=task, **kw)
@@ -240,3 +283,22 @@ class GripperProblem(Problem):
             raise RuntimeError(f"runner returned {len(rows)} rows for {len(X)} designs")
         self.last_rows = list(rows)
         out["F"], out["G"] = rows_to_FG(rows, task, robust)
+
+    def check_members(self, members) -> int:
+        """Runs the deferred uniqueness checks of the population members ``members`` (each with a
+        pending ``row``) through the runner and puts their checked rows, ``F``, ``G`` and CV back;
+        returns how many changed (a check failed)."""
+        rows = [ind.get("row") for ind in members]
+        checked = self.runner.check(rows, generation=self.generation, numerics=self.numerics, task=self.task)
+        if len(checked) != len(rows):
+            raise RuntimeError(f"runner returned {len(checked)} rows for {len(rows)} checks")
+        F, G = rows_to_FG(checked, self.task, self.robust)
+        changed = 0
+        for k, (ind, row) in enumerate(zip(members, checked)):
+            if not (np.array_equal(ind.get("F"), F[k]) and np.array_equal(ind.get("G"), G[k])):
+                changed += 1
+            ind.set("row", row)
+            ind.set("F", F[k])
+            ind.set("G", G[k])
+            ind.CV = None  # pymoo caches CV: computed again from G
+        return changed

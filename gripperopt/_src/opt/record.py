@@ -4,7 +4,9 @@ store keeps it (one definition of its fields, for both).
 A row holds, in this order: ``generation`` int32, ``index`` int32, ``mode`` string (these
 three are set when rows become a table), one float64 per parameter of the mode (paper units,
 ``W`` included), the task's objectives ``f1..fK``, ``g_<constraint>`` (dots -> ``_``), ``cv``,
-``feasible`` bool, ``reason`` string, for every grasp o of the task (the paper's: box,
+``feasible`` bool, ``reason`` string, ``checked`` bool (False: a design whose grasps' uniqueness checks
+were put off and never run because it did not survive, ``unique_check = "survivors"``; its
+``feasible`` then means "feasible as far as checked"), for every grasp o of the task (the paper's: box,
 cylinder): ``{o}_F_A``, ``{o}_norm``, ``{o}_std``, ``{o}_feasible``, ``{o}_reason``,
 ``{o}_steps`` (int32), ``{o}_F0``, ``{o}_FL1..3``, ``{o}_FR1..3``; with the robust-design option
 on (``robust.py``) ``robust_share`` and ``f_robust`` or ``g_robust``; and ``eval_time_s``.
@@ -33,7 +35,7 @@ OBJECTS = OBJECT_NAMES  # ("box", "cylinder")
 OBJECTIVES = OBJECTIVE_NAMES  # ("f1", "f2", "f3", "f4")
 CONSTRAINTS = CONSTRAINT_NAMES
 
-__all__ = ["OBJECTS", "OBJECTIVES", "CONSTRAINTS", "FORCE_KEYS", "STD_LIMIT_N", "constraint_column", "schema",
+__all__ = ["OBJECTS", "OBJECTIVES", "CONSTRAINTS", "FORCE_KEYS", "STD_LIMIT_N", "CHECKED", "checked_feasible", "constraint_column", "schema",
            "evaluation_fields", "failed_row_fields", "robust_fields", "objective_columns", "constraint_names",
            "rows_to_table", "best_row", "force_sum", "rule_text"]
 
@@ -49,6 +51,7 @@ def _task(task: Task | None) -> Task:
 
 _PAPER = paper_task()
 _OFF = RobustSetting()
+CHECKED = "checked"  # the row's field: False while a deferred uniqueness check never ran
 
 
 def objective_columns(task: Task | None = None, robust: RobustSetting | None = None) -> tuple[str, ...]:
@@ -70,7 +73,8 @@ def schema(mode: str, task: Task | None = None, robust: RobustSetting | None = N
     f += [pa.field(p.name, pa.float64()) for p in parameters(mode, task)]
     f += [pa.field(o, pa.float64()) for o in task.objective_names]
     f += [pa.field(constraint_column(c), pa.float64()) for c in task.constraint_names]
-    f += [pa.field("cv", pa.float64()), pa.field("feasible", pa.bool_()), pa.field("reason", pa.string())]
+    f += [pa.field("cv", pa.float64()), pa.field("feasible", pa.bool_()), pa.field("reason", pa.string()),
+          pa.field(CHECKED, pa.bool_())]
     for o in task.names:
         f += [pa.field(f"{o}_F_A", pa.float64()), pa.field(f"{o}_norm", pa.float64()), pa.field(f"{o}_std", pa.float64()),
               pa.field(f"{o}_feasible", pa.bool_()), pa.field(f"{o}_reason", pa.string()), pa.field(f"{o}_steps", pa.int32())]
@@ -98,6 +102,7 @@ def evaluation_fields(ev, task: Task | None = None) -> dict[str, Any]:
     row["cv"] = float(ev.violation)
     row["feasible"] = bool(ev.feasible)
     row["reason"] = str(ev.reason)
+    row[CHECKED] = not ev.unchecked
     for o in task.names:
         g = ev.grasps[o]
         row[f"{o}_F_A"] = _f(g.F_A)
@@ -120,6 +125,7 @@ def failed_row_fields(reason: str, task: Task | None = None) -> dict[str, Any]:
     row["cv"] = math.inf
     row["feasible"] = False
     row["reason"] = reason
+    row[CHECKED] = True
     for o in task.names:
         row.update({f"{o}_F_A": math.nan, f"{o}_norm": math.nan, f"{o}_std": math.nan,
                     f"{o}_feasible": False, f"{o}_reason": reason, f"{o}_steps": -1})
@@ -158,6 +164,17 @@ def rows_to_table(rows: Sequence[dict], mode: str, generation: int, task: Task |
             cols[name] = list(range(len(rows)))
         elif name == "mode":
             cols[name] = [mode] * len(rows)
+        elif name == CHECKED:  # rows read from a run made before the field: every check ran
+            cols[name] = [r.get(name, True) for r in rows]
         else:
             cols[name] = [r[name] for r in rows]
     return pa.Table.from_pydict(cols, schema=sch)
+
+
+def checked_feasible(columns) -> "Any":
+    """The rows of a column dict (``store.table_to_arrays``) that are feasible and whose every
+    check ran (a run made before ``checked`` existed ran them all), as a boolean array."""
+    import numpy as np
+
+    feasible = np.asarray(columns["feasible"], dtype=bool)
+    return feasible & np.asarray(columns[CHECKED], dtype=bool) if CHECKED in columns else feasible

@@ -22,7 +22,7 @@ from typing import Callable
 
 import numpy as np
 
-from .problem import evaluate_rows
+from .problem import check_rows, evaluate_rows
 
 LogFn = Callable[[str], None]
 
@@ -39,9 +39,13 @@ def _chunks(n: int, n_chunks: int) -> list[tuple[int, int]]:
 
 
 def _eval_chunk(vectors: np.ndarray, mode: str, generation: int, start: int, numerics=None, task=None,
-                robust=None) -> list[dict]:
+                robust=None, defer_unique=False) -> list[dict]:
     return evaluate_rows(vectors, mode, generation=generation, start=start, numerics=numerics, task=task,
-                         robust=robust)
+                         robust=robust, defer_unique=defer_unique)
+
+
+def _check_chunk(rows: list[dict], numerics=None, task=None) -> list[dict]:
+    return check_rows(rows, numerics=numerics, task=task)
 
 
 PARENT_CHECK_S = 1.0  # s: how often a pool worker checks that the process that started it lives
@@ -104,9 +108,13 @@ class SerialRunner:
         self.log = log
 
     def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
-                 robust=None) -> list[dict]:
+                 robust=None, defer_unique: bool = False) -> list[dict]:
         return evaluate_rows(vectors, mode, generation=generation, start=0, numerics=numerics, task=task,
-                             robust=robust)
+                             robust=robust, defer_unique=defer_unique)
+
+    def check(self, rows: list[dict], *, generation: int = -1, numerics=None, task=None) -> list[dict]:
+        """Runs the deferred uniqueness checks of ``rows`` (problem.check_rows); results in order."""
+        return check_rows(rows, numerics=numerics, task=task)
 
     def describe(self) -> str:
         return "serial"
@@ -170,17 +178,27 @@ class LocalPoolRunner(SerialRunner):
             f.result()
 
     def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
-                 robust=None) -> list[dict]:
+                 robust=None, defer_unique: bool = False) -> list[dict]:
         vectors = np.asarray(vectors, dtype=float)
-        spans = _chunks(len(vectors), self.workers * self.chunks_per_worker)
+        return self._map(lambda a, b: (_eval_chunk, vectors[a:b], mode, generation, a, numerics, task, robust,
+                                       defer_unique), len(vectors), generation)
+
+    def check(self, rows: list[dict], *, generation: int = -1, numerics=None, task=None) -> list[dict]:
+        """Runs the deferred uniqueness checks of ``rows`` in the workers; results in order."""
+        return self._map(lambda a, b: (_check_chunk, rows[a:b], numerics, task), len(rows), generation)
+
+    def _map(self, call, n: int, generation: int) -> list[dict]:
+        """``n`` items in chunks, ``call(a, b)`` giving the function and arguments of items a..b-1;
+        the rows of every chunk, in order. A worker that dies costs a rebuilt pool and the chunks
+        that had not come back (class docstring)."""
+        spans = _chunks(n, self.workers * self.chunks_per_worker)
         done: dict[int, list[dict]] = {}
         attempts = 0
         while len(done) < len(spans):
             todo = [k for k in range(len(spans)) if k not in done]
             with _sigint_held():  # submit() starts the worker processes
                 pool = self._get_pool()
-                futs = {pool.submit(_eval_chunk, vectors[a:b], mode, generation, a, numerics, task, robust): k
-                        for k in todo for (a, b) in [spans[k]]}
+                futs = {pool.submit(*call(*spans[k])): k for k in todo}
             try:
                 for fut in cf.as_completed(futs):
                     done[futs[fut]] = fut.result()
@@ -240,15 +258,25 @@ class DaskRunner(SerialRunner):
         return f"dask scheduler {self.address or self.client.scheduler.address}"
 
     def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
-                 robust=None) -> list[dict]:
+                 robust=None, defer_unique: bool = False) -> list[dict]:
         vectors = np.asarray(vectors, dtype=float)
-        n_workers = max(1, sum(w.get("nthreads", 1) for w in self.client.scheduler_info()["workers"].values()))
-        spans = _chunks(len(vectors), n_workers * self.chunks_per_worker)
+        spans = self._spans(len(vectors))
         futs = self.client.map(_eval_chunk, [vectors[a:b] for a, b in spans], [mode] * len(spans),
                                [generation] * len(spans), [a for a, _ in spans], [numerics] * len(spans), [task] * len(spans),
-                               [robust] * len(spans), pure=False)
+                               [robust] * len(spans), [defer_unique] * len(spans), pure=False)
         parts = self.client.gather(futs)
         return [row for part in parts for row in part]
+
+    def check(self, rows: list[dict], *, generation: int = -1, numerics=None, task=None) -> list[dict]:
+        """Runs the deferred uniqueness checks of ``rows`` on the cluster; results in order."""
+        spans = self._spans(len(rows))
+        futs = self.client.map(_check_chunk, [rows[a:b] for a, b in spans], [numerics] * len(spans),
+                               [task] * len(spans), pure=False)
+        return [row for part in self.client.gather(futs) for row in part]
+
+    def _spans(self, n: int) -> list[tuple[int, int]]:
+        n_workers = max(1, sum(w.get("nthreads", 1) for w in self.client.scheduler_info()["workers"].values()))
+        return _chunks(n, n_workers * self.chunks_per_worker)
 
     def close(self) -> None:
         if self._own:

@@ -48,6 +48,11 @@ class Evaluation:
     wall_time: float  # s
 
     @property
+    def unchecked(self) -> bool:
+        """True while a grasp's uniqueness check is deferred (``evaluate(..., defer_unique=True)``)."""
+        return any(g.unchecked for g in self.grasps.values())
+
+    @property
     def violation(self) -> float:
         """Sum of the positive parts of the constraints (pymoo's CV)."""
         return float(sum(max(0.0, g) for g in self.constraints.values()))
@@ -96,12 +101,9 @@ _SCENES: "collections.OrderedDict[tuple[GraspObject, Numerics], SceneCache]" = c
 _MAX_SCENES = 16
 
 
-def grasp(design: Design, obj: str | GraspObject | Grasp, *, numerics: Numerics | None = None) -> GraspResult:
-    """Loads ``design`` into this process's compiled scene of ``obj`` and runs the grasp protocol.
-
-    ``obj`` is one of the paper's objects by name, a GraspObject, or a task's Grasp (its target
-    force then replaces ``numerics.force_target``)."""
-    num = numerics or default_config()
+def _scene(obj: str | GraspObject | Grasp, num: Numerics) -> tuple[SceneCache, Numerics]:
+    """This process's compiled scene of ``obj`` and the numerics its grasp runs with (a task's
+    Grasp brings its target force)."""
     if isinstance(obj, Grasp):
         num = _grasp_numerics(num, obj)
         obj = obj.object
@@ -115,8 +117,30 @@ def grasp(design: Design, obj: str | GraspObject | Grasp, *, numerics: Numerics 
             _SCENES.popitem(last=False)
     else:
         _SCENES.move_to_end(key)
+    return scene, num
+
+
+def grasp(design: Design, obj: str | GraspObject | Grasp, *, numerics: Numerics | None = None,
+          defer_unique: bool = False) -> GraspResult:
+    """Loads ``design`` into this process's compiled scene of ``obj`` and runs the grasp protocol.
+
+    ``obj`` is one of the paper's objects by name, a GraspObject, or a task's Grasp (its target
+    force then replaces ``numerics.force_target``). ``defer_unique``: the uniqueness check is put
+    off (``GraspResult.deferred``; :func:`check_grasp` runs it)."""
+    scene, num = _scene(obj, numerics or default_config())
     gm = scene.load(design)
-    return GraspSimulator(gm, numerics=num, data=scene.data).solve()
+    return GraspSimulator(gm, numerics=num, data=scene.data).solve(defer_unique=defer_unique)
+
+
+def check_grasp(design: Design, obj: str | GraspObject | Grasp, result: GraspResult, *,
+                numerics: Numerics | None = None) -> GraspResult:
+    """Runs the uniqueness check that ``grasp(..., defer_unique=True)`` put off (in any process):
+    the same result as ``grasp(design, obj)``. A result with nothing deferred is returned as is."""
+    if result.deferred is None:
+        return result
+    scene, num = _scene(obj, numerics or default_config())
+    gm = scene.load(design)
+    return GraspSimulator(gm, numerics=num, data=scene.data).check_deferred(result)
 
 
 def _grasp_numerics(num: Numerics, g: Grasp) -> Numerics:
@@ -186,19 +210,46 @@ def check_design_for_task(design: Design, task: Task) -> None:
 
 
 def evaluate(design: Design, *, numerics: Numerics | None = None, task: Task | None = None,
-             objects: Mapping[str, GraspObject] | None = None) -> Evaluation:
+             objects: Mapping[str, GraspObject] | None = None, defer_unique: bool = False) -> Evaluation:
     """Every grasp of ``task`` (default: the paper's two), its objectives and constraints.
     Never raises for a valid design of the task.
 
     ``objects`` replaces the task's objects by grasp name (e.g. ``{"cylinder": a cylinder of
-    r = 41 mm}``). Each grasp's target force is the task's (``numerics.force_target`` is not used)."""
+    r = 41 mm}``). Each grasp's target force is the task's (``numerics.force_target`` is not used).
+    ``defer_unique``: the grasps' uniqueness checks are put off (``Evaluation.unchecked``);
+    :func:`finish_checks` runs them and gives what ``evaluate`` gives without it, bit for bit."""
     num = numerics or default_config()
     task = task or _PAPER
     if objects:
         task = task.with_objects(objects)
     check_design_for_task(design, task)
     t0 = time.perf_counter()
-    grasps = {g.name: grasp(design, g, numerics=num) for g in task.grasps}
+    grasps = {g.name: grasp(design, g, numerics=num, defer_unique=defer_unique) for g in task.grasps}
+    return _evaluation(design, grasps, num, task, time.perf_counter() - t0)
+
+
+def finish_checks(ev: Evaluation, *, numerics: Numerics | None = None, task: Task | None = None) -> Evaluation:
+    """``ev`` with the uniqueness checks that ``evaluate(..., defer_unique=True)`` put off run
+    (``task`` and ``numerics`` as given to it); ``ev`` itself when none was."""
+    if not ev.unchecked:
+        return ev
+    return checked_evaluation(ev.design, ev.grasps, numerics=numerics, task=task, wall_time=ev.wall_time)
+
+
+def checked_evaluation(design: Design, grasps: Mapping[str, GraspResult], *, numerics: Numerics | None = None,
+                       task: Task | None = None, wall_time: float = 0.0) -> Evaluation:
+    """The evaluation of ``design`` from its grasps as ``evaluate(..., defer_unique=True)`` left
+    them, their deferred checks run (a worker gets the grasps and the design's vector: a Design
+    is rebuilt from its values, bit for bit)."""
+    num = numerics or default_config()
+    task = task or _PAPER
+    t0 = time.perf_counter()
+    done = {g.name: check_grasp(design, g, grasps[g.name], numerics=num) for g in task.grasps}
+    return _evaluation(design, done, num, task, wall_time + time.perf_counter() - t0)
+
+
+def _evaluation(design: Design, grasps: dict[str, GraspResult], num: Numerics, task: Task,
+                wall_time: float) -> Evaluation:
     objectives, constraints = objectives_and_constraints(design, grasps, num, task)
     reasons = [f"{n}: {g.reason}" for n, g in grasps.items() if not g.feasible]
     reasons += [describe_violation(k, design, grasps, task) for k, v in constraints.items()
@@ -210,8 +261,8 @@ def evaluate(design: Design, *, numerics: Numerics | None = None, task: Task | N
         constraints=constraints,
         feasible=not reasons,
         reason=reasons[0] if reasons else "",
-        wall_time=time.perf_counter() - t0,
+        wall_time=wall_time,
     )
 
 
-__all__ = ["Evaluation", "evaluate", "grasp", "FORCE_KEYS", "CONSTRAINT_NAMES", "OBJECTIVE_NAMES"]
+__all__ = ["Evaluation", "evaluate", "finish_checks", "checked_evaluation", "grasp", "check_grasp", "FORCE_KEYS", "CONSTRAINT_NAMES", "OBJECTIVE_NAMES"]

@@ -58,6 +58,15 @@ class GraspResult:
     # (PATH_STARTS); NaN without friction or when the search itself failed.
     path_spread: float = math.nan
     path_force_spread: float = math.nan  # N: the largest max - min of F0, FL1..FL3 over those paths
+    # The uniqueness check not yet run (``solve(defer_unique=True)``): what it needs to run later
+    # (``GraspSimulator.check_deferred``); None once it has run or when it was not deferred.
+    deferred: "DeferredCheck | None" = dataclasses.field(default=None, compare=False, repr=False)
+
+    @property
+    def unchecked(self) -> bool:
+        """True while the grasp's uniqueness check is deferred and not yet run: its ``feasible``
+        then means "found, not yet known to be the only settled state"."""
+        return self.deferred is not None
 
     @property
     def F_total_actuator(self) -> float:
@@ -70,6 +79,22 @@ class GraspResult:
         return np.array([self.forces[k] for k in ("F0", "FL1", "FL2", "FL3")])
 
 
+@dataclasses.dataclass(frozen=True)
+class DeferredCheck:
+    """A uniqueness check put off (``GraspSimulator.solve(defer_unique=True)``): the search's
+    answer and MuJoCo's whole integration state at its end (``mjSTATE_INTEGRATION``: positions,
+    velocities, controls and the constraint solver's warm start), so that the check, run later on
+    the same design in any process, does exactly what it would have done at once."""
+
+    F_A: float
+    qpos: tuple[float, ...]
+    forces: tuple[float, ...]  # (7,) in FORCE_KEYS order
+    norm: float
+    penetration: float
+    state: tuple[float, ...]  # mj_getState(..., mjSTATE_INTEGRATION)
+
+
+_INTEGRATION = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 _BADQPOS = int(mujoco.mjtWarning.mjWARN_BADQPOS)
 _BADQVEL = int(mujoco.mjtWarning.mjWARN_BADQVEL)
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
@@ -89,6 +114,8 @@ UNIQUE_Q_TOL = 1e-4  # rad
 # again with its first tension scaled by these factors (other staircases) and reports the spread of
 # F_A; more than PATH_SPREAD_MAX is infeasible.
 PATH_STARTS = (0.9, 1.1)
+# Every reason the uniqueness check (frictionless) gives begins with this; no reason of the search does.
+NOT_UNIQUE = "more than one"
 PATH_SPREAD_MAX = 0.02
 # ... and each of the forces F0, FL1..FL3 (whose spread sets σ, an objective) may differ over those
 # paths by at most 2 % of F_C (0.04 N at 2 N): F_A alone can agree to 1 % while the split between the
@@ -422,7 +449,11 @@ class GraspSimulator:
         self._stays_put_steps = _steps(self.num.stays_put_time, dt)
 
     # -- the protocol ------------------------------------------------------------------------
-    def solve(self) -> GraspResult:
+    def solve(self, *, defer_unique: bool = False) -> GraspResult:
+        """The grasp protocol. ``defer_unique``: without contact friction, stop after the tension
+        search and return its answer with the uniqueness check put off (``GraspResult.deferred``;
+        :meth:`check_deferred` runs it later and gives what this call would have given at once).
+        An optimiser uses it to check only the designs that would survive (docs/optimisation.md)."""
         num = self.num
         self.steps = 0
         self.forwards = 0
@@ -431,6 +462,15 @@ class GraspSimulator:
         spread = force_spread = math.nan
         try:
             found = self._search(num.tension_start)
+            if num.check_unique and defer_unique and not self._contact_friction:
+                # d is at the answer (its static solution, forwarded): what the check starts from
+                state = np.empty(mujoco.mj_stateSize(self.m, _INTEGRATION))
+                mujoco.mj_getState(self.m, self.d, state, _INTEGRATION)
+                deferred = DeferredCheck(F_A=found.F_A, qpos=tuple(found.qpos.tolist()),
+                                         forces=tuple(found.forces.tolist()), norm=found.norm,
+                                         penetration=found.penetration, state=tuple(state.tolist()))
+                return dataclasses.replace(self._result(found, feasible=True, reason="", violation=0.0),
+                                           deferred=deferred)
             if num.check_unique:
                 if self._contact_friction:  # repeatability over perturbed loading paths
                     spread, force_spread, reason = self._path_spread(found)
@@ -455,6 +495,35 @@ class GraspSimulator:
                 gap += GAP_SLOPE * self._object_distance(best)
             return self._result(best, feasible=False, reason=e.reason, violation=float(max(gap, tol)),
                                 path_spread=spread, path_force_spread=force_spread)
+
+    def check_deferred(self, result: GraspResult) -> GraspResult:
+        """Runs the uniqueness check that ``solve(defer_unique=True)`` put off, on this
+        simulator's scene loaded with the same design; returns the result ``solve()`` gives at
+        once, bit for bit (the same answer, reason, violation and step count)."""
+        dc = result.deferred
+        if dc is None:
+            return result
+        self.steps = 0
+        self.forwards = 0
+        mujoco.mj_setState(self.m, self.d, np.asarray(dc.state, dtype=float), _INTEGRATION)
+        self._F_A = dc.F_A
+        found = _State(F_A=dc.F_A, qpos=np.array(dc.qpos), forces=np.array(dc.forces), norm=dc.norm,
+                       penetration=dc.penetration)
+        try:
+            second = self._second_equilibrium(found)
+        except _Failure as e:
+            second = e.reason
+        if second:
+            # as solve()'s failure branch: the answer is the closest settled state (the search's
+            # own), its gaps measured there (a forward where the check left d elsewhere)
+            forwards = self.forwards + (0 if np.array_equal(self.d.qpos, found.qpos) else 1)
+            return dataclasses.replace(result, feasible=False, reason=second,
+                                       violation=float(max(abs(self.num.force_target - dc.norm), self.num.force_tol)),
+                                       steps=result.steps + self.steps, forwards=result.forwards + forwards,
+                                       deferred=None)
+        self._restore(found)
+        return dataclasses.replace(result, steps=result.steps + self.steps, forwards=result.forwards + self.forwards,
+                                   deferred=None)
 
     def _restore(self, st: _State) -> None:
         """Puts ``d`` at rest at the state ``st`` with its tension applied, forwarded."""
@@ -619,11 +688,11 @@ class GraspSimulator:
             try:
                 other = self.equilibrium_at(found.F_A)
             except _Failure as e:
-                return f"more than one outcome at F_A = {found.F_A:.4g} N: from {label}, {e.reason}"
+                return f"{NOT_UNIQUE} outcome at F_A = {found.F_A:.4g} N: from {label}, {e.reason}"
             dq = float(np.max(np.abs(other.qpos[fq] - found.qpos[fq])))
             df = float(np.max(np.abs(other.forces - found.forces)))
             if dq > UNIQUE_Q_TOL or df > tol:
-                return (f"more than one settled state at F_A = {found.F_A:.4g} N: |F| = {found.norm:.4g} N "
+                return (f"{NOT_UNIQUE} settled state at F_A = {found.F_A:.4g} N: |F| = {found.norm:.4g} N "
                         f"with the object at z = {z_found * 1e3:.2f} mm loading gradually, {other.norm:.4g} N "
                         f"at z = {self._height_of(other) * 1e3:.2f} mm from {label}")
         return ""
