@@ -17,7 +17,13 @@ still took part in the ranking it lost.
 
 from __future__ import annotations
 
+import math
+
+from ..sim.grasp import NOT_UNIQUE
+from ..sim.numerics import Numerics
+from ..sim.task import Task
 from .problem import PENDING
+from .record import constraint_column
 
 
 def pending(member) -> bool:
@@ -45,3 +51,31 @@ class CheckSurvivors:
             todo = [ind for ind in survivors if pending(ind)]
             if not todo or not problem.check_members(todo):
                 return survivors  # all checked, or every check passed: the same choice stands
+
+
+def as_evaluated(row: dict, *, numerics: Numerics, task: Task) -> dict:
+    """A stored row of a run with deferred checks as its evaluation first gave it, before any
+    check (for rebuilding the run's state from its Parquet files): a grasp whose stored reason is a
+    failed uniqueness check (``NOT_UNIQUE``) was found, so it is put back as found (its objective,
+    its ``norm`` constraint, the row's ``feasible``); every row whose grasps reached the check is
+    pending, with the stored row as what its check gives (``_StoredRows.check``)."""
+    failed = [o for o in task.names if not row[f"{o}_feasible"] and str(row[f"{o}_reason"]).startswith(NOT_UNIQUE)]
+    reached = failed or [o for o in task.names if row[f"{o}_feasible"]]
+    if not reached:
+        return row
+    r = dict(row)
+    for o in failed:
+        spec = task.grasp(o)
+        r[f"{o}_feasible"], r[f"{o}_reason"] = True, ""
+        r[constraint_column(f"{o}.norm")] = abs(row[f"{o}_norm"] - spec.force_target) - numerics.force_tol
+    for f, name, kind in task.objectives:
+        if name in failed:
+            r[f] = row[f"{name}_F_A"] if kind == "F_A" else row[f"{name}_std"]
+    if failed:
+        others = [c for c in task.constraint_names if not c.endswith(".norm")]
+        r["feasible"] = all(r[f"{o}_feasible"] for o in task.names) and \
+            all(not (r[constraint_column(c)] > 0) for c in others)
+        r["cv"] = float(sum(max(0.0, r[constraint_column(c)]) for c in task.constraint_names
+                            if math.isfinite(r[constraint_column(c)])))
+    r[PENDING] = ("stored", row)
+    return r

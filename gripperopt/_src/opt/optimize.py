@@ -39,8 +39,9 @@ from ..sim.design_space import MODES, design_from_dict, parameters, save_design
 from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
 from ..sim.task import Task, load_task, paper_task
 from ..sim.scenes import OBJECT_STARTS
-from .problem import PENALTY, GripperProblem, full_vector
-from .record import objective_columns, rows_to_table
+from .deferred_checks import as_evaluated
+from .problem import PENALTY, PENDING, GripperProblem, full_vector
+from .record import CHECKED, objective_columns, rows_to_table
 from .selection import best_row, force_sum, rule_text
 from ..versions import machine_drift, machine_info, package_versions, version_drift
 from .robust import KEYS as ROBUST_KEYS, RobustError, RobustSetting, check_robust
@@ -414,7 +415,19 @@ class _StoredRows:
         if not np.array_equal(X, np.asarray(vectors, dtype=float)):
             raise _NoReplay(f"the designs of {store.gen_file(self.out, 'evaluations', generation)} are not those "
                             f"the search asks for again")
+        if kw.get("defer_unique"):  # each row as the survival first saw it, its stored checks to come
+            return [as_evaluated(r, numerics=self.config.numerics, task=self.config.task) for r in rows]
         return rows
+
+    def check(self, rows, *, generation=-1, **kw) -> list[dict]:
+        """The stored rows of the checks the run made (as_evaluated kept them)."""
+        out = []
+        for r in rows:
+            stored = r[PENDING][1]
+            if not stored[CHECKED]:
+                raise _NoReplay(f"generation {generation} asks again for a check the run never made")
+            out.append(stored)
+        return out
 
 
 def _replay(out: Path, config: RunConfig, done: int):
