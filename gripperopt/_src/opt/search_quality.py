@@ -34,6 +34,7 @@ from ..sim.design_space import design_to_vector, random_designs
 from ..sim.numerics import default_config
 from ..sim.task import Task, paper_task
 from .selection import feasible_rows, force_sum, meets_rule
+from .record import checked_feasible
 from .store import open_run, read_evaluations, read_population, table_to_arrays
 
 SIGMA_REFERENCE_N = 1.0  # above every σ: σ <= 0.866 F_C / 2 for four forces >= 0 that sum to F_C = 2 N
@@ -78,7 +79,8 @@ def _run_scores(run: Path) -> dict:
     ev = table_to_arrays(read_evaluations(run))
     last = table_to_arrays(read_population(run))
     F = np.column_stack([ev[k] for k in task.objective_names])
-    return score(F, ev["feasible"], ev["generation"], float(np.mean(last["feasible"])), task)
+    # feasible and checked: a child whose deferred check never ran (unique_check = "survivors") is not counted
+    return score(F, checked_feasible(ev), ev["generation"], float(np.mean(last["feasible"])), task)
 
 
 def parse_method(method: str) -> tuple[str, dict]:

@@ -30,7 +30,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ..errors import GripperoptError
-from ..opt.record import FORCE_KEYS
+from ..opt.record import FORCE_KEYS, checked_feasible
 from ..opt.selection import STD_LIMIT_N, best_row, force_sum
 from ..opt.store import Columns, Run, RunError, read_run
 from ..sim.design_space import Design, design_from_dict, parameters
@@ -302,12 +302,13 @@ def _run_data(run: Run, task: Task) -> dict[str, Any]:
 
 
 def _evaluations(run: Run, task: Task) -> list[list[float]]:
-    """Every feasible evaluation's objectives (rounded to 0.1 mN), for the background of the plots."""
+    """Every feasible evaluation's objectives (rounded to 0.1 mN), for the background of the plots
+    (feasible and checked: record.checked_feasible)."""
     out = []
     for g in sorted(run.evaluations):
         c = run.evaluations[g]
         F = np.column_stack([np.asarray(c[f], dtype=float) for f in task.objective_names])
-        ok = np.asarray(c["feasible"], dtype=bool) & np.all(np.isfinite(F), axis=1)
+        ok = checked_feasible(c) & np.all(np.isfinite(F), axis=1)
         out += np.round(F[ok], 4).tolist()
     return out
 
