@@ -32,6 +32,7 @@ import math
 import mujoco
 import numpy as np
 
+from . import linalg
 from .builder import GraspModel
 from .numerics import Numerics, contact_force_norm, contact_friction_on, default_config
 
@@ -94,16 +95,9 @@ PATH_SPREAD_MAX = 0.02
 # paths by at most 2 % of F_C (0.04 N at 2 N): F_A alone can agree to 1 % while the split between the
 # palm and the phalanges, and σ with it, moves by 0.1 N (measured, docs/model.md).
 PATH_FORCE_SPREAD_MAX = 0.02  # x F_C
-
-
-def _pinv(a: np.ndarray, rcond: float) -> np.ndarray:
-    """``np.linalg.pinv(a, rcond=rcond)`` of a small real matrix: the same arithmetic (singular
-    values at or below rcond x the largest are dropped) without its general-case overhead."""
-    u, s, vt = np.linalg.svd(a, full_matrices=False)
-    large = s > rcond * s.max()
-    inv = np.zeros_like(s)
-    inv[large] = 1.0 / s[large]
-    return vt.T @ (inv[:, None] * u.T)
+# The static solve's least-squares step drops the singular values of the Jacobian at or below
+# PINV_RCOND x the largest (lstsq's rule; numpy's pinv default is 1e-15).
+PINV_RCOND = 1e-10
 
 
 def _steps(duration: float, timestep: float) -> int:
@@ -175,6 +169,8 @@ class GraspSimulator:
             self._fd_basis[gm.object_dof, 3] = 1.0
         else:
             self._fd_basis = np.eye(nv)
+        self._fd_basis_rows = self._fd_basis.tolist()
+        self._J_pinv: np.ndarray | None = None  # the static solve's last operator (static_solve)
         # The settle test compares joint velocities (rad/s) and the object's velocity over a
         # finger-sized lever (m/s / SETTLE_LEVER) with one threshold.
         self._vel_scale = np.ones(self.m.nv)
@@ -283,29 +279,37 @@ class GraspSimulator:
         """Newton on the net generalized force from the current state. True if converged.
 
         The finite-difference Jacobian is kept while it keeps the residual falling fast
-        (chord steps) and rebuilt when it does not. On success ``d`` is at the solution.
+        (chord steps) and rebuilt when it does not. On success ``d`` is at the solution and
+        ``_J_pinv`` is the last least-squares operator used, (nv, nv): basis @ pinv(J), or None
+        if none was built. The linear algebra is linalg's, not BLAS: the same bits on every
+        machine (docs/model.md, "The BLAS-free static solve").
         """
+        self._J_pinv = None
         num = self.num
         q = self.d.qpos.copy()
         r = self.residual(q)
         basis = self._fd_basis
+        basis_rows = self._fd_basis_rows
         J = np.empty((self._nv, basis.shape[1]))
         fresh = False
         have_J = False
+        J_pinv = None
+        converged = False
         for _ in range(num.static_max_iter):
             rn = np.abs(r).max()
             if not math.isfinite(rn):
                 raise _Failure("simulation unstable: NaN in the static solve")
             if rn < num.static_tol:
-                return True
+                converged = True
+                break
             if not have_J:
                 for k in range(basis.shape[1]):
                     J[:, k] = (self.residual(q + num.fd_eps * basis[:, k]) - r) / num.fd_eps
-                # the least-squares (minimum-norm) step of lstsq(J, r, rcond=1e-10), kept as
-                # J's pseudo-inverse so that chord steps cost a matrix-vector product
-                J_pinv = basis @ _pinv(J, 1e-10)
+                # the least-squares (minimum-norm) step of lstsq(J, r, rcond=PINV_RCOND), kept as
+                # the operator basis @ pinv(J) so that chord steps cost a matrix-vector product
+                J_pinv = linalg.matmul_rows(basis_rows, linalg.pinv_rows(J.tolist(), PINV_RCOND))
                 have_J = fresh = True
-            dq = -(J_pinv @ r)
+            dq = np.array(linalg.neg_matvec(J_pinv, r.tolist()))
             step = 1.0
             for _ls in range(8):
                 q_new = q + step * dq
@@ -325,7 +329,11 @@ class GraspSimulator:
                 have_J = False
             fresh = False
             q, r = q_new, r_new
-        return np.abs(r).max() < num.static_tol
+        else:
+            converged = bool(np.abs(r).max() < num.static_tol)
+        if converged and J_pinv is not None:
+            self._J_pinv = np.array(J_pinv)
+        return converged
 
     def _search_value(self, st: _State) -> float:
         """The function whose root the tension search finds, N: |F| - F_C in contact, and below
