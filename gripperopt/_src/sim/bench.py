@@ -12,6 +12,7 @@ import numpy as np
 
 from .design_space import Design, design_from_dict, random_designs
 from .evaluate import evaluate
+from . import native
 
 
 FEASIBLE_DESIGNS = Path(__file__).with_name("feasible_designs.json")
@@ -60,6 +61,7 @@ def run_bench(n: int, *, seed: int = 0, mode: str = "variable", feasible: bool =
         "feasible_share": feasible / n,
         "grasp_reached_target_share": {k: v / n for k, v in grasp_ok.items()},
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+        "static_solve": native.status(),  # compiled or Python (and why): the timing depends on it
     }
 
 
@@ -73,4 +75,5 @@ def format_bench(r: dict) -> str:
         f"mj_forward per grasp: median {r['median_forwards_per_grasp']:.0f}",
         f"  feasible designs: {100 * r['feasible_share']:.1f} %; grasps reaching |F| = 2 N: "
         + ", ".join(f"{k} {100 * v:.0f} %" for k, v in r["grasp_reached_target_share"].items()),
+        f"  {r['static_solve']}",
     ])

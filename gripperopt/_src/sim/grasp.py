@@ -26,13 +26,14 @@ friction and the pinch start").
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import math
 
 import mujoco
 import numpy as np
 
-from . import linalg
+from . import linalg, native
 from .builder import GraspModel
 from .numerics import Numerics, contact_force_norm, contact_friction_on, default_config
 
@@ -171,6 +172,16 @@ class GraspSimulator:
             self._fd_basis = np.eye(nv)
         self._fd_basis_rows = self._fd_basis.tolist()
         self._J_pinv: np.ndarray | None = None  # the static solve's last operator (static_solve)
+        # The compiled static solve where it is built and applies (not with tendon friction, whose
+        # residual updates the tensions in Python); the same bits as the Python path.
+        lib = native.library()
+        self._native = lib if lib is not None and not self._friction and nv <= lib.gripperopt_max_nv() else None
+        self._basis_c = np.ascontiguousarray(self._fd_basis, dtype=np.float64)
+        self._jp_c = np.zeros((nv, nv))
+        dbl = ctypes.POINTER(ctypes.c_double)
+        self._native_args = (self._basis_c.ctypes.data_as(dbl), self._jp_c.ctypes.data_as(dbl))
+        self._native_have = ctypes.c_int(0)
+        self._native_forwards = ctypes.c_longlong(0)
         # The settle test compares joint velocities (rad/s) and the object's velocity over a
         # finger-sized lever (m/s / SETTLE_LEVER) with one threshold.
         self._vel_scale = np.ones(self.m.nv)
@@ -276,6 +287,32 @@ class GraspSimulator:
         return d.qfrc_smooth + d.qfrc_constraint
 
     def static_solve(self) -> bool:
+        """The static solve (``_static_solve_python``), compiled where available: True if converged."""
+        if self._native is not None:
+            return self._static_solve_native()
+        return self._static_solve_python()
+
+    def _static_solve_native(self) -> bool:
+        """``_static_solve_python`` in C (``_static_native.c``): the same steps, bits and counts."""
+        self._J_pinv = None
+        num = self.num
+        have, fw = self._native_have, self._native_forwards
+        fw.value = 0
+        basis, jp = self._native_args
+        rc = self._native.gripperopt_static_solve(
+            self.m._address, self.d._address, basis, self._basis_c.shape[1], int(num.static_max_iter),
+            float(num.static_tol), float(num.fd_eps), PINV_RCOND, jp, ctypes.byref(have), ctypes.byref(fw))
+        self.forwards += fw.value
+        if rc == -1:
+            raise _Failure("simulation unstable: NaN in the static solve")
+        if rc < 0:  # pragma: no cover - __init__ checks the sizes
+            raise RuntimeError(f"the compiled static solve refused nv = {self._nv}, basis width "
+                               f"{self._basis_c.shape[1]}: allowed nv <= {self._native.gripperopt_max_nv()}")
+        if rc == 1 and have.value:
+            self._J_pinv = self._jp_c.copy()
+        return rc == 1
+
+    def _static_solve_python(self) -> bool:
         """Newton on the net generalized force from the current state. True if converged.
 
         The finite-difference Jacobian is kept while it keeps the residual falling fast

@@ -1,0 +1,170 @@
+"""The compiled static solve against the Python one (bit for bit), its fallback, and the BLAS-free
+pseudo-inverse against numpy's."""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import gripperopt
+from gripperopt import GraspSimulator, compile_grasp_model
+from gripperopt import linalg, native
+
+# linalg.pinv_rows against np.linalg.pinv: the largest entry difference relative to the largest
+# entry, for matrices of condition number <= 1e4 (both are backward stable: ~cond x eps apart).
+PINV_REL_TOL = 1e-11
+RCOND = 1e-10
+N_RANDOM = 14  # seeded random designs, with the first 6 shipped feasible ones: 20 designs x 2 grasps
+
+needs_native = pytest.mark.skipif(native.library() is None, reason=native.status())
+
+
+def _designs():
+    return (list(gripperopt.feasible_designs()[:6]) + list(gripperopt.random_designs(N_RANDOM // 2, "variable", seed=23))
+            + list(gripperopt.random_designs(N_RANDOM // 2, "fixed", seed=24)))
+
+
+def _bits(x) -> list[str]:
+    """Every float of a result as float.hex (NaN-safe exact comparison)."""
+    return [float(v).hex() for v in np.ravel(np.asarray(x, dtype=float))]
+
+
+def _solve(design, obj, use_native: bool):
+    sim = GraspSimulator(compile_grasp_model(design, obj))
+    if not use_native:
+        sim._native = None
+    assert (sim._native is not None) == use_native
+    return sim, sim.solve()
+
+
+@needs_native
+@pytest.mark.parametrize("obj", ["box", "cylinder"])
+def test_compiled_and_python_static_solve_give_the_same_bits(obj):
+    compared = feasible = 0
+    for i, design in enumerate(_designs()):
+        sim_c, c = _solve(design, obj, True)
+        sim_p, p = _solve(design, obj, False)
+        where = f"design {i}, {obj}"
+        assert c.feasible == p.feasible and c.reason == p.reason, where
+        assert _bits(c.F_A) == _bits(p.F_A), f"{where}: F_A {c.F_A!r} (C) != {p.F_A!r} (Python)"
+        assert _bits([c.forces[k] for k in sorted(c.forces)]) == _bits([p.forces[k] for k in sorted(p.forces)]), where
+        assert _bits(c.q) == _bits(p.q) and _bits(c.object_z) == _bits(p.object_z), where
+        assert (c.forwards, c.steps) == (p.forwards, p.steps), f"{where}: forwards/steps {c.forwards, c.steps} != {p.forwards, p.steps}"
+        assert _bits(sim_c.d.qpos) == _bits(sim_p.d.qpos), where
+        compared += 1
+        feasible += c.feasible
+    assert compared == 20
+    assert feasible >= 6, f"only {feasible} feasible grasps compared: the comparison needs full searches"
+
+
+@needs_native
+def test_compiled_static_solve_keeps_the_same_operator_and_state():
+    """One static solve from a settled state, both paths: the same qpos, forwards and _J_pinv."""
+    design = gripperopt.feasible_designs()[0]
+    out = []
+    for use_native in (True, False):
+        sim = GraspSimulator(compile_grasp_model(design, "cylinder"))
+        if not use_native:
+            sim._native = None
+        sim.reset()
+        sim.settle(5.0)
+        before = sim.forwards
+        ok = sim.static_solve()
+        assert sim._J_pinv is not None and sim._J_pinv.shape == (sim._nv, sim._nv)
+        out.append((ok, sim.forwards - before, _bits(sim.d.qpos), _bits(sim._J_pinv)))
+    assert out[0][0] and out[0] == out[1]
+
+
+@needs_native
+def test_compiled_pinv_is_the_python_pinv_bit_for_bit():
+    lib = native.library()
+    rng = np.random.default_rng(5)
+    for shape in [(7, 4), (7, 7), (4, 7), (3, 1)] * 5:
+        a = rng.normal(size=shape) * 10.0 ** rng.uniform(-4, 4, size=shape[1])
+        a[:, rng.integers(shape[1])] *= rng.choice([0.0, 1e-12, 1.0])
+        out = np.zeros(shape[::-1])
+        ac = np.ascontiguousarray(a)
+        dbl = ctypes.POINTER(ctypes.c_double)
+        lib.gripperopt_pinv(ac.ctypes.data_as(dbl), shape[0], shape[1], RCOND, out.ctypes.data_as(dbl))
+        assert _bits(out) == _bits(linalg.pinv_rows(a.tolist(), RCOND))
+
+
+def _pinv_cases():
+    rng = np.random.default_rng(7)
+    cases = []
+    for shape in [(7, 4), (7, 7), (4, 7), (3, 3)]:
+        u, _ = np.linalg.qr(rng.normal(size=(shape[0], shape[0])))
+        v, _ = np.linalg.qr(rng.normal(size=(shape[1], shape[1])))
+        k = min(shape)
+        s = np.logspace(0, -4, k) * 10.0 ** rng.uniform(-3, 3)  # condition number 1e4
+        cases.append(("full rank", u[:, :k] @ np.diag(s) @ v[:, :k].T))
+    low = rng.normal(size=(7, 2)) @ rng.normal(size=(2, 4))  # rank 2 of 4 (the rest ~1e-16 of the largest)
+    cases.append(("rank 2", low))
+    zero_col = rng.normal(size=(7, 4))
+    zero_col[:, 3] = 0.0  # the object's column where nothing touches it
+    cases.append(("zero column", zero_col))
+    dup = rng.normal(size=(7, 4))
+    dup[:, 2] = dup[:, 1]
+    cases.append(("two equal columns", dup))
+    cases.append(("zero", np.zeros((7, 4))))
+    return cases
+
+
+@pytest.mark.parametrize("label,a", _pinv_cases(), ids=lambda x: x if isinstance(x, str) else "")
+def test_pinv_matches_numpy(label, a):
+    got = np.array(linalg.pinv_rows(a.tolist(), RCOND))
+    want = np.linalg.pinv(a, rcond=RCOND)
+    assert got.shape == want.shape
+    scale = max(float(np.abs(want).max()), 1e-300)
+    err = float(np.abs(got - want).max()) / scale
+    assert err <= PINV_REL_TOL or (not want.any() and not got.any()), f"{label}: relative difference {err:.3g}"
+
+
+def test_python_path_is_forced_by_the_environment_variable():
+    code = ("import gripperopt; from gripperopt import native; "
+            "from gripperopt import GraspSimulator, compile_grasp_model; "
+            "sim = GraspSimulator(compile_grasp_model(gripperopt.feasible_designs()[0], 'cylinder')); "
+            "r = sim.solve(); print(native.status()); print(sim._native is None, r.feasible, r.F_A.hex(), r.forwards)")
+    out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, GRIPPEROPT_NATIVE="0"),
+                         capture_output=True, text=True, check=True).stdout.splitlines()
+    assert out[0] == "static solve: Python (the compiled one is not used: GRIPPEROPT_NATIVE=0 forces it)"
+    forced_python, feasible, fa_hex, forwards = out[1].split()
+    assert forced_python == "True" and feasible == "True"
+    sim, r = _solve(gripperopt.feasible_designs()[0], "cylinder", native.library() is not None)
+    assert (fa_hex, int(forwards)) == (r.F_A.hex(), r.forwards)
+
+
+def test_missing_library_falls_back_with_one_line(monkeypatch):
+    monkeypatch.setattr(native, "library_path", lambda: None)
+    try:
+        assert native.reload() is None
+        line = native.status()
+        assert line.startswith("static solve: Python (the compiled one is not used: the compiled library")
+        assert "\n" not in line
+        sim = GraspSimulator(compile_grasp_model(gripperopt.feasible_designs()[0], "box"))
+        assert sim._native is None and sim.solve().feasible
+    finally:
+        monkeypatch.undo()
+        native.reload()
+
+
+def test_bad_environment_value_is_refused(monkeypatch):
+    monkeypatch.setenv(native.ENV, "maybe")
+    try:
+        with pytest.raises(ValueError, match="GRIPPEROPT_NATIVE = 'maybe': allowed are 0"):
+            native.reload()
+    finally:
+        monkeypatch.delenv(native.ENV)
+        native.reload()
+
+
+def test_nan_pinv_input_stops():
+    a = [[math.nan, 1.0], [0.0, 1.0], [1.0, 2.0]]
+    out = linalg.pinv_rows(a, RCOND)  # terminates; the NaN column is dropped, not spread
+    assert len(out) == 2 and len(out[0]) == 3
