@@ -154,6 +154,21 @@ def test_missing_library_falls_back_with_one_line(monkeypatch):
         native.reload()
 
 
+@needs_native
+def test_library_built_for_another_mujoco_is_not_used(monkeypatch):
+    import mujoco
+
+    monkeypatch.setattr(mujoco, "mj_version", lambda: 9999999)
+    try:
+        assert native.reload() is None
+        line = native.status()
+        assert "was built for mujoco" in line and "rebuild it" in line and "\n" not in line
+    finally:
+        monkeypatch.undo()
+        native.reload()
+    assert native.library() is not None
+
+
 def test_bad_environment_value_is_refused(monkeypatch):
     monkeypatch.setenv(native.ENV, "maybe")
     try:
