@@ -94,6 +94,9 @@ PATH_SPREAD_MAX = 0.02
 # paths by at most 2 % of F_C (0.04 N at 2 N): F_A alone can agree to 1 % while the split between the
 # palm and the phalanges, and σ with it, moves by 0.1 N (measured, docs/model.md).
 PATH_FORCE_SPREAD_MAX = 0.02  # x F_C
+# The tension search's Newton step (GraspSimulator._tension_slope): d|F|/dF_A from the linearised
+# equilibrium at F_A (1 + SLOPE_STEP).
+SLOPE_STEP = 1e-2
 
 
 def _pinv(a: np.ndarray, rcond: float) -> np.ndarray:
@@ -162,6 +165,7 @@ class GraspSimulator:
         self._contact_friction = contact_friction_on(self.num)
         self._best: _State | None = None  # the settled state closest to F_C so far (solve)
         self._F_A = 0.0
+        self._J_pinv: np.ndarray | None = None  # (nv, nv): the last static solve's basis @ pinv(J)
         # Directions of the static solve's finite differences, (nv, k): every coordinate, or,
         # with the fingers coupled as mirror images, each joint pair moved together and the
         # object (4 instead of 7 forward passes per Jacobian; the coupled fingers never leave
@@ -292,6 +296,7 @@ class GraspSimulator:
         J = np.empty((self._nv, basis.shape[1]))
         fresh = False
         have_J = False
+        self._J_pinv = None
         for _ in range(num.static_max_iter):
             rn = np.abs(r).max()
             if not math.isfinite(rn):
@@ -304,6 +309,7 @@ class GraspSimulator:
                 # the least-squares (minimum-norm) step of lstsq(J, r, rcond=1e-10), kept as
                 # J's pseudo-inverse so that chord steps cost a matrix-vector product
                 J_pinv = basis @ _pinv(J, 1e-10)
+                self._J_pinv = J_pinv
                 have_J = fresh = True
             dq = -(J_pinv @ r)
             step = 1.0
@@ -326,6 +332,28 @@ class GraspSimulator:
             fresh = False
             q, r = q_new, r_new
         return np.abs(r).max() < num.static_tol
+
+    def _tension_slope(self, st: _State) -> float | None:
+        """d|F|/dF_A at the settled state ``st`` (``d`` there, forwarded at st.F_A), from the static
+        solve's last Jacobian: the residual with the tension raised by SLOPE_STEP x F_A, one Newton
+        step from st.qpos, and |F| there. None where there is no Jacobian or no contact. Leaves ``d``
+        at ``st``, forwarded (3 forward passes in all)."""
+        J_pinv = self._J_pinv
+        if J_pinv is None or st.norm <= 0.0 or st.F_A <= 0.0:
+            return None
+        d = self.d
+        dF = SLOPE_STEP * st.F_A
+        try:
+            self._set_tension(st.F_A + dF)
+            mujoco.mj_forwardSkip(self.m, d, mujoco.mjtStage.mjSTAGE_VEL, 0)
+            self.forwards += 1
+            r = d.qfrc_smooth + d.qfrc_constraint
+            self.residual(st.qpos - J_pinv @ r)
+            up = self.measure(st.F_A + dF)
+        finally:
+            self._restore(st)
+        slope = (up.norm - st.norm) / dF
+        return slope if math.isfinite(slope) else None
 
     def _search_value(self, st: _State) -> float:
         """The function whose root the tension search finds, N: |F| - F_C in contact, and below
@@ -540,27 +568,44 @@ class GraspSimulator:
                 if last == "hi" and lo is not None:
                     glo *= 0.5
                 last = "hi"
+            F_newton = None
+            if not self._contact_friction and st.norm > 0.0:
+                slope = self._tension_slope(st)
+                if slope is not None and slope > 0.0:
+                    F_newton = F - g / slope
             if lo is not None and hi is not None:
                 if abs(hi.F_A - lo.F_A) < 1e-6 * max(hi.F_A, lo.F_A):
                     raise _Failure(
                         f"|F| jumps from {lo.norm:.3g} to {hi.norm:.3g} N at F_A = {hi.F_A:.4g} N "
                         f"(snap-through): no settled state has |F| = {target:g} N"
                     )
-                F = (lo.F_A * ghi - hi.F_A * glo) / (ghi - glo)
+                # Newton where it stays inside the bracket and moves at most half its width (else it
+                # is jumping across a change of the contacts), Illinois otherwise
+                if (F_newton is not None and lo.F_A < F_newton < hi.F_A
+                        and abs(F_newton - F) <= 0.5 * abs(hi.F_A - lo.F_A)):
+                    F = F_newton
+                else:
+                    F = (lo.F_A * ghi - hi.F_A * glo) / (ghi - glo)
             elif hi is None:  # still below the target: extrapolate
                 if F >= num.tension_max:
                     raise _Failure(
                         f"|F| never reaches {target:g} N: {st.norm:.3g} N at F_A = {F:.4g} N"
                     )
-                if prev is not None and g > prev_g:  # secant through the last two states
-                    F_new = F + (F - prev.F_A) * (-g) / (g - prev_g)
-                elif st.norm > 1e-3:  # through the origin
-                    F_new = F * target / st.norm
+                if F_newton is not None:  # Newton, at most 4x
+                    F = min(num.tension_max, 4.0 * F, F_newton)
                 else:
-                    F_new = 4.0 * F
-                F = min(num.tension_max, min(4.0 * F, max(1.25 * F, 1.02 * F_new)))
+                    if prev is not None and g > prev_g:  # secant through the last two states
+                        F_new = F + (F - prev.F_A) * (-g) / (g - prev_g)
+                    elif st.norm > 1e-3:  # through the origin
+                        F_new = F * target / st.norm
+                    else:
+                        F_new = 4.0 * F
+                    F = min(num.tension_max, min(4.0 * F, max(1.25 * F, 1.02 * F_new)))
             else:  # above the target from the first tension: come down
-                F = F * max(0.25, min(0.8, target / st.norm * 0.98))
+                if F_newton is not None:  # Newton, at most to F / 4
+                    F = max(0.25 * F, F_newton)
+                else:
+                    F = F * max(0.25, min(0.8, target / st.norm * 0.98))
                 if F < 1e-3:
                     raise _Failure("|F| exceeds the target at any tension")
         if found is None:
