@@ -7,7 +7,10 @@ Protocol (reasons and measurements in docs/model.md):
    velocity is small, then a static solve (Newton on the net generalized
    force at zero velocity) finds the equilibrium exactly. Only such settled
    states are ever measured.
-3. The tension is searched for |F|(F_A) = F_C: extrapolation until the target
+3. The tension is searched for |F|(F_A) = F_C: from a settled state in contact,
+   a Newton step in F_A, d|F|/dF_A from the linearised equilibrium (the static
+   solve's last Jacobian, the tension raised by SLOPE_STEP); without a slope, or
+   where the Newton step would leave a bracket, extrapolation until the target
    is bracketed by settled states on both sides, then Illinois regula falsi.
    Each new tension starts from the last settled state.
 4. At the answer, the grasp is settled again from the open hand with the
@@ -17,7 +20,7 @@ Protocol (reasons and measurements in docs/model.md):
    state and is infeasible.
 
 With contact friction (``Numerics.contact_friction``) the loading path is part of
-the definition: no static solve (the settled state of the dynamics, at rest, is
+the definition: no static solve and no Newton steps (the settled state of the dynamics, at rest, is
 the answer), every tension is loaded from the last settled state below the
 target, and step 4 becomes a repeatability check: the search again from two
 other first tensions, F_A and the forces compared (docs/model.md, "Contact
