@@ -11,7 +11,11 @@ import pytest
 import gripperopt as g
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
-REL_TOL = 1e-9  # relative, on each objective (N): evaluation is deterministic
+# Relative, on each objective (N). Evaluation is deterministic, but the recorded objectives predate
+# the tension search's Newton steps (issue 23, docs/model.md), which land on another point inside the
+# search's band ||F| - F_C| < force_tol: the objectives moved by up to 1.6e-3 relative (f3 of the
+# paper-scale variable design). The bound is keep_answers.py's on F_A (0.5 %).
+REL_TOL = 5e-3
 
 
 @pytest.mark.parametrize("folder, mode", [("reference-1000x200", "fixed"), ("reference-1000x200", "variable"),
