@@ -346,6 +346,8 @@ class GraspSimulator:
             return None
         d = self.d
         dF = SLOPE_STEP * st.F_A
+        if st.F_A + dF > self.num.tension_max:  # the actuator's ctrlrange: lower it instead
+            dF = -dF
         try:
             self._set_tension(st.F_A + dF)
             mujoco.mj_forwardSkip(self.m, d, mujoco.mjtStage.mjSTAGE_VEL, 0)
@@ -544,6 +546,7 @@ class GraspSimulator:
         found: _State | None = None
         prev: _State | None = None
         prev_g = 0.0
+        newton_g = 0.0  # g where the last step was a Newton step (0: it was not)
         for _ in range(num.search_max_iter):
             if lo is not None and hi is None:
                 prev, prev_g = lo, glo
@@ -572,7 +575,10 @@ class GraspSimulator:
                     glo *= 0.5
                 last = "hi"
             F_newton = None
-            if not self._contact_friction and st.norm > 0.0:
+            # Newton while each of its steps that stays on one side of the target at least halves g;
+            # after one that does not (a slope that is off), the next step is the one below
+            creeping = g * newton_g > 0.0 and abs(g) > 0.5 * abs(newton_g)
+            if not self._contact_friction and st.norm > 0.0 and not creeping:
                 slope = self._tension_slope(st)
                 if slope is not None and slope > 0.0:
                     F_newton = F - g / slope
@@ -586,17 +592,18 @@ class GraspSimulator:
                 # is jumping across a change of the contacts), Illinois otherwise
                 if (F_newton is not None and lo.F_A < F_newton < hi.F_A
                         and abs(F_newton - F) <= 0.5 * abs(hi.F_A - lo.F_A)):
-                    F = F_newton
+                    F, newton_g = F_newton, g
                 else:
-                    F = (lo.F_A * ghi - hi.F_A * glo) / (ghi - glo)
+                    F, newton_g = (lo.F_A * ghi - hi.F_A * glo) / (ghi - glo), 0.0
             elif hi is None:  # still below the target: extrapolate
                 if F >= num.tension_max:
                     raise _Failure(
                         f"|F| never reaches {target:g} N: {st.norm:.3g} N at F_A = {F:.4g} N"
                     )
                 if F_newton is not None:  # Newton, at most 4x
-                    F = min(num.tension_max, 4.0 * F, F_newton)
+                    F, newton_g = min(num.tension_max, 4.0 * F, F_newton), g
                 else:
+                    newton_g = 0.0
                     if prev is not None and g > prev_g:  # secant through the last two states
                         F_new = F + (F - prev.F_A) * (-g) / (g - prev_g)
                     elif st.norm > 1e-3:  # through the origin
@@ -606,8 +613,9 @@ class GraspSimulator:
                     F = min(num.tension_max, min(4.0 * F, max(1.25 * F, 1.02 * F_new)))
             else:  # above the target from the first tension: come down
                 if F_newton is not None:  # Newton, at most to F / 4
-                    F = max(0.25 * F, F_newton)
+                    F, newton_g = max(0.25 * F, F_newton), g
                 else:
+                    newton_g = 0.0
                     F = F * max(0.25, min(0.8, target / st.norm * 0.98))
                 if F < 1e-3:
                     raise _Failure("|F| exceeds the target at any tension")
