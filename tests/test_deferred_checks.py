@@ -20,16 +20,16 @@ from gripperopt._src.sim.evaluate import check_grasp, evaluate, grasp, grasp_to_
 
 from test_optimize_runs import CountingRunner, _full_and_stopped, assert_same, contents
 
-# random_designs(60, "variable", seed=3): designs 13 (box) and 25 (cylinder) fail the check, 0-2 pass
+# random_designs(60, "variable", seed=3): designs 17 (box) and 25 (cylinder) fail the check, 0-2 pass
 DESIGNS = gripperopt.random_designs(60, "variable", seed=3)
-FAILING = {13: "box", 25: "cylinder"}
+FAILING = {17: "box", 25: "cylinder"}
 
 
 def _fields(g):
     return grasp_to_dict(g), g.steps, g.forwards
 
 
-@pytest.mark.parametrize("index", [0, 1, 2, 13, 25])
+@pytest.mark.parametrize("index", [0, 1, 2, 17, 25])
 def test_a_deferred_check_gives_the_result_of_the_check_at_once(index):
     """Both grasps: the search's answer with the check put off, then the check run after other
     designs have been through the same compiled scene, equals solve() with the check at once in
@@ -54,7 +54,7 @@ def test_rows_checked_later_are_the_rows_evaluated_at_once():
     """evaluate_rows with the checks put off, then check_rows (in reverse order), equals
     evaluate_rows at once row for row but eval_time_s; pending rows say checked = False and
     carry their grasps only until checked."""
-    X = np.array([gripperopt.design_to_vector(DESIGNS[i]) for i in (0, 1, 13, 25)])
+    X = np.array([gripperopt.design_to_vector(DESIGNS[i]) for i in (0, 1, 17, 25)])
     now = evaluate_rows(X, "variable")
     pending = evaluate_rows(X, "variable", defer_unique=True)
     assert [r["checked"] for r in pending] == [PENDING not in r for r in pending]
@@ -67,7 +67,7 @@ def test_rows_checked_later_are_the_rows_evaluated_at_once():
                 continue
             same = a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k]))
             assert same, (k, a[k], b[k])
-    # a failed check changes the row: the grasp found by the search (13: box, 25: cylinder) is then infeasible
+    # a failed check changes the row: the grasp found by the search (17: box, 25: cylinder) is then infeasible
     assert (pending[2]["box_feasible"], now[2]["box_feasible"]) == (True, False)
     assert (pending[3]["cylinder_feasible"], now[3]["cylinder_feasible"]) == (True, False)
     assert pending[3]["f2"] == now[3]["cylinder_F_A"] and math.isnan(now[3]["f2"])

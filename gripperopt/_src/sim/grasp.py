@@ -7,7 +7,10 @@ Protocol (reasons and measurements in docs/model.md):
    velocity is small, then a static solve (Newton on the net generalized
    force at zero velocity) finds the equilibrium exactly. Only such settled
    states are ever measured.
-3. The tension is searched for |F|(F_A) = F_C: extrapolation until the target
+3. The tension is searched for |F|(F_A) = F_C: from a settled state in contact,
+   a Newton step in F_A, d|F|/dF_A from the linearised equilibrium (the static
+   solve's last Jacobian, the tension raised by SLOPE_STEP); without a slope, or
+   where the Newton step would leave a bracket, extrapolation until the target
    is bracketed by settled states on both sides, then Illinois regula falsi.
    Each new tension starts from the last settled state.
 4. At the answer, the grasp is settled again from the open hand with the
@@ -17,7 +20,7 @@ Protocol (reasons and measurements in docs/model.md):
    state and is infeasible.
 
 With contact friction (``Numerics.contact_friction``) the loading path is part of
-the definition: no static solve (the settled state of the dynamics, at rest, is
+the definition: no static solve and no Newton steps (the settled state of the dynamics, at rest, is
 the answer), every tension is loaded from the last settled state below the
 target, and step 4 becomes a repeatability check: the search again from two
 other first tensions, F_A and the forces compared (docs/model.md, "Contact
@@ -126,6 +129,9 @@ PATH_FORCE_SPREAD_MAX = 0.02  # x F_C
 # The static solve's least-squares step drops the singular values of the Jacobian at or below
 # PINV_RCOND x the largest (lstsq's rule; numpy's pinv default is 1e-15).
 PINV_RCOND = 1e-10
+# The tension search's Newton step (GraspSimulator._tension_slope): d|F|/dF_A from the linearised
+# equilibrium at F_A (1 + SLOPE_STEP).
+SLOPE_STEP = 1e-2
 
 
 def _steps(duration: float, timestep: float) -> int:
@@ -198,7 +204,7 @@ class GraspSimulator:
         else:
             self._fd_basis = np.eye(nv)
         self._fd_basis_rows = self._fd_basis.tolist()
-        self._J_pinv: np.ndarray | None = None  # the static solve's last operator (static_solve)
+        self._J_pinv: np.ndarray | None = None  # (nv, nv): the last static solve's basis @ pinv(J) (its Newton slope)
         # The compiled static solve where it is built and applies (not with tendon friction, whose
         # residual updates the tensions in Python); the same bits as the Python path.
         lib = native.library()
@@ -398,6 +404,30 @@ class GraspSimulator:
         if converged and J_pinv is not None:
             self._J_pinv = np.array(J_pinv)
         return converged
+
+    def _tension_slope(self, st: _State) -> float | None:
+        """d|F|/dF_A at the settled state ``st`` (``d`` there, forwarded at st.F_A), from the static
+        solve's last Jacobian: the residual with the tension raised by SLOPE_STEP x F_A, one Newton
+        step from st.qpos, and |F| there. None where there is no Jacobian or no contact. Leaves ``d``
+        at ``st``, forwarded (3 forward passes in all)."""
+        J_pinv = self._J_pinv
+        if J_pinv is None or st.norm <= 0.0 or st.F_A <= 0.0:
+            return None
+        d = self.d
+        dF = SLOPE_STEP * st.F_A
+        if st.F_A + dF > self.num.tension_max:  # the actuator's ctrlrange: lower it instead
+            dF = -dF
+        try:
+            self._set_tension(st.F_A + dF)
+            mujoco.mj_forwardSkip(self.m, d, mujoco.mjtStage.mjSTAGE_VEL, 0)
+            self.forwards += 1
+            r = d.qfrc_smooth + d.qfrc_constraint
+            self.residual(st.qpos + np.array(linalg.neg_matvec(J_pinv.tolist(), r.tolist())))  # no BLAS
+            up = self.measure(st.F_A + dF)
+        finally:
+            self._restore(st)
+        slope = (up.norm - st.norm) / dF
+        return slope if math.isfinite(slope) else None
 
     def _search_value(self, st: _State) -> float:
         """The function whose root the tension search finds, N: |F| - F_C in contact, and below
@@ -627,6 +657,7 @@ class GraspSimulator:
         found: _State | None = None
         prev: _State | None = None
         prev_g = 0.0
+        newton_g = 0.0  # g where the last step was a Newton step (0: it was not)
         for _ in range(num.search_max_iter):
             if lo is not None and hi is None:
                 prev, prev_g = lo, glo
@@ -654,27 +685,49 @@ class GraspSimulator:
                 if last == "hi" and lo is not None:
                     glo *= 0.5
                 last = "hi"
+            F_newton = None
+            # Newton while each of its steps that stays on one side of the target at least halves g;
+            # after one that does not (a slope that is off), the next step is the one below
+            creeping = g * newton_g > 0.0 and abs(g) > 0.5 * abs(newton_g)
+            if not self._contact_friction and st.norm > 0.0 and not creeping:
+                slope = self._tension_slope(st)
+                if slope is not None and slope > 0.0:
+                    F_newton = F - g / slope
             if lo is not None and hi is not None:
                 if abs(hi.F_A - lo.F_A) < 1e-6 * max(hi.F_A, lo.F_A):
                     raise _Failure(
                         f"|F| jumps from {lo.norm:.3g} to {hi.norm:.3g} N at F_A = {hi.F_A:.4g} N "
                         f"(snap-through): no settled state has |F| = {target:g} N"
                     )
-                F = (lo.F_A * ghi - hi.F_A * glo) / (ghi - glo)
+                # Newton where it stays inside the bracket and moves at most half its width (else it
+                # is jumping across a change of the contacts), Illinois otherwise
+                if (F_newton is not None and lo.F_A < F_newton < hi.F_A
+                        and abs(F_newton - F) <= 0.5 * abs(hi.F_A - lo.F_A)):
+                    F, newton_g = F_newton, g
+                else:
+                    F, newton_g = (lo.F_A * ghi - hi.F_A * glo) / (ghi - glo), 0.0
             elif hi is None:  # still below the target: extrapolate
                 if F >= num.tension_max:
                     raise _Failure(
                         f"|F| never reaches {target:g} N: {st.norm:.3g} N at F_A = {F:.4g} N"
                     )
-                if prev is not None and g > prev_g:  # secant through the last two states
-                    F_new = F + (F - prev.F_A) * (-g) / (g - prev_g)
-                elif st.norm > 1e-3:  # through the origin
-                    F_new = F * target / st.norm
+                if F_newton is not None:  # Newton, at most 4x
+                    F, newton_g = min(num.tension_max, 4.0 * F, F_newton), g
                 else:
-                    F_new = 4.0 * F
-                F = min(num.tension_max, min(4.0 * F, max(1.25 * F, 1.02 * F_new)))
+                    newton_g = 0.0
+                    if prev is not None and g > prev_g:  # secant through the last two states
+                        F_new = F + (F - prev.F_A) * (-g) / (g - prev_g)
+                    elif st.norm > 1e-3:  # through the origin
+                        F_new = F * target / st.norm
+                    else:
+                        F_new = 4.0 * F
+                    F = min(num.tension_max, min(4.0 * F, max(1.25 * F, 1.02 * F_new)))
             else:  # above the target from the first tension: come down
-                F = F * max(0.25, min(0.8, target / st.norm * 0.98))
+                if F_newton is not None:  # Newton, at most to F / 4
+                    F, newton_g = max(0.25 * F, F_newton), g
+                else:
+                    newton_g = 0.0
+                    F = F * max(0.25, min(0.8, target / st.norm * 0.98))
                 if F < 1e-3:
                     raise _Failure("|F| exceeds the target at any tension")
         if found is None:
