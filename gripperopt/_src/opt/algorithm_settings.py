@@ -51,6 +51,7 @@ class AlgorithmSettings:
 
 
 DEFAULT_PRESET = "quick"  # the preset of a run that names none
+STANDARD = "standard"  # the preset whose answer holds across seeds
 
 PRESETS: dict[str, AlgorithmSettings] = {
     # the paper: 1000 x 500, feasibility first (pymoo's constraint handling)
@@ -74,8 +75,20 @@ PRESETS: dict[str, AlgorithmSettings] = {
     # about 5 minutes for both modes on 2 cores
     DEFAULT_PRESET: AlgorithmSettings(pop_size=160, n_gen=100, constraint_handling="epsilon", eps_until=0.8,
                                eps_power=4.0, stiffness_base=1000.0),
+    # the preset whose answer holds across seeds (issue 10's criterion over 5 seeds, both modes; the
+    # table in docs/optimisation.md): quick's search, uniqueness checks for the survivors only, a
+    # larger budget per mode (MODE_BUDGETS); these settings are the fixed mode's
+    STANDARD: AlgorithmSettings(pop_size=240, n_gen=150, constraint_handling="epsilon", eps_until=0.8,
+                                eps_power=4.0, stiffness_base=1000.0, unique_check="survivors"),
 }
 
+
+# Presets whose budget (pop_size, n_gen) differs by mode: the variable mode, with three more parameters,
+# needs more evaluations than the fixed mode for an answer that holds across seeds (docs/optimisation.md,
+# "The standard preset"). make_config takes the mode's budget; --pop/--gens still override it.
+MODE_BUDGETS: dict[str, dict[str, tuple[int, int]]] = {
+    STANDARD: {"fixed": (240, 150), "variable": (320, 200)},
+}
 
 # what each preset is, for the CLI's help (its budget, pop_size x n_gen, is read from the settings)
 PRESET_NOTES: dict[str, str] = {
@@ -84,15 +97,28 @@ PRESET_NOTES: dict[str, str] = {
     "epsilon-cp4": "epsilon falling as a 4th power",
     "epsilon-cp4-log-stiffness": "epsilon-cp4, stiffness searched on a log scale",
     DEFAULT_PRESET: "epsilon-cp4-log-stiffness at a small budget, minutes on 2 cores",
+    STANDARD: "quick's search at the budget whose answer holds across seeds, about 10 minutes per seed for both "
+              "modes on 2 cores",
 }
 assert list(PRESET_NOTES) == list(PRESETS), "every preset has its note"
 
 
+def mode_budget(preset: str, mode: str, settings: AlgorithmSettings) -> tuple[int, int]:
+    """(pop_size, n_gen) of ``preset`` in ``mode``: MODE_BUDGETS's where it has one, else the settings'."""
+    return MODE_BUDGETS.get(preset, {}).get(mode, (settings.pop_size, settings.n_gen))
+
+
+def _budget_text(name: str, s: AlgorithmSettings) -> str:
+    if name in MODE_BUDGETS:
+        return ", ".join(f"{m} {p} x {g}" for m, (p, g) in MODE_BUDGETS[name].items())
+    return f"{s.pop_size} x {s.n_gen}"
+
+
 def preset_help() -> str:
     """The ``--preset`` help of ``optimize`` and ``study``: every preset with its budget and note."""
-    items = [f"{name} ({s.pop_size} x {s.n_gen}: {PRESET_NOTES[name]})" for name, s in PRESETS.items()]
+    items = [f"{name} ({_budget_text(name, s)}: {PRESET_NOTES[name]})" for name, s in PRESETS.items()]
     return f"{', '.join(items[:-1])} or {items[-1]}; default: {DEFAULT_PRESET}"
 
 
-__all__ = ["CONSTRAINT_HANDLINGS", "CROWDING_FUNCS", "DEFAULT_PRESET", "INITIAL_POPULATIONS", "PRESETS", "PRESET_NOTES",
-           "SELECTIONS", "UNIQUE_CHECKS", "AlgorithmSettings", "preset_help"]
+__all__ = ["CONSTRAINT_HANDLINGS", "CROWDING_FUNCS", "DEFAULT_PRESET", "INITIAL_POPULATIONS", "MODE_BUDGETS", "PRESETS",
+           "PRESET_NOTES", "SELECTIONS", "STANDARD", "UNIQUE_CHECKS", "AlgorithmSettings", "mode_budget", "preset_help"]

@@ -34,7 +34,7 @@ from ..errors import GripperoptError
 from .algorithm import make_algorithm
 from .checkpoint import CheckpointError, capture, restore
 from .algorithm_settings import CONSTRAINT_HANDLINGS, CROWDING_FUNCS, DEFAULT_PRESET, INITIAL_POPULATIONS, PRESETS, \
-    SELECTIONS, UNIQUE_CHECKS, AlgorithmSettings
+    SELECTIONS, UNIQUE_CHECKS, AlgorithmSettings, mode_budget
 from ..sim.design_space import MODES, design_from_dict, parameters, save_design
 from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
 from ..sim.task import Task, load_task, paper_task
@@ -99,6 +99,7 @@ def make_config(*, mode: str, preset: str = DEFAULT_PRESET, pop_size: int | None
     if preset not in PRESETS:
         raise ConfigError(f"preset = '{preset}' is not known; allowed: {', '.join(PRESETS)}", setting="preset")
     alg = dataclasses.asdict(PRESETS[preset])
+    alg["pop_size"], alg["n_gen"] = mode_budget(preset, mode, PRESETS[preset])
     for k, v in (algorithm or {}).items():
         if k not in _ALG_FIELDS:
             raise ConfigError(f"algorithm.{k} is not a known setting; allowed: {', '.join(_ALG_FIELDS)}")
