@@ -43,8 +43,11 @@ from gripperopt._src.sim.grasp import PATH_SPREAD_MAX
 from gripperopt._src.sim import linalg  # the static solve's BLAS-free pseudo-inverse
 from gripperopt._src.sim import native  # the compiled static solve: native.status()
 from gripperopt._src.sim.evaluate import Evaluation
+from gripperopt._src.sim.evaluate import check_grasp
 from gripperopt._src.sim.evaluate import evaluate
+from gripperopt._src.sim.evaluate import finish_checks
 from gripperopt._src.sim.evaluate import grasp
+from gripperopt._src.sim.evaluate import grasp_to_dict
 from gripperopt._src.sim.presets import PAPER_REPORTED
 from gripperopt._src.sim.presets import preset
 from gripperopt._src.sim.presets import preset_names
@@ -129,6 +132,7 @@ _LAZY = {
     "scenes": ("gripperopt._src.sim.scenes", None),
     "algorithm": ("gripperopt._src.opt.algorithm", None),
     "checkpoint": ("gripperopt._src.opt.checkpoint", None),
+    "deferred_checks": ("gripperopt._src.opt.deferred_checks", None),
     "optimize": ("gripperopt._src.opt.optimize", None),
     "problem": ("gripperopt._src.opt.problem", None),
     "record": ("gripperopt._src.opt.record", None),

@@ -100,7 +100,10 @@ def test_the_algorithm_presets_help_is_the_registrys_in_optimize_and_study(capsy
         flat = " ".join(out.split())
         text = flat[flat.index("--preset NAME") + len("--preset NAME"):flat.index("--pop N")].strip()
         for preset, s in algorithm.PRESETS.items():
-            assert f"{preset} ({s.pop_size} x {s.n_gen}:" in text, (name, preset, text)
+            budgets = algorithm.MODE_BUDGETS.get(preset)
+            budget = (", ".join(f"{m} {p} x {g}" for m, (p, g) in budgets.items()) if budgets
+                      else f"{s.pop_size} x {s.n_gen}")
+            assert f"{preset} ({budget}:" in text, (name, preset, text)
         assert text.endswith(f"default: {algorithm.DEFAULT_PRESET}"), text
         helps.append(text)
     assert helps[0] == helps[1]

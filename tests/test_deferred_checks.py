@@ -15,8 +15,10 @@ import pytest
 
 import gripperopt
 from gripperopt import SerialRunner, make_config, read_run, resume, run_optimization, store
-from gripperopt._src.opt.problem import PENDING, check_rows, evaluate_rows
-from gripperopt._src.sim.evaluate import check_grasp, evaluate, grasp, grasp_to_dict
+from gripperopt import check_grasp, evaluate, grasp, grasp_to_dict
+from gripperopt import problem
+
+PENDING, check_rows, evaluate_rows = problem.PENDING, problem.check_rows, problem.evaluate_rows
 
 from test_optimize_runs import CountingRunner, _full_and_stopped, assert_same, contents
 

@@ -36,7 +36,7 @@ from .problem import PENALTY, free_mask
 from .selection import force_sum
 # the settings and the presets are data, without pymoo (the CLI's help reads them): algorithm_settings.py
 from .algorithm_settings import (CONSTRAINT_HANDLINGS, CROWDING_FUNCS, DEFAULT_PRESET, INITIAL_POPULATIONS,  # noqa: F401
-                                 PRESETS, SELECTIONS, UNIQUE_CHECKS, AlgorithmSettings)
+                                 MODE_BUDGETS, PRESETS, SELECTIONS, STANDARD, UNIQUE_CHECKS, AlgorithmSettings)
 from .deferred_checks import CheckSurvivors
 
 class AtLeastOnePM(PM):
