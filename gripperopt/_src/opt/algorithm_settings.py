@@ -38,12 +38,27 @@ class AlgorithmSettings:
     stiffness_base: float = 1.0  # stiffness searched as u in [0, 1], S = lo + (hi - lo)(b^u - 1)/(b - 1); 1: S itself
     decision_crowding: float = 0.0  # weight of the design vector in the last front's crowding (0: objectives only)
     initial_population: str = "random"  # INITIAL_POPULATIONS; "feasible-designs": FeasibleDesignsSampling
+    # the local polish after the generations (polish.py): CMA-ES from the rule's pick, this many
+    # evaluations (0: off, every preset), step polish_sigma in the unit box, polish_popsize designs
+    # per step (0: CMA-ES's 4 + floor(3 ln n_var)), the budget split into polish_restarts + 1 legs
+    polish_evaluations: int = 0
+    polish_sigma: float = 0.03
+    polish_popsize: int = 0
+    polish_restarts: int = 0
 
     def to_dict(self) -> dict[str, Any]:
+        """The settings as config.toml's [algorithm] table. With the polish off its settings are left
+        out, so that a run's config.toml is what it was before they existed (and reads back as off)."""
         d = dataclasses.asdict(self)
         if d["pm_prob_var"] is None:
             d["pm_prob_var"] = "1/n_var"
+        if not self.polish_evaluations:
+            for k in POLISH_FIELDS:
+                del d[k]
         return d
+
+
+POLISH_FIELDS = ("polish_evaluations", "polish_sigma", "polish_popsize", "polish_restarts")
 
 
 DEFAULT_PRESET = "quick"  # the preset of a run that names none
@@ -90,5 +105,5 @@ def preset_help() -> str:
     return f"{', '.join(items[:-1])} or {items[-1]}; default: {DEFAULT_PRESET}"
 
 
-__all__ = ["CONSTRAINT_HANDLINGS", "CROWDING_FUNCS", "DEFAULT_PRESET", "INITIAL_POPULATIONS", "PRESETS", "PRESET_NOTES",
-           "SELECTIONS", "AlgorithmSettings", "preset_help"]
+__all__ = ["CONSTRAINT_HANDLINGS", "CROWDING_FUNCS", "DEFAULT_PRESET", "INITIAL_POPULATIONS", "POLISH_FIELDS", "PRESETS",
+           "PRESET_NOTES", "SELECTIONS", "AlgorithmSettings", "preset_help"]

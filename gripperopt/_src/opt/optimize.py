@@ -39,7 +39,8 @@ from ..sim.design_space import MODES, design_from_dict, parameters, save_design
 from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
 from ..sim.task import Task, load_task, paper_task
 from ..sim.scenes import OBJECT_STARTS
-from .problem import PENALTY, GripperProblem, full_vector
+from .problem import PENALTY, GripperProblem, free_mask, full_vector
+from . import polish
 from .record import objective_columns, rows_to_table
 from .selection import best_row, force_sum, rule_text
 from ..versions import machine_drift, machine_info, package_versions, version_drift
@@ -135,6 +136,15 @@ def make_config(*, mode: str, preset: str = DEFAULT_PRESET, pop_size: int | None
             [p.name for p in parameters(mode, task)] != [p.name for p in parameters(mode)]:
         raise ConfigError(f"initial_population = 'feasible-designs' is not allowed for the task '{task.name}': the "
                           f"shipped designs have the paper's parameters; allowed: random", setting="initial_population")
+    _check_int("polish_evaluations", alg["polish_evaluations"], 0)
+    _check_float("polish_sigma", alg["polish_sigma"], 1e-6, 1.0)
+    if alg["polish_popsize"] != 0:
+        _check_int("polish_popsize", alg["polish_popsize"], 2, "0 (CMA-ES's default) or ")
+    _check_int("polish_restarts", alg["polish_restarts"], 0)
+    if alg["polish_restarts"] and alg["polish_evaluations"] and \
+            alg["polish_restarts"] + 1 > polish.steps(AlgorithmSettings(**alg), int(free_mask(mode, task).sum())):
+        raise ConfigError(f"polish_restarts = {alg['polish_restarts']!r} is not allowed for polish_evaluations = "
+                          f"{alg['polish_evaluations']}; it must leave every leg one step at least", setting="polish_restarts")
     if not isinstance(alg["eliminate_duplicates"], bool):
         raise ConfigError(f"eliminate_duplicates = {alg['eliminate_duplicates']!r} is not allowed; it must be true or false")
     seed = 1 if seed is None else seed
@@ -179,9 +189,9 @@ def _check_physics(physics: Mapping[str, Any]) -> dict[str, Any]:
     return {k: (v if k in ("force_norm", "object_start") else float(v)) for k, v in out.items()}
 
 
-def _check_int(name, v, lo):
+def _check_int(name, v, lo, also=""):
     if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-        raise ConfigError(f"{name} = {v!r} is not allowed; it must be an integer >= {lo}", setting=name)
+        raise ConfigError(f"{name} = {v!r} is not allowed; it must be {also}an integer >= {lo}", setting=name)
 
 
 def _check_float(name, v, lo, hi):
@@ -325,6 +335,10 @@ def extend(out_dir: str | Path, n_gen: int) -> Path:
                           f"n_gen = {info.n_gen} (a run can be extended, not shortened)", setting="n_gen")
     if n_gen == info.n_gen:
         return out
+    if info.generations_done > info.n_gen:
+        raise ConfigError(f"n_gen = {n_gen} is not allowed for the run '{out}': its polish has started (after "
+                          f"generation {info.n_gen - 1}); allowed: extend a run before its polish starts",
+                          setting="n_gen")
     cfg = store.read_config(out)
     store.write_config(out, {**cfg, "n_gen": n_gen})
     st = info.status or store.Status()
@@ -355,17 +369,23 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True, trust_pickle: 
         return out
     state = store.read_checkpoint(out, trust_pickle=trust_pickle)
     name = getattr(runner, "name", runner)
+    # polish steps stored after the generations (replayed from their evaluations, polish.py); the
+    # checkpoint stays the last generation's, the run time and evaluations are then the status's
+    polish_done = max(0, info.generations_done - config.n_gen)
     if state is None and info.generations_done > 0:  # deleted or never written: rebuild it from the Parquet files
         try:
-            algorithm, evaluations = _replay(out, config, info.generations_done)
+            algorithm, evaluations = _replay(out, config, min(info.generations_done, config.n_gen))
         except _NoReplay as e:
             event = f"resumed with no checkpoint, and {e}: starting again from generation 0"
         else:
             algorithm.problem.runner = runner
             store.log_event(out, f"resumed after generation {info.generations_done} of {config.n_gen} with no "
                                  f"checkpoint: its state rebuilt from the Parquet files (runner {name})")
-            return _loop(out, config, algorithm, start=info.generations_done,
-                         elapsed=float(info.status.elapsed_s or 0.0), evaluations=evaluations, progress=progress)
+            if polish_done:
+                evaluations = int(info.status.evaluations or 0)
+            return _loop(out, config, algorithm, start=min(info.generations_done, config.n_gen),
+                         elapsed=float(info.status.elapsed_s or 0.0), evaluations=evaluations, progress=progress,
+                         polish_done=polish_done)
         return _start_and_loop(out, config, runner, progress=progress, event=event)
     if state is None:
         event = "started" if info.status is None else "resumed with no checkpoint: starting again from generation 0"
@@ -382,8 +402,14 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True, trust_pickle: 
         raise store.RunError(f"the checkpoint '{out / store.CHECKPOINT}' does not fit the run: its population's "
                              f"designs are not those of {store.gen_file(out, 'population', int(state['generation']))}")
     done = int(state["generation"]) + 1
-    store.log_event(out, f"resumed after generation {done} of {config.n_gen} (runner {name})")
-    return _loop(out, config, algorithm, start=done, elapsed=float(state["elapsed_s"]),
+    where = f"generation {done} of {config.n_gen}" if not polish_done else \
+        f"polish step {polish_done} of {polish_steps(config)} (generation {info.generations_done} of " \
+        f"{total_generations(config)})"
+    store.log_event(out, f"resumed after {where} (runner {name})")
+    if polish_done:  # the polish's steps come after the checkpoint: the run time and evaluations are the status's
+        state = {**state, "elapsed_s": float(info.status.elapsed_s or 0.0),
+                 "evaluations": int(info.status.evaluations or 0)}
+    return _loop(out, config, algorithm, start=done, elapsed=float(state["elapsed_s"]), polish_done=polish_done,
                  evaluations=int(state["evaluations"]), progress=progress)
 
 
@@ -442,12 +468,25 @@ def _replay(out: Path, config: RunConfig, done: int):
 
 
 def _status(config: RunConfig, done: int, finished: bool, elapsed: float, evaluations: int) -> store.Status:
-    return store.Status(mode=config.mode, generations_done=done, n_gen=config.n_gen, pop_size=config.pop_size,
+    return store.Status(mode=config.mode, generations_done=done, n_gen=total_generations(config), pop_size=config.pop_size,
                         finished=finished, elapsed_s=round(elapsed, 3), evaluations=evaluations)
 
 
+def total_generations(config: RunConfig) -> int:
+    """The batches a run stores: its ``n_gen`` NSGA-II generations and, after them, the polish's
+    steps (generations ``n_gen``, ``n_gen + 1``, ...; polish.py); ``n_gen`` with the polish off."""
+    return config.n_gen + polish_steps(config)
+
+
+def polish_steps(config: RunConfig) -> int:
+    """The polish's steps (0: off): its evaluations in whole CMA-ES iterations (polish.steps)."""
+    return polish.steps(config.algorithm, int(free_mask(config.mode, config.task).sum()))
+
+
 def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float, evaluations: int,
-          progress: bool) -> Path:
+          progress: bool, polish_done: int = 0) -> Path:
+    """The NSGA-II generations from ``start``, then the polish's steps (``polish_done`` of them
+    stored already: they are replayed, not evaluated), then the Pareto files."""
     problem: GripperProblem = algorithm.problem
     runner = problem.runner
     if hasattr(runner, "log") and getattr(runner, "log", None) is None:
@@ -455,6 +494,7 @@ def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float
     gen_times: list[float] = []
     done = start  # generations complete on disk (checkpoint written)
     saved = (elapsed, evaluations)  # their run time and evaluations
+    total = total_generations(config)
     try:
         for gen in range(start, config.n_gen):
             t0 = time.perf_counter()
@@ -481,21 +521,108 @@ def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float
             gen_times.append(dt)
             if progress:
                 _progress(gen, config, rows, survivors, t_eval, gen_times)
+        if total > config.n_gen:
+            done = config.n_gen + polish_done
+            search = _start_polish(out, config, algorithm, polish_done)
+            for gen in range(done, total):
+                t0 = time.perf_counter()
+                rows = _polish_step(algorithm, search, config, gen)
+                t_eval = time.perf_counter() - t0
+                survivors = [ind.get("row") for ind in algorithm.pop]
+                evaluations += len(rows)
+                store.write_table_atomic(store.gen_file(out, "evaluations", gen),
+                                         rows_to_table(rows, config.mode, gen, config.task, config.robust))
+                store.write_table_atomic(store.gen_file(out, "population", gen),
+                                         rows_to_table(survivors, config.mode, gen, config.task, config.robust))
+                dt = time.perf_counter() - t0
+                elapsed += dt
+                saved, done = (elapsed, evaluations), gen + 1
+                store.write_status(out, _status(config, done, False, elapsed, evaluations))
+                gen_times.append(dt)
+                if progress:
+                    _progress(gen, config, rows, survivors, t_eval, gen_times, sigma=search.sigma)
         finish(out, config, [ind.get("row") for ind in algorithm.pop])
-        store.write_status(out, _status(config, config.n_gen, True, elapsed, evaluations))
+        store.write_status(out, _status(config, total, True, elapsed, evaluations))
     except KeyboardInterrupt:
         # The generation in progress is dropped, as after kill -9; the status is made to agree
         # with the checkpoint (a Ctrl-C may land between the two writes).
         store.write_status(out, _status(config, done, False, *saved))
-        store.log_event(out, f"{interrupted_message(out, done, config.n_gen)} (SIGINT)")
-        raise Interrupted(out, done, config.n_gen) from None
+        store.log_event(out, f"{interrupted_message(out, done, total)} (SIGINT)")
+        raise Interrupted(out, done, total) from None
     store.log_event(out, f"finished: {evaluations} evaluations, {elapsed:.1f} s")
     return out
 
 
-def _progress(gen, config, rows, survivors, t_eval, gen_times) -> None:
-    print(f"[{config.mode}] gen {gen + 1}/{config.n_gen}  {len(rows) / max(t_eval, 1e-9):.0f} designs/s  "
-          f"{progress_state(survivors, config.task)}  left {_left(gen, config, gen_times)}", file=sys.stderr, flush=True)
+def _start_polish(out: Path, config: RunConfig, algorithm, polish_done: int) -> polish.CmaPolish:
+    """The polish's CMA-ES, started at the rule's pick of the last NSGA-II population (with no
+    feasible member: the least violation, so that it searches for feasibility first), with the
+    ``polish_done`` stored steps replayed: their evaluations read back (each batch checked to be
+    the designs asked for) and the population checked against the stored one. The checkpoint
+    stays the last generation's: the polish needs no state on disk but its evaluations."""
+    problem: GripperProblem = algorithm.problem
+    rows = [ind.get("row") for ind in algorithm.pop]
+    found = polish.start_row(rows, config.task)
+    if found is None:
+        cv = np.array([float(r["cv"]) if math.isfinite(float(r["cv"])) else math.inf for r in rows])
+        found = (int(np.argmin(cv)), False)
+    i, by_rule = found
+    n_steps = polish_steps(config)
+    search = polish.CmaPolish(x0=algorithm.pop[i].X, row0=rows[i], xl=problem.xl, xu=problem.xu,
+                              settings=config.algorithm, seed=config.seed, n_steps=n_steps, task=config.task,
+                              by_rule=by_rule)
+    if polish_done == 0:
+        store.log_event(out, f"polish: CMA-ES from member {i} of generation {config.n_gen - 1} (fitness "
+                             f"{search.best_fitness:.4g}), {n_steps} steps of {search.popsize}, sigma "
+                             f"{config.algorithm.polish_sigma:g}, {config.algorithm.polish_restarts} restarts")
+        return search
+    runner = problem.runner
+    problem.runner = _StoredRows(out, config)
+    try:
+        for gen in range(config.n_gen, config.n_gen + polish_done):
+            _polish_step(algorithm, search, config, gen)
+        kept = store.population_rows(out, config.n_gen + polish_done - 1)
+    except (_NoReplay, store.RunError) as e:
+        raise store.RunError(f"the polish of the run '{out}' cannot be resumed: {e}") from None
+    finally:
+        problem.runner = runner
+    names = [p.name for p in parameters(config.mode, config.task)]
+    if [[r[n] for n in names] for r in kept] != [[ind.get("row")[n] for n in names] for ind in algorithm.pop]:
+        raise store.RunError(f"the polish of the run '{out}' cannot be resumed: its population is not that of "
+                             f"{store.gen_file(out, 'population', config.n_gen + polish_done - 1)}")
+    return search
+
+
+def _polish_step(algorithm, search: polish.CmaPolish, config: RunConfig, gen: int) -> list[dict]:
+    """One polish step as generation ``gen``: CMA-ES's batch evaluated by the run's runner, told to
+    CMA-ES, and the population chosen by the run's own survival from itself and the batch (with
+    the rule's pick kept, polish.keep_best). Returns the batch's rows."""
+    from pymoo.core.population import Population
+
+    problem: GripperProblem = algorithm.problem
+    problem.generation = gen
+    infills = Population.new(X=search.ask())
+    algorithm.evaluator.eval(problem, infills)
+    rows = problem.last_rows
+    if len(rows) != len(infills):
+        raise RuntimeError(f"generation {gen}: {len(rows)} rows for {len(infills)} designs")
+    infills.set("row", rows)
+    search.tell(rows)
+    merged = Population.merge(algorithm.pop, infills)
+    survivors = algorithm.survival.do(problem, merged, n_survive=config.pop_size, algorithm=algorithm,
+                                      random_state=algorithm.random_state)
+    algorithm.pop = polish.keep_best(survivors, merged, config.task)
+    return list(rows)
+
+
+def _progress(gen, config, rows, survivors, t_eval, gen_times, sigma: float | None = None) -> None:
+    """One progress line per stored batch: "gen g/n_gen" for NSGA-II's, "polish k/steps" (with
+    CMA-ES's step size) for the polish's."""
+    step = f"gen {gen + 1}/{config.n_gen}" if gen < config.n_gen else \
+        f"polish {gen - config.n_gen + 1}/{polish_steps(config)}"
+    extra = "" if sigma is None else f"  sigma {sigma:.3g}"
+    print(f"[{config.mode}] {step}  {len(rows) / max(t_eval, 1e-9):.0f} designs/s  "
+          f"{progress_state(survivors, config.task)}{extra}  left {_left(gen, config, gen_times)}",
+          file=sys.stderr, flush=True)
 
 
 def progress_state(survivors: list[dict], task: Task) -> str:
@@ -517,7 +644,7 @@ def progress_state(survivors: list[dict], task: Task) -> str:
 
 def _left(gen, config, gen_times) -> str:
     recent = gen_times[-5:]
-    return _hms((config.n_gen - gen - 1) * (sum(recent) / len(recent)))
+    return _hms((total_generations(config) - gen - 1) * (sum(recent) / len(recent)))
 
 
 def _hms(s: float) -> str:
@@ -579,7 +706,7 @@ def finish(out: Path, config: RunConfig, final_rows: list[dict]) -> None:
         tmp = pdir / f".design_{k:03d}.json.tmp"
         save_design(d, tmp)
         tmp.replace(pdir / f"design_{k:03d}.json")
-    store.write_table_atomic(pdir / "pareto.parquet", rows_to_table(prows, config.mode, config.n_gen - 1, config.task,
-                                                                  config.robust))
+    store.write_table_atomic(pdir / "pareto.parquet", rows_to_table(prows, config.mode, total_generations(config) - 1,
+                                                                  config.task, config.robust))
     store.write_text_atomic(pdir / PARETO_INDEX, pareto_index_csv(prows, objective_columns(config.task, config.robust),
                                                                  config.task.objectives_of("F_A")))

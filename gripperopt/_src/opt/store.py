@@ -7,8 +7,11 @@
       task.toml                    the grasps of the study (sim/task.py); none: the paper's
       status.json                  {"mode", "generations_done", "n_gen", "pop_size", "finished",
                                     "elapsed_s", "evaluations", "updated"}
-      evaluations/gen_00000.parquet  every design evaluated in that generation (0 = initial)
-      population/gen_00000.parquet   the population surviving that generation
+      evaluations/gen_00000.parquet  every design evaluated in that generation (0 = initial); with
+                                   the polish on (polish.py), its steps follow as generations
+                                   n_gen, n_gen + 1, ... (status.json's n_gen counts them too)
+      population/gen_00000.parquet   the population surviving that generation (after a polish
+                                   step: the survival over the population and the step's designs)
       checkpoint.npz               the search's state after the last complete generation, as data
                                    (checkpoint.py): one array per population field (X, F, G, H,
                                    CV, rank, crowding, birth generation), numpy's global state,
@@ -364,12 +367,20 @@ class RunInfo:
             f"run {self.path}: mode {self.mode}, preset {self.config.get('preset', '?')}, "
             f"pop {self.pop_size} x {self.n_gen} generations, seed {self.config.get('seed', '?')}",
             f"  task {self.task.summary()}",
-            f"  progress: {self.generations_done} of {self.n_gen} generations complete ({state}); "
+            f"  progress: {min(self.generations_done, self.n_gen)} of {self.n_gen} generations"
+            f"{self._polish_progress(st)} complete ({state}); "
             f"{st.evaluations or 0} evaluations, {st.elapsed_s or 0.0:.1f} s",
             f"  files: {len(self.generations_stored)} evaluation files, checkpoint {'yes' if self.has_checkpoint else 'no'}, "
             f"{self.n_pareto} Pareto designs",
         ]
         return "\n".join(lines)
+
+
+    def _polish_progress(self, st: Status) -> str:
+        """", then P of Q polish steps" for a run with the polish on (its status counts the steps
+        as generations after the n_gen ones, optimize.total_generations); "" without."""
+        steps = (st.n_gen or self.n_gen) - self.n_gen
+        return f" and {max(0, self.generations_done - self.n_gen)} of {steps} polish steps" if steps > 0 else ""
 
 
 def open_run(run: str | Path) -> RunInfo:
