@@ -14,7 +14,22 @@ from .common import UserError, flags, resolve_task, run_or_resume, runner_spec, 
 
 # the flags of the run settings (the messages of a bad setting name them)
 SETTING_FLAGS = {"pop_size": "--pop", "n_gen": "--gens", "seed": "--seed", "preset": "--preset",
-                 "robustness.samples": "--robust-samples"}
+                 "robustness.samples": "--robust-samples", "polish_evaluations": "--polish"}
+
+
+def polish_option():
+    """--polish N (optimize and study): the local polish after the generations (polish_evaluations)."""
+    return typer.Option(None, "--polish", metavar="N",
+                        help="after the generations, polish the best f1 + f2 with N evaluations of CMA-ES "
+                             "(docs/optimisation.md; a run file's [algorithm] sets polish_sigma, polish_popsize, "
+                             "polish_restarts); default: the preset's, 0 (off)")
+
+
+def algorithm_table(file_table, polish: Optional[int]):
+    """The [algorithm] table of a run: the run file's, with --polish winning."""
+    if polish is None:
+        return file_table
+    return {**(file_table or {}), "polish_evaluations": polish}
 
 
 def robust_samples_option():
@@ -89,6 +104,7 @@ def register(app: typer.Typer) -> None:
                                                        "folder) from the last complete generation"),
         task_file: Optional[Path] = task_option(),
         robust_samples: Optional[int] = robust_samples_option(),
+        polish: Optional[int] = polish_option(),
         trust_pickle: bool = typer.Option(False, "--trust-pickle",
                                           help="with --resume: read a checkpoint.pkl written by a gripperopt before "
                                                "2026-12-17; unpickling it runs code from the folder, so only for a "
@@ -104,7 +120,7 @@ def register(app: typer.Typer) -> None:
 
         if resume_dir is not None:
             given = {"--mode": mode, "--out": out, "--preset": preset, "--pop": pop, "--seed": seed, "--config": config,
-                     "--task": task_file, "--robust-samples": robust_samples}
+                     "--task": task_file, "--robust-samples": robust_samples, "--polish": polish}
             spec = runner_spec(workers, scheduler)
             extra = [k for k, v in given.items() if v is not None]
             if extra:
@@ -145,7 +161,7 @@ def register(app: typer.Typer) -> None:
                                 pop_size=pop if pop is not None else file_cfg.get("pop_size"),
                                 n_gen=gens if gens is not None else file_cfg.get("n_gen"),
                                 seed=seed if seed is not None else file_cfg.get("seed"),
-                                algorithm=file_cfg.get("algorithm"), physics=file_cfg.get("physics"), task=task,
+                                algorithm=algorithm_table(file_cfg.get("algorithm"), polish), physics=file_cfg.get("physics"), task=task,
                                 robustness=robustness_table(file_cfg.get("robustness"), robust_samples))
                     for m in modes]
             outs = [out / m for m in modes] if mode == "both" else [out]

@@ -12,7 +12,7 @@ import typer
 from ..opt.algorithm_settings import DEFAULT_PRESET, preset_help
 from ..sim.design_space import MODES
 from .common import UserError, flags, resolve_task, run_or_resume, runner_spec, task_option, writable_dir
-from .optimize import SETTING_FLAGS, robust_samples_option, robustness_table
+from .optimize import SETTING_FLAGS, algorithm_table, polish_option, robust_samples_option, robustness_table
 
 
 def register(app: typer.Typer) -> None:
@@ -35,6 +35,7 @@ def study(
                                             help="Dask scheduler tcp://HOST:PORT instead of local workers"),
     task_file: Optional[Path] = task_option(),
     robust_samples: Optional[int] = robust_samples_option(),
+    polish: Optional[int] = polish_option(),
     no_render: bool = typer.Option(False, "--no-render", help="skip the renderings in the report"),
     quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
     fabricate: bool = typer.Option(False, "--fabricate",
@@ -60,9 +61,10 @@ def study(
         raise UserError(f"--seeds = {seeds} is not allowed; it must be at least 1")
     seed_list = [seed + k for k in range(seeds)]
     task = resolve_task(task_file)
-    asked = {"--preset": preset, "--pop": pop, "--gens": gens, "--robust-samples": robust_samples}
+    asked = {"--preset": preset, "--pop": pop, "--gens": gens, "--robust-samples": robust_samples, "--polish": polish}
     with flags(SETTING_FLAGS):
         configs = {(m, s): make_config(mode=m, preset=preset or DEFAULT_PRESET, seed=s, pop_size=pop, n_gen=gens, task=task,
+                                       algorithm=algorithm_table(None, polish),
                                        robustness=robustness_table(None, robust_samples))
                    for s in seed_list for m in MODES}
     if store.is_run(out):
@@ -160,7 +162,8 @@ def _check_same_settings(run: Path, cfg, asked: dict) -> None:
     old = store.read_config(run)
     have = {"--preset": (old.get("preset"), cfg.preset), "--pop": (old.get("pop_size"), cfg.algorithm.pop_size),
             "--gens": (old.get("n_gen"), cfg.n_gen),
-            "--robust-samples": ((old.get("robustness") or {}).get("samples", 0), cfg.robust.samples)}
+            "--robust-samples": ((old.get("robustness") or {}).get("samples", 0), cfg.robust.samples),
+            "--polish": ((old.get("algorithm") or {}).get("polish_evaluations", 0), cfg.algorithm.polish_evaluations)}
     for flag, value in asked.items():
         if value is None:
             continue
