@@ -61,9 +61,12 @@ SUM = "gripperopt/_src/report/summary.py"
 SEL = "gripperopt/_src/opt/selection.py"
 SHAPES = "gripperopt/_src/sim/shapes.py"
 FIG = "gripperopt/_src/report/figures.py"
+POL = "gripperopt/_src/opt/polish.py"
 
 RULE_TESTS = ("tests/test_record_rule.py", "tests/test_report_summary.py", "tests/test_optimize_algorithm.py")
 RUN_TESTS = ("tests/test_optimize_runs.py",)
+POLISH_TESTS = ("tests/test_polish.py",)
+POLISH_K = "not study"
 FIG_TESTS = ("tests/test_figure_data.py", "tests/test_report_output.py", "tests/test_report_summary.py")
 ROB_TESTS = ("tests/test_robustness.py", "tests/test_robust_designs.py")
 EVAL_TESTS = ("tests/test_evaluate_cli.py", "tests/test_grasp_physics.py", "tests/test_objectives.py")
@@ -174,6 +177,16 @@ MUTATIONS: tuple[Mutation, ...] = (
              FIG_TESTS, FIG_K, "the lower quartile is the 20th percentile"),
     Mutation("reduction-over-variable", SUM, "100.0 * (a - b) / a if", "100.0 * (a - b) / b if", FIG_TESTS, FIG_K,
              "the reduction divides by the variable value"),
+    # ---------------------------------------------------------------- the polish after the generations
+    Mutation("polish-replay-skipped", OPT, "for gen in range(config.n_gen, config.n_gen + polish_done):",
+             "for gen in range(0):", POLISH_TESTS, POLISH_K,
+             "a resume during the polish starts CMA-ES afresh instead of replaying the stored steps"),
+    Mutation("polish-drops-the-best", POL, "    if any(ind is best for ind in survivors):\n",
+             "    if True:\n", POLISH_TESTS, POLISH_K,
+             "the survival after a polish step may drop the least f1 + f2 (the design the polish is for)"),
+    Mutation("polish-starts-at-row-0", OPT, "    found = polish.start_row(rows, config.task)\n",
+             "    found = (0, False)\n", POLISH_TESTS, POLISH_K,
+             "the polish starts at the population's first member, not at the rule's pick"),
 )
 
 

@@ -89,7 +89,8 @@ def test_the_polish_steps_are_stored_as_the_generations_after_n_gen(full):
         assert ev.num_rows == POLISH_POP and set(ev.column("generation").to_pylist()) == {g}
         assert pq.read_table(store.gen_file(full, "population", g)).num_rows == POP
     assert read_run(full).last_generation == GENS + STEPS - 1
-    assert "polish: CMA-ES from member" in (full / "log.txt").read_text()
+    pick = best_member(read_run(full).population[GENS - 1], "fixed").row  # the rule's pick of the last generation
+    assert f"polish: CMA-ES from member {pick} of generation {GENS - 1} " in (full / "log.txt").read_text()
     assert "and 3 of 3 polish steps complete (finished)" in store.open_run(full).summary()
     cfg = (full / "config.toml").read_text()
     assert f"polish_evaluations = {POLISH}" in cfg and f"polish_popsize = {POLISH_POP}" in cfg
