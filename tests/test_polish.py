@@ -189,6 +189,8 @@ def test_a_tiny_study_with_the_polish_and_its_report(tmp_path):
                               "--seed", "3", "--workers", "1", "--no-render"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-3000:]
     assert "polish 1/" in r.stderr and (out / "report" / "report.html").is_file(), r.stderr[-2000:]
+    assert "CMA-ES from the rule&#x27;s pick, 8 evaluations after generation 1" in \
+        (out / "report" / "report.html").read_text().replace("'", "&#x27;")
     for mode in ("fixed", "variable"):
         st = store.read_status(out / mode)
         assert st.finished and st.generations_done > 2, st

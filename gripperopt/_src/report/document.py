@@ -67,6 +67,17 @@ def _robust_text(table: dict) -> str:
         return str(table)
 
 
+def _polish_row(c: dict) -> list[tuple[str, str]]:
+    """The polish after the generations (opt/polish.py), a row only when it was on: its
+    evaluations are stored as the generations after the asked ones."""
+    alg = c.get("algorithm") or {}
+    if not alg.get("polish_evaluations"):
+        return []
+    return [("polish", f"CMA-ES from the rule's pick, {alg['polish_evaluations']} evaluations after generation "
+                       f"{int(c.get('n_gen', 0)) - 1} (stored as the generations after it), sigma "
+                       f"{alg.get('polish_sigma', 0.03):g}, {alg.get('polish_restarts', 0)} restarts")]
+
+
 def _run_settings(run: Run) -> list[tuple[str, str]]:
     c, s = run.config, run.status
     elapsed = s.elapsed_s
@@ -77,6 +88,7 @@ def _run_settings(run: Run) -> list[tuple[str, str]]:
         ("population size", str(c.get("pop_size", s.pop_size if s.pop_size is not None else "-"))),
         ("generations asked", str(c.get("n_gen", s.n_gen if s.n_gen is not None else "-"))),
         ("seed", str(c.get("seed", "-"))),
+        *_polish_row(c),
         ("task", run.task.summary()),
         ("created", str(c.get("created", "-"))),
         ("progress", run.progress_text()),

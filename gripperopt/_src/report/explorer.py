@@ -295,7 +295,7 @@ def _run_data(run: Run, task: Task) -> dict[str, Any]:
         data[f"{g}_feasible"] = [bool(v) for v in pop[f"{g}_feasible"]]
         data[f"{g}_reason"] = [str(v) for v in pop[f"{g}_reason"]]
     return {"label": design_label(run), "mode": run.mode, "seed": run.config.get("seed"), "path": str(run.path),
-            "generation": run.last_generation, "n_gen": run.config.get("n_gen"), "finished": run.finished,
+            "generation": run.last_generation, "n_gen": run.status.n_gen or run.config.get("n_gen"), "finished": run.finished,
             "n": len(pop["feasible"]),
             "params": [{"name": p.name, "unit": p.unit, "lo": p.lower, "hi": p.upper, "doc": p.doc} for p in params],
             "cols": data}
