@@ -119,3 +119,25 @@ def test_an_unknown_unique_check_is_one_line():
     with pytest.raises(gripperopt.ConfigError) as e:
         make_config(mode="fixed", algorithm={"unique_check": "some"})
     assert str(e.value) == "unique_check = 'some' is not known; allowed: all, survivors"
+
+
+def test_with_the_polish_every_kept_member_is_checked_and_a_stopped_run_resumes_identical(tmp_path, monkeypatch):
+    """The polish's steps with deferred checks: every population row checked (the survivors and the
+    rule's pick the polish keeps), and a run stopped after polish step 1 resumes, from its
+    checkpoint and from the Parquet files alone, to the uninterrupted run's files."""
+    import shutil
+
+    import test_polish as tp
+
+    cfg = tp.config(unique_check="survivors")
+    full = run_optimization(cfg, tmp_path / "full", runner=SerialRunner(), progress=False)
+    r = read_run(full)
+    assert all(all(p["checked"]) for p in r.population.values())
+    run = tmp_path / "run"
+    tp.stop_after(monkeypatch, tp.GENS, cfg, run)
+    lost = tmp_path / "lost"
+    shutil.copytree(run, lost)
+    (lost / store.CHECKPOINT).unlink()
+    for folder in (run, lost):
+        resume(folder, runner=SerialRunner(), progress=False)
+        tp.assert_same(tp.contents(full), tp.contents(folder))
