@@ -333,3 +333,29 @@ def test_decision_crowding_setting_reaches_the_survival_and_off_is_pymoo():
     pick = lambda surv: sorted(map(tuple, surv.do(_P(), pop(), n_survive=4, algorithm=_Gen(1),
                                                   random_state=np.random.default_rng(0)).get("F")))
     assert pick(off) == pick(plain)
+
+
+def test_every_setting_is_checked_by_the_settings_themselves():
+    """AlgorithmSettings checks itself: every field is in exactly one of its tables of what is
+    allowed, a preset is valid, and a bad value of each kind is refused in one line naming the
+    field, the value and what is allowed (no run needed: make_config passes the same message on)."""
+    import dataclasses
+
+    import pytest
+
+    from gripperopt import algorithm as A
+
+    tables = [set(A.INT_MIN), set(A.FLOAT_RANGE), set(A.CHOICES), set(A.BOOLS), {"polish_popsize"}]
+    names = [f.name for f in dataclasses.fields(A.AlgorithmSettings)]
+    for n in names:
+        assert sum(n in t for t in tables) == 1, n
+    assert all(s.first_error() is None for s in A.PRESETS.values())
+    for bad, msg in [({"pop_size": 3}, "pop_size = 3 is not allowed; it must be an integer >= 4"),
+                     ({"eps_power": 30.0}, "eps_power = 30.0 is not allowed; it must be a number in [0.1, 20]"),
+                     ({"selection": "best"}, "selection = 'best' is not known; allowed: random, tournament"),
+                     ({"eliminate_duplicates": 1}, "eliminate_duplicates = 1 is not allowed; it must be true or false"),
+                     ({"polish_popsize": 1}, "polish_popsize = 1 is not allowed; it must be 0 (CMA-ES's default) or an "
+                                             "integer >= 2")]:
+        with pytest.raises(A.SettingsError) as e:
+            A.AlgorithmSettings(**bad)
+        assert str(e.value) == msg and e.value.setting == next(iter(bad))

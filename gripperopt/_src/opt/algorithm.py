@@ -36,7 +36,8 @@ from .problem import PENALTY, free_mask
 from .selection import force_sum
 # the settings and the presets are data, without pymoo (the CLI's help reads them): algorithm_settings.py
 from .algorithm_settings import (CONSTRAINT_HANDLINGS, CROWDING_FUNCS, DEFAULT_PRESET, INITIAL_POPULATIONS,  # noqa: F401
-                                 MODE_BUDGETS, PRESETS, SELECTIONS, STANDARD, UNIQUE_CHECKS, AlgorithmSettings)
+                                 MODE_BUDGETS, PRESETS, SELECTIONS, STANDARD, UNIQUE_CHECKS, AlgorithmSettings,
+                                 BOOLS, CHOICES, FLOAT_RANGE, INT_MIN, SettingsError)
 from .deferred_checks import CheckSurvivors
 
 class AtLeastOnePM(PM):
@@ -235,18 +236,7 @@ class FeasibleDesignsSampling(Sampling):
 
 def make_algorithm(settings: AlgorithmSettings) -> NSGA2:
     """The configured NSGA-II (not yet set up with a problem)."""
-    if settings.crowding_func not in CROWDING_FUNCS:
-        raise ValueError(f"crowding_func '{settings.crowding_func}' is not known; available: {', '.join(CROWDING_FUNCS)}")
-    if settings.selection not in SELECTIONS:
-        raise ValueError(f"selection '{settings.selection}' is not known; available: {', '.join(SELECTIONS)}")
-    if settings.constraint_handling not in CONSTRAINT_HANDLINGS:
-        raise ValueError(f"constraint_handling '{settings.constraint_handling}' is not known; "
-                         f"available: {', '.join(CONSTRAINT_HANDLINGS)}")
-    if settings.initial_population not in INITIAL_POPULATIONS:
-        raise ValueError(f"initial_population '{settings.initial_population}' is not known; "
-                         f"available: {', '.join(INITIAL_POPULATIONS)}")
-    if settings.unique_check not in UNIQUE_CHECKS:
-        raise ValueError(f"unique_check '{settings.unique_check}' is not known; available: {', '.join(UNIQUE_CHECKS)}")
+    # (the settings are valid: AlgorithmSettings checks itself when made)
     if settings.constraint_handling == "epsilon" or settings.elite_share > 0 or settings.decision_crowding > 0:
         eps_until = settings.eps_until if settings.constraint_handling == "epsilon" else 0.0
         survival = EpsilonRankAndCrowding(crowding_func=settings.crowding_func, eps_until=eps_until,

@@ -18,9 +18,42 @@ INITIAL_POPULATIONS = ("random", "feasible-designs")
 UNIQUE_CHECKS = ("all", "survivors")
 
 
+# What each setting may be, in one place (AlgorithmSettings checks itself against it): an integer
+# with its least value, a number with its closed range, one of a list of names, or true/false.
+INT_MIN = {"pop_size": 4, "n_gen": 1, "polish_evaluations": 0, "polish_restarts": 0}
+FLOAT_RANGE = {"sbx_prob": (0.0, 1.0), "sbx_prob_var": (0.0, 1.0), "sbx_eta": (1e-9, 1e3), "pm_eta": (1e-9, 1e3),
+               "pm_prob_var": (0.0, 1.0), "eps_until": (0.0, 1.0), "eps_power": (0.1, 20.0), "elite_share": (0.0, 0.5),
+               "stiffness_base": (1.0, 1e6), "decision_crowding": (0.0, 100.0), "polish_sigma": (1e-6, 1.0)}
+CHOICES = {"crowding_func": CROWDING_FUNCS, "selection": SELECTIONS, "constraint_handling": CONSTRAINT_HANDLINGS,
+           "initial_population": INITIAL_POPULATIONS, "unique_check": UNIQUE_CHECKS}
+BOOLS = ("eliminate_duplicates",)
+
+
+class SettingsError(ValueError):
+    """A setting outside what INT_MIN, FLOAT_RANGE, CHOICES and BOOLS allow: one line naming the
+    field, the value and what is allowed; ``setting`` is the field."""
+
+    def __init__(self, message: str, *, setting: str):
+        super().__init__(message)
+        self.setting = setting
+
+
+def _int_error(name: str, v: Any, lo: int, also: str = "") -> SettingsError | None:
+    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+        return SettingsError(f"{name} = {v!r} is not allowed; it must be {also}an integer >= {lo}", setting=name)
+    return None
+
+
+def _float_error(name: str, v: Any, lo: float, hi: float) -> SettingsError | None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (lo <= v <= hi):
+        return SettingsError(f"{name} = {v!r} is not allowed; it must be a number in [{lo:g}, {hi:g}]", setting=name)
+    return None
+
+
 @dataclasses.dataclass(frozen=True)
 class AlgorithmSettings:
-    """The genetic algorithm's settings. ``pm_prob_var=None`` means 1/n_var."""
+    """The genetic algorithm's settings. ``pm_prob_var=None`` means 1/n_var. Made only valid: a
+    value outside INT_MIN, FLOAT_RANGE, CHOICES or BOOLS raises :class:`SettingsError` (one line)."""
 
     pop_size: int = 1000
     n_gen: int = 500
@@ -49,6 +82,33 @@ class AlgorithmSettings:
     polish_sigma: float = 0.03
     polish_popsize: int = 0
     polish_restarts: int = 0
+
+    def __post_init__(self):
+        error = self.first_error()
+        if error is not None:
+            raise error
+
+    def first_error(self) -> SettingsError | None:
+        """The first setting that is not allowed, in field order, or None."""
+        for f in dataclasses.fields(self):
+            name, v = f.name, getattr(self, f.name)
+            if name in INT_MIN:
+                error = _int_error(name, v, INT_MIN[name])
+            elif name == "polish_popsize":
+                error = None if v == 0 and not isinstance(v, bool) else _int_error(name, v, 2, "0 (CMA-ES's default) or ")
+            elif name in FLOAT_RANGE:
+                error = None if name == "pm_prob_var" and v is None else _float_error(name, v, *FLOAT_RANGE[name])
+            elif name in CHOICES:
+                error = None if v in CHOICES[name] else SettingsError(
+                    f"{name} = {v!r} is not known; allowed: {', '.join(CHOICES[name])}", setting=name)
+            elif name in BOOLS:
+                error = None if isinstance(v, bool) else SettingsError(
+                    f"{name} = {v!r} is not allowed; it must be true or false", setting=name)
+            else:  # pragma: no cover - every field is in one of the tables (test_every_setting_is_checked)
+                raise KeyError(name)
+            if error is not None:
+                return error
+        return None
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as config.toml's [algorithm] table. With the polish off its settings are left
@@ -137,6 +197,6 @@ def preset_help() -> str:
     return f"{', '.join(items[:-1])} or {items[-1]}; default: {DEFAULT_PRESET}"
 
 
-__all__ = ["CONSTRAINT_HANDLINGS", "CROWDING_FUNCS", "DEFAULT_PRESET", "INITIAL_POPULATIONS", "MODE_BUDGETS", "POLISH_FIELDS",
+__all__ = ["BOOLS", "CHOICES", "FLOAT_RANGE", "INT_MIN", "SettingsError", "CONSTRAINT_HANDLINGS", "CROWDING_FUNCS", "DEFAULT_PRESET", "INITIAL_POPULATIONS", "MODE_BUDGETS", "POLISH_FIELDS",
            "PRESETS", "PRESET_NOTES", "SELECTIONS", "STANDARD", "UNIQUE_CHECKS", "AlgorithmSettings", "mode_budget",
            "preset_help"]

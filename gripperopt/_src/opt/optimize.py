@@ -33,8 +33,7 @@ import numpy as np
 from ..errors import GripperoptError
 from .algorithm import make_algorithm
 from .checkpoint import CheckpointError, capture, restore
-from .algorithm_settings import CONSTRAINT_HANDLINGS, CROWDING_FUNCS, DEFAULT_PRESET, INITIAL_POPULATIONS, PRESETS, \
-    SELECTIONS, UNIQUE_CHECKS, AlgorithmSettings, mode_budget
+from .algorithm_settings import DEFAULT_PRESET, PRESETS, AlgorithmSettings, SettingsError, mode_budget
 from ..sim.design_space import MODES, design_from_dict, parameters, save_design
 from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
 from ..sim.task import Task, load_task, paper_task
@@ -111,47 +110,18 @@ def make_config(*, mode: str, preset: str = DEFAULT_PRESET, pop_size: int | None
         alg["pop_size"] = pop_size
     if n_gen is not None:
         alg["n_gen"] = n_gen
-    _check_int("pop_size", alg["pop_size"], 4)
-    _check_int("n_gen", alg["n_gen"], 1)
-    for k in ("sbx_prob", "sbx_prob_var"):
-        _check_float(k, alg[k], 0.0, 1.0)
-    for k in ("sbx_eta", "pm_eta"):
-        _check_float(k, alg[k], 1e-9, 1e3)
-    if alg["pm_prob_var"] is not None:
-        _check_float("pm_prob_var", alg["pm_prob_var"], 0.0, 1.0)
-    if alg["crowding_func"] not in CROWDING_FUNCS:
-        raise ConfigError(f"crowding_func = '{alg['crowding_func']}' is not known; allowed: {', '.join(CROWDING_FUNCS)}")
-    if alg["selection"] not in SELECTIONS:
-        raise ConfigError(f"selection = '{alg['selection']}' is not known; allowed: {', '.join(SELECTIONS)}")
-    if alg["constraint_handling"] not in CONSTRAINT_HANDLINGS:
-        raise ConfigError(f"constraint_handling = '{alg['constraint_handling']}' is not known; "
-                          f"allowed: {', '.join(CONSTRAINT_HANDLINGS)}")
-    _check_float("eps_until", alg["eps_until"], 0.0, 1.0)
-    _check_float("eps_power", alg["eps_power"], 0.1, 20.0)
-    _check_float("elite_share", alg["elite_share"], 0.0, 0.5)
-    _check_float("stiffness_base", alg["stiffness_base"], 1.0, 1e6)
-    _check_float("decision_crowding", alg["decision_crowding"], 0.0, 100.0)
-    if alg["initial_population"] not in INITIAL_POPULATIONS:
-        raise ConfigError(f"initial_population = {alg['initial_population']!r} is not known; allowed: "
-                          f"{', '.join(INITIAL_POPULATIONS)}", setting="initial_population")
+    try:  # the settings check themselves (algorithm_settings: ranges and choices, once)
+        settings = AlgorithmSettings(**alg)
+    except SettingsError as e:
+        raise ConfigError(str(e), setting=e.setting) from None
     if alg["initial_population"] == "feasible-designs" and task is not None and isinstance(task, Task) and \
             [p.name for p in parameters(mode, task)] != [p.name for p in parameters(mode)]:
         raise ConfigError(f"initial_population = 'feasible-designs' is not allowed for the task '{task.name}': the "
                           f"shipped designs have the paper's parameters; allowed: random", setting="initial_population")
-    if alg["unique_check"] not in UNIQUE_CHECKS:
-        raise ConfigError(f"unique_check = {alg['unique_check']!r} is not known; allowed: {', '.join(UNIQUE_CHECKS)}",
-                          setting="unique_check")
-    _check_int("polish_evaluations", alg["polish_evaluations"], 0)
-    _check_float("polish_sigma", alg["polish_sigma"], 1e-6, 1.0)
-    if alg["polish_popsize"] != 0:
-        _check_int("polish_popsize", alg["polish_popsize"], 2, "0 (CMA-ES's default) or ")
-    _check_int("polish_restarts", alg["polish_restarts"], 0)
     if alg["polish_restarts"] and alg["polish_evaluations"] and \
-            alg["polish_restarts"] + 1 > polish.steps(AlgorithmSettings(**alg), int(free_mask(mode, task).sum())):
+            alg["polish_restarts"] + 1 > polish.steps(settings, int(free_mask(mode, task).sum())):
         raise ConfigError(f"polish_restarts = {alg['polish_restarts']!r} is not allowed for polish_evaluations = "
                           f"{alg['polish_evaluations']}; it must leave every leg one step at least", setting="polish_restarts")
-    if not isinstance(alg["eliminate_duplicates"], bool):
-        raise ConfigError(f"eliminate_duplicates = {alg['eliminate_duplicates']!r} is not allowed; it must be true or false")
     seed = 1 if seed is None else seed
     _check_int("seed", seed, 0)
     if task is not None and not isinstance(task, Task):
@@ -160,7 +130,7 @@ def make_config(*, mode: str, preset: str = DEFAULT_PRESET, pop_size: int | None
         robust = check_robust(robustness, run_seed=int(seed))
     except RobustError as e:
         raise ConfigError(e.message, setting=e.setting) from None
-    return RunConfig(mode=mode, preset=preset, seed=int(seed), algorithm=AlgorithmSettings(**alg),
+    return RunConfig(mode=mode, preset=preset, seed=int(seed), algorithm=settings,
                      physics=_check_physics(physics or {}), task=task or paper_task(), robust=robust)
 
 
