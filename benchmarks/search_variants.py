@@ -42,10 +42,11 @@ class LoggedProblem(problem.GripperProblem):
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self.log: list[tuple] = []
+        self.generation = -1  # this benchmark's own count, set by its loops
 
     def _evaluate(self, X, out, *args, **kwargs):
-        super()._evaluate(X, out, *args, **kwargs)
-        self.log += [(self.generation, r["f1"], r["f2"], r["f3"], r["f4"], bool(r["feasible"])) for r in self.last_rows]
+        super()._evaluate(X, out, *args, generation=self.generation, **kwargs)
+        self.log += [(self.generation, r["f1"], r["f2"], r["f3"], r["f4"], bool(r["feasible"])) for r in out["row"]]
 
 
 def _setup(settings, prob, seed, *, pop_size=None):

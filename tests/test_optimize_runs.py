@@ -745,12 +745,12 @@ def _write_pickled_checkpoint(run, state):
     import pickle
 
     problem = state["algorithm"].problem
-    runner, rows = problem.runner, problem.last_rows
-    problem.runner, problem.last_rows = None, []  # GripperProblem.__getstate__ of that code
+    runner = problem.runner
+    problem.runner = None  # GripperProblem.__getstate__ of that code
     try:
         data = pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
     finally:
-        problem.runner, problem.last_rows = runner, rows
+        problem.runner = runner
     store.write_bytes_atomic(Path(run) / "checkpoint.pkl", data)
 
 

@@ -49,7 +49,9 @@ class CheckSurvivors:
         while True:
             survivors = self.inner.do(problem, pop, *args, **kwargs)
             todo = [ind for ind in survivors if pending(ind)]
-            if not todo or not problem.check_members(todo):
+            algorithm = kwargs.get("algorithm")
+            generation = algorithm.n_iter - 1 if algorithm is not None and algorithm.n_iter else -1
+            if not todo or not problem.check_members(todo, generation=generation):
                 return survivors  # all checked, or every check passed: the same choice stands
 
 

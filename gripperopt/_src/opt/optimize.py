@@ -439,10 +439,8 @@ def _replay(out: Path, config: RunConfig, done: int):
         algorithm.survival.n_gen = store.started_n_gen(out, config.n_gen)
     problem, evaluations = algorithm.problem, 0
     for gen in range(done):
-        problem.generation = gen
         infills = algorithm.ask()
-        algorithm.evaluator.eval(problem, infills)
-        infills.set("row", problem.last_rows)
+        algorithm.evaluator.eval(problem, infills, generation=gen)  # each member gets its row
         algorithm.tell(infills=infills)
         evaluations += len(infills)
     try:
@@ -486,14 +484,8 @@ def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float
     try:
         for gen in range(start, config.n_gen):
             t0 = time.perf_counter()
-            problem.generation = gen
             infills = algorithm.ask()
-            algorithm.evaluator.eval(problem, infills)
-            rows = problem.last_rows
-            if len(rows) != len(infills):
-                raise RuntimeError(f"generation {gen}: {len(rows)} rows for {len(infills)} designs")
-            t_eval = time.perf_counter() - t0
-            infills.set("row", rows)
+            algorithm.evaluator.eval(problem, infills, generation=gen)  # each member gets its row
             algorithm.tell(infills=infills)  # with unique_check = "survivors", it runs their checks
             rows = [ind.get("row") for ind in infills]  # as checked
             t_eval = time.perf_counter() - t0
@@ -589,14 +581,9 @@ def _polish_step(algorithm, search: polish.CmaPolish, config: RunConfig, gen: in
     from pymoo.core.population import Population
 
     problem: GripperProblem = algorithm.problem
-    problem.generation = gen
     infills = Population.new(X=search.ask())
-    algorithm.evaluator.eval(problem, infills)
-    rows = problem.last_rows
-    if len(rows) != len(infills):
-        raise RuntimeError(f"generation {gen}: {len(rows)} rows for {len(infills)} designs")
-    infills.set("row", rows)
-    search.tell(rows)
+    algorithm.evaluator.eval(problem, infills, generation=gen)  # each member gets its row
+    search.tell([ind.get("row") for ind in infills])
     merged = Population.merge(algorithm.pop, infills)
     survivors = algorithm.survival.do(problem, merged, n_survive=config.pop_size, algorithm=algorithm,
                                       random_state=algorithm.random_state)

@@ -223,8 +223,8 @@ class GripperProblem(Problem):
     (4 for the paper's) and constraints.
 
     ``_evaluate`` gets ``X`` of shape (n, n_var), evaluates all n through ``runner`` as
-    one batch and keeps the rows of the last batch in :attr:`last_rows` (in order) for the
-    run store. A checkpoint holds no problem (checkpoint.py): a resume makes it again from the
+    one batch and hands each design's result row to pymoo with F and G (``out["row"]``: the
+    members carry it). A checkpoint holds no problem (checkpoint.py): a resume makes it again from the
     run's config.
     """
 
@@ -239,14 +239,13 @@ class GripperProblem(Problem):
         xl, xu = xl.copy(), xu.copy()
         xl[self.stiffness_cols], xu[self.stiffness_cols] = 0.0, 1.0
         super().__init__(n_var=len(xl), n_obj=len(objective_columns(task, robust)),
-                         n_ieq_constr=len(constraint_names(task, robust)), xl=xl, xu=xu)
+                         n_ieq_constr=len(constraint_names(task, robust)), xl=xl, xu=xu,
+                         requires_kwargs=True)  # evaluator.eval(..., generation=g) reaches _evaluate
         self.mode = mode
         self.task = task
         self.robust = robust if robust is not None and robust.on else None  # None: off
         self.runner = runner
         self.numerics = numerics  # None: default_config()
-        self.generation = -1
-        self.last_rows: list[dict] = []
         # unique_check = "survivors": evaluate with the uniqueness checks put off (rows pending,
         # PENDING), and run them for the members the survival keeps (check_members)
         self.defer_unique = bool(defer_unique) and self.robust is None
@@ -269,7 +268,11 @@ class GripperProblem(Problem):
         X[:, cols] = u_from_stiffness(X[:, cols], *self.stiffness_bounds, self.stiffness_base)
         return X
 
-    def _evaluate(self, X, out, *args, **kwargs):
+    def _evaluate(self, X, out, *args, generation: int = -1, **kwargs):
+        """Evaluates the batch through the runner. Besides ``F`` and ``G``, ``out["row"]`` holds each
+        design's result row, which pymoo's evaluator puts on the members (``ind.get("row")``), so the
+        loop reads them there; ``generation`` (``evaluator.eval(problem, pop, generation=g)``) goes
+        to the runner (its log and the tests' worker-exit hook)."""
         if self.runner is None:
             raise RuntimeError("GripperProblem has no runner; set problem.runner first")
         task, robust = self.task, self.robust
@@ -277,19 +280,21 @@ class GripperProblem(Problem):
         if self.defer_unique:
             kw["defer_unique"] = True
         rows = self.runner.evaluate(full_vector(self.design_vector(X), self.mode, task), self.mode,
-                                    generation=self.generation,
+                                    generation=generation,
                                     numerics=self.numerics, task=task, **kw)
         if len(rows) != len(X):
             raise RuntimeError(f"runner returned {len(rows)} rows for {len(X)} designs")
-        self.last_rows = list(rows)
         out["F"], out["G"] = rows_to_FG(rows, task, robust)
+        row_array = np.empty(len(rows), dtype=object)
+        row_array[:] = list(rows)
+        out["row"] = row_array
 
-    def check_members(self, members) -> int:
+    def check_members(self, members, *, generation: int = -1) -> int:
         """Runs the deferred uniqueness checks of the population members ``members`` (each with a
         pending ``row``) through the runner and puts their checked rows, ``F``, ``G`` and CV back;
         returns how many changed (a check failed)."""
         rows = [ind.get("row") for ind in members]
-        checked = self.runner.check(rows, generation=self.generation, numerics=self.numerics, task=self.task)
+        checked = self.runner.check(rows, generation=generation, numerics=self.numerics, task=self.task)
         if len(checked) != len(rows):
             raise RuntimeError(f"runner returned {len(checked)} rows for {len(rows)} checks")
         F, G = rows_to_FG(checked, self.task, self.robust)
