@@ -73,7 +73,7 @@ def _run_all(folders: list[Path], spec: str, quiet: bool, *, resume_command: str
             typer.echo(f"{f}: already finished ({info.n_gen} generations)")
             continue
         run_or_resume(f, spec, quiet, resume_command=resume_command, trust_pickle=trust_pickle)
-        typer.echo(f"finished {f}: {store.open_run(f).n_pareto} Pareto designs in {f / 'pareto'}")
+        typer.echo(f"finished {f}: {store.open_run(f).n_pareto} Pareto designs in {f / store.PARETO}")
 
 
 def register(app: typer.Typer) -> None:

@@ -34,7 +34,7 @@ from ..errors import GripperoptError
 from .algorithm import make_algorithm
 from .checkpoint import CheckpointError, capture, restore
 from .algorithm_settings import DEFAULT_PRESET, PRESETS, AlgorithmSettings, SettingsError, mode_budget
-from ..sim.design_space import MODES, design_from_dict, parameters, save_design
+from ..sim.design_space import MODES, design_from_dict, parameters
 from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
 from ..sim.task import Task, load_task, paper_task
 from ..sim.scenes import OBJECT_STARTS
@@ -332,8 +332,7 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True, trust_pickle: 
     out = Path(out_dir)
     info = store.open_run(out)
     config = config_from_run(out)
-    for stale in list(out.rglob(".*.tmp")):  # left by a kill between mkstemp and os.replace
-        stale.unlink()
+    store.remove_stale_temporaries(out)  # left by a kill between a write and its os.replace
     cfg = store.read_config(out)
     for drift in (version_drift(cfg.get("versions"), what=f"the run '{out}'"),
                   machine_drift(cfg.get("machine"), what=f"the run '{out}'")):
@@ -655,7 +654,7 @@ def pareto_rows(rows: list[dict], mode: str, task: Task | None = None,
     return out
 
 
-PARETO_INDEX = "index.csv"  # pareto/index.csv: which design_NNN.json holds which objectives
+PARETO_INDEX = store.PARETO_INDEX  # (the store owns the run folder's names)
 
 
 def pareto_index_csv(prows: list[dict], objectives: tuple[str, ...], force_objectives: tuple[str, ...]) -> str:
@@ -674,20 +673,12 @@ def pareto_index_csv(prows: list[dict], objectives: tuple[str, ...], force_objec
 
 
 def finish(out: Path, config: RunConfig, final_rows: list[dict]) -> None:
-    """Writes pareto/design_NNN.json, pareto/pareto.parquet and pareto/index.csv (the files and
-    their objectives) from the final population."""
-    pdir = out / "pareto"
-    pdir.mkdir(exist_ok=True)
-    for old in pdir.glob("design_*.json"):
-        old.unlink()
+    """The run's Pareto set from the final population: its designs, their rows and the index
+    (store.write_pareto writes the files)."""
     prows = pareto_rows(final_rows, config.mode, config.task, config.robust)
     names = [p.name for p in parameters(config.mode, config.task)]
-    for k, r in enumerate(prows):
-        d = design_from_dict({"mode": config.mode, **{n: r[n] for n in names}}, task=config.task)
-        tmp = pdir / f".design_{k:03d}.json.tmp"
-        save_design(d, tmp)
-        tmp.replace(pdir / f"design_{k:03d}.json")
-    store.write_table_atomic(pdir / "pareto.parquet", rows_to_table(prows, config.mode, total_generations(config) - 1,
-                                                                  config.task, config.robust))
-    store.write_text_atomic(pdir / PARETO_INDEX, pareto_index_csv(prows, objective_columns(config.task, config.robust),
-                                                                 config.task.objectives_of("F_A")))
+    designs = [design_from_dict({"mode": config.mode, **{n: r[n] for n in names}}, task=config.task) for r in prows]
+    store.write_pareto(out, designs,
+                       rows_to_table(prows, config.mode, total_generations(config) - 1, config.task, config.robust),
+                       pareto_index_csv(prows, objective_columns(config.task, config.robust),
+                                        config.task.objectives_of("F_A")))

@@ -120,6 +120,40 @@ def write_table_atomic(path: Path, table: pa.Table) -> None:
     _atomic(Path(path), lambda tmp: pq.write_table(table, tmp))
 
 
+PARETO = "pareto"  # the run's Pareto folder
+PARETO_INDEX = "index.csv"  # pareto/index.csv: which design_NNN.json holds which objectives
+
+
+def write_pareto(run: Path, designs: list, table: pa.Table, index_csv: str) -> None:
+    """Replaces the run's Pareto set: ``pareto/design_NNN.json`` (one per design, in order; each
+    written atomically, the old ones removed first), ``pareto/pareto.parquet`` (``table``) and
+    ``pareto/index.csv`` (``index_csv``). ``designs`` are Design objects."""
+    from ..sim.design_space import save_design
+
+    pdir = Path(run) / PARETO
+    pdir.mkdir(exist_ok=True)
+    for old in pdir.glob("design_*.json"):
+        old.unlink()
+    for k, d in enumerate(designs):
+        _atomic(pdir / f"design_{k:03d}.json", lambda tmp, d=d: save_design(d, tmp))
+    write_table_atomic(pdir / "pareto.parquet", table)
+    write_text_atomic(pdir / PARETO_INDEX, index_csv)
+
+
+def pareto_files(run: Path) -> list[Path]:
+    """The run's Pareto designs' files, in order."""
+    return sorted((Path(run) / PARETO).glob("design_*.json"))
+
+
+def remove_stale_temporaries(run: Path) -> int:
+    """Removes the temporary files a kill left between a write and its ``os.replace`` (``.NAME.*.tmp``,
+    anywhere in the run folder); returns how many."""
+    stale = list(Path(run).rglob(".*.tmp"))
+    for f in stale:
+        f.unlink()
+    return len(stale)
+
+
 def gen_file(run: Path, kind: str, generation: int) -> Path:
     return Path(run) / kind / f"gen_{generation:05d}.parquet"
 
@@ -403,7 +437,7 @@ def open_run(run: str | Path) -> RunInfo:
         generations_done=st.generations_done if st else 0,
         finished=bool(st and st.finished),
         has_checkpoint=(run / CHECKPOINT).is_file() or (run / PICKLED_CHECKPOINT).is_file(),
-        n_pareto=len(list((run / "pareto").glob("design_*.json"))),
+        n_pareto=len(pareto_files(run)),
     )
 
 
