@@ -77,115 +77,133 @@ def _run_all(folders: list[Path], spec: str, quiet: bool, *, resume_command: str
 
 
 def register(app: typer.Typer) -> None:
-    @app.command(short_help="Run NSGA-II over the grasp simulator (checkpointed, resumable).")
-    def optimize(
-        mode: Optional[str] = typer.Option(None, "--mode", metavar="MODE",
-                                           help="fixed, variable or both (required unless --config sets it)"),
-        out: Optional[Path] = typer.Option(None, "--out", metavar="DIR",
-                                           help="run folder to write, new or empty (both: DIR/fixed and DIR/variable)"),
-        preset: Optional[str] = typer.Option(None, "--preset", metavar="NAME",
-                                             help=preset_help()),
-        pop: Optional[int] = typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's"),
-        gens: Optional[int] = typer.Option(None, "--gens", metavar="N",
-                                           help="generations (>= 1; generation 0 is the initial population); default: "
-                                                "the preset's. With --resume: extend a run to N generations"),
-        seed: Optional[int] = typer.Option(None, "--seed", metavar="N", help="random seed (>= 0); default: 1"),
-        workers: Optional[int] = typer.Option(None, "--workers", metavar="N",
-                                              help="local worker processes (>= 1); default: one per core"),
-        scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
-                                                help="Dask scheduler tcp://HOST:PORT instead of local workers"),
-        config: Optional[Path] = typer.Option(None, "--config", metavar="RUN.toml",
-                                              help="run file with mode, preset, pop_size, n_gen, seed, task (a task "
-                                                   "file's path, relative to it), workers or scheduler, and "
-                                                   "[algorithm], [physics] and [robustness] tables; flags given win "
-                                                   "over it"),
-        resume_dir: Optional[Path] = typer.Option(None, "--resume", metavar="DIR",
-                                                  help="continue the run in this folder (or the runs of a --mode both "
-                                                       "folder) from the last complete generation"),
-        task_file: Optional[Path] = task_option(),
-        robust_samples: Optional[int] = robust_samples_option(),
-        polish: Optional[int] = polish_option(),
-        trust_pickle: bool = typer.Option(False, "--trust-pickle",
-                                          help="with --resume: read a checkpoint.pkl written by a gripperopt before "
-                                               "2026-12-17; unpickling it runs code from the folder, so only for a "
-                                               "folder whose maker you trust"),
-        quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
-    ) -> None:
-        """Run NSGA-II over the grasp simulator (checkpointed every generation, resumable).
+    app.command(short_help="Run NSGA-II over the grasp simulator (checkpointed, resumable).")(optimize)
+    app.command(short_help="List what a run folder holds and how far it got.")(runs)
 
-        Ctrl-C stops a run after its last complete generation (exit code 130); --resume DIR
-        continues it, and with --gens N extends a finished run to N generations."""
-        from ..opt.optimize import ConfigError, check_out_dir, extend, make_config, prepare_run, read_config_file  # noqa: F401
-        from ..opt import store
 
-        if resume_dir is not None:
-            given = {"--mode": mode, "--out": out, "--preset": preset, "--pop": pop, "--seed": seed, "--config": config,
-                     "--task": task_file, "--robust-samples": robust_samples, "--polish": polish}
-            spec = runner_spec(workers, scheduler)
-            extra = [k for k, v in given.items() if v is not None]
-            if extra:
-                raise UserError(f"{extra[0]} cannot be combined with --resume (the run's config.toml decides); "
-                                  f"allowed with --resume: --gens, --workers, --scheduler, --trust-pickle, --quiet")
-            folders = _run_folders(resume_dir, "--resume")
-            if gens is not None:
-                with flags(SETTING_FLAGS):
-                    for f in folders:
-                        extend(f, gens)
-            _run_all(folders, spec, quiet, resume_command=f"gripperopt optimize --resume {resume_dir}",
-                     trust_pickle=trust_pickle)
-            return
-        if trust_pickle:
-            raise UserError("--trust-pickle is allowed only with --resume DIR (it lets an older run's "
-                            "checkpoint.pkl be read)")
+def optimize(
+    mode: Optional[str] = typer.Option(None, "--mode", metavar="MODE",
+                                       help="fixed, variable or both (required unless --config sets it)"),
+    out: Optional[Path] = typer.Option(None, "--out", metavar="DIR",
+                                       help="run folder to write, new or empty (both: DIR/fixed and DIR/variable)"),
+    preset: Optional[str] = typer.Option(None, "--preset", metavar="NAME",
+                                         help=preset_help()),
+    pop: Optional[int] = typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's"),
+    gens: Optional[int] = typer.Option(None, "--gens", metavar="N",
+                                       help="generations (>= 1; generation 0 is the initial population); default: "
+                                            "the preset's. With --resume: extend a run to N generations"),
+    seed: Optional[int] = typer.Option(None, "--seed", metavar="N", help="random seed (>= 0); default: 1"),
+    workers: Optional[int] = typer.Option(None, "--workers", metavar="N",
+                                          help="local worker processes (>= 1); default: one per core"),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
+                                            help="Dask scheduler tcp://HOST:PORT instead of local workers"),
+    config: Optional[Path] = typer.Option(None, "--config", metavar="RUN.toml",
+                                          help="run file with mode, preset, pop_size, n_gen, seed, task (a task "
+                                               "file's path, relative to it), workers or scheduler, and "
+                                               "[algorithm], [physics] and [robustness] tables; flags given win "
+                                               "over it"),
+    resume_dir: Optional[Path] = typer.Option(None, "--resume", metavar="DIR",
+                                              help="continue the run in this folder (or the runs of a --mode both "
+                                                   "folder) from the last complete generation"),
+    task_file: Optional[Path] = task_option(),
+    robust_samples: Optional[int] = robust_samples_option(),
+    polish: Optional[int] = polish_option(),
+    trust_pickle: bool = typer.Option(False, "--trust-pickle",
+                                      help="with --resume: read a checkpoint.pkl written by a gripperopt before "
+                                           "2026-12-17; unpickling it runs code from the folder, so only for a "
+                                           "folder whose maker you trust"),
+    quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
+) -> None:
+    """Run NSGA-II over the grasp simulator (checkpointed every generation, resumable).
 
-        file_cfg = read_config_file(config) if config is not None else {}
-        if workers is None and scheduler is None:
-            workers, scheduler = file_cfg.get("workers"), file_cfg.get("scheduler")
-        if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)):
-            raise UserError(f"workers = {workers!r} is not allowed; it must be an integer >= 1")
-        if scheduler is not None and not isinstance(scheduler, str):
-            raise UserError(f"scheduler = {scheduler!r} is not allowed; it must be an address tcp://HOST:PORT")
-        spec = runner_spec(workers, scheduler)
-        mode = mode if mode is not None else file_cfg.get("mode")
-        if mode is None:
-            raise UserError("--mode is missing; allowed: fixed, variable, both")
-        allowed = (*MODES, "both")
-        if mode not in allowed:
-            raise UserError(f"--mode = '{mode}' is not known; allowed: {', '.join(allowed)}")
-        if out is None:
-            raise UserError("--out DIR is missing (a new or empty folder)")
-        modes = MODES if mode == "both" else (mode,)
-        task = resolve_task(task_file) if task_file is not None else file_cfg.get("task")
+    Ctrl-C stops a run after its last complete generation (exit code 130); --resume DIR
+    continues it, and with --gens N extends a finished run to N generations."""
+    if resume_dir is not None:
+        _resume(resume_dir, {"--mode": mode, "--out": out, "--preset": preset, "--pop": pop, "--seed": seed,
+                             "--config": config, "--task": task_file, "--robust-samples": robust_samples,
+                             "--polish": polish}, gens=gens, spec=runner_spec(workers, scheduler), quiet=quiet,
+                trust_pickle=trust_pickle)
+        return
+    if trust_pickle:
+        raise UserError("--trust-pickle is allowed only with --resume DIR (it lets an older run's "
+                        "checkpoint.pkl be read)")
+
+    _new_runs(mode=mode, out=out, preset=preset, pop=pop, gens=gens, seed=seed, workers=workers, scheduler=scheduler,
+              config=config, task_file=task_file, robust_samples=robust_samples, polish=polish, quiet=quiet)
+
+
+def _resume(resume_dir: Path, given: dict, *, gens: Optional[int], spec: str, quiet: bool, trust_pickle: bool) -> None:
+    """``optimize --resume DIR [--gens N]``: the run folder(s) continued (extended first)."""
+    from ..opt.optimize import extend
+
+    extra = [k for k, v in given.items() if v is not None]
+    if extra:
+        raise UserError(f"{extra[0]} cannot be combined with --resume (the run's config.toml decides); "
+                        f"allowed with --resume: --gens, --workers, --scheduler, --trust-pickle, --quiet")
+    folders = _run_folders(resume_dir, "--resume")
+    if gens is not None:
         with flags(SETTING_FLAGS):
-            cfgs = [make_config(mode=m, preset=preset or file_cfg.get("preset", DEFAULT_PRESET),
-                                pop_size=pop if pop is not None else file_cfg.get("pop_size"),
-                                n_gen=gens if gens is not None else file_cfg.get("n_gen"),
-                                seed=seed if seed is not None else file_cfg.get("seed"),
-                                algorithm=algorithm_table(file_cfg.get("algorithm"), polish), physics=file_cfg.get("physics"), task=task,
-                                robustness=robustness_table(file_cfg.get("robustness"), robust_samples))
-                    for m in modes]
-            outs = [out / m for m in modes] if mode == "both" else [out]
-            if mode == "both" and store.is_run(out):
-                raise ConfigError(f"--out '{out}' already holds a run; allowed: a new or empty folder")
-            for o in outs:
-                check_out_dir(o)
+            for f in folders:
+                extend(f, gens)
+    _run_all(folders, spec, quiet, resume_command=f"gripperopt optimize --resume {resume_dir}",
+             trust_pickle=trust_pickle)
+
+
+def _new_runs(*, mode, out, preset, pop, gens, seed, workers, scheduler, config, task_file, robust_samples, polish,
+              quiet) -> None:
+    """``optimize --mode MODE --out DIR ...``: the run settings checked, every run folder made, then run."""
+    from ..opt.optimize import ConfigError, check_out_dir, make_config, prepare_run, read_config_file
+    from ..opt import store
+
+    file_cfg = read_config_file(config) if config is not None else {}
+    if workers is None and scheduler is None:
+        workers, scheduler = file_cfg.get("workers"), file_cfg.get("scheduler")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)):
+        raise UserError(f"workers = {workers!r} is not allowed; it must be an integer >= 1")
+    if scheduler is not None and not isinstance(scheduler, str):
+        raise UserError(f"scheduler = {scheduler!r} is not allowed; it must be an address tcp://HOST:PORT")
+    spec = runner_spec(workers, scheduler)
+    mode = mode if mode is not None else file_cfg.get("mode")
+    if mode is None:
+        raise UserError("--mode is missing; allowed: fixed, variable, both")
+    allowed = (*MODES, "both")
+    if mode not in allowed:
+        raise UserError(f"--mode = '{mode}' is not known; allowed: {', '.join(allowed)}")
+    if out is None:
+        raise UserError("--out DIR is missing (a new or empty folder)")
+    modes = MODES if mode == "both" else (mode,)
+    task = resolve_task(task_file) if task_file is not None else file_cfg.get("task")
+    with flags(SETTING_FLAGS):
+        cfgs = [make_config(mode=m, preset=preset or file_cfg.get("preset", DEFAULT_PRESET),
+                            pop_size=pop if pop is not None else file_cfg.get("pop_size"),
+                            n_gen=gens if gens is not None else file_cfg.get("n_gen"),
+                            seed=seed if seed is not None else file_cfg.get("seed"),
+                            algorithm=algorithm_table(file_cfg.get("algorithm"), polish), physics=file_cfg.get("physics"), task=task,
+                            robustness=robustness_table(file_cfg.get("robustness"), robust_samples))
+                for m in modes]
+        outs = [out / m for m in modes] if mode == "both" else [out]
+        if mode == "both" and store.is_run(out):
+            raise ConfigError(f"--out '{out}' already holds a run; allowed: a new or empty folder")
         for o in outs:
-            writable_dir(o)
-        # Every run folder is created first, so that `--resume OUT` finds them all after a Ctrl-C.
-        for c, o in zip(cfgs, outs):
-            prepare_run(c, o, runner_name=spec)
-        _run_all(outs, spec, quiet, resume_command=f"gripperopt optimize --resume {out}")
+            check_out_dir(o)
+    for o in outs:
+        writable_dir(o)
+    # Every run folder is created first, so that `--resume OUT` finds them all after a Ctrl-C.
+    for c, o in zip(cfgs, outs):
+        prepare_run(c, o, runner_name=spec)
+    _run_all(outs, spec, quiet, resume_command=f"gripperopt optimize --resume {out}")
 
-    @app.command(short_help="List what a run folder holds and how far it got.")
-    def runs(path: Path = typer.Argument(..., metavar="DIR",
-                                         help="a run folder, or a folder of run folders (optimize --mode both)")) -> None:
-        """List what a run folder holds and how far it got."""
-        from ..opt import store
 
-        if not path.is_dir():
-            raise UserError(f"'{path}' is not a run folder: no such directory")
-        folders = [path] if store.is_run(path) else sorted(p for p in path.iterdir() if store.is_run(p))
-        if not folders:
-            raise UserError(f"'{path}' is not a run folder: it has no config.toml, nor do its subfolders")
-        for f in folders:
-            typer.echo(store.open_run(f).summary())
+
+def runs(path: Path = typer.Argument(..., metavar="DIR",
+                                     help="a run folder, or a folder of run folders (optimize --mode both)")) -> None:
+    """List what a run folder holds and how far it got."""
+    from ..opt import store
+
+    if not path.is_dir():
+        raise UserError(f"'{path}' is not a run folder: no such directory")
+    folders = [path] if store.is_run(path) else sorted(p for p in path.iterdir() if store.is_run(p))
+    if not folders:
+        raise UserError(f"'{path}' is not a run folder: it has no config.toml, nor do its subfolders")
+    for f in folders:
+        typer.echo(store.open_run(f).summary())
