@@ -174,11 +174,14 @@ def test_a_bad_polish_setting_is_one_line_naming_it(bad, msg):
     assert str(e.value).splitlines() == [msg]
 
 
-def test_with_the_polish_off_config_toml_has_no_polish_settings(tmp_path):
-    from gripperopt._src.opt.optimize import prepare_run
-
-    run = prepare_run(make_config(mode="fixed", pop_size=4, n_gen=1), tmp_path / "r", runner_name="serial")
-    assert "polish" not in (run / "config.toml").read_text()
+def test_with_the_polish_off_config_toml_has_no_polish_settings():
+    """Off (every preset's default): config.toml's [algorithm] table (AlgorithmSettings.to_dict) is
+    what it was before the settings existed."""
+    for name in ("paper", "epsilon", "epsilon-cp4", "epsilon-cp4-log-stiffness", "quick"):
+        cfg = make_config(mode="fixed", preset=name)
+        assert cfg.algorithm.polish_evaluations == 0, name
+        assert not [k for k in cfg.algorithm.to_dict() if k.startswith("polish")], name
+    assert "polish_sigma" in make_config(mode="fixed", algorithm={"polish_evaluations": 5}).algorithm.to_dict()
 
 
 def test_a_tiny_study_with_the_polish_and_its_report(tmp_path):
