@@ -94,7 +94,7 @@ PRESETS: dict[str, AlgorithmSettings] = {
     # table in docs/optimisation.md): quick's search, uniqueness checks for the survivors only, a
     # larger budget per mode (MODE_BUDGETS; pop_size and n_gen here are the fixed mode's) and a
     # CMA-ES polish of 4,000 evaluations in two legs
-    STANDARD: AlgorithmSettings(pop_size=280, n_gen=170, constraint_handling="epsilon", eps_until=0.8,
+    STANDARD: AlgorithmSettings(pop_size=240, n_gen=150, constraint_handling="epsilon", eps_until=0.8,
                                 eps_power=4.0, stiffness_base=1000.0, unique_check="survivors",
                                 polish_evaluations=4000, polish_restarts=1),
 }
@@ -104,7 +104,7 @@ PRESETS: dict[str, AlgorithmSettings] = {
 # needs more evaluations than the fixed mode for an answer that holds across seeds (docs/optimisation.md,
 # "The standard preset"). make_config takes the mode's budget; --pop/--gens still override it.
 MODE_BUDGETS: dict[str, dict[str, tuple[int, int]]] = {
-    STANDARD: {"fixed": (280, 170), "variable": (400, 220)},
+    STANDARD: {"fixed": (240, 150), "variable": (360, 190)},
 }
 
 # what each preset is, for the CLI's help (its budget, pop_size x n_gen, is read from the settings)
