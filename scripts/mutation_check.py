@@ -99,7 +99,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation("resume-from-0", OPT, "    state = store.read_checkpoint(out, trust_pickle=trust_pickle)\n",
              "    state, info = None, dataclasses.replace(info, generations_done=0)\n",
              RUN_TESTS, RESUME_K, "a resume that restarts from generation 0 (same final contents)"),
-    Mutation("resume-keeps-stale-tmp", OPT, 'for stale in list(out.rglob(".*.tmp")):', "for stale in []:",
+    Mutation("resume-keeps-stale-tmp", STORE, 'stale = list(Path(run).rglob(".*.tmp"))', "stale = []",
              RUN_TESTS, RESUME_K, "resume leaves the temporary files of a killed write"),
     Mutation("interrupt-status-one-short", OPT, "done, saved = gen + 1, (elapsed, evaluations)",
              "done, saved = gen, (elapsed, evaluations)", RUN_TESTS, "interrupt", 
