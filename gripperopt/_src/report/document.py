@@ -123,9 +123,10 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
                  robustness_samples: int = ROBUSTNESS_SAMPLES) -> ReportResult:
     """Writes the report of ``run_dirs`` into ``out_dir``; raises RunError (one line) for a non-run folder.
 
-    The report is a sequence of sections, each a function of the runs' data (:class:`_Context`)
-    that writes into the one document (:class:`_Doc`, Markdown and HTML together); the summary is
-    written last, from what the sections found, and put first."""
+    The simulations the report needs (the best designs' robustness and renderings) run once, first
+    (:func:`_simulate`); then the report is a sequence of sections, each a function of the runs' data
+    and those results (:class:`_Context`) that writes into the one document (:class:`_Doc`, Markdown
+    and HTML together); the summary is written last, from what the sections found, and put first."""
     runs = [read_run(p) for p in run_dirs]
     if not runs:
         raise RunError("give at least one run folder")
@@ -135,18 +136,79 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
             raise RunError(f"the runs '{runs[0].path}' and '{r.path}' have different tasks ('{task.name}' and "
                            f"'{r.task.name}'); allowed: runs of one task in one report")
     limits, total = rule_text(task)
+    labels = _unique_labels(runs)
+    sim = _simulate(runs, task, labels, render=render, robustness_samples=robustness_samples)
     doc = _Doc(Path(out_dir), runs)
-    c = _Context(runs=runs, task=task, labels=_unique_labels(runs), objectives=task.objective_names, limits=limits,
-                 total=total, render=render, robustness_samples=robustness_samples)
+    c = _Context(runs=runs, task=task, labels=labels, objectives=task.objective_names, limits=limits,
+                 total=total, render=render, robustness_samples=robustness_samples, with_pop=sim.with_pop,
+                 bests=sim.bests, stored=sim.stored, robust=sim.robust, renders=sim.renders,
+                 robust_shares=sim.robust_shares)
     for section in (_preamble, _figures_section, _best_designs_section, _robustness_section, _comparison_sections,
                     _parameters_section, _drawings_section, _appendix_and_summary):
         section(doc, c)
     return doc.write()
 
 
+@dataclasses.dataclass(frozen=True)
+class _Rendered:
+    """One rendering of a best design's grasp, or why there is none."""
+
+    obj: str
+    result: object | None  # render.render_grasp_annotated's result; None where it could not be made
+    error: str = ""  # the first line of why not
+
+
+@dataclasses.dataclass(frozen=True)
+class _Simulated:
+    """What the report derives or simulates once, before its sections (keys: id(run))."""
+
+    with_pop: list  # the runs with a stored generation
+    bests: dict  # -> its best member (or None)
+    stored: dict  # -> the best member's grasps as the run stored them (summary.best_grasps)
+    robust: dict  # -> the best member's RobustnessResult (robustness_samples > 0)
+    robust_shares: dict  # -> its feasible share under perturbation
+    renders: dict  # -> the best member's renderings, enveloping grasps first (render)
+
+
+def _simulate(runs, task, labels, *, render: bool, robustness_samples: int) -> _Simulated:
+    """The best member of each run, its stored grasps, and the simulations of it the report shows:
+    robustness under seeded perturbations and the settled grasps rendered; each once."""
+    with_pop = [r for r in runs if r.population]
+    bests, stored, robust, renders = {}, {}, {}, {}
+    for r in with_pop:
+        b = best_member(r.last_population(), r.mode, task=task)
+        bests[id(r)] = b
+        if b is None:
+            continue
+        stored[id(r)] = best_grasps(r.last_population(), b, task)
+        if robustness_samples > 0:
+            from ..sim.robustness import Perturbation, robustness
+
+            robust[id(r)] = robustness(b.design, samples=robustness_samples, seed=0, perturbation=Perturbation(),
+                                       numerics=run_numerics(r.config.get("physics")), task=task)
+        if render:
+            renders[id(r)] = [_render(r, b, obj, task, labels)
+                              for obj in sorted(task.names, key=lambda n: task.grasp(n).type)]  # enveloping first
+    shares = {k: float(res.summary()["feasible_share"]) for k, res in robust.items()}
+    return _Simulated(with_pop=with_pop, bests=bests, stored=stored, robust=robust, robust_shares=shares,
+                      renders=renders)
+
+
+def _render(r, b, obj: str, task, labels) -> _Rendered:
+    try:
+        from .render import render_grasp_annotated
+
+        rd = render_grasp_annotated(b.design, obj, title=f"best design, {labels[id(r)]}", task=task,
+                                    physics=r.config.get("physics"))
+    except Exception as e:  # RenderError, or a design the simulator cannot settle
+        return _Rendered(obj, None, str(e).splitlines()[0])
+    return _Rendered(obj, rd)
+
+
 @dataclasses.dataclass
 class _Context:
-    """What the sections share: the runs, their task and labels, and what earlier sections found."""
+    """What the sections share: the runs, their task and labels, the simulations' results
+    (:class:`_Simulated`), and where the summary goes."""
 
     runs: list
     task: object
@@ -156,10 +218,13 @@ class _Context:
     total: str
     render: bool
     robustness_samples: int
+    with_pop: list
+    bests: dict
+    stored: dict
+    robust: dict
+    renders: dict
+    robust_shares: dict
     summary_at: tuple = (0, 0)  # where the summary goes (md, hb positions), set by _preamble
-    with_pop: list = dataclasses.field(default_factory=list)  # the runs with a stored generation
-    bests: dict = dataclasses.field(default_factory=dict)  # id(run) -> its best member (or None)
-    robust_shares: dict = dataclasses.field(default_factory=dict)  # id(run) -> feasible share under perturbation
 
 
 class _Doc:
@@ -240,8 +305,7 @@ def _figures_section(doc: "_Doc", c: "_Context") -> None:
     """Figs 3-6 of the runs that have a stored generation."""
     section, para, figure = doc.section, doc.para, doc.figure
     notes = doc.notes
-    runs, labels = c.runs, c.labels
-    with_pop = [r for r in runs if r.population]
+    runs, labels, with_pop = c.runs, c.labels, c.with_pop
     for r in runs:
         if not r.population:
             notes.append(f"{labels[id(r)]}: no generation stored yet; it appears only in the settings")
@@ -262,7 +326,6 @@ def _figures_section(doc: "_Doc", c: "_Context") -> None:
         figure("fig6_pareto", "Pairwise objectives of the last population: fixed stiffness cyan, variable "
                "magenta (open circles: infeasible); best design red star (fixed) / blue square (variable).",
                figures.pareto_figure(with_pop, labels))
-    c.with_pop = with_pop
 
 
 def _best_designs_section(doc: "_Doc", c: "_Context") -> None:
@@ -277,12 +340,11 @@ def _best_designs_section(doc: "_Doc", c: "_Context") -> None:
              + ", ".join(task.objective_label(f) for f in objectives) + ".")
     para(f"Rule (paper Section III-A): among feasible members of the last population with {limits}, "
          f"the smallest {total}.")
-    bests = {}
+    bests = c.bests
     rows = []
     per_grasp = []
     for r in with_pop:
-        b = best_member(r.last_population(), r.mode, task=task)
-        bests[id(r)] = b
+        b = bests[id(r)]
         if b is None:
             rows.append([labels[id(r)], "none feasible", *(float("nan") for _ in objectives)])
             continue
@@ -292,7 +354,7 @@ def _best_designs_section(doc: "_Doc", c: "_Context") -> None:
         (out / f"best_{slug}.json").write_text(json.dumps(b.design.to_dict(), indent=2) + "\n")
         if not b.by_rule:
             notes.append(f"{labels[id(r)]}: no member meets {limits}")
-        stored = best_grasps(r.last_population(), b, task)
+        stored = c.stored[id(r)]
         per_grasp.append([labels[id(r)], *(_grasp_cell(stored[g]) for g in task.names)])
     table(tables.simple_table(["run", "by the rule", *(f"{f} (N)" for f in objectives)], rows), "best_designs")
     para("Each grasp over the last population: the share of members whose grasp reaches F_C as a unique settled "
@@ -312,7 +374,7 @@ def _best_designs_section(doc: "_Doc", c: "_Context") -> None:
         b = bests[id(r)]
         if b is None:
             continue
-        for obj, g in best_grasps(r.last_population(), b, task).items():
+        for obj, g in c.stored[id(r)].items():
             grasp_rows.append([labels[id(r)], obj, g["F_A"], g["F0"], g["FL1"], g["FL2"], g["FL3"], g["norm"], g["std"],
                                "yes" if g["feasible"] else f"no: {g['reason']}"])
     if grasp_rows:
@@ -320,17 +382,15 @@ def _best_designs_section(doc: "_Doc", c: "_Context") -> None:
              "contact forces on the palm (F0) and the left phalanges (FL1..FL3; the right ones mirror them).")
         table(tables.simple_table(["run", "object", "F_A (N)", "F0 (N)", "FL1 (N)", "FL2 (N)", "FL3 (N)", "‖F‖ (N)",
                                    "σ(F) (N)", "grasp held"], grasp_rows), "best_grasps")
-    c.bests = bests
 
 
 def _robustness_section(doc: "_Doc", c: "_Context") -> None:
     """The best designs under seeded perturbations (skipped with robustness_samples = 0)."""
     section, para, table, figure = doc.section, doc.para, doc.table, doc.figure
-    task, labels, with_pop, bests, robustness_samples = c.task, c.labels, c.with_pop, c.bests, c.robustness_samples
-    robust = [(r, bests[id(r)]) for r in with_pop if bests.get(id(r)) is not None]
-    robust_shares: dict[int, float] = {}
-    if robust and robustness_samples > 0:
-        from ..sim.robustness import Perturbation, robustness
+    task, labels, with_pop, robustness_samples = c.task, c.labels, c.with_pop, c.robustness_samples
+    robust = [(r, c.robust[id(r)]) for r in with_pop if id(r) in c.robust]
+    if robust:
+        from ..sim.robustness import Perturbation
 
         section("Robustness of the best designs")
         p = Perturbation()
@@ -340,11 +400,8 @@ def _robustness_section(doc: "_Doc", c: "_Context") -> None:
              f"F_C + U(-{p.force_n:g}, {p.force_n:g}) N. Feasible: every grasp reaches F_C and every contact and "
              "length constraint holds. `gripperopt robustness DESIGN --samples N` does this for any design.")
         rob_rows = []
-        for r, b in robust:
-            res = robustness(b.design, samples=robustness_samples, seed=0, perturbation=p,
-                             numerics=run_numerics(r.config.get("physics")), task=task)
+        for r, res in robust:
             summ = res.summary()
-            robust_shares[id(r)] = float(summ["feasible_share"])
             for obj, g in summ["grasps"].items():
                 rob_rows.append([labels[id(r)], obj, 100 * summ["feasible_share"], 100 * g["reached_share"],
                                  g["nominal_F_A"], g["F_A_median"], g["F_A_p5"], g["F_A_p95"],
@@ -355,7 +412,6 @@ def _robustness_section(doc: "_Doc", c: "_Context") -> None:
         table(tables.simple_table(["run", "object", "feasible (%)", "reach F_C (%)", "F_A nominal (N)",
                                    "F_A median (N)", "F_A 5 % (N)", "F_A 95 % (N)", "σ nominal (N)", "σ median (N)",
                                    "σ 5 % (N)", "σ 95 % (N)"], rob_rows), "robustness")
-    c.robust_shares = robust_shares
 
 
 def _comparison_sections(doc: "_Doc", c: "_Context") -> None:
@@ -446,7 +502,7 @@ def _drawings_section(doc: "_Doc", c: "_Context") -> None:
     """The best designs' schematics and (with render) their settled grasps."""
     section, para, figure = doc.section, doc.para, doc.figure
     notes = doc.notes
-    task, labels, with_pop, bests, render = c.task, c.labels, c.with_pop, c.bests, c.render
+    task, labels, with_pop, bests = c.task, c.labels, c.with_pop, c.bests
     drawn = [(r, bests[id(r)]) for r in with_pop if bests.get(id(r)) is not None]
     if drawn:
         from .draw import design_png
@@ -456,16 +512,10 @@ def _drawings_section(doc: "_Doc", c: "_Context") -> None:
             slug = _slug(labels[id(r)])
             figure(f"schematic_{slug}", f"Schematic of the best design of {labels[id(r)]}, to scale (rest pose).",
                    design_png(b.design, title=f"best design, {labels[id(r)]}"))
-            if not render:
-                continue
-            for obj in sorted(task.names, key=lambda n: task.grasp(n).type):  # enveloping first
-                try:
-                    from .render import render_grasp_annotated
-
-                    rd = render_grasp_annotated(b.design, obj, title=f"best design, {labels[id(r)]}", task=task,
-                                                physics=r.config.get("physics"))
-                except Exception as e:  # RenderError, or a design the simulator cannot settle
-                    msg = f"rendering of {labels[id(r)]} with the {obj} skipped: {str(e).splitlines()[0]}"
+            for done in c.renders.get(id(r), ()):
+                obj, rd = done.obj, done.result
+                if rd is None:
+                    msg = f"rendering of {labels[id(r)]} with the {obj} skipped: {done.error}"
                     notes.append(msg)
                     para(msg)
                     continue
