@@ -7,7 +7,7 @@ scores a method (`gripperopt.search_quality.score`: best feasible f1 + f2 and th
 variants, measured and not adopted (docs/optimisation.md, "Islands, surrogate pre-selection,
 mirror mutation and a shrinking population"):
 
-* `quick`: the preset itself (as `gripperopt optimize --preset quick` runs it);
+* `quick`: the preset itself (as `gripperopt optimize --search quick` runs it);
 * `islands=K@T`: K populations of pop/K evolve apart (mating and survival within each) until
   T of the run, then merge into one of `pop` for the rest; the eps schedule is the run's;
 * `preselect=M`: each generation M x pop children are made, their objectives and violation

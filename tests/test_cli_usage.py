@@ -24,17 +24,17 @@ def call(capsys, *args) -> tuple[int, str, str]:
 
 @pytest.mark.parametrize("args, words", [
     (["--bogus"], ["--bogus is not an option", "allowed: --version, --help"]),
-    (["draw", "--preset", "paper-fixed-best"], ["gripperopt draw", "-o/--out is missing", "PNG file"]),
+    (["draw", "--design-name", "paper-fixed-best"], ["gripperopt draw", "-o/--out is missing", "PNG file"]),
     (["bench", "--designs", "abc"], ["--designs = 'abc' is not allowed", "an integer"]),
     (["bench", "--designs", "1.5"], ["--designs = '1.5' is not allowed", "an integer"]),
     (["frobnicate"], ["'frobnicate' is not a command", "allowed: evaluate, export-mjcf"]),
-    (["draw", "--bogus"], ["gripperopt draw", "--bogus is not an option", "allowed: --preset, -o/--out"]),
+    (["draw", "--bogus"], ["gripperopt draw", "--bogus is not an option", "allowed: --design-name, -o/--out"]),
     (["evaluate", "a.json", "b.json"], ["gripperopt evaluate", "unexpected extra argument", "b.json"]),
     (["optimize", "--pop"], ["--pop", "requires an argument"]),
-    (["draw", "--preset", "paper-fixed-best", "-o", "{missing}/d.png"], ["-o/--out", "does not exist"]),
-    (["render", "--preset", "paper-fixed-best", "-o", "{missing}/g.png"], ["-o/--out", "does not exist"]),
-    (["export-mjcf", "--preset", "paper-fixed-best", "-o", "{missing}/m.xml"], ["-o/--out", "does not exist"]),
-    (["export-mjcf", "--preset", "paper-fixed-best", "-o", "{tmp}"], ["-o/--out", "is a folder"]),
+    (["draw", "--design-name", "paper-fixed-best", "-o", "{missing}/d.png"], ["-o/--out", "does not exist"]),
+    (["render", "--design-name", "paper-fixed-best", "-o", "{missing}/g.png"], ["-o/--out", "does not exist"]),
+    (["export-mjcf", "--design-name", "paper-fixed-best", "-o", "{missing}/m.xml"], ["-o/--out", "does not exist"]),
+    (["export-mjcf", "--design-name", "paper-fixed-best", "-o", "{tmp}"], ["-o/--out", "is a folder"]),
 ])
 def test_usage_errors_are_one_line_exit_2(capsys, tmp_path, args, words):
     args = [a.format(missing=tmp_path / "no" / "such", tmp=tmp_path) for a in args]
@@ -49,7 +49,7 @@ def test_usage_errors_are_one_line_exit_2(capsys, tmp_path, args, words):
 
 def test_the_installed_command_prints_no_traceback(tmp_path):
     """The real entry point in a fresh process: a usage error, bare `gripperopt` (help, exit 0), --version."""
-    r = subprocess.run(CLI + ["draw", "--preset", "paper-fixed-best", "-o", str(tmp_path / "no" / "d.png")],
+    r = subprocess.run(CLI + ["draw", "--design-name", "paper-fixed-best", "-o", str(tmp_path / "no" / "d.png")],
                        capture_output=True, text=True)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr, r.stderr
     r = subprocess.run(CLI, capture_output=True, text=True)
@@ -85,11 +85,11 @@ def test_every_flag_has_complete_help_and_shows_its_default(capsys):
     for text in ("default: quick", "default: 1", "default: one per core", "default: the preset's"):
         assert text in flat, text
     code, out, _ = call(capsys, "export-mjcf", "--help")
-    assert "named design instead of a file: paper-fixed-best" in " ".join(out.split())
+    assert "--design-name NAME a shipped design by name instead of a file: paper-" in " ".join(out.split())
 
 
 def test_the_algorithm_presets_help_is_the_registrys_in_optimize_and_study(capsys):
-    """optimize and study show one --preset help, built from gripperopt.algorithm.PRESETS: every
+    """optimize and study show one --search help, built from gripperopt.algorithm.PRESETS: every
     preset with its budget, and the default preset."""
     from gripperopt import algorithm
 
@@ -98,7 +98,7 @@ def test_the_algorithm_presets_help_is_the_registrys_in_optimize_and_study(capsy
         code, out, _ = call(capsys, name, "--help")
         assert code == 0
         flat = " ".join(out.split())
-        text = flat[flat.index("--preset NAME") + len("--preset NAME"):flat.index("--pop N")].strip()
+        text = flat[flat.index("--search NAME") + len("--search NAME"):flat.index("--pop N")].strip()
         for preset, s in algorithm.PRESETS.items():
             budgets = algorithm.MODE_BUDGETS.get(preset)
             budget = (", ".join(f"{m} {p} x {g}" for m, (p, g) in budgets.items()) if budgets
@@ -155,9 +155,30 @@ def test_evaluate_names_a_violated_constraint_with_units():
 
 
 def test_both_a_design_file_and_a_preset_is_refused_by_name(capsys, tmp_path):
-    code, _, err = call(capsys, "evaluate", str(tmp_path / "typo.json"), "--preset", "paper-fixed-best")
+    code, _, err = call(capsys, "evaluate", str(tmp_path / "typo.json"), "--design-name", "paper-fixed-best")
     assert code == 2
-    assert err.count("\n") == 1 and "both DESIGN.json" in err and "--preset 'paper-fixed-best'" in err, err
+    assert err.count("\n") == 1 and "both DESIGN.json" in err and "--design-name 'paper-fixed-best'" in err, err
+
+
+def test_the_old_option_name_preset_still_works_with_a_note(capsys, tmp_path):
+    """--preset was the name of both --design-name (a shipped design) and --search (an algorithm
+    preset) until 2026-12-22; each command takes one kind, so the old name still works there."""
+    code, new, err_new = call(capsys, "evaluate", "--design-name", "paper-fixed-best", "--json")
+    assert code in (0, None) and err_new == "", err_new
+    code, old, err_old = call(capsys, "evaluate", "--preset", "paper-fixed-best", "--json")
+    assert code in (0, None) and old == new, "--preset gave another evaluation than --design-name"
+    assert err_old == "note: --preset is now --design-name here; --preset still works\n", err_old
+    code, _, err = call(capsys, "evaluate", "--preset", "paper-fixed-best", "--design-name", "paper-fixed-best")
+    assert code == 2 and err.count("\n") == 1 and "both --design-name" in err, err
+    # optimize and study: the search preset; a bad one is named by the new flag
+    code, _, err = call(capsys, "optimize", "--mode", "fixed", "--out", str(tmp_path / "r"), "--preset", "huge")
+    assert code == 2 and "note: --preset is now --search here" in err and "--search" in err.splitlines()[-1], err
+    assert not (tmp_path / "r").exists()
+    # the help names only the new options
+    with pytest.raises(SystemExit):
+        main(["evaluate", "--help"])
+    out = capsys.readouterr().out
+    assert "--design-name" in out and "--preset" not in out, out
 
 
 def test_help_shows_plain_metavars(capsys):

@@ -43,7 +43,7 @@ def test_same_design_same_numbers_in_process_and_in_another_process():
     d = preset("paper-fixed-best")
     a, b = evaluate(d).to_dict(), evaluate(d).to_dict()
     assert a == b
-    out = run_cli("evaluate", "--preset", "paper-fixed-best", "--json")
+    out = run_cli("evaluate", "--design-name", "paper-fixed-best", "--json")
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout) == json.loads(json.dumps(a)), "another process gave different numbers"
 
@@ -106,9 +106,9 @@ def test_design_errors_name_field_value_and_range(data, msg):
 def test_cli_errors_exit_2(tmp_path):
     p = tmp_path / "nan.json"
     p.write_text(json.dumps(_full()).replace("44.5", "NaN"))
-    for args, text in [(("evaluate", str(p)), "not finite"), (("evaluate", "--preset", "sphre"), "available"),
-                       (("evaluate", "--preset", "paper-fixed-best", "--object", "ball"), "available: box, cylinder, all"),
-                       (("evaluate",), "give a DESIGN.json or --preset")]:
+    for args, text in [(("evaluate", str(p)), "not finite"), (("evaluate", "--design-name", "sphre"), "available"),
+                       (("evaluate", "--design-name", "paper-fixed-best", "--object", "ball"), "available: box, cylinder, all"),
+                       (("evaluate",), "give a DESIGN.json or --design-name")]:
         out = run_cli(*args)
         assert out.returncode == 2, (args, out.stderr)
         assert len(out.stderr.strip().splitlines()) == 1 and text in out.stderr, out.stderr
@@ -116,7 +116,7 @@ def test_cli_errors_exit_2(tmp_path):
 
 def test_export_mjcf_opens_and_matches(tmp_path):
     f = tmp_path / "m.xml"
-    out = run_cli("export-mjcf", "--preset", "paper-variable-best", "--object", "cylinder", "-o", str(f))
+    out = run_cli("export-mjcf", "--design-name", "paper-variable-best", "--object", "cylinder", "-o", str(f))
     assert out.returncode == 0, out.stderr
     m = mujoco.MjModel.from_xml_path(str(f))
     assert (m.nq, m.ntendon, m.nu) == (7, 2, 2)
@@ -128,7 +128,7 @@ def test_export_mjcf_opens_and_matches(tmp_path):
 
 @pytest.mark.parametrize("name", ["paper-fixed-best", "paper-variable-best"])
 def test_evaluate_json_schema(name):
-    out = run_cli("evaluate", "--preset", name, "--json")
+    out = run_cli("evaluate", "--design-name", name, "--json")
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)  # strict JSON: a failed grasp's F_A is null, not NaN
     assert set(data) >= {"design", "grasps", "objectives", "constraints"}

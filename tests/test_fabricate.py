@@ -255,7 +255,7 @@ def test_errors_are_one_line_and_write_nothing(tmp_path):
     (tmp_path / "bad.toml").write_text("[fabrication]\nmin_wall = 1.0\n")
     cases = [
         (["fabricate", str(tmp_path / "colliding.json")], ["phalanx1", "collides", "x = -2.0 mm"]),
-        (["fabricate", "--preset", "paper-fixed-best", "--min-wall", "1.5"], ["phalanx1", "inner face", "min_wall_mm"]),
+        (["fabricate", "--design-name", "paper-fixed-best", "--min-wall", "1.5"], ["phalanx1", "inner face", "min_wall_mm"]),
     ]
     for k, (args, words) in enumerate(cases):
         out = tmp_path / f"out{k}"

@@ -359,7 +359,7 @@ def test_resume_in_process_matches(reference, tmp_path):
     (["--mode", "sideways", "--out", "X"], "--mode"),
     (["--mode", "fixed", "--out", "X", "--pop", "3"], "pop_size"),
     (["--mode", "fixed", "--out", "X", "--gens", "0"], "n_gen"),
-    (["--mode", "fixed", "--out", "X", "--preset", "huge"], "preset"),
+    (["--mode", "fixed", "--out", "X", "--search", "huge"], "--search"),
     (["--mode", "fixed", "--out", "X", "--config", "bad.toml"], "colour"),
     (["--mode", "fixed", "--out", "RUN"], "already holds a run"),
     (["--resume", "X"], "not a run folder"),
@@ -654,7 +654,7 @@ def test_study_again_with_other_settings_is_refused(tmp_path):
         optimize.prepare_run(make_config(mode=mode, pop_size=POP, n_gen=GENS, seed=1), study / mode, runner_name="serial")
     for args, words in [(["--gens", "7"], ["--gens = 7 differs from the run", "which has 3", "--resume"]),
                         (["--pop", "10"], ["--pop = 10 differs", "which has 8"]),
-                        (["--preset", "paper"], ["--preset = paper differs", "which has quick"]),
+                        (["--search", "paper"], ["--search = paper differs", "which has quick"]),
                         (["--robust-samples", "2"], ["--robust-samples = 2 differs", "which has 0"])]:
         r = subprocess.run(CLI + ["study", "--out", str(study), "--no-render", "--quiet", *args],
                            capture_output=True, text=True)

@@ -68,7 +68,7 @@ def test_cli_not_a_run_is_one_line_exit_2(tmp_path):
 
 def test_cli_draw(tmp_path):
     out = tmp_path / "d.png"
-    p = subprocess.run(CLI + ["draw", "--preset", "paper-fixed-best", "-o", str(out)], capture_output=True, text=True)
+    p = subprocess.run(CLI + ["draw", "--design-name", "paper-fixed-best", "-o", str(out)], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     assert out.read_bytes()[:4] == b"\x89PNG"
 
@@ -190,7 +190,7 @@ def test_cli_render_and_report_with_renderings(tmp_path):
     from gripperopt import preset
 
     out = tmp_path / "g.png"
-    p = subprocess.run(CLI + ["render", "--preset", "paper-variable-best", "--object", "cylinder", "-o", str(out)],
+    p = subprocess.run(CLI + ["render", "--design-name", "paper-variable-best", "--object", "cylinder", "-o", str(out)],
                        capture_output=True, text=True)
     held = grasp(preset("paper-variable-best"), "cylinder").feasible  # whatever the current model computes
     assert p.returncode == (0 if held else 1), p.stderr

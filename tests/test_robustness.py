@@ -68,17 +68,17 @@ def test_a_seed_run_twice_gives_the_same_samples_and_a_converged_design_spreads(
 
 
 def test_cli_robustness_json_and_bad_input(tmp_path):
-    r = subprocess.run(CLI + ["robustness", "--preset", "paper-fixed-best", "--samples", "4", "--json"],
+    r = subprocess.run(CLI + ["robustness", "--design-name", "paper-fixed-best", "--samples", "4", "--json"],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
     assert s["samples"] == 4 and set(s["grasps"]) == {"box", "cylinder"}
     png = tmp_path / "rob.png"
-    r = subprocess.run(CLI + ["robustness", "--preset", "paper-fixed-best", "--samples", "3", "-o", str(png)],
+    r = subprocess.run(CLI + ["robustness", "--design-name", "paper-fixed-best", "--samples", "3", "-o", str(png)],
                        capture_output=True, text=True)
     assert r.returncode == 0 and png.read_bytes()[:4] == b"\x89PNG", r.stderr
     for args, msg in ((["--samples", "0"], "--samples = 0 is not allowed"),
                       (["--stiffness-rel", "1.5"], "--stiffness-rel = 1.5 is not allowed; it must be in [0, 0.9]"),
                       (["--size-mm", "-1"], "--size-mm = -1 is not allowed")):
-        r = subprocess.run(CLI + ["robustness", "--preset", "paper-fixed-best", *args], capture_output=True, text=True)
+        r = subprocess.run(CLI + ["robustness", "--design-name", "paper-fixed-best", *args], capture_output=True, text=True)
         assert r.returncode == 2 and msg in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr

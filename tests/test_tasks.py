@@ -33,9 +33,9 @@ def test_the_paper_task_file_is_the_built_in_task_and_evaluates_byte_identically
     written.write_text(g.paper_task().to_toml())
     assert g.load_task(written) == g.paper_task()
     for name in ("paper-variable-best", "paper-fixed-best"):
-        rc, default, err = cli(capsys, "evaluate", "--preset", name, "--json")
+        rc, default, err = cli(capsys, "evaluate", "--design-name", name, "--json")
         assert rc == 0, err
-        rc, via_file, err = cli(capsys, "evaluate", "--preset", name, "--json", "--task", str(PAPER_TOML))
+        rc, via_file, err = cli(capsys, "evaluate", "--design-name", name, "--json", "--task", str(PAPER_TOML))
         assert rc == 0, err
         assert via_file == default  # the same bytes
         assert list(json.loads(default)["constraints"]) == list(g.CONSTRAINTS)
@@ -78,7 +78,7 @@ def test_a_bad_task_file_gets_one_line_naming_field_value_and_allowed_and_exit_2
     grasps = [{k: v for k, v in gr.items() if v is not None} for gr in grasps]
     p = tmp_path / "bad.toml"
     p.write_text(_toml(grasps))
-    rc, out, err = cli(capsys, "evaluate", "--preset", "paper-fixed-best", "--task", str(p))
+    rc, out, err = cli(capsys, "evaluate", "--design-name", "paper-fixed-best", "--task", str(p))
     lines = err.strip().splitlines()
     assert rc == 2 and len(lines) == 1, err
     assert lines[0].startswith(f"error: --task: task file '{p}': ") and expected in lines[0], lines[0]
@@ -89,11 +89,11 @@ def test_a_missing_or_broken_task_file_and_a_design_of_another_task_are_one_line
     bad = tmp_path / "broken.toml"
     bad.write_text("[[grasp]\nname = ")
     for path, expected in ((tmp_path / "none.toml", "does not exist"), (bad, "is not valid TOML")):
-        rc, _, err = cli(capsys, "evaluate", "--preset", "paper-fixed-best", "--task", str(path))
+        rc, _, err = cli(capsys, "evaluate", "--design-name", "paper-fixed-best", "--task", str(path))
         assert rc == 2 and len(err.strip().splitlines()) == 1 and expected in err, err
-    rc, _, err = cli(capsys, "evaluate", "--preset", "paper-variable-best", "--task", str(THREE))
+    rc, _, err = cli(capsys, "evaluate", "--design-name", "paper-variable-best", "--task", str(THREE))
     assert rc == 2 and "stiffness sets (SE, SP) are not those of the task 'three_grasps'" in err, err
-    rc, _, err = cli(capsys, "evaluate", "--preset", "paper-fixed-best", "--task", str(THREE), "--object", "cylinder")
+    rc, _, err = cli(capsys, "evaluate", "--design-name", "paper-fixed-best", "--task", str(THREE), "--object", "cylinder")
     assert rc == 2 and "--object 'cylinder' is not known; available: cyl30, cyl40, box, all" in err, err
 
 
@@ -151,7 +151,7 @@ def test_robustness_perturbs_every_grasp_of_the_task():
 
 def test_export_and_render_take_the_task(capsys, tmp_path):
     xml = tmp_path / "m.xml"
-    rc, _, err = cli(capsys, "export-mjcf", "--preset", "paper-fixed-best", "--task", str(THREE), "--object", "cyl30",
+    rc, _, err = cli(capsys, "export-mjcf", "--design-name", "paper-fixed-best", "--task", str(THREE), "--object", "cyl30",
                      "-o", str(xml))
     assert rc == 0, err
     import mujoco
@@ -228,7 +228,7 @@ def test_a_grasp_name_that_would_clash_with_constraint_columns_is_refused(tmp_pa
     f = tmp_path / "t.toml"
     f.write_text('[[grasp]]\nname = "g_box"\nobject = "box"\nwidth_mm = 30\nheight_mm = 50\ntype = "pinch"\n'
                  'target_force_n = 2.0\nmin_contact_force_n = 0.4\n')
-    r = subprocess.run(CLI + ["evaluate", "--preset", "paper-fixed-best", "--task", str(f)], capture_output=True,
+    r = subprocess.run(CLI + ["evaluate", "--design-name", "paper-fixed-best", "--task", str(f)], capture_output=True,
                        text=True)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert "'name' = 'g_box'" in r.stderr and "g_" in r.stderr, r.stderr

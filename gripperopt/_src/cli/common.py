@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 from pathlib import Path
 from typing import Iterator, Mapping, Optional
 
@@ -14,20 +15,42 @@ from ..sim.presets import preset, preset_names
 from ..sim.shapes import describe_sizes
 from ..sim.task import Task, paper_task
 
-PRESET_HELP = f"named design instead of a file: {', '.join(preset_names())}"
+DESIGN_NAME_HELP = f"a shipped design by name instead of a file: {', '.join(preset_names())}"
+# The commands took a named design (and optimize and study a search preset) with --preset until
+# 2026-12-22; the old name still works where a command takes one kind only, with a note.
+OLD_PRESET = "--preset"
 
 
 def design_argument():
-    """The DESIGN.json argument of the commands that take one design (with :func:`preset_option`)."""
+    """The DESIGN.json argument of the commands that take one design (with :func:`design_name_option`)."""
     import typer
 
     return typer.Argument(None, metavar="DESIGN.json", help="design JSON file (paper units)")
 
 
-def preset_option():
+def design_name_option():
     import typer
 
-    return typer.Option(None, "--preset", metavar="NAME", help=PRESET_HELP)
+    return typer.Option(None, "--design-name", metavar="NAME", help=DESIGN_NAME_HELP)
+
+
+def old_preset_option():
+    """--preset, the old name of --design-name and --search: hidden, still accepted (:func:`renamed`)."""
+    import typer
+
+    return typer.Option(None, OLD_PRESET, metavar="NAME", hidden=True,
+                        help="the old name of --design-name (here) or --search (optimize, study)")
+
+
+def renamed(value, old_value, *, new: str, old: str = OLD_PRESET):
+    """The value of an option given by its new name or by its old one (with a note on stderr)."""
+    if old_value is None:
+        return value
+    if value is not None:
+        raise UserError(f"both {new} '{value}' and {old} '{old_value}' were given; allowed: {new} ({old} is its "
+                        "old name)")
+    print(f"note: {old} is now {new} here; {old} still works", file=sys.stderr)
+    return old_value
 
 
 def object_option(default: str | None = None, allowed: str = "a grasp of the task (the paper's: box or cylinder); "
@@ -160,16 +183,19 @@ def writable_dir(path: Path, flag: str = "--out") -> Path:
     return path
 
 
-def resolve_design(design: Optional[Path], preset_name: Optional[str], task: Task | None = None) -> Design:
-    """The design named on the command line: a JSON file or a preset, not both; a variable
-    design must have the stiffness sets of ``task`` (default the paper's)."""
+def resolve_design(design: Optional[Path], name: Optional[str], task: Task | None = None, *,
+                   old_name: Optional[str] = None) -> Design:
+    """The design named on the command line: a JSON file or a shipped design's name (--design-name,
+    or its old name --preset), not both; a variable design must have the stiffness sets of ``task``
+    (default the paper's)."""
     from ..sim.evaluate import check_design_for_task
 
-    if design is not None and preset_name is not None:
-        raise UserError(f"both DESIGN.json ('{design}') and --preset '{preset_name}' were given; allowed: one of them")
-    if design is None and preset_name is None:
-        raise UserError(f"give a DESIGN.json or --preset NAME (one of: {', '.join(preset_names())})")
-    d = preset(preset_name) if preset_name is not None else load_design(design, task=task)
+    name = renamed(name, old_name, new="--design-name")
+    if design is not None and name is not None:
+        raise UserError(f"both DESIGN.json ('{design}') and --design-name '{name}' were given; allowed: one of them")
+    if design is None and name is None:
+        raise UserError(f"give a DESIGN.json or --design-name NAME (one of: {', '.join(preset_names())})")
+    d = preset(name) if name is not None else load_design(design, task=task)
     check_design_for_task(d, task or paper_task())
     return d
 

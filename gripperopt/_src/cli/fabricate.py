@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from .common import UserError, design_argument, preset_option, resolve_design, resolve_task, task_option
+from .common import UserError, design_argument, design_name_option, old_preset_option, resolve_design, resolve_task, task_option
 
 EXTRA_HINT = "fabricate needs the CAD extra: pip install 'gripperopt[fab]' (build123d, trimesh, manifold3d)"
 
@@ -34,7 +34,8 @@ def register(app: typer.Typer) -> None:
     @app.command(short_help="Make a design into printable parts: STEP/STL, assembly, spring sheet, drawings, BOM.")
     def fabricate(
         design: Optional[Path] = design_argument(),
-        preset_name: Optional[str] = preset_option(),
+        design_name: Optional[str] = design_name_option(),
+        old_preset: Optional[str] = old_preset_option(),
         task_file: Optional[Path] = task_option(),
         out: Path = typer.Option(..., "-o", "--out", metavar="DIR", help="folder to write (created; files in it replaced)"),
         config: Optional[Path] = typer.Option(None, "--config", metavar="FILE.toml",
@@ -53,7 +54,7 @@ def register(app: typer.Typer) -> None:
         from ..errors import GripperoptError
 
         task = resolve_task(task_file)
-        d = resolve_design(design, preset_name, task)
+        d = resolve_design(design, design_name, task, old_name=old_preset)
         _check_extra()
         from ..fab.settings import FabSettings, load_settings, merge
 

@@ -10,7 +10,7 @@ from typing import Optional
 import typer
 
 from ..errors import GripperoptError
-from .common import (Stopped, UserError, check_object, check_out_file, design_argument, object_option, preset_option,
+from .common import (Stopped, UserError, check_object, check_out_file, design_argument, object_option, design_name_option, old_preset_option,
                      resolve_design, resolve_run, resolve_task, run_option, task_option, write_out)
 from .explore import register as register_explore
 from .fabricate import register as register_fabricate
@@ -49,7 +49,8 @@ def _root(
 @app.command(short_help="Simulate the grasps of a design: forces, F_A, objectives, constraints.")
 def evaluate(
     design: Optional[Path] = design_argument(),
-    preset_name: Optional[str] = preset_option(),
+    design_name: Optional[str] = design_name_option(),
+    old_preset: Optional[str] = old_preset_option(),
     obj: str = object_option("all", "a grasp of the task (the paper's: box, cylinder) or all"),
     task_file: Optional[Path] = task_option(),
     run_dir: Optional[Path] = run_option(),
@@ -62,7 +63,7 @@ def evaluate(
 
     task, physics = resolve_run(run_dir, task_file)
     num = run_numerics(physics)
-    d = resolve_design(design, preset_name, task)
+    d = resolve_design(design, design_name, task, old_name=old_preset)
     objects = check_object(obj, task, all_allowed=True)
     if obj == "all":
         ev = run_eval(d, task=task, numerics=num)
@@ -81,7 +82,8 @@ def evaluate(
 @app.command("export-mjcf", short_help="Write a design's scene as MJCF for the MuJoCo viewer.")
 def export_mjcf_cmd(
     design: Optional[Path] = design_argument(),
-    preset_name: Optional[str] = preset_option(),
+    design_name: Optional[str] = design_name_option(),
+    old_preset: Optional[str] = old_preset_option(),
     obj: Optional[str] = object_option(),
     task_file: Optional[Path] = task_option(),
     out: Path = typer.Option(..., "-o", "--out", metavar="FILE.xml", help="MJCF file to write (its folder must exist)"),
@@ -90,7 +92,7 @@ def export_mjcf_cmd(
     from ..sim.builder import export_mjcf
 
     task = resolve_task(task_file)
-    d = resolve_design(design, preset_name, task)
+    d = resolve_design(design, design_name, task, old_name=old_preset)
     (name,) = check_object(obj, task)
     check_out_file(out)
     write_out(out, lambda path: export_mjcf(d, task.grasp(name).object, path))

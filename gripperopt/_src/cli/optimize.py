@@ -9,12 +9,17 @@ import typer
 
 from ..opt.algorithm_settings import DEFAULT_PRESET, preset_help
 from ..sim.design_space import MODES
-from .common import UserError, flags, resolve_task, run_or_resume, runner_spec, task_option, writable_dir
+from .common import UserError, flags, old_preset_option, renamed, resolve_task, run_or_resume, runner_spec, task_option, writable_dir
 
 
 # the flags of the run settings (the messages of a bad setting name them)
-SETTING_FLAGS = {"pop_size": "--pop", "n_gen": "--gens", "seed": "--seed", "preset": "--preset",
+SETTING_FLAGS = {"pop_size": "--pop", "n_gen": "--gens", "seed": "--seed", "preset": "--search",
                  "robustness.samples": "--robust-samples", "polish_evaluations": "--polish"}
+
+
+def search_option():
+    """--search NAME (optimize and study): the algorithm preset, its operators and budget."""
+    return typer.Option(None, "--search", metavar="NAME", help=preset_help())
 
 
 def polish_option():
@@ -86,8 +91,8 @@ def optimize(
                                        help="fixed, variable or both (required unless --config sets it)"),
     out: Optional[Path] = typer.Option(None, "--out", metavar="DIR",
                                        help="run folder to write, new or empty (both: DIR/fixed and DIR/variable)"),
-    preset: Optional[str] = typer.Option(None, "--preset", metavar="NAME",
-                                         help=preset_help()),
+    search: Optional[str] = search_option(),
+    old_preset: Optional[str] = old_preset_option(),
     pop: Optional[int] = typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's"),
     gens: Optional[int] = typer.Option(None, "--gens", metavar="N",
                                        help="generations (>= 1; generation 0 is the initial population); default: "
@@ -118,8 +123,9 @@ def optimize(
 
     Ctrl-C stops a run after its last complete generation (exit code 130); --resume DIR
     continues it, and with --gens N extends a finished run to N generations."""
+    preset = renamed(search, old_preset, new="--search")
     if resume_dir is not None:
-        _resume(resume_dir, {"--mode": mode, "--out": out, "--preset": preset, "--pop": pop, "--seed": seed,
+        _resume(resume_dir, {"--mode": mode, "--out": out, "--search": preset, "--pop": pop, "--seed": seed,
                              "--config": config, "--task": task_file, "--robust-samples": robust_samples,
                              "--polish": polish}, gens=gens, spec=runner_spec(workers, scheduler), quiet=quiet,
                 trust_pickle=trust_pickle)

@@ -8,7 +8,7 @@ from typing import List, Optional
 
 import typer
 
-from .common import (Stopped, UserError, check_object, check_out_file, design_argument, object_option, preset_option,
+from .common import (Stopped, UserError, check_object, check_out_file, design_argument, object_option, design_name_option, old_preset_option,
                      resolve_design, resolve_run, run_option, task_option, write_out, writable_dir)
 
 
@@ -43,7 +43,8 @@ def register(app: typer.Typer) -> None:
     @app.command("render", short_help="Render the settled grasp of a design to a PNG.")
     def render_cmd(
         design: Optional[Path] = design_argument(),
-        preset_name: Optional[str] = preset_option(),
+        design_name: Optional[str] = design_name_option(),
+        old_preset: Optional[str] = old_preset_option(),
         obj: Optional[str] = object_option(),
         task_file: Optional[Path] = task_option(),
         run_dir: Optional[Path] = run_option(),
@@ -60,13 +61,13 @@ def register(app: typer.Typer) -> None:
         from ..report.render import render_grasp_annotated
 
         task, physics = resolve_run(run_dir, task_file)
-        d = resolve_design(design, preset_name, task)
+        d = resolve_design(design, design_name, task, old_name=old_preset)
         (obj,) = check_object(obj, task)
         for name, v in (("--width", width), ("--height", height)):
             if not 16 <= v <= 4096:
                 raise UserError(f"{name} = {v} is not allowed; it must be in [16, 4096] pixels")
         check_out_file(out)
-        title = preset_name if preset_name is not None else design.stem
+        title = design_name or old_preset or design.stem
         r = render_grasp_annotated(d, obj, title=title, height=height, width=width, task=task, physics=physics)
         write_out(out, lambda path: path.write_bytes(r.png))
         typer.echo(f"wrote {out}")
@@ -76,13 +77,14 @@ def register(app: typer.Typer) -> None:
     @app.command(short_help="Draw a to-scale schematic of a design (paper Fig. 1) to a PNG.")
     def draw(
         design: Optional[Path] = design_argument(),
-        preset_name: Optional[str] = preset_option(),
+        design_name: Optional[str] = design_name_option(),
+        old_preset: Optional[str] = old_preset_option(),
         out: Path = typer.Option(..., "-o", "--out", metavar="FILE.png", help="PNG file to write (its folder must exist)"),
     ) -> None:
         """Draw a to-scale 2-D schematic of a design (paper Fig. 1) to a PNG."""
         from ..report.draw import design_png
 
-        d = resolve_design(design, preset_name)
+        d = resolve_design(design, design_name, old_name=old_preset)
         check_out_file(out)
         write_out(out, lambda path: design_png(d, path))
         typer.echo(f"wrote {out}")

@@ -10,7 +10,7 @@ from typing import Optional
 import typer
 
 from ..sim.shapes import perturbed_sizes
-from .common import (UserError, check_out_file, design_argument, preset_option, resolve_design, resolve_run,
+from .common import (UserError, check_out_file, design_argument, design_name_option, old_preset_option, resolve_design, resolve_run,
                      run_option, task_option, write_out)
 
 
@@ -19,7 +19,8 @@ def register(app: typer.Typer) -> None:
     @app.command(short_help="Evaluate a design under seeded perturbations: feasible share, spread of F_A and σ.")
     def robustness(
         design: Optional[Path] = design_argument(),
-        preset_name: Optional[str] = preset_option(),
+        design_name: Optional[str] = design_name_option(),
+        old_preset: Optional[str] = old_preset_option(),
         task_file: Optional[Path] = task_option(),
         run_dir: Optional[Path] = run_option(),
         samples: int = typer.Option(100, "--samples", metavar="N", help="number of perturbed samples (>= 1)"),
@@ -39,7 +40,7 @@ def register(app: typer.Typer) -> None:
         from ..sim.robustness import LIMITS, Perturbation, robustness as run_robustness
 
         task, physics = resolve_run(run_dir, task_file)
-        d = resolve_design(design, preset_name, task)
+        d = resolve_design(design, design_name, task, old_name=old_preset)
         if samples < 1:
             raise UserError(f"--samples = {samples} is not allowed; it must be at least 1")
         if seed < 0:

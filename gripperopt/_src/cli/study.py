@@ -9,10 +9,11 @@ from typing import Optional
 
 import typer
 
-from ..opt.algorithm_settings import DEFAULT_PRESET, preset_help
+from ..opt.algorithm_settings import DEFAULT_PRESET
 from ..sim.design_space import MODES
-from .common import UserError, flags, resolve_task, run_or_resume, runner_spec, task_option, writable_dir
-from .optimize import SETTING_FLAGS, algorithm_table, polish_option, robust_samples_option, robustness_table
+from .common import UserError, flags, old_preset_option, renamed, resolve_task, run_or_resume, runner_spec, task_option, writable_dir
+from .optimize import (SETTING_FLAGS, algorithm_table, polish_option, robust_samples_option, robustness_table,
+                       search_option)
 
 
 def register(app: typer.Typer) -> None:
@@ -21,8 +22,8 @@ def register(app: typer.Typer) -> None:
 
 def study(
     out: Path = typer.Option(..., "--out", metavar="DIR", help="study folder: DIR/fixed, DIR/variable, DIR/report"),
-    preset: Optional[str] = typer.Option(None, "--preset", metavar="NAME",
-                               help=preset_help()),
+    search: Optional[str] = search_option(),
+    old_preset: Optional[str] = old_preset_option(),
     pop: Optional[int] = typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's"),
     gens: Optional[int] = typer.Option(None, "--gens", metavar="N", help="generations (>= 1); default: the preset's"),
     seed: int = typer.Option(1, "--seed", metavar="N", help="random seed (>= 0); the first one with --seeds"),
@@ -55,13 +56,14 @@ def study(
         from .fabricate import _check_extra
 
         _check_extra()
+    preset = renamed(search, old_preset, new="--search")
     spec = runner_spec(workers, scheduler)
     t0 = time.perf_counter()
     if seeds < 1:
         raise UserError(f"--seeds = {seeds} is not allowed; it must be at least 1")
     seed_list = [seed + k for k in range(seeds)]
     task = resolve_task(task_file)
-    asked = {"--preset": preset, "--pop": pop, "--gens": gens, "--robust-samples": robust_samples, "--polish": polish}
+    asked = {"--search": preset, "--pop": pop, "--gens": gens, "--robust-samples": robust_samples, "--polish": polish}
     with flags(SETTING_FLAGS):
         configs = {(m, s): make_config(mode=m, preset=preset or DEFAULT_PRESET, seed=s, pop_size=pop, n_gen=gens, task=task,
                                        algorithm=algorithm_table(None, polish),
@@ -160,7 +162,7 @@ def _check_same_settings(run: Path, cfg, asked: dict) -> None:
         raise UserError(f"--task: the run '{run}' has the task '{had.name}', not '{cfg.task.name}'; "
                         "allowed: the study's own task (or a new --out folder)")
     old = store.read_config(run)
-    have = {"--preset": (old.get("preset"), cfg.preset), "--pop": (old.get("pop_size"), cfg.algorithm.pop_size),
+    have = {"--search": (old.get("preset"), cfg.preset), "--pop": (old.get("pop_size"), cfg.algorithm.pop_size),
             "--gens": (old.get("n_gen"), cfg.n_gen),
             "--robust-samples": ((old.get("robustness") or {}).get("samples", 0), cfg.robust.samples),
             "--polish": ((old.get("algorithm") or {}).get("polish_evaluations", 0), cfg.algorithm.polish_evaluations)}

@@ -55,7 +55,7 @@ def usage_error_line(e: Exception, argv: list[str]) -> str:
         names = []
         if ctx is not None:
             for p in ctx.command.get_params(ctx):
-                if getattr(p, "param_type_name", "") == "option":
+                if getattr(p, "param_type_name", "") == "option" and not getattr(p, "hidden", False):
                     names.append("/".join(p.opts))
         allowed = f"allowed: {', '.join(names)}" if names else see
         return f"{where}: {e.option_name} is not an option; {allowed}"

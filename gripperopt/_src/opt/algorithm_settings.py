@@ -1,6 +1,6 @@
 """The genetic algorithm's settings (:class:`AlgorithmSettings`) and the named presets, as data.
 
-No pymoo here: the CLI builds its ``--preset`` help from :data:`PRESETS` and :data:`PRESET_NOTES`
+No pymoo here: the CLI builds its ``--search`` help from :data:`PRESETS` and :data:`PRESET_NOTES`
 (:func:`preset_help`) without loading the optimiser; ``algorithm.py`` builds pymoo's NSGA-II from
 the settings and re-exports these names. :data:`DEFAULT_PRESET` is the one default preset name
 (``optimize``, ``study``, ``make_config``, a run file without ``preset``).
@@ -174,8 +174,9 @@ PRESET_NOTES: dict[str, str] = {
     "epsilon-cp4": "epsilon falling as a 4th power",
     "epsilon-cp4-log-stiffness": "epsilon-cp4, stiffness searched on a log scale",
     DEFAULT_PRESET: "epsilon-cp4-log-stiffness at a small budget, minutes on 2 cores",
-    STANDARD: "quick's search at the budget whose answer holds across seeds, about 10 minutes per seed for both "
-              "modes on 2 cores",
+    STANDARD: "quick's search, survivors-only uniqueness checks and a 4,000-evaluation polish; over 5 seeds "
+              "the fixed mode's answer holds, the variable mode's not yet; 11-12 minutes per seed for both modes on "
+              "2 cores",
 }
 assert list(PRESET_NOTES) == list(PRESETS), "every preset has its note"
 
@@ -192,7 +193,7 @@ def _budget_text(name: str, s: AlgorithmSettings) -> str:
 
 
 def preset_help() -> str:
-    """The ``--preset`` help of ``optimize`` and ``study``: every preset with its budget and note."""
+    """The ``--search`` help of ``optimize`` and ``study``: every preset with its budget and note."""
     items = [f"{name} ({_budget_text(name, s)}: {PRESET_NOTES[name]})" for name, s in PRESETS.items()]
     return f"{', '.join(items[:-1])} or {items[-1]}; default: {DEFAULT_PRESET}"
 
