@@ -22,7 +22,6 @@ import html
 import io
 import json
 import math
-import sys
 import tempfile
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -30,7 +29,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ..errors import GripperoptError
-from ..opt.record import FORCE_KEYS, checked_feasible
+from ..opt.record import checked_feasible
 from ..opt.selection import STD_LIMIT_N, best_row, force_sum
 from ..opt.store import Columns, Run, RunError, read_run
 from ..sim.design_space import Design, design_from_dict, parameters
