@@ -27,55 +27,57 @@ def _check_extra() -> None:
 
 
 def register(app: typer.Typer) -> None:
+    app.command(short_help="Make a design into printable parts: STEP/STL, assembly, spring sheet, drawings, BOM.")(fabricate)
 
-    def setting(flag: str, help_text: str):
-        return typer.Option(None, flag, metavar="MM", help=help_text)
 
-    @app.command(short_help="Make a design into printable parts: STEP/STL, assembly, spring sheet, drawings, BOM.")
-    def fabricate(
-        design: Optional[Path] = design_argument(),
-        design_name: Optional[str] = design_name_option(),
-        old_preset: Optional[str] = old_preset_option(),
-        task_file: Optional[Path] = task_option(),
-        out: Path = typer.Option(..., "-o", "--out", metavar="DIR", help="folder to write (created; files in it replaced)"),
-        config: Optional[Path] = typer.Option(None, "--config", metavar="FILE.toml",
-                                              help="manufacturing settings from the file's [fabrication] table "
-                                                   "(flags win over it)"),
-        pin_diameter: Optional[float] = setting("--pin-diameter", "pin diameter (default 2.0)"),
-        pin_clearance: Optional[float] = setting("--pin-clearance", "bore minus pin diameter; the gap between moving "
-                                                                    "parts (default 0.3)"),
-        min_wall: Optional[float] = setting("--min-wall", "thinnest wall allowed (default 1.2)"),
-        tendon_diameter: Optional[float] = setting("--tendon-diameter", "tendon diameter (default 0.8)"),
-        tendon_clearance: Optional[float] = setting("--tendon-clearance", "channel width minus tendon (default 0.4)"),
-    ) -> None:
-        """Write the palm and the phalanges of one finger (the other is its mirror image) as STEP and
-        STL, an assembly at rest and at the pinch grasp's settled angles, the spring sheet (CSV and
-        Markdown), a dimensioned SVG drawing of each part and a BOM (docs/fabrication.md)."""
-        from ..errors import GripperoptError
+def _setting(flag: str, help_text: str):
+    return typer.Option(None, flag, metavar="MM", help=help_text)
 
-        task = resolve_task(task_file)
-        d = resolve_design(design, design_name, task, old_name=old_preset)
-        _check_extra()
-        from ..fab.settings import FabSettings, load_settings, merge
 
-        flag_of = {"pin_diameter_mm": "--pin-diameter", "pin_clearance_mm": "--pin-clearance", "min_wall_mm": "--min-wall",
-                   "tendon_diameter_mm": "--tendon-diameter", "tendon_clearance_mm": "--tendon-clearance"}
-        base = load_settings(config) if config is not None else FabSettings()
-        try:
-            st = merge(base, pin_diameter_mm=pin_diameter, pin_clearance_mm=pin_clearance, min_wall_mm=min_wall,
-                       tendon_diameter_mm=tendon_diameter, tendon_clearance_mm=tendon_clearance)
-        except GripperoptError as e:
-            e.flag = flag_of.get(e.setting)
-            raise
-        from ..fab.fabricate import fabricate as run
+def fabricate(
+    design: Optional[Path] = design_argument(),
+    design_name: Optional[str] = design_name_option(),
+    old_preset: Optional[str] = old_preset_option(),
+    task_file: Optional[Path] = task_option(),
+    out: Path = typer.Option(..., "-o", "--out", metavar="DIR", help="folder to write (created; files in it replaced)"),
+    config: Optional[Path] = typer.Option(None, "--config", metavar="FILE.toml",
+                                          help="manufacturing settings from the file's [fabrication] table "
+                                               "(flags win over it)"),
+    pin_diameter: Optional[float] = _setting("--pin-diameter", "pin diameter (default 2.0)"),
+    pin_clearance: Optional[float] = _setting("--pin-clearance", "bore minus pin diameter; the gap between moving "
+                                                                "parts (default 0.3)"),
+    min_wall: Optional[float] = _setting("--min-wall", "thinnest wall allowed (default 1.2)"),
+    tendon_diameter: Optional[float] = _setting("--tendon-diameter", "tendon diameter (default 0.8)"),
+    tendon_clearance: Optional[float] = _setting("--tendon-clearance", "channel width minus tendon (default 0.4)"),
+) -> None:
+    """Write the palm and the phalanges of one finger (the other is its mirror image) as STEP and
+    STL, an assembly at rest and at the pinch grasp's settled angles, the spring sheet (CSV and
+    Markdown), a dimensioned SVG drawing of each part and a BOM (docs/fabrication.md)."""
+    from ..errors import GripperoptError
 
-        try:
-            res = run(d, out, settings=st, task=task)
-        except OSError as e:
-            raise UserError(f"-o/--out '{out}' cannot be written: {e.strerror or e}") from None
-        typer.echo(f"wrote {len(res.files)} files to {out} in {res.seconds:.1f} s (see {out}/README.md)")
-        for w in res.warnings():
-            typer.echo(f"warning: {w}")
-        for r in res.springs:
-            if r.flags:
-                typer.echo(f"spring joint {r.joint} ({r.stiffness_set}): {' '.join(r.flags)}: {r.note}")
+    task = resolve_task(task_file)
+    d = resolve_design(design, design_name, task, old_name=old_preset)
+    _check_extra()
+    from ..fab.settings import FabSettings, load_settings, merge
+
+    flag_of = {"pin_diameter_mm": "--pin-diameter", "pin_clearance_mm": "--pin-clearance", "min_wall_mm": "--min-wall",
+               "tendon_diameter_mm": "--tendon-diameter", "tendon_clearance_mm": "--tendon-clearance"}
+    base = load_settings(config) if config is not None else FabSettings()
+    try:
+        st = merge(base, pin_diameter_mm=pin_diameter, pin_clearance_mm=pin_clearance, min_wall_mm=min_wall,
+                   tendon_diameter_mm=tendon_diameter, tendon_clearance_mm=tendon_clearance)
+    except GripperoptError as e:
+        e.flag = flag_of.get(e.setting)
+        raise
+    from ..fab.fabricate import fabricate as run
+
+    try:
+        res = run(d, out, settings=st, task=task)
+    except OSError as e:
+        raise UserError(f"-o/--out '{out}' cannot be written: {e.strerror or e}") from None
+    typer.echo(f"wrote {len(res.files)} files to {out} in {res.seconds:.1f} s (see {out}/README.md)")
+    for w in res.warnings():
+        typer.echo(f"warning: {w}")
+    for r in res.springs:
+        if r.flags:
+            typer.echo(f"spring joint {r.joint} ({r.stiffness_set}): {' '.join(r.flags)}: {r.note}")
