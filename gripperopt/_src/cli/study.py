@@ -49,7 +49,6 @@ def study(
     unfinished ones resume from their last complete generation."""
     from ..opt import store
     from ..opt.optimize import make_config
-
     from ..report.document import build_report
 
     if fabricate:
