@@ -184,6 +184,23 @@ def test_with_the_polish_off_config_toml_has_no_polish_settings():
     assert "polish_sigma" in make_config(mode="fixed", algorithm={"polish_evaluations": 5}).algorithm.to_dict()
 
 
+def test_polish_0_on_a_preset_that_polishes_is_kept_in_the_run_folder(tmp_path):
+    """`--search standard --polish 0` (a run file's polish_evaluations = 0): config.toml says 0 and
+    reads back as 0. It used to leave the polish settings out, so the run, which reads its config
+    back from the folder, polished with the preset's 4,000 evaluations."""
+    from gripperopt import config_from_run, optimize
+
+    cfg = make_config(mode="fixed", preset="standard", pop_size=6, n_gen=2, algorithm={"polish_evaluations": 0})
+    assert cfg.algorithm.polish_evaluations == 0
+    optimize.prepare_run(cfg, tmp_path / "r", runner_name="serial")
+    back = config_from_run(tmp_path / "r")
+    assert back.algorithm.polish_evaluations == 0, "the run folder reads back with the preset's polish"
+    assert back.algorithm == cfg.algorithm
+    on = make_config(mode="fixed", preset="standard", pop_size=6, n_gen=2)
+    optimize.prepare_run(on, tmp_path / "s", runner_name="serial")
+    assert config_from_run(tmp_path / "s").algorithm == on.algorithm and on.algorithm.polish_evaluations == 4000
+
+
 def test_a_tiny_study_with_the_polish_and_its_report(tmp_path):
     """`gripperopt study --polish N` on a tiny budget: both runs polished, the report written, the
     progress lines name the polish steps; `optimize --resume` on the finished study says so."""

@@ -110,13 +110,15 @@ class AlgorithmSettings:
                 return error
         return None
 
-    def to_dict(self) -> dict[str, Any]:
-        """The settings as config.toml's [algorithm] table. With the polish off its settings are left
-        out, so that a run's config.toml is what it was before they existed (and reads back as off)."""
+    def to_dict(self, *, preset: "AlgorithmSettings | None" = None) -> dict[str, Any]:
+        """The settings as config.toml's [algorithm] table. With the polish off, and off in the run's
+        ``preset`` too, its settings are left out, so that a run's config.toml is what it was before
+        they existed (and reads back as off); where the preset polishes (standard), an explicit 0 is
+        written, or the file would read back as the preset's polish."""
         d = dataclasses.asdict(self)
         if d["pm_prob_var"] is None:
             d["pm_prob_var"] = "1/n_var"
-        if not self.polish_evaluations:
+        if not self.polish_evaluations and not (preset is not None and preset.polish_evaluations):
             for k in POLISH_FIELDS:
                 del d[k]
         return d

@@ -216,7 +216,7 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "penalty": PENALTY,
         "generation_meaning": "generation 0 is the random initial population; n_gen batches of pop_size designs",
-        "algorithm": config.algorithm.to_dict(),
+        "algorithm": config.algorithm.to_dict(preset=PRESETS[config.preset]),
         "versions": package_versions(),
         "machine": machine_info(),  # the CPU class and libc decide the last bits (docs/model.md)
     }
