@@ -24,10 +24,13 @@ def search_option():
 
 def polish_option():
     """--polish N (optimize and study): the local polish after the generations (polish_evaluations)."""
+    from ..opt.algorithm_settings import PRESETS
+
+    on = ", ".join(f"{name} {s.polish_evaluations}" for name, s in PRESETS.items() if s.polish_evaluations)
     return typer.Option(None, "--polish", metavar="N",
                         help="after the generations, polish the best f1 + f2 with N evaluations of CMA-ES "
                              "(docs/optimisation.md; a run file's [algorithm] sets polish_sigma, polish_popsize, "
-                             "polish_restarts); default: the preset's, 0 (off)")
+                             f"polish_restarts); default: the preset's ({on}; the others 0: off)")
 
 
 def algorithm_table(file_table, polish: Optional[int]):
