@@ -140,9 +140,7 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
     sim = _simulate(runs, task, labels, render=render, robustness_samples=robustness_samples)
     doc = _Doc(Path(out_dir), runs)
     c = _Context(runs=runs, task=task, labels=labels, objectives=task.objective_names, limits=limits,
-                 total=total, render=render, robustness_samples=robustness_samples, with_pop=sim.with_pop,
-                 bests=sim.bests, stored=sim.stored, robust=sim.robust, renders=sim.renders,
-                 robust_shares=sim.robust_shares)
+                 total=total, robustness_samples=robustness_samples, sim=sim)
     for section in (_preamble, _figures_section, _best_designs_section, _robustness_section, _comparison_sections,
                     _parameters_section, _drawings_section, _appendix_and_summary):
         section(doc, c)
@@ -166,8 +164,12 @@ class _Simulated:
     bests: dict  # -> its best member (or None)
     stored: dict  # -> the best member's grasps as the run stored them (summary.best_grasps)
     robust: dict  # -> the best member's RobustnessResult (robustness_samples > 0)
-    robust_shares: dict  # -> its feasible share under perturbation
     renders: dict  # -> the best member's renderings, enveloping grasps first (render)
+
+    @property
+    def robust_shares(self) -> dict:
+        """-> the best member's feasible share under perturbation."""
+        return {k: float(res.summary()["feasible_share"]) for k, res in self.robust.items()}
 
 
 def _simulate(runs, task, labels, *, render: bool, robustness_samples: int) -> _Simulated:
@@ -175,6 +177,8 @@ def _simulate(runs, task, labels, *, render: bool, robustness_samples: int) -> _
     robustness under seeded perturbations and the settled grasps rendered; each once."""
     with_pop = [r for r in runs if r.population]
     bests, stored, robust, renders = {}, {}, {}, {}
+    if robustness_samples > 0:
+        from ..sim.robustness import Perturbation, robustness
     for r in with_pop:
         b = best_member(r.last_population(), r.mode, task=task)
         bests[id(r)] = b
@@ -182,16 +186,12 @@ def _simulate(runs, task, labels, *, render: bool, robustness_samples: int) -> _
             continue
         stored[id(r)] = best_grasps(r.last_population(), b, task)
         if robustness_samples > 0:
-            from ..sim.robustness import Perturbation, robustness
-
             robust[id(r)] = robustness(b.design, samples=robustness_samples, seed=0, perturbation=Perturbation(),
                                        numerics=run_numerics(r.config.get("physics")), task=task)
         if render:
             renders[id(r)] = [_render(r, b, obj, task, labels)
                               for obj in sorted(task.names, key=lambda n: task.grasp(n).type)]  # enveloping first
-    shares = {k: float(res.summary()["feasible_share"]) for k, res in robust.items()}
-    return _Simulated(with_pop=with_pop, bests=bests, stored=stored, robust=robust, robust_shares=shares,
-                      renders=renders)
+    return _Simulated(with_pop=with_pop, bests=bests, stored=stored, robust=robust, renders=renders)
 
 
 def _render(r, b, obj: str, task, labels) -> _Rendered:
@@ -216,14 +216,8 @@ class _Context:
     objectives: tuple
     limits: str
     total: str
-    render: bool
     robustness_samples: int
-    with_pop: list
-    bests: dict
-    stored: dict
-    robust: dict
-    renders: dict
-    robust_shares: dict
+    sim: _Simulated
     summary_at: tuple = (0, 0)  # where the summary goes (md, hb positions), set by _preamble
 
 
@@ -305,7 +299,7 @@ def _figures_section(doc: "_Doc", c: "_Context") -> None:
     """Figs 3-6 of the runs that have a stored generation."""
     section, para, figure = doc.section, doc.para, doc.figure
     notes = doc.notes
-    runs, labels, with_pop = c.runs, c.labels, c.with_pop
+    runs, labels, with_pop = c.runs, c.labels, c.sim.with_pop
     for r in runs:
         if not r.population:
             notes.append(f"{labels[id(r)]}: no generation stored yet; it appears only in the settings")
@@ -332,7 +326,7 @@ def _best_designs_section(doc: "_Doc", c: "_Context") -> None:
     """The best design of each run (the paper's rule or its fallback) and the grasps behind it."""
     section, para, table = doc.section, doc.para, doc.table
     out, notes = doc.out, doc.notes
-    task, labels, objectives, limits, total, with_pop = c.task, c.labels, c.objectives, c.limits, c.total, c.with_pop
+    task, labels, objectives, limits, total, with_pop = c.task, c.labels, c.objectives, c.limits, c.total, c.sim.with_pop
     section("Best designs")
     if not is_paper(task):
         para(f"Task '{task.name}': " + "; ".join(g.describe() + f", F_C = {g.force_target:g} N, contact forces >= "
@@ -340,7 +334,7 @@ def _best_designs_section(doc: "_Doc", c: "_Context") -> None:
              + ", ".join(task.objective_label(f) for f in objectives) + ".")
     para(f"Rule (paper Section III-A): among feasible members of the last population with {limits}, "
          f"the smallest {total}.")
-    bests = c.bests
+    bests = c.sim.bests
     rows = []
     per_grasp = []
     for r in with_pop:
@@ -354,7 +348,7 @@ def _best_designs_section(doc: "_Doc", c: "_Context") -> None:
         (out / f"best_{slug}.json").write_text(json.dumps(b.design.to_dict(), indent=2) + "\n")
         if not b.by_rule:
             notes.append(f"{labels[id(r)]}: no member meets {limits}")
-        stored = c.stored[id(r)]
+        stored = c.sim.stored[id(r)]
         per_grasp.append([labels[id(r)], *(_grasp_cell(stored[g]) for g in task.names)])
     table(tables.simple_table(["run", "by the rule", *(f"{f} (N)" for f in objectives)], rows), "best_designs")
     para("Each grasp over the last population: the share of members whose grasp reaches F_C as a unique settled "
@@ -374,7 +368,7 @@ def _best_designs_section(doc: "_Doc", c: "_Context") -> None:
         b = bests[id(r)]
         if b is None:
             continue
-        for obj, g in c.stored[id(r)].items():
+        for obj, g in c.sim.stored[id(r)].items():
             grasp_rows.append([labels[id(r)], obj, g["F_A"], g["F0"], g["FL1"], g["FL2"], g["FL3"], g["norm"], g["std"],
                                "yes" if g["feasible"] else f"no: {g['reason']}"])
     if grasp_rows:
@@ -387,8 +381,8 @@ def _best_designs_section(doc: "_Doc", c: "_Context") -> None:
 def _robustness_section(doc: "_Doc", c: "_Context") -> None:
     """The best designs under seeded perturbations (skipped with robustness_samples = 0)."""
     section, para, table, figure = doc.section, doc.para, doc.table, doc.figure
-    task, labels, with_pop, robustness_samples = c.task, c.labels, c.with_pop, c.robustness_samples
-    robust = [(r, c.robust[id(r)]) for r in with_pop if id(r) in c.robust]
+    task, labels, with_pop, robustness_samples = c.task, c.labels, c.sim.with_pop, c.robustness_samples
+    robust = [(r, c.sim.robust[id(r)]) for r in with_pop if id(r) in c.sim.robust]
     if robust:
         from ..sim.robustness import Perturbation
 
@@ -419,7 +413,7 @@ def _comparison_sections(doc: "_Doc", c: "_Context") -> None:
     section, para, table = doc.section, doc.para, doc.table
     notes = doc.notes
     task, limits, total = c.task, c.limits, c.total
-    with_pop, robust_shares = c.with_pop, c.robust_shares
+    with_pop, robust_shares = c.sim.with_pop, c.sim.robust_shares
     fixed = [r for r in with_pop if r.mode == "fixed"]
     variable = [r for r in with_pop if r.mode == "variable"]
     comparison = seed_comparison(with_pop)
@@ -482,7 +476,7 @@ def _parameters_section(doc: "_Doc", c: "_Context") -> None:
     """Tables II-V: mean, StdDev and best value of every parameter."""
     section, para, table = doc.section, doc.para, doc.table
     md, hb = doc.md, doc.hb
-    task, labels, with_pop, bests = c.task, c.labels, c.with_pop, c.bests
+    task, labels, with_pop, bests = c.task, c.labels, c.sim.with_pop, c.sim.bests
     section("Parameters of the last population (Tables II-V)")
     para("Average and StdDev over all members of the last population (StdDev is the population standard "
          "deviation, ddof = 0); Best is the best design above, marked where it lies within 1 % of its range "
@@ -502,7 +496,7 @@ def _drawings_section(doc: "_Doc", c: "_Context") -> None:
     """The best designs' schematics and (with render) their settled grasps."""
     section, para, figure = doc.section, doc.para, doc.figure
     notes = doc.notes
-    task, labels, with_pop, bests = c.task, c.labels, c.with_pop, c.bests
+    task, labels, with_pop, bests = c.task, c.labels, c.sim.with_pop, c.sim.bests
     drawn = [(r, bests[id(r)]) for r in with_pop if bests.get(id(r)) is not None]
     if drawn:
         from .draw import design_png
@@ -512,7 +506,7 @@ def _drawings_section(doc: "_Doc", c: "_Context") -> None:
             slug = _slug(labels[id(r)])
             figure(f"schematic_{slug}", f"Schematic of the best design of {labels[id(r)]}, to scale (rest pose).",
                    design_png(b.design, title=f"best design, {labels[id(r)]}"))
-            for done in c.renders.get(id(r), ()):
+            for done in c.sim.renders.get(id(r), ()):
                 obj, rd = done.obj, done.result
                 if rd is None:
                     msg = f"rendering of {labels[id(r)]} with the {obj} skipped: {done.error}"
@@ -534,7 +528,7 @@ def _appendix_and_summary(doc: "_Doc", c: "_Context") -> None:
     """The run settings as an appendix, then the summary put first."""
     section, table = doc.section, doc.table
     md, hb, out = doc.md, doc.hb, doc.out
-    runs, task, labels, robust_shares, summary_at = c.runs, c.task, c.labels, c.robust_shares, c.summary_at
+    runs, task, labels, robust_shares, summary_at = c.runs, c.task, c.labels, c.sim.robust_shares, c.summary_at
     section("Appendix: run settings")
     for run in runs:
         md.extend([f"### {labels[id(run)]}", ""])
