@@ -7,7 +7,8 @@ from typing import Optional
 
 import typer
 
-from .common import UserError, design_argument, design_name_option, old_preset_option, resolve_design, resolve_task, task_option
+from .common import (UserError, design_argument, design_name_option, old_preset_option, resolve_design, resolve_task,
+                     task_option)
 
 EXTRA_HINT = "fabricate needs the CAD extra: pip install 'gripperopt[fab]' (build123d, trimesh, manifold3d)"
 
@@ -27,7 +28,8 @@ def _check_extra() -> None:
 
 
 def register(app: typer.Typer) -> None:
-    app.command(short_help="Make a design into printable parts: STEP/STL, assembly, spring sheet, drawings, BOM.")(fabricate)
+    app.command(short_help="Make a design into printable parts: STEP/STL, assembly, spring sheet, drawings, "
+                           "BOM.")(fabricate)
 
 
 def _setting(flag: str, help_text: str):

@@ -10,8 +10,9 @@ from typing import Optional
 import typer
 
 from ..errors import GripperoptError
-from .common import (Stopped, UserError, check_object, check_out_file, design_argument, object_option, design_name_option, old_preset_option,
-                     resolve_design, resolve_run, resolve_task, run_option, task_option, write_out)
+from .common import (Stopped, UserError, check_object, check_out_file, design_argument, design_name_option,
+                     object_option, old_preset_option, resolve_design, resolve_run, resolve_task, run_option,
+                     task_option, write_out)
 from .explore import register as register_explore
 from .fabricate import register as register_fabricate
 from .optimize import register as register_optimize

@@ -7,9 +7,10 @@ from typing import Optional
 
 import typer
 
-from ..opt.algorithm_settings import DEFAULT_PRESET, preset_help
+from ..opt.algorithm_settings import DEFAULT_PRESET, PRESETS, preset_help
 from ..sim.design_space import MODES
-from .common import UserError, flags, old_preset_option, renamed, resolve_task, run_or_resume, runner_spec, task_option, writable_dir
+from .common import (UserError, flags, old_preset_option, renamed, resolve_task, run_or_resume, runner_spec,
+                     task_option, writable_dir)
 
 
 # the flags of the run settings (the messages of a bad setting name them)
@@ -24,8 +25,6 @@ def search_option():
 
 def polish_option():
     """--polish N (optimize and study): the local polish after the generations (polish_evaluations)."""
-    from ..opt.algorithm_settings import PRESETS
-
     on = ", ".join(f"{name} {s.polish_evaluations}" for name, s in PRESETS.items() if s.polish_evaluations)
     return typer.Option(None, "--polish", metavar="N",
                         help="after the generations, polish the best f1 + f2 with N evaluations of CMA-ES "

@@ -8,8 +8,9 @@ from typing import List, Optional
 
 import typer
 
-from .common import (Stopped, UserError, check_object, check_out_file, design_argument, object_option, design_name_option, old_preset_option,
-                     resolve_design, resolve_run, run_option, task_option, write_out, writable_dir)
+from .common import (Stopped, UserError, check_object, check_out_file, design_argument, design_name_option,
+                     object_option, old_preset_option, resolve_design, resolve_run, run_option, task_option,
+                     write_out, writable_dir)
 
 
 def register(app: typer.Typer) -> None:

@@ -10,12 +10,13 @@ from typing import Optional
 import typer
 
 from ..sim.shapes import perturbed_sizes
-from .common import (UserError, check_out_file, design_argument, design_name_option, old_preset_option, resolve_design, resolve_run,
-                     run_option, task_option, write_out)
+from .common import (UserError, check_out_file, design_argument, design_name_option, old_preset_option, resolve_design,
+                     resolve_run, run_option, task_option, write_out)
 
 
 def register(app: typer.Typer) -> None:
-    app.command(short_help="Evaluate a design under seeded perturbations: feasible share, spread of F_A and σ.")(robustness)
+    app.command(short_help="Evaluate a design under seeded perturbations: feasible share, spread of F_A and "
+                           "σ.")(robustness)
 
 
 def robustness(

@@ -11,7 +11,8 @@ import typer
 
 from ..opt.algorithm_settings import DEFAULT_PRESET
 from ..sim.design_space import MODES
-from .common import UserError, flags, old_preset_option, renamed, resolve_task, run_or_resume, runner_spec, task_option, writable_dir
+from .common import (UserError, flags, old_preset_option, renamed, resolve_task, run_or_resume, runner_spec,
+                     task_option, writable_dir)
 from .optimize import (SETTING_FLAGS, algorithm_table, polish_option, robust_samples_option, robustness_table,
                        search_option)
 
