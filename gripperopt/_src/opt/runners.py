@@ -32,10 +32,19 @@ class WorkersLost(RuntimeError):
     run folder keeps every complete generation and resumes. The message is one line."""
 
 
-def _chunks(n: int, n_chunks: int) -> list[tuple[int, int]]:
-    n_chunks = max(1, min(n, n_chunks))
-    edges = np.linspace(0, n, n_chunks + 1).round().astype(int)
-    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+def _chunks(n: int, workers: int, chunks_per_worker: int) -> list[tuple[int, int]]:
+    """Spans (a, b) of ``n`` items for ``workers``, in decreasing sizes (guided self-scheduling):
+    each chunk is the share ``1 / (chunks_per_worker * workers)`` of the items still unassigned, at
+    least one item. The first chunks keep the per-chunk overhead small; the last, of a design or
+    two, leave no worker waiting long for another's large last chunk (in a generation, designs cost
+    from ~2 to ~40 ms). A design's result does not depend on its chunk or its worker."""
+    spans, a = [], 0
+    share = max(1, int(chunks_per_worker) * max(1, int(workers)))
+    while a < n:
+        size = max(1, -(-(n - a) // share))
+        spans.append((a, a + size))
+        a += size
+    return spans
 
 
 def _eval_chunk(vectors: np.ndarray, mode: str, generation: int, start: int, numerics=None, task=None,
@@ -191,7 +200,7 @@ class LocalPoolRunner(SerialRunner):
         """``n`` items in chunks, ``call(a, b)`` giving the function and arguments of items a..b-1;
         the rows of every chunk, in order. A worker that dies costs a rebuilt pool and the chunks
         that had not come back (class docstring)."""
-        spans = _chunks(n, self.workers * self.chunks_per_worker)
+        spans = _chunks(n, self.workers, self.chunks_per_worker)
         done: dict[int, list[dict]] = {}
         attempts = 0
         while len(done) < len(spans):
@@ -276,7 +285,7 @@ class DaskRunner(SerialRunner):
 
     def _spans(self, n: int) -> list[tuple[int, int]]:
         n_workers = max(1, sum(w.get("nthreads", 1) for w in self.client.scheduler_info()["workers"].values()))
-        return _chunks(n, n_workers * self.chunks_per_worker)
+        return _chunks(n, n_workers, self.chunks_per_worker)
 
     def close(self) -> None:
         if self._own:

@@ -71,10 +71,12 @@ def get_object(name: str) -> GraspObject:
 START_CLEARANCE = 0.2e-3
 
 
-def object_gaps(obj: GraspObject, layout: FingerLayout, z: np.ndarray) -> np.ndarray:
-    """Smallest gap (m) between the object centred at (0, z_k) and the rest-pose hand, shape (K,)."""
+def object_gaps(obj: GraspObject, layout: FingerLayout, z: np.ndarray, *, rects: np.ndarray | None = None) -> np.ndarray:
+    """Smallest gap (m) between the object centred at (0, z_k) and the rest-pose hand, shape (K,).
+    ``rects``: the rest-pose phalanx corners of ``layout`` (:func:`phalanx_corners`), when known."""
     z = np.atleast_1d(np.asarray(z, dtype=float))
-    rects = phalanx_corners(layout, (0.0, 0.0, 0.0), side=+1)  # the hand is symmetric
+    if rects is None:
+        rects = phalanx_corners(layout, (0.0, 0.0, 0.0), side=+1)  # the hand is symmetric
     return shape_of(obj).gaps(obj, rects, z)
 
 
@@ -105,15 +107,16 @@ def start_height(obj: GraspObject, layout: FingerLayout, start: str = "palm") ->
     z0 = obj.bottom_offset
     if start == "pinch" and obj.grasp == "pinch":
         z0 = max(z0 + PINCH_PALM_CLEARANCE, pinch_height(layout))
-    if object_gaps(obj, layout, z0)[0] >= START_CLEARANCE:  # on the palm (most boxes): no scan
+    rects = phalanx_corners(layout, (0.0, 0.0, 0.0), side=+1)  # once for every height below
+    if object_gaps(obj, layout, z0, rects=rects)[0] >= START_CLEARANCE:  # on the palm (most boxes): no scan
         return z0
     coarse = z0 + np.arange(0, 601) * 0.5e-3  # up to 0.3 m, far above any finger (L_F <= 170 mm)
-    ok = object_gaps(obj, layout, coarse) >= START_CLEARANCE
+    ok = object_gaps(obj, layout, coarse, rects=rects) >= START_CLEARANCE
     if ok[0]:  # pragma: no cover - the same test as above, evaluated in a batch
         return z0
     first = int(np.argmax(ok))
     if not ok[first]:  # pragma: no cover - a finger is at most 170 mm long
         raise RuntimeError("object never clears the hand")
     fine = coarse[first - 1] + np.arange(1, 501) * 1e-6
-    ok_fine = object_gaps(obj, layout, fine) >= START_CLEARANCE
+    ok_fine = object_gaps(obj, layout, fine, rects=rects) >= START_CLEARANCE
     return float(fine[int(np.argmax(ok_fine))])
