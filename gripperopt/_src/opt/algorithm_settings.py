@@ -166,7 +166,7 @@ PRESETS: dict[str, AlgorithmSettings] = {
 # needs more evaluations than the fixed mode for an answer that holds across seeds (docs/optimisation.md,
 # "The standard preset"). make_config takes the mode's budget; --pop/--gens still override it.
 MODE_BUDGETS: dict[str, dict[str, tuple[int, int]]] = {
-    STANDARD: {"fixed": (240, 150), "variable": (360, 190)},
+    STANDARD: {"fixed": (240, 150), "variable": (400, 180)},
 }
 
 # what each preset is, for the CLI's help (its budget, pop_size x n_gen, is read from the settings)
@@ -177,8 +177,7 @@ PRESET_NOTES: dict[str, str] = {
     "epsilon-cp4-log-stiffness": "epsilon-cp4, stiffness searched on a log scale",
     DEFAULT_PRESET: "epsilon-cp4-log-stiffness at a small budget, minutes on 2 cores",
     STANDARD: "quick's search, survivors-only uniqueness checks and a 4,000-evaluation polish; over 5 seeds "
-              "the fixed mode's answer holds, the variable mode's not yet; 11-12 minutes per seed for both modes on "
-              "2 cores",
+              "both modes' answers hold (issue 10's criterion); about 10-11 minutes per seed for both modes on 2 cores",
 }
 assert list(PRESET_NOTES) == list(PRESETS), "every preset has its note"
 
