@@ -154,7 +154,7 @@ class LocalPoolRunner(SerialRunner):
     is raised.
     """
 
-    def __init__(self, workers: int | None = None, *, log: LogFn | None = None, chunks_per_worker: int = 4,
+    def __init__(self, workers: int | None = None, *, log: LogFn | None = None, chunks_per_worker: int = 2,
                  max_rebuilds: int = 3):
         super().__init__(log=log)
         self.workers = int(workers or os.cpu_count() or 1)
