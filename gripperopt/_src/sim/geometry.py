@@ -131,33 +131,42 @@ def phalanx_corners(layout: FingerLayout, q, side: int = +1) -> np.ndarray:
     return out
 
 
-def _rect_axes(corners: np.ndarray) -> np.ndarray:
-    e = np.diff(np.vstack([corners, corners[:1]]), axis=0)[:2]
-    return e / np.linalg.norm(e, axis=1, keepdims=True)
+def _unit(v: np.ndarray) -> np.ndarray:
+    """``v`` (..., 2) scaled to unit length along its last axis."""
+    return v / np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1])[..., None]
 
 
-def circle_rect_gaps(centres: np.ndarray, radius: float, rect: np.ndarray) -> np.ndarray:
-    """Distances from circles of ``radius`` at ``centres`` (K, 2) to a convex quad ``rect`` (4, 2),
-    shape (K,): > 0 apart, <= 0 overlapping (minus the centre's depth inside the quad)."""
-    o = rect[0]
-    e1, e3 = rect[1] - o, rect[3] - o
-    l1, l3 = np.linalg.norm(e1), np.linalg.norm(e3)
-    a1, a3 = e1 / l1, e3 / l3
-    p = centres - o
-    s_raw, t_raw = p @ a1, p @ a3
+def _dot(p: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """p . a over the last axis of length 2, elementwise (no BLAS: the same bits for any batch)."""
+    return p[..., 0] * a[..., 0] + p[..., 1] * a[..., 1]
+
+
+def circle_quads_gaps(centres: np.ndarray, radius: float, quads: np.ndarray) -> np.ndarray:
+    """Smallest distance from circles of ``radius`` at ``centres`` (K, 2) to any of the convex quads
+    ``quads`` (R, 4, 2, corners in order), shape (K,): > 0 apart, <= 0 overlapping (minus the
+    centre's depth inside a quad). All quads in one batch of array operations."""
+    o = quads[:, 0][:, None, :]  # (R, 1, 2)
+    e1, e3 = quads[:, 1][:, None, :] - o, quads[:, 3][:, None, :] - o
+    l1, l3 = np.sqrt(_dot(e1, e1)), np.sqrt(_dot(e3, e3))  # (R, 1)
+    a1, a3 = e1 / l1[..., None], e3 / l3[..., None]
+    p = centres[None, :, :] - o  # (R, K, 2)
+    s_raw, t_raw = _dot(p, a1), _dot(p, a3)
     s, t = np.clip(s_raw, 0, l1), np.clip(t_raw, 0, l3)
-    closest = o + s[:, None] * a1 + t[:, None] * a3
-    dist = np.linalg.norm(centres - closest, axis=1)
+    d = p - s[..., None] * a1 - t[..., None] * a3  # centre minus its closest point of the quad
+    dist = np.sqrt(_dot(d, d))
     inside = (s_raw > 0) & (s_raw < l1) & (t_raw > 0) & (t_raw < l3)
-    return np.where(inside, -dist - radius, dist - radius)
+    return np.where(inside, -dist - radius, dist - radius).min(axis=0)
 
 
-def rect_rect_gaps(a: np.ndarray, shifts: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Separating-axis gaps between quad ``a`` (4, 2) moved by each row of ``shifts`` (K, 2) and
-    quad ``b`` (4, 2), shape (K,): > 0 apart, <= 0 touching or overlapping."""
-    axes = np.vstack([_rect_axes(a), _rect_axes(b)])  # (4, 2); a moved keeps its axes
-    pa = a @ axes.T  # (4 corners, 4 axes)
-    pb = b @ axes.T
-    off = shifts @ axes.T  # (K, 4)
-    gaps = np.maximum(pb.min(0) - (pa.max(0) + off), (pa.min(0) + off) - pb.max(0))
-    return gaps.max(axis=1)
+def quad_quads_gaps(a: np.ndarray, shifts: np.ndarray, quads: np.ndarray) -> np.ndarray:
+    """Smallest separating-axis gap between quad ``a`` (4, 2) moved by each row of ``shifts`` (K, 2)
+    and any of the quads ``quads`` (R, 4, 2), shape (K,): > 0 apart, <= 0 touching or overlapping."""
+    own = _unit(np.stack([a[1] - a[0], a[2] - a[1]]))  # (2, 2): a moved keeps its axes
+    theirs = _unit(np.stack([quads[:, 1] - quads[:, 0], quads[:, 2] - quads[:, 1]], axis=1))  # (R, 2, 2)
+    axes = np.concatenate([np.broadcast_to(own, theirs.shape), theirs], axis=1)  # (R, 4, 2)
+    pa = _dot(a[None, :, None, :], axes[:, None, :, :])  # (R, 4 corners, 4 axes)
+    pb = _dot(quads[:, :, None, :], axes[:, None, :, :])
+    off = _dot(shifts[None, :, None, :], axes[:, None, :, :])  # (R, K, 4)
+    gaps = np.maximum(pb.min(1)[:, None, :] - (pa.max(1)[:, None, :] + off),
+                      (pa.min(1)[:, None, :] + off) - pb.max(1)[:, None, :])
+    return gaps.max(axis=2).min(axis=0)

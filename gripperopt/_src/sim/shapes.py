@@ -27,7 +27,7 @@ import numpy as np
 
 from ..errors import GripperoptError
 from .design_space import MM
-from .geometry import circle_rect_gaps, rect_rect_gaps
+from .geometry import circle_quads_gaps, quad_quads_gaps
 
 SIZE_RANGE_MM = (5.0, 150.0)  # every object dimension of a task file
 Y_AXIS_QUAT = [math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0]  # a geom's z-axis -> world y (builder too)
@@ -126,7 +126,7 @@ class Cylinder(Shape):
 
     def gaps(self, obj, rects, z):
         centres = np.column_stack([np.zeros_like(z), z])
-        return np.min([circle_rect_gaps(centres, obj.radius, r) for r in rects], axis=0)
+        return circle_quads_gaps(centres, obj.radius, rects)
 
     def perturbed(self, obj, dims, floor):
         return {"radius": max(obj.radius + dims[0], floor)}
@@ -159,7 +159,7 @@ class Box(Shape):
         hx, hz = obj.half_x, obj.half_z
         quad = np.array([[-hx, -hz], [hx, -hz], [hx, hz], [-hx, hz]])
         shifts = np.column_stack([np.zeros_like(z), z])
-        return np.min([rect_rect_gaps(quad, shifts, r) for r in rects], axis=0)
+        return quad_quads_gaps(quad, shifts, rects)
 
     def perturbed(self, obj, dims, floor):
         return {"half_x": max(obj.half_x + dims[0] / 2, floor / 2), "half_z": max(obj.half_z + dims[1] / 2, floor / 2)}
