@@ -98,9 +98,9 @@ def start_height(obj: GraspObject, layout: FingerLayout, start: str = "palm") ->
 
     On the palm (z = bottom offset) where it fits; otherwise the first height of a
     0.5 mm scan upward that clears it, refined on a 1 µm grid, with
-    ``START_CLEARANCE`` to spare. (Vectorised; 0.67-0.82 ms a call over 6,200 feasible and random
-    designs, 2026-12-22, mostly numpy's per-call cost in the gap functions: scanning in batches of 64
-    heights, which stops at the first clear one, was slower, 0.95 ms.)
+    ``START_CLEARANCE`` to spare. (Each scan is one batch of array operations over its heights and
+    the three phalanges; its cost is numpy's per-call cost, not the heights: scanning in batches of
+    64 heights that stops at the first clear one was slower, measured.)
     With ``start = "pinch"`` a pinch grasp's object starts instead at :func:`pinch_height`, at least
     PINCH_PALM_CLEARANCE above the palm, or higher where the open hand is in the way.
     """
