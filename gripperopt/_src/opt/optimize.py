@@ -623,8 +623,17 @@ def progress_state(survivors: list[dict], task: Task) -> str:
 
 
 def _left(gen, config, gen_times) -> str:
+    """The time left: the designs still to evaluate (pop_size in each generation, the polish's step
+    size in each of its steps) at the last five batches' time per design, so that a polish of small
+    steps after the generations is not counted at a generation's time per step."""
+    step = polish.popsize(config.algorithm, int(free_mask(config.mode, config.task).sum()))
+
+    def designs(a: int, b: int) -> int:  # in batches a..b-1
+        return max(0, min(b, config.n_gen) - a) * config.pop_size + max(0, b - max(a, config.n_gen)) * step
+
     recent = gen_times[-5:]
-    return _hms((total_generations(config) - gen - 1) * (sum(recent) / len(recent)))
+    per_design = sum(recent) / max(1, designs(gen + 1 - len(recent), gen + 1))
+    return _hms(designs(gen + 1, total_generations(config)) * per_design)
 
 
 def _hms(s: float) -> str:
