@@ -36,8 +36,8 @@ def _chunks(n: int, workers: int, chunks_per_worker: int) -> list[tuple[int, int
     """Spans (a, b) of ``n`` items for ``workers``, in decreasing sizes (guided self-scheduling):
     each chunk is the share ``1 / (chunks_per_worker * workers)`` of the items still unassigned, at
     least one item. The first chunks keep the per-chunk overhead small; the last, of a design or
-    two, leave no worker waiting long for another's large last chunk (in a generation, designs cost
-    from ~2 to ~40 ms). A design's result does not depend on its chunk or its worker."""
+    two, leave no worker waiting long for another's large last chunk (designs differ in cost: a
+    feasible one settles more often). A design's result does not depend on its chunk or its worker."""
     spans, a = [], 0
     share = max(1, int(chunks_per_worker) * max(1, int(workers)))
     while a < n:

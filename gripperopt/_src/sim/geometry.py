@@ -131,14 +131,14 @@ def phalanx_corners(layout: FingerLayout, q, side: int = +1) -> np.ndarray:
     return out
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    """``v`` (..., 2) scaled to unit length along its last axis."""
-    return v / np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1])[..., None]
-
-
 def _dot(p: np.ndarray, a: np.ndarray) -> np.ndarray:
     """p . a over the last axis of length 2, elementwise (no BLAS: the same bits for any batch)."""
     return p[..., 0] * a[..., 0] + p[..., 1] * a[..., 1]
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    """``v`` (..., 2) scaled to unit length along its last axis."""
+    return v / np.sqrt(_dot(v, v))[..., None]
 
 
 def circle_quads_gaps(centres: np.ndarray, radius: float, quads: np.ndarray) -> np.ndarray:

@@ -71,13 +71,16 @@ def get_object(name: str) -> GraspObject:
 START_CLEARANCE = 0.2e-3
 
 
+def _open_hand(layout: FingerLayout) -> np.ndarray:
+    """The rest-pose phalanx corners of ``layout``'s right finger (the hand is symmetric), (3, 4, 2)."""
+    return phalanx_corners(layout, (0.0, 0.0, 0.0), side=+1)
+
+
 def object_gaps(obj: GraspObject, layout: FingerLayout, z: np.ndarray, *, rects: np.ndarray | None = None) -> np.ndarray:
     """Smallest gap (m) between the object centred at (0, z_k) and the rest-pose hand, shape (K,).
-    ``rects``: the rest-pose phalanx corners of ``layout`` (:func:`phalanx_corners`), when known."""
+    ``rects``: ``layout``'s open hand (:func:`_open_hand`), when already computed."""
     z = np.atleast_1d(np.asarray(z, dtype=float))
-    if rects is None:
-        rects = phalanx_corners(layout, (0.0, 0.0, 0.0), side=+1)  # the hand is symmetric
-    return shape_of(obj).gaps(obj, rects, z)
+    return shape_of(obj).gaps(obj, _open_hand(layout) if rects is None else rects, z)
 
 
 # Where a pinch grasp's object starts (Numerics.object_start): "palm", as low as the open hand allows
@@ -89,7 +92,7 @@ PINCH_PALM_CLEARANCE = 1e-3  # m: with the pinch start, the object's bottom at l
 def pinch_height(layout: FingerLayout) -> float:
     """The pinch start (m): the centre height of the middle of phalanx 3's inner face in the open,
     rest-pose hand, where the closing phalanx 3 meets the sides of an object centred there."""
-    c = phalanx_corners(layout, (0.0, 0.0, 0.0), side=+1)[2]
+    c = _open_hand(layout)[2]
     return float((c[2, 1] + c[3, 1]) / 2)  # corners 2, 3: the inner face's ends
 
 
@@ -100,7 +103,7 @@ def start_height(obj: GraspObject, layout: FingerLayout, start: str = "palm") ->
     0.5 mm scan upward that clears it, refined on a 1 µm grid, with
     ``START_CLEARANCE`` to spare. (Each scan is one batch of array operations over its heights and
     the three phalanges; its cost is numpy's per-call cost, not the heights: scanning in batches of
-    64 heights that stops at the first clear one was slower, measured.)
+    64 heights that stops at the first clear one was slower, measured with the per-phalanx form.)
     With ``start = "pinch"`` a pinch grasp's object starts instead at :func:`pinch_height`, at least
     PINCH_PALM_CLEARANCE above the palm, or higher where the open hand is in the way.
     """
@@ -109,7 +112,7 @@ def start_height(obj: GraspObject, layout: FingerLayout, start: str = "palm") ->
     z0 = obj.bottom_offset
     if start == "pinch" and obj.grasp == "pinch":
         z0 = max(z0 + PINCH_PALM_CLEARANCE, pinch_height(layout))
-    rects = phalanx_corners(layout, (0.0, 0.0, 0.0), side=+1)  # once for every height below
+    rects = _open_hand(layout)  # once for the three scans below
     if object_gaps(obj, layout, z0, rects=rects)[0] >= START_CLEARANCE:  # on the palm (most boxes): no scan
         return z0
     coarse = z0 + np.arange(0, 601) * 0.5e-3  # up to 0.3 m, far above any finger (L_F <= 170 mm)
