@@ -1,5 +1,5 @@
-"""The optional compiled static solve (gripperopt/_src/sim/_static_native.c); everything else is
-in pyproject.toml.
+"""The optional compiled static solve and start-height gaps (gripperopt/_src/sim/_static_native.c,
+_gaps_native.c, one library); everything else is in pyproject.toml.
 
 Why a setuptools build step: the set-up (scripts/setup.sh, .ci/run) ends with
 ``pip install --no-deps --no-build-isolation -e .``, which runs it with the locked mujoco
@@ -63,6 +63,6 @@ class OptionalNativeBuild(build_ext):
 
 
 setup(
-    ext_modules=[Extension(NATIVE, sources=["gripperopt/_src/sim/_static_native.c"], optional=True)],
+    ext_modules=[Extension(NATIVE, sources=["gripperopt/_src/sim/_static_native.c", "gripperopt/_src/sim/_gaps_native.c"], optional=True)],
     cmdclass={"build_ext": OptionalNativeBuild},
 )

@@ -103,32 +103,40 @@ def finger_layout(d: DesignSI) -> FingerLayout:
     )
 
 
+def _frames(layout: FingerLayout, q, side: int) -> list[tuple[tuple[float, float], tuple[float, float], tuple[float, float]]]:
+    """:func:`phalanx_frames` in Python floats (the same operations, so the same bits; a scene load
+    computes the open hand's corners, where numpy's per-call cost on 2-vectors was ~50 us)."""
+    ox, oz = side * layout.palm_half, 0.0
+    phi = layout.theta
+    frames = []
+    for i, ph in enumerate(layout.phalanges):
+        phi = phi - q[i]
+        u = (side * math.sin(phi), math.cos(phi))
+        n = (-side * math.cos(phi), math.sin(phi))
+        frames.append(((ox, oz), u, n))
+        if ph.next_joint is not None:
+            a, b = ph.next_joint
+            ox, oz = ox + a * u[0] + b * n[0], oz + a * u[1] + b * n[1]
+    return frames
+
+
 def phalanx_frames(layout: FingerLayout, q, side: int = +1) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """World (x, z) frames of the three phalanges: [(origin, u_dir, n_dir)] each of shape (2,).
 
     ``side`` is +1 for the right finger and -1 for the left one.
     """
-    origin = np.array([side * layout.palm_half, 0.0])
-    phi = layout.theta
-    frames = []
-    for i, ph in enumerate(layout.phalanges):
-        phi = phi - q[i]
-        u_dir = np.array([side * math.sin(phi), math.cos(phi)])
-        n_dir = np.array([-side * math.cos(phi), math.sin(phi)])
-        frames.append((origin.copy(), u_dir, n_dir))
-        if ph.next_joint is not None:
-            origin = origin + ph.next_joint[0] * u_dir + ph.next_joint[1] * n_dir
-    return frames
+    return [(np.array(o), np.array(u), np.array(n)) for o, u, n in _frames(layout, q, side)]
 
 
 def phalanx_corners(layout: FingerLayout, q, side: int = +1) -> np.ndarray:
     """Corners of the three phalanx rectangles in the world, shape (3, 4, 2)."""
-    out = np.zeros((3, 4, 2))
     half_w = layout.width / 2
-    for i, ((o, u, n), ph) in enumerate(zip(phalanx_frames(layout, q, side), layout.phalanges)):
-        for j, (uu, nn) in enumerate(((ph.u0, -half_w), (ph.u1, -half_w), (ph.u1, half_w), (ph.u0, half_w))):
-            out[i, j] = o + uu * u + (ph.n_centre + nn) * n
-    return out
+    out = []
+    for ((ox, oz), (ux, uz), (nx, nz)), ph in zip(_frames(layout, q, side), layout.phalanges):
+        for uu, nn in ((ph.u0, -half_w), (ph.u1, -half_w), (ph.u1, half_w), (ph.u0, half_w)):
+            w = ph.n_centre + nn
+            out.append((ox + uu * ux + w * nx, oz + uu * uz + w * nz))
+    return np.array(out).reshape(3, 4, 2)
 
 
 def _dot(p: np.ndarray, a: np.ndarray) -> np.ndarray:
@@ -141,10 +149,11 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.sqrt(_dot(v, v))[..., None]
 
 
-def circle_quads_gaps(centres: np.ndarray, radius: float, quads: np.ndarray) -> np.ndarray:
+def _circle_quads_gaps_numpy(centres: np.ndarray, radius: float, quads: np.ndarray) -> np.ndarray:
     """Smallest distance from circles of ``radius`` at ``centres`` (K, 2) to any of the convex quads
     ``quads`` (R, 4, 2, corners in order), shape (K,): > 0 apart, <= 0 overlapping (minus the
-    centre's depth inside a quad). All quads in one batch of array operations."""
+    centre's depth inside a quad). All quads in one batch of array operations; every one
+    elementwise, as ``_gaps_native.c`` does them."""
     o = quads[:, 0][:, None, :]  # (R, 1, 2)
     e1, e3 = quads[:, 1][:, None, :] - o, quads[:, 3][:, None, :] - o
     l1, l3 = np.sqrt(_dot(e1, e1)), np.sqrt(_dot(e3, e3))  # (R, 1)
@@ -158,7 +167,7 @@ def circle_quads_gaps(centres: np.ndarray, radius: float, quads: np.ndarray) -> 
     return np.where(inside, -dist - radius, dist - radius).min(axis=0)
 
 
-def quad_quads_gaps(a: np.ndarray, shifts: np.ndarray, quads: np.ndarray) -> np.ndarray:
+def _quad_quads_gaps_numpy(a: np.ndarray, shifts: np.ndarray, quads: np.ndarray) -> np.ndarray:
     """Smallest separating-axis gap between quad ``a`` (4, 2) moved by each row of ``shifts`` (K, 2)
     and any of the quads ``quads`` (R, 4, 2), shape (K,): > 0 apart, <= 0 touching or overlapping."""
     own = _unit(np.stack([a[1] - a[0], a[2] - a[1]]))  # (2, 2): a moved keeps its axes
@@ -170,3 +179,40 @@ def quad_quads_gaps(a: np.ndarray, shifts: np.ndarray, quads: np.ndarray) -> np.
     gaps = np.maximum(pb.min(1)[:, None, :] - (pa.max(1)[:, None, :] + off),
                       (pa.min(1)[:, None, :] + off) - pb.max(1)[:, None, :])
     return gaps.max(axis=2).min(axis=0)
+
+
+def _native_gaps():
+    """The compiled gap scans (native.py's library), or None."""
+    from . import native
+
+    return native.library()
+
+
+def circle_quads_gaps(centres: np.ndarray, radius: float, quads: np.ndarray) -> np.ndarray:
+    """Smallest distance from circles of ``radius`` at ``centres`` (K, 2) to any of the convex quads
+    ``quads`` (R >= 1, 4, 2, corners in order), shape (K,): > 0 apart, <= 0 overlapping (minus the
+    centre's depth inside a quad). Compiled (``_gaps_native.c``) where built, else numpy: the same
+    bits (tests/test_native_gaps.py)."""
+    lib = _native_gaps()
+    if lib is None:
+        return _circle_quads_gaps_numpy(centres, radius, quads)
+    c = np.ascontiguousarray(centres, dtype=np.float64)
+    q = np.ascontiguousarray(quads, dtype=np.float64)
+    out = np.empty(len(c))
+    lib.gripperopt_circle_quads_gaps(c.ctypes.data, len(c), float(radius), q.ctypes.data, len(q), out.ctypes.data)
+    return out
+
+
+def quad_quads_gaps(a: np.ndarray, shifts: np.ndarray, quads: np.ndarray) -> np.ndarray:
+    """Smallest separating-axis gap between quad ``a`` (4, 2) moved by each row of ``shifts`` (K, 2)
+    and any of the quads ``quads`` (R >= 1, 4, 2), shape (K,): > 0 apart, <= 0 touching or
+    overlapping. Compiled where built, else numpy, as :func:`circle_quads_gaps`."""
+    lib = _native_gaps()
+    if lib is None:
+        return _quad_quads_gaps_numpy(a, shifts, quads)
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    sh = np.ascontiguousarray(shifts, dtype=np.float64)
+    q = np.ascontiguousarray(quads, dtype=np.float64)
+    out = np.empty(len(sh))
+    lib.gripperopt_quad_quads_gaps(a.ctypes.data, sh.ctypes.data, len(sh), q.ctypes.data, len(q), out.ctypes.data)
+    return out

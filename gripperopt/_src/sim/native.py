@@ -1,8 +1,9 @@
-"""The compiled static solve (``_static_native.c``), loaded with ctypes, or the reason it is not.
+"""The compiled static solve (``_static_native.c``) and start-height gaps (``_gaps_native.c``), one
+library loaded with ctypes, or the reason it is not.
 
 Why a fallback and not an error: the library is an optional build product (setup.py) and the
-Python path (grasp.py + linalg.py) gives the same bits, only slower, so a missing or unusable
-library costs time, never answers. ``GRIPPEROPT_NATIVE=0`` forces the Python path.
+Python paths (grasp.py + linalg.py; geometry.py's numpy gaps) give the same bits, only slower, so a
+missing or unusable library costs time, never answers. ``GRIPPEROPT_NATIVE=0`` forces the Python path.
 
 The library must have been compiled against the MuJoCo the bindings run (the struct layouts of
 mjModel and mjData are read directly) and linked to the same libmujoco file: both are checked
@@ -77,6 +78,14 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
     lib.gripperopt_pinv.restype = None
     lib.gripperopt_pinv.argtypes = [dbl, ctypes.c_int, ctypes.c_int, ctypes.c_double, dbl]
     lib.gripperopt_max_nv.restype = ctypes.c_int
+    try:
+        lib.gripperopt_circle_quads_gaps.restype = None
+        ptr = ctypes.c_void_p  # numpy arrays' .ctypes.data (geometry.py)
+        lib.gripperopt_circle_quads_gaps.argtypes = [ptr, ctypes.c_int, ctypes.c_double, ptr, ctypes.c_int, ptr]
+        lib.gripperopt_quad_quads_gaps.restype = None
+        lib.gripperopt_quad_quads_gaps.argtypes = [ptr, ptr, ctypes.c_int, ptr, ctypes.c_int, ptr]
+    except AttributeError as e:
+        return None, f"{path.name} is built from older sources ({e}): rebuild it with `pip install --no-deps --no-build-isolation -e .`"
     return lib, ""
 
 

@@ -17,6 +17,7 @@ import dataclasses
 import math
 
 import mujoco
+import numpy as np
 
 from .builder import PHALANX_DENSITY, GraspModel, compile_grasp_model, gripper_numbers, spring_split
 from .design_space import Design, to_si
@@ -69,6 +70,17 @@ class SceneCache:
         self._massive = {self._bodies[n]: self._geoms[n] for n in nums.bodies}
         self._massive[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "palm")] = self._geoms["palm"]
         self._object_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")
+        # Each array is written with one indexed assignment per load (ids in the numbers' order; the
+        # model's array views are taken once: per element, the bindings' views cost ~1 us each).
+        self._ix = {kind: np.array([ids_[n] for n in names], dtype=int) for kind, ids_, names in (
+            ("bodies", self._bodies, nums.bodies), ("geoms", self._geoms, nums.geoms), ("sites", self._sites, nums.sites),
+            ("joints", self._joints, nums.joints))}
+        self._box = [int(m.geom_type[self._geoms[n]]) == mujoco.mjtGeom.mjGEOM_BOX for n in nums.geoms]
+        self._geom_of = {n: k for k, n in enumerate(nums.geoms)}
+        self._massive_ix = (np.array(list(self._massive), dtype=int),
+                            [self._geom_of[next(n for n, g in self._geoms.items() if g == gid)] for gid in self._massive.values()])
+        if saturating_springs(self.num):
+            self._spring_ix = np.array([self._springs[n] for n in nums.joints], dtype=int)
 
     # -- the numbers of one design ----------------------------------------------------------
     def _write(self, design: Design) -> GraspModel:
@@ -76,33 +88,38 @@ class SceneCache:
         si = to_si(design, self.obj)
         lay = finger_layout(si)
         nums = gripper_numbers(lay, si.S)
-        for name, (pos, quat) in nums.bodies.items():
-            b = self._bodies[name]
-            m.body_pos[b] = pos
-            m.body_quat[b] = quat
-        for name, (size, pos) in nums.geoms.items():
-            g = self._geoms[name]
-            m.geom_size[g] = size
-            m.geom_pos[g] = pos
-            if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
-                m.geom_rbound[g] = math.sqrt(size[0] ** 2 + size[1] ** 2 + size[2] ** 2)
-                m.geom_aabb[g] = [0, 0, 0, *size]
+        ix = self._ix
+        bodies = list(nums.bodies.values())
+        m.body_pos[ix["bodies"]] = [pos for pos, _ in bodies]
+        m.body_quat[ix["bodies"]] = [quat for _, quat in bodies]
+        geoms = list(nums.geoms.values())
+        m.geom_size[ix["geoms"]] = [size for size, _ in geoms]
+        m.geom_pos[ix["geoms"]] = [pos for _, pos in geoms]
+        rbound, aabb = [], []
+        for (size, _), is_box in zip(geoms, self._box):
+            if is_box:
+                rbound.append(math.sqrt(size[0] ** 2 + size[1] ** 2 + size[2] ** 2))
+                aabb.append([0, 0, 0, *size])
             else:  # the joint circles: cylinders of radius size[0] and half-length size[1]
-                m.geom_rbound[g] = math.hypot(size[0], size[1])
-                m.geom_aabb[g] = [0, 0, 0, size[0], size[0], size[1]]
-        for name, pos in nums.sites.items():
-            m.site_pos[self._sites[name]] = pos
-        for name, (rng, stiff) in nums.joints.items():
-            j = self._joints[name]
-            m.jnt_range[j] = rng
-            joint_stiff, spring_gain = spring_split(stiff, self.num)
-            m.jnt_stiffness[j] = joint_stiff
-            if saturating_springs(self.num):
-                a = self._springs[name]
-                m.actuator_gainprm[a, 0] = spring_gain
-                m.actuator_biasprm[a, 1] = -spring_gain
-        for b, g in self._massive.items():
-            _set_inertia(m, b, g)
+                rbound.append(math.hypot(size[0], size[1]))
+                aabb.append([0, 0, 0, size[0], size[0], size[1]])
+        m.geom_rbound[ix["geoms"]] = rbound
+        m.geom_aabb[ix["geoms"]] = aabb
+        m.site_pos[ix["sites"]] = list(nums.sites.values())
+        joints = list(nums.joints.values())
+        m.jnt_range[ix["joints"]] = [rng for rng, _ in joints]
+        splits = [spring_split(stiff, self.num) for _, stiff in joints]
+        m.jnt_stiffness[ix["joints"]] = [joint_stiff for joint_stiff, _ in splits]
+        if saturating_springs(self.num):
+            gains = [gain for _, gain in splits]
+            m.actuator_gainprm[self._spring_ix, 0] = gains
+            m.actuator_biasprm[self._spring_ix, 1] = [-gain for gain in gains]
+        body_ix, geom_k = self._massive_ix
+        inertia = [_box_inertia(*geoms[k][0]) for k in geom_k]
+        m.body_mass[body_ix] = [mass for mass, _ in inertia]
+        m.body_ipos[body_ix] = [geoms[k][1] for k in geom_k]
+        m.body_iquat[body_ix] = [1, 0, 0, 0]
+        m.body_inertia[body_ix] = [diag for _, diag in inertia]
         z0 = start_height(self.obj, lay, self.num.object_start)
         m.body_pos[self._object_body] = [0, 0, z0]
         mujoco.mj_setConst(m, d)
@@ -112,14 +129,10 @@ class SceneCache:
         return dataclasses.replace(self._gm, layout=lay, stiffness=si.S, start_z=float(z0))
 
 
-def _set_inertia(m: mujoco.MjModel, b: int, g: int) -> None:
-    """Body mass, centre and principal inertia of a body whose only massive geom is box ``g``."""
-    hx, hy, hz = m.geom_size[g]
+def _box_inertia(hx: float, hy: float, hz: float) -> tuple[float, list[float]]:
+    """Mass and principal inertia of a phalanx (or palm) box of half-sizes hx, hy, hz."""
     mass = PHALANX_DENSITY * 8 * hx * hy * hz
-    m.body_mass[b] = mass
-    m.body_ipos[b] = m.geom_pos[g]
-    m.body_iquat[b] = [1, 0, 0, 0]
-    m.body_inertia[b] = [mass / 3 * (hy * hy + hz * hz), mass / 3 * (hx * hx + hz * hz), mass / 3 * (hx * hx + hy * hy)]
+    return mass, [mass / 3 * (hy * hy + hz * hz), mass / 3 * (hx * hx + hz * hz), mass / 3 * (hx * hx + hy * hy)]
 
 
 __all__ = ["SceneCache"]
