@@ -1,5 +1,6 @@
-"""The optional compiled static solve and start-height gaps (gripperopt/_src/sim/_static_native.c,
-_gaps_native.c, one library); everything else is in pyproject.toml.
+"""The optional compiled static solve, start-height gaps and contact sums (one library from
+gripperopt/_src/sim/_static_native.c, _gaps_native.c and _contacts_native.c); everything else is
+in pyproject.toml.
 
 Why a setuptools build step: the set-up (scripts/setup.sh, .ci/run) ends with
 ``pip install --no-deps --no-build-isolation -e .``, which runs it with the locked mujoco
@@ -7,7 +8,7 @@ installed, so the library is compiled against that mujoco's headers and linked t
 ``libmujoco.so.<version>`` file the bindings load (one MuJoCo in the process). It is a plain C
 shared library loaded with ctypes (no Python.h, so no python3-dev is needed). If mujoco, its
 headers or a C compiler are missing, or the build fails, the install goes on without it and
-gripperopt uses the Python static solve (native.py says so); nothing else depends on it.
+gripperopt uses the Python paths (native.py says so); nothing else depends on it.
 """
 
 from __future__ import annotations
@@ -63,6 +64,7 @@ class OptionalNativeBuild(build_ext):
 
 
 setup(
-    ext_modules=[Extension(NATIVE, sources=["gripperopt/_src/sim/_static_native.c", "gripperopt/_src/sim/_gaps_native.c"], optional=True)],
+    ext_modules=[Extension(NATIVE, sources=["gripperopt/_src/sim/_static_native.c", "gripperopt/_src/sim/_gaps_native.c",
+                                               "gripperopt/_src/sim/_contacts_native.c"], optional=True)],
     cmdclass={"build_ext": OptionalNativeBuild},
 )

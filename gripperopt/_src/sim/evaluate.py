@@ -95,13 +95,28 @@ def _num(v: float) -> float | None:
     return float(v) if math.isfinite(v) else None
 
 
-# Compiled scenes, one per object and settings, per process; the least recently used goes
-# beyond _MAX_SCENES (a robustness study makes a new object per sample).
-_SCENES: "collections.OrderedDict[tuple[GraspObject, Numerics], SceneCache]" = collections.OrderedDict()
+# Compiled scenes, one per object and settings, per process, each with the simulator that runs its
+# grasps (GraspSimulator.rebind for each new design); the least recently used goes beyond
+# _MAX_SCENES (a robustness study makes a new object per sample).
+_SCENES: "collections.OrderedDict[tuple[GraspObject, Numerics], _Scene]" = collections.OrderedDict()
 _MAX_SCENES = 16
 
 
-def _scene(obj: str | GraspObject | Grasp, num: Numerics) -> tuple[SceneCache, Numerics]:
+@dataclasses.dataclass
+class _Scene:
+    cache: SceneCache
+    sim: GraspSimulator | None = None
+
+    def simulator(self, design: Design, num: Numerics) -> GraspSimulator:
+        """The scene loaded with ``design`` and its simulator on it."""
+        gm = self.cache.load(design)
+        if self.sim is None:
+            self.sim = GraspSimulator(gm, numerics=num, data=self.cache.data)
+            return self.sim
+        return self.sim.rebind(gm)
+
+
+def _scene(obj: str | GraspObject | Grasp, num: Numerics) -> tuple[_Scene, Numerics]:
     """This process's compiled scene of ``obj`` and the numerics its grasp runs with (a task's
     Grasp brings its target force)."""
     if isinstance(obj, Grasp):
@@ -112,7 +127,7 @@ def _scene(obj: str | GraspObject | Grasp, num: Numerics) -> tuple[SceneCache, N
     key = (obj, num)
     scene = _SCENES.get(key)
     if scene is None:
-        scene = _SCENES[key] = SceneCache(obj, numerics=num)
+        scene = _SCENES[key] = _Scene(SceneCache(obj, numerics=num))
         while len(_SCENES) > _MAX_SCENES:
             _SCENES.popitem(last=False)
     else:
@@ -128,8 +143,7 @@ def grasp(design: Design, obj: str | GraspObject | Grasp, *, numerics: Numerics 
     force then replaces ``numerics.force_target``). ``defer_unique``: the uniqueness check is put
     off (``GraspResult.deferred``; :func:`check_grasp` runs it)."""
     scene, num = _scene(obj, numerics or default_config())
-    gm = scene.load(design)
-    return GraspSimulator(gm, numerics=num, data=scene.data).solve(defer_unique=defer_unique)
+    return scene.simulator(design, num).solve(defer_unique=defer_unique)
 
 
 def check_grasp(design: Design, obj: str | GraspObject | Grasp, result: GraspResult, *,
@@ -139,8 +153,7 @@ def check_grasp(design: Design, obj: str | GraspObject | Grasp, result: GraspRes
     if result.deferred is None:
         return result
     scene, num = _scene(obj, numerics or default_config())
-    gm = scene.load(design)
-    return GraspSimulator(gm, numerics=num, data=scene.data).check_deferred(result)
+    return scene.simulator(design, num).check_deferred(result)
 
 
 def _grasp_numerics(num: Numerics, g: Grasp) -> Numerics:

@@ -161,12 +161,9 @@ class GraspSimulator:
     def __init__(self, gm: GraspModel, *, numerics: Numerics | None = None, data: mujoco.MjData | None = None):
         if gm.obj is None:
             raise ValueError("a grasp needs a scene with an object")
-        self.gm = gm
         self.num = numerics or default_config()
         self.m = gm.model
         self.d = data if data is not None else mujoco.MjData(self.m)
-        self.steps = 0
-        self.forwards = 0
         m = self.m
         nv = m.nv
         # geom id -> slot in FORCE_KEYS (-1: not part of F, e.g. finger-finger contact)
@@ -180,16 +177,10 @@ class GraspSimulator:
         # a live view of MuJoCo's warning counters (mj_resetData clears them in place)
         self._warnings = self.d.warning.number
         self._nv = nv
-        self._qrest = m.qpos0.copy()
-        # The object is out of reach when its lowest point is above every point a finger can
-        # reach from joint 1 (which is at z = 0), with 1 mm to spare.
-        self._z_escape = gm.obj.bottom_offset + gm.layout.reach + 1e-3
         # Budgets are simulated time, not steps, so that a smaller time step gets as long to settle.
         self._dt = float(self.m.opt.timestep)
         self._friction = self.num.tendon_friction > 0.0
         self._contact_friction = contact_friction_on(self.num)
-        self._best: _State | None = None  # the settled state closest to F_C so far (solve)
-        self._F_A = 0.0
         # Directions of the static solve's finite differences, (nv, k): every coordinate, or,
         # with the fingers coupled as mirror images, each joint pair moved together and the
         # object (4 instead of 7 forward passes per Jacobian; the coupled fingers never leave
@@ -215,11 +206,41 @@ class GraspSimulator:
         self._native_args = (self._basis_c.ctypes.data_as(dbl), self._jp_c.ctypes.data_as(dbl))
         self._native_have = ctypes.c_int(0)
         self._native_forwards = ctypes.c_longlong(0)
+        # the compiled contact sums (measure), with or without tendon friction
+        self._lib = lib
+        self._object_geom = int(gm.object_geom)
+        self._slot_c = np.ascontiguousarray(slot, dtype=np.intc)
+        self._forces_c = np.zeros(7)
+        self._deepest_c = ctypes.c_double(0.0)
         # The settle test compares joint velocities (rad/s) and the object's velocity over a
         # finger-sized lever (m/s / SETTLE_LEVER) with one threshold.
         self._vel_scale = np.ones(self.m.nv)
         self._vel_scale[gm.object_dof] = 1.0 / SETTLE_LEVER
         self._set_budgets(self._dt)
+        self.rebind(gm)
+
+    def rebind(self, gm: GraspModel) -> "GraspSimulator":
+        """This simulator on ``gm``, the design just loaded into the same compiled scene (a
+        SceneCache's model and data), in the state a new ``GraspSimulator(gm, data=...)`` starts
+        in: what depends on the design is set again; what depends only on the scene's structure
+        (the force slots, the Jacobian's directions, the compiled solve's buffers, the budgets)
+        is kept (~0.1 ms a grasp). Returns itself."""
+        if gm.model is not self.m:
+            raise ValueError("rebind needs a design loaded into this simulator's own model (SceneCache.load)")
+        self.gm = gm
+        self.steps = 0
+        self.forwards = 0
+        self._qrest = self.m.qpos0.copy()
+        # The object is out of reach when its lowest point is above every point a finger can
+        # reach from joint 1 (which is at z = 0), with 1 mm to spare.
+        self._z_escape = gm.obj.bottom_offset + gm.layout.reach + 1e-3
+        self._best: _State | None = None  # the settled state closest to F_C so far (solve)
+        self._F_A = 0.0
+        self._J_pinv = None
+        self._jp_c[:] = 0.0
+        self._native_have.value = 0
+        self._native_forwards.value = 0
+        return self
 
     # -- low-level -------------------------------------------------------------------------
     def reset(self) -> None:
@@ -455,7 +476,21 @@ class GraspSimulator:
         return ok
 
     def measure(self, F_A: float) -> _State:
-        """Normal forces per sensor at the current (already forwarded) state."""
+        """Normal forces per sensor at the current (already forwarded) state: the contact sums
+        compiled (``_contacts_native.c``) where built, else :meth:`_contact_sums`; the same bits."""
+        if self._lib is not None:
+            buf, deepest = self._forces_c, self._deepest_c
+            self._lib.gripperopt_contact_forces(self.m._address, self.d._address, self._object_geom,
+                                                self._slot_c.ctypes.data, buf.ctypes.data, ctypes.addressof(deepest))
+            forces, deep = buf.tolist(), deepest.value
+            pen = max(0.0, -deep) if deep < math.inf else 0.0
+        else:
+            forces, pen = self._contact_sums()
+        norm = contact_force_norm(forces[:4], self.num.force_norm)
+        return _State(F_A=F_A, qpos=self.d.qpos.copy(), forces=np.array(forces), norm=norm, penetration=pen)
+
+    def _contact_sums(self) -> tuple[list[float], float]:
+        """(forces per FORCE_KEYS slot, penetration) from the contact list, in Python."""
         d = self.d
         forces = [0.0] * 7
         pen = 0.0
@@ -480,8 +515,7 @@ class GraspSimulator:
                     forces[k] += float(efc[adr])
             if deepest < math.inf:
                 pen = max(0.0, -deepest)
-        norm = contact_force_norm(forces[:4], self.num.force_norm)
-        return _State(F_A=F_A, qpos=d.qpos.copy(), forces=np.array(forces), norm=norm, penetration=pen)
+        return forces, pen
 
     def equilibrium_at(self, F_A: float) -> _State:
         """Settles at F_A from the current state and solves statically. Raises _Failure.

@@ -1,5 +1,6 @@
-"""The compiled start-height gaps (_gaps_native.c) against numpy's, bit for bit, and the open hand's
-corners (Python floats) against the frames they are built from."""
+"""The compiled start-height gaps (_gaps_native.c) and contact sums (_contacts_native.c) against the
+Python paths, bit for bit, and the open hand's corners (Python floats) against the frames they are
+built from. (The compiled static solve: test_native_static.py.)"""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import numpy as np
 import pytest
 
 import gripperopt
-from gripperopt import geometry, native, scenes, to_si
+from gripperopt import GraspSimulator, compile_grasp_model, geometry, native, scenes, to_si
 
 needs_native = pytest.mark.skipif(native.library() is None, reason=native.status())
 N_DESIGNS = 60  # seeded random designs per mode, and the shipped feasible ones
@@ -69,3 +70,23 @@ def test_corners_are_the_frames_corners_bit_for_bit():
                               for uu, nn in ((ph.u0, -half_w), (ph.u1, -half_w), (ph.u1, half_w), (ph.u0, half_w))]
                              for (o, u, n), ph in zip(geometry.phalanx_frames(layout, q, side), layout.phalanges)])
             assert got.shape == (3, 4, 2) and np.array_equal(_bits(got), _bits(want)), f"layout {k}, side {side}, q {q}"
+
+
+@needs_native
+@pytest.mark.parametrize("obj", ["box", "cylinder"])
+def test_compiled_contact_sums_are_the_python_loops_bit_for_bit(obj):
+    designs = list(gripperopt.feasible_designs()[:8]) + list(gripperopt.random_designs(8, "variable", seed=33))
+    states = touching = 0
+    for i, design in enumerate(designs):
+        sims = [GraspSimulator(compile_grasp_model(design, obj)) for _ in range(2)]
+        sims[1]._lib = None  # the Python loop, for the whole protocol
+        c, p = (sim.solve() for sim in sims)
+        assert (c.feasible, c.reason, c.steps, c.forwards) == (p.feasible, p.reason, p.steps, p.forwards), f"design {i}"
+        assert c.F_A.hex() == p.F_A.hex() and all(c.forces[k].hex() == p.forces[k].hex() for k in c.forces), f"design {i}"
+        sim = sims[0]  # and at the state it ended in, one measurement both ways
+        got = sim.measure(c.F_A)
+        forces, pen = sim._contact_sums()
+        assert [f.hex() for f in got.forces.tolist()] == [f.hex() for f in forces] and got.penetration.hex() == pen.hex()
+        states += 1
+        touching += sim.d.ncon > 0
+    assert states == len(designs) and touching >= 4
