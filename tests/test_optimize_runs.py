@@ -16,6 +16,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
@@ -198,6 +199,25 @@ def test_same_seed_same_result_and_pool_sizes(reference, tmp_path):
     run_optimization(config(seed=SEED + 1), tmp_path / "other",
                      runner=SerialRunner(), progress=False)
     assert contents(tmp_path / "other") != ref
+
+
+def test_a_prefetched_batch_is_the_one_asked_for_or_dropped():
+    """The pool's prefetch: the next evaluate of the same batch collects it (the serial runner's
+    rows); asking for another batch drops it and evaluates the one asked for."""
+    import gripperopt as g
+
+    A = np.array([g.design_to_vector(d) for d in g.random_designs(5, "fixed", seed=41)])
+    B = np.array([g.design_to_vector(d) for d in g.random_designs(3, "fixed", seed=42)])
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "eval_time_s"} for r in rows]  # noqa: E731
+    want_a, want_b = (repr(strip(SerialRunner().evaluate(X, "fixed", generation=1))) for X in (A, B))
+    with LocalPoolRunner(2) as pool:
+        pool.prefetch(A, "fixed", generation=1)
+        assert repr(strip(pool.evaluate(A, "fixed", generation=1))) == want_a
+        pool.prefetch(A, "fixed", generation=1)
+        assert repr(strip(pool.evaluate(B, "fixed", generation=1))) == want_b  # A dropped
+        pool.prefetch(B, "fixed", generation=2)  # another generation is another batch
+        assert repr(strip(pool.evaluate(B, "fixed", generation=1))) == want_b
+        assert pool._ahead is None
 
 
 def test_dask_local_cluster_same_result(reference, tmp_path):
@@ -755,13 +775,25 @@ def _write_pickled_checkpoint(run, state):
 
 
 def _old_checkpoints(monkeypatch):
-    """Makes the runs of this process checkpoint the old way (checkpoint.pkl, pickled algorithm)."""
+    """Makes the runs of this process checkpoint the old way (checkpoint.pkl, pickled algorithm).
+    The algorithm is copied when captured, as the old writer pickled it then: the loop asks for
+    the next generation before it writes the checkpoint."""
+    import pickle
+
     import numpy as np
 
     from gripperopt import optimize as opt
 
+    def snapshot(algorithm):
+        problem = algorithm.problem
+        runner, problem.runner = problem.runner, None  # as _write_pickled_checkpoint pickles it
+        try:
+            return pickle.loads(pickle.dumps(algorithm, protocol=pickle.HIGHEST_PROTOCOL))
+        finally:
+            problem.runner = runner
+
     monkeypatch.setattr(opt, "capture", lambda algorithm, *, generation, elapsed_s, evaluations: {
-        "algorithm": algorithm, "np_random_state": np.random.get_state(), "generation": generation,
+        "algorithm": snapshot(algorithm), "np_random_state": np.random.get_state(), "generation": generation,
         "elapsed_s": elapsed_s, "evaluations": evaluations})
     monkeypatch.setattr(opt.store, "write_checkpoint", _write_pickled_checkpoint)
 

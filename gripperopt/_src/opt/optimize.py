@@ -481,22 +481,34 @@ def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float
     saved = (elapsed, evaluations)  # their run time and evaluations
     total = total_generations(config)
     try:
+        # Each batch is sent to the workers as soon as it is known (problem.prefetch), before the
+        # last one is written: the next generation's once this one's survival is done, the polish's
+        # next step once CMA-ES has been told this one's. The files are the same; the workers do
+        # not wait for the writes. A generation's time runs from its evaluation to its checkpoint.
+        infills = None
+        t0 = time.perf_counter()
         for gen in range(start, config.n_gen):
-            t0 = time.perf_counter()
-            infills = algorithm.ask()
+            if infills is None:
+                infills = algorithm.ask()
             algorithm.evaluator.eval(problem, infills, generation=gen)  # each member gets its row
             algorithm.tell(infills=infills)  # with unique_check = "survivors", it runs their checks
             rows = [ind.get("row") for ind in infills]  # as checked
             t_eval = time.perf_counter() - t0
             survivors = [ind.get("row") for ind in algorithm.pop]
             evaluations += len(rows)
+            dt = time.perf_counter() - t0
+            elapsed += dt
+            state = capture(algorithm, generation=gen, elapsed_s=elapsed, evaluations=evaluations)
+            t0 = time.perf_counter()
+            infills = None
+            if gen + 1 < config.n_gen:
+                infills = algorithm.ask()
+                problem.prefetch(infills.get("X"), generation=gen + 1)
             store.write_table_atomic(store.gen_file(out, "evaluations", gen),
                                      rows_to_table(rows, config.mode, gen, config.task, config.robust))
             store.write_table_atomic(store.gen_file(out, "population", gen),
                                      rows_to_table(survivors, config.mode, gen, config.task, config.robust))
-            dt = time.perf_counter() - t0
-            elapsed += dt
-            store.write_checkpoint(out, capture(algorithm, generation=gen, elapsed_s=elapsed, evaluations=evaluations))
+            store.write_checkpoint(out, state)
             done, saved = gen + 1, (elapsed, evaluations)
             store.write_status(out, _status(config, done, False, elapsed, evaluations))
             gen_times.append(dt)
@@ -505,9 +517,10 @@ def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float
         if total > config.n_gen:
             done = config.n_gen + polish_done
             search = _start_polish(out, config, algorithm, polish_done)
+            X = search.ask()
+            t0 = time.perf_counter()
             for gen in range(done, total):
-                t0 = time.perf_counter()
-                rows = _polish_step(algorithm, search, config, gen)
+                rows, X = _polish_step(algorithm, search, config, gen, X, ahead=gen + 1 < total)
                 t_eval = time.perf_counter() - t0
                 survivors = [ind.get("row") for ind in algorithm.pop]
                 evaluations += len(rows)
@@ -516,6 +529,7 @@ def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float
                 store.write_table_atomic(store.gen_file(out, "population", gen),
                                          rows_to_table(survivors, config.mode, gen, config.task, config.robust))
                 dt = time.perf_counter() - t0
+                t0 = time.perf_counter()
                 elapsed += dt
                 saved, done = (elapsed, evaluations), gen + 1
                 store.write_status(out, _status(config, done, False, elapsed, evaluations))
@@ -560,7 +574,7 @@ def _start_polish(out: Path, config: RunConfig, algorithm, polish_done: int) -> 
     problem.runner = _StoredRows(out, config)
     try:
         for gen in range(config.n_gen, config.n_gen + polish_done):
-            _polish_step(algorithm, search, config, gen)
+            _polish_step(algorithm, search, config, gen, search.ask(), ahead=False)
         kept = store.population_rows(out, config.n_gen + polish_done - 1)
     except (_NoReplay, store.RunError) as e:
         raise store.RunError(f"the polish of the run '{out}' cannot be resumed: {e}") from None
@@ -573,16 +587,23 @@ def _start_polish(out: Path, config: RunConfig, algorithm, polish_done: int) -> 
     return search
 
 
-def _polish_step(algorithm, search: polish.CmaPolish, config: RunConfig, gen: int) -> list[dict]:
-    """One polish step as generation ``gen``: CMA-ES's batch evaluated by the run's runner, told to
-    CMA-ES, and the population chosen by the run's own survival from itself and the batch (with
-    the rule's pick kept, polish.keep_best). Returns the batch's rows."""
+def _polish_step(algorithm, search: polish.CmaPolish, config: RunConfig, gen: int, X: np.ndarray, *,
+                 ahead: bool) -> tuple[list[dict], np.ndarray | None]:
+    """One polish step as generation ``gen``: CMA-ES's batch ``X`` (its last ask) evaluated by the
+    run's runner, told to CMA-ES, and the population chosen by the run's own survival from itself
+    and the batch (with the rule's pick kept, polish.keep_best). With ``ahead``, CMA-ES's next
+    batch is asked for and sent to the workers before that survival (it depends on CMA-ES alone).
+    Returns the batch's rows and the next batch (None without ``ahead``)."""
     from pymoo.core.population import Population
 
     problem: GripperProblem = algorithm.problem
-    infills = Population.new(X=search.ask())
+    infills = Population.new(X=X)
     algorithm.evaluator.eval(problem, infills, generation=gen)  # each member gets its row
     search.tell([ind.get("row") for ind in infills])
+    X_next = None
+    if ahead:
+        X_next = search.ask()
+        problem.prefetch(X_next, generation=gen + 1)
     merged = Population.merge(algorithm.pop, infills)
     survivors = algorithm.survival.do(problem, merged, n_survive=config.pop_size, algorithm=algorithm,
                                       random_state=algorithm.random_state)
@@ -591,7 +612,7 @@ def _polish_step(algorithm, search: polish.CmaPolish, config: RunConfig, gen: in
         if found is None or not pending(merged[found[0]]) or not problem.check_members([merged[found[0]]]):
             break
     algorithm.pop = polish.keep_best(survivors, merged, config.task)
-    return [ind.get("row") for ind in infills]  # as checked
+    return [ind.get("row") for ind in infills], X_next  # the rows as checked
 
 
 def _progress(gen, config, rows, survivors, t_eval, gen_times, sigma: float | None = None) -> None:

@@ -276,18 +276,31 @@ class GripperProblem(Problem):
         if self.runner is None:
             raise RuntimeError("GripperProblem has no runner; set problem.runner first")
         task, robust = self.task, self.robust
-        kw = {"robust": robust} if robust is not None else {}  # off: the runner is called as before
-        if self.defer_unique:
-            kw["defer_unique"] = True
-        rows = self.runner.evaluate(full_vector(self.design_vector(X), self.mode, task), self.mode,
-                                    generation=generation,
-                                    numerics=self.numerics, task=task, **kw)
+        vectors, mode, kw = self._runner_args(X, generation)
+        rows = self.runner.evaluate(vectors, mode, **kw)
         if len(rows) != len(X):
             raise RuntimeError(f"runner returned {len(rows)} rows for {len(X)} designs")
         out["F"], out["G"] = rows_to_FG(rows, task, robust)
         row_array = np.empty(len(rows), dtype=object)
         row_array[:] = list(rows)
         out["row"] = row_array
+
+    def _runner_args(self, X, generation: int) -> tuple:
+        """The arguments of the runner's evaluate (and prefetch) for the optimiser's batch X."""
+        kw = {"generation": generation, "numerics": self.numerics, "task": self.task}
+        if self.robust is not None:  # off: the runner is called as before
+            kw["robust"] = self.robust
+        if self.defer_unique:
+            kw["defer_unique"] = True
+        return full_vector(self.design_vector(X), self.mode, self.task), self.mode, kw
+
+    def prefetch(self, X, *, generation: int = -1) -> None:
+        """Starts the runner on the batch X that the next evaluation asks for (runners.py), where
+        it can (a runner without ``prefetch``: nothing)."""
+        fn = getattr(self.runner, "prefetch", None)
+        if fn is not None:
+            vectors, mode, kw = self._runner_args(X, generation)
+            fn(vectors, mode, **kw)
 
     def check_members(self, members, *, generation: int = -1) -> int:
         """Runs the deferred uniqueness checks of the population members ``members`` (each with a

@@ -3,7 +3,9 @@
 Every runner has ``evaluate(vectors, mode, *, generation, numerics, task, robust) -> list[dict]``: ``vectors``
 of shape (n, n_full) (full design vectors, W included) -> n result rows (see
 ``problem.evaluate_rows``) in input order. Evaluation is deterministic, so all runners
-give identical rows apart from ``eval_time_s``.
+give identical rows apart from ``eval_time_s``. ``prefetch`` with the same arguments starts a
+batch that ``evaluate`` is asked for next, so that the workers evaluate it while the optimiser
+writes the last one to disk (the pool and Dask; the serial runner evaluates when asked).
 
 The batch is split into contiguous chunks (about four per worker, so a slow chunk does
 not leave the other workers idle for long); each chunk is one task.
@@ -102,6 +104,21 @@ def _sigint_held():
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
+def _batch_key(vectors: np.ndarray, *args) -> tuple:
+    """What makes two evaluate calls the same batch (prefetch)."""
+    return (vectors.shape, vectors.tobytes(), *args)
+
+
+class _Job:
+    """A batch in the pool: its chunks' spans, the futures in flight and the rows come back."""
+
+    def __init__(self, call, spans: list[tuple[int, int]]):
+        self.call, self.spans = call, spans
+        self.done: dict[int, list[dict]] = {}
+        self.futs: dict = {}
+        self.pool = None
+
+
 def _warm() -> int:
     from ..sim import evaluate  # noqa: F401  (imports mujoco and the model builder)
 
@@ -124,6 +141,9 @@ class SerialRunner:
     def check(self, rows: list[dict], *, generation: int = -1, numerics=None, task=None) -> list[dict]:
         """Runs the deferred uniqueness checks of ``rows`` (problem.check_rows); results in order."""
         return check_rows(rows, numerics=numerics, task=task)
+
+    def prefetch(self, vectors: np.ndarray, mode: str, **kw) -> None:
+        """Here nothing: the batch is evaluated when :meth:`evaluate` asks for it."""
 
     def describe(self) -> str:
         return "serial"
@@ -164,6 +184,7 @@ class LocalPoolRunner(SerialRunner):
         self.max_rebuilds = max_rebuilds
         self.rebuilds = 0
         self._pool: cf.ProcessPoolExecutor | None = None
+        self._ahead: tuple[tuple, _Job] | None = None  # the prefetched batch: (its arguments, its job)
 
     @property
     def name(self) -> str:  # type: ignore[override]
@@ -189,8 +210,25 @@ class LocalPoolRunner(SerialRunner):
     def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
                  robust=None, defer_unique: bool = False) -> list[dict]:
         vectors = np.asarray(vectors, dtype=float)
+        key = _batch_key(vectors, mode, generation, numerics, task, robust, defer_unique)
+        ahead, self._ahead = self._ahead, None
+        if ahead is not None and ahead[0] == key:
+            return self._collect(ahead[1], generation)
+        if ahead is not None:  # asked for another batch: the prefetched one is dropped
+            for fut in ahead[1].futs:
+                fut.cancel()
         return self._map(lambda a, b: (_eval_chunk, vectors[a:b], mode, generation, a, numerics, task, robust,
                                        defer_unique), len(vectors), generation)
+
+    def prefetch(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
+                 robust=None, defer_unique: bool = False) -> None:
+        """Sends the batch to the workers now; the next :meth:`evaluate` with the same arguments
+        collects it (a different one drops it). Chunks are queued in order, so work sent after it
+        (a check) waits for it."""
+        vectors = np.asarray(vectors, dtype=float)
+        key = _batch_key(vectors, mode, generation, numerics, task, robust, defer_unique)
+        self._ahead = (key, self._submit(lambda a, b: (_eval_chunk, vectors[a:b], mode, generation, a, numerics, task,
+                                                       robust, defer_unique), len(vectors)))
 
     def check(self, rows: list[dict], *, generation: int = -1, numerics=None, task=None) -> list[dict]:
         """Runs the deferred uniqueness checks of ``rows`` in the workers; results in order."""
@@ -200,32 +238,51 @@ class LocalPoolRunner(SerialRunner):
         """``n`` items in chunks, ``call(a, b)`` giving the function and arguments of items a..b-1;
         the rows of every chunk, in order. A worker that dies costs a rebuilt pool and the chunks
         that had not come back (class docstring)."""
-        spans = _chunks(n, self.workers, self.chunks_per_worker)
-        done: dict[int, list[dict]] = {}
-        attempts = 0
-        while len(done) < len(spans):
-            todo = [k for k in range(len(spans)) if k not in done]
-            with _sigint_held():  # submit() starts the worker processes
-                pool = self._get_pool()
-                futs = {pool.submit(*call(*spans[k])): k for k in todo}
+        return self._collect(self._submit(call, n), generation)
+
+    def _submit(self, call, n: int) -> "_Job":
+        job = _Job(call, _chunks(n, self.workers, self.chunks_per_worker))
+        self._send(job)
+        return job
+
+    def _send(self, job: "_Job") -> None:
+        """Submits the job's chunks that have not come back."""
+        job.futs = {}
+        with _sigint_held():  # submit() starts the worker processes
+            job.pool = self._get_pool()
             try:
-                for fut in cf.as_completed(futs):
-                    done[futs[fut]] = fut.result()
+                for k in range(len(job.spans)):
+                    if k not in job.done:
+                        job.futs[job.pool.submit(*job.call(*job.spans[k]))] = k
+            except cf.process.BrokenProcessPool:  # a worker of an earlier batch died: _collect rebuilds
+                pass
+
+    def _collect(self, job: "_Job", generation: int) -> list[dict]:
+        attempts = 0
+        while len(job.done) < len(job.spans):
+            try:
+                for fut in cf.as_completed(job.futs):
+                    job.done[job.futs[fut]] = fut.result()
+                if len(job.done) < len(job.spans):  # some chunks could not be sent
+                    raise cf.process.BrokenProcessPool("the pool broke while the batch was sent")
             except cf.process.BrokenProcessPool:
-                attempts += 1
-                self.rebuilds += 1
-                lost = len(spans) - len(done)
-                msg = (f"worker process died in generation {generation}; pool rebuilt, "
-                       f"{lost} of {len(spans)} chunks evaluated again")
-                if self.log:
-                    self.log(msg)
-                self._pool.shutdown(wait=False, cancel_futures=True)
-                self._pool = None
-                if attempts > self.max_rebuilds:
-                    raise WorkersLost(f"{msg}; gave up after {self.max_rebuilds} rebuilds") from None
-        return [row for k in range(len(spans)) for row in done[k]]
+                if job.pool is self._pool:  # else another batch's collection rebuilt it already
+                    attempts += 1
+                    self.rebuilds += 1
+                    lost = len(job.spans) - len(job.done)
+                    msg = (f"worker process died in generation {generation}; pool rebuilt, "
+                           f"{lost} of {len(job.spans)} chunks evaluated again")
+                    if self.log:
+                        self.log(msg)
+                    self._pool.shutdown(wait=False, cancel_futures=True)
+                    self._pool = None
+                    if attempts > self.max_rebuilds:
+                        raise WorkersLost(f"{msg}; gave up after {self.max_rebuilds} rebuilds") from None
+                self._send(job)
+        return [row for k in range(len(job.spans)) for row in job.done[k]]
 
     def close(self) -> None:
+        self._ahead = None
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
@@ -233,6 +290,7 @@ class LocalPoolRunner(SerialRunner):
     def abort(self) -> None:
         """Stops the workers at once: they ignore SIGINT and would finish their chunks first."""
         pool, self._pool = self._pool, None
+        self._ahead = None
         if pool is None:
             return
         procs = list((getattr(pool, "_processes", None) or {}).values())
@@ -258,6 +316,7 @@ class DaskRunner(SerialRunner):
         self._own = client is None
         self.client = client if client is not None else Client(address)
         self.chunks_per_worker = chunks_per_worker
+        self._ahead: tuple[tuple, list] | None = None  # the prefetched batch: (its arguments, its futures)
 
     @property
     def name(self) -> str:  # type: ignore[override]
@@ -269,12 +328,29 @@ class DaskRunner(SerialRunner):
     def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
                  robust=None, defer_unique: bool = False) -> list[dict]:
         vectors = np.asarray(vectors, dtype=float)
+        key = _batch_key(vectors, mode, generation, numerics, task, robust, defer_unique)
+        ahead, self._ahead = self._ahead, None
+        if ahead is not None and ahead[0] == key:
+            futs = ahead[1]
+        else:
+            if ahead is not None:
+                self.client.cancel(ahead[1])
+            futs = self._map(vectors, mode, generation, numerics, task, robust, defer_unique)
+        return [row for part in self.client.gather(futs) for row in part]
+
+    def prefetch(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
+                 robust=None, defer_unique: bool = False) -> None:
+        """Sends the batch to the cluster now; the next :meth:`evaluate` with the same arguments
+        gathers it (a different one cancels it)."""
+        vectors = np.asarray(vectors, dtype=float)
+        self._ahead = (_batch_key(vectors, mode, generation, numerics, task, robust, defer_unique),
+                       self._map(vectors, mode, generation, numerics, task, robust, defer_unique))
+
+    def _map(self, vectors, mode, generation, numerics, task, robust, defer_unique) -> list:
         spans = self._spans(len(vectors))
-        futs = self.client.map(_eval_chunk, [vectors[a:b] for a, b in spans], [mode] * len(spans),
+        return self.client.map(_eval_chunk, [vectors[a:b] for a, b in spans], [mode] * len(spans),
                                [generation] * len(spans), [a for a, _ in spans], [numerics] * len(spans), [task] * len(spans),
                                [robust] * len(spans), [defer_unique] * len(spans), pure=False)
-        parts = self.client.gather(futs)
-        return [row for part in parts for row in part]
 
     def check(self, rows: list[dict], *, generation: int = -1, numerics=None, task=None) -> list[dict]:
         """Runs the deferred uniqueness checks of ``rows`` on the cluster; results in order."""
