@@ -47,24 +47,28 @@ for line in sys.stdin:
 """
 
 
-NATIVE_DIR = Path("gripperopt/_src/sim")  # the compiled static solve: _static_native.c, built to _static_native*.so
+NATIVE_DIR = Path("gripperopt/_src/sim")  # the compiled library: _*_native.c, built to _static_native*.so
 
 
 def export(rev: str, dest: Path) -> Path:
-    """``rev``'s package in ``dest``. Where its C static solve is this checkout's, byte for byte, the
-    module this checkout built goes with it, so that both versions run the compiled path (a git
-    export has no build; without this a base with the C source would time the Python path)."""
+    """``rev``'s package in ``dest``. Where every C source it has is this checkout's, byte for byte,
+    the library this checkout built goes with it, so that both versions run the compiled paths (a
+    git export has no build; without this a base with C sources would time the Python paths). A
+    base with fewer C sources (before the gap scans and contact sums) calls only the ones it has."""
     blob = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "gripperopt"], check=True, capture_output=True).stdout
     with tarfile.open(fileobj=BytesIO(blob)) as tf:
         tf.extractall(dest, filter="data")
-    src, here = dest / NATIVE_DIR / "_static_native.c", ROOT / NATIVE_DIR / "_static_native.c"
+    sources = sorted((dest / NATIVE_DIR).glob("_*_native.c"))
     built = sorted((ROOT / NATIVE_DIR).glob("_static_native*.so"))
-    if src.exists() and here.exists() and built and src.read_bytes() == here.read_bytes():
+    same = all((ROOT / NATIVE_DIR / c.name).exists() and c.read_bytes() == (ROOT / NATIVE_DIR / c.name).read_bytes()
+               for c in sources)
+    if sources and built and same:
         shutil.copy2(built[0], dest / NATIVE_DIR / built[0].name)
-        print(f"base: the compiled static solve of this checkout ({built[0].name}; the same C source)", flush=True)
-    elif src.exists():
-        print("base: its C static solve differs from this checkout's or is not built here; the base runs the "
-              "Python path", flush=True)
+        print(f"base: the compiled library of this checkout ({built[0].name}; the same C sources: "
+              f"{', '.join(c.name for c in sources)})", flush=True)
+    elif sources:
+        print("base: its C sources differ from this checkout's or are not built here; the base runs the "
+              "Python paths", flush=True)
     return dest
 
 

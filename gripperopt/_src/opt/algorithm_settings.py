@@ -177,7 +177,7 @@ PRESET_NOTES: dict[str, str] = {
     "epsilon-cp4-log-stiffness": "epsilon-cp4, stiffness searched on a log scale",
     DEFAULT_PRESET: "epsilon-cp4-log-stiffness at a small budget, minutes on 2 cores",
     STANDARD: "quick's search, survivors-only uniqueness checks and a 4,000-evaluation polish; over 5 seeds "
-              "both modes' answers hold (issue 10's criterion); 10-12 minutes per seed for both modes on 2 cores",
+              "both modes' answers hold (issue 10's criterion); 8-10 minutes per seed for both modes on 2 cores",
 }
 assert list(PRESET_NOTES) == list(PRESETS), "every preset has its note"
 

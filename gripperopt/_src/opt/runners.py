@@ -7,8 +7,8 @@ give identical rows apart from ``eval_time_s``. ``prefetch`` with the same argum
 batch that ``evaluate`` is asked for next, so that the workers evaluate it while the optimiser
 writes the last one to disk (the pool and Dask; the serial runner evaluates when asked).
 
-The batch is split into contiguous chunks (about four per worker, so a slow chunk does
-not leave the other workers idle for long); each chunk is one task.
+The batch is split into contiguous chunks of decreasing size (``_chunks``), so a slow chunk
+does not leave the other workers idle for long; each chunk is one task.
 """
 
 from __future__ import annotations
