@@ -132,6 +132,7 @@ class SerialRunner:
 
     def __init__(self, *, log: LogFn | None = None):
         self.log = log
+        self._ahead: tuple[tuple, object] | None = None  # a prefetched batch: (its arguments, its handle)
 
     def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
                  robust=None, defer_unique: bool = False) -> list[dict]:
@@ -144,6 +145,20 @@ class SerialRunner:
 
     def prefetch(self, vectors: np.ndarray, mode: str, **kw) -> None:
         """Here nothing: the batch is evaluated when :meth:`evaluate` asks for it."""
+
+    def _prefetched(self, key: tuple):
+        """The handle of the prefetched batch if it is the one with arguments ``key`` (then taken),
+        else None; a prefetched batch that is not is dropped (:meth:`_drop`)."""
+        ahead, self._ahead = self._ahead, None
+        if ahead is None:
+            return None
+        if ahead[0] == key:
+            return ahead[1]
+        self._drop(ahead[1])
+        return None
+
+    def _drop(self, handle) -> None:
+        """Stops a prefetched batch nobody asked for (the pool and Dask)."""
 
     def describe(self) -> str:
         return "serial"
@@ -184,7 +199,6 @@ class LocalPoolRunner(SerialRunner):
         self.max_rebuilds = max_rebuilds
         self.rebuilds = 0
         self._pool: cf.ProcessPoolExecutor | None = None
-        self._ahead: tuple[tuple, _Job] | None = None  # the prefetched batch: (its arguments, its job)
 
     @property
     def name(self) -> str:  # type: ignore[override]
@@ -210,13 +224,9 @@ class LocalPoolRunner(SerialRunner):
     def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
                  robust=None, defer_unique: bool = False) -> list[dict]:
         vectors = np.asarray(vectors, dtype=float)
-        key = _batch_key(vectors, mode, generation, numerics, task, robust, defer_unique)
-        ahead, self._ahead = self._ahead, None
-        if ahead is not None and ahead[0] == key:
-            return self._collect(ahead[1], generation)
-        if ahead is not None:  # asked for another batch: the prefetched one is dropped
-            for fut in ahead[1].futs:
-                fut.cancel()
+        job = self._prefetched(_batch_key(vectors, mode, generation, numerics, task, robust, defer_unique))
+        if job is not None:
+            return self._collect(job, generation)
         return self._map(lambda a, b: (_eval_chunk, vectors[a:b], mode, generation, a, numerics, task, robust,
                                        defer_unique), len(vectors), generation)
 
@@ -229,6 +239,10 @@ class LocalPoolRunner(SerialRunner):
         key = _batch_key(vectors, mode, generation, numerics, task, robust, defer_unique)
         self._ahead = (key, self._submit(lambda a, b: (_eval_chunk, vectors[a:b], mode, generation, a, numerics, task,
                                                        robust, defer_unique), len(vectors)))
+
+    def _drop(self, job: "_Job") -> None:
+        for fut in job.futs:
+            fut.cancel()
 
     def check(self, rows: list[dict], *, generation: int = -1, numerics=None, task=None) -> list[dict]:
         """Runs the deferred uniqueness checks of ``rows`` in the workers; results in order."""
@@ -316,7 +330,6 @@ class DaskRunner(SerialRunner):
         self._own = client is None
         self.client = client if client is not None else Client(address)
         self.chunks_per_worker = chunks_per_worker
-        self._ahead: tuple[tuple, list] | None = None  # the prefetched batch: (its arguments, its futures)
 
     @property
     def name(self) -> str:  # type: ignore[override]
@@ -328,13 +341,8 @@ class DaskRunner(SerialRunner):
     def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
                  robust=None, defer_unique: bool = False) -> list[dict]:
         vectors = np.asarray(vectors, dtype=float)
-        key = _batch_key(vectors, mode, generation, numerics, task, robust, defer_unique)
-        ahead, self._ahead = self._ahead, None
-        if ahead is not None and ahead[0] == key:
-            futs = ahead[1]
-        else:
-            if ahead is not None:
-                self.client.cancel(ahead[1])
+        futs = self._prefetched(_batch_key(vectors, mode, generation, numerics, task, robust, defer_unique))
+        if futs is None:
             futs = self._map(vectors, mode, generation, numerics, task, robust, defer_unique)
         return [row for part in self.client.gather(futs) for row in part]
 
@@ -345,6 +353,9 @@ class DaskRunner(SerialRunner):
         vectors = np.asarray(vectors, dtype=float)
         self._ahead = (_batch_key(vectors, mode, generation, numerics, task, robust, defer_unique),
                        self._map(vectors, mode, generation, numerics, task, robust, defer_unique))
+
+    def _drop(self, futs: list) -> None:
+        self.client.cancel(futs)
 
     def _map(self, vectors, mode, generation, numerics, task, robust, defer_unique) -> list:
         spans = self._spans(len(vectors))

@@ -6,7 +6,7 @@
  * of a run's evaluation time; here each is a few microseconds. The arithmetic is numpy's,
  * element by element in the same order (every numpy operation there is elementwise, no BLAS), so
  * the two give the same bits: compile with -ffp-contract=off and never -ffast-math (setup.py).
- * Change one only together with the other; tests/test_native_gaps.py compares them.
+ * Change one only together with the other; tests/test_native_kernels.py compares them.
  */
 #include <math.h>
 

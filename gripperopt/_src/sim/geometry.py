@@ -192,7 +192,7 @@ def circle_quads_gaps(centres: np.ndarray, radius: float, quads: np.ndarray) -> 
     """Smallest distance from circles of ``radius`` at ``centres`` (K, 2) to any of the convex quads
     ``quads`` (R >= 1, 4, 2, corners in order), shape (K,): > 0 apart, <= 0 overlapping (minus the
     centre's depth inside a quad). Compiled (``_gaps_native.c``) where built, else numpy: the same
-    bits (tests/test_native_gaps.py)."""
+    bits (tests/test_native_kernels.py)."""
     lib = _native_gaps()
     if lib is None:
         return _circle_quads_gaps_numpy(centres, radius, quads)

@@ -480,8 +480,8 @@ class GraspSimulator:
         compiled (``_contacts_native.c``) where built, else :meth:`_contact_sums`; the same bits."""
         if self._lib is not None:
             buf, deepest = self._forces_c, self._deepest_c
-            self._lib.gripperopt_contact_forces(self.m._address, self.d._address, self._object_geom,
-                                                self._slot_c.ctypes.data, buf.ctypes.data, ctypes.addressof(deepest))
+            self._lib.gripperopt_contact_forces(self.d._address, self._object_geom, self._slot_c.ctypes.data,
+                                                buf.ctypes.data, ctypes.addressof(deepest))
             forces, deep = buf.tolist(), deepest.value
             pen = max(0.0, -deep) if deep < math.inf else 0.0
         else:

@@ -3,7 +3,7 @@ contact sums (``_contacts_native.c``), one library loaded with ctypes, or the re
 
 Why a fallback and not an error: the library is an optional build product (setup.py) and the
 Python paths (grasp.py + linalg.py; geometry.py's numpy gaps; grasp.py's measure) give the same bits, only slower, so a
-missing or unusable library costs time, never answers. ``GRIPPEROPT_NATIVE=0`` forces the Python path.
+missing or unusable library costs time, never answers. ``GRIPPEROPT_NATIVE=0`` forces the Python paths.
 
 The library must have been compiled against the MuJoCo the bindings run (the struct layouts of
 mjModel and mjData are read directly) and linked to the same libmujoco file: both are checked
@@ -84,8 +84,8 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
         lib.gripperopt_circle_quads_gaps.argtypes = [ptr, ctypes.c_int, ctypes.c_double, ptr, ctypes.c_int, ptr]
         lib.gripperopt_quad_quads_gaps.restype = None
         lib.gripperopt_quad_quads_gaps.argtypes = [ptr, ptr, ctypes.c_int, ptr, ctypes.c_int, ptr]
-        lib.gripperopt_contact_forces.restype = ctypes.c_int
-        lib.gripperopt_contact_forces.argtypes = [ptr, ptr, ctypes.c_int, ptr, ptr, ptr]
+        lib.gripperopt_contact_forces.restype = None
+        lib.gripperopt_contact_forces.argtypes = [ptr, ctypes.c_int, ptr, ptr, ptr]
     except AttributeError as e:
         return None, f"{path.name} is built from older sources ({e}): rebuild it with `pip install --no-deps --no-build-isolation -e .`"
     return lib, ""

@@ -66,19 +66,19 @@ class SceneCache:
         if saturating_springs(self.num):  # the saturating springs' actuators, by joint name
             self._springs = {j: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, j.replace("_joint", "_spring"))
                              for j in nums.joints}
-        # bodies whose one massive geom is the box of the same name
-        self._massive = {self._bodies[n]: self._geoms[n] for n in nums.bodies}
-        self._massive[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "palm")] = self._geoms["palm"]
         self._object_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")
-        # Each array is written with one indexed assignment per load (ids in the numbers' order; the
-        # model's array views are taken once: per element, the bindings' views cost ~1 us each).
+        # Each array is written with one indexed assignment per load, ids in the numbers' order (per
+        # element, every access to a model array through the bindings costs ~1 us).
         self._ix = {kind: np.array([ids_[n] for n in names], dtype=int) for kind, ids_, names in (
             ("bodies", self._bodies, nums.bodies), ("geoms", self._geoms, nums.geoms), ("sites", self._sites, nums.sites),
             ("joints", self._joints, nums.joints))}
         self._box = [int(m.geom_type[self._geoms[n]]) == mujoco.mjtGeom.mjGEOM_BOX for n in nums.geoms]
-        self._geom_of = {n: k for k, n in enumerate(nums.geoms)}
-        self._massive_ix = (np.array(list(self._massive), dtype=int),
-                            [self._geom_of[next(n for n, g in self._geoms.items() if g == gid)] for gid in self._massive.values()])
+        # the bodies whose one massive geom is the box of the same name, and the palm: their ids and
+        # the position of that geom in the numbers' order
+        massive = [*nums.bodies, "palm"]
+        geom_at = {n: k for k, n in enumerate(nums.geoms)}
+        self._massive_ix = (np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in massive], dtype=int),
+                            [geom_at[n] for n in massive])
         if saturating_springs(self.num):
             self._spring_ix = np.array([self._springs[n] for n in nums.joints], dtype=int)
 
