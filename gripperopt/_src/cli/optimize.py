@@ -55,6 +55,22 @@ def robustness_table(file_table, samples: Optional[int]):
     return {**(file_table or {}), "samples": samples}
 
 
+def buildable_option():
+    """--buildable (optimize and study): only designs that can be built as simulated (docs/fabrication.md)."""
+    return typer.Option(None, "--buildable", is_flag=True,
+                        help="only designs that can be built as simulated: no printed part reaches into a grasped "
+                             "object at the settled grasps, and every joint's stiffness is a catalogue spring that "
+                             "fits it (two constraints; a run file's [fabrication] table sets pin, clearance, wall "
+                             "and tendon; docs/fabrication.md)")
+
+
+def fabrication_table(file_table, buildable: Optional[bool]):
+    """The [fabrication] table of a run: the run file's, with --buildable winning."""
+    if not buildable:
+        return file_table
+    return {**(file_table or {}), "buildable": True}
+
+
 def _run_folders(path: Path, flag: str) -> list[Path]:
     """``path`` if it is a run folder, else the run folders in it (a --mode both folder)."""
     from ..opt import store
@@ -107,7 +123,8 @@ def optimize(
     config: Optional[Path] = typer.Option(None, "--config", metavar="RUN.toml",
                                           help="run file with mode, preset, pop_size, n_gen, seed, task (a task "
                                                "file's path, relative to it), workers or scheduler, and "
-                                               "[algorithm], [physics] and [robustness] tables; flags given win "
+                                               "[algorithm], [physics], [robustness] and [fabrication] tables; flags "
+                                               "given win "
                                                "over it"),
     resume_dir: Optional[Path] = typer.Option(None, "--resume", metavar="DIR",
                                               help="continue the run in this folder (or the runs of a --mode both "
@@ -115,6 +132,7 @@ def optimize(
     task_file: Optional[Path] = task_option(),
     robust_samples: Optional[int] = robust_samples_option(),
     polish: Optional[int] = polish_option(),
+    buildable: Optional[bool] = buildable_option(),
     trust_pickle: bool = typer.Option(False, "--trust-pickle",
                                       help="with --resume: read a checkpoint.pkl written by a gripperopt before "
                                            "2026-12-17; unpickling it runs code from the folder, so only for a "
@@ -129,7 +147,7 @@ def optimize(
     if resume_dir is not None:
         _resume(resume_dir, {"--mode": mode, "--out": out, "--search": preset, "--pop": pop, "--seed": seed,
                              "--config": config, "--task": task_file, "--robust-samples": robust_samples,
-                             "--polish": polish}, gens=gens, spec=runner_spec(workers, scheduler), quiet=quiet,
+                             "--polish": polish, "--buildable": buildable}, gens=gens, spec=runner_spec(workers, scheduler), quiet=quiet,
                 trust_pickle=trust_pickle)
         return
     if trust_pickle:
@@ -137,7 +155,8 @@ def optimize(
                         "checkpoint.pkl be read)")
 
     _new_runs(mode=mode, out=out, preset=preset, pop=pop, gens=gens, seed=seed, workers=workers, scheduler=scheduler,
-              config=config, task_file=task_file, robust_samples=robust_samples, polish=polish, quiet=quiet)
+              config=config, task_file=task_file, robust_samples=robust_samples, polish=polish, buildable=buildable,
+              quiet=quiet)
 
 
 def _resume(resume_dir: Path, given: dict, *, gens: Optional[int], spec: str, quiet: bool, trust_pickle: bool) -> None:
@@ -158,7 +177,7 @@ def _resume(resume_dir: Path, given: dict, *, gens: Optional[int], spec: str, qu
 
 
 def _new_runs(*, mode, out, preset, pop, gens, seed, workers, scheduler, config, task_file, robust_samples, polish,
-              quiet) -> None:
+              buildable, quiet) -> None:
     """``optimize --mode MODE --out DIR ...``: the run settings checked, every run folder made, then run."""
     from ..opt.optimize import ConfigError, check_out_dir, make_config, prepare_run, read_config_file
     from ..opt import store
@@ -187,7 +206,8 @@ def _new_runs(*, mode, out, preset, pop, gens, seed, workers, scheduler, config,
                             n_gen=gens if gens is not None else file_cfg.get("n_gen"),
                             seed=seed if seed is not None else file_cfg.get("seed"),
                             algorithm=algorithm_table(file_cfg.get("algorithm"), polish), physics=file_cfg.get("physics"), task=task,
-                            robustness=robustness_table(file_cfg.get("robustness"), robust_samples))
+                            robustness=robustness_table(file_cfg.get("robustness"), robust_samples),
+                            fabrication=fabrication_table(file_cfg.get("fabrication"), buildable))
                 for m in modes]
         outs = [out / m for m in modes] if mode == "both" else [out]
         if mode == "both" and store.is_run(out):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -13,8 +14,8 @@ from ..opt.algorithm_settings import DEFAULT_PRESET
 from ..sim.design_space import MODES
 from .common import (UserError, flags, old_preset_option, renamed, resolve_task, run_or_resume, runner_spec,
                      task_option, writable_dir)
-from .optimize import (SETTING_FLAGS, algorithm_table, polish_option, robust_samples_option, robustness_table,
-                       search_option)
+from .optimize import (SETTING_FLAGS, algorithm_table, buildable_option, fabrication_table, polish_option,
+                       robust_samples_option, robustness_table, search_option)
 
 
 def register(app: typer.Typer) -> None:
@@ -38,6 +39,7 @@ def study(
     task_file: Optional[Path] = task_option(),
     robust_samples: Optional[int] = robust_samples_option(),
     polish: Optional[int] = polish_option(),
+    buildable: Optional[bool] = buildable_option(),
     no_render: bool = typer.Option(False, "--no-render", help="skip the renderings in the report"),
     quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
     fabricate: bool = typer.Option(False, "--fabricate",
@@ -63,11 +65,13 @@ def study(
         raise UserError(f"--seeds = {seeds} is not allowed; it must be at least 1")
     seed_list = [seed + k for k in range(seeds)]
     task = resolve_task(task_file)
-    asked = {"--search": preset, "--pop": pop, "--gens": gens, "--robust-samples": robust_samples, "--polish": polish}
+    asked = {"--search": preset, "--pop": pop, "--gens": gens, "--robust-samples": robust_samples, "--polish": polish,
+             "--buildable": buildable}
     with flags(SETTING_FLAGS):
         configs = {(m, s): make_config(mode=m, preset=preset or DEFAULT_PRESET, seed=s, pop_size=pop, n_gen=gens, task=task,
                                        algorithm=algorithm_table(None, polish),
-                                       robustness=robustness_table(None, robust_samples))
+                                       robustness=robustness_table(None, robust_samples),
+                                       fabrication=fabrication_table(None, buildable))
                    for s in seed_list for m in MODES}
     if store.is_run(out):
         raise UserError(f"--out '{out}' holds a single run; allowed: a new folder or a study folder")
@@ -158,14 +162,17 @@ def _check_same_settings(run: Path, cfg, asked: dict) -> None:
     from ..opt import store
 
     had = store.read_task(run)
-    if had != cfg.task:
+    if (had.build is not None) != (cfg.task.build is not None) and asked.get("--buildable"):
+        raise UserError(f"--buildable: the run '{run}' was made without it; allowed: a new --out folder")
+    if dataclasses.replace(had, build=None) != dataclasses.replace(cfg.task, build=None):
         raise UserError(f"--task: the run '{run}' has the task '{had.name}', not '{cfg.task.name}'; "
                         "allowed: the study's own task (or a new --out folder)")
     old = store.read_config(run)
     have = {"--search": (old.get("preset"), cfg.preset), "--pop": (old.get("pop_size"), cfg.algorithm.pop_size),
             "--gens": (old.get("n_gen"), cfg.n_gen),
             "--robust-samples": ((old.get("robustness") or {}).get("samples", 0), cfg.robust.samples),
-            "--polish": ((old.get("algorithm") or {}).get("polish_evaluations", 0), cfg.algorithm.polish_evaluations)}
+            "--polish": ((old.get("algorithm") or {}).get("polish_evaluations", 0), cfg.algorithm.polish_evaluations),
+            "--buildable": (had.build is not None, cfg.task.build is not None)}
     for flag, value in asked.items():
         if value is None:
             continue

@@ -34,19 +34,16 @@ import math
 
 import numpy as np
 
-from ..sim.builder import FINGER_DEPTH, PALM_THICKNESS, build_spec
+from ..sim.builder import build_spec
 from ..sim.design_space import Design, to_si
-from ..sim.geometry import FingerLayout, finger_layout, phalanx_frames
+from ..sim.geometry import finger_layout, phalanx_frames
+from .outline import (DEPTH, MM, PALM_T, PART_NAMES, TONGUE, Dims, Piece, circle_points, convex_hull, dims,
+                      lug_radius, outline, to_world)
 from .settings import FabricationError, FabSettings
 
-MM = 1e3  # mm per m
-DEPTH = FINGER_DEPTH * MM  # 15 mm along Y
-TONGUE = DEPTH / 2  # the tongue's thickness (middle slab)
-PALM_T = PALM_THICKNESS * MM
 POSE_SAMPLES = 10  # poses per joint range for the tendon slots
 ARC_POINTS = 8  # points per wrapped arc
 COLLISION_VOLUME = 1e-3  # mm³: a common volume above this between two parts at rest is a collision
-PART_NAMES = ("palm", "phalanx1", "phalanx2", "phalanx3")
 
 
 def _bd():
@@ -56,70 +53,6 @@ def _bd():
         raise FabricationError("fabricate needs the CAD kernel: pip install 'gripperopt[fab]' "
                                "(build123d, trimesh, manifold3d)") from None
     return build123d
-
-
-@dataclasses.dataclass(frozen=True)
-class Dims:
-    """The design's finger in mm (from ``geometry.finger_layout``)."""
-
-    layout: FingerLayout
-    L0: float
-    theta: float  # rad
-    W: float
-    R: tuple[float, float, float]
-    u0: tuple[float, float, float]
-    u1: tuple[float, float, float]
-    n_c: tuple[float, float, float]
-    n_p: tuple[float, float, float]
-    next_joint: tuple[tuple[float, float] | None, ...]  # (u, n) of joint i+1 in phalanx i's frame
-    q_max: tuple[float, float, float]
-    gaps: tuple[float, float, float]  # L1, L3, L5: joint to the next body
-
-
-def dims(design: Design) -> Dims:
-    lay = finger_layout(to_si(design, None))
-    ph = lay.phalanges
-    return Dims(
-        layout=lay, L0=lay.palm_half * MM, theta=lay.theta, W=lay.width * MM, R=tuple(r * MM for r in lay.radii),
-        u0=tuple(p.u0 * MM for p in ph), u1=tuple(p.u1 * MM for p in ph), n_c=tuple(p.n_centre * MM for p in ph),
-        n_p=tuple(p.n_pulley * MM for p in ph),
-        next_joint=tuple(None if p.next_joint is None else (p.next_joint[0] * MM, p.next_joint[1] * MM) for p in ph),
-        q_max=lay.q_max, gaps=tuple(design[f"L{k}"] for k in (1, 3, 5)))
-
-
-# ---------------------------------------------------------------------------------------------
-# plane geometry in a part's (X, Z) plane
-
-
-def _circle_pts(cx: float, cz: float, r: float, n: int = 48) -> list[tuple[float, float]]:
-    return [(cx + r * math.cos(2 * math.pi * k / n), cz + r * math.sin(2 * math.pi * k / n)) for k in range(n)]
-
-
-def convex_hull(points) -> list[tuple[float, float]]:
-    """Counter-clockwise convex hull (monotone chain)."""
-    pts = sorted(set((round(x, 9), round(z, 9)) for x, z in points))
-    if len(pts) <= 2:
-        return pts
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower, upper = [], []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return lower[:-1] + upper[:-1]
-
-
-def _rot(points, angle: float, centre=(0.0, 0.0)):
-    c, s = math.cos(angle), math.sin(angle)
-    cx, cz = centre
-    return [(cx + c * (x - cx) - s * (z - cz), cz + s * (x - cx) + c * (z - cz)) for x, z in points]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -141,7 +74,7 @@ def _disc(cx: float, cz: float, r: float, y0: float, y1: float):
 def _hull_prism(circle, points, y0, y1):
     """Convex hull of a circle (cx, cz, r) and points, extruded; the circle exact."""
     cx, cz, r = circle
-    hull = convex_hull(_circle_pts(cx, cz, r) + list(points))
+    hull = convex_hull(circle_points(cx, cz, r) + list(points))
     return _prism(hull, y0, y1).fuse(_disc(cx, cz, r, y0, y1))
 
 
@@ -343,10 +276,6 @@ def check_symmetry_plane(dm: Dims, st: FabSettings) -> None:
                 "theta moves it out)")
 
 
-def lug_radius(st: FabSettings) -> float:
-    return st.bore_radius + st.min_wall_mm
-
-
 # ---------------------------------------------------------------------------------------------
 # the parts
 
@@ -367,75 +296,85 @@ class Parts:
         return {"palm": self.palm, **{f"phalanx{i + 1}": p for i, p in enumerate(self.phalanges)}}
 
 
-def _phalanx(dm: Dims, st: FabSettings, i: int, paths) -> tuple[object, dict]:
-    c = st.pin_clearance_mm
-    nI, nO = dm.n_c[i] + dm.W / 2, dm.n_c[i] - dm.W / 2
-    u0, u1 = dm.u0[i], dm.u1[i]
-    x_in, x_out = -nI, -nO  # X = -n
-    body = _prism([(x_in, u0), (x_out, u0), (x_out, u1), (x_in, u1)], -DEPTH / 2, DEPTH / 2)
-    rl = lug_radius(st)
-    (a0, a1), (b0, b1) = _slabs(c)
-    outline = {"body": [(x_in, u0), (x_out, u0), (x_out, u1), (x_in, u1)], "bores": [(0.0, 0.0)]}
-    parts = [body]
-    end0 = [(x_in, u0), (x_out, u0)]
-    if i == 0:  # joint 1's tongue is the palm's: cheeks here
-        # the lug joined to the outer corner (a full outer edge for the stop), and a triangle from the
-        # joint to the end face: its inner edge runs from the pin's centre, so at q1_max it lies on the
-        # palm top with the body's corner instead of dipping under it (the hull's tangent would)
-        outer = [(x_out, u0)]
-        tear = convex_hull(_circle_pts(0, 0, rl) + outer)
-        tri = [(0.0, 0.0), (x_out, u0), (x_in, u0)]
-        for y0, y1 in ((a0, a1), (b0, b1)):
-            parts += [_hull_prism((0, 0, rl), outer, y0, y1), _prism(tri, y0, y1)]
-        outline["proximal"] = ("cheeks", [tear, tri])
+def _slab_ranges(slab: str, c: float) -> tuple[tuple[float, float], ...]:
+    if slab == "full":
+        return ((-DEPTH / 2, DEPTH / 2),)
+    if slab == "tongue":
+        return ((-TONGUE / 2, TONGUE / 2),)
+    return _slabs(c)
+
+
+def _piece_solids(piece: Piece, st: FabSettings) -> list:
+    """The piece extruded over its slab(s): a circle's hull with the circle exact."""
+    out = []
+    for y0, y1 in _slab_ranges(piece.slab, st.pin_clearance_mm):
+        if piece.circle is None:
+            out.append(_prism(list(piece.points), y0, y1))
+        elif piece.points:
+            out.append(_hull_prism(piece.circle, piece.points, y0, y1))
+        else:
+            out.append(_disc(*piece.circle, y0, y1))
+    return out
+
+
+def piece_polygon(piece: Piece) -> list[tuple[float, float]]:
+    """The piece's outline in its plane (a circle as 48 points), for the drawings."""
+    if piece.circle is None:
+        return list(piece.points)
+    return convex_hull(circle_points(*piece.circle) + list(piece.points))
+
+
+def _phalanx(ol, i: int, paths) -> tuple[object, dict]:
+    dm, st = ol.dims, ol.settings
+    name = f"phalanx{i + 1}"
+    pieces = ol.of(name)
+    (body,) = ol.of(name, "body")
+    outline_ = {"body": list(body.points), "bores": [(0.0, 0.0)]}
+    if i == 0:  # joint 1's tongue is the palm's: cheeks here (outline.py)
+        outline_["proximal"] = ("cheeks", [piece_polygon(p) for p in ol.of(name, "cheek") + ol.of(name, "cheek-triangle")])
     else:
-        rb = dm.R[i] - st.tendon_diameter_mm / 2
-        hull = convex_hull(_circle_pts(0, 0, rb) + end0)
-        parts.append(_hull_prism((0, 0, rb), end0, -TONGUE / 2, TONGUE / 2))
-        outline["proximal"] = ("tongue", [hull])
-        outline["wrap"] = (0.0, 0.0, rb)
-    nj = dm.next_joint[i]
-    if nj is not None:
-        jx, jz = -nj[1], nj[0]
-        end1 = [(x_in, u1), (x_out, u1)]
-        parts += [_hull_prism((jx, jz, rl), end1, a0, a1), _hull_prism((jx, jz, rl), end1, b0, b1)]
-        outline["distal"] = ("cheeks", [convex_hull(_circle_pts(jx, jz, rl) + end1)])
-        outline["bores"].append((jx, jz))
+        (tongue,) = ol.of(name, "tongue")
+        outline_["proximal"] = ("tongue", [piece_polygon(tongue)])
+        outline_["wrap"] = tongue.circle
+    for lug in ol.of(name, "lug"):
+        outline_["distal"] = ("cheeks", [piece_polygon(lug)])
+        outline_["bores"].append(lug.circle[:2])
+    parts = [s for p in pieces for s in _piece_solids(p, st)]
     solid = parts[0].fuse(*parts[1:]).clean()
     bb = solid.bounding_box()
-    tools = _slot_tools(paths[f"phalanx{i + 1}"], st.channel_half, (bb.min.X, bb.min.Z, bb.max.X, bb.max.Z),
+    tools = _slot_tools(paths[name], st.channel_half, (bb.min.X, bb.min.Z, bb.max.X, bb.max.Z),
                         extend_last=2 * st.channel_half if i == 2 else 0.0)
     if tools:
         solid = solid.cut(*tools)
     if i > 0:  # the wrap disc stays whole: the tendon lies on it
-        solid = solid.fuse(_disc(0, 0, dm.R[i] - st.tendon_diameter_mm / 2, -TONGUE / 2, TONGUE / 2))
-    bores = [_disc(x, z, st.bore_radius, -DEPTH / 2 - 1, DEPTH / 2 + 1) for x, z in outline["bores"]]
+        solid = solid.fuse(_disc(*outline_["wrap"], -TONGUE / 2, TONGUE / 2))
+    bores = [_disc(x, z, st.bore_radius, -DEPTH / 2 - 1, DEPTH / 2 + 1) for x, z in outline_["bores"]]
     solid = solid.cut(*bores).clean()
-    outline["channel"] = (-dm.n_p[i], u0, u1)
-    return _one_solid(solid, f"phalanx{i + 1}"), outline
+    outline_["channel"] = (-dm.n_p[i], dm.u0[i], dm.u1[i])
+    return _one_solid(solid, name), outline_
 
 
-def _palm(dm: Dims, st: FabSettings, paths, cheek: list) -> tuple[object, dict]:
-    c, L0, rb1 = st.pin_clearance_mm, dm.L0, dm.R[0] - st.tendon_diameter_mm / 2
-    box = [(-L0, -PALM_T), (L0, -PALM_T), (L0, 0.0), (-L0, 0.0)]
+def _palm(ol, paths, cheek: list) -> tuple[object, dict]:
+    dm, st = ol.dims, ol.settings
+    c, L0 = st.pin_clearance_mm, dm.L0
+    (body,) = ol.of("palm", "body")
+    box = list(body.points)
     solid = _prism(box, -DEPTH / 2, DEPTH / 2)
-    (a0, a1), (b0, b1) = _slabs(c)
-    relief_polys, adds = [], []
     # phalanx 1's cheeks swept over 0..q1_max about joint 1: the lug and outer edge enlarged by the
     # clearance; the triangle as it is (its inner edge reaches the palm top only at q1_max, where
     # the body's corner does too: the model's limit)
     tear, tri = cheek
     grown = [convex_hull([(x + dx, z + dz) for x, z in tear for dx in (-c, c) for dz in (-c, c)]), tri]
-    stop_pts = _stop_polygon(dm, st, cheek)
+    stops = ol.of("palm", "stop")
+    if not stops:
+        raise FabricationError("palm: the joint stop could not be made (theta and the cheek leave no room)")
+    relief_polys = []
     for s in (+1, -1):
         jx = s * L0
         for t in np.linspace(0.0, 1.0, 25):
             phi = dm.theta - t * dm.q_max[0]  # phalanx 1's axis from +z, outward positive
-            relief_polys += [[_to_world(p, phi, s, jx) for p in poly] for poly in grown]
-        adds.append(_disc(jx, 0.0, rb1, -TONGUE / 2, TONGUE / 2))
-        stop = [(s * x, z) for x, z in stop_pts]
-        stop = stop if s > 0 else stop[::-1]
-        adds += [_prism(stop, a0, a1), _prism(stop, b0, b1)]
+            relief_polys += [[to_world(p, phi, s, jx) for p in poly] for poly in grown]
+    adds = [s for p in ol.of("palm", "wrap") + stops for s in _piece_solids(p, st)]
     reliefs = [r for y0, y1 in ((TONGUE / 2, DEPTH / 2 + 1), (-DEPTH / 2 - 1, -TONGUE / 2))
                for r in _region_solids(relief_polys, y0, y1)]
     solid = solid.cut(*reliefs).fuse(*adds).clean()
@@ -445,68 +384,13 @@ def _palm(dm: Dims, st: FabSettings, paths, cheek: list) -> tuple[object, dict]:
     tools = _region_solids(_slot_polygons(paths["palm"], st.channel_half, box2)
                            + _slot_polygons(mirrored, st.channel_half, box2), -st.channel_half, st.channel_half)
     solid = solid.cut(*tools)
-    solid = solid.fuse(*[_disc(s * L0, 0.0, rb1, -TONGUE / 2, TONGUE / 2) for s in (1, -1)])
+    wraps = ol.of("palm", "wrap")
+    solid = solid.fuse(*[_disc(*w.circle, -TONGUE / 2, TONGUE / 2) for w in wraps])
     solid = solid.cut(*[_disc(s * L0, 0.0, st.bore_radius, -DEPTH / 2 - 1, DEPTH / 2 + 1) for s in (1, -1)]).clean()
-    outline = {"body": box, "stop": stop_pts, "bores": [(L0, 0.0), (-L0, 0.0)], "wrap": (L0, 0.0, rb1),
-               "exit": (L0 - dm.R[0], -PALM_T, 0.0)}
-    return _one_solid(solid, "palm"), outline
-
-
-def _to_world(p, phi: float, s: int, jx: float) -> tuple[float, float]:
-    """A point (X, Z) of phalanx 1's frame (X = -n, Z = u) in the world (x, z), the axis at phi."""
-    x, z = p
-    n, u = -x, z
-    u_dir = (s * math.sin(phi), math.cos(phi))
-    n_dir = (-s * math.cos(phi), math.sin(phi))
-    return (jx + u * u_dir[0] + n * n_dir[0], u * u_dir[1] + n * n_dir[1])
-
-
-def _stop_polygon(dm: Dims, st: FabSettings, cheek: list) -> list[tuple[float, float]]:
-    """The joint stop (right side, world x, z): outward of phalanx 1's cheek's outer edge in the
-    rest pose, touching it along that edge, joined to the palm's lower outer corner."""
-    # the cheek's outer edge: the hull edge ending at the body's outer proximal corner
-    x_out, u0 = -(dm.n_c[0] - dm.W / 2), dm.u0[0]
-    rl = lug_radius(st)
-    # outer tangent from the corner (x_out, u0) to the lug circle (centre 0, radius rl)
-    d = math.hypot(x_out, u0)
-    base = math.atan2(u0, x_out)
-    off = math.acos(min(1.0, rl / d))
-    cands = [(rl * math.cos(base + sg * off), rl * math.sin(base + sg * off)) for sg in (1, -1)]
-    # the outer one: smaller Z for the same side (toward the palm); choose the one with larger X - Z
-    tang = max(cands, key=lambda p: p[0] - p[1])
-    e = np.array([x_out - tang[0], u0 - tang[1]])
-    length = float(np.hypot(*e))
-    e /= length
-    m = np.array([e[1], -e[0]])  # outward normal (away from the cheek)
-    u_lim = (u0 - st.pin_clearance_mm - 0.5 - tang[1]) / max(e[1], 1e-9)
-    fa, fb = 0.1 * length, min(0.45 * length, u_lim)
-    A, B = np.array(tang) + fa * e, np.array(tang) + fb * e
-    s = max(3.0, 2 * st.min_wall_mm)
-    local = [tuple(A), tuple(B), tuple(B + s * m), tuple(A + s * m)]
-    world = [_to_world(p, dm.theta, +1, dm.L0) for p in local]
-    # joined to the palm through its corner below the joint
-    world += [(dm.L0 + 0.5, -PALM_T), (dm.L0 - 6.0, -PALM_T), (dm.L0 - 6.0, -rl - st.pin_clearance_mm - 1.0)]
-    hull = convex_hull(world)
-    # only outward of the cheek's outer edge in the rest pose, which the cheek never crosses
-    # for q1 >= 0 (it turns inward about the joint): the stop touches it there and nowhere else
-    big = 200.0
-    T, far = np.array(tang), np.array(tang) + big * m
-    half = [tuple(T - big * e), tuple(T + big * e), tuple(far + big * e), tuple(far - big * e)]
-    half_w = [_to_world(p, dm.theta, +1, dm.L0) for p in half]
-    return _clip(hull, half_w)
-
-
-def _clip(poly, clip) -> list[tuple[float, float]]:
-    """The intersection of two convex polygons (manifold3d's CrossSection), counter-clockwise."""
-    import manifold3d
-
-    ccw = lambda p: p if _signed_area(p) > 0 else p[::-1]  # noqa: E731
-    a = manifold3d.CrossSection([ccw([tuple(map(float, q)) for q in poly])])
-    b = manifold3d.CrossSection([ccw([tuple(map(float, q)) for q in clip])])
-    rings = (a ^ b).to_polygons()
-    if len(rings) != 1:
-        raise FabricationError("palm: the joint stop could not be made (theta and the cheek leave no room)")
-    return [tuple(map(float, q)) for q in rings[0]]
+    rb1 = wraps[0].circle[2]
+    out = {"body": box, "stop": list(stops[0].points), "bores": [(L0, 0.0), (-L0, 0.0)], "wrap": (L0, 0.0, rb1),
+           "exit": (L0 - dm.R[0], -PALM_T, 0.0)}
+    return _one_solid(solid, "palm"), out
 
 
 def build_parts(design: Design, settings: FabSettings | None = None) -> Parts:
@@ -524,14 +408,15 @@ def build_parts(design: Design, settings: FabSettings | None = None) -> Parts:
                 f"{st.pin_clearance_mm:g} mm reaches past L{2 * j + 1} = {dm.gaps[j]:.1f} mm")
     check_symmetry_plane(dm, st)
     paths = tendon_paths(design)
+    ol = outline(design, st, dm=dm)
     phalanges, profiles = [], {}
     for i in range(3):
-        solid, outline = _phalanx(dm, st, i, paths)
+        solid, prof = _phalanx(ol, i, paths)
         phalanges.append(solid)
-        profiles[f"phalanx{i + 1}"] = outline
+        profiles[f"phalanx{i + 1}"] = prof
     cheek = profiles["phalanx1"]["proximal"][1]
-    palm, outline = _palm(dm, st, paths, cheek)
-    profiles["palm"] = outline
+    palm, prof = _palm(ol, paths, cheek)
+    profiles["palm"] = prof
     parts = Parts(design=design, settings=st, dims=dm, palm=palm, phalanges=tuple(phalanges), cheek_profile=cheek,
                   profiles=profiles)
     check_collisions(parts)

@@ -56,7 +56,8 @@ def settings_from_dict(data: Mapping[str, Any], *, where: str = "[fabrication]")
     values = {}
     for key, value in data.items():
         if key not in LIMITS:
-            raise FabricationError(f"{where} {key} is not a setting; allowed: {', '.join(LIMITS)}", setting=key)
+            raise FabricationError(f"{where} {key} is not a setting; allowed: {', '.join(('buildable',) + tuple(LIMITS))}",
+                                   setting=key)
         lo, hi, _ = LIMITS[key]
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
                 or not lo <= value <= hi:
@@ -78,8 +79,9 @@ def load_settings(path: str | Path) -> FabSettings:
     table = doc.get("fabrication")
     if table is None:
         raise FabricationError(f"--config '{path}' has no [fabrication] table; allowed keys in it: {', '.join(LIMITS)}")
-    try:
-        return settings_from_dict(table)
+    try:  # a run file's switch for the optimiser (buildable.py) is no manufacturing setting
+        return settings_from_dict({k: v for k, v in table.items() if k != "buildable"} if isinstance(table, Mapping)
+                                  else table)
     except FabricationError as e:
         e.flag = f"--config {path} [fabrication]"
         raise

@@ -82,29 +82,62 @@ class SpringRow:
     spring: Spring | None
     flags: tuple[str, ...]
     note: str
+    violation: float = 0.0  # how far from buildable (Fit.violation; a seat too many adds 1)
 
 
-def _candidates(S: float, theta: float, R_mm: float, bore_mm: float, leg_mm: float):
-    for d in WIRE_MM:
-        D_lo, D_hi = bore_mm + d, 2 * R_mm - d
-        if D_hi < D_lo:
+_WIRE = np.array(WIRE_MM)
+_W4 = (_WIRE * 1e-3) ** 4  # per wire: d^4 (m), d^3 (m) and the stress limit / pi (Pa), each wire once
+_W3 = (_WIRE * 1e-3) ** 3
+_LIMIT = BENDING_SHARE * SUT_A / _WIRE ** SUT_M
+_GRID = np.arange(25.0)  # coil diameters per wire: np.linspace(D_lo, D_hi, 25), its arithmetic
+
+
+def _best_many(S, theta, R_mm, bore_mm: float, leg_mm) -> list[Spring | None]:
+    """For each row (S, theta, R_mm, leg_mm), the catalogue spring that fits and gives S to a
+    quarter turn with the least key (within RATE_TOLERANCE first, then stress / limit, then the
+    rate's error), the first of equals in catalogue order (wire, then coil diameter); None if
+    none fits. All rows x 18 wires x 25 coil diameters in one batch of array operations."""
+    S, theta, R = (np.asarray(v, float)[:, None, None] for v in (S, theta, R_mm))
+    d = _WIRE[None, :, None]
+    D_lo, D_hi = bore_mm + d, 2 * R - d
+    D = _GRID[None, None, :] * ((D_hi - D_lo) / 24) + D_lo
+    D[..., -1:] = D_hi  # as linspace, which ends on its stop exactly
+    w4, w3, limit = _W4[None, :, None], _W3[None, :, None], _LIMIT[None, :, None]
+    d = np.broadcast_to(d, D.shape)
+    C = D / d
+    n = np.maximum(N_STEP, np.round(E_MUSIC_WIRE * w4 / (64.0 * (D * 1e-3)) / S / N_STEP) * N_STEP)
+    loaded_inner = D * n / (n + theta / (2 * math.pi)) - d
+    ok = ((D_hi >= D_lo) & (C >= INDEX_RANGE[0]) & (C <= INDEX_RANGE[1]) & (n >= N_MIN)
+          & ((n + 1) * d <= SPRING_BODY_MAX) & (loaded_inner >= bore_mm))
+    k = E_MUSIC_WIRE * w4 / (64.0 * (D * 1e-3) * n)
+    err = np.abs((k - S) / S)
+    wahl = (4 * C * C - C - 1) / (4 * C * (C - 1))
+    ratio = (wahl * 32.0 * k * theta / (math.pi * w3)) / limit
+    # the least (flag, ratio, err), the first of equals: narrowed one key at a time, as a sort would
+    flag = err > RATE_TOLERANCE
+    inf = np.inf
+    shape = (len(ok), -1)
+    ok, flag, ratio, err = ok.reshape(shape), flag.reshape(shape), ratio.reshape(shape), err.reshape(shape)
+    best_flag = np.where(ok, flag, True).min(axis=1, keepdims=True)
+    keep = ok & (flag == best_flag)
+    r_keep = np.where(keep, ratio, inf)
+    keep &= r_keep == r_keep.min(axis=1, keepdims=True)
+    e_keep = np.where(keep, err, inf)
+    keep &= e_keep == e_keep.min(axis=1, keepdims=True)
+    first = keep.argmax(axis=1)
+    d, D, n = d.reshape(shape), D.reshape(shape), n.reshape(shape)
+    out: list[Spring | None] = []
+    for r, i in enumerate(first):
+        if not ok[r].any():
+            out.append(None)
             continue
-        for D in np.linspace(D_lo, D_hi, 25):
-            C = D / d
-            if not INDEX_RANGE[0] <= C <= INDEX_RANGE[1]:
-                continue
-            n_exact = torsion_rate(d * 1e-3, D * 1e-3, 1.0) / S
-            n = max(N_STEP, round(n_exact / N_STEP) * N_STEP)
-            if n < N_MIN or (n + 1) * d > SPRING_BODY_MAX:
-                continue
-            loaded_inner = D * n / (n + theta / (2 * math.pi)) - d
-            if loaded_inner < bore_mm:
-                continue
-            k = torsion_rate(d * 1e-3, D * 1e-3, n)
-            M = k * theta
-            yield Spring(wire_mm=d, coil_mm=float(D), coils=float(n), leg_mm=leg_mm, rate=k, rate_error=(k - S) / S,
-                         stress_mpa=bending_stress(M, d * 1e-3, D * 1e-3) / 1e6,
-                         limit_mpa=stress_limit(d * 1e-3) / 1e6, outer_mm=float(D + d), body_mm=(n + 1) * d)
+        dd, DD, nn = float(d[r, i]), float(D[r, i]), float(n[r, i])
+        Sr, th = float(S[r, 0, 0]), float(theta[r, 0, 0])
+        kk = torsion_rate(dd * 1e-3, DD * 1e-3, nn)
+        out.append(Spring(wire_mm=dd, coil_mm=DD, coils=nn, leg_mm=float(leg_mm[r]), rate=kk, rate_error=(kk - Sr) / Sr,
+                          stress_mpa=bending_stress(kk * th, dd * 1e-3, DD * 1e-3) / 1e6,
+                          limit_mpa=stress_limit(dd * 1e-3) / 1e6, outer_mm=DD + dd, body_mm=(nn + 1) * dd))
+    return out
 
 
 def rate_range(R_mm: float, bore_mm: float) -> tuple[float, float] | None:
@@ -124,60 +157,131 @@ def rate_range(R_mm: float, bore_mm: float) -> tuple[float, float] | None:
     return None if hi == 0.0 else (lo, hi)
 
 
+@dataclasses.dataclass(frozen=True)
+class Fit:
+    """What the catalogue offers for one joint spring: the spring (None: none, or none needed),
+    flags and a note (see :func:`choose_spring`), and ``violation`` >= 0, 0 when a spring realises
+    S within RATE_TOLERANCE under its stress limit (the optimiser's constraint, buildable.py)."""
+
+    spring: Spring | None
+    flags: tuple[str, ...]
+    note: str
+    violation: float
+
+
+def fit_springs(S, theta, R_mm, bore_mm: float, leg_mm) -> list[Fit]:
+    """For each row (S N·m/rad, deflected to theta rad, on a joint of radius R_mm, legs leg_mm) the
+    spring of :func:`choose_spring` with how far it is from buildable (``Fit.violation``):
+    ``too-soft`` and ``too-stiff`` by the relative distance to the range that fits, ``rate`` by the
+    nearest rate's error past RATE_TOLERANCE, ``stress`` by stress / limit - 1, ``no-fit`` 1."""
+    out: list[Fit | None] = []
+    todo = []
+    for r, (Sr, Rr) in enumerate(zip(S, R_mm)):
+        if Sr <= 0:
+            out.append(Fit(None, (), "S = 0: no spring (a free joint)", 0.0))
+            continue
+        rng = rate_range(Rr, bore_mm)
+        if rng is None:
+            out.append(Fit(None, ("no-fit",), f"no music-wire spring fits R = {Rr:.1f} mm around a {bore_mm:.1f} mm bore",
+                           1.0))
+            continue
+        soft, stiff = rng[0] * (1 - RATE_TOLERANCE), rng[1] * (1 + RATE_TOLERANCE)
+        if Sr < soft:
+            out.append(Fit(None, ("too-soft",), (f"S is below the softest spring that fits ({rng[0]:.3g} N·m/rad): "
+                                                 "use a longer spring outside the joint, or an elastic band"),
+                           (soft - Sr) / soft))
+        elif Sr > stiff:
+            out.append(Fit(None, ("too-stiff",), f"S is above the stiffest spring that fits ({rng[1]:.3g} N·m/rad)",
+                           Sr / stiff - 1.0))
+        else:
+            out.append(None)
+            todo.append(r)
+    if todo:
+        pick = lambda v: [v[r] for r in todo]  # noqa: E731
+        for r, best in zip(todo, _best_many(pick(S), pick(theta), pick(R_mm), bore_mm, pick(leg_mm))):
+            out[r] = _fit_of(best)
+    return out  # type: ignore[return-value]
+
+
+def _fit_of(best: Spring | None) -> Fit:
+    if best is None:
+        return Fit(None, ("no-fit",), "no spring of the catalogue meets the coil, index and body-length limits here", 1.0)
+    flags, violation = [], 0.0
+    if abs(best.rate_error) > RATE_TOLERANCE:
+        flags.append("rate")
+        violation += abs(best.rate_error) - RATE_TOLERANCE
+    if best.stress_mpa > best.limit_mpa:
+        flags.append("stress")
+        violation += best.stress_mpa / best.limit_mpa - 1.0
+    note = "" if not flags else "; ".join(
+        {"rate": f"nearest rate is {100 * best.rate_error:+.1f} %",
+         "stress": f"stress {best.stress_mpa:.0f} MPa over the limit {best.limit_mpa:.0f} MPa"}[f] for f in flags)
+    return Fit(best, tuple(flags), note, violation)
+
+
+def fit_spring(S: float, theta: float, R_mm: float, bore_mm: float, leg_mm: float) -> Fit:
+    """:func:`fit_springs` for one spring."""
+    return fit_springs([S], [theta], [R_mm], bore_mm, [leg_mm])[0]
+
+
 def choose_spring(S: float, theta: float, R_mm: float, bore_mm: float, leg_mm: float) -> tuple[Spring | None, tuple[str, ...], str]:
     """The spring for stiffness S (N·m/rad) deflected to theta (rad) on a joint of radius R_mm:
     (spring or None, flags, note). Flags: 'no-fit' (no catalogue spring fits the joint at all),
     'too-soft' (S below the softest spring that fits), 'too-stiff' (above the stiffest),
     'stress' (the best spring is over the stress limit at theta), 'rate' (no spring within
     RATE_TOLERANCE of S)."""
-    if S <= 0:
-        return None, (), "S = 0: no spring (a free joint)"
-    rng = rate_range(R_mm, bore_mm)
-    if rng is None:
-        return None, ("no-fit",), f"no music-wire spring fits R = {R_mm:.1f} mm around a {bore_mm:.1f} mm bore"
-    if S < rng[0] * (1 - RATE_TOLERANCE):
-        return None, ("too-soft",), (f"S is below the softest spring that fits ({rng[0]:.3g} N·m/rad): "
-                                     "use a longer spring outside the joint, or an elastic band")
-    if S > rng[1] * (1 + RATE_TOLERANCE):
-        return None, ("too-stiff",), f"S is above the stiffest spring that fits ({rng[1]:.3g} N·m/rad)"
-    best, key = None, None
-    for sp in _candidates(S, theta, R_mm, bore_mm, leg_mm):
-        k = (abs(sp.rate_error) > RATE_TOLERANCE, sp.stress_mpa / sp.limit_mpa, abs(sp.rate_error))
-        if key is None or k < key:
-            best, key = sp, k
-    if best is None:
-        return None, ("no-fit",), "no spring of the catalogue meets the coil, index and body-length limits here"
-    flags = []
-    if abs(best.rate_error) > RATE_TOLERANCE:
-        flags.append("rate")
-    if best.stress_mpa > best.limit_mpa:
-        flags.append("stress")
-    note = "" if not flags else "; ".join(
-        {"rate": f"nearest rate is {100 * best.rate_error:+.1f} %",
-         "stress": f"stress {best.stress_mpa:.0f} MPa over the limit {best.limit_mpa:.0f} MPa"}[f] for f in flags)
-    return best, tuple(flags), note
+    f = fit_spring(S, theta, R_mm, bore_mm, leg_mm)
+    return f.spring, f.flags, f.note
+
+
+# Variable stiffness as hardware (docs/fabrication.md): each joint has two spring seats, one on
+# each side of the finger on its pin. A base spring of the softest set's stiffness is engaged in
+# every grasp; a lock spring of (the stiffer set's S - the base's) sits in the other seat, its
+# leg held by a lock (a pawl, engaged with the finger open) in that set's grasps only. A set
+# within RATE_TOLERANCE of the base needs no lock spring.
+SEATS = 2
 
 
 def spring_rows(design, task, grasps: dict, radii_mm, leg_mm, bore_mm: float) -> list[SpringRow]:
-    """One row per joint and stiffness set. ``grasps``: grasp name -> GraspResult (its settled
-    right-finger angles; NaN-free angles of a failed grasp still count)."""
-    rows = []
-    sets = {}
+    """One row per joint and spring: a fixed design's one spring per joint (set "S"); a variable
+    design's base spring ("base") and lock springs ("lock SP": engaged for that set's grasps).
+    ``grasps``: grasp name -> GraspResult (its settled right-finger angles; the finite angles of a
+    failed grasp still count)."""
+    sets: dict[str, list[str]] = {}
     order = ("S",) if design.mode == "fixed" else tuple(design.stiffness_sets)
     for key in order:
         sets[key] = []
     for g in task.grasps:
-        key = "S" if design.mode == "fixed" else g.object.stiffness
-        sets.setdefault(key, []).append(g.name)
+        sets.setdefault("S" if design.mode == "fixed" else g.object.stiffness, []).append(g.name)
+
+    def largest(names, j):
+        angles = [(abs(float(grasps[n].q[1][j])), n) for n in names if n in grasps and
+                  math.isfinite(float(grasps[n].q[1][j]))]
+        return max(angles) if angles else (0.0, names[0] if names else "-")
+
+    plan = []  # (joint, label, S, grasp names, note, seat)
     for j in range(3):
-        for key, names in sets.items():
-            S = design.stiffness(None if key == "S" else key)[j]
-            angles = [(abs(float(grasps[n].q[1][j])), n) for n in names if n in grasps and
-                      math.isfinite(float(grasps[n].q[1][j]))]
-            angle, name = max(angles) if angles else (0.0, names[0] if names else "-")
-            spring, flags, note = choose_spring(S, angle, radii_mm[j], bore_mm, leg_mm[j])
-            rows.append(SpringRow(joint=j + 1, stiffness_set=key, grasp=name, S=S, angle_deg=math.degrees(angle),
-                                  torque=S * angle, radius_mm=radii_mm[j], spring=spring, flags=flags, note=note))
+        S_of = {key: design.stiffness(None if key == "S" else key)[j] for key in sets}
+        base = min(S_of.values())
+        springs_j = [("S" if design.mode == "fixed" else "base", base, [n for names in sets.values() for n in names], "")]
+        if design.mode == "variable":
+            for key, names in sets.items():
+                extra = S_of[key] - base
+                if extra > RATE_TOLERANCE * S_of[key]:
+                    springs_j.append((f"lock {key}", extra, names, f"engaged for {key} = {S_of[key]:g}"))
+        plan += [(j, *row, seat) for seat, row in enumerate(springs_j)]
+    angles = [largest(names, j) for j, _, _, names, _, _ in plan]
+    fits = fit_springs([p[2] for p in plan], [a for a, _ in angles], [radii_mm[p[0]] for p in plan], bore_mm,
+                       [leg_mm[p[0]] for p in plan])
+    rows = []
+    for (j, label, S, _, note, seat), (angle, name), f in zip(plan, angles, fits):
+        flags, text, violation = f.flags, "; ".join(t for t in (note, f.note) if t), f.violation
+        if seat >= SEATS:
+            flags, violation = flags + ("no-seat",), violation + 1.0
+            text = "; ".join(t for t in (text, f"a joint has {SEATS} spring seats") if t)
+        rows.append(SpringRow(joint=j + 1, stiffness_set=label, grasp=name, S=S, angle_deg=math.degrees(angle),
+                              torque=S * angle, radius_mm=radii_mm[j], spring=f.spring, flags=flags, note=text,
+                              violation=violation))
     return rows
 
 

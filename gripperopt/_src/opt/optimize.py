@@ -83,7 +83,7 @@ class RunConfig:
 
 
 _ALG_FIELDS = {f.name: f for f in dataclasses.fields(AlgorithmSettings)}
-_TOP_KEYS = {"mode", "preset", "pop_size", "n_gen", "seed", "algorithm", "physics", "task", "robustness"}
+_TOP_KEYS = {"mode", "preset", "pop_size", "n_gen", "seed", "algorithm", "physics", "task", "robustness", "fabrication"}
 _RUNNER_KEYS = {"workers", "scheduler"}  # where to evaluate; results do not depend on them
 _IGNORED_KEYS = {"created", "runner", "versions", "machine", "penalty", "generation_meaning"}  # written by a run
 
@@ -91,9 +91,11 @@ _IGNORED_KEYS = {"created", "runner", "versions", "machine", "penalty", "generat
 def make_config(*, mode: str, preset: str = DEFAULT_PRESET, pop_size: int | None = None, n_gen: int | None = None,
                 seed: int | None = None, algorithm: Mapping[str, Any] | None = None,
                 physics: Mapping[str, Any] | None = None, task: Task | None = None,
-                robustness: Mapping[str, Any] | None = None) -> RunConfig:
+                robustness: Mapping[str, Any] | None = None, fabrication: Mapping[str, Any] | None = None) -> RunConfig:
     """A checked :class:`RunConfig`; raises :class:`ConfigError` (one line). ``robustness`` is the
-    [robustness] table (robust.py; None or samples 0: off)."""
+    [robustness] table (robust.py; None or samples 0: off); ``fabrication`` the [fabrication] table
+    (``buildable = true`` and the manufacturing settings: the task then carries fab/buildable.py's
+    rule and its constraints)."""
     if mode not in MODES:
         raise ConfigError(f"mode = '{mode}' is not known; allowed: {', '.join(MODES)}")
     if preset not in PRESETS:
@@ -130,8 +132,17 @@ def make_config(*, mode: str, preset: str = DEFAULT_PRESET, pop_size: int | None
         robust = check_robust(robustness, run_seed=int(seed))
     except RobustError as e:
         raise ConfigError(e.message, setting=e.setting) from None
+    task = task or paper_task()
+    if fabrication is not None:
+        from ..fab.buildable import rule_from_table
+        from ..fab.settings import FabricationError
+
+        try:
+            task = dataclasses.replace(task, build=rule_from_table(fabrication))
+        except FabricationError as e:
+            raise ConfigError(e.message, setting=e.setting) from None
     return RunConfig(mode=mode, preset=preset, seed=int(seed), algorithm=settings,
-                     physics=_check_physics(physics or {}), task=task or paper_task(), robust=robust)
+                     physics=_check_physics(physics or {}), task=task, robust=robust)
 
 
 CONTACT_FRICTION_MAX = 2.0  # Coulomb mu of the object's contacts; rubber on rubber is ~1-2
@@ -195,6 +206,9 @@ def read_config_file(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"'{path}': 'physics' must be a table; allowed keys: {', '.join(RUN_SETTINGS)}")
     if "robustness" in out and not isinstance(out["robustness"], dict):
         raise ConfigError(f"'{path}': 'robustness' must be a table; allowed keys: {', '.join(ROBUST_KEYS)}")
+    if "fabrication" in out and not isinstance(out["fabrication"], dict):
+        raise ConfigError(f"'{path}': 'fabrication' must be a table (buildable = true and the settings of "
+                          "docs/fabrication.md)")
     if "task" in out:  # a task file, relative to the run file (a run's config.toml names its task.toml)
         if not isinstance(out["task"], str):
             raise ConfigError(f"'{path}': task = {out['task']!r} is not allowed; it must be a task file's path",
@@ -222,6 +236,8 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
     }
     if config.robust.on:  # off: no table, config.toml as without the option
         out["robustness"] = config.robust.table()
+    if config.task.build is not None:  # off: no table, config.toml as without the option
+        out["fabrication"] = config.task.build.table()
     return out
 
 
@@ -229,7 +245,7 @@ def config_from_run(run: Path) -> RunConfig:
     d = store.read_config(run)  # settings a run from before them did not write come back as it had them
     return make_config(mode=d["mode"], preset=d.get("preset", DEFAULT_PRESET), pop_size=d["pop_size"], n_gen=d["n_gen"],
                        seed=d["seed"], algorithm=d.get("algorithm"), physics=d.get("physics"),
-                       task=store.read_task(run), robustness=d.get("robustness"))
+                       task=store.read_task(run), robustness=d.get("robustness"), fabrication=d.get("fabrication"))
 
 
 # --------------------------------------------------------------------------------------

@@ -184,9 +184,16 @@ def write_task(run: Path, task: Task) -> None:
 
 
 def read_task(run: Path) -> Task:
-    """The run's task: its task.toml, or the paper's for a run written before tasks existed."""
+    """The run's task: its task.toml, or the paper's for a run written before tasks existed; with
+    the buildable rule of its config.toml's [fabrication] table, if it has one."""
     p = Path(run) / TASK
-    return load_task(p) if p.is_file() else paper_task()
+    task = load_task(p) if p.is_file() else paper_task()
+    table = read_config(run).get("fabrication") if (Path(run) / CONFIG).is_file() else None
+    if table is not None:
+        from ..fab.buildable import rule_from_table
+
+        task = dataclasses.replace(task, build=rule_from_table(table, where=f"'{Path(run) / CONFIG}' [fabrication]"))
+    return task
 
 
 # [algorithm] settings added on 2026-12-14, with the values every run written before them had

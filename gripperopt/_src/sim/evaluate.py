@@ -196,6 +196,8 @@ def objectives_and_constraints(design: Design, grasps: dict[str, GraspResult], n
     for spec in task.grasps:
         con[f"{spec.name}.norm"] = norm_g(grasps[spec.name], spec)
     con["bounds"] = excess
+    if task.build is not None:  # the run asks for buildable designs (fab/buildable.py)
+        con.update(task.build.constraints(design, task, grasps))
     return obj, con
 
 
@@ -207,6 +209,8 @@ def describe_violation(name: str, design: Design, grasps: dict[str, GraspResult]
                 f"limit of {L_FINGER_MAX_MM:g} mm")
     if name == "bounds":
         return "constraint bounds: a parameter lies outside its Table I range"
+    if task.build is not None and name in task.build.constraint_names:
+        return task.build.describe(name, design, task, grasps)
     grasp_name, key = name.rsplit(".", 1)
     spec, g = task.grasp(grasp_name), grasps[grasp_name]
     gap = g.gaps.get(key, 0.0)

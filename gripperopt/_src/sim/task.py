@@ -94,6 +94,10 @@ class Task:
     name: str
     grasps: tuple[Grasp, ...]
     description: str = ""
+    # The run's ask for buildable designs (fab/buildable.py's BuildRule, set from its [fabrication]
+    # table; None: off): its ``constraint_names`` follow the task's, ``constraints(design, task,
+    # grasps)`` gives them (evaluate.py). Not part of the task file: config.toml records it.
+    build: Any = None
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -132,7 +136,8 @@ class Task:
         out = ["L_F"]  # (7)
         out += [f"{g.name}.{k}" for g in self.grasps for k in g.contact_keys]  # (8), (9)
         out += [f"{g.name}.norm" for g in self.grasps]  # (10)
-        return tuple(out + ["bounds"])  # (11)
+        out.append("bounds")  # (11)
+        return tuple(out) + (tuple(self.build.constraint_names) if self.build is not None else ())
 
     @property
     def stiffness_sets(self) -> tuple[str, ...]:
@@ -175,7 +180,8 @@ def paper_task() -> Task:
 
 
 def is_paper(task: Task | None) -> bool:
-    return task is None or dataclasses.replace(task, description="") == dataclasses.replace(paper_task(), description="")
+    return task is None or dataclasses.replace(task, description="", build=None) == \
+        dataclasses.replace(paper_task(), description="")
 
 
 # --------------------------------------------------------------------------------------
