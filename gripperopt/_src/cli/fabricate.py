@@ -41,7 +41,12 @@ def fabricate(
     design_name: Optional[str] = design_name_option(),
     old_preset: Optional[str] = old_preset_option(),
     task_file: Optional[Path] = task_option(),
-    out: Path = typer.Option(..., "-o", "--out", metavar="DIR", help="folder to write (created; files in it replaced)"),
+    out: Optional[Path] = typer.Option(None, "-o", "--out", metavar="DIR",
+                                       help="folder to write (created; files in it replaced); required unless --check"),
+    check: bool = typer.Option(False, "--check",
+                               help="write nothing: one line per reason the design cannot be built as simulated "
+                                    "(a part in an object at a settled grasp, a wall, a spring), exit 0 when it can "
+                                    "and 1 when it cannot"),
     config: Optional[Path] = typer.Option(None, "--config", metavar="FILE.toml",
                                           help="manufacturing settings from the file's [fabrication] table "
                                                "(flags win over it)"),
@@ -57,6 +62,10 @@ def fabricate(
     Markdown), a dimensioned SVG drawing of each part and a BOM (docs/fabrication.md)."""
     from ..errors import GripperoptError
 
+    if out is None and not check:
+        raise UserError("-o/--out DIR is missing (the folder to write); or --check to write nothing")
+    if out is not None and check:
+        raise UserError("-o/--out cannot be combined with --check (it writes nothing)")
     task = resolve_task(task_file)
     d = resolve_design(design, design_name, task, old_name=old_preset)
     _check_extra()
@@ -71,6 +80,16 @@ def fabricate(
     except GripperoptError as e:
         e.flag = flag_of.get(e.setting)
         raise
+    if check:
+        from ..fab.fabricate import check as check_design
+
+        found = check_design(d, settings=st, task=task)
+        for p in found:
+            typer.echo(p.text)
+        if found:
+            raise typer.Exit(1)
+        typer.echo("buildable: every part clear of the objects at the settled grasps, every spring in the catalogue")
+        return
     from ..fab.fabricate import fabricate as run
 
     try:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -164,7 +163,7 @@ def _check_same_settings(run: Path, cfg, asked: dict) -> None:
     had = store.read_task(run)
     if (had.build is not None) != (cfg.task.build is not None) and asked.get("--buildable"):
         raise UserError(f"--buildable: the run '{run}' was made without it; allowed: a new --out folder")
-    if dataclasses.replace(had, build=None) != dataclasses.replace(cfg.task, build=None):
+    if had.without_build() != cfg.task.without_build():
         raise UserError(f"--task: the run '{run}' has the task '{had.name}', not '{cfg.task.name}'; "
                         "allowed: the study's own task (or a new --out folder)")
     old = store.read_config(run)

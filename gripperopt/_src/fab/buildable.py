@@ -68,6 +68,32 @@ def wall_problems(dm: Dims, st: FabSettings) -> list[Problem]:
             out.append(Problem("build.parts", rl + st.pin_clearance_mm - dm.gaps[j],
                                f"phalanx{j + 1} collides at rest with joint {j + 1}'s lug: lug radius {rl:.2f} mm + "
                                f"clearance {st.pin_clearance_mm:g} mm reaches past L{2 * j + 1} = {dm.gaps[j]:.1f} mm"))
+    out += symmetry_problems(dm, st)
+    return out
+
+
+def symmetry_problems(dm: Dims, st: FabSettings) -> list[Problem]:
+    """A finger that reaches across x = 0 at rest collides with the other finger (its mirror
+    image): the phalanx and how far it reaches (mm)."""
+    from ..sim.geometry import _frames
+
+    rl = lug_radius(st)
+    out = []
+    for i, ((ox, _), (ux, _), (nx, _)) in enumerate(_frames(dm.layout, (0.0, 0.0, 0.0), +1)):
+        nI, nO = dm.n_c[i] + dm.W / 2, dm.n_c[i] - dm.W / 2
+        local = [(dm.u0[i], nI), (dm.u0[i], nO), (dm.u1[i], nI), (dm.u1[i], nO)]
+        r0 = rl if i == 0 else wrap_radius(dm, st, i)
+        circle = [(math.cos(2 * math.pi * k / 36), math.sin(2 * math.pi * k / 36)) for k in range(37)]
+        local += [(r0 * c, r0 * s) for c, s in circle]
+        if dm.next_joint[i] is not None:
+            ju, jn = dm.next_joint[i]
+            local += [(ju + rl * c, jn + rl * s) for c, s in circle]
+        x_min = min(ox * 1e3 + u * ux + n * nx for u, n in local)
+        if x_min < -1e-6:
+            out.append(Problem("build.parts", -x_min,
+                               f"phalanx{i + 1} collides with the other finger at rest: it reaches x = {x_min:.1f} mm, "
+                               f"across the symmetry plane x = 0 (L0 = {dm.L0:.1f} mm, theta = "
+                               f"{math.degrees(dm.theta):.1f} deg; a larger L0 or theta moves it out)"))
     return out
 
 

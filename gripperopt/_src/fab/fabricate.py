@@ -16,8 +16,9 @@ from pathlib import Path
 
 from ..sim.design_space import Design
 from ..sim.task import Task, paper_task
-from . import bom, drawing, springs
-from .parts import OBJECT_SHRINK, PART_NAMES, Parts, assembly, build_parts, object_interference
+from . import bom, buildable, drawing, springs
+from .buildable import OBJECT_SHRINK, Problem
+from .parts import PART_NAMES, Parts, assembly, build_parts
 from .settings import FabricationError, FabSettings
 
 STEP_VOLUME_REL = 1e-3  # a STEP read back must have its part's volume within 0.1 %
@@ -34,12 +35,12 @@ class FabResult:
     tendon_mm: dict[str, float]
     checks: dict[str, dict]
     seconds: float
-    interference: dict[str, dict[str, float]] = dataclasses.field(default_factory=dict)  # grasp -> part -> mm³
+    interference: dict[str, dict[str, float]] = dataclasses.field(default_factory=dict)  # grasp -> part -> mm deep
+    problems: list[Problem] = dataclasses.field(default_factory=list)  # buildable.problems: why not as simulated
 
     def warnings(self) -> list[str]:
-        return [f"{grasp}: {part} reaches {v:.1f} mm³ into the object (deeper than {OBJECT_SHRINK:g} mm) where the "
-                "model has no material: the printed hand would not settle as simulated"
-                for grasp, parts in self.interference.items() for part, v in parts.items()]
+        """The reasons the printed hand would not grasp as simulated (buildable.py), one line each."""
+        return [p.text for p in self.problems]
 
 
 def _csv_text(fields, records) -> str:
@@ -149,9 +150,10 @@ def _readme(design, parts: Parts, files, checks, lengths, seconds, pose_name, wa
         lines.append(f"- {name}: STL watertight {c['stl']['watertight']}, manifold {c['stl']['manifold']}, "
                      f"volume {c['stl']['volume_mm3']:.1f} mm³ (CAD {c['stl']['cad_volume_mm3']:.1f}); STEP read back "
                      f"{c['step']['volume_mm3']:.1f} mm³ ({100 * c['step']['rel_error']:.3g} %)")
-    lines += ["", "The parts against the grasped objects at the simulation's settled states (the object made "
-              f"{OBJECT_SHRINK:g} mm smaller all round): "
-              + ("no part reaches into an object." if not warnings else "")]
+    lines += ["", "Built as simulated? The parts against the grasped objects at the simulation's settled states "
+              f"(deeper than {OBJECT_SHRINK:g} mm counts) and the springs against the catalogue "
+              "(`gripperopt fabricate --check`, the rule the optimiser's --buildable uses): "
+              + ("yes, no problem found." if not warnings else "no:")]
     lines += [f"- {w}" for w in warnings]
     lines += ["", "Tendon (model path, fingertip to palm exit): " + ", ".join(f"{k} {v:.1f} mm" for k, v in lengths.items()),
               ""]
@@ -177,19 +179,13 @@ def fabricate(design: Design, out: str | Path, *, settings: FabSettings | None =
     parts = build_parts(design, st)
     if grasps is None:
         grasps = {g.name: run_grasp(design, g) for g in task.grasps}
-    leg = [parts.dims.gaps[j] + springs.LEG_EXTRA for j in range(3)]
-    rows = springs.spring_rows(design, task, grasps, parts.dims.R, leg, 2 * st.bore_radius)
+    rows = buildable.spring_rows(design, task, grasps, st, dm=parts.dims)
     lengths = bom.tendon_lengths(design, grasps)
     if pose is None:
         pinch = [g.name for g in task.grasps if g.type == "pinch"]
         pose = (pinch or list(task.names))[0]
-    interference = {}
-    for g in task.grasps:
-        res = grasps.get(g.name)
-        if res is not None and all(math.isfinite(float(v)) for v in res.q[1]) and math.isfinite(res.object_z):
-            hit = object_interference(parts, g.object, tuple(float(v) for v in res.q[1]), float(res.object_z))
-            if hit:
-                interference[g.name] = hit
+    interference = buildable.intrusions(design, task, grasps, st, dm=parts.dims)
+    problems = buildable.problems(design, task, grasps, st)
     q_pose = tuple(float(v) for v in grasps[pose].q[1])
     if not all(math.isfinite(v) for v in q_pose):
         q_pose = (0.0, 0.0, 0.0)
@@ -235,7 +231,7 @@ def fabricate(design: Design, out: str | Path, *, settings: FabSettings | None =
         files += ["springs.csv", "springs.md", "bom.csv", "design.json", "README.md"]
         seconds = time.perf_counter() - t0
         result = FabResult(out=out, files=files, parts=parts, springs=rows, tendon_mm=lengths, checks=checks,
-                           seconds=seconds, interference=interference)
+                           seconds=seconds, interference=interference, problems=problems)
         (tmp / "README.md").write_text(_readme(design, parts, files, checks, lengths, seconds, pose, result.warnings()))
         out.mkdir(parents=True, exist_ok=True)
         for f in files:
@@ -246,4 +242,24 @@ def fabricate(design: Design, out: str | Path, *, settings: FabSettings | None =
     return result
 
 
-__all__ = ["FabResult", "fabricate"]
+def check(design: Design, *, settings: FabSettings | None = None, task: Task | None = None,
+          grasps: dict | None = None, cad: bool = True) -> list[Problem]:
+    """Why ``design`` cannot be built as simulated (empty: it can): buildable.problems at the task's
+    grasps (simulated unless given) and, with ``cad``, the CAD parts themselves (a part that falls
+    apart or collides at rest: build_parts' errors). Writes nothing."""
+    from ..sim.evaluate import grasp as run_grasp
+
+    st = settings or FabSettings()
+    task = task or paper_task()
+    if grasps is None:
+        grasps = {g.name: run_grasp(design, g) for g in task.grasps}
+    found = buildable.problems(design, task, grasps, st)
+    if cad and not buildable.wall_problems(buildable.dims(design), st):  # else build_parts refuses with the first
+        try:
+            build_parts(design, st)
+        except FabricationError as e:
+            found.insert(0, Problem("build.parts", 1.0, str(e)))
+    return found
+
+
+__all__ = ["FabResult", "check", "fabricate"]

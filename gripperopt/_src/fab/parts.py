@@ -234,46 +234,13 @@ def _slot_tools(polylines, half: float, box, extend_last: float = 0.0) -> list:
 
 
 def check_walls(dm: Dims, st: FabSettings) -> None:
-    """Walls under the minimum: one line naming the part and the dimension."""
-    w, rb, h = st.min_wall_mm, st.bore_radius, st.channel_half
-    for i in range(3):
-        k = dm.n_p[i] - dm.n_c[i]  # K_i
-        for side, wall in (("inner", dm.W / 2 - k - h), ("outer", dm.W / 2 + k - h)):
-            if wall < w - 1e-9:
-                raise FabricationError(
-                    f"phalanx{i + 1}: the wall between the tendon channel (K{i + 1} = {k:.1f} mm, channel "
-                    f"{2 * h:.1f} mm) and the {side} face is {wall:.2f} mm, under min_wall_mm = {w:g} mm")
-    for j in range(3):
-        part = "palm" if j == 0 else f"phalanx{j + 1}"
-        boss = dm.R[j] - st.tendon_diameter_mm / 2
-        if boss - rb < w - 1e-9:
-            raise FabricationError(
-                f"{part}: joint {j + 1}'s wrap disc (R{j + 1} = {dm.R[j]:.1f} mm less half the tendon) leaves "
-                f"{boss - rb:.2f} mm around the {2 * rb:.1f} mm bore, under min_wall_mm = {w:g} mm")
-    for name, wall in (("cheeks", DEPTH / 2 - TONGUE / 2 - st.pin_clearance_mm), ("tongue beside the tendon slot",
-                                                                                  TONGUE / 2 - h)):
-        if wall < w - 1e-9:
-            raise FabricationError(f"joints: the {name} are {wall:.2f} mm thick, under min_wall_mm = {w:g} mm")
+    """Walls under the minimum, lugs that reach the next part and a finger across the symmetry
+    plane at rest (buildable.wall_problems): the first as one line."""
+    from .buildable import wall_problems
 
-
-def check_symmetry_plane(dm: Dims, st: FabSettings) -> None:
-    """A finger that reaches across x = 0 at rest collides with the other finger (its mirror
-    image): one line naming the phalanx and how far it reaches."""
-    rl = lug_radius(st)
-    for i, (origin, u_dir, n_dir) in enumerate(phalanx_frames(dm.layout, (0.0, 0.0, 0.0), side=+1)):
-        nI, nO = dm.n_c[i] + dm.W / 2, dm.n_c[i] - dm.W / 2
-        local = [(dm.u0[i], nI), (dm.u0[i], nO), (dm.u1[i], nI), (dm.u1[i], nO)]
-        r0 = rl if i == 0 else dm.R[i] - st.tendon_diameter_mm / 2
-        local += [(r0 * math.cos(a), r0 * math.sin(a)) for a in np.linspace(0, 2 * math.pi, 37)]
-        if dm.next_joint[i] is not None:
-            ju, jn = dm.next_joint[i]
-            local += [(ju + rl * math.cos(a), jn + rl * math.sin(a)) for a in np.linspace(0, 2 * math.pi, 37)]
-        x_min = min(origin[0] * MM + u * u_dir[0] + n * n_dir[0] for u, n in local)
-        if x_min < -1e-6:
-            raise FabricationError(
-                f"phalanx{i + 1} collides with the other finger at rest: it reaches x = {x_min:.1f} mm, across the "
-                f"symmetry plane x = 0 (L0 = {dm.L0:.1f} mm, theta = {math.degrees(dm.theta):.1f} deg; a larger L0 or "
-                "theta moves it out)")
+    found = wall_problems(dm, st)
+    if found:
+        raise FabricationError(found[0].text)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -399,14 +366,6 @@ def build_parts(design: Design, settings: FabSettings | None = None) -> Parts:
     st = settings or FabSettings()
     dm = dims(design)
     check_walls(dm, st)
-    rl = lug_radius(st)
-    for j in range(3):
-        if rl + st.pin_clearance_mm > dm.gaps[j] - 1e-9:
-            child = f"phalanx{j + 1}"
-            raise FabricationError(
-                f"{child} collides at rest with joint {j + 1}'s lug: lug radius {rl:.2f} mm + clearance "
-                f"{st.pin_clearance_mm:g} mm reaches past L{2 * j + 1} = {dm.gaps[j]:.1f} mm")
-    check_symmetry_plane(dm, st)
     paths = tendon_paths(design)
     ol = outline(design, st, dm=dm)
     phalanges, profiles = [], {}

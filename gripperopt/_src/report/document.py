@@ -110,6 +110,8 @@ def _run_settings(run: Run) -> list[tuple[str, str]]:
     robust = c.get("robustness")
     if isinstance(robust, dict):  # the robust-design option, when on (opt/robust.py)
         rows.append(("robust designs", _robust_text(robust)))
+    rows.append(("buildable designs", run.task.build.summary() if run.task.build is not None else
+                 "not asked (--buildable: no printed part in an object, catalogue springs)"))
     # any other scalar settings of config.toml
     shown = {"preset", "pop_size", "n_gen", "seed", "created", "versions", "machine", "mode", "task"}
     rows += [(k, str(v)) for k, v in c.items() if k not in shown and not isinstance(v, (dict, list))]
@@ -132,7 +134,7 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
         raise RunError("give at least one run folder")
     task = runs[0].task
     for r in runs[1:]:
-        if r.task != task:
+        if r.task.without_build() != task.without_build():
             raise RunError(f"the runs '{runs[0].path}' and '{r.path}' have different tasks ('{task.name}' and "
                            f"'{r.task.name}'); allowed: runs of one task in one report")
     limits, total = rule_text(task)
@@ -165,6 +167,7 @@ class _Simulated:
     stored: dict  # -> the best member's grasps as the run stored them (summary.best_grasps)
     robust: dict  # -> the best member's RobustnessResult (robustness_samples > 0)
     renders: dict  # -> the best member's renderings, enveloping grasps first (render)
+    buildable: dict = dataclasses.field(default_factory=dict)  # -> why the best member cannot be built ([]: it can)
 
     @property
     def robust_shares(self) -> dict:
@@ -176,22 +179,29 @@ def _simulate(runs, task, labels, *, render: bool, robustness_samples: int) -> _
     """The best member of each run, its stored grasps, and the simulations of it the report shows:
     robustness under seeded perturbations and the settled grasps rendered; each once."""
     with_pop = [r for r in runs if r.population]
-    bests, stored, robust, renders = {}, {}, {}, {}
+    bests, stored, robust, renders, built = {}, {}, {}, {}, {}
     if robustness_samples > 0:
         from ..sim.robustness import Perturbation, robustness
+    from ..fab.buildable import problems
+    from ..fab.settings import FabSettings
+    from ..sim.evaluate import evaluate
+
     for r in with_pop:
         b = best_member(r.last_population(), r.mode, task=task)
         bests[id(r)] = b
         if b is None:
             continue
         stored[id(r)] = best_grasps(r.last_population(), b, task)
+        ev = evaluate(b.design, numerics=run_numerics(r.config.get("physics")), task=task)
+        st = r.task.build.settings if r.task.build is not None else FabSettings()
+        built[id(r)] = [p.text for p in problems(b.design, task, ev.grasps, st)]
         if robustness_samples > 0:
             robust[id(r)] = robustness(b.design, samples=robustness_samples, seed=0, perturbation=Perturbation(),
                                        numerics=run_numerics(r.config.get("physics")), task=task)
         if render:
             renders[id(r)] = [_render(r, b, obj, task, labels)
                               for obj in sorted(task.names, key=lambda n: task.grasp(n).type)]  # enveloping first
-    return _Simulated(with_pop=with_pop, bests=bests, stored=stored, robust=robust, renders=renders)
+    return _Simulated(with_pop=with_pop, bests=bests, stored=stored, robust=robust, renders=renders, buildable=built)
 
 
 def _render(r, b, obj: str, task, labels) -> _Rendered:
@@ -340,17 +350,20 @@ def _best_designs_section(doc: "_Doc", c: "_Context") -> None:
     for r in with_pop:
         b = bests[id(r)]
         if b is None:
-            rows.append([labels[id(r)], "none feasible", *(float("nan") for _ in objectives)])
+            rows.append([labels[id(r)], "none feasible", *(float("nan") for _ in objectives), "-"])
             continue
         rule = "yes" if b.by_rule else f"no: {b.why_not or 'no member meets the std limits'}; least {total} of the feasible"
-        rows.append([labels[id(r)], rule, *(b.objectives[k] for k in objectives)])
+        why = c.sim.buildable.get(id(r), [])
+        rows.append([labels[id(r)], rule, *(b.objectives[k] for k in objectives),
+                     "yes" if not why else "no: " + "; ".join(why)])
         slug = _slug(labels[id(r)])
         (out / f"best_{slug}.json").write_text(json.dumps(b.design.to_dict(), indent=2) + "\n")
         if not b.by_rule:
             notes.append(f"{labels[id(r)]}: no member meets {limits}")
         stored = c.sim.stored[id(r)]
         per_grasp.append([labels[id(r)], *(_grasp_cell(stored[g]) for g in task.names)])
-    table(tables.simple_table(["run", "by the rule", *(f"{f} (N)" for f in objectives)], rows), "best_designs")
+    table(tables.simple_table(["run", "by the rule", *(f"{f} (N)" for f in objectives), "built as simulated"], rows),
+          "best_designs")
     para("Each grasp over the last population: the share of members whose grasp reaches F_C as a unique settled "
          "state, and the lowest F_A and σ(F) among them (whether or not the member is feasible).")
     stat_rows = []
@@ -536,7 +549,8 @@ def _appendix_and_summary(doc: "_Doc", c: "_Context") -> None:
         table(tables.simple_table(["setting", "value"], _run_settings(run)))
 
     # `gripperopt study` writes the explorer first (report/explorer.py); the summary links it
-    _insert_summary(md, hb, summary_at, runs, robust_shares, task, explorer=(out / "explorer.html").exists())
+    _insert_summary(md, hb, summary_at, runs, robust_shares, task, explorer=(out / "explorer.html").exists(),
+                    buildable=c.sim.buildable)
 
 
 # One line on why our numbers differ from the paper's, wherever the paper's are quoted.
@@ -546,11 +560,12 @@ PAPER_DIFFERS = ("Ours differ because this model reads what the paper leaves ope
 
 
 def _insert_summary(md: list[str], hb: list[str], at: tuple[int, int], runs, robust_shares, task, *,
-                    explorer: bool = False) -> None:
+                    explorer: bool = False, buildable: dict | None = None) -> None:
     """Puts the summary (question, answer with numbers, seeds, fallbacks, what next) right after
     the provenance line."""
     text = answer_summary(runs, robust_shares=robust_shares,
-                          paper_mean_reduction_pct=PAPER_MEAN_F2_REDUCTION_PCT if is_paper(task) else None)
+                          paper_mean_reduction_pct=PAPER_MEAN_F2_REDUCTION_PCT if is_paper(task) else None,
+                          buildable=buildable)
     m = ["## Summary", "", f"**{QUESTION}**", ""]
     h = ['<section class="summary"><h2>Summary</h2>', f"<p><strong>{html.escape(QUESTION)}</strong></p>"]
     if text is None:

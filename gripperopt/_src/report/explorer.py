@@ -76,7 +76,7 @@ def read_runs(run_dirs: Sequence[str | Path]) -> list[Run]:
     if not runs:
         raise RunError("give at least one run folder")
     for r in runs[1:]:
-        if r.task != runs[0].task:
+        if r.task.without_build() != runs[0].task.without_build():
             raise RunError(f"the runs '{runs[0].path}' and '{r.path}' have different tasks ('{runs[0].task.name}' "
                            f"and '{r.task.name}'); allowed: runs of one task")
     for r in runs:
@@ -312,6 +312,30 @@ def _evaluations(run: Run, task: Task) -> list[list[float]]:
     return out
 
 
+def buildability(pool: Pool, designs: dict[int, Design]) -> dict[str, list]:
+    """index -> [can be built as simulated, the first reason it cannot, how many reasons] for every
+    feasible design of the pool (fab/buildable.py): a run made with --buildable has it as constraints,
+    so its feasible designs can; the others' are simulated again (~7 ms a design)."""
+    from ..fab.buildable import problems
+    from ..fab.settings import FabSettings
+    from ..sim.evaluate import evaluate
+    from ..sim.numerics import run_numerics
+
+    out: dict[str, list] = {}
+    task = pool.task.without_build()
+    for i, d in designs.items():
+        if not pool.feasible[i]:
+            continue
+        run = pool.runs[int(pool.run_of[i])]
+        if run.task.build is not None:
+            out[str(i)] = [True, "", 0]
+            continue
+        ev = evaluate(d, numerics=run_numerics(run.config.get("physics")), task=task)
+        found = problems(d, task, ev.grasps, FabSettings())
+        out[str(i)] = [not found, found[0].text if found else "", len(found)]
+    return out
+
+
 @dataclasses.dataclass(frozen=True)
 class ExplorerResult:
     path: Path
@@ -351,6 +375,11 @@ def build_explorer(run_dirs: Sequence[str | Path], out_path: str | Path, *, rend
         except GripperoptError as e:  # a stored row that is no design (should not happen)
             notes.append(f"row {int(pool.row_of[i])} of {runs[int(pool.run_of[i])].path}: {e}")
     schematics = {str(i): schematic_geometry(d) for i, d in designs.items()}
+    built = buildability(pool, designs)
+    cannot = sum(1 for v in built.values() if not v[0])
+    if cannot:
+        notes.append(f"{cannot} of {len(built)} feasible designs cannot be built as simulated (marked in the panel; "
+                     "gripperopt fabricate --check says why)")
     pre = [i for i in precomputed_set(pool, cap) if i in designs]
     extra: dict[str, dict[str, Any]] = {}
     for k, i in enumerate(pre):
@@ -381,7 +410,7 @@ def build_explorer(run_dirs: Sequence[str | Path], out_path: str | Path, *, rend
                  "force_min": {g.name: g.force_min for g in task.grasps}},
         "rule": rule_spec(task),
         "forces": list(SHOWN_FORCES), "bound_tol": BOUND_TOL, "contact_min": CONTACT_MIN_N, "diff_tol": DIFF_TOL,
-        "cap": cap, "rendered": bool(render), "precomputed": extra, "schematics": schematics,
+        "cap": cap, "rendered": bool(render), "precomputed": extra, "schematics": schematics, "buildable": built,
         "evaluations": [_evaluations(r, task) for r in runs] if evaluations else None,
         "notes": notes,
     }
@@ -706,7 +735,11 @@ function renderPanel(i) {
   const feas = val(i, "feasible");
   let h = `<div id="pick-id" data-index="${i}" data-run="${POOL[i].run}" data-row="${row}"><b>${esc(label(i))}</b> `
     + (feas ? `<span class="ok">feasible</span>` : `<span class="bad">infeasible: ${esc(val(i, "reason"))}</span>`)
-    + (state.rulePick === i ? ` &nbsp;<span>★ the rule's pick</span>` : "") + "</div>";
+    + (state.rulePick === i ? ` &nbsp;<span>★ the rule's pick</span>` : "")
+    + (D.buildable[String(i)] ? (D.buildable[String(i)][0] ? ` &nbsp;<span class="ok" id="pick-buildable">buildable</span>`
+       : ` &nbsp;<span class="bad" id="pick-buildable" title="${esc(D.buildable[String(i)][1])}">cannot be built as simulated: `
+         + `${esc(D.buildable[String(i)][1])}${D.buildable[String(i)][2] > 1 ? ` (+${D.buildable[String(i)][2] - 1} more)` : ""}</span>`) : "")
+    + "</div>";
   h += `<div><button id="pin-a">pin as A</button><button id="pin-b">pin as B</button>`
     + `<button id="dl-json">download design JSON</button>`
     + GR.map(g => `<button class="dl-mjcf" data-grasp="${g}" ${pre ? "" : "disabled"}>MJCF (${esc(g)})</button>`).join("")

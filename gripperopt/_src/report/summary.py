@@ -317,12 +317,15 @@ def _answer_rows(runs) -> list[tuple] | None:
 
 
 def answer_summary(runs, *, robust_shares: dict[int, float] | None = None,
-                   paper_mean_reduction_pct: float | None = None) -> list[str] | None:
+                   paper_mean_reduction_pct: float | None = None,
+                   buildable: dict[int, list[str]] | None = None) -> list[str] | None:
     """The report's first section as sentences: the answer to :data:`QUESTION` with its numbers
     (the best design's sum of F_A objectives, the paper's f1 + f2, fixed against variable; per
     seed and as a median over seeds), how the mean enveloping-grasp F_A reads beside it, how many
     seeds it rests on, whether the best designs are the rule's or fallbacks, how robust they are
-    (``robust_shares``: id(run) -> feasible share under perturbations), and what to read next.
+    (``robust_shares``: id(run) -> feasible share under perturbations), whether they can be built as
+    simulated (``buildable``: id(run) -> the reasons they cannot, fab/buildable.py; empty: they can),
+    and what to read next.
     None when the runs hold no fixed/variable pair of one seed."""
     rows = _answer_rows(runs)
     if rows is None:
@@ -383,6 +386,19 @@ def answer_summary(runs, *, robust_shares: dict[int, float] | None = None,
             out.append("How robust the best designs are (feasible share under the report's perturbations of "
                        "stiffness, object size and target force): " + ", ".join(parts) + "; a design that rarely "
                        "stays feasible is a weak basis for the comparison above.")
+    if buildable:
+        parts = []
+        for seed, _, _, _, *pair in rows:
+            for r, b in pair:
+                if b is not None and id(r) in buildable:
+                    why = buildable[id(r)]
+                    parts.append(f"{r.mode} (seed {seed}) " + ("yes" if not why else f"no ({why[0]}"
+                                                               + (f"; {len(why) - 1} more" if len(why) > 1 else "") + ")"))
+        if parts:
+            made = any(r.task.build is not None for r in runs)
+            out.append("Can the best designs be built as simulated (gripperopt fabricate --check: no printed part in "
+                       "an object at a settled grasp, catalogue springs)? " + "; ".join(parts) + "."
+                       + ("" if made else " These runs did not ask for it; --buildable makes it two constraints."))
     out.append("Read next: Fig. 6 (the last populations' trade-offs), 'Best designs' (their forces), "
                "'Robustness of the best designs', and the run settings in the appendix.")
     return out

@@ -144,6 +144,10 @@ class Task:
         """Variable mode's stiffness sets in parameter order: enveloping grasps first, then pinch."""
         return tuple(g.object.stiffness for t in GRASP_TYPES for g in self.grasps if g.type == t)
 
+    def without_build(self) -> "Task":
+        """The task's grasps alone (its ``build`` rule is the run's ask, not a grasp)."""
+        return self if self.build is None else dataclasses.replace(self, build=None)
+
     def with_objects(self, objects: Mapping[str, GraspObject]) -> "Task":
         """The task with some grasps' objects replaced (by grasp name; name, type and stiffness set kept)."""
         for n in objects:
@@ -180,7 +184,7 @@ def paper_task() -> Task:
 
 
 def is_paper(task: Task | None) -> bool:
-    return task is None or dataclasses.replace(task, description="", build=None) == \
+    return task is None or dataclasses.replace(task.without_build(), description="") == \
         dataclasses.replace(paper_task(), description="")
 
 
