@@ -117,6 +117,9 @@ _LAZY = {
     "pick_design": ("gripperopt._src.report.explorer", "pick"),
     "read_runs": ("gripperopt._src.report.explorer", "read_runs"),
     # fabrication: parts, springs, drawings, BOM (the `fab` extra: build123d, trimesh, manifold3d)
+    "BuildRule": ("gripperopt._src.fab.buildable", "BuildRule"),
+    "buildable_problems": ("gripperopt._src.fab.buildable", "problems"),
+    "check_buildable": ("gripperopt._src.fab.fabricate", "check"),
     "FabResult": ("gripperopt._src.fab.fabricate", "FabResult"),
     "FabSettings": ("gripperopt._src.fab.settings", "FabSettings"),
     "FabricationError": ("gripperopt._src.fab.settings", "FabricationError"),
@@ -150,6 +153,8 @@ _LAZY = {
     "tables": ("gripperopt._src.report.tables", None),
     "cli": ("gripperopt._src.cli.main", None),
     "fab_parts": ("gripperopt._src.fab.parts", None),
+    "fab_outline": ("gripperopt._src.fab.outline", None),
+    "buildable": ("gripperopt._src.fab.buildable", None),
     "springs": ("gripperopt._src.fab.springs", None),
 }
 

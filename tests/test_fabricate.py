@@ -198,22 +198,26 @@ def test_fabricate_writes_sound_files(tmp_path):
         assert rel < STEP_VOLUME_REL, f"{name}.step reads back {back.volume:.3f} mm³ vs {solid.volume:.3f} ({rel:.2e})"
     # this design's box rests on the palm over joint 1 (L0 = 15 mm = the box's half width): the joint's
     # hardware (the palm's wrap disc, phalanx 1's lugs) is where the model has only a massless circle
-    assert set(res.interference) == {"box"} and set(res.interference["box"]) == {"palm", "R_phalanx1"}, res.interference
+    assert set(res.interference) == {"box"} and set(res.interference["box"]) == {"palm", "phalanx1"}, res.interference
     assert "box: palm reaches" in (out / "README.md").read_text()
     asm = build123d.import_step(str(out / "assembly_rest.step"))
     assert len(asm.solids()) == 7, f"the assembly has {len(asm.solids())} solids, not palm + 2 x 3 phalanges"
-    # spring sheet: one row per joint and stiffness set; S and the angle from the design and the grasps
+    # spring sheet: per joint a base spring (the softer set) and a lock spring (the difference) for the
+    # stiffer set; S and the angle from the design and the grasps
     rows = list(csv.DictReader(open(out / "springs.csv")))
-    assert sorted((r["joint"], r["set"]) for r in rows) == [(str(j), s) for j in (1, 2, 3) for s in ("SE", "SP")]
+    for j in (1, 2, 3):
+        se, sp = design[f"SE{j}"], design[f"SP{j}"]
+        mine = {r["set"]: float(r["S_Nm_per_rad"]) for r in rows if r["joint"] == str(j)}
+        stiffer = "SE" if se > sp else "SP"
+        assert mine == {"base": min(se, sp), f"lock {stiffer}": abs(se - sp)}, (j, mine)
     for r in rows:
-        assert float(r["S_Nm_per_rad"]) == design[f"{r['set']}{r['joint']}"]
         if r["wire_d_mm"]:
             k = g.torsion_rate(float(r["wire_d_mm"]) * 1e-3, float(r["coil_D_mm"]) * 1e-3, float(r["active_coils"]))
             assert math.isclose(k, float(r["rate_Nm_per_rad"]), rel_tol=1e-3)
             assert float(r["coil_D_mm"]) + float(r["wire_d_mm"]) <= 2 * float(r["R_mm"]) + 1e-9
         elif float(r["S_Nm_per_rad"]) > 0:
             assert r["flags"], f"joint {r['joint']} {r['set']}: no spring and no flag saying why"
-    sp3 = next(r for r in rows if r["joint"] == "3" and r["set"] == "SP")  # 1.901 N·m/rad on R3 = 4.9 mm
+    sp3 = next(r for r in rows if r["joint"] == "3" and r["set"] == "lock SP")  # 1.901 N·m/rad on R3 = 4.9 mm
     assert "too-stiff" in sp3["flags"], sp3
     # BOM: the tendon's length at rest is the model's
     bom = list(csv.DictReader(open(out / "bom.csv")))
@@ -222,7 +226,7 @@ def test_fabricate_writes_sound_files(tmp_path):
     tendon = next(r for r in bom if r["item"] == "tendon")
     assert f"rest {rest:.1f} mm" in tendon["description"], tendon
     assert {r["item"] for r in bom} >= {"palm", "phalanx1", "phalanx2", "phalanx3", "pin joint 1", "pin joint 2",
-                                        "pin joint 3"}
+                                        "pin joint 3", "lock joint 1 (SE)", "lock joint 2 (SP)", "lock joint 3 (SP)"}
     # drawings: SVG that parses, with the design's values to 0.1 mm
     palm_svg = ET.parse(out / "palm_drawing.svg").getroot()
     texts = " ".join(t.text or "" for t in palm_svg.iter("{http://www.w3.org/2000/svg}text"))
@@ -269,7 +273,7 @@ def test_errors_are_one_line_and_write_nothing(tmp_path):
     # settings: one line naming the field, the value and what is allowed
     with pytest.raises(g.FabricationError, match=r"pin_diameter_mm = 9 is not allowed; it must be a number in \[0.5, 6\]"):
         g.fab_settings_from_dict({"pin_diameter_mm": 9})
-    with pytest.raises(g.FabricationError, match=r"min_wall is not a setting; allowed: pin_diameter_mm"):
+    with pytest.raises(g.FabricationError, match=r"min_wall is not a setting; allowed: buildable, pin_diameter_mm"):
         g.load_fab_settings(tmp_path / "bad.toml")
     with pytest.raises(g.FabricationError, match="phalanx3: joint 3's wrap disc"):
         g.build_parts(g.preset("paper-fixed-best"), g.fab_settings_from_dict({"min_wall_mm": 1.5, "tendon_clearance_mm": 0.0}))

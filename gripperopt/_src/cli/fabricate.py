@@ -97,8 +97,5 @@ def fabricate(
     except OSError as e:
         raise UserError(f"-o/--out '{out}' cannot be written: {e.strerror or e}") from None
     typer.echo(f"wrote {len(res.files)} files to {out} in {res.seconds:.1f} s (see {out}/README.md)")
-    for w in res.warnings():
+    for w in res.warnings():  # why the printed hand would not grasp as simulated (fabricate --check's lines)
         typer.echo(f"warning: {w}")
-    for r in res.springs:
-        if r.flags:
-            typer.echo(f"spring joint {r.joint} ({r.stiffness_set}): {' '.join(r.flags)}: {r.note}")

@@ -48,17 +48,19 @@ def bom_rows(parts, rows: list[SpringRow], lengths: dict[str, float], files: dic
                     "description": "printed part; the left finger's is the same part turned over (it is symmetric "
                                    "in the pin direction)",
                     "size": f"body {dm.u1[k] - dm.u0[k]:.1f} x {dm.W:.1f} x {depth:.1f} mm", "file": files.get(f"phalanx{i}", "")})
-    body = {}
+    bodies: dict[int, list[float]] = {}  # the springs on each joint's pin, one per seat (springs.SEATS)
     for r in rows:
         if r.spring is not None:
-            body[r.joint] = max(body.get(r.joint, 0.0), r.spring.body_mm)
+            bodies.setdefault(r.joint, []).append(r.spring.body_mm)
     for j in (1, 2, 3):
-        extra = body.get(j, 0.0)
-        length = depth + (extra + 1.0 if extra else 0.0)
+        on_pin = bodies.get(j, [])
+        length = depth + sum(b + 1.0 for b in on_pin)
         out.append({"item": f"pin joint {j}", "qty": 2,
                     "description": f"steel dowel pin (bore {2 * st.bore_radius:.1f} mm; R{j} = {dm.R[j - 1]:.1f} mm is "
                                    "the tendon's wrap radius around it)"
-                                   + ("; longer by the spring's body, which sits on it beside the part" if extra else ""),
+                                   + ("" if not on_pin else "; longer by the spring's body, which sits on it beside the "
+                                      "part" if len(on_pin) == 1 else "; longer by both springs' bodies, one on each "
+                                      "side of the finger"),
                     "size": f"d {st.pin_diameter_mm:.1f} x {length:.1f} mm", "file": ""})
     for r in rows:
         if r.spring is None:
@@ -71,6 +73,13 @@ def bom_rows(parts, rows: list[SpringRow], lengths: dict[str, float], files: dic
                                    + (f" ({r.note})" if r.note else ""),
                     "size": f"wire {sp.wire_mm:.2f}, mean coil {sp.coil_mm:.1f}, {sp.coils:g} coils, legs {sp.leg_mm:.1f} mm",
                     "file": "springs.csv"})
+    for r in rows:
+        if r.stiffness_set.startswith("lock"):
+            out.append({"item": f"lock joint {r.joint} ({r.stiffness_set.split()[-1]})", "qty": 2,
+                        "description": "a pawl on the joint's parent part that holds the lock spring's free leg, "
+                                       f"engaged with the finger open for the {r.stiffness_set.split()[-1]} grasps "
+                                       "(not designed here: its actuation is the paper's open question)",
+                        "size": "", "file": ""})
     rest = lengths.get("rest", math.nan)
     grasp_text = ", ".join(f"{k} {v:.1f} mm" for k, v in lengths.items() if k != "rest")
     out.append({"item": "tendon", "qty": 2,

@@ -195,7 +195,7 @@ def rule_from_table(table: Any, *, where: str = "[fabrication]") -> BuildRule | 
     on = table.get("buildable", False)
     if not isinstance(on, bool):
         raise FabricationError(f"buildable = {on!r} is not allowed; it must be true or false", setting="buildable")
-    settings = settings_from_dict({k: v for k, v in table.items() if k != "buildable"}, where=where)
+    settings = settings_from_dict({k: v for k, v in table.items() if k != "buildable"}, where=where, also=("buildable",))
     return BuildRule(settings) if on else None
 
 

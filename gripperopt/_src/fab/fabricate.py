@@ -86,22 +86,20 @@ def spring_sheet_md(design: Design, rows, settings: FabSettings) -> str:
              f"diameter under load >= the bore, body (n + 1) d <= {springs.SPRING_BODY_MAX:g} mm; legs reach "
              f"{springs.LEG_EXTRA:g} mm past the next part's near end.", ""]
     if design.mode == "variable":
-        lines += ["Variable mode: one spring per stiffness set; the mechanism that switches between them is not "
-                  "designed here (see the ratio column).", ""]
-    lines += ["| joint | set | S (N·m/rad) | ratio to the first set | angle (deg) | torque (N·mm) | R (mm) | wire d (mm) | coil D (mm) | "
+        lines += ["Variable mode: each joint has two spring seats, one on each side of the finger on its pin. The "
+                  "base spring (the softer set's stiffness) is engaged in every grasp; the lock spring (the stiffer "
+                  "set's S less the base's) sits in the other seat, and a lock (a pawl on the joint's parent part that "
+                  "holds the lock spring's free leg, engaged with the finger open) adds it for the stiffer set's grasps "
+                  "only. A set within 2 % of the base needs no lock spring. The pawl itself is not designed here (see "
+                  "the BOM); both springs are checked against the catalogue and at the largest angle of the grasps "
+                  "in which they are engaged.", ""]
+    lines += ["| joint | spring | S (N·m/rad) | engaged in | angle (deg) | torque (N·mm) | R (mm) | wire d (mm) | coil D (mm) | "
               "coils | leg (mm) | k (N·m/rad) | stress / limit (MPa) | flags |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    first = {}
     for r in rows:
-        first.setdefault(r.joint, r)
-    for r in rows:
-        ratio = ""
-        base = first[r.joint]
-        if design.mode == "variable" and r is not base:
-            ratio = (f"{r.stiffness_set}/{base.stiffness_set} = {r.S / base.S:.3g}" if base.S > 0 else
-                     f"{r.stiffness_set}/{base.stiffness_set}: {base.stiffness_set} = 0")
+        engaged = "every grasp" if r.stiffness_set in ("S", "base") else f"the {r.stiffness_set.split()[-1]} grasps"
         sp = r.spring
-        cells = [str(r.joint), r.stiffness_set, f"{r.S:g}", ratio, f"{r.angle_deg:.1f} ({r.grasp})", f"{1e3 * r.torque:.2f}",
+        cells = [str(r.joint), r.stiffness_set, f"{r.S:g}", engaged, f"{r.angle_deg:.1f} ({r.grasp})", f"{1e3 * r.torque:.2f}",
                  f"{r.radius_mm:.1f}"]
         if sp is None:
             cells += ["-"] * 6
@@ -112,7 +110,8 @@ def spring_sheet_md(design: Design, rows, settings: FabSettings) -> str:
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "Flags: `no-fit` no catalogue spring fits the joint radius; `too-soft` S is below the softest spring "
               "that fits; `too-stiff` above the stiffest; `stress` over the stress limit at the largest angle; `rate` "
-              f"no spring within {100 * springs.RATE_TOLERANCE:g} % of S.", ""]
+              f"no spring within {100 * springs.RATE_TOLERANCE:g} % of S; `no-seat` more springs than the joint's "
+              f"{springs.SEATS} seats.", ""]
     return "\n".join(lines)
 
 

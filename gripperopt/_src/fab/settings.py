@@ -48,7 +48,7 @@ LIMITS: dict[str, tuple[float, float, str]] = {
 }
 
 
-def settings_from_dict(data: Mapping[str, Any], *, where: str = "[fabrication]") -> FabSettings:
+def settings_from_dict(data: Mapping[str, Any], *, where: str = "[fabrication]", also: tuple[str, ...] = ()) -> FabSettings:
     """Settings from a mapping (a TOML table); unknown keys, non-numbers and values outside
     :data:`LIMITS` raise :class:`FabricationError` naming the field, the value and what is allowed."""
     if not isinstance(data, Mapping):
@@ -56,7 +56,7 @@ def settings_from_dict(data: Mapping[str, Any], *, where: str = "[fabrication]")
     values = {}
     for key, value in data.items():
         if key not in LIMITS:
-            raise FabricationError(f"{where} {key} is not a setting; allowed: {', '.join(('buildable',) + tuple(LIMITS))}",
+            raise FabricationError(f"{where} {key} is not a setting; allowed: {', '.join(also + tuple(LIMITS))}",
                                    setting=key)
         lo, hi, _ = LIMITS[key]
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
@@ -81,7 +81,7 @@ def load_settings(path: str | Path) -> FabSettings:
         raise FabricationError(f"--config '{path}' has no [fabrication] table; allowed keys in it: {', '.join(LIMITS)}")
     try:  # a run file's switch for the optimiser (buildable.py) is no manufacturing setting
         return settings_from_dict({k: v for k, v in table.items() if k != "buildable"} if isinstance(table, Mapping)
-                                  else table)
+                                  else table, also=("buildable",))
     except FabricationError as e:
         e.flag = f"--config {path} [fabrication]"
         raise
