@@ -81,14 +81,13 @@ def symmetry_problems(dm: Dims, st: FabSettings) -> list[Problem]:
     out = []
     for i, ((ox, _), (ux, _), (nx, _)) in enumerate(_frames(dm.layout, (0.0, 0.0, 0.0), +1)):
         nI, nO = dm.n_c[i] + dm.W / 2, dm.n_c[i] - dm.W / 2
-        local = [(dm.u0[i], nI), (dm.u0[i], nO), (dm.u1[i], nI), (dm.u1[i], nO)]
-        r0 = rl if i == 0 else wrap_radius(dm, st, i)
-        circle = [(math.cos(2 * math.pi * k / 36), math.sin(2 * math.pi * k / 36)) for k in range(37)]
-        local += [(r0 * c, r0 * s) for c, s in circle]
+        x = lambda u, n: ox * 1e3 + u * ux + n * nx  # noqa: E731 - world x of (u, n) in phalanx i's frame
+        corners = [x(dm.u0[i], nI), x(dm.u0[i], nO), x(dm.u1[i], nI), x(dm.u1[i], nO)]
+        # a circle's leftmost point is its centre's x less its radius (u and n are unit vectors)
+        circles = [x(0.0, 0.0) - (rl if i == 0 else wrap_radius(dm, st, i))]
         if dm.next_joint[i] is not None:
-            ju, jn = dm.next_joint[i]
-            local += [(ju + rl * c, jn + rl * s) for c, s in circle]
-        x_min = min(ox * 1e3 + u * ux + n * nx for u, n in local)
+            circles.append(x(*dm.next_joint[i]) - rl)
+        x_min = min(corners + circles)
         if x_min < -1e-6:
             out.append(Problem("build.parts", -x_min,
                                f"phalanx{i + 1} collides with the other finger at rest: it reaches x = {x_min:.1f} mm, "
@@ -159,22 +158,19 @@ class BuildRule:
 
     constraint_names = CONSTRAINTS
 
-    def constraints(self, design, task, grasps: Mapping[str, Any]) -> dict[str, float]:
-        """``build.parts`` and ``build.springs``: the largest wall or intrusion shortfall (mm) and the
-        springs' summed violation, each 0 when there is none (g <= 0: satisfied)."""
-        found = problems(design, task, grasps, self.settings)
+    def problems(self, design, task, grasps: Mapping[str, Any]) -> list[Problem]:
+        """:func:`problems` with this rule's settings."""
+        return problems(design, task, grasps, self.settings)
+
+    @staticmethod
+    def constraints(found: list[Problem]) -> dict[str, float]:
+        """``build.parts`` and ``build.springs`` from :meth:`problems`: the largest wall or intrusion
+        shortfall (mm) and the springs' summed violation, each 0 when there is none (g <= 0: satisfied)."""
         out = {}
         for name in CONSTRAINTS:
             v = [p.violation for p in found if p.constraint == name]
             out[name] = (max(v) if name == "build.parts" else sum(v)) if v else 0.0
         return out
-
-    def describe(self, name: str, design, task, grasps: Mapping[str, Any]) -> str:
-        """A violated constraint in words: its first problem."""
-        for p in problems(design, task, grasps, self.settings):
-            if p.constraint == name:
-                return f"constraint {name}: {p.text}"
-        return f"constraint {name}"
 
     def table(self) -> dict[str, Any]:
         """The run's ``[fabrication]`` table (config.toml)."""

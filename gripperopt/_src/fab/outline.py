@@ -288,16 +288,15 @@ def sample_discs(ol: Outline) -> Discs:
 
 
 def posed_centres(discs: Discs, layout: FingerLayout, q) -> np.ndarray:
-    """The discs' centres in the world (x, z), mm, with the right finger at joint angles ``q`` (rad)."""
+    """The discs' centres in the world (x, z), mm, with the right finger at joint angles ``q`` (rad):
+    world = origin + Z u - X n in each phalanx's frame (X = -n), the palm's as they are."""
     from ..sim.geometry import _frames
 
-    out = discs.centres.copy()
-    for i, ((ox, oz), (ux, uz), (nx, nz)) in enumerate(_frames(layout, q, +1), start=1):
-        m = discs.part == i
-        X, Z = discs.centres[m, 0], discs.centres[m, 1]
-        out[m, 0] = ox * MM + Z * ux - X * nx
-        out[m, 1] = oz * MM + Z * uz - X * nz
-    return out
+    table = [(0.0, 0.0, 0.0, 1.0, -1.0, 0.0)]  # the palm: u = +z, n = -x, so world = (X, Z)
+    table += [(ox * MM, oz * MM, ux, uz, nx, nz) for (ox, oz), (ux, uz), (nx, nz) in _frames(layout, q, +1)]
+    T = np.array(table)[discs.part]  # (M, 6)
+    X, Z = discs.centres[:, 0], discs.centres[:, 1]
+    return np.column_stack([T[:, 0] + Z * T[:, 2] - X * T[:, 4], T[:, 1] + Z * T[:, 3] - X * T[:, 5]])
 
 
 def depths(discs: Discs, layout: FingerLayout, q, section: tuple[bool, float, float], z_mm: float) -> dict[str, float]:

@@ -18,6 +18,7 @@ A spring sits on its joint's pin (wound round it, beside the part), so it must f
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -140,6 +141,7 @@ def _best_many(S, theta, R_mm, bore_mm: float, leg_mm) -> list[Spring | None]:
     return out
 
 
+@functools.lru_cache(maxsize=64)  # a design asks for each of its joints' range once per spring
 def rate_range(R_mm: float, bore_mm: float) -> tuple[float, float] | None:
     """(softest, stiffest) rate of any music-wire spring in the catalogue that fits a joint of
     radius R_mm on a bore of bore_mm (N·m/rad), or None when none fits."""

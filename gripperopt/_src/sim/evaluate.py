@@ -161,8 +161,9 @@ def _grasp_numerics(num: Numerics, g: Grasp) -> Numerics:
 
 
 def objectives_and_constraints(design: Design, grasps: dict[str, GraspResult], numerics: Numerics,
-                               task: Task | None = None) -> tuple[dict, dict]:
-    """The task's objectives (NaN for a grasp that failed) and constraints (g <= 0 satisfied)."""
+                               task: Task | None = None, *, build_problems=None) -> tuple[dict, dict]:
+    """The task's objectives (NaN for a grasp that failed) and constraints (g <= 0 satisfied).
+    ``build_problems``: the task's build rule's problems when the caller has them already."""
     task = task or _PAPER
     # A failed grasp has no F_A at |F| = F_C and so no objectives: NaN (null in JSON).
     nan = math.nan
@@ -197,7 +198,8 @@ def objectives_and_constraints(design: Design, grasps: dict[str, GraspResult], n
         con[f"{spec.name}.norm"] = norm_g(grasps[spec.name], spec)
     con["bounds"] = excess
     if task.build is not None:  # the run asks for buildable designs (fab/buildable.py)
-        con.update(task.build.constraints(design, task, grasps))
+        found = build_problems if build_problems is not None else task.build.problems(design, task, grasps)
+        con.update(task.build.constraints(found))
     return obj, con
 
 
@@ -209,8 +211,6 @@ def describe_violation(name: str, design: Design, grasps: dict[str, GraspResult]
                 f"limit of {L_FINGER_MAX_MM:g} mm")
     if name == "bounds":
         return "constraint bounds: a parameter lies outside its Table I range"
-    if task.build is not None and name in task.build.constraint_names:
-        return task.build.describe(name, design, task, grasps)
     grasp_name, key = name.rsplit(".", 1)
     spec, g = task.grasp(grasp_name), grasps[grasp_name]
     gap = g.gaps.get(key, 0.0)
@@ -267,10 +267,14 @@ def checked_evaluation(design: Design, grasps: Mapping[str, GraspResult], *, num
 
 def _evaluation(design: Design, grasps: dict[str, GraspResult], num: Numerics, task: Task,
                 wall_time: float) -> Evaluation:
-    objectives, constraints = objectives_and_constraints(design, grasps, num, task)
+    found = task.build.problems(design, task, grasps) if task.build is not None else None
+    objectives, constraints = objectives_and_constraints(design, grasps, num, task, build_problems=found)
+    built = set(task.build.constraint_names) if task.build is not None else set()
     reasons = [f"{n}: {g.reason}" for n, g in grasps.items() if not g.feasible]
     reasons += [describe_violation(k, design, grasps, task) for k, v in constraints.items()
-                if v > 0 and not k.endswith(".norm")]
+                if v > 0 and not k.endswith(".norm") and k not in built]
+    if found:  # the build rule's problems, in its words
+        reasons += [f"constraint {p.constraint}: {p.text}" for p in found]
     return Evaluation(
         design=design,
         grasps=grasps,

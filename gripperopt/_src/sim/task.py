@@ -95,8 +95,8 @@ class Task:
     grasps: tuple[Grasp, ...]
     description: str = ""
     # The run's ask for buildable designs (fab/buildable.py's BuildRule, set from its [fabrication]
-    # table; None: off): its ``constraint_names`` follow the task's, ``constraints(design, task,
-    # grasps)`` gives them (evaluate.py). Not part of the task file: config.toml records it.
+    # table; None: off): its ``constraint_names`` follow the task's; evaluate.py gives them from its
+    # ``problems(design, task, grasps)``. Not part of the task file: config.toml records it.
     build: Any = None
 
     @property
