@@ -81,7 +81,7 @@ def test_every_flag_has_complete_help_and_shows_its_default(capsys):
                 assert f"[default: {p.default}]" in " ".join(out.split()), f"{name}: no default shown for {p.opts}"
     code, out, _ = call(capsys, "optimize", "--help")
     flat = " ".join(out.split())
-    assert "and [algorithm], [physics] and [robustness] tables; flags given win over it" in flat  # was cut at "[algorithm]"
+    assert "and [algorithm], [physics], [robustness] and [fabrication] tables; flags given win over it" in flat  # was cut at "[algorithm]"
     for text in ("default: quick", "default: 1", "default: one per core", "default: the preset's"):
         assert text in flat, text
     code, out, _ = call(capsys, "export-mjcf", "--help")

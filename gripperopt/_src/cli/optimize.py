@@ -57,7 +57,7 @@ def robustness_table(file_table, samples: Optional[int]):
 
 def buildable_option():
     """--buildable (optimize and study): only designs that can be built as simulated (docs/fabrication.md)."""
-    return typer.Option(None, "--buildable", is_flag=True,
+    return typer.Option(False, "--buildable",
                         help="only designs that can be built as simulated: no printed part reaches into a grasped "
                              "object at the settled grasps, and every joint's stiffness is a catalogue spring that "
                              "fits it (two constraints; a run file's [fabrication] table sets pin, clearance, wall "
@@ -132,7 +132,7 @@ def optimize(
     task_file: Optional[Path] = task_option(),
     robust_samples: Optional[int] = robust_samples_option(),
     polish: Optional[int] = polish_option(),
-    buildable: Optional[bool] = buildable_option(),
+    buildable: bool = buildable_option(),
     trust_pickle: bool = typer.Option(False, "--trust-pickle",
                                       help="with --resume: read a checkpoint.pkl written by a gripperopt before "
                                            "2026-12-17; unpickling it runs code from the folder, so only for a "
@@ -147,7 +147,7 @@ def optimize(
     if resume_dir is not None:
         _resume(resume_dir, {"--mode": mode, "--out": out, "--search": preset, "--pop": pop, "--seed": seed,
                              "--config": config, "--task": task_file, "--robust-samples": robust_samples,
-                             "--polish": polish, "--buildable": buildable}, gens=gens, spec=runner_spec(workers, scheduler), quiet=quiet,
+                             "--polish": polish, "--buildable": buildable or None}, gens=gens, spec=runner_spec(workers, scheduler), quiet=quiet,
                 trust_pickle=trust_pickle)
         return
     if trust_pickle:

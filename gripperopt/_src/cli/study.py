@@ -38,7 +38,7 @@ def study(
     task_file: Optional[Path] = task_option(),
     robust_samples: Optional[int] = robust_samples_option(),
     polish: Optional[int] = polish_option(),
-    buildable: Optional[bool] = buildable_option(),
+    buildable: bool = buildable_option(),
     no_render: bool = typer.Option(False, "--no-render", help="skip the renderings in the report"),
     quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
     fabricate: bool = typer.Option(False, "--fabricate",
@@ -65,7 +65,7 @@ def study(
     seed_list = [seed + k for k in range(seeds)]
     task = resolve_task(task_file)
     asked = {"--search": preset, "--pop": pop, "--gens": gens, "--robust-samples": robust_samples, "--polish": polish,
-             "--buildable": buildable}
+             "--buildable": buildable or None}
     with flags(SETTING_FLAGS):
         configs = {(m, s): make_config(mode=m, preset=preset or DEFAULT_PRESET, seed=s, pop_size=pop, n_gen=gens, task=task,
                                        algorithm=algorithm_table(None, polish),
