@@ -154,6 +154,7 @@ _LAZY = {
     "cli": ("gripperopt._src.cli.main", None),
     "fab_parts": ("gripperopt._src.fab.parts", None),
     "fab_outline": ("gripperopt._src.fab.outline", None),
+    "fab_bom": ("gripperopt._src.fab.bom", None),
     "buildable": ("gripperopt._src.fab.buildable", None),
     "springs": ("gripperopt._src.fab.springs", None),
 }

@@ -1,0 +1,205 @@
+"""Behaviour tests with answers computed apart from the code under test (issue 34): the tendon's
+turning at each joint from MuJoCo's own wrap points, the pinch start from the pads' geometry, the
+coil under wind-up, both fingers' tendon lengths from MuJoCo's ``ten_length``, a checkpoint with each
+stored item removed, a survival whose put-off check fails."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+import gripperopt as g
+
+ANGLE_TOL_RAD = 1e-9  # the tendon's turning: the same path, two ways of adding it up
+HEIGHT_TOL_M = 1e-12  # the pinch start: the same corners, by hand
+LENGTH_TOL_MM = 1e-9
+
+
+def _posed(design, q, obj="box"):
+    gm = g.compile_grasp_model(design, obj)
+    sim = g.GraspSimulator(gm)
+    for rows in gm.finger_qadr:
+        sim.d.qpos[rows] = q
+    mujoco.mj_forward(gm.model, sim.d)
+    return gm, sim
+
+
+def _turnings_by_arcs(m, d, tendon: int) -> np.ndarray:
+    """Phi_1..3 (rad) of one tendon, actuator to fingertip: at each site the angle between the straight
+    parts in and out; on each wrapped circle the arc between its two tangent points seen from its
+    centre (geom_xpos), which is the turning of a string wrapped on it."""
+    adr, num = int(d.ten_wrapadr[tendon]), int(d.ten_wrapnum[tendon])
+    pts = d.wrap_xpos.reshape(-1, 3)[adr:adr + num][::-1][:, [0, 2]]
+    obj = d.wrap_obj.reshape(-1)[adr:adr + num][::-1]
+    # the straight parts' headings, the actuator's (straight up into the exit) first
+    heading = [math.pi / 2]
+    turn_at = {}  # index of a point -> turning there
+    k = 0
+    while k < len(pts) - 1:
+        if obj[k] >= 0 and obj[k + 1] == obj[k]:  # an arc on circle obj[k]
+            c = d.geom_xpos[obj[k]][[0, 2]]
+            a0, a1 = (math.atan2(*(pts[j] - c)[::-1]) for j in (k, k + 1))
+            turn_at[k + 0.5] = abs((a1 - a0 + math.pi) % (2 * math.pi) - math.pi)
+            k += 1
+            continue
+        v = pts[k + 1] - pts[k]
+        h = math.atan2(v[1], v[0])
+        if obj[k] < 0:  # a site: the tendon turns there from the last heading to this one
+            turn_at[k] = abs((h - heading[-1] + math.pi) % (2 * math.pi) - math.pi)
+        heading.append(h)
+        k += 1
+    sites = [i for i in range(len(pts)) if obj[i] < 0]  # exit, p1a, p1b, p2a, p2b, p3a, p3b
+    cum = lambda upto: sum(t for i, t in turn_at.items() if i <= upto)  # noqa: E731
+    # the part crossing joint 1 leaves circle 1 (just before p1a); joint 2's leaves p1b; joint 3's leaves p2b
+    return np.array([cum(sites[1] - 0.5), cum(sites[2]), cum(sites[4])])
+
+
+@pytest.mark.parametrize("name", ["paper-fixed-best", "paper-variable-best"])
+def test_tendon_turning_at_each_joint_from_the_wrap_points(name):
+    design = g.preset(name)
+    layout = g.geometry.finger_layout(g.to_si(design, None))
+    for frac in (0.0, 0.3, 0.7):
+        q = [frac * qm for qm in layout.q_max]
+        gm, sim = _posed(design, q)
+        for side in (0, 1):
+            want = _turnings_by_arcs(gm.model, sim.d, int(gm.tendons[side]))
+            got = sim.tendon_turns(side)
+            assert np.all(np.abs(got - want) <= ANGLE_TOL_RAD), (
+                f"{name} at {frac} q_max, side {side}: expected Phi = {want} rad, got {got} rad")
+        if frac > 0:
+            assert np.all(np.diff(want) > 0), f"the turning grows toward the fingertip at {frac} q_max: {want}"
+            # the capstan law on each part: tension F_A e^(-mu Phi_j)
+            num = dataclasses.replace(g.default_config(), tendon_friction=0.2)
+            sim_f = g.GraspSimulator(gm, numerics=num, data=sim.d)
+            t = sim_f.segment_tensions(10.0)
+            assert np.allclose(t[1], 10.0 * np.exp(-0.2 * want), rtol=1e-12, atol=0), (t[1], want)
+
+
+def test_the_pinch_start_is_phalanx_3s_inner_face_for_the_pinch_grasp_only():
+    """object_start = "pinch": the box starts with its centre at the middle of phalanx 3's inner face
+    in the open hand (by hand: joint 1 at (L0, 0), each joint L_{2i-1} + 2 L_{2i} + L_{2i+1} along the
+    finger and H_i - H_{i+1} across it, the finger tilted theta outward; the face at n = H3 + W/2,
+    its middle at u = L5 + L6); the cylinder (enveloping) starts where it does with the palm start."""
+    design = g.preset("paper-fixed-best")
+    v = {k: design[k] * 1e-3 for k in ("L0", "L1", "L2", "L3", "L4", "L5", "L6", "H1", "H2", "H3", "W")}
+    th = math.radians(design["theta"])
+    u_dir, n_dir = (math.sin(th), math.cos(th)), (-math.cos(th), math.sin(th))
+    along = (v["L1"] + 2 * v["L2"] + v["L3"]) + (v["L3"] + 2 * v["L4"] + v["L5"])
+    across = (v["H1"] - v["H2"]) + (v["H2"] - v["H3"])
+    u, n = along + v["L5"] + v["L6"], across + v["H3"] + v["W"] / 2
+    pad_z = u * u_dir[1] + n * n_dir[1]
+    pinch = dataclasses.replace(g.default_config(), object_start="pinch")
+    box = g.compile_grasp_model(design, "box", numerics=pinch)
+    expected = max(pad_z, g.scenes.get_object("box").bottom_offset + g.scenes.PINCH_PALM_CLEARANCE)
+    assert abs(box.start_z - expected) <= HEIGHT_TOL_M, f"expected the box at {expected * 1e3:.4f} mm, got {box.start_z * 1e3:.4f} mm"
+    cyl_pinch = g.compile_grasp_model(design, "cylinder", numerics=pinch).start_z
+    cyl_palm = g.compile_grasp_model(design, "cylinder").start_z
+    assert cyl_pinch == cyl_palm, f"the pinch start moved the enveloping grasp: {cyl_pinch} vs {cyl_palm} m"
+    assert g.compile_grasp_model(design, "box").start_z < box.start_z  # and the palm start is lower
+
+
+def test_a_chosen_spring_keeps_its_bore_under_wind_up():
+    """A torsion spring winding up by theta has n + theta / 2 pi turns round the same wire length, so
+    its mean diameter shrinks to D n / (n + theta / 2 pi) (Shigley, eq. 10-47); the chosen spring's
+    inside diameter then still clears the pin's bore. At the same stiffness a larger angle needs a
+    spring with more room (a larger coil or fewer turns)."""
+    bore = 2.3
+    for S in (0.003, 0.02, 0.08):
+        for theta in (0.3, 1.0, 1.8):
+            sp, flags, _ = g.choose_spring(S, theta, 4.0, bore, 10.0)
+            if sp is None:
+                continue
+            inside = sp.coil_mm * sp.coils / (sp.coils + theta / (2 * math.pi)) - sp.wire_mm
+            assert inside >= bore - 1e-9, f"S = {S}, theta = {theta}: wound-up inside diameter {inside:.3f} mm < bore {bore} mm"
+            k = g.torsion_rate(sp.wire_mm * 1e-3, sp.coil_mm * 1e-3, sp.coils)
+            assert abs(k - sp.rate) <= 1e-12 * k
+    # tight: at R = 2.7 mm the coils barely fit round the 2.3 mm bore; winding up 100 degrees leaves none
+    small, flags_small, _ = g.choose_spring(0.01, math.radians(100), 2.7, bore, 10.0)
+    if small is not None:
+        inside = small.coil_mm * small.coils / (small.coils + math.radians(100) / (2 * math.pi)) - small.wire_mm
+        assert inside >= bore - 1e-9
+    else:
+        assert flags_small == ("no-fit",), flags_small
+
+
+def test_both_fingers_tendon_lengths_are_mujocos_at_the_settled_grasp():
+    design = g.preset("paper-fixed-best")
+    grasps = {o: g.grasp(design, o) for o in ("box", "cylinder")}
+    lengths = g.fab_bom.tendon_lengths(design, grasps)
+    for o, res in grasps.items():
+        gm, sim = _posed(design, res.q[1], o)
+        for side, q in enumerate(res.q):  # each finger at its own settled angles
+            for i, row in enumerate(gm.finger_qadr[side]):
+                sim.d.qpos[row] = q[i]
+        mujoco.mj_forward(gm.model, sim.d)
+        left, right = (float(sim.d.ten_length[t]) * 1e3 for t in gm.tendons)
+        assert abs(right - lengths[o]) <= LENGTH_TOL_MM, f"{o}: expected the right tendon {right:.6f} mm, BOM {lengths[o]:.6f}"
+        assert abs(left - right) <= 1e-6, f"{o}: the fingers' tendons differ, {left:.6f} vs {right:.6f} mm"
+    gm, sim = _posed(design, (0.0, 0.0, 0.0))
+    assert abs(float(sim.d.ten_length[gm.tendons[1]]) * 1e3 - lengths["rest"]) <= LENGTH_TOL_MM
+
+
+def test_a_checkpoint_lacking_any_item_it_was_written_with_is_refused(tmp_path):
+    """Every array and every meta entry a checkpoint is written with, removed in turn: the run
+    refuses it in one line naming what is missing (none of them is optional)."""
+    import io
+    import json
+
+    run = g.run_optimization(g.make_config(mode="fixed", pop_size=6, n_gen=1, seed=2), tmp_path / "r",
+                             runner=g.SerialRunner(), progress=False)
+    path = run / g.store.CHECKPOINT
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    meta = json.loads(str(arrays.pop("meta")))
+    assert g.store.read_checkpoint(run) is not None
+    names = [("array", k) for k in arrays] + [("meta", k) for k in meta]
+    assert len(names) >= 20, names
+    for kind, key in names:
+        a = {k: v for k, v in arrays.items() if not (kind == "array" and k == key)}
+        m = {k: v for k, v in meta.items() if not (kind == "meta" and k == key)}
+        buf = io.BytesIO()
+        np.savez(buf, meta=np.array(json.dumps(m)), **a)
+        path.write_bytes(buf.getvalue())
+        with pytest.raises(g.RunError) as e:
+            g.store.read_checkpoint(run)
+        msg = str(e.value)
+        assert "\n" not in msg and key in msg and "lacks" in msg, (kind, key, msg)
+
+
+def test_a_survivor_whose_put_off_check_fails_is_chosen_again():
+    """CheckSurvivors: the inner survival keeps the 2 best by f; a pending survivor's check makes it
+    infeasible (the problem's check_members changes its F); the survival then chooses again, from the
+    corrected population, and keeps the next best instead."""
+    from pymoo.core.population import Population
+
+    class Inner:
+        def do(self, problem, pop, *args, n_survive=2, **kwargs):
+            order = np.argsort([ind.get("F")[0] for ind in pop], kind="stable")
+            return pop[order[:n_survive]]
+
+    class Problem:
+        calls = 0
+
+        def check_members(self, members, generation=-1):
+            Problem.calls += 1
+            changed = 0
+            for ind in members:
+                row = ind.get("row")
+                row.pop(g.problem.PENDING)
+                if row["fails"]:
+                    ind.set("F", np.array([1e4]))
+                    changed += 1
+            return changed
+
+    pop = Population.new(X=np.zeros((4, 1)), F=np.array([[1.0], [2.0], [3.0], [4.0]]))
+    for i, ind in enumerate(pop):
+        ind.set("row", {g.problem.PENDING: ("fixed", {}), "fails": i == 0, "i": i})
+    survivors = g.deferred_checks.CheckSurvivors(Inner()).do(Problem(), pop, n_survive=2)
+    kept = sorted(ind.get("row")["i"] for ind in survivors)
+    assert kept == [1, 2], f"expected members 1 and 2 after member 0's check failed, kept {kept}"
+    assert Problem.calls == 2, Problem.calls  # once for 0 and 1, once for 2 (1 was checked already)
+    assert all(g.problem.PENDING not in ind.get("row") for ind in survivors)
