@@ -108,22 +108,21 @@ def test_a_chosen_spring_keeps_its_bore_under_wind_up():
     inside diameter then still clears the pin's bore. At the same stiffness a larger angle needs a
     spring with more room (a larger coil or fewer turns)."""
     bore = 2.3
-    for S in (0.003, 0.02, 0.08):
-        for theta in (0.3, 1.0, 1.8):
-            sp, flags, _ = g.choose_spring(S, theta, 4.0, bore, 10.0)
-            if sp is None:
-                continue
-            inside = sp.coil_mm * sp.coils / (sp.coils + theta / (2 * math.pi)) - sp.wire_mm
-            assert inside >= bore - 1e-9, f"S = {S}, theta = {theta}: wound-up inside diameter {inside:.3f} mm < bore {bore} mm"
-            k = g.torsion_rate(sp.wire_mm * 1e-3, sp.coil_mm * 1e-3, sp.coils)
-            assert abs(k - sp.rate) <= 1e-12 * k
-    # tight: at R = 2.7 mm the coils barely fit round the 2.3 mm bore; winding up 100 degrees leaves none
-    small, flags_small, _ = g.choose_spring(0.01, math.radians(100), 2.7, bore, 10.0)
-    if small is not None:
-        inside = small.coil_mm * small.coils / (small.coils + math.radians(100) / (2 * math.pi)) - small.wire_mm
-        assert inside >= bore - 1e-9
-    else:
-        assert flags_small == ("no-fit",), flags_small
+    chosen = 0
+    for S in np.geomspace(1e-4, 1.0, 25):
+        for theta in (0.5, 1.5, 2.5):
+            for R in (2.6, 3.0, 3.5, 4.0, 5.0):
+                sp, flags, _ = g.choose_spring(float(S), theta, R, bore, 10.0)
+                if sp is None:
+                    continue
+                chosen += 1
+                inside = sp.coil_mm * sp.coils / (sp.coils + theta / (2 * math.pi)) - sp.wire_mm
+                assert inside >= bore - 1e-9, (f"S = {S:.4g}, theta = {theta}, R = {R}: wound-up inside diameter "
+                                               f"{inside:.3f} mm < bore {bore} mm")
+                assert sp.outer_mm <= 2 * R + 1e-9
+                k = g.torsion_rate(sp.wire_mm * 1e-3, sp.coil_mm * 1e-3, sp.coils)
+                assert abs(k - sp.rate) <= 1e-12 * k
+    assert chosen > 100, chosen
 
 
 def test_both_fingers_tendon_lengths_are_mujocos_at_the_settled_grasp():

@@ -275,6 +275,9 @@ def load_design(path: str | Path, *, task=None) -> Design:
         text = path.read_text()
     except OSError as e:
         raise DesignError(f"cannot read design file '{path}': {e.strerror}") from None
+    except UnicodeDecodeError as e:
+        raise DesignError(f"design file '{path}' is not text (UTF-8): byte {e.start} is {e.object[e.start:e.start + 1]!r}; "
+                          "allowed: a JSON file") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as e:
