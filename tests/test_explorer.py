@@ -335,6 +335,43 @@ def test_page_rule_agrees_with_best_row(browser, page, runs):
     assert by_rule_seen == {True, False}  # both the rule and its fallback were compared
 
 
+def test_page_rule_agrees_with_best_row_on_ties_and_weights(browser, page):
+    """RULE_JS's bestRow against best_row on 300 seeded populations built to have ties (values from a
+    small grid, NaN and infeasible members among them) at several σ limits and weights: the same row,
+    the same by-rule flag, the same total to the bit."""
+    d = browser
+    open_page(d, page.path)
+    rng = np.random.default_rng(34)
+    spec = {"objectives": ["f1", "f2", "f3", "f4"], "sigma": ["f3", "f4"], "force": ["f1", "f2"]}
+    cases = []
+    for _ in range(300):
+        n = int(rng.integers(1, 12))
+        F = rng.choice([1.0, 2.5, 4.0, 7.5], size=(n, 4))
+        F[:, 2:] = rng.choice([0.1, 0.29, 0.3, 0.31, 0.5], size=(n, 2))
+        F[rng.random((n, 4)) < 0.05] = np.nan
+        feas = rng.random(n) < 0.8
+        limit = float(rng.choice([0.3, 0.31, 0.35, 1.0]))
+        w = [float(v) for v in rng.choice([0.0, 0.5, 1.0, 2.5], size=2)]
+        if sum(w) == 0:
+            w = [1.0, 1.0]
+        cases.append((F, feas, limit, w))
+    payload = [[[[None if not np.isfinite(v) else float(v) for v in row] for row in F], [bool(b) for b in feas], limit, w]
+               for F, feas, limit, w in cases]
+    got = d.execute_script("const spec = arguments[1]; return arguments[0].map(([F, fe, s, w]) => "
+                           "bestRow(F, fe, spec, s, w, true));", payload, spec)
+    ties = 0
+    for (F, feas, limit, w), js in zip(cases, got):
+        want = g.best_row(F, feas, std_limit=limit, weights=w)
+        if want is None:
+            assert js is None, (F, feas, limit, w, js)
+            continue
+        assert (js["row"], js["byRule"]) == want, (F.tolist(), feas.tolist(), limit, w, js, want)
+        assert js["total"] == g.record.force_sum(F[want[0]:want[0] + 1], weights=w)[0]
+        total = g.record.force_sum(F, weights=w)
+        ties += int(np.count_nonzero(np.isclose(total, total[want[0]])) > 1)
+    assert ties >= 30, f"only {ties} cases with a tie: the test would not see the order of equals"
+
+
 # ---------------------------------------------------------------- the Pareto index (that `study` writes the page
 # beside the report and links it: tests/test_seeds.py, whose study has two seeds of both modes)
 
