@@ -155,6 +155,7 @@ _LAZY = {
     "fab_parts": ("gripperopt._src.fab.parts", None),
     "fab_outline": ("gripperopt._src.fab.outline", None),
     "fab_bom": ("gripperopt._src.fab.bom", None),
+    "versions": ("gripperopt._src.versions", None),
     "buildable": ("gripperopt._src.fab.buildable", None),
     "springs": ("gripperopt._src.fab.springs", None),
 }

@@ -202,3 +202,25 @@ def test_a_survivor_whose_put_off_check_fails_is_chosen_again():
     assert kept == [1, 2], f"expected members 1 and 2 after member 0's check failed, kept {kept}"
     assert Problem.calls == 2, Problem.calls  # once for 0 and 1, once for 2 (1 was checked already)
     assert all(g.problem.PENDING not in ind.get("row") for ind in survivors)
+
+
+def test_the_drift_warnings_compare_the_facts_that_move_the_bits():
+    """machine_drift: another architecture, SIMD class or C library is a line naming it; another CPU
+    model of the same class is not (the same bits). version_drift: every watched package (mujoco, pymoo,
+    numpy) that differs is named, gripperopt itself is not watched; nothing recorded: no line."""
+    v = g.versions
+    here = v.machine_info()
+    assert v.machine_drift(dict(here)) == ""
+    assert v.machine_drift({**here, "cpu": "Some Other CPU"}) == ""
+    for key, other in (("arch", "aarch64"), ("simd", "sse" if here["simd"] != "sse" else "avx2"), ("libc", "musl 1.2")):
+        line = v.machine_drift({**here, key: other})
+        assert f"{key} {other}" in line and f"{key} {here[key]}" in line and "\n" not in line, (key, line)
+    assert v.machine_drift(None) == "" and v.machine_drift({}) == ""
+    now = v.package_versions()
+    assert v.version_drift(dict(now)) == ""
+    for pkg in ("mujoco", "pymoo", "numpy"):
+        line = v.version_drift({**now, pkg: "0.0.1"})
+        assert f"{pkg} 0.0.1" in line and f"{pkg} {now[pkg]}" in line, (pkg, line)
+    assert v.version_drift({**now, "gripperopt": "0.0.0"}) == ""  # the package's own version moves no bits by itself
+    both = v.version_drift({**now, "mujoco": "1", "numpy": "2"})
+    assert "mujoco 1" in both and "numpy 2" in both
