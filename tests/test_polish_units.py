@@ -1,0 +1,79 @@
+"""The polish's parts on planted answers (issue 34): CMA-ES's legs start again at the best design so
+far exactly where polish_restarts puts them, the polish finds a planted optimum and never reports a
+worse best, and keep_best puts the rule's pick back in place of the last survivor."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pymoo.core.population import Population
+
+import gripperopt as g
+
+polish = g.optimize.polish  # opt/polish.py, as optimize.py holds it
+PAPER = g.paper_task()
+OPTIMUM_TOL = 0.02  # the planted optimum found to within this in the unit box (5 dimensions)
+
+
+def _row(f12: float, *, sigma: float = 0.1, feasible: bool = True, cv: float = 0.0) -> dict:
+    return {"f1": f12, "f2": 0.0, "f3": sigma, "f4": sigma, "feasible": feasible, "cv": cv}
+
+
+def _polisher(restarts: int, n_steps: int, x0, seed: int = 7):
+    settings = dataclasses.replace(g.optimize.PRESETS["standard"], polish_restarts=restarts, polish_sigma=0.2, polish_popsize=8)
+    n = len(x0)
+    return polish.CmaPolish(x0=np.asarray(x0, float), row0=_row(float(np.sum((np.asarray(x0) - 0.7) ** 2))),
+                            xl=np.zeros(n), xu=np.ones(n), settings=settings, seed=seed, n_steps=n_steps, task=PAPER,
+                            by_rule=True)
+
+
+def test_the_legs_start_where_the_restarts_put_them_at_the_best_so_far():
+    p = _polisher(restarts=2, n_steps=9, x0=[0.2] * 5)
+    legs, starts = [], []
+    for step in range(9):
+        before = p.es
+        X = p.ask()
+        if p.es is not before or step == 0:
+            starts.append((step, np.array(p.es.mean, dtype=float), p.best_z.copy()))
+        legs.append(p.leg)
+        p.tell([_row(float(np.sum((x - 0.7) ** 2))) for x in X])
+    assert legs == [0, 0, 0, 1, 1, 1, 2, 2, 2], legs  # (restarts + 1) equal legs of the 9 steps
+    assert [s for s, _, _ in starts] == [0, 3, 6], [s for s, _, _ in starts]
+    for step, mean, best in starts:
+        assert np.allclose(mean, best, atol=1e-12), (step, mean, best)  # each leg starts at the best so far
+
+
+def test_the_polish_finds_a_planted_optimum_and_its_best_never_worsens():
+    p = _polisher(restarts=1, n_steps=40, x0=[0.1, 0.9, 0.3, 0.5, 0.0])
+    best = []
+    for _ in range(40):
+        X = p.ask()
+        rows = [_row(float(np.sum((x - 0.7) ** 2))) if x[0] < 0.95 else _row(0.0, feasible=False, cv=1.0) for x in X]
+        p.tell(rows)
+        best.append(p.best_fitness)
+    assert all(b2 <= b1 for b1, b2 in zip(best, best[1:])), best
+    err = float(np.max(np.abs(p.best_x - 0.7)))
+    assert err < OPTIMUM_TOL, f"expected the optimum at 0.7 within {OPTIMUM_TOL}, got {p.best_x} ({err:.3f} off)"
+    # an infeasible design scores below every choosable one, however small its f1 + f2
+    assert p.fitness([_row(0.0, feasible=False, cv=0.5)])[0] > p.fitness([_row(50.0)])[0]
+    assert p.fitness([_row(1.0, sigma=0.5)])[0] >= polish.INFEASIBLE  # the start met the rule: so must the rest
+
+
+def _pop(rows):
+    pop = Population.new(X=np.arange(len(rows), dtype=float)[:, None])
+    for ind, r in zip(pop, rows):
+        ind.set("row", r)
+    return pop
+
+
+def test_keep_best_puts_the_rules_pick_in_place_of_the_last_survivor():
+    rows = [_row(5.0), _row(4.0), _row(3.0), _row(1.0, sigma=0.5), _row(2.0)]  # the rule's pick: row 4 (2.0 N)
+    merged = _pop(rows)
+    survivors = merged[[0, 1, 2]]  # the survival dropped it
+    kept = polish.keep_best(survivors, merged, PAPER)
+    assert [int(ind.X[0]) for ind in kept] == [0, 1, 4], [int(ind.X[0]) for ind in kept]
+    already = merged[[4, 0, 1]]
+    assert polish.keep_best(already, merged, PAPER) is already
+    none = _pop([_row(1.0, feasible=False, cv=2.0)] * 3)
+    assert polish.keep_best(none[[0, 1]], none, PAPER) is not None
