@@ -224,3 +224,20 @@ def test_the_drift_warnings_compare_the_facts_that_move_the_bits():
     assert v.version_drift({**now, "gripperopt": "0.0.0"}) == ""  # the package's own version moves no bits by itself
     both = v.version_drift({**now, "mujoco": "1", "numpy": "2"})
     assert "mujoco 1" in both and "numpy 2" in both
+
+
+def test_an_extended_run_reads_back_every_setting_but_its_length(tmp_path):
+    """extend rewrites config.toml with the new n_gen; every other setting a run has (its algorithm,
+    physics, the robust and buildable options, its task) reads back as before."""
+    cfg = g.make_config(mode="fixed", preset="quick", pop_size=6, n_gen=1, seed=4, physics={"tendon_friction": 0.05},
+                        robustness={"samples": 2}, fabrication={"buildable": True, "min_wall_mm": 1.0})
+    run = g.run_optimization(cfg, tmp_path / "r", runner=g.SerialRunner(), progress=False)
+    before = g.optimize.config_from_run(run)
+    g.extend(run, 3)
+    after = g.optimize.config_from_run(run)
+    assert after.n_gen == 3 and before.n_gen == 1
+    assert dataclasses.replace(after.algorithm, n_gen=1) == before.algorithm
+    assert (after.physics, after.robust, after.task, after.seed, after.preset) == \
+        (before.physics, before.robust, before.task, before.seed, before.preset)
+    assert after.task.build == g.BuildRule(g.FabSettings(min_wall_mm=1.0))
+    assert g.open_run(run).n_gen == 3 and not g.open_run(run).finished
