@@ -241,3 +241,24 @@ def test_an_extended_run_reads_back_every_setting_but_its_length(tmp_path):
         (before.physics, before.robust, before.task, before.seed, before.preset)
     assert after.task.build == g.BuildRule(g.FabSettings(min_wall_mm=1.0))
     assert g.open_run(run).n_gen == 3 and not g.open_run(run).finished
+
+
+def test_the_friction_repeatability_limits_decide_as_they_say():
+    """With contact friction (mu = 0.5) a grasp is repeated from perturbed first tensions: it holds
+    iff F_A spreads by at most 2 % over the paths and each contact force by at most 2 % of F_C; the
+    reason names the first limit passed. Shipped designs 14 (cylinder holds, 0.4 %), 24 (box: F_A
+    2.1 %, just over) and 48 (cylinder: F_A 1.9 %, forces 0.13 N apart) straddle them."""
+    num = dataclasses.replace(g.default_config(), contact_friction=0.5)
+    designs = g.feasible_designs()
+    seen = set()
+    for i, o in ((14, "cylinder"), (24, "box"), (48, "cylinder")):
+        r = g.grasp(designs[i], o, numerics=num)
+        assert math.isfinite(r.path_spread), (i, o, r.reason)
+        fa_ok, f_ok = r.path_spread <= 0.02, r.path_force_spread <= 0.02 * 2.0
+        assert r.feasible == (fa_ok and f_ok), (i, o, r.path_spread, r.path_force_spread, r.reason)
+        if not fa_ok:
+            assert r.reason.startswith("F_A depends on the loading path"), r.reason
+        elif not f_ok:
+            assert r.reason.startswith("the forces depend on the loading path"), r.reason
+        seen.add((fa_ok, f_ok))
+    assert seen == {(True, True), (False, False), (True, False)}, seen
