@@ -102,7 +102,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation("resume-keeps-stale-tmp", STORE, 'stale = list(Path(run).rglob(".*.tmp"))', "stale = []",
              RUN_TESTS, RESUME_K, "resume leaves the temporary files of a killed write"),
     Mutation("interrupt-status-one-short", OPT, "done, saved = gen + 1, (elapsed, evaluations)",
-             "done, saved = gen, (elapsed, evaluations)", RUN_TESTS, "interrupt", 
+             "done, saved = gen, (elapsed, evaluations)", RUN_TESTS, "interrupt",
              "after Ctrl-C status.json counts one generation less than the checkpoint holds"),
     Mutation("resume-evaluations-reset", OPT, "evaluations=int(state[\"evaluations\"]), progress=progress)",
              "evaluations=0, progress=progress)", RUN_TESTS, RESUME_K,

@@ -20,7 +20,7 @@ from gripperopt import problem
 
 PENDING, check_rows, evaluate_rows = problem.PENDING, problem.check_rows, problem.evaluate_rows
 
-from test_optimize_runs import CountingRunner, _full_and_stopped, assert_same, contents
+from test_optimize_runs import CountingRunner, _full_and_stopped, assert_same, contents  # noqa: E402
 
 # random_designs(60, "variable", seed=3): designs 17 (box) and 25 (cylinder) fail the check, 0-2 pass
 DESIGNS = gripperopt.random_designs(60, "variable", seed=3)

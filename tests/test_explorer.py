@@ -204,7 +204,6 @@ return [best[0], Math.round(best[1]), Math.round(best[2]), far];
 
 
 def test_page_in_chromium(browser, page, runs, capsys, tmp_path):
-    from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.actions.action_builder import ActionBuilder
     from selenium.webdriver.common.keys import Keys
 
@@ -239,7 +238,7 @@ def test_page_in_chromium(browser, page, runs, capsys, tmp_path):
         fl2 = d.find_element("id", f"pick-{grasp}-FL2")
         assert fl2.text == f"{pop[f'{grasp}_FL2'][row]:.4f}"
         assert float(fl2.get_attribute("data-value")) == pop[f"{grasp}_FL2"][row]
-    assert d.find_element("id", f"pick-p-L1").text == f"{pop['L1'][row]:.3f}"
+    assert d.find_element("id", "pick-p-L1").text == f"{pop['L1'][row]:.3f}"
 
     # 2. move the σ threshold with the keyboard: the pick changes to what `gripperopt pick` gives
     F, feas, where = pool_arrays(runs)

@@ -164,8 +164,9 @@ def test_epsilon_survival_known_answer():
     early, late = _Gen(25), _Gen(50)
     assert surv.eps(early) == 1.0 and surv.eps(late) == 0.0
     assert surv.eps(_Gen(250)) == 0.0  # an extended run goes on with eps = 0
-    pick = lambda alg: sorted(float(f) for f in surv.do(_OneObj(), _pop(F, cv), n_survive=2, algorithm=alg,
-                                                      random_state=np.random.default_rng(0)).get("F")[:, 0])
+    def pick(alg):
+        return sorted(float(f) for f in surv.do(_OneObj(), _pop(F, cv), n_survive=2, algorithm=alg,
+                                                random_state=np.random.default_rng(0)).get("F")[:, 0])
     assert pick(early) == [1.0, 10.0], pick(early)
     assert pick(late) == [10.0, 20.0], pick(late)
     from pymoo.operators.survival.rank_and_crowding import RankAndCrowding
@@ -330,8 +331,9 @@ def test_decision_crowding_setting_reaches_the_survival_and_off_is_pymoo():
     assert len(on) == 4
     off = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.0, n_gen=10)
     plain = RankAndCrowding(crowding_func="cd")
-    pick = lambda surv: sorted(map(tuple, surv.do(_P(), pop(), n_survive=4, algorithm=_Gen(1),
-                                                  random_state=np.random.default_rng(0)).get("F")))
+    def pick(surv):
+        return sorted(map(tuple, surv.do(_P(), pop(), n_survive=4, algorithm=_Gen(1),
+                                         random_state=np.random.default_rng(0)).get("F")))
     assert pick(off) == pick(plain)
 
 

@@ -695,7 +695,7 @@ def test_a_run_from_before_epsilon_reads_back_as_the_paper_operators(reference, 
     old = tmp_path / "old"
     shutil.copytree(reference, old)
     text = (old / "config.toml").read_text()
-    lines = [ln for ln in text.splitlines() if not ln.split("=")[0].strip() in ("selection", "constraint_handling",
+    lines = [ln for ln in text.splitlines() if ln.split("=")[0].strip() not in ("selection", "constraint_handling",
                                                                                 "eps_until", "eps_power",
                                                                                 "elite_share", "stiffness_base",
                                                                                 "decision_crowding")]

@@ -5,7 +5,6 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
 
 from gripperopt import Perturbation, evaluate, get_object, perturbed_samples, preset, robustness
 from gripperopt import feasible_designs

@@ -5,7 +5,6 @@ the σ floor it implies, and the report's one-sentence reason derived from a pop
 import math
 
 import numpy as np
-import pytest
 
 from report_fixtures import population_columns
 

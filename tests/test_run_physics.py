@@ -5,7 +5,6 @@ import json
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 CLI = [sys.executable, "-m", "gripperopt"]

@@ -39,7 +39,6 @@ def test_the_paper_task_file_is_the_built_in_task_and_evaluates_byte_identically
         assert rc == 0, err
         assert via_file == default  # the same bytes
         assert list(json.loads(default)["constraints"]) == list(g.CONSTRAINTS)
-    d = g.preset("paper-variable-best")
     assert [p.name for p in g.parameters("variable", g.paper_task())] == [p.name for p in g.parameters("variable")]
     assert g.record.schema("variable", g.paper_task()) == g.record.schema("variable")
 

@@ -37,8 +37,8 @@ import numpy as np
 from ..sim.builder import build_spec
 from ..sim.design_space import Design, to_si
 from ..sim.geometry import finger_layout, phalanx_frames
-from .outline import (DEPTH, MM, PALM_T, PART_NAMES, TONGUE, Dims, Piece, circle_points, convex_hull, dims,
-                      lug_radius, outline, to_world)
+from .outline import (DEPTH, MM, PALM_T, TONGUE, Dims, Piece, circle_points, convex_hull, dims,
+                      outline, to_world)
 from .settings import FabricationError, FabSettings
 
 POSE_SAMPLES = 10  # poses per joint range for the tendon slots

@@ -68,8 +68,8 @@ def assembly_png(parts: Parts, q_grasp, grasp_name: str, obj=None) -> bytes:
     fig, axes = plt.subplots(1, 2, figsize=(10, 5.2), dpi=130)
     lims = [_draw(axes[0], posed(parts, (0.0, 0.0, 0.0)), "assembly at rest"),
             _draw(axes[1], posed(parts, q_grasp), f"at the {grasp_name} grasp's settled angles", obj)]
-    x0, x1 = min(l[0] for l in lims), max(l[1] for l in lims)
-    z0, z1 = min(l[2] for l in lims), max(l[3] for l in lims)
+    x0, x1 = min(lim[0] for lim in lims), max(lim[1] for lim in lims)
+    z0, z1 = min(lim[2] for lim in lims), max(lim[3] for lim in lims)
     for ax in axes:
         ax.set_xlim(x0 - 5, x1 + 5)
         ax.set_ylim(z0 - 5, z1 + 5)

@@ -349,7 +349,8 @@ def answer_summary(runs, *, robust_shares: dict[int, float] | None = None,
                    f"against {sf:.2f} N with fixed stiffness ({abs(med):.1f} % {'lower' if med > 0 else 'higher'}).")
     else:
         verdict = "Yes" if lower == ok.size else ("No" if lower == 0 else "Not on every seed")
-        fx = np.array([r[1] for r in rows]); vx = np.array([r[2] for r in rows])
+        fx = np.array([r[1] for r in rows])
+        vx = np.array([r[2] for r in rows])
         out.append(f"{verdict}: with variable stiffness the best design's {total} is lower on {lower} of {ok.size} "
                    f"seeds, by {med:.1f} % (median; range {ok.min():.1f} to {ok.max():.1f} %); median "
                    f"{np.nanmedian(vx):.2f} N variable against {np.nanmedian(fx):.2f} N fixed.")
