@@ -56,15 +56,27 @@ class OptionalNativeBuild(build_ext):
             ext.extra_compile_args = CFLAGS
             super().build_extension(ext)
         except Exception as e:  # noqa: BLE001 - optional: the Python path is the fallback
-            print(f"gripperopt: the compiled static solve was not built ({type(e).__name__}: {e}); "
-                  "the Python static solve will be used", file=sys.stderr)
+            print(
+                f"gripperopt: the compiled static solve was not built ({type(e).__name__}: {e}); "
+                "the Python static solve will be used",
+                file=sys.stderr,
+            )
 
     def get_outputs(self) -> list[str]:
         return [p for p in super().get_outputs() if os.path.exists(p)]
 
 
 setup(
-    ext_modules=[Extension(NATIVE, sources=["gripperopt/_src/sim/_static_native.c", "gripperopt/_src/sim/_gaps_native.c",
-                                               "gripperopt/_src/sim/_contacts_native.c"], optional=True)],
+    ext_modules=[
+        Extension(
+            NATIVE,
+            sources=[
+                "gripperopt/_src/sim/_static_native.c",
+                "gripperopt/_src/sim/_gaps_native.c",
+                "gripperopt/_src/sim/_contacts_native.c",
+            ],
+            optional=True,
+        )
+    ],
     cmdclass={"build_ext": OptionalNativeBuild},
 )

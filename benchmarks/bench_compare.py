@@ -55,20 +55,29 @@ def export(rev: str, dest: Path) -> Path:
     the library this checkout built goes with it, so that both versions run the compiled paths (a
     git export has no build; without this a base with C sources would time the Python paths). A
     base with fewer C sources (before the gap scans and contact sums) calls only the ones it has."""
-    blob = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "gripperopt"], check=True, capture_output=True).stdout
+    blob = subprocess.run(
+        ["git", "-C", str(ROOT), "archive", rev, "gripperopt"], check=True, capture_output=True
+    ).stdout
     with tarfile.open(fileobj=BytesIO(blob)) as tf:
         tf.extractall(dest, filter="data")
     sources = sorted((dest / NATIVE_DIR).glob("_*_native.c"))
     built = sorted((ROOT / NATIVE_DIR).glob("_static_native*.so"))
-    same = all((ROOT / NATIVE_DIR / c.name).exists() and c.read_bytes() == (ROOT / NATIVE_DIR / c.name).read_bytes()
-               for c in sources)
+    same = all(
+        (ROOT / NATIVE_DIR / c.name).exists() and c.read_bytes() == (ROOT / NATIVE_DIR / c.name).read_bytes()
+        for c in sources
+    )
     if sources and built and same:
         shutil.copy2(built[0], dest / NATIVE_DIR / built[0].name)
-        print(f"base: the compiled library of this checkout ({built[0].name}; the same C sources: "
-              f"{', '.join(c.name for c in sources)})", flush=True)
+        print(
+            f"base: the compiled library of this checkout ({built[0].name}; the same C sources: "
+            f"{', '.join(c.name for c in sources)})",
+            flush=True,
+        )
     elif sources:
-        print("base: its C sources differ from this checkout's or are not built here; the base runs the "
-              "Python paths", flush=True)
+        print(
+            "base: its C sources differ from this checkout's or are not built here; the base runs the Python paths",
+            flush=True,
+        )
     return dest
 
 
@@ -76,8 +85,9 @@ def start(src: Path, designs: int, pin: bool) -> subprocess.Popen:
     cmd = [sys.executable, "-P", "-c", WORKER, str(designs)]  # -P: not the working directory first
     if pin and hasattr(os, "sched_getaffinity") and len(os.sched_getaffinity(0)) > 1:
         cmd = ["taskset", "-c", str(min(os.sched_getaffinity(0))), *cmd]
-    p = subprocess.Popen(cmd, env=dict(os.environ, PYTHONPATH=str(src)), stdin=subprocess.PIPE,
-                         stdout=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        cmd, env=dict(os.environ, PYTHONPATH=str(src)), stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
     ready, where = p.stdout.readline().split()
     if Path(where).resolve().parents[1] != src.resolve():
         raise SystemExit(f"the worker for {src} imported {where}")
@@ -100,8 +110,10 @@ def main() -> None:
     a = ap.parse_args()
     sizes = {"random": a.designs, "feasible": min(a.feasible, 100)}
     with tempfile.TemporaryDirectory() as tmp:
-        workers = {"base": start(export(a.base, Path(tmp)), a.designs, not a.no_pin),
-                   "head": start(ROOT, a.designs, not a.no_pin)}
+        workers = {
+            "base": start(export(a.base, Path(tmp)), a.designs, not a.no_pin),
+            "head": start(ROOT, a.designs, not a.no_pin),
+        }
         try:
             out = {}
             for name, n in sizes.items():
@@ -113,7 +125,7 @@ def main() -> None:
                 for i in range(n):
                     best = {w: float("inf") for w in workers}
                     for r in range(a.repeats):
-                        for w in (("base", "head") if (i + r) % 2 == 0 else ("head", "base")):
+                        for w in ("base", "head") if (i + r) % 2 == 0 else ("head", "base"):
                             res = ask(workers[w], name, i)
                             best[w] = min(best[w], res["t"])
                             if r == 0:
@@ -124,11 +136,14 @@ def main() -> None:
                 med = {w: statistics.median(v) for w, v in t.items()}
                 ratio = statistics.median(h / b for h, b in zip(t["head"], t["base"]))
                 out[name] = med
-                print(f"{name} ({n} designs, fastest of {a.repeats}): base ({a.base}) {med['base']:.2f} ms, "
-                      f"head {med['head']:.2f} ms per design (median); head/base {med['head'] / med['base']:.3f} "
-                      f"(median of per-design ratios {ratio:.3f}); steps/grasp {statistics.median(steps['base']):.0f} -> "
-                      f"{statistics.median(steps['head']):.0f}, mj_forward/grasp {statistics.median(fwd['base']):.0f} -> "
-                      f"{statistics.median(fwd['head']):.0f}", flush=True)
+                print(
+                    f"{name} ({n} designs, fastest of {a.repeats}): base ({a.base}) {med['base']:.2f} ms, "
+                    f"head {med['head']:.2f} ms per design (median); head/base {med['head'] / med['base']:.3f} "
+                    f"(median of per-design ratios {ratio:.3f}); steps/grasp {statistics.median(steps['base']):.0f} -> "
+                    f"{statistics.median(steps['head']):.0f}, mj_forward/grasp {statistics.median(fwd['base']):.0f} -> "
+                    f"{statistics.median(fwd['head']):.0f}",
+                    flush=True,
+                )
         finally:
             for p in workers.values():
                 p.stdin.close()

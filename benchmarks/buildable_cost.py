@@ -42,9 +42,17 @@ def _extra_contact_spec(build_spec):
                 body = spec.body(f"{side}_phalanx{i}")
                 u, n = layout.phalanges[i - 1].next_joint
                 name = f"{side}_lug{i}"
-                body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[lug, 0.0075, 0],
-                              pos=[-s * n, 0, u], quat=[0.7071067811865476, 0.7071067811865476, 0, 0],
-                              contype=0, conaffinity=0, mass=0.0, density=0.0)
+                body.add_geom(
+                    name=name,
+                    type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                    size=[lug, 0.0075, 0],
+                    pos=[-s * n, 0, u],
+                    quat=[0.7071067811865476, 0.7071067811865476, 0, 0],
+                    contype=0,
+                    conaffinity=0,
+                    mass=0.0,
+                    density=0.0,
+                )
                 pairs.append(name)
         for name in pairs:
             spec.add_pair(name=f"object_{name}", geomname1="object", geomname2=name, condim=1)
@@ -72,10 +80,12 @@ def main() -> None:
             t["solve"].append(_solve_ms(ds, paper, plain_spec, plain_spec))
             t["contacts"].append(_solve_ms(ds, paper, contact_spec, plain_spec))
         med = {k: statistics.median(v) for k, v in t.items()}
-        print(f"{mode}: {len(ds)} designs, ms per design (median of {args.repeats}): evaluate {med['plain']:.2f}, "
-              f"with the rule {med['rule']:.2f} (x{med['rule'] / med['plain']:.3f}); the grasps' solves alone "
-              f"{med['solve']:.2f}, with the extra contact geoms {med['contacts']:.2f} "
-              f"(x{med['contacts'] / med['solve']:.3f})")
+        print(
+            f"{mode}: {len(ds)} designs, ms per design (median of {args.repeats}): evaluate {med['plain']:.2f}, "
+            f"with the rule {med['rule']:.2f} (x{med['rule'] / med['plain']:.3f}); the grasps' solves alone "
+            f"{med['solve']:.2f}, with the extra contact geoms {med['contacts']:.2f} "
+            f"(x{med['contacts'] / med['solve']:.3f})"
+        )
 
 
 def _evaluate_ms(ds, task) -> float:

@@ -22,9 +22,18 @@ import tempfile
 import time
 from pathlib import Path
 
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--enable-unsafe-swiftshader", "--window-size=1400,900"]
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--enable-unsafe-swiftshader",
+    "--window-size=1400,900",
+]
 
 
 def driver():
@@ -83,8 +92,11 @@ def main(argv=None) -> int:
                 time.sleep(0.5)
                 d.save_screenshot(f"{a.shots}_picked.png")
             reqs = [json.loads(e["message"])["message"] for e in d.get_log("performance")]
-            urls = [m["params"]["request"]["url"] for m in reqs if m["method"] == "Network.requestWillBeSent"
-                    and m["params"].get("documentURL") == uri]
+            urls = [
+                m["params"]["request"]["url"]
+                for m in reqs
+                if m["method"] == "Network.requestWillBeSent" and m["params"].get("documentURL") == uri
+            ]
             other = [u for u in urls if u != uri and not u.startswith(("data:", "blob:"))]
             if other:
                 print(f"error: the page requested {other}", file=sys.stderr)
@@ -93,9 +105,11 @@ def main(argv=None) -> int:
             d.quit()
     inp = [t[0] for t in times]
     wall = [t[1] for t in times]
-    print(f"{a.page}: {size / 1e6:.2f} MB; open time over {len(times)} fresh browsers: median {statistics.median(inp):.2f} s "
-          f"(in the page, from navigation start; min {min(inp):.2f}, max {max(inp):.2f}), median {statistics.median(wall):.2f} s "
-          f"as the driver sees it; no request but the file")
+    print(
+        f"{a.page}: {size / 1e6:.2f} MB; open time over {len(times)} fresh browsers: median {statistics.median(inp):.2f} s "
+        f"(in the page, from navigation start; min {min(inp):.2f}, max {max(inp):.2f}), median {statistics.median(wall):.2f} s "
+        f"as the driver sees it; no request but the file"
+    )
     return 0
 
 

@@ -113,9 +113,14 @@ def compare(reference: dict, current: dict, *, max_fa: float = MAX_FA_REL, max_f
                 if r["feasible"] and g["feasible"]:
                     fa_diffs.append((abs(g["F_A"] - r["F_A"]) / r["F_A"], key, obj, r["F_A"], g["F_A"]))
                 elif r["feasible"] != g["feasible"]:
-                    flips.append({"design": key, "object": obj,
-                                  "before": r["reason"] or f"feasible, F_A = {r['F_A']:.4g} N",
-                                  "after": g["reason"] or f"feasible, F_A = {g['F_A']:.4g} N"})
+                    flips.append(
+                        {
+                            "design": key,
+                            "object": obj,
+                            "before": r["reason"] or f"feasible, F_A = {r['F_A']:.4g} N",
+                            "after": g["reason"] or f"feasible, F_A = {g['F_A']:.4g} N",
+                        }
+                    )
         fa_diffs.sort(reverse=True)
         worst = fa_diffs[0] if fa_diffs else (0.0, "", "", math.nan, math.nan)
         allowed = math.floor(max_flips * n_grasps + 1e-9)
@@ -140,19 +145,30 @@ def compare(reference: dict, current: dict, *, max_fa: float = MAX_FA_REL, max_f
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     g = ap.add_mutually_exclusive_group()
-    g.add_argument("--reference", type=Path, default=None, help=f"compare against FILE (default {DEFAULT_REFERENCE.name})")
+    g.add_argument(
+        "--reference", type=Path, default=None, help=f"compare against FILE (default {DEFAULT_REFERENCE.name})"
+    )
     g.add_argument("--write-reference", type=Path, default=None, help="write this code's answers to FILE")
     ap.add_argument("--only", type=int, default=None, help="the first N designs of each part")
     ap.add_argument("--max-fa", type=float, default=MAX_FA_REL)
     ap.add_argument("--max-flips", type=float, default=MAX_FLIP_SHARE)
-    ap.add_argument("--shuffle", type=int, default=None, metavar="SEED",
-                    help="evaluate the designs in an order shuffled with SEED (determinism check)")
+    ap.add_argument(
+        "--shuffle",
+        type=int,
+        default=None,
+        metavar="SEED",
+        help="evaluate the designs in an order shuffled with SEED (determinism check)",
+    )
     ap.add_argument("--json", action="store_true", help="print the comparison as JSON")
     a = ap.parse_args(argv)
     current = run(a.only, shuffle=a.shuffle)
     if a.write_reference:
-        doc = {"what": "benchmarks/keep_answers.py: every grasp of the seeded and shipped designs",
-               "seeds": SEEDS, "per_mode": PER_MODE, "results": current}
+        doc = {
+            "what": "benchmarks/keep_answers.py: every grasp of the seeded and shipped designs",
+            "seeds": SEEDS,
+            "per_mode": PER_MODE,
+            "results": current,
+        }
         a.write_reference.write_text(json.dumps(doc, separators=(",", ":")) + "\n")
         print(f"wrote {a.write_reference}")
         return 0
@@ -163,13 +179,15 @@ def main(argv=None) -> int:
     else:
         for name, s in rep["sets"].items():
             w = s["worst"]
-            print(f"{name}: {s['grasps']} grasps, {s['feasible_both']} feasible before and after; "
-                  f"max |dF_A|/F_A = {100 * s['max_rel_F_A_diff']:.3g} % ({w['design']} {w['object']}: "
-                  f"{w['F_A_before']:.6g} -> {w['F_A_after']:.6g} N); "
-                  f"{len(s['flips'])} feasibility flips (allowed {s['flips_allowed']}); "
-                  f"steps/grasp {s['steps_per_grasp']['before']:.0f} -> {s['steps_per_grasp']['after']:.0f}, "
-                  f"mj_forward/grasp {s['forwards_per_grasp']['before']:.0f} -> {s['forwards_per_grasp']['after']:.0f}"
-                  f" -> {'ok' if s['ok'] else 'FAILED'}")
+            print(
+                f"{name}: {s['grasps']} grasps, {s['feasible_both']} feasible before and after; "
+                f"max |dF_A|/F_A = {100 * s['max_rel_F_A_diff']:.3g} % ({w['design']} {w['object']}: "
+                f"{w['F_A_before']:.6g} -> {w['F_A_after']:.6g} N); "
+                f"{len(s['flips'])} feasibility flips (allowed {s['flips_allowed']}); "
+                f"steps/grasp {s['steps_per_grasp']['before']:.0f} -> {s['steps_per_grasp']['after']:.0f}, "
+                f"mj_forward/grasp {s['forwards_per_grasp']['before']:.0f} -> {s['forwards_per_grasp']['after']:.0f}"
+                f" -> {'ok' if s['ok'] else 'FAILED'}"
+            )
             for f in s["flips"]:
                 print(f"    flip {f['design']} {f['object']}:\n      before: {f['before']}\n      after:  {f['after']}")
             if s["design_feasibility_changes"]:

@@ -56,10 +56,12 @@ def curve(run: Path) -> str:
             got.append(f"{marks.pop(0)}: {best(g):.2f}")
     st = store.read_status(run)
     a = info.config["algorithm"]
-    return (f"{run}: {info.mode}, seed {info.config['seed']}, sigma {a.get('polish_sigma', 0.03)}, popsize "
-            f"{a.get('polish_popsize', 0) or 'default'}, restarts {a.get('polish_restarts', 0)}: generation {n - 1} "
-            f"{best(n - 1):.2f} N ({ga_s:.0f} s); polish {', '.join(got) or '-'}; last {best(info.generations_done - 1):.2f} N "
-            f"after {ev} evaluations ({float(st.elapsed_s or 0) - ga_s:.0f} s){'' if st.finished else ', unfinished'}")
+    return (
+        f"{run}: {info.mode}, seed {info.config['seed']}, sigma {a.get('polish_sigma', 0.03)}, popsize "
+        f"{a.get('polish_popsize', 0) or 'default'}, restarts {a.get('polish_restarts', 0)}: generation {n - 1} "
+        f"{best(n - 1):.2f} N ({ga_s:.0f} s); polish {', '.join(got) or '-'}; last {best(info.generations_done - 1):.2f} N "
+        f"after {ev} evaluations ({float(st.elapsed_s or 0) - ga_s:.0f} s){'' if st.finished else ', unfinished'}"
+    )
 
 
 if __name__ == "__main__":

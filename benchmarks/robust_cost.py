@@ -22,8 +22,10 @@ import gripperopt as g
 def main(n: int = 6, ks: tuple[int, ...] = (5, 20)) -> None:
     feasible = [d for d in g.feasible_designs() if d.mode == "fixed"][:n]
     random = g.random_designs(n, "fixed", seed=11)
-    groups = {"feasible": np.array([g.design_to_vector(d) for d in feasible]),
-              "random": np.array([g.design_to_vector(d) for d in random])}
+    groups = {
+        "feasible": np.array([g.design_to_vector(d) for d in feasible]),
+        "random": np.array([g.design_to_vector(d) for d in random]),
+    }
     g.problem.evaluate_rows(groups["feasible"][:1], "fixed")  # warm: imports, first scenes
     print(f"{'K':>3} {'designs':>9} {'nominally feasible':>19} {'evaluations/design':>19} {'median ms/design':>17}")
     for k in (0, *ks):
@@ -38,8 +40,10 @@ def main(n: int = 6, ks: tuple[int, ...] = (5, 20)) -> None:
             evals = sum(1 + (k if k and math.isfinite(r["robust_share"]) else 0) for r in rows) / len(rows)
             ms = statistics.median(r["wall"] for r in rows) * 1e3
             shares = [round(r["robust_share"], 2) for r in rows if k and math.isfinite(r["robust_share"])]
-            print(f"{k:>3} {name:>9} {nominal if k else '-':>19} {evals:>19.1f} {ms:>17.1f}"
-                  + (f"   shares {shares}" if shares else ""))
+            print(
+                f"{k:>3} {name:>9} {nominal if k else '-':>19} {evals:>19.1f} {ms:>17.1f}"
+                + (f"   shares {shares}" if shares else "")
+            )
 
 
 if __name__ == "__main__":

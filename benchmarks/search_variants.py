@@ -92,7 +92,7 @@ def run_islands(settings, prob, seed, k: int, until: float):
 
 
 def _knn(Xa, Ya, Xc, k=5):
-    a2, c2 = (Xa ** 2).sum(1), (Xc ** 2).sum(1)
+    a2, c2 = (Xa**2).sum(1), (Xc**2).sum(1)
     D = np.maximum(c2[:, None] + a2[None, :] - 2.0 * Xc @ Xa.T, 0.0)
     nb = np.argpartition(D, k, axis=1)[:, :k]
     w = 1.0 / (np.take_along_axis(D, nb, 1) + 1e-12)
@@ -112,8 +112,9 @@ def run_preselect(settings, prob, seed, m: int):
             pred = _knn(np.vstack(seen_x), np.vstack(seen_y), (cand.get("X") - prob.xl) / span)
             cand.set("F", pred[:, :-1])
             cand.set("CV", pred[:, -1:])
-            chosen = alg.survival.do(prob, cand, n_survive=settings.pop_size, algorithm=alg,
-                                     random_state=alg.random_state)
+            chosen = alg.survival.do(
+                prob, cand, n_survive=settings.pop_size, algorithm=alg, random_state=alg.random_state
+            )
             infills = Population.new("X", chosen.get("X"))
         alg.evaluator.eval(prob, infills)
         alg.tell(infills=infills)
@@ -216,8 +217,11 @@ if __name__ == "__main__":
         for v in variants:
             for seed in (int(s) for s in a.seeds.split(",")):
                 rows.append(score_variant(v, a.mode, pop=a.pop, gens=a.gens, seed=seed, runner=runner))
-                print(f"  {v} seed {seed}: best f1 + f2 {rows[-1]['best_f1f2']:.2f} N "
-                      f"({rows[-1]['evaluations']} evaluations)", flush=True)
+                print(
+                    f"  {v} seed {seed}: best f1 + f2 {rows[-1]['best_f1f2']:.2f} N "
+                    f"({rows[-1]['evaluations']} evaluations)",
+                    flush=True,
+                )
     rows = [{k: r[k] for k in r if k != "evaluations"} for r in rows]
     rows = search_quality.with_medians(rows)
     print(f"{a.mode}, {a.pop} x {a.gens} per seed")

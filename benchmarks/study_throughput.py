@@ -16,4 +16,11 @@ if __name__ == "__main__":
     ap.add_argument("--workers", default="1,2")
     ap.add_argument("--mode", default="fixed")
     a = ap.parse_args()
-    print(json.dumps(study_bench.run_study_bench(pop=a.pop, gens=a.gens, workers=[int(w) for w in a.workers.split(",")], mode=a.mode), indent=2))
+    print(
+        json.dumps(
+            study_bench.run_study_bench(
+                pop=a.pop, gens=a.gens, workers=[int(w) for w in a.workers.split(",")], mode=a.mode
+            ),
+            indent=2,
+        )
+    )

@@ -13,9 +13,11 @@ def main(out: Path) -> None:
     # 1. A design from the paper, both grasps simulated: forces, objectives, constraints.
     design = g.preset("paper-fixed-best")
     ev = g.evaluate(design)
-    print(f"paper-fixed-best: f1 = {ev.objectives['f1']:.2f} N, f2 = {ev.objectives['f2']:.2f} N "
-          f"(paper: {g.PAPER_REPORTED['paper-fixed-best']['f1']} / {g.PAPER_REPORTED['paper-fixed-best']['f2']} N), "
-          f"feasible: {ev.feasible}")
+    print(
+        f"paper-fixed-best: f1 = {ev.objectives['f1']:.2f} N, f2 = {ev.objectives['f2']:.2f} N "
+        f"(paper: {g.PAPER_REPORTED['paper-fixed-best']['f1']} / {g.PAPER_REPORTED['paper-fixed-best']['f2']} N), "
+        f"feasible: {ev.feasible}"
+    )
 
     # 1b. Other grasps: a task file (docs/tasks.md) names them; every step below takes task=.
     task = g.load_task(Path(__file__).parent / "tasks" / "three_grasps.toml")

@@ -15,6 +15,7 @@ if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
 
 # errors
 from gripperopt._src.errors import GripperoptError
+
 # design -> model -> grasp -> objectives (sim), loaded at once
 from gripperopt._src.sim.design_space import Design
 from gripperopt._src.sim.design_space import DesignError
@@ -61,6 +62,7 @@ from gripperopt._src.sim.shapes import SHAPES
 from gripperopt._src.sim.shapes import Shape
 from gripperopt._src.sim.shapes import ShapeError
 from gripperopt._src.sim.scenes import get_object
+
 # the grasps of a study (tasks)
 from gripperopt._src.sim.task import Grasp
 from gripperopt._src.sim.task import Task

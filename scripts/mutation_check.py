@@ -76,117 +76,336 @@ FIG_K = "fig or stats or reduction or html"
 
 MUTATIONS: tuple[Mutation, ...] = (
     # ---------------------------------------------------------------- the record and the best-design rule
-    Mutation("rule-le", SEL, "ok &= F[:, task.objective_names.index(f)] < std_limit",
-             "ok &= F[:, task.objective_names.index(f)] <= std_limit",
-             RULE_TESTS, RULE_K, "the rule's σ limit taken as <= instead of < (Section III-A: below 0.3 N)"),
-    Mutation("rule-nonfinite", SEL, "return np.asarray(feasible, dtype=bool) & np.all(np.isfinite(F), axis=1)",
-             "return np.asarray(feasible, dtype=bool)", RULE_TESTS, RULE_K,
-             "the filter for non-finite objectives dropped"),
-    Mutation("rule-feasible-ignored", SEL, "return np.asarray(feasible, dtype=bool) & np.all",
-             "return np.ones(len(F), dtype=bool) & np.all", RULE_TESTS, RULE_K, "infeasible rows may be chosen"),
-    Mutation("rule-no-fallback", SEL, "pool = ok if by_rule else (feas if fallback else ok)",
-             "pool = ok if by_rule else (ok if fallback else ok)", RULE_TESTS, RULE_K,
-             "the marked fallback (no row meets the σ limits) gone"),
-    Mutation("rule-tie-last", SEL, "return int(np.argmin(total)), by_rule",
-             "return int(len(total) - 1 - np.argmin(total[::-1])), by_rule", RULE_TESTS, RULE_K,
-             "a tie goes to the last row instead of the first"),
-    Mutation("force-sum-f1-only", SEL, "return F[:, cols].sum(axis=1) if cols",
-             "return F[:, cols[:1]].sum(axis=1) if cols", RULE_TESTS, RULE_K, "f1 + f2 becomes f1"),
-    Mutation("record-F_A-is-norm", REC, 'row[f"{o}_F_A"] = _f(g.F_A)', 'row[f"{o}_F_A"] = _f(g.norm)',
-             RUN_TESTS, "feasible or layout or stored_rows",
-             "the stored per-grasp F_A column holds |F|"),
+    Mutation(
+        "rule-le",
+        SEL,
+        "ok &= F[:, task.objective_names.index(f)] < std_limit",
+        "ok &= F[:, task.objective_names.index(f)] <= std_limit",
+        RULE_TESTS,
+        RULE_K,
+        "the rule's σ limit taken as <= instead of < (Section III-A: below 0.3 N)",
+    ),
+    Mutation(
+        "rule-nonfinite",
+        SEL,
+        "return np.asarray(feasible, dtype=bool) & np.all(np.isfinite(F), axis=1)",
+        "return np.asarray(feasible, dtype=bool)",
+        RULE_TESTS,
+        RULE_K,
+        "the filter for non-finite objectives dropped",
+    ),
+    Mutation(
+        "rule-feasible-ignored",
+        SEL,
+        "return np.asarray(feasible, dtype=bool) & np.all",
+        "return np.ones(len(F), dtype=bool) & np.all",
+        RULE_TESTS,
+        RULE_K,
+        "infeasible rows may be chosen",
+    ),
+    Mutation(
+        "rule-no-fallback",
+        SEL,
+        "pool = ok if by_rule else (feas if fallback else ok)",
+        "pool = ok if by_rule else (ok if fallback else ok)",
+        RULE_TESTS,
+        RULE_K,
+        "the marked fallback (no row meets the σ limits) gone",
+    ),
+    Mutation(
+        "rule-tie-last",
+        SEL,
+        "return int(np.argmin(total)), by_rule",
+        "return int(len(total) - 1 - np.argmin(total[::-1])), by_rule",
+        RULE_TESTS,
+        RULE_K,
+        "a tie goes to the last row instead of the first",
+    ),
+    Mutation(
+        "force-sum-f1-only",
+        SEL,
+        "return F[:, cols].sum(axis=1) if cols",
+        "return F[:, cols[:1]].sum(axis=1) if cols",
+        RULE_TESTS,
+        RULE_K,
+        "f1 + f2 becomes f1",
+    ),
+    Mutation(
+        "record-F_A-is-norm",
+        REC,
+        'row[f"{o}_F_A"] = _f(g.F_A)',
+        'row[f"{o}_F_A"] = _f(g.norm)',
+        RUN_TESTS,
+        "feasible or layout or stored_rows",
+        "the stored per-grasp F_A column holds |F|",
+    ),
     # ---------------------------------------------------------------- the store and resume
-    Mutation("resume-from-0", OPT, "    state = store.read_checkpoint(out, trust_pickle=trust_pickle)\n",
-             "    state, info = None, dataclasses.replace(info, generations_done=0)\n",
-             RUN_TESTS, RESUME_K, "a resume that restarts from generation 0 (same final contents)"),
-    Mutation("resume-keeps-stale-tmp", STORE, 'stale = list(Path(run).rglob(".*.tmp"))', "stale = []",
-             RUN_TESTS, RESUME_K, "resume leaves the temporary files of a killed write"),
-    Mutation("interrupt-status-one-short", OPT, "done, saved = gen + 1, (elapsed, evaluations)",
-             "done, saved = gen, (elapsed, evaluations)", RUN_TESTS, "interrupt",
-             "after Ctrl-C status.json counts one generation less than the checkpoint holds"),
-    Mutation("resume-evaluations-reset", OPT, "evaluations=int(state[\"evaluations\"]), progress=progress)",
-             "evaluations=0, progress=progress)", RUN_TESTS, RESUME_K,
-             "a resumed run counts only its own evaluations in status.json"),
-    Mutation("store-generations-done-off", STORE, "done = int(d[\"generations_done\"])",
-             "done = int(d[\"generations_done\"]) - 1", RUN_TESTS, "layout or status or interrupt",
-             "status.json's generations_done read one short"),
+    Mutation(
+        "resume-from-0",
+        OPT,
+        "    state = store.read_checkpoint(out, trust_pickle=trust_pickle)\n",
+        "    state, info = None, dataclasses.replace(info, generations_done=0)\n",
+        RUN_TESTS,
+        RESUME_K,
+        "a resume that restarts from generation 0 (same final contents)",
+    ),
+    Mutation(
+        "resume-keeps-stale-tmp",
+        STORE,
+        'stale = list(Path(run).rglob(".*.tmp"))',
+        "stale = []",
+        RUN_TESTS,
+        RESUME_K,
+        "resume leaves the temporary files of a killed write",
+    ),
+    Mutation(
+        "interrupt-status-one-short",
+        OPT,
+        "done, saved = gen + 1, (elapsed, evaluations)",
+        "done, saved = gen, (elapsed, evaluations)",
+        RUN_TESTS,
+        "interrupt",
+        "after Ctrl-C status.json counts one generation less than the checkpoint holds",
+    ),
+    Mutation(
+        "resume-evaluations-reset",
+        OPT,
+        'evaluations=int(state["evaluations"]), progress=progress)',
+        "evaluations=0, progress=progress)",
+        RUN_TESTS,
+        RESUME_K,
+        "a resumed run counts only its own evaluations in status.json",
+    ),
+    Mutation(
+        "store-generations-done-off",
+        STORE,
+        'done = int(d["generations_done"])',
+        'done = int(d["generations_done"]) - 1',
+        RUN_TESTS,
+        "layout or status or interrupt",
+        "status.json's generations_done read one short",
+    ),
     # ---------------------------------------------------------------- the Pareto export
-    Mutation("pareto-keeps-infeasible", OPT, 'cand = [r for r in rows if r["feasible"] and all(',
-             "cand = [r for r in rows if all(", RUN_TESTS,
-             "feasible or pareto or same_seed", "the Pareto set takes infeasible designs"),
-    Mutation("pareto-all-fronts", OPT, "front = NonDominatedSorting().do(F, only_non_dominated_front=True)",
-             "front = range(len(cand))", RUN_TESTS,
-             "feasible or pareto or same_seed", "the Pareto set is every feasible design, dominated too"),
-    Mutation("pareto-duplicates", OPT, "        if key not in seen:\n", "        if True:\n",
-             RUN_TESTS, "feasible or pareto or same_seed",
-             "duplicate designs kept in the Pareto set"),
+    Mutation(
+        "pareto-keeps-infeasible",
+        OPT,
+        'cand = [r for r in rows if r["feasible"] and all(',
+        "cand = [r for r in rows if all(",
+        RUN_TESTS,
+        "feasible or pareto or same_seed",
+        "the Pareto set takes infeasible designs",
+    ),
+    Mutation(
+        "pareto-all-fronts",
+        OPT,
+        "front = NonDominatedSorting().do(F, only_non_dominated_front=True)",
+        "front = range(len(cand))",
+        RUN_TESTS,
+        "feasible or pareto or same_seed",
+        "the Pareto set is every feasible design, dominated too",
+    ),
+    Mutation(
+        "pareto-duplicates",
+        OPT,
+        "        if key not in seen:\n",
+        "        if True:\n",
+        RUN_TESTS,
+        "feasible or pareto or same_seed",
+        "duplicate designs kept in the Pareto set",
+    ),
     # ---------------------------------------------------------------- objectives and constraints
-    Mutation("objective-sigma-is-norm", EVAL, 'obj[f] = (g.F_A if kind == "F_A" else g.std) if g.feasible else nan',
-             'obj[f] = (g.F_A if kind == "F_A" else g.norm) if g.feasible else nan',
-             EVAL_TESTS, "preset or schema or objectives",
-             "f3/f4 hold |F| instead of σ(F)"),
-    Mutation("norm-constraint-eps-sign", EVAL, "return abs(g.norm - spec.force_target) - eps",
-             "return abs(g.norm - spec.force_target) + eps",
-             EVAL_TESTS, "preset or schema or feasible or objectives",
-             "the |F| = F_C tolerance made a violation"),
-    Mutation("contact-no-gap-slope", EVAL, "return spec.force_min - g.forces[key] + GAP_SLOPE * g.gaps.get(key, 0.0)",
-             "return spec.force_min - g.forces[key]",
-             EVAL_TESTS, "preset or schema or gap or constraint or objectives", "no slope toward contact for a surface that does not touch"),
-    Mutation("bounds-constraint-zero", EVAL, "excess = float(np.max(np.maximum(lo - x, x - hi) / span))",
-             "excess = 0.0", ("tests/test_evaluate_cli.py", "tests/test_objectives.py"),
-             "corners or bounds or constraint or objectives", "the Table I bounds constraint never violated"),
-    Mutation("finger-length-off", EVAL, 'con = {"L_F": finger_length_mm(design) - L_FINGER_MAX_MM}',
-             'con = {"L_F": finger_length_mm(design) - L_FINGER_MAX_MM - 5.0}',
-             ("tests/test_evaluate_cli.py", "tests/test_objectives.py"),
-             "finger or constraint or schema or objectives",
-             "the finger length limit 5 mm too loose"),
+    Mutation(
+        "objective-sigma-is-norm",
+        EVAL,
+        'obj[f] = (g.F_A if kind == "F_A" else g.std) if g.feasible else nan',
+        'obj[f] = (g.F_A if kind == "F_A" else g.norm) if g.feasible else nan',
+        EVAL_TESTS,
+        "preset or schema or objectives",
+        "f3/f4 hold |F| instead of σ(F)",
+    ),
+    Mutation(
+        "norm-constraint-eps-sign",
+        EVAL,
+        "return abs(g.norm - spec.force_target) - eps",
+        "return abs(g.norm - spec.force_target) + eps",
+        EVAL_TESTS,
+        "preset or schema or feasible or objectives",
+        "the |F| = F_C tolerance made a violation",
+    ),
+    Mutation(
+        "contact-no-gap-slope",
+        EVAL,
+        "return spec.force_min - g.forces[key] + GAP_SLOPE * g.gaps.get(key, 0.0)",
+        "return spec.force_min - g.forces[key]",
+        EVAL_TESTS,
+        "preset or schema or gap or constraint or objectives",
+        "no slope toward contact for a surface that does not touch",
+    ),
+    Mutation(
+        "bounds-constraint-zero",
+        EVAL,
+        "excess = float(np.max(np.maximum(lo - x, x - hi) / span))",
+        "excess = 0.0",
+        ("tests/test_evaluate_cli.py", "tests/test_objectives.py"),
+        "corners or bounds or constraint or objectives",
+        "the Table I bounds constraint never violated",
+    ),
+    Mutation(
+        "finger-length-off",
+        EVAL,
+        'con = {"L_F": finger_length_mm(design) - L_FINGER_MAX_MM}',
+        'con = {"L_F": finger_length_mm(design) - L_FINGER_MAX_MM - 5.0}',
+        ("tests/test_evaluate_cli.py", "tests/test_objectives.py"),
+        "finger or constraint or schema or objectives",
+        "the finger length limit 5 mm too loose",
+    ),
     # ---------------------------------------------------------------- robustness sampling
-    Mutation("perturb-stiffness-one-sided", ROB,
-             "factors = 1.0 + rng.uniform(-p.stiffness_rel, p.stiffness_rel, len(names))",
-             "factors = 1.0 + rng.uniform(0.0, p.stiffness_rel, len(names))", ROB_TESTS, "",
-             "springs only ever stiffened"),
-    Mutation("perturb-force-dropped", ROB, "force_target=g.force_target + df)", "force_target=g.force_target)",
-             ROB_TESTS, "", "F_C never perturbed"),
-    Mutation("perturb-box-height-is-width", SHAPES, "max(obj.half_z + dims[1] / 2", "max(obj.half_z + dims[0] / 2",
-             ROB_TESTS, "",
-             "a box's height change equals its width change"),
-    Mutation("robust-share-drops-a-sample", ROBOPT, "return float(np.mean(ok))", "return float(np.mean(ok[1:] or ok))",
-             ROB_TESTS, "", "the feasible share ignores the first perturbation"),
-    Mutation("robust-seed-ignores-run-seed", ROBOPT,
-             'data = int(run_seed).to_bytes(8, "little") + np.ascontiguousarray(vector, dtype="<f8").tobytes()',
-             'data = np.ascontiguousarray(vector, dtype="<f8").tobytes()', ROB_TESTS, "",
-             "every run seed perturbs a design alike"),
+    Mutation(
+        "perturb-stiffness-one-sided",
+        ROB,
+        "factors = 1.0 + rng.uniform(-p.stiffness_rel, p.stiffness_rel, len(names))",
+        "factors = 1.0 + rng.uniform(0.0, p.stiffness_rel, len(names))",
+        ROB_TESTS,
+        "",
+        "springs only ever stiffened",
+    ),
+    Mutation(
+        "perturb-force-dropped",
+        ROB,
+        "force_target=g.force_target + df)",
+        "force_target=g.force_target)",
+        ROB_TESTS,
+        "",
+        "F_C never perturbed",
+    ),
+    Mutation(
+        "perturb-box-height-is-width",
+        SHAPES,
+        "max(obj.half_z + dims[1] / 2",
+        "max(obj.half_z + dims[0] / 2",
+        ROB_TESTS,
+        "",
+        "a box's height change equals its width change",
+    ),
+    Mutation(
+        "robust-share-drops-a-sample",
+        ROBOPT,
+        "return float(np.mean(ok))",
+        "return float(np.mean(ok[1:] or ok))",
+        ROB_TESTS,
+        "",
+        "the feasible share ignores the first perturbation",
+    ),
+    Mutation(
+        "robust-seed-ignores-run-seed",
+        ROBOPT,
+        'data = int(run_seed).to_bytes(8, "little") + np.ascontiguousarray(vector, dtype="<f8").tobytes()',
+        'data = np.ascontiguousarray(vector, dtype="<f8").tobytes()',
+        ROB_TESTS,
+        "",
+        "every run seed perturbs a design alike",
+    ),
     # ---------------------------------------------------------------- report summaries and figure data
-    Mutation("fig-min-plots-median", FIG, 'ax.plot(g, st[f"{f}_min"], "b-", label="min")',
-             'ax.plot(g, st[f"{f}_median"], "b-", label="min")', FIG_TESTS, FIG_K,
-             "the objectives figure's 'min' line plots the median"),
-    Mutation("fig-iqr-from-min", FIG, 'ax.fill_between(g, st[f"{f}_q25"], st[f"{f}_q75"]',
-             'ax.fill_between(g, st[f"{f}_min"], st[f"{f}_q75"]', FIG_TESTS, FIG_K,
-             "the IQR band starts at the minimum"),
-    Mutation("fig6-plots-y-equals-x", FIG, "x, y = np.asarray(pop[a], dtype=float), np.asarray(pop[b], dtype=float)",
-             "x, y = np.asarray(pop[a], dtype=float), np.asarray(pop[a], dtype=float)", FIG_TESTS, FIG_K,
-             "Fig. 6 plots y = x"),
-    Mutation("fig6-best-swapped", FIG, "ax.scatter([best.objectives[a]], [best.objectives[b]]",
-             "ax.scatter([best.objectives[b]], [best.objectives[a]]", FIG_TESTS, FIG_K,
-             "Fig. 6's best-design marker at (b, a)"),
-    Mutation("fig3-share-is-cv", FIG, 'ax2.plot(g, 100 * pop["feasible_share"]', 'ax2.plot(g, 100 * pop["cv_mean"]',
-             FIG_TESTS, FIG_K, "Fig. 3's feasible share plots the mean cv"),
-    Mutation("stats-all-members", SUM, "v = np.asarray(c[f], dtype=float)[feas]", "v = np.asarray(c[f], dtype=float)",
-             FIG_TESTS, FIG_K, "objective statistics over infeasible members too"),
-    Mutation("stats-q25-is-q20", SUM, "np.percentile(v, [0, 25, 50, 75])", "np.percentile(v, [0, 20, 50, 75])",
-             FIG_TESTS, FIG_K, "the lower quartile is the 20th percentile"),
-    Mutation("reduction-over-variable", SUM, "100.0 * (a - b) / a if", "100.0 * (a - b) / b if", FIG_TESTS, FIG_K,
-             "the reduction divides by the variable value"),
+    Mutation(
+        "fig-min-plots-median",
+        FIG,
+        'ax.plot(g, st[f"{f}_min"], "b-", label="min")',
+        'ax.plot(g, st[f"{f}_median"], "b-", label="min")',
+        FIG_TESTS,
+        FIG_K,
+        "the objectives figure's 'min' line plots the median",
+    ),
+    Mutation(
+        "fig-iqr-from-min",
+        FIG,
+        'ax.fill_between(g, st[f"{f}_q25"], st[f"{f}_q75"]',
+        'ax.fill_between(g, st[f"{f}_min"], st[f"{f}_q75"]',
+        FIG_TESTS,
+        FIG_K,
+        "the IQR band starts at the minimum",
+    ),
+    Mutation(
+        "fig6-plots-y-equals-x",
+        FIG,
+        "x, y = np.asarray(pop[a], dtype=float), np.asarray(pop[b], dtype=float)",
+        "x, y = np.asarray(pop[a], dtype=float), np.asarray(pop[a], dtype=float)",
+        FIG_TESTS,
+        FIG_K,
+        "Fig. 6 plots y = x",
+    ),
+    Mutation(
+        "fig6-best-swapped",
+        FIG,
+        "ax.scatter([best.objectives[a]], [best.objectives[b]]",
+        "ax.scatter([best.objectives[b]], [best.objectives[a]]",
+        FIG_TESTS,
+        FIG_K,
+        "Fig. 6's best-design marker at (b, a)",
+    ),
+    Mutation(
+        "fig3-share-is-cv",
+        FIG,
+        'ax2.plot(g, 100 * pop["feasible_share"]',
+        'ax2.plot(g, 100 * pop["cv_mean"]',
+        FIG_TESTS,
+        FIG_K,
+        "Fig. 3's feasible share plots the mean cv",
+    ),
+    Mutation(
+        "stats-all-members",
+        SUM,
+        "v = np.asarray(c[f], dtype=float)[feas]",
+        "v = np.asarray(c[f], dtype=float)",
+        FIG_TESTS,
+        FIG_K,
+        "objective statistics over infeasible members too",
+    ),
+    Mutation(
+        "stats-q25-is-q20",
+        SUM,
+        "np.percentile(v, [0, 25, 50, 75])",
+        "np.percentile(v, [0, 20, 50, 75])",
+        FIG_TESTS,
+        FIG_K,
+        "the lower quartile is the 20th percentile",
+    ),
+    Mutation(
+        "reduction-over-variable",
+        SUM,
+        "100.0 * (a - b) / a if",
+        "100.0 * (a - b) / b if",
+        FIG_TESTS,
+        FIG_K,
+        "the reduction divides by the variable value",
+    ),
     # ---------------------------------------------------------------- the polish after the generations
-    Mutation("polish-replay-skipped", OPT, "for gen in range(config.n_gen, config.n_gen + polish_done):",
-             "for gen in range(0):", POLISH_TESTS, POLISH_K,
-             "a resume during the polish starts CMA-ES afresh instead of replaying the stored steps"),
-    Mutation("polish-drops-the-best", POL, "    if any(ind is best for ind in survivors):\n",
-             "    if True:\n", POLISH_TESTS, POLISH_K,
-             "the survival after a polish step may drop the least f1 + f2 (the design the polish is for)"),
-    Mutation("polish-starts-at-row-0", OPT, "    found = polish.start_row(rows, config.task)\n",
-             "    found = (0, False)\n", POLISH_TESTS, POLISH_K,
-             "the polish starts at the population's first member, not at the rule's pick"),
+    Mutation(
+        "polish-replay-skipped",
+        OPT,
+        "for gen in range(config.n_gen, config.n_gen + polish_done):",
+        "for gen in range(0):",
+        POLISH_TESTS,
+        POLISH_K,
+        "a resume during the polish starts CMA-ES afresh instead of replaying the stored steps",
+    ),
+    Mutation(
+        "polish-drops-the-best",
+        POL,
+        "    if any(ind is best for ind in survivors):\n",
+        "    if True:\n",
+        POLISH_TESTS,
+        POLISH_K,
+        "the survival after a polish step may drop the least f1 + f2 (the design the polish is for)",
+    ),
+    Mutation(
+        "polish-starts-at-row-0",
+        OPT,
+        "    found = polish.start_row(rows, config.task)\n",
+        "    found = (0, False)\n",
+        POLISH_TESTS,
+        POLISH_K,
+        "the polish starts at the population's first member, not at the rule's pick",
+    ),
 )
 
 
@@ -233,18 +452,28 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--list", action="store_true", help="list the mutations and exit")
     ap.add_argument("--json", type=Path, help="write the results here")
     ap.add_argument("--timeout", type=float, default=600.0, help="seconds per test run")
-    ap.add_argument("--check", action="store_true",
-                    help="only check that every snippet occurs once and every test file exists (fast; a test runs it)")
+    ap.add_argument(
+        "--check",
+        action="store_true",
+        help="only check that every snippet occurs once and every test file exists (fast; a test runs it)",
+    )
     a = ap.parse_args(argv)
     if a.list:
         for m in MUTATIONS:
             print(f"{m.name:32s} {m.file}: {m.why}")
         return 0
     if a.check:
-        problems = [f"{m.name}: the original snippet occurs {n} times in {m.file}; allowed: once"
-                    for m in MUTATIONS if (n := (a.root / m.file).read_text().count(m.original)) != 1]
-        problems += [f"{m.name}: test file {t} does not exist" for m in MUTATIONS for t in m.tests
-                     if not (a.root / t.split("::")[0]).exists()]
+        problems = [
+            f"{m.name}: the original snippet occurs {n} times in {m.file}; allowed: once"
+            for m in MUTATIONS
+            if (n := (a.root / m.file).read_text().count(m.original)) != 1
+        ]
+        problems += [
+            f"{m.name}: test file {t} does not exist"
+            for m in MUTATIONS
+            for t in m.tests
+            if not (a.root / t.split("::")[0]).exists()
+        ]
         problems += [f"{m.name}: the mutation changes nothing" for m in MUTATIONS if m.original == m.replacement]
         if len({m.name for m in MUTATIONS}) != len(MUTATIONS):
             problems.append("two mutations share a name")
@@ -264,17 +493,26 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="mutation_check_") as tmp:
         tree = Path(tmp) / "tree"
         _copy_tree(root, tree)
-        probe = subprocess.run([sys.executable, "-c", "import gripperopt; print(gripperopt.__file__)"], cwd=tmp,
-                               env=_env(tree), capture_output=True, text=True)
+        probe = subprocess.run(
+            [sys.executable, "-c", "import gripperopt; print(gripperopt.__file__)"],
+            cwd=tmp,
+            env=_env(tree),
+            capture_output=True,
+            text=True,
+        )
         if not probe.stdout.strip().startswith(str(tree)):
-            print(f"error: the copy's gripperopt is not the one imported ({probe.stdout.strip() or probe.stderr})",
-                  file=sys.stderr)
+            print(
+                f"error: the copy's gripperopt is not the one imported ({probe.stdout.strip() or probe.stderr})",
+                file=sys.stderr,
+            )
             return 2
         for m in chosen:  # every snippet once in its file, before anything runs
             n = (tree / m.file).read_text().count(m.original)
             if n != 1:
-                print(f"error: mutation {m.name}: the original snippet occurs {n} times in {m.file}; allowed: once",
-                      file=sys.stderr)
+                print(
+                    f"error: mutation {m.name}: the original snippet occurs {n} times in {m.file}; allowed: once",
+                    file=sys.stderr,
+                )
                 return 2
         baseline: dict[tuple, tuple[int, float, str]] = {}
         for m in chosen:
@@ -306,14 +544,27 @@ def main(argv: list[str] | None = None) -> int:
     counted = [r for r in results if r["status"] != "not counted"]
     killed = [r for r in counted if r["status"] == "killed"]
     total_s = time.perf_counter() - t_all
-    print(f"\nscore: {len(killed)} of {len(counted)} killed ({100 * len(killed) / max(len(counted), 1):.0f} %), "
-          f"{len(results) - len(counted)} not counted, {total_s / 60:.1f} min")
+    print(
+        f"\nscore: {len(killed)} of {len(counted)} killed ({100 * len(killed) / max(len(counted), 1):.0f} %), "
+        f"{len(results) - len(counted)} not counted, {total_s / 60:.1f} min"
+    )
     for r in counted:
         if r["status"] == "survived":
             print(f"  survived: {r['name']} ({r['why']})")
     if a.json:
-        a.json.write_text(json.dumps({"root": str(root), "seconds": round(total_s, 1), "killed": len(killed),
-                                      "counted": len(counted), "results": results}, indent=1) + "\n")
+        a.json.write_text(
+            json.dumps(
+                {
+                    "root": str(root),
+                    "seconds": round(total_s, 1),
+                    "killed": len(killed),
+                    "counted": len(counted),
+                    "results": results,
+                },
+                indent=1,
+            )
+            + "\n"
+        )
     return 0 if len(killed) == len(counted) else 1
 
 

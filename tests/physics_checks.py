@@ -77,14 +77,16 @@ def joint_balance(sim: GraspSimulator, F_A: float, side: int = 1) -> list[dict]:
             if d.efc_type[r] == mujoco.mjtConstraint.mjCNSTR_EQUALITY:
                 tau_eq += d.efc_force[r] * efc_J[r, dof]
         q = d.qpos[gm.finger_qadr[side, i]]
-        out.append({
-            "tendon": tension[i] * arms[i],
-            "spring": spring_torque(gm.stiffness[i], q, sim.num.spring_torque_max),
-            "contact": tau_c,
-            "limit": float(tau_lim),
-            "coupling": float(tau_eq),
-            "arm": arms[i],
-        })
+        out.append(
+            {
+                "tendon": tension[i] * arms[i],
+                "spring": spring_torque(gm.stiffness[i], q, sim.num.spring_torque_max),
+                "contact": tau_c,
+                "limit": float(tau_lim),
+                "coupling": float(tau_eq),
+                "arm": arms[i],
+            }
+        )
     return out
 
 

@@ -12,7 +12,6 @@ from gripperopt import record
 from gripperopt import bounds, parameters
 
 
-
 def population_columns(mode: str, n: int, generation: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
     """Plausible random columns of one generation, each of shape (n,)."""
     lo, hi = bounds(mode)
@@ -57,8 +56,7 @@ def write_gen(run: Path, kind: str, generation: int, cols: dict[str, np.ndarray]
     pq.write_table(record.rows_to_table(rows, mode, generation), run / kind / f"gen_{generation:05d}.parquet")
 
 
-def make_run(root: Path, mode: str, *, n_gen: int = 3, pop: int = 12, seed: int = 0,
-             done: int | None = None) -> Path:
+def make_run(root: Path, mode: str, *, n_gen: int = 3, pop: int = 12, seed: int = 0, done: int | None = None) -> Path:
     """A run folder with ``done`` (default n_gen) complete generations; returns its path."""
     rng = np.random.default_rng(seed)
     run = root / f"run_{mode}"
@@ -66,11 +64,23 @@ def make_run(root: Path, mode: str, *, n_gen: int = 3, pop: int = 12, seed: int 
     done = n_gen if done is None else done
     (run / "config.toml").write_text(
         f'mode = "{mode}"\npreset = "tiny"\npop_size = {pop}\nn_gen = {n_gen}\nseed = {seed}\n'
-        f'created = "2024-01-01T00:00:00"\n\n[versions]\ngripperopt = "0.1.0"\nmujoco = "4.0.1"\n')
+        f'created = "2024-01-01T00:00:00"\n\n[versions]\ngripperopt = "0.1.0"\nmujoco = "4.0.1"\n'
+    )
     for g in range(done):
         write_gen(run, "evaluations", g, population_columns(mode, pop, g, rng))
         write_gen(run, "population", g, population_columns(mode, pop, g, rng))
-    (run / "status.json").write_text(json.dumps({
-        "mode": mode, "generations_done": done, "n_gen": n_gen, "pop_size": pop, "finished": done == n_gen,
-        "elapsed_s": 12.5 * done, "evaluations": pop * done, "updated": "2024-01-01T00:01:00"}))
+    (run / "status.json").write_text(
+        json.dumps(
+            {
+                "mode": mode,
+                "generations_done": done,
+                "n_gen": n_gen,
+                "pop_size": pop,
+                "finished": done == n_gen,
+                "elapsed_s": 12.5 * done,
+                "evaluations": pop * done,
+                "updated": "2024-01-01T00:01:00",
+            }
+        )
+    )
     return run

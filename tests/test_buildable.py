@@ -40,7 +40,9 @@ def test_a_joint_boss_in_the_box_fails_with_its_depth_computed_apart():
     sd = math.hypot(max(dx, 0), max(dz, 0)) + min(max(dx, dz), 0.0)
     expected = r - sd
     got = g.buildable.intrusions(design, task, ev.grasps, st)["box"]["palm"]
-    assert abs(got - expected) <= DEPTH_TOL_MM, f"expected the palm's disc {expected:.3f} ± {DEPTH_TOL_MM} mm deep, got {got:.3f} mm"
+    assert abs(got - expected) <= DEPTH_TOL_MM, (
+        f"expected the palm's disc {expected:.3f} ± {DEPTH_TOL_MM} mm deep, got {got:.3f} mm"
+    )
     assert ev.constraints["build.parts"] >= expected - g.buildable.OBJECT_SHRINK - DEPTH_TOL_MM
     assert not ev.feasible
     texts = [p.text for p in g.buildable_problems(design, task, ev.grasps, st)]
@@ -70,7 +72,7 @@ def test_a_stiffness_no_spring_can_give_fails_and_the_limit_is_the_handbook_one(
     """The stiffest catalogue spring on R = 4.9 mm around the 2.3 mm bore, by hand: wire 1.2 mm
     (the thickest), mean coil D = max(bore + d, 4 d) = 4.8 mm, 1.5 coils: k = E d^4 / (64 D n)."""
     E, d, D, n = 207e9, 1.2e-3, 4.8e-3, 1.5
-    k_max = E * d ** 4 / (64 * D * n)
+    k_max = E * d**4 / (64 * D * n)
     lo, hi = g.springs.rate_range(4.9, 2.3)
     assert abs(hi - k_max) / k_max < RATE_REL, f"expected the stiffest {k_max:.5f} N·m/rad, got {hi:.5f}"
     fixed = g.preset("paper-fixed-best")
@@ -117,17 +119,24 @@ def test_an_optimisation_with_buildable_keeps_it_and_its_feasible_rows_meet_it(t
         assert c in pop
         assert np.all(np.asarray(pop[c])[np.asarray(pop["feasible"], bool)] <= 0)
     # without it, config.toml and the record are as before the option
-    plain = g.run_optimization(g.make_config(mode="fixed", pop_size=8, n_gen=1, seed=3), tmp_path / "plain",
-                               runner=g.SerialRunner(), progress=False)
+    plain = g.run_optimization(
+        g.make_config(mode="fixed", pop_size=8, n_gen=1, seed=3),
+        tmp_path / "plain",
+        runner=g.SerialRunner(),
+        progress=False,
+    )
     assert "fabrication" not in (plain / "config.toml").read_text()
     assert "g_build_parts" not in g.read_run(plain).last_population()
 
 
-@pytest.mark.parametrize("table, words", [
-    ({"buildable": "yes"}, ["buildable = 'yes'", "true or false"]),
-    ({"buildable": True, "pin_diameter": 2.0}, ["pin_diameter is not a setting", "allowed: buildable"]),
-    ({"buildable": True, "min_wall_mm": 9.0}, ["min_wall_mm = 9.0", "[0.4, 4]"]),
-])
+@pytest.mark.parametrize(
+    "table, words",
+    [
+        ({"buildable": "yes"}, ["buildable = 'yes'", "true or false"]),
+        ({"buildable": True, "pin_diameter": 2.0}, ["pin_diameter is not a setting", "allowed: buildable"]),
+        ({"buildable": True, "min_wall_mm": 9.0}, ["min_wall_mm = 9.0", "[0.4, 4]"]),
+    ],
+)
 def test_a_bad_fabrication_table_is_one_line(table, words):
     with pytest.raises(g.ConfigError) as e:
         g.make_config(mode="fixed", fabrication=table)

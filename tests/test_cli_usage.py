@@ -22,20 +22,23 @@ def call(capsys, *args) -> tuple[int, str, str]:
     return e.value.code, out.out, out.err
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--bogus"], ["--bogus is not an option", "allowed: --version, --help"]),
-    (["draw", "--design-name", "paper-fixed-best"], ["gripperopt draw", "-o/--out is missing", "PNG file"]),
-    (["bench", "--designs", "abc"], ["--designs = 'abc' is not allowed", "an integer"]),
-    (["bench", "--designs", "1.5"], ["--designs = '1.5' is not allowed", "an integer"]),
-    (["frobnicate"], ["'frobnicate' is not a command", "allowed: evaluate, export-mjcf"]),
-    (["draw", "--bogus"], ["gripperopt draw", "--bogus is not an option", "allowed: --design-name, -o/--out"]),
-    (["evaluate", "a.json", "b.json"], ["gripperopt evaluate", "unexpected extra argument", "b.json"]),
-    (["optimize", "--pop"], ["--pop", "requires an argument"]),
-    (["draw", "--design-name", "paper-fixed-best", "-o", "{missing}/d.png"], ["-o/--out", "does not exist"]),
-    (["render", "--design-name", "paper-fixed-best", "-o", "{missing}/g.png"], ["-o/--out", "does not exist"]),
-    (["export-mjcf", "--design-name", "paper-fixed-best", "-o", "{missing}/m.xml"], ["-o/--out", "does not exist"]),
-    (["export-mjcf", "--design-name", "paper-fixed-best", "-o", "{tmp}"], ["-o/--out", "is a folder"]),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--bogus"], ["--bogus is not an option", "allowed: --version, --help"]),
+        (["draw", "--design-name", "paper-fixed-best"], ["gripperopt draw", "-o/--out is missing", "PNG file"]),
+        (["bench", "--designs", "abc"], ["--designs = 'abc' is not allowed", "an integer"]),
+        (["bench", "--designs", "1.5"], ["--designs = '1.5' is not allowed", "an integer"]),
+        (["frobnicate"], ["'frobnicate' is not a command", "allowed: evaluate, export-mjcf"]),
+        (["draw", "--bogus"], ["gripperopt draw", "--bogus is not an option", "allowed: --design-name, -o/--out"]),
+        (["evaluate", "a.json", "b.json"], ["gripperopt evaluate", "unexpected extra argument", "b.json"]),
+        (["optimize", "--pop"], ["--pop", "requires an argument"]),
+        (["draw", "--design-name", "paper-fixed-best", "-o", "{missing}/d.png"], ["-o/--out", "does not exist"]),
+        (["render", "--design-name", "paper-fixed-best", "-o", "{missing}/g.png"], ["-o/--out", "does not exist"]),
+        (["export-mjcf", "--design-name", "paper-fixed-best", "-o", "{missing}/m.xml"], ["-o/--out", "does not exist"]),
+        (["export-mjcf", "--design-name", "paper-fixed-best", "-o", "{tmp}"], ["-o/--out", "is a folder"]),
+    ],
+)
 def test_usage_errors_are_one_line_exit_2(capsys, tmp_path, args, words):
     args = [a.format(missing=tmp_path / "no" / "such", tmp=tmp_path) for a in args]
     code, out, err = call(capsys, *args)
@@ -49,8 +52,11 @@ def test_usage_errors_are_one_line_exit_2(capsys, tmp_path, args, words):
 
 def test_the_installed_command_prints_no_traceback(tmp_path):
     """The real entry point in a fresh process: a usage error, bare `gripperopt` (help, exit 0), --version."""
-    r = subprocess.run(CLI + ["draw", "--design-name", "paper-fixed-best", "-o", str(tmp_path / "no" / "d.png")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["draw", "--design-name", "paper-fixed-best", "-o", str(tmp_path / "no" / "d.png")],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr, r.stderr
     r = subprocess.run(CLI, capture_output=True, text=True)
     assert r.returncode == 0 and r.stderr == "", r.stderr
@@ -70,7 +76,9 @@ def _commands():
 
 def test_every_flag_has_complete_help_and_shows_its_default(capsys):
     _, commands = _commands()
-    assert {"evaluate", "export-mjcf", "bench", "optimize", "runs", "report", "render", "draw", "study"} <= set(commands)
+    assert {"evaluate", "export-mjcf", "bench", "optimize", "runs", "report", "render", "draw", "study"} <= set(
+        commands
+    )
     for name, cmd in commands.items():
         code, out, err = call(capsys, name, "--help")
         assert code == 0, err
@@ -81,7 +89,9 @@ def test_every_flag_has_complete_help_and_shows_its_default(capsys):
                 assert f"[default: {p.default}]" in " ".join(out.split()), f"{name}: no default shown for {p.opts}"
     code, out, _ = call(capsys, "optimize", "--help")
     flat = " ".join(out.split())
-    assert "and [algorithm], [physics], [robustness] and [fabrication] tables; flags given win over it" in flat  # was cut at "[algorithm]"
+    assert (
+        "and [algorithm], [physics], [robustness] and [fabrication] tables; flags given win over it" in flat
+    )  # was cut at "[algorithm]"
     for text in ("default: quick", "default: 1", "default: one per core", "default: the preset's"):
         assert text in flat, text
     code, out, _ = call(capsys, "export-mjcf", "--help")
@@ -98,11 +108,12 @@ def test_the_algorithm_presets_help_is_the_registrys_in_optimize_and_study(capsy
         code, out, _ = call(capsys, name, "--help")
         assert code == 0
         flat = " ".join(out.split())
-        text = flat[flat.index("--search NAME") + len("--search NAME"):flat.index("--pop N")].strip()
+        text = flat[flat.index("--search NAME") + len("--search NAME") : flat.index("--pop N")].strip()
         for preset, s in algorithm.PRESETS.items():
             budgets = algorithm.MODE_BUDGETS.get(preset)
-            budget = (", ".join(f"{m} {p} x {g}" for m, (p, g) in budgets.items()) if budgets
-                      else f"{s.pop_size} x {s.n_gen}")
+            budget = (
+                ", ".join(f"{m} {p} x {g}" for m, (p, g) in budgets.items()) if budgets else f"{s.pop_size} x {s.n_gen}"
+            )
             assert f"{preset} ({budget}:" in text, (name, preset, text)
         assert text.endswith(f"default: {algorithm.DEFAULT_PRESET}"), text
         helps.append(text)
@@ -124,9 +135,11 @@ def test_a_bad_out_folder_is_one_line_exit_2(tmp_path, command, bad):
     afile = tmp_path / "afile"
     afile.write_text("x")
     out = bad.format(file=afile)
-    args = {"optimize": ["optimize", "--mode", "fixed", "--pop", "4", "--gens", "1", "--workers", "1"],
-            "study": ["study", "--pop", "4", "--gens", "1", "--workers", "1", "--no-render"],
-            "report": ["report", str(make_run(tmp_path, "fixed")), "--no-render"]}[command]
+    args = {
+        "optimize": ["optimize", "--mode", "fixed", "--pop", "4", "--gens", "1", "--workers", "1"],
+        "study": ["study", "--pop", "4", "--gens", "1", "--workers", "1", "--no-render"],
+        "report": ["report", str(make_run(tmp_path, "fixed")), "--no-render"],
+    }[command]
     p = subprocess.run(CLI + args + ["--out", out], capture_output=True, text=True, timeout=120)
     lines = p.stderr.strip().splitlines()
     assert p.returncode == 2, (p.returncode, p.stderr[-500:])
@@ -147,10 +160,14 @@ def test_evaluate_names_a_violated_constraint_with_units():
     lf = [r for r in reasons if r.startswith("constraint L_F")]
     contact = [r for r in reasons if re.match(r"constraint \w+\.F", r)]
     assert lf and contact, reasons
-    assert re.fullmatch(r"constraint L_F: the finger is [0-9.]+ mm long, [0-9.]+ mm over the limit of [0-9.]+ mm",
-                        lf[0]), lf[0]
-    assert re.fullmatch(r"constraint \w+\.(F\w+): the contact force \1 is [0-9.]+ N, below the minimum of [0-9.]+ N"
-                        r"( \(it does not touch: [0-9.]+ mm from the object\))?", contact[0]), contact[0]
+    assert re.fullmatch(
+        r"constraint L_F: the finger is [0-9.]+ mm long, [0-9.]+ mm over the limit of [0-9.]+ mm", lf[0]
+    ), lf[0]
+    assert re.fullmatch(
+        r"constraint \w+\.(F\w+): the contact force \1 is [0-9.]+ N, below the minimum of [0-9.]+ N"
+        r"( \(it does not touch: [0-9.]+ mm from the object\))?",
+        contact[0],
+    ), contact[0]
     assert not any("violated by" in r for r in reasons), reasons
 
 

@@ -23,9 +23,33 @@ Z_SLIP_MIN = 1e-3  # m: a box that slips has moved by more than this
 def _rigid(L0: float, theta: float):
     """A finger rigid above joint 1 (S2 = S3 = 200 N·m/rad, outside Table I on purpose), S1 = 0,
     K = H = 0 (inner face 7.5 mm inside the joints), R1 = 4 mm: the tendon's arm at joint 1 is R1."""
-    return design_from_dict(dict(mode="fixed", L0=L0, L1=5, L2=10, L3=5, L4=10, L5=5, L6=10, R1=4, R2=4, R3=4,
-                                 H1=0, H2=0, H3=0, K1=0, K2=0, K3=0, S1=0.0, S2=200.0, S3=200.0, theta=theta, W=15),
-                            check_bounds=False)
+    return design_from_dict(
+        dict(
+            mode="fixed",
+            L0=L0,
+            L1=5,
+            L2=10,
+            L3=5,
+            L4=10,
+            L5=5,
+            L6=10,
+            R1=4,
+            R2=4,
+            R3=4,
+            H1=0,
+            H2=0,
+            H3=0,
+            K1=0,
+            K2=0,
+            K3=0,
+            S1=0.0,
+            S2=200.0,
+            S3=200.0,
+            theta=theta,
+            W=15,
+        ),
+        check_bounds=False,
+    )
 
 
 def _rigid_numerics(mu: float, **kw):
@@ -33,8 +57,16 @@ def _rigid_numerics(mu: float, **kw):
     # the default step (gravity is off: inertia and damping do not enter the settled answer); a
     # 100x tighter settle, since 1e-5 rad of a 200 N·m/rad spring is 2 % of its torque (of a Table I
     # spring, S <= 2 N·m/rad, 2e-5 N·m, ~0.1 % of a joint's tendon torque)
-    return dataclasses.replace(default_config(), joint_armature=1e-2, joint_damping=0.2, settle_max_time=16.0,
-                               contact_friction=mu, object_start="pinch", friction_settle_qvel=1e-5, **kw)
+    return dataclasses.replace(
+        default_config(),
+        joint_armature=1e-2,
+        joint_damping=0.2,
+        settle_max_time=16.0,
+        contact_friction=mu,
+        object_start="pinch",
+        friction_settle_qvel=1e-5,
+        **kw,
+    )
 
 
 def _solved(design, obj, num):
@@ -76,10 +108,16 @@ def _joint_balance(sim, F_A: float, side: int):
                 if int(m.geom_bodyid[con.geom[k]]) in distal:
                     tau_c += float(np.cross(con.pos - anchor, sign * f) @ axis)
         dof = gm.finger_dofs[side, i]
-        lim = sum(d.efc_force[r] * efc_J[r, dof] for r in range(d.nefc)
-                  if d.efc_type[r] == mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT and d.efc_id[r] == jid)
-        eq = sum(d.efc_force[r] * efc_J[r, dof] for r in range(d.nefc)
-                 if d.efc_type[r] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+        lim = sum(
+            d.efc_force[r] * efc_J[r, dof]
+            for r in range(d.nefc)
+            if d.efc_type[r] == mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT and d.efc_id[r] == jid
+        )
+        eq = sum(
+            d.efc_force[r] * efc_J[r, dof]
+            for r in range(d.nefc)
+            if d.efc_type[r] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+        )
         q = d.qpos[gm.finger_qadr[side, i]]
         out.append([F_A * arms[i], spring_torque(gm.stiffness[i], q, math.inf), tau_c, float(lim), float(eq)])
     return out
@@ -105,11 +143,13 @@ def _assert_balanced(sim, r, label):
             scale = max(abs(v) for v in terms)
             assert abs(sum(terms)) <= BALANCE_REL_TOL * scale, (
                 f"{label}, side {side}, joint {i + 1}: expected the torques to balance within "
-                f"{BALANCE_REL_TOL:.0%} of {scale:.4g} N·m, got a residual of {sum(terms):.3g} N·m ({terms})")
+                f"{BALANCE_REL_TOL:.0%} of {scale:.4g} N·m, got a residual of {sum(terms):.3g} N·m ({terms})"
+            )
     net, big = _object_z_balance(sim)
     assert abs(net) <= BALANCE_REL_TOL * max(big, 1e-9), (
         f"{label}: expected the object's z forces to balance within {BALANCE_REL_TOL:.0%} of {big:.4g} N, "
-        f"got {net:.3g} N")
+        f"got {net:.3g} N"
+    )
 
 
 def test_pads_pinching_the_box_sides_without_the_palm_match_the_hand_calculation():
@@ -131,10 +171,15 @@ def test_pads_pinching_the_box_sides_without_the_palm_match_the_hand_calculation
         sim, r = _solved(_rigid(26.94, 0), "box", _rigid_numerics(mu))
         assert r.feasible, f"mu = {mu}: {r.reason}"
         assert abs(r.F_A - want) <= F_A_REL_TOL * want, (
-            f"mu = {mu}: expected F_A = {want:.3f} N ± {F_A_REL_TOL:.0%} (hand calculation), got {r.F_A:.3f} N")
-        assert abs(r.q[1][0] - q) < math.radians(0.1), f"expected q1 = {math.degrees(q):.3f} deg, got {math.degrees(r.q[1][0]):.3f}"
+            f"mu = {mu}: expected F_A = {want:.3f} N ± {F_A_REL_TOL:.0%} (hand calculation), got {r.F_A:.3f} N"
+        )
+        assert abs(r.q[1][0] - q) < math.radians(0.1), (
+            f"expected q1 = {math.degrees(q):.3f} deg, got {math.degrees(r.q[1][0]):.3f}"
+        )
         assert r.forces["F0"] == 0.0 and abs(r.forces["FL3"] - 2.0) < 0.01, r.forces
-        assert abs(r.object_z - sim.gm.start_z) < Z_HELD_TOL, f"expected the box to stay at its start, moved {1e3 * (r.object_z - sim.gm.start_z):.3f} mm"
+        assert abs(r.object_z - sim.gm.start_z) < Z_HELD_TOL, (
+            f"expected the box to stay at its start, moved {1e3 * (r.object_z - sim.gm.start_z):.3f} mm"
+        )
         if mu > 0:
             _assert_balanced(sim, r, f"pads on the sides, mu = {mu}")
 
@@ -163,11 +208,13 @@ def test_a_wedge_holds_the_box_by_friction_with_the_hand_calculated_force():
     z_b = (r.object_z - 0.025) * 1e3
     phi = _wedge_phi(z_b)
     assert abs(math.radians(WEDGE["theta"]) - r.q[1][0] - phi) < math.radians(0.2), (
-        f"expected the face at phi = {math.degrees(phi):.3f} deg, got {WEDGE['theta'] - math.degrees(r.q[1][0]):.3f} deg")
+        f"expected the face at phi = {math.degrees(phi):.3f} deg, got {WEDGE['theta'] - math.degrees(r.q[1][0]):.3f} deg"
+    )
     s = (15.0 - WEDGE["L0"]) * math.sin(phi) + z_b * math.cos(phi)
     want = 2 * (s + 7.5 * math.tan(phi)) / 4.0
     assert abs(r.F_A - want) <= F_A_REL_TOL * want, (
-        f"expected F_A = {want:.3f} N ± {F_A_REL_TOL:.0%} (hand calculation with friction), got {r.F_A:.3f} N")
+        f"expected F_A = {want:.3f} N ± {F_A_REL_TOL:.0%} (hand calculation with friction), got {r.F_A:.3f} N"
+    )
     assert abs(r.object_z - sim.gm.start_z) < Z_HELD_TOL, f"the box moved {1e3 * (r.object_z - sim.gm.start_z):.3f} mm"
     assert r.forces["F0"] == 0.0 and r.forces["FL2"] > 1.99, r.forces
     _assert_balanced(sim, r, "wedge held by friction")
@@ -183,13 +230,18 @@ def test_the_wedge_slips_below_the_friction_limit(ratio, held):
     assert r.feasible, r.reason
     moved = r.object_z - sim.gm.start_z
     if held:
-        assert abs(moved) < Z_HELD_TOL, f"mu = {mu:.3f} > tan(phi) = {math.tan(phi):.3f}: expected held, moved {1e3 * moved:.3f} mm"
+        assert abs(moved) < Z_HELD_TOL, (
+            f"mu = {mu:.3f} > tan(phi) = {math.tan(phi):.3f}: expected held, moved {1e3 * moved:.3f} mm"
+        )
     else:
-        assert moved > Z_SLIP_MIN, f"mu = {mu:.3f} < tan(phi) = {math.tan(phi):.3f}: expected a slip up, moved {1e3 * moved:.3f} mm"
+        assert moved > Z_SLIP_MIN, (
+            f"mu = {mu:.3f} < tan(phi) = {math.tan(phi):.3f}: expected a slip up, moved {1e3 * moved:.3f} mm"
+        )
 
 
-@pytest.mark.parametrize("name, obj", [("paper-fixed-best", "box"), ("paper-fixed-best", "cylinder"),
-                                       ("paper-variable-best", "cylinder")])
+@pytest.mark.parametrize(
+    "name, obj", [("paper-fixed-best", "box"), ("paper-fixed-best", "cylinder"), ("paper-variable-best", "cylinder")]
+)
 def test_balance_and_repeatability_with_friction_on_paper_designs(name, obj):
     """Real designs at mu = 1: the reported state balances (friction forces included) and F_A is
     repeatable over the perturbed loading paths (spread reported, < 2 %)."""
@@ -199,7 +251,9 @@ def test_balance_and_repeatability_with_friction_on_paper_designs(name, obj):
     sim, r = _solved(preset(name), obj, num)
     assert r.feasible, r.reason
     assert 0.0 <= r.path_spread <= PATH_SPREAD_MAX, f"expected a spread in [0, 2 %], got {r.path_spread}"
-    assert 0.0 <= r.path_force_spread <= 0.04, f"expected the forces within 0.04 N over the paths, got {r.path_force_spread:.4f} N"
+    assert 0.0 <= r.path_force_spread <= 0.04, (
+        f"expected the forces within 0.04 N over the paths, got {r.path_force_spread:.4f} N"
+    )
     _assert_balanced(sim, r, f"{name} {obj}, mu = 1")
     f = r.forces
     for k in ("1", "2", "3"):
@@ -225,8 +279,9 @@ def test_friction_is_recorded_and_off_by_default(tmp_path):
 def test_a_slipping_or_unsettled_grasp_is_a_failed_grasp_not_a_crash():
     """A grasp that never settles under friction (the default chattering rigid finger) is a result
     with a reason."""
-    num = dataclasses.replace(default_config(), joint_armature=1e-2, contact_friction=0.5, object_start="pinch",
-                              settle_max_time=0.4)
+    num = dataclasses.replace(
+        default_config(), joint_armature=1e-2, contact_friction=0.5, object_start="pinch", settle_max_time=0.4
+    )
     sim, r = _solved(_rigid(26.94, 0), "box", num)
     assert not r.feasible and r.reason.startswith("no settled state"), r.reason
 
@@ -242,8 +297,12 @@ def test_a_run_records_contact_friction_and_the_report_shows_it(tmp_path):
 
     run = tmp_path / "run"
     physics = {"contact_friction": 0.5, "object_start": "pinch"}
-    run_optimization(make_config(mode="fixed", pop_size=4, n_gen=1, seed=2, physics=physics), run,
-                     runner=SerialRunner(), progress=False)
+    run_optimization(
+        make_config(mode="fixed", pop_size=4, n_gen=1, seed=2, physics=physics),
+        run,
+        runner=SerialRunner(),
+        progress=False,
+    )
     recorded = tomllib.loads((run / "config.toml").read_text())["physics"]
     assert recorded["contact_friction"] == 0.5 and recorded["object_start"] == "pinch", recorded
     assert config_from_run(run).numerics.contact_friction == 0.5
@@ -253,8 +312,11 @@ def test_a_run_records_contact_friction_and_the_report_shows_it(tmp_path):
     # evaluate --run reports the path spread of a grasp that reaches 2 N under friction
     f = tmp_path / "d.json"
     f.write_text(json.dumps(preset("paper-variable-best").to_dict()))
-    p = subprocess.run([sys.executable, "-m", "gripperopt", "evaluate", str(f), "--object", "cylinder", "--run",
-                        str(run), "--json"], capture_output=True, text=True)
+    p = subprocess.run(
+        [sys.executable, "-m", "gripperopt", "evaluate", str(f), "--object", "cylinder", "--run", str(run), "--json"],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 0, p.stderr
     g = json.loads(p.stdout)["grasps"]["cylinder"]
     assert g["feasible"] and 0 <= g["path_spread"] < 0.02, g
@@ -263,7 +325,30 @@ def test_a_run_records_contact_friction_and_the_report_shows_it(tmp_path):
 # The rule's pick of a 60 x 30 fixed study at mu = 0.5 (seed 1) before the forces were part of the
 # repeatability check: its box F_A agrees to 0.4 % over the three paths, its forces do not
 # (FL2 0.72 to 0.88 N; σ 0.29 to 0.33 N).
-PATH_DEPENDENT_SPLIT = {'mode': 'fixed', 'L0': 35.360874972, 'L1': 7.165606768, 'L2': 8.346773209, 'L3': 5.848178636, 'L4': 9.056013854, 'L5': 5.791846446, 'L6': 5.034804377, 'R1': 3.280260475, 'R2': 4.272735106, 'R3': 3.614363737, 'H1': -1.355421332, 'H2': 1.974380448, 'H3': 2.159685771, 'S1': 0.001515738, 'S2': 0.128515343, 'S3': 0.073271542, 'K1': -0.91920172, 'K2': 0.847822718, 'K3': 0.134559925, 'theta': 36.759402244, 'W': 15.0}
+PATH_DEPENDENT_SPLIT = {
+    "mode": "fixed",
+    "L0": 35.360874972,
+    "L1": 7.165606768,
+    "L2": 8.346773209,
+    "L3": 5.848178636,
+    "L4": 9.056013854,
+    "L5": 5.791846446,
+    "L6": 5.034804377,
+    "R1": 3.280260475,
+    "R2": 4.272735106,
+    "R3": 3.614363737,
+    "H1": -1.355421332,
+    "H2": 1.974380448,
+    "H3": 2.159685771,
+    "S1": 0.001515738,
+    "S2": 0.128515343,
+    "S3": 0.073271542,
+    "K1": -0.91920172,
+    "K2": 0.847822718,
+    "K3": 0.134559925,
+    "theta": 36.759402244,
+    "W": 15.0,
+}
 
 
 def test_forces_that_depend_on_the_loading_path_are_not_repeatable():
@@ -273,4 +358,7 @@ def test_forces_that_depend_on_the_loading_path_are_not_repeatable():
     num = dataclasses.replace(default_config(), contact_friction=0.5)
     sim, r = _solved(d, "box", num)
     assert not r.feasible and r.reason.startswith("the forces depend on the loading path"), r.reason
-    assert r.path_spread < 0.02 and r.path_force_spread > PATH_FORCE_SPREAD_MAX * 2.0, (r.path_spread, r.path_force_spread)
+    assert r.path_spread < 0.02 and r.path_force_spread > PATH_FORCE_SPREAD_MAX * 2.0, (
+        r.path_spread,
+        r.path_force_spread,
+    )

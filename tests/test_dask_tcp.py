@@ -46,16 +46,41 @@ def cluster(tmp_path):
     def start(*args, name):
         log = open(tmp_path / f"{name}.log", "w")
         logs.append(log)
-        procs.append(subprocess.Popen([str(DASK), *args], stdout=log, stderr=subprocess.STDOUT,
-                                      start_new_session=True))
+        procs.append(subprocess.Popen([str(DASK), *args], stdout=log, stderr=subprocess.STDOUT, start_new_session=True))
 
     try:
-        start("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file",
-              str(sched_file), name="scheduler")
-        address = _wait(lambda: sched_file.exists() and json.loads(sched_file.read_text() or "{}").get("address"),
-                        START_S, "the scheduler to write its address")
-        start("worker", address, "--nthreads", "1", "--nworkers", "2", "--host", "127.0.0.1", "--no-dashboard",
-              "--memory-limit", "0", "--death-timeout", "60", name="workers")
+        start(
+            "scheduler",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            "0",
+            "--no-dashboard",
+            "--scheduler-file",
+            str(sched_file),
+            name="scheduler",
+        )
+        address = _wait(
+            lambda: sched_file.exists() and json.loads(sched_file.read_text() or "{}").get("address"),
+            START_S,
+            "the scheduler to write its address",
+        )
+        start(
+            "worker",
+            address,
+            "--nthreads",
+            "1",
+            "--nworkers",
+            "2",
+            "--host",
+            "127.0.0.1",
+            "--no-dashboard",
+            "--memory-limit",
+            "0",
+            "--death-timeout",
+            "60",
+            name="workers",
+        )
         from dask.distributed import Client
 
         with Client(address, timeout=START_S) as client:
@@ -112,8 +137,11 @@ def test_sigkill_of_a_tcp_worker_mid_run_ends_identical_to_a_serial_run(cluster,
     assert not t.is_alive(), f"the run did not end within {RUN_S:g} s of the worker's death"
     assert not failure, f"the run failed after the worker's death: {failure[0]!r}"
     # the nanny started a new worker process in place of the killed one
-    pids = _wait(lambda: len(client.scheduler_info()["workers"]) == 2 and list(client.run(os.getpid).values()),
-                 START_S, "2 workers again after the kill")
+    pids = _wait(
+        lambda: len(client.scheduler_info()["workers"]) == 2 and list(client.run(os.getpid).values()),
+        START_S,
+        "2 workers again after the kill",
+    )
     assert pid not in pids, f"the killed worker {pid} is still listed: {pids}"
     assert store.open_run(run).finished and store.read_status(run).evaluations == GENS * POP
     assert_same(contents(reference), contents(run))

@@ -76,8 +76,13 @@ def test_rows_checked_later_are_the_rows_evaluated_at_once():
 
 
 def _cfg(**kw):
-    return make_config(mode="fixed", pop_size=8, n_gen=4, seed=5,
-                       algorithm={"initial_population": "feasible-designs", "unique_check": "survivors", **kw})
+    return make_config(
+        mode="fixed",
+        pop_size=8,
+        n_gen=4,
+        seed=5,
+        algorithm={"initial_population": "feasible-designs", "unique_check": "survivors", **kw},
+    )
 
 
 def test_a_run_checks_every_member_it_keeps(tmp_path):

@@ -11,8 +11,18 @@ import mujoco
 import numpy as np
 import pytest
 
-from gripperopt import (DesignError, bounds, design_from_dict, design_from_vector, design_to_vector,
-                        finger_length_mm, load_design, parameters, random_designs, save_design)
+from gripperopt import (
+    DesignError,
+    bounds,
+    design_from_dict,
+    design_from_vector,
+    design_to_vector,
+    finger_length_mm,
+    load_design,
+    parameters,
+    random_designs,
+    save_design,
+)
 from gripperopt import CONSTRAINTS as CONSTRAINT_NAMES, evaluate
 from gripperopt import SHAPES, preset
 
@@ -67,11 +77,14 @@ def test_thousand_random_designs_and_corners_never_raise():
     assert n_feasible_grasps > 100, f"only {n_feasible_grasps} grasps reached 2 N"
 
 
-@pytest.mark.parametrize("content, field", [
-    ('{"mode": "fixed", "L0": 45}', "L0"),
-    ('not json', "JSON"),
-    ('[1, 2]', "JSON object"),
-])
+@pytest.mark.parametrize(
+    "content, field",
+    [
+        ('{"mode": "fixed", "L0": 45}', "L0"),
+        ("not json", "JSON"),
+        ("[1, 2]", "JSON object"),
+    ],
+)
 def test_bad_design_files_are_refused_with_one_line(tmp_path, content, field):
     p = tmp_path / "bad.json"
     p.write_text(content)
@@ -88,14 +101,17 @@ def _full(**changes):
     return d
 
 
-@pytest.mark.parametrize("data, msg", [
-    (_full(L0=45.0), "'L0' = 45 mm is outside the bounds; allowed: [10, 40] mm"),
-    (_full(theta=float("nan")), "'theta' = nan is not finite"),
-    (_full(Q9=1.0), "'Q9' is not a parameter"),
-    ({k: v for k, v in _full().items() if k != "K2"}, "'K2' is missing; allowed: [-5.5, 5.5] mm"),
-    (_full(S1="soft"), "'S1' = 'soft' is not a number"),
-    (_full(mode="elastic"), "mode 'elastic' is not known; available: fixed, variable"),
-])
+@pytest.mark.parametrize(
+    "data, msg",
+    [
+        (_full(L0=45.0), "'L0' = 45 mm is outside the bounds; allowed: [10, 40] mm"),
+        (_full(theta=float("nan")), "'theta' = nan is not finite"),
+        (_full(Q9=1.0), "'Q9' is not a parameter"),
+        ({k: v for k, v in _full().items() if k != "K2"}, "'K2' is missing; allowed: [-5.5, 5.5] mm"),
+        (_full(S1="soft"), "'S1' = 'soft' is not a number"),
+        (_full(mode="elastic"), "mode 'elastic' is not known; available: fixed, variable"),
+    ],
+)
 def test_design_errors_name_field_value_and_range(data, msg):
     with pytest.raises(DesignError) as e:
         design_from_dict(data)
@@ -106,9 +122,12 @@ def test_design_errors_name_field_value_and_range(data, msg):
 def test_cli_errors_exit_2(tmp_path):
     p = tmp_path / "nan.json"
     p.write_text(json.dumps(_full()).replace("44.5", "NaN"))
-    for args, text in [(("evaluate", str(p)), "not finite"), (("evaluate", "--design-name", "sphre"), "available"),
-                       (("evaluate", "--design-name", "paper-fixed-best", "--object", "ball"), "available: box, cylinder, all"),
-                       (("evaluate",), "give a DESIGN.json or --design-name")]:
+    for args, text in [
+        (("evaluate", str(p)), "not finite"),
+        (("evaluate", "--design-name", "sphre"), "available"),
+        (("evaluate", "--design-name", "paper-fixed-best", "--object", "ball"), "available: box, cylinder, all"),
+        (("evaluate",), "give a DESIGN.json or --design-name"),
+    ]:
         out = run_cli(*args)
         assert out.returncode == 2, (args, out.stderr)
         assert len(out.stderr.strip().splitlines()) == 1 and text in out.stderr, out.stderr
@@ -148,8 +167,14 @@ def _grasp_of_shape(shape: str):
     for gr in paper.grasps:
         if gr.object.shape == shape:
             return paper, gr.name
-    grasp = {"name": "s", "object": shape, **{f: 40.0 for f in g.SHAPES[shape].fields}, "type": "enveloping",
-             "target_force_n": 2.0, "min_contact_force_n": 0.4}
+    grasp = {
+        "name": "s",
+        "object": shape,
+        **{f: 40.0 for f in g.SHAPES[shape].fields},
+        "type": "enveloping",
+        "target_force_n": 2.0,
+        "min_contact_force_n": 0.4,
+    }
     return g.task_from_dict({"grasp": [grasp]}), "s"
 
 
@@ -157,7 +182,7 @@ def _sensor_forces(m, d) -> dict[str, float]:
     out = {}
     for k in ("F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3"):
         sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, k)
-        out[k] = float(np.linalg.norm(d.sensordata[m.sensor_adr[sid]:m.sensor_adr[sid] + 3]))
+        out[k] = float(np.linalg.norm(d.sensordata[m.sensor_adr[sid] : m.sensor_adr[sid] + 3]))
     return out
 
 
@@ -196,4 +221,5 @@ def test_exported_mjcf_reproduces_evaluate(tmp_path, monkeypatch, shape, writer)
     for k, want in g.forces.items():
         for when, got in (("at the reported state", at_state[k]), ("after 1000 steps", settled[k])):
             assert abs(got - want) <= max(1e-6, 0.01 * want), (
-                f"{obj} {k} {when}: evaluate reports {want:.4f} N, the exported file reads {got:.4f} N")
+                f"{obj} {k} {when}: evaluate reports {want:.4f} N, the exported file reads {got:.4f} N"
+            )

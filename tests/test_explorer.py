@@ -23,9 +23,18 @@ from report_fixtures import make_run
 import gripperopt as g
 from gripperopt import cli
 
-CHROME_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                "--enable-unsafe-swiftshader", "--window-size=1400,900"]
+CHROME_FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--enable-unsafe-swiftshader",
+    "--window-size=1400,900",
+]
 
 
 def call(capsys, *args) -> tuple[int, str, str]:
@@ -93,19 +102,23 @@ def test_pick_weights_change_the_choice(runs, capsys):
         got = json.loads(out)
         assert (got["run"], got["row"]) == (str(where[i][0]), where[i][1])
     # (1, 0): the least f1 of the feasible designs
-    assert json.loads(call(capsys, "pick", *runs, "--max-sigma", 10, "--weights", "1,0", "--json")[1])["objectives"]["f1"] \
-        == pytest.approx(F[feas, 0].min(), abs=0)
+    assert json.loads(call(capsys, "pick", *runs, "--max-sigma", 10, "--weights", "1,0", "--json")[1])["objectives"][
+        "f1"
+    ] == pytest.approx(F[feas, 0].min(), abs=0)
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--max-sigma", "-0.1"], ["--max-sigma = -0.1 is not allowed", "> 0"]),
-    (["--max-sigma", "abc"], ["--max-sigma = 'abc' is not allowed", "a number"]),
-    (["--max-sigma", "nan"], ["--max-sigma = nan is not allowed"]),
-    (["--weights", "1"], ["--weights = 1 is not allowed", "2 numbers", "f1, f2"]),
-    (["--weights", "1,x"], ["--weights = '1,x' is not allowed", "separated by commas"]),
-    (["--weights", "0,0"], ["--weights = 0,0 is not allowed", "one at least > 0"]),
-    (["--weights", "-1,1"], ["--weights = -1,1 is not allowed", ">= 0"]),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--max-sigma", "-0.1"], ["--max-sigma = -0.1 is not allowed", "> 0"]),
+        (["--max-sigma", "abc"], ["--max-sigma = 'abc' is not allowed", "a number"]),
+        (["--max-sigma", "nan"], ["--max-sigma = nan is not allowed"]),
+        (["--weights", "1"], ["--weights = 1 is not allowed", "2 numbers", "f1, f2"]),
+        (["--weights", "1,x"], ["--weights = '1,x' is not allowed", "separated by commas"]),
+        (["--weights", "0,0"], ["--weights = 0,0 is not allowed", "one at least > 0"]),
+        (["--weights", "-1,1"], ["--weights = -1,1 is not allowed", ">= 0"]),
+    ],
+)
 def test_pick_bad_input_is_one_line(runs, capsys, args, words):
     code, out, err = call(capsys, "pick", runs[0], *args)
     assert code == 2 and out == ""
@@ -121,7 +134,9 @@ def test_pick_and_explore_refuse_a_non_run(tmp_path, capsys):
 
 
 def test_explore_command_writes_the_page(runs, tmp_path, capsys):
-    code, out, err = call(capsys, "explore", *runs, "-o", tmp_path / "e.html", "--no-render", "--cap", 3, "--evaluations")
+    code, out, err = call(
+        capsys, "explore", *runs, "-o", tmp_path / "e.html", "--no-render", "--cap", 3, "--evaluations"
+    )
     assert code == 0, err
     assert out.startswith(f"wrote {tmp_path / 'e.html'} (") and "32 designs, 3 with MJCF (renderings off)" in out
     text = (tmp_path / "e.html").read_text()
@@ -144,9 +159,12 @@ def test_page_is_one_file_with_plotly_and_the_precomputed_designs(page, runs):
 def _browser_missing(why: str):
     if os.environ.get("GRIPPEROPT_NO_BROWSER") == "1":
         pytest.skip(f"GRIPPEROPT_NO_BROWSER=1: {why}")
-    pytest.fail(f"{why}; the explorer's browser tests need Debian's chromium and chromium-driver "
-                "(apt-get install -y chromium chromium-driver) and selenium (pip install -e '.[test]'); "
-                "set GRIPPEROPT_NO_BROWSER=1 to skip them", pytrace=False)
+    pytest.fail(
+        f"{why}; the explorer's browser tests need Debian's chromium and chromium-driver "
+        "(apt-get install -y chromium chromium-driver) and selenium (pip install -e '.[test]'); "
+        "set GRIPPEROPT_NO_BROWSER=1 to skip them",
+        pytrace=False,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -242,8 +260,11 @@ def test_page_in_chromium(browser, page, runs, capsys, tmp_path):
 
     # 2. move the σ threshold with the keyboard: the pick changes to what `gripperopt pick` gives
     F, feas, where = pool_arrays(runs)
-    steps = next(n for n in range(1, 30) if g.best_row(F, feas, std_limit=round(0.3 - 0.01 * n, 2))[0]
-                 != g.best_row(F, feas, std_limit=0.3)[0])
+    steps = next(
+        n
+        for n in range(1, 30)
+        if g.best_row(F, feas, std_limit=round(0.3 - 0.01 * n, 2))[0] != g.best_row(F, feas, std_limit=0.3)[0]
+    )
     slider = d.find_element("id", "sigma")
     slider.send_keys(*([Keys.ARROW_LEFT] * steps))
     sigma = d.find_element("id", "sigma-num").get_attribute("value")
@@ -254,8 +275,9 @@ def test_page_in_chromium(browser, page, runs, capsys, tmp_path):
 
     # the page's JSON of the picked design is what `pick -o` writes
     call(capsys, "pick", *runs, "--max-sigma", sigma, "-o", tmp_path / "p.json")
-    assert json.loads(d.execute_script("return window.explorer.designJson(arguments[0])", picked(d)[0])) \
-        == json.loads((tmp_path / "p.json").read_text())
+    assert json.loads(d.execute_script("return window.explorer.designJson(arguments[0])", picked(d)[0])) == json.loads(
+        (tmp_path / "p.json").read_text()
+    )
 
     # 3. pin two designs: side by side, differences highlighted, schematics overlaid
     a = picked(d)[0]
@@ -278,25 +300,36 @@ def test_page_in_chromium(browser, page, runs, capsys, tmp_path):
     # brushing the parallel coordinates (here the f1 axis, of the fixed mode) highlights those designs in the plots
     F0 = np.array([r[0] for r in F])
     cut = float(np.median(F0[feas]))
-    d.execute_script("window.explorer.buildParcoords(); Plotly.restyle(document.getElementById('parcoords'), "
-                     "{'dimensions[0].constraintrange': [[0, arguments[0]]]}, [0])", cut)
+    d.execute_script(
+        "window.explorer.buildParcoords(); Plotly.restyle(document.getElementById('parcoords'), "
+        "{'dimensions[0].constraintrange': [[0, arguments[0]]]}, [0])",
+        cut,
+    )
     time.sleep(0.5)
     want = sorted(k for k, (run, row) in enumerate(where) if run == runs[0] and feas[k] and F0[k] <= cut)
     assert sorted(d.execute_script("return [...window.explorer.state.selected]")) == want and want
-    sel = d.execute_script("return document.getElementById('pairs').data.filter(t => t.selectedpoints && t.selectedpoints.length)"
-                           ".map(t => t.selectedpoints.map(k => t.customdata[k]))")
+    sel = d.execute_script(
+        "return document.getElementById('pairs').data.filter(t => t.selectedpoints && t.selectedpoints.length)"
+        ".map(t => t.selectedpoints.map(k => t.customdata[k]))"
+    )
     assert len(sel) == 6 and all(sorted(s) == want for s in sel)  # the same designs in every panel
 
     # the variable mode's parameters (its stiffness sets) in the parallel coordinates
     d.find_element("css selector", "input[name=pcmode][value=variable]").click()
     labels = d.execute_script("return document.getElementById('parcoords').data[0].dimensions.map(x => x.label)")
-    assert labels[:4] == ["f1 (N)", "f2 (N)", "f3 (N)", "f4 (N)"] and "SE1 (N·m/rad)" in labels and "S1 (N·m/rad)" not in labels
+    assert (
+        labels[:4] == ["f1 (N)", "f2 (N)", "f3 (N)", "f4 (N)"]
+        and "SE1 (N·m/rad)" in labels
+        and "S1 (N·m/rad)" not in labels
+    )
 
     # every feasible evaluation as the plots' background, shown on demand; infeasible designs too
     d.find_element("id", "show-evals").click()
     d.find_element("id", "show-infeasible").click()
-    shown = d.execute_script("return document.getElementById('pairs').data.filter(t => t.visible === true)"
-                             ".map(t => t.meta === 'evals' ? 'evals' : t.name)")
+    shown = d.execute_script(
+        "return document.getElementById('pairs').data.filter(t => t.visible === true)"
+        ".map(t => t.meta === 'evals' ? 'evals' : t.name)"
+    )
     assert shown.count("evals") == 6 and "fixed, seed 1 (infeasible)" in shown
     errors = [e for e in d.get_log("browser") if e["level"] == "SEVERE"]
     assert not errors, errors
@@ -323,13 +356,14 @@ def test_page_rule_agrees_with_best_row(browser, page, runs):
     limits = sorted(set([1e-6, 0.05, 0.3, 0.35, 1.0, 100.0] + sig[::3].tolist() + (sig[::5] + 1e-9).tolist()))
     weights = [(1, 1), (1, 0), (0, 1), (2.5, 0.5), (0.3, 1.7), (1e-3, 1)]
     settings = [(s, w) for s in limits for w in weights]
-    js = d.execute_script("return arguments[0].map(([s, w]) => window.explorer.rule(s, w))",
-                          [[s, list(w)] for s, w in settings])
+    js = d.execute_script(
+        "return arguments[0].map(([s, w]) => window.explorer.rule(s, w))", [[s, list(w)] for s, w in settings]
+    )
     by_rule_seen = set()
     for (s, w), got in zip(settings, js):
         want = g.best_row(F, feas, std_limit=s, weights=w)
         assert (got["row"], got["byRule"]) == want, (s, w)
-        assert got["total"] == g.record.force_sum(F[want[0]:want[0] + 1], weights=w)[0]
+        assert got["total"] == g.record.force_sum(F[want[0] : want[0] + 1], weights=w)[0]
         by_rule_seen.add(want[1])
     assert by_rule_seen == {True, False}  # both the rule and its fallback were compared
 
@@ -354,10 +388,15 @@ def test_page_rule_agrees_with_best_row_on_ties_and_weights(browser, page):
         if sum(w) == 0:
             w = [1.0, 1.0]
         cases.append((F, feas, limit, w))
-    payload = [[[[None if not np.isfinite(v) else float(v) for v in row] for row in F], [bool(b) for b in feas], limit, w]
-               for F, feas, limit, w in cases]
-    got = d.execute_script("const spec = arguments[1]; return arguments[0].map(([F, fe, s, w]) => "
-                           "bestRow(F, fe, spec, s, w, true));", payload, spec)
+    payload = [
+        [[[None if not np.isfinite(v) else float(v) for v in row] for row in F], [bool(b) for b in feas], limit, w]
+        for F, feas, limit, w in cases
+    ]
+    got = d.execute_script(
+        "const spec = arguments[1]; return arguments[0].map(([F, fe, s, w]) => bestRow(F, fe, spec, s, w, true));",
+        payload,
+        spec,
+    )
     ties = 0
     for (F, feas, limit, w), js in zip(cases, got):
         want = g.best_row(F, feas, std_limit=limit, weights=w)
@@ -365,7 +404,7 @@ def test_page_rule_agrees_with_best_row_on_ties_and_weights(browser, page):
             assert js is None, (F, feas, limit, w, js)
             continue
         assert (js["row"], js["byRule"]) == want, (F.tolist(), feas.tolist(), limit, w, js, want)
-        assert js["total"] == g.record.force_sum(F[want[0]:want[0] + 1], weights=w)[0]
+        assert js["total"] == g.record.force_sum(F[want[0] : want[0] + 1], weights=w)[0]
         total = g.record.force_sum(F, weights=w)
         ties += int(np.count_nonzero(np.isclose(total, total[want[0]])) > 1)
     assert ties >= 30, f"only {ties} cases with a tie: the test would not see the order of equals"

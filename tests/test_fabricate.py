@@ -66,13 +66,22 @@ def test_parts_lie_where_the_model_puts_joints_sites_and_geoms(name):
         m, d = model_at(ps.design, q)
         where = f"{name} at {frac:g} q_max"
         # joint bores: every bore edge of a part lies on one of its joints, and each joint has its bore
-        anchor = {n: d.xanchor[_id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] * 1e3 for n in
-                  ("L_joint1", "R_joint1", "R_joint2", "R_joint3")}
-        expected = {"palm": ("L_joint1", "R_joint1"), "R_phalanx1": ("R_joint1", "R_joint2"),
-                    "R_phalanx2": ("R_joint2", "R_joint3"), "R_phalanx3": ("R_joint3",)}
+        anchor = {
+            n: d.xanchor[_id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] * 1e3
+            for n in ("L_joint1", "R_joint1", "R_joint2", "R_joint3")
+        }
+        expected = {
+            "palm": ("L_joint1", "R_joint1"),
+            "R_phalanx1": ("R_joint1", "R_joint2"),
+            "R_phalanx2": ("R_joint2", "R_joint3"),
+            "R_phalanx3": ("R_joint3",),
+        }
         for part, joints in expected.items():
-            centres = [e.arc_center for e in at[part].edges() if e.geom_type == build123d.GeomType.CIRCLE
-                       and abs(e.radius - st.bore_radius) < 1e-6]
+            centres = [
+                e.arc_center
+                for e in at[part].edges()
+                if e.geom_type == build123d.GeomType.CIRCLE and abs(e.radius - st.bore_radius) < 1e-6
+            ]
             hits = {j: 0 for j in joints}
             for c in centres:
                 off, j = min((math.hypot(c.X - anchor[j][0], c.Z - anchor[j][2]), j) for j in joints)
@@ -84,15 +93,18 @@ def test_parts_lie_where_the_model_puts_joints_sites_and_geoms(name):
             for end in "ab":
                 p = d.site_xpos[_id(m, mujoco.mjtObj.mjOBJ_SITE, f"R_p{i}{end}")] * 1e3
                 dist = signed_distance(at[f"R_phalanx{i}"], p)
-                assert abs(dist - st.channel_half) < GEOMETRY_TOL_MM, \
+                assert abs(dist - st.channel_half) < GEOMETRY_TOL_MM, (
                     f"{where}: site p{i}{end} is {dist:.4f} mm from phalanx {i}'s material, not {st.channel_half:.2f}"
+                )
         # contact faces: the 8 corners of each phalanx geom lie on the part's surface
         for i in (1, 2, 3):
             gid = _id(m, mujoco.mjtObj.mjOBJ_GEOM, f"R_phalanx{i}")
             c, R, h = d.geom_xpos[gid] * 1e3, d.geom_xmat[gid].reshape(3, 3), m.geom_size[gid] * 1e3
             for s in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).T.reshape(-1, 3):
                 dist = signed_distance(at[f"R_phalanx{i}"], c + R @ (h * s))
-                assert abs(dist) < GEOMETRY_TOL_MM, f"{where}: a corner of geom R_phalanx{i} is {dist:.4f} mm off the part"
+                assert abs(dist) < GEOMETRY_TOL_MM, (
+                    f"{where}: a corner of geom R_phalanx{i} is {dist:.4f} mm off the part"
+                )
             # the contact face's centre, and just outside it is outside the part
             inner = c + R @ (h * np.array([-1.0, 0.0, 0.0]))  # x_local = -n: the inner face is at -x
             assert abs(signed_distance(at[f"R_phalanx{i}"], inner)) < GEOMETRY_TOL_MM
@@ -104,11 +116,17 @@ def test_parts_lie_where_the_model_puts_joints_sites_and_geoms(name):
         dm = ps.dims
         reach = g.fab_parts.lug_radius(st) + st.pin_clearance_mm + 1.0
         y_mid = st.channel_half + 0.5
-        for y, x_max in ((-y_mid, dm.L0 - dm.R[0] - 1.5), (y_mid, dm.L0 - dm.R[0] - 1.5), (-6.0, dm.L0 - reach),
-                         (6.0, dm.L0 - reach)):
+        for y, x_max in (
+            (-y_mid, dm.L0 - dm.R[0] - 1.5),
+            (y_mid, dm.L0 - dm.R[0] - 1.5),
+            (-6.0, dm.L0 - reach),
+            (6.0, dm.L0 - reach),
+        ):
             for x in np.linspace(-x_max, x_max, 7):
                 dist = signed_distance(at["palm"], (x, y, 0.0))
-                assert abs(dist) < GEOMETRY_TOL_MM, f"{where}: the palm top at x = {x:.1f}, y = {y} is {dist:.4f} mm off"
+                assert abs(dist) < GEOMETRY_TOL_MM, (
+                    f"{where}: the palm top at x = {x:.1f}, y = {y} is {dist:.4f} mm off"
+                )
 
 
 @pytest.mark.parametrize("name", [PRESETS[0], pytest.param(PRESETS[1], marks=pytest.mark.slow)])
@@ -121,8 +139,9 @@ def test_the_tendon_path_runs_free_of_every_part(name):
     need = ps.settings.tendon_diameter_mm / 2 - GEOMETRY_TOL_MM
     qm = ps.dims.q_max
     poses = [("rest", (0.0, 0.0, 0.0), False), ("0.35 q_max", tuple(0.35 * v for v in qm), False)]
-    poses += [(f"joint {j + 1} at 0.9 q_max", tuple(0.9 * qm[k] if k == j else 0.0 for k in range(3)), True)
-              for j in range(3)]
+    poses += [
+        (f"joint {j + 1} at 0.9 q_max", tuple(0.9 * qm[k] if k == j else 0.0 for k in range(3)), True) for j in range(3)
+    ]
     for label, q, pieces in poses:
         at = g.fab_parts.posed(ps, q, both=False)
         m, d = model_at(ps.design, q)
@@ -131,7 +150,7 @@ def test_the_tendon_path_runs_free_of_every_part(name):
             piece = path
             if pieces:
                 first, last = g.fab_parts.SITE_RANGE[part.removeprefix("R_")]
-                piece = path[sites[first]:sites[last] + 1]
+                piece = path[sites[first] : sites[last] + 1]
             piece = piece * 1e3
             pts = [a + t * (b - a) for a, b in zip(piece[:-1], piece[1:]) for t in (0.0, 0.5)] + [piece[-1]]
             worst = min(signed_distance(shape, p) for p in pts)
@@ -153,8 +172,9 @@ def test_joint_stop_holds_the_rest_angle_and_the_range_is_free():
         for a in range(len(names)):
             for b in range(a + 1, len(names)):
                 v = g.fab_parts.common_volume(at[names[a]], at[names[b]])
-                assert v < g.fab_parts.COLLISION_VOLUME, \
+                assert v < g.fab_parts.COLLISION_VOLUME, (
                     f"{names[a]} and {names[b]} overlap by {v:.4f} mm³ with joint {j + 1} at {frac} q_max"
+                )
 
 
 def test_the_posed_assembly_touches_the_box_where_the_simulation_does():
@@ -170,7 +190,7 @@ def test_the_posed_assembly_touches_the_box_where_the_simulation_does():
     at = g.fab_parts.posed(ps, res.q[1], both=False)
     by_geom = {gm.palm_geom: "palm", **{int(gm.phalanx_geoms[1, i]): f"R_phalanx{i + 1}" for i in range(3)}}
     checked = 0
-    for c in d.contact[:d.ncon]:
+    for c in d.contact[: d.ncon]:
         other = c.geom2 if c.geom1 == gm.object_geom else c.geom1 if c.geom2 == gm.object_geom else None
         if other not in by_geom:
             continue
@@ -225,13 +245,25 @@ def test_fabricate_writes_sound_files(tmp_path):
     rest = d.ten_length[_id(m, mujoco.mjtObj.mjOBJ_TENDON, "R_tendon")] * 1e3
     tendon = next(r for r in bom if r["item"] == "tendon")
     assert f"rest {rest:.1f} mm" in tendon["description"], tendon
-    assert {r["item"] for r in bom} >= {"palm", "phalanx1", "phalanx2", "phalanx3", "pin joint 1", "pin joint 2",
-                                        "pin joint 3", "lock joint 1 (SE)", "lock joint 2 (SP)", "lock joint 3 (SP)"}
+    assert {r["item"] for r in bom} >= {
+        "palm",
+        "phalanx1",
+        "phalanx2",
+        "phalanx3",
+        "pin joint 1",
+        "pin joint 2",
+        "pin joint 3",
+        "lock joint 1 (SE)",
+        "lock joint 2 (SP)",
+        "lock joint 3 (SP)",
+    }
     # drawings: SVG that parses, with the design's values to 0.1 mm
     palm_svg = ET.parse(out / "palm_drawing.svg").getroot()
     texts = " ".join(t.text or "" for t in palm_svg.iter("{http://www.w3.org/2000/svg}text"))
     assert f"{2 * design['L0']:.1f} (2 L0)" in texts, texts
-    ph3 = " ".join(t.text or "" for t in ET.parse(out / "phalanx3_drawing.svg").getroot().iter("{http://www.w3.org/2000/svg}text"))
+    ph3 = " ".join(
+        t.text or "" for t in ET.parse(out / "phalanx3_drawing.svg").getroot().iter("{http://www.w3.org/2000/svg}text")
+    )
     assert f"{2 * design['L6']:.1f} (2 L6)" in ph3 and f"{design['L5']:.1f} (L5)" in ph3, ph3
 
 
@@ -259,7 +291,10 @@ def test_errors_are_one_line_and_write_nothing(tmp_path):
     (tmp_path / "bad.toml").write_text("[fabrication]\nmin_wall = 1.0\n")
     cases = [
         (["fabricate", str(tmp_path / "colliding.json")], ["phalanx1", "collides", "x = -2.0 mm"]),
-        (["fabricate", "--design-name", "paper-fixed-best", "--min-wall", "1.5"], ["phalanx1", "inner face", "min_wall_mm"]),
+        (
+            ["fabricate", "--design-name", "paper-fixed-best", "--min-wall", "1.5"],
+            ["phalanx1", "inner face", "min_wall_mm"],
+        ),
     ]
     for k, (args, words) in enumerate(cases):
         out = tmp_path / f"out{k}"
@@ -271,17 +306,33 @@ def test_errors_are_one_line_and_write_nothing(tmp_path):
             assert w in lines[0], (w, lines[0])
         assert not out.exists(), f"{args}: wrote {out} anyway"
     # settings: one line naming the field, the value and what is allowed
-    with pytest.raises(g.FabricationError, match=r"pin_diameter_mm = 9 is not allowed; it must be a number in \[0.5, 6\]"):
+    with pytest.raises(
+        g.FabricationError, match=r"pin_diameter_mm = 9 is not allowed; it must be a number in \[0.5, 6\]"
+    ):
         g.fab_settings_from_dict({"pin_diameter_mm": 9})
     with pytest.raises(g.FabricationError, match=r"min_wall is not a setting; allowed: buildable, pin_diameter_mm"):
         g.load_fab_settings(tmp_path / "bad.toml")
     with pytest.raises(g.FabricationError, match="phalanx3: joint 3's wrap disc"):
-        g.build_parts(g.preset("paper-fixed-best"), g.fab_settings_from_dict({"min_wall_mm": 1.5, "tendon_clearance_mm": 0.0}))
+        g.build_parts(
+            g.preset("paper-fixed-best"), g.fab_settings_from_dict({"min_wall_mm": 1.5, "tendon_clearance_mm": 0.0})
+        )
 
 
 def test_study_fabricate_writes_a_folder_or_says_why_per_run(tmp_path):
-    r = run_cli("study", "--out", str(tmp_path / "s"), "--pop", "8", "--gens", "2", "--no-render", "--workers", "1",
-                "--quiet", "--fabricate")
+    r = run_cli(
+        "study",
+        "--out",
+        str(tmp_path / "s"),
+        "--pop",
+        "8",
+        "--gens",
+        "2",
+        "--no-render",
+        "--workers",
+        "1",
+        "--quiet",
+        "--fabricate",
+    )
     assert r.returncode == 0, r.stderr
     for mode in ("fixed", "variable"):
         line = next((ln for ln in r.stdout.splitlines() if ln.startswith(str(tmp_path / "s" / mode) + ":")), None)

@@ -23,8 +23,10 @@ def captured(monkeypatch):
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("figs")
-    return [read_run(make_run(root, "fixed", n_gen=4, pop=14, seed=3)),
-            read_run(make_run(root, "variable", n_gen=4, pop=14, seed=4))]
+    return [
+        read_run(make_run(root, "fixed", n_gen=4, pop=14, seed=3)),
+        read_run(make_run(root, "variable", n_gen=4, pop=14, seed=4)),
+    ]
 
 
 def feasible_values(cols, f):
@@ -50,20 +52,29 @@ def test_objectives_figure_plots_min_median_and_quartiles_of_the_feasible_member
     for f in run.task.objective_names:
         ax = next(a for a in fig.axes if a.get_ylabel().startswith(f"{f} ="))
         lines = {ln.get_label(): ln for ln in ax.get_lines()}
-        want = {s: [q(feasible_values(run.population[g], f)) for g in gens]
-                for s, q in (("min", np.min), ("median", np.median),
-                             ("q25", lambda v: np.percentile(v, 25)), ("q75", lambda v: np.percentile(v, 75)))}
+        want = {
+            s: [q(feasible_values(run.population[g], f)) for g in gens]
+            for s, q in (
+                ("min", np.min),
+                ("median", np.median),
+                ("q25", lambda v: np.percentile(v, 25)),
+                ("q75", lambda v: np.percentile(v, 75)),
+            )
+        }
         for label in ("min", "median"):
             x, y = lines[label].get_data()
             assert list(x) == gens, (f, label, x)
-            assert close(y, want[label]), f"{f}: the '{label}' line plots {np.round(y, 4)}, expected {np.round(want[label], 4)}"
+            assert close(y, want[label]), (
+                f"{f}: the '{label}' line plots {np.round(y, 4)}, expected {np.round(want[label], 4)}"
+            )
         band = [c for c in ax.collections if isinstance(c, PolyCollection)]
         assert len(band) == 1, f"{f}: expected one IQR band, got {len(band)}"
         verts = band[0].get_paths()[0].vertices
         for g, lo, hi in zip(gens, want["q25"], want["q75"]):
             ys = verts[np.isclose(verts[:, 0], g), 1]
             assert np.isclose(ys.min(), lo, rtol=SAME) and np.isclose(ys.max(), hi, rtol=SAME), (
-                f"{f} generation {g}: IQR band spans {ys.min():.4f}..{ys.max():.4f}, expected {lo:.4f}..{hi:.4f}")
+                f"{f} generation {g}: IQR band spans {ys.min():.4f}..{ys.max():.4f}, expected {lo:.4f}..{hi:.4f}"
+            )
 
 
 def _best(cols):
@@ -88,14 +99,16 @@ def test_pareto_figure_plots_each_objective_pair_and_the_best_design(runs, captu
             x, y = np.asarray(pop[a], dtype=float), np.asarray(pop[b], dtype=float)
             got = scat[run.label]
             assert close(got[:, 0], x[feas]) and close(got[:, 1], y[feas]), (
-                f"({a}, {b}) {run.label}: plotted points are not the feasible members' ({a}, {b})")
+                f"({a}, {b}) {run.label}: plotted points are not the feasible members' ({a}, {b})"
+            )
             if (~feas).any():
                 got = scat[f"{run.label}, infeasible"]
                 assert close(got[:, 0], x[~feas]) and close(got[:, 1], y[~feas]), (a, b, run.label, "infeasible")
             row = _best(pop)
             assert row is not None
             assert close(scat[f"best {run.mode}"], [[x[row], y[row]]]), (
-                f"({a}, {b}) best {run.mode}: marker at {scat[f'best {run.mode}']}, expected row {row} ({x[row]}, {y[row]})")
+                f"({a}, {b}) best {run.mode}: marker at {scat[f'best {run.mode}']}, expected row {row} ({x[row]}, {y[row]})"
+            )
 
 
 def test_constraint_figure_plots_the_cv_and_the_feasible_share(runs, captured):
@@ -108,11 +121,15 @@ def test_constraint_figure_plots_the_cv_and_the_feasible_share(runs, captured):
         gens = sorted(run.population)
         pop = [run.population[g] for g in gens]
         ev = [run.evaluations[g] for g in gens]
-        want = {"population mean cv": [np.mean(c["cv"]) for c in pop],
-                "population max cv": [np.max(c["cv"]) for c in pop],
-                "feasible share (%)": [100 * np.mean(c["feasible"]) for c in pop],
-                "offspring mean cv": [np.mean(c["cv"]) if np.mean(c["cv"]) > 0 else np.nan for c in ev],
-                "offspring max cv": [np.max(c["cv"]) if np.max(c["cv"]) > 0 else np.nan for c in ev]}
+        want = {
+            "population mean cv": [np.mean(c["cv"]) for c in pop],
+            "population max cv": [np.max(c["cv"]) for c in pop],
+            "feasible share (%)": [100 * np.mean(c["feasible"]) for c in pop],
+            "offspring mean cv": [np.mean(c["cv"]) if np.mean(c["cv"]) > 0 else np.nan for c in ev],
+            "offspring max cv": [np.max(c["cv"]) if np.max(c["cv"]) > 0 else np.nan for c in ev],
+        }
         for label, y in want.items():
             x, got = by_label[label][k].get_data()
-            assert list(x) == gens and close(got, y), f"{run.label} '{label}': plots {np.round(got, 4)}, expected {np.round(y, 4)}"
+            assert list(x) == gens and close(got, y), (
+                f"{run.label} '{label}': plots {np.round(got, 4)}, expected {np.round(y, 4)}"
+            )

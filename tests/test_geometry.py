@@ -12,8 +12,12 @@ from gripperopt import geometry, scenes
 from gripperopt import preset
 
 finger_layout = geometry.finger_layout
-START_CLEARANCE, get_object, object_gaps, start_height = (scenes.START_CLEARANCE, scenes.get_object, scenes.object_gaps,
-                                                        scenes.start_height)
+START_CLEARANCE, get_object, object_gaps, start_height = (
+    scenes.START_CLEARANCE,
+    scenes.get_object,
+    scenes.object_gaps,
+    scenes.start_height,
+)
 
 GAP_TOL = 1e-6  # m
 
@@ -45,7 +49,8 @@ def test_paper_fixed_designs_rest_the_cylinder_on_the_palm(name):
     cyl = get_object("cylinder")
     got = object_gaps(cyl, layout, np.array([cyl.radius]))[0]
     assert 0.0 < got < REST_CLEARANCE_MAX, (
-        f"{name}: expected a rest clearance in (0, {REST_CLEARANCE_MAX * 1e3:g}) mm, got {got * 1e3:.3f} mm")
+        f"{name}: expected a rest clearance in (0, {REST_CLEARANCE_MAX * 1e3:g}) mm, got {got * 1e3:.3f} mm"
+    )
     assert start_height(cyl, layout) == cyl.radius  # so it starts on the palm
 
 
@@ -74,8 +79,15 @@ def _object_of(shape: str, size_mm: float = 40.0):
     """An object of a registered shape with every size field ``size_mm``."""
     import gripperopt as g
 
-    grasp = {"name": "s", "object": shape, **{f: size_mm for f in g.SHAPES[shape].fields}, "type": "enveloping",
-             "target_force_n": 2.0, "min_contact_force_n": 0.4, "stiffness": "SE"}  # the paper's variable set
+    grasp = {
+        "name": "s",
+        "object": shape,
+        **{f: size_mm for f in g.SHAPES[shape].fields},
+        "type": "enveloping",
+        "target_force_n": 2.0,
+        "min_contact_force_n": 0.4,
+        "stiffness": "SE",
+    }  # the paper's variable set
     return g.task_from_dict({"grasp": [grasp]}).grasps[0].object
 
 

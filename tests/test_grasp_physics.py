@@ -19,8 +19,12 @@ from physics_checks import joint_balance, object_z_balance
 BALANCE_REL_TOL = 0.01  # joint torque and object force balance: 1 % of the largest term
 COUPLING_REL_TOL = 0.01  # the mirror coupling's torque: 1 % of the largest other torque at the joint
 PRESET_F_A_TOL = 0.01  # N: docs/model.md's F_A of the paper's designs (2 decimals, and the search's tolerance)
-PRESET_F_A = {("paper-fixed-best", "box"): 4.35, ("paper-fixed-best", "cylinder"): 6.52,
-              ("paper-variable-best", "box"): 6.53, ("paper-variable-best", "cylinder"): 15.09}
+PRESET_F_A = {
+    ("paper-fixed-best", "box"): 4.35,
+    ("paper-fixed-best", "cylinder"): 6.52,
+    ("paper-variable-best", "box"): 6.53,
+    ("paper-variable-best", "cylinder"): 15.09,
+}
 CONVERGENCE_REL_TOL = 0.005  # F_A under a halved time step and 10x tighter tolerances: 0.5 %
 PENETRATION_MAX = 0.2e-3  # m, at |F| = 2 N
 FORCE_TARGET_TOL = 0.02  # N, ||F| - 2 N| <= eps (the configured eps is 0.002 N)
@@ -47,8 +51,11 @@ def _solved(design, obj, numerics=None):
 
 
 def _cases():
-    cases = [(preset("paper-fixed-best"), "box"), (preset("paper-fixed-best"), "cylinder"),
-             (preset("paper-variable-best"), "box")]
+    cases = [
+        (preset("paper-fixed-best"), "box"),
+        (preset("paper-fixed-best"), "cylinder"),
+        (preset("paper-variable-best"), "box"),
+    ]
     return cases + list(feasible_grasps(12))
 
 
@@ -77,7 +84,8 @@ def test_joint_torque_balance(case):
             own = max(abs(v) for v in terms[:4])
             assert abs(t["coupling"]) <= COUPLING_REL_TOL * own, (
                 f"{obj} side {side} joint {i + 1}: expected the coupling torque within {COUPLING_REL_TOL:.0%} of "
-                f"{own:.4g} N·m, got {t['coupling']:.3g} N·m")
+                f"{own:.4g} N·m, got {t['coupling']:.3g} N·m"
+            )
 
 
 @pytest.mark.parametrize("case", range(15))
@@ -86,10 +94,12 @@ def test_object_force_balance(case):
     sim, r = _solved(design, obj)
     net, biggest = object_z_balance(sim)
     assert abs(net) <= BALANCE_REL_TOL * max(biggest, 1e-9), (
-        f"object z-force: expected 0 within {BALANCE_REL_TOL:.0%} of {biggest:.4g} N, got {net:.3g} N")
+        f"object z-force: expected 0 within {BALANCE_REL_TOL:.0%} of {biggest:.4g} N, got {net:.3g} N"
+    )
     assert abs(r.norm - 2.0) <= FORCE_TARGET_TOL, f"expected |F| = 2.00 ± {FORCE_TARGET_TOL} N, got {r.norm:.4f} N"
     assert r.penetration < PENETRATION_MAX, (
-        f"expected penetration < {PENETRATION_MAX * 1e3:.1f} mm, got {r.penetration * 1e3:.4f} mm")
+        f"expected penetration < {PENETRATION_MAX * 1e3:.1f} mm, got {r.penetration * 1e3:.4f} mm"
+    )
 
 
 def test_convergence_under_halved_timestep_and_tight_tolerances():
@@ -105,12 +115,35 @@ def test_convergence_under_halved_timestep_and_tight_tolerances():
     print(f"worst F_A change over 30 grasps: {worst:.3%} {worst_case}")
     assert worst <= CONVERGENCE_REL_TOL, (
         f"expected F_A within {CONVERGENCE_REL_TOL:.1%} under dt/2 and 10x tighter tolerances, "
-        f"worst {worst:.3%} ({worst_case})")
+        f"worst {worst:.3%} ({worst_case})"
+    )
 
 
 def _hand_check_design(**changes):
-    base = dict(mode="fixed", L0=25, L1=8, L2=10, L3=8, L4=10, L5=8, L6=10, R1=4, R2=3.5, R3=3,
-                H1=0, H2=0, H3=0, K1=0, K2=0, K3=0, S1=0.5, S2=0.8, S3=1.2, theta=20, W=15)
+    base = dict(
+        mode="fixed",
+        L0=25,
+        L1=8,
+        L2=10,
+        L3=8,
+        L4=10,
+        L5=8,
+        L6=10,
+        R1=4,
+        R2=3.5,
+        R3=3,
+        H1=0,
+        H2=0,
+        H3=0,
+        K1=0,
+        K2=0,
+        K3=0,
+        S1=0.5,
+        S2=0.8,
+        S3=1.2,
+        theta=20,
+        W=15,
+    )
     base.update(changes)
     return design_from_dict(base)
 
@@ -136,7 +169,9 @@ def test_hand_check_tendon_wraps_every_circle():
     arms = tendon_moment_arms_fd(sim, side=1)
     ANGLE_TOL = 1e-3  # rad
     ARM_TOL = 1e-6  # m
-    assert np.allclose(arms, [0.004, 0.0035, 0.003], atol=ARM_TOL), f"expected arms R = 4, 3.5, 3 mm, got {arms * 1e3} mm"
+    assert np.allclose(arms, [0.004, 0.0035, 0.003], atol=ARM_TOL), (
+        f"expected arms R = 4, 3.5, 3 mm, got {arms * 1e3} mm"
+    )
     assert np.allclose(q, expected, atol=ANGLE_TOL), f"expected q = {expected} rad (F_A R / S), got {q} rad"
 
 
@@ -164,7 +199,8 @@ def test_paper_presets_reach_the_target_at_their_known_F_A():
         assert r.feasible, f"{name} {obj}: {r.reason}"
         assert abs(r.norm - 2.0) <= FORCE_TARGET_TOL, f"expected |F| = 2.00 ± {FORCE_TARGET_TOL} N, got {r.norm:.4f} N"
         assert abs(r.F_A - want) <= PRESET_F_A_TOL, (
-            f"{name} {obj}: expected F_A = {want:.2f} ± {PRESET_F_A_TOL} N (docs/model.md), got {r.F_A:.4f} N")
+            f"{name} {obj}: expected F_A = {want:.2f} ± {PRESET_F_A_TOL} N (docs/model.md), got {r.F_A:.4f} N"
+        )
 
 
 def test_no_mujoco_warnings_under_noise():
@@ -178,7 +214,11 @@ def test_no_mujoco_warnings_under_noise():
             for _ in range(200):
                 d.ctrl[:] = rng.uniform(0, 40)
                 mujoco.mj_step(m, d)
-            counts = {mujoco.mjtWarning(i).name: int(d.warning[i].number) for i in range(len(d.warning)) if d.warning[i].number}
+            counts = {
+                mujoco.mjtWarning(i).name: int(d.warning[i].number)
+                for i in range(len(d.warning))
+                if d.warning[i].number
+            }
             assert not counts, f"MuJoCo warnings for {obj}: {counts}"
             assert np.all(np.isfinite(d.qpos))
 
@@ -198,9 +238,33 @@ def test_hand_check_rigid_finger_pinching_the_box_corner(force_norm):
     force_norm = "euclidean"), |F| = F_n sqrt(1 + 4 sin^2 q) = 2 N and F_A = 24.78 N."""
     import math
 
-    design = design_from_dict(dict(mode="fixed", L0=30, L1=5, L2=10, L3=5, L4=10, L5=5, L6=10, R1=4, R2=4, R3=4,
-                                   H1=0, H2=0, H3=0, K1=0, K2=0, K3=0, S1=0.0, S2=200.0, S3=200.0, theta=0, W=15),
-                              check_bounds=False)
+    design = design_from_dict(
+        dict(
+            mode="fixed",
+            L0=30,
+            L1=5,
+            L2=10,
+            L3=5,
+            L4=10,
+            L5=5,
+            L6=10,
+            R1=4,
+            R2=4,
+            R3=4,
+            H1=0,
+            H2=0,
+            H3=0,
+            K1=0,
+            K2=0,
+            K3=0,
+            S1=0.0,
+            S2=200.0,
+            S3=200.0,
+            theta=0,
+            W=15,
+        ),
+        check_bounds=False,
+    )
     # heavier joints keep the 200 N·m/rad springs stable at the default step; gravity is off,
     # so inertia does not enter the static answer
     num = dataclasses.replace(default_config(), joint_armature=1e-2, settle_max_time=16.0, force_norm=force_norm)
@@ -215,9 +279,12 @@ def test_hand_check_rigid_finger_pinching_the_box_corner(force_norm):
     assert res.feasible, res.reason
     F_A_REL_TOL = 0.01
     assert abs(res.F_A - expected) <= F_A_REL_TOL * expected, (
-        f"expected F_A = {expected:.3f} N ± {F_A_REL_TOL:.0%} (hand calculation), got {res.F_A:.3f} N")
+        f"expected F_A = {expected:.3f} N ± {F_A_REL_TOL:.0%} (hand calculation), got {res.F_A:.3f} N"
+    )
     ANGLE_TOL = math.radians(0.1)
-    assert abs(res.q[1][0] - q) < ANGLE_TOL, f"expected q1 = {math.degrees(q):.3f} deg, got {math.degrees(res.q[1][0]):.3f} deg"
+    assert abs(res.q[1][0] - q) < ANGLE_TOL, (
+        f"expected q1 = {math.degrees(q):.3f} deg, got {math.degrees(res.q[1][0]):.3f} deg"
+    )
     assert res.forces["FL2"] > 0 and res.forces["FL1"] == 0 and res.forces["FL3"] == 0, res.forces
 
 
@@ -234,10 +301,11 @@ def test_model_force_sensors_agree_with_contact_sums(case):
         SENSOR_REL_TOL = 0.01
         for k in ("F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3"):
             sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, k)
-            got = float(np.linalg.norm(d.sensordata[m.sensor_adr[sid]:m.sensor_adr[sid] + 3]))
+            got = float(np.linalg.norm(d.sensordata[m.sensor_adr[sid] : m.sensor_adr[sid] + 3]))
             want = r.forces[k]
             assert abs(got - want) <= max(1e-6, SENSOR_REL_TOL * want), (
-                f"{obj} sensor {k}: expected {want:.4f} N ± {SENSOR_REL_TOL:.0%}, got {got:.4f} N")
+                f"{obj} sensor {k}: expected {want:.4f} N ± {SENSOR_REL_TOL:.0%}, got {got:.4f} N"
+            )
     finally:
         m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 
@@ -246,8 +314,9 @@ def test_an_unstable_simulation_is_a_failed_grasp_not_a_crash():
     """A 50 ms step with stiff springs and almost no joint inertia diverges; MuJoCo resets the
     state and counts a warning, and the grasp must report that, not a settled open hand."""
     design = preset("paper-variable-best").with_values(SP1=2.0, SP2=2.0, SP3=2.0)
-    num = dataclasses.replace(default_config(), timestep=0.05, joint_armature=1e-6,
-                              contact_solref=(0.1, 1.0), limit_solref=(0.1, 1.0))
+    num = dataclasses.replace(
+        default_config(), timestep=0.05, joint_armature=1e-6, contact_solref=(0.1, 1.0), limit_solref=(0.1, 1.0)
+    )
     _, r = _solved(design, "box", numerics=num)
     assert not r.feasible and "unstable" in r.reason, r.reason
     assert r.violation > 0
@@ -255,18 +324,60 @@ def test_an_unstable_simulation_is_a_failed_grasp_not_a_crash():
 
 # Two seeded random designs: random_designs(200, "variable", seed=11)[163] and
 # random_designs(150, "variable", seed=11)[9].
-_TWO_HEIGHTS = dict(mode="variable", L0=27.776356431946446, L1=5.101221105523875, L2=5.04670781933865,
-                    L3=9.689907612009044, L4=15.352118531469392, L5=5.918238617040287, L6=15.39812301261215,
-                    R1=4.851720193955726, R2=4.6738425498982235, R3=4.283204818246788, H1=0.2255056319059081,
-                    H2=1.103033209515492, H3=-2.85867282787208, SE1=0.8921847670374012, SE2=1.7516172315931637,
-                    SE3=0.726102644601355, SP1=0.5353438249982132, SP2=1.0414231250006927, SP3=1.625415193755424,
-                    K1=4.201591057765269, K2=5.4856077149276175, K3=5.107147649053834, theta=4.855954333878659, W=15.0)
-_NEUTRAL_BOX = dict(mode="variable", L0=12.026958902898132, L1=7.298978515675504, L2=19.61678080537396,
-                    L3=5.221184494937614, L4=19.863942701092174, L5=7.680265411217066, L6=6.802104079151404,
-                    R1=3.837078750035462, R2=3.414720140888554, R3=4.428302936189587, H1=0.37362321419032885,
-                    H2=-1.9083604304607342, H3=-2.2011962696690297, SE1=1.7339537460733248, SE2=1.532484048089864,
-                    SE3=0.8723700841496815, SP1=0.8110224668056367, SP2=1.4749458127312753, SP3=1.9414692579115818,
-                    K1=-4.624481052105819, K2=-3.7500802192504197, K3=-1.5144063019390446, theta=22.847165718382787, W=15.0)
+_TWO_HEIGHTS = dict(
+    mode="variable",
+    L0=27.776356431946446,
+    L1=5.101221105523875,
+    L2=5.04670781933865,
+    L3=9.689907612009044,
+    L4=15.352118531469392,
+    L5=5.918238617040287,
+    L6=15.39812301261215,
+    R1=4.851720193955726,
+    R2=4.6738425498982235,
+    R3=4.283204818246788,
+    H1=0.2255056319059081,
+    H2=1.103033209515492,
+    H3=-2.85867282787208,
+    SE1=0.8921847670374012,
+    SE2=1.7516172315931637,
+    SE3=0.726102644601355,
+    SP1=0.5353438249982132,
+    SP2=1.0414231250006927,
+    SP3=1.625415193755424,
+    K1=4.201591057765269,
+    K2=5.4856077149276175,
+    K3=5.107147649053834,
+    theta=4.855954333878659,
+    W=15.0,
+)
+_NEUTRAL_BOX = dict(
+    mode="variable",
+    L0=12.026958902898132,
+    L1=7.298978515675504,
+    L2=19.61678080537396,
+    L3=5.221184494937614,
+    L4=19.863942701092174,
+    L5=7.680265411217066,
+    L6=6.802104079151404,
+    R1=3.837078750035462,
+    R2=3.414720140888554,
+    R3=4.428302936189587,
+    H1=0.37362321419032885,
+    H2=-1.9083604304607342,
+    H3=-2.2011962696690297,
+    SE1=1.7339537460733248,
+    SE2=1.532484048089864,
+    SE3=0.8723700841496815,
+    SP1=0.8110224668056367,
+    SP2=1.4749458127312753,
+    SP3=1.9414692579115818,
+    K1=-4.624481052105819,
+    K2=-3.7500802192504197,
+    K3=-1.5144063019390446,
+    theta=22.847165718382787,
+    W=15.0,
+)
 
 
 def test_an_equilibrium_at_another_object_height_is_found():
@@ -303,7 +414,8 @@ def test_the_settle_budget_is_simulated_time():
         _, ref = _solved(preset("paper-fixed-best"), obj)
         assert r.feasible and ref.feasible, (r.reason, ref.reason)
         assert abs(r.F_A - ref.F_A) <= CONVERGENCE_REL_TOL * ref.F_A, (
-            f"{obj}: expected F_A = {ref.F_A:.4f} N ± {CONVERGENCE_REL_TOL:.1%} at 1 ms, got {r.F_A:.4f} N")
+            f"{obj}: expected F_A = {ref.F_A:.4f} N ± {CONVERGENCE_REL_TOL:.1%} at 1 ms, got {r.F_A:.4f} N"
+        )
 
 
 SPRING_TORQUE_MAX = 0.037  # N·m, between the tendon torques F_A R2 = 0.035 and F_A R3 = 0.040 N·m
@@ -339,9 +451,12 @@ def test_hand_check_a_saturated_spring_lets_its_joint_close_to_the_limit():
     assert abs(t["spring"] + SPRING_TORQUE_MAX) < 1e-12
     want_limit = F_A * 0.008 * math.sin(want[2] / 2) - SPRING_TORQUE_MAX
     assert abs(-t["limit"] - want_limit) <= TORQUE_REL_TOL * want_limit, (
-        f"expected the joint-3 limit to carry {want_limit:.4f} N·m ± 1 %, got {-t['limit']:.4f} N·m")
+        f"expected the joint-3 limit to carry {want_limit:.4f} N·m ± 1 %, got {-t['limit']:.4f} N·m"
+    )
     # the model's spring actuators say the same: joint 3's is at its force limit, the others not
-    forces = {mujoco.mj_id2name(sim.m, mujoco.mjtObj.mjOBJ_ACTUATOR, a): sim.d.actuator_force[a] for a in range(sim.m.nu)}
+    forces = {
+        mujoco.mj_id2name(sim.m, mujoco.mjtObj.mjOBJ_ACTUATOR, a): sim.d.actuator_force[a] for a in range(sim.m.nu)
+    }
     assert abs(forces["R_spring3"] + SPRING_TORQUE_MAX) < 1e-12 and abs(forces["R_spring1"]) < SPRING_TORQUE_MAX, forces
 
 
@@ -360,7 +475,8 @@ def _assert_balance_on_the_cases(num) -> list:
                 terms = [t["tendon"], t["spring"], t["contact"], t["limit"], t["coupling"]]
                 scale = max(abs(v) for v in terms)
                 assert abs(sum(terms)) <= BALANCE_REL_TOL * scale, (
-                    f"{obj} side {side} joint {i + 1}: residual {sum(terms):.3g} N·m of {scale:.4g} N·m ({t})")
+                    f"{obj} side {side} joint {i + 1}: residual {sum(terms):.3g} N·m of {scale:.4g} N·m ({t})"
+                )
     assert checked >= 8, f"expected at least 8 of the 15 balance cases to reach 2 N, got {checked}"
     return terms_seen
 
@@ -399,11 +515,11 @@ def test_hand_check_capstan_law_over_the_first_circles():
     q = sim.d.qpos[gm.finger_qadr[1]]
     S, R = (0.5, 0.8), (0.004, 0.0035)
     got = [S[i] * q[i] / R[i] / F_A for i in (0, 1)]
-    want = [math.exp(-mu * (math.pi / 6 - q[0])),
-            math.exp(-mu * (math.pi / 3 - q[0] + math.asin(3.5 / 8)))]
+    want = [math.exp(-mu * (math.pi / 6 - q[0])), math.exp(-mu * (math.pi / 3 - q[0] + math.asin(3.5 / 8)))]
     for i in (0, 1):
         assert abs(got[i] - want[i]) <= CAPSTAN_REL_TOL * want[i], (
-            f"joint {i + 1}: expected T/F_A = {want[i]:.5f} (capstan, by hand), got {got[i]:.5f}")
+            f"joint {i + 1}: expected T/F_A = {want[i]:.5f} (capstan, by hand), got {got[i]:.5f}"
+        )
     # and without friction the same finger carries F_A at every joint
     sim0 = GraspSimulator(compile_grasp_model(design, "box"))
     sim0.reset()

@@ -11,8 +11,9 @@ SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "keep_answers.py"
 def test_a_few_designs_keep_the_reference_answers():
     """The first 3 designs of each part (6 seeded, 3 shipped feasible; 18 grasps), in a shuffled
     order, against benchmarks/keep_answers_reference.json: F_A within 0.5 %, no feasibility flip."""
-    r = subprocess.run([sys.executable, str(SCRIPT), "--only", "3", "--shuffle", "1", "--json"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, str(SCRIPT), "--only", "3", "--shuffle", "1", "--json"], capture_output=True, text=True
+    )
     assert r.returncode in (0, 1), r.stderr
     rep = json.loads(r.stdout)
     for name, s in rep["sets"].items():

@@ -33,8 +33,8 @@ def _turnings_by_arcs(m, d, tendon: int) -> np.ndarray:
     parts in and out; on each wrapped circle the arc between its two tangent points seen from its
     centre (geom_xpos), which is the turning of a string wrapped on it."""
     adr, num = int(d.ten_wrapadr[tendon]), int(d.ten_wrapnum[tendon])
-    pts = d.wrap_xpos.reshape(-1, 3)[adr:adr + num][::-1][:, [0, 2]]
-    obj = d.wrap_obj.reshape(-1)[adr:adr + num][::-1]
+    pts = d.wrap_xpos.reshape(-1, 3)[adr : adr + num][::-1][:, [0, 2]]
+    obj = d.wrap_obj.reshape(-1)[adr : adr + num][::-1]
     # the straight parts' headings, the actuator's (straight up into the exit) first
     heading = [math.pi / 2]
     turn_at = {}  # index of a point -> turning there
@@ -69,7 +69,8 @@ def test_tendon_turning_at_each_joint_from_the_wrap_points(name):
             want = _turnings_by_arcs(gm.model, sim.d, int(gm.tendons[side]))
             got = sim.tendon_turns(side)
             assert np.all(np.abs(got - want) <= ANGLE_TOL_RAD), (
-                f"{name} at {frac} q_max, side {side}: expected Phi = {want} rad, got {got} rad")
+                f"{name} at {frac} q_max, side {side}: expected Phi = {want} rad, got {got} rad"
+            )
         if frac > 0:
             assert np.all(np.diff(want) > 0), f"the turning grows toward the fingertip at {frac} q_max: {want}"
             # the capstan law on each part: tension F_A e^(-mu Phi_j)
@@ -95,7 +96,9 @@ def test_the_pinch_start_is_phalanx_3s_inner_face_for_the_pinch_grasp_only():
     pinch = dataclasses.replace(g.default_config(), object_start="pinch")
     box = g.compile_grasp_model(design, "box", numerics=pinch)
     expected = max(pad_z, g.scenes.get_object("box").bottom_offset + g.scenes.PINCH_PALM_CLEARANCE)
-    assert abs(box.start_z - expected) <= HEIGHT_TOL_M, f"expected the box at {expected * 1e3:.4f} mm, got {box.start_z * 1e3:.4f} mm"
+    assert abs(box.start_z - expected) <= HEIGHT_TOL_M, (
+        f"expected the box at {expected * 1e3:.4f} mm, got {box.start_z * 1e3:.4f} mm"
+    )
     cyl_pinch = g.compile_grasp_model(design, "cylinder", numerics=pinch).start_z
     cyl_palm = g.compile_grasp_model(design, "cylinder").start_z
     assert cyl_pinch == cyl_palm, f"the pinch start moved the enveloping grasp: {cyl_pinch} vs {cyl_palm} m"
@@ -117,8 +120,9 @@ def test_a_chosen_spring_keeps_its_bore_under_wind_up():
                     continue
                 chosen += 1
                 inside = sp.coil_mm * sp.coils / (sp.coils + theta / (2 * math.pi)) - sp.wire_mm
-                assert inside >= bore - 1e-9, (f"S = {S:.4g}, theta = {theta}, R = {R}: wound-up inside diameter "
-                                               f"{inside:.3f} mm < bore {bore} mm")
+                assert inside >= bore - 1e-9, (
+                    f"S = {S:.4g}, theta = {theta}, R = {R}: wound-up inside diameter {inside:.3f} mm < bore {bore} mm"
+                )
                 assert sp.outer_mm <= 2 * R + 1e-9
                 k = g.torsion_rate(sp.wire_mm * 1e-3, sp.coil_mm * 1e-3, sp.coils)
                 assert abs(k - sp.rate) <= 1e-12 * k
@@ -136,7 +140,9 @@ def test_both_fingers_tendon_lengths_are_mujocos_at_the_settled_grasp():
                 sim.d.qpos[row] = q[i]
         mujoco.mj_forward(gm.model, sim.d)
         left, right = (float(sim.d.ten_length[t]) * 1e3 for t in gm.tendons)
-        assert abs(right - lengths[o]) <= LENGTH_TOL_MM, f"{o}: expected the right tendon {right:.6f} mm, BOM {lengths[o]:.6f}"
+        assert abs(right - lengths[o]) <= LENGTH_TOL_MM, (
+            f"{o}: expected the right tendon {right:.6f} mm, BOM {lengths[o]:.6f}"
+        )
         assert abs(left - right) <= 1e-6, f"{o}: the fingers' tendons differ, {left:.6f} vs {right:.6f} mm"
     gm, sim = _posed(design, (0.0, 0.0, 0.0))
     assert abs(float(sim.d.ten_length[gm.tendons[1]]) * 1e3 - lengths["rest"]) <= LENGTH_TOL_MM
@@ -148,8 +154,12 @@ def test_a_checkpoint_lacking_any_item_it_was_written_with_is_refused(tmp_path):
     import io
     import json
 
-    run = g.run_optimization(g.make_config(mode="fixed", pop_size=6, n_gen=1, seed=2), tmp_path / "r",
-                             runner=g.SerialRunner(), progress=False)
+    run = g.run_optimization(
+        g.make_config(mode="fixed", pop_size=6, n_gen=1, seed=2),
+        tmp_path / "r",
+        runner=g.SerialRunner(),
+        progress=False,
+    )
     path = run / g.store.CHECKPOINT
     with np.load(path, allow_pickle=False) as z:
         arrays = {k: z[k] for k in z.files}
@@ -229,16 +239,29 @@ def test_the_drift_warnings_compare_the_facts_that_move_the_bits():
 def test_an_extended_run_reads_back_every_setting_but_its_length(tmp_path):
     """extend rewrites config.toml with the new n_gen; every other setting a run has (its algorithm,
     physics, the robust and buildable options, its task) reads back as before."""
-    cfg = g.make_config(mode="fixed", preset="quick", pop_size=6, n_gen=1, seed=4, physics={"tendon_friction": 0.05},
-                        robustness={"samples": 2}, fabrication={"buildable": True, "min_wall_mm": 1.0})
+    cfg = g.make_config(
+        mode="fixed",
+        preset="quick",
+        pop_size=6,
+        n_gen=1,
+        seed=4,
+        physics={"tendon_friction": 0.05},
+        robustness={"samples": 2},
+        fabrication={"buildable": True, "min_wall_mm": 1.0},
+    )
     run = g.run_optimization(cfg, tmp_path / "r", runner=g.SerialRunner(), progress=False)
     before = g.optimize.config_from_run(run)
     g.extend(run, 3)
     after = g.optimize.config_from_run(run)
     assert after.n_gen == 3 and before.n_gen == 1
     assert dataclasses.replace(after.algorithm, n_gen=1) == before.algorithm
-    assert (after.physics, after.robust, after.task, after.seed, after.preset) == \
-        (before.physics, before.robust, before.task, before.seed, before.preset)
+    assert (after.physics, after.robust, after.task, after.seed, after.preset) == (
+        before.physics,
+        before.robust,
+        before.task,
+        before.seed,
+        before.preset,
+    )
     assert after.task.build == g.BuildRule(g.FabSettings(min_wall_mm=1.0))
     assert g.open_run(run).n_gen == 3 and not g.open_run(run).finished
 

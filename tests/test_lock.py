@@ -40,12 +40,15 @@ def test_the_lock_pins_every_dependency_within_its_range():
             continue
         name = r.name.lower().replace("_", "-")
         assert name in locked, f"{name} ({text}) is not in requirements.lock; run scripts/lock.sh"
-        assert r.specifier.contains(locked[name], prereleases=True), \
+        assert r.specifier.contains(locked[name], prereleases=True), (
             f"requirements.lock pins {name}=={locked[name]}, outside pyproject.toml's '{text}'; run scripts/lock.sh"
+        )
 
 
-@pytest.mark.skipif(not (Path(sys.prefix) / ".gripperopt-locked").exists(),
-                    reason="this environment was not made by scripts/setup.sh from the lock")
+@pytest.mark.skipif(
+    not (Path(sys.prefix) / ".gripperopt-locked").exists(),
+    reason="this environment was not made by scripts/setup.sh from the lock",
+)
 def test_the_environment_holds_exactly_the_lock():
     wrong = []
     for name, version in _locked().items():

@@ -26,8 +26,11 @@ needs_native = pytest.mark.skipif(native.library() is None, reason=native.status
 
 
 def _designs():
-    return (list(gripperopt.feasible_designs()[:6]) + list(gripperopt.random_designs(N_RANDOM // 2, "variable", seed=23))
-            + list(gripperopt.random_designs(N_RANDOM // 2, "fixed", seed=24)))
+    return (
+        list(gripperopt.feasible_designs()[:6])
+        + list(gripperopt.random_designs(N_RANDOM // 2, "variable", seed=23))
+        + list(gripperopt.random_designs(N_RANDOM // 2, "fixed", seed=24))
+    )
 
 
 def _bits(x) -> list[str]:
@@ -55,7 +58,9 @@ def test_compiled_and_python_static_solve_give_the_same_bits(obj):
         assert _bits(c.F_A) == _bits(p.F_A), f"{where}: F_A {c.F_A!r} (C) != {p.F_A!r} (Python)"
         assert _bits([c.forces[k] for k in sorted(c.forces)]) == _bits([p.forces[k] for k in sorted(p.forces)]), where
         assert _bits(c.q) == _bits(p.q) and _bits(c.object_z) == _bits(p.object_z), where
-        assert (c.forwards, c.steps) == (p.forwards, p.steps), f"{where}: forwards/steps {c.forwards, c.steps} != {p.forwards, p.steps}"
+        assert (c.forwards, c.steps) == (p.forwards, p.steps), (
+            f"{where}: forwards/steps {c.forwards, c.steps} != {p.forwards, p.steps}"
+        )
         assert _bits(sim_c.d.qpos) == _bits(sim_p.d.qpos), where
         compared += 1
         feasible += c.feasible
@@ -127,12 +132,19 @@ def test_pinv_matches_numpy(label, a):
 
 
 def test_python_path_is_forced_by_the_environment_variable():
-    code = ("import gripperopt; from gripperopt import native; "
-            "from gripperopt import GraspSimulator, compile_grasp_model; "
-            "sim = GraspSimulator(compile_grasp_model(gripperopt.feasible_designs()[0], 'cylinder')); "
-            "r = sim.solve(); print(native.status()); print(sim._native is None, r.feasible, r.F_A.hex(), r.forwards)")
-    out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, GRIPPEROPT_NATIVE="0"),
-                         capture_output=True, text=True, check=True).stdout.splitlines()
+    code = (
+        "import gripperopt; from gripperopt import native; "
+        "from gripperopt import GraspSimulator, compile_grasp_model; "
+        "sim = GraspSimulator(compile_grasp_model(gripperopt.feasible_designs()[0], 'cylinder')); "
+        "r = sim.solve(); print(native.status()); print(sim._native is None, r.feasible, r.F_A.hex(), r.forwards)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        env=dict(os.environ, GRIPPEROPT_NATIVE="0"),
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.splitlines()
     assert out[0] == "static solve: Python (the compiled one is not used: GRIPPEROPT_NATIVE=0 forces it)"
     forced_python, feasible, fa_hex, forwards = out[1].split()
     assert forced_python == "True" and feasible == "True"

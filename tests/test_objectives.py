@@ -56,7 +56,8 @@ def test_constraints_are_their_definitions(fixed_best):
             want = F_MIN_N - g.forces[k] + GAP_N_PER_M * gap
             assert abs(con[f"{o}.{k}"] - want) <= EXACT, (
                 f"{o}.{k}: expected 0.4 N - {g.forces[k]:.4f} N + 1 N/mm x {gap * 1e3:.4f} mm = {want:.6f}, "
-                f"got {con[f'{o}.{k}']:.6f}")
+                f"got {con[f'{o}.{k}']:.6f}"
+            )
         want = abs(g.norm - F_C_N) - EPS_N
         assert abs(con[f"{o}.norm"] - want) <= EXACT, f"{o}.norm: expected {want:.6g} N, got {con[f'{o}.norm']:.6g} N"
         assert con[f"{o}.norm"] <= 0, f"{o}: |F| = {g.norm:.5f} N reached 2 N within eps, so the constraint holds"
@@ -64,7 +65,8 @@ def test_constraints_are_their_definitions(fixed_best):
     assert con["bounds"] == 0.0
     fl2 = ev.grasps["box"].forces["FL2"]
     assert not ev.feasible and ev.reason.startswith(
-        f"constraint box.FL2: the contact force FL2 is {fl2:.3f} N, below the minimum of {F_MIN_N:g} N"), ev.reason
+        f"constraint box.FL2: the contact force FL2 is {fl2:.3f} N, below the minimum of {F_MIN_N:g} N"
+    ), ev.reason
 
 
 def test_the_bounds_constraint_is_the_largest_excess_as_a_share_of_the_range():
@@ -74,7 +76,9 @@ def test_the_bounds_constraint_is_the_largest_excess_as_a_share_of_the_range():
     i, j = names.index("L0"), names.index("R1")
     values = {**d.to_dict(), "L0": hi[i] + 0.25 * (hi[i] - lo[i]), "R1": lo[j] - 0.1 * (hi[j] - lo[j])}
     ev = evaluate(design_from_dict(values, check_bounds=False))
-    assert abs(ev.constraints["bounds"] - 0.25) <= 1e-9, f"expected bounds = 0.25 (L0 a quarter of its range above), got {ev.constraints['bounds']}"
+    assert abs(ev.constraints["bounds"] - 0.25) <= 1e-9, (
+        f"expected bounds = 0.25 (L0 a quarter of its range above), got {ev.constraints['bounds']}"
+    )
     assert not ev.feasible
 
 

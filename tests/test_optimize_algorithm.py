@@ -5,10 +5,18 @@ from pymoo.core.problem import Problem
 
 from gripperopt import algorithm, best_row, problem, record
 
-PRESETS, AtLeastOnePM, AlgorithmSettings, make_algorithm = (algorithm.PRESETS, algorithm.AtLeastOnePM,
-                                                            algorithm.AlgorithmSettings, algorithm.make_algorithm)
-full_vector, optimiser_bounds, rows_to_FG, PENALTY = (problem.full_vector, problem.optimiser_bounds, problem.rows_to_FG,
-                                                      problem.PENALTY)
+PRESETS, AtLeastOnePM, AlgorithmSettings, make_algorithm = (
+    algorithm.PRESETS,
+    algorithm.AtLeastOnePM,
+    algorithm.AlgorithmSettings,
+    algorithm.make_algorithm,
+)
+full_vector, optimiser_bounds, rows_to_FG, PENALTY = (
+    problem.full_vector,
+    problem.optimiser_bounds,
+    problem.rows_to_FG,
+    problem.PENALTY,
+)
 failed_row_fields = record.failed_row_fields
 
 
@@ -23,8 +31,10 @@ class Planted(Problem):
         super().__init__(n_var=5, n_obj=4, n_ieq_constr=1, xl=np.zeros(5), xu=np.ones(5))
 
     def _evaluate(self, X, out, *args, **kwargs):
-        d2 = ((X - C) ** 2)
-        out["F"] = np.stack([d2.sum(1), (2 * d2).sum(1), (d2 * [1, 2, 3, 4, 5]).sum(1), (d2 * [5, 4, 3, 2, 1]).sum(1)], 1)
+        d2 = (X - C) ** 2
+        out["F"] = np.stack(
+            [d2.sum(1), (2 * d2).sum(1), (d2 * [1, 2, 3, 4, 5]).sum(1), (d2 * [5, 4, 3, 2, 1]).sum(1)], 1
+        )
         out["G"] = (X[:, 0] - 0.8)[:, None]
 
 
@@ -52,7 +62,7 @@ def test_at_least_one_variable_mutates():
     out = AtLeastOnePM(eta=20).do(problem, pop, random_state=np.random.default_rng(1)).get("X")
     changed = np.sum(out != X, axis=1)
     assert changed.min() >= 1
-    assert abs(changed.mean() - (5 * 0.2 + 0.8 ** 5)) < 0.1  # E = n p + (1-p)^n ~ 1.33 with p = 1/n
+    assert abs(changed.mean() - (5 * 0.2 + 0.8**5)) < 0.1  # E = n p + (1-p)^n ~ 1.33 with p = 1/n
 
 
 def test_paper_preset_is_the_paper():
@@ -82,7 +92,7 @@ def test_stiffness_on_a_log_scale_known_answers():
     the inverse gives u back; the columns are the three (fixed) or six (variable) stiffnesses."""
     lo, hi = np.zeros(3), np.full(3, 2.0)
     S = problem.stiffness_from_u(np.array([0.0, 0.5, 1.0]), lo, hi, 1000.0)
-    expect = np.array([0.0, 2 * (1000 ** 0.5 - 1) / 999, 2.0])
+    expect = np.array([0.0, 2 * (1000**0.5 - 1) / 999, 2.0])
     assert np.max(np.abs(S - expect)) < 1e-12, f"expected S = {expect} N·m/rad, got {S}"
     u = np.linspace(0, 1, 11)
     back = problem.u_from_stiffness(problem.stiffness_from_u(u, 0.0, 2.0, 1000.0), 0.0, 2.0, 1000.0)
@@ -143,8 +153,7 @@ class _Gen:
 def _pop(F, cv):
     from pymoo.core.population import Population
 
-    pop = Population.new(X=np.zeros((len(F), 1)), F=np.asarray(F, float)[:, None],
-                         G=np.asarray(cv, float)[:, None])
+    pop = Population.new(X=np.zeros((len(F), 1)), F=np.asarray(F, float)[:, None], G=np.asarray(cv, float)[:, None])
     pop.set("CV", np.asarray(cv, float)[:, None])
     return pop
 
@@ -164,15 +173,22 @@ def test_epsilon_survival_known_answer():
     early, late = _Gen(25), _Gen(50)
     assert surv.eps(early) == 1.0 and surv.eps(late) == 0.0
     assert surv.eps(_Gen(250)) == 0.0  # an extended run goes on with eps = 0
+
     def pick(alg):
-        return sorted(float(f) for f in surv.do(_OneObj(), _pop(F, cv), n_survive=2, algorithm=alg,
-                                                random_state=np.random.default_rng(0)).get("F")[:, 0])
+        return sorted(
+            float(f)
+            for f in surv.do(
+                _OneObj(), _pop(F, cv), n_survive=2, algorithm=alg, random_state=np.random.default_rng(0)
+            ).get("F")[:, 0]
+        )
+
     assert pick(early) == [1.0, 10.0], pick(early)
     assert pick(late) == [10.0, 20.0], pick(late)
     from pymoo.operators.survival.rank_and_crowding import RankAndCrowding
 
-    plain = RankAndCrowding(crowding_func="cd").do(_OneObj(), _pop(F, cv), n_survive=2,
-                                                   random_state=np.random.default_rng(0))
+    plain = RankAndCrowding(crowding_func="cd").do(
+        _OneObj(), _pop(F, cv), n_survive=2, random_state=np.random.default_rng(0)
+    )
     assert sorted(plain.get("F")[:, 0]) == pick(late)
 
 
@@ -191,8 +207,13 @@ def test_epsilon_schedule_power():
 
 def test_epsilon_survival_sets_eps0_from_the_initial_population():
     surv = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.5, n_gen=10)
-    surv.do(_OneObj(), _pop([1, 2, 3, 4], [0, 1, 2, 5]), n_survive=4, algorithm=_Gen(1),
-            random_state=np.random.default_rng(0))
+    surv.do(
+        _OneObj(),
+        _pop([1, 2, 3, 4], [0, 1, 2, 5]),
+        n_survive=4,
+        algorithm=_Gen(1),
+        random_state=np.random.default_rng(0),
+    )
     assert surv.eps0 == 2.0  # the mean CV of the first population it sees
 
 
@@ -209,8 +230,10 @@ def test_elite_share_keeps_the_smallest_force_sum_within_eps():
     from pymoo.core.population import Population
     from pymoo.operators.survival.rank_and_crowding import RankAndCrowding
 
-    F = np.array([[9, 9, 0.1, 0.1], [3, 4, 0.5, 0.6], [1, 1, 0.2, 0.2], [6, 6, 0.05, 0.3],
-                  [8, 2, 0.3, 0.05], [4, 5, 0.4, 0.4]], float)
+    F = np.array(
+        [[9, 9, 0.1, 0.1], [3, 4, 0.5, 0.6], [1, 1, 0.2, 0.2], [6, 6, 0.05, 0.3], [8, 2, 0.3, 0.05], [4, 5, 0.4, 0.4]],
+        float,
+    )
     cv = np.array([0, 0.5, 3.0, 0, 0, 0], float)
 
     def pop():
@@ -228,12 +251,15 @@ def test_elite_share_keeps_the_smallest_force_sum_within_eps():
     assert early[0] == 1, early  # 3 + 4 = 7 N within eps = 1; design 2 (2 N) has cv 3 > eps
     assert late[0] == 5, late  # eps = 0: of the feasible 18, 12, 10 and 9 N, design 5's 4 + 5 = 9 N
     rest = [i for i in range(6) if i != late[0]]
-    plain = RankAndCrowding(crowding_func="cd").do(_FourObj(), pop()[rest], n_survive=3,
-                                                   random_state=np.random.default_rng(0))
+    plain = RankAndCrowding(crowding_func="cd").do(
+        _FourObj(), pop()[rest], n_survive=3, random_state=np.random.default_rng(0)
+    )
     assert late[1:] == [int(x) for x in plain.get("X")[:, 0]], (late, plain.get("X")[:, 0])
     off = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.5, n_gen=100)
     off.eps0 = 2.0
-    whole = RankAndCrowding(crowding_func="cd").do(_FourObj(), pop(), n_survive=4, random_state=np.random.default_rng(0))
+    whole = RankAndCrowding(crowding_func="cd").do(
+        _FourObj(), pop(), n_survive=4, random_state=np.random.default_rng(0)
+    )
     assert pick(off, 50) == [int(x) for x in whole.get("X")[:, 0]]  # off, eps 0: pymoo's survival of all six
     assert make_algorithm(AlgorithmSettings(elite_share=0.1)).survival.elite_share == 0.1
     assert make_algorithm(AlgorithmSettings(elite_share=0.1)).survival.eps(_Gen(1)) == 0.0  # feasibility first
@@ -331,9 +357,15 @@ def test_decision_crowding_setting_reaches_the_survival_and_off_is_pymoo():
     assert len(on) == 4
     off = algorithm.EpsilonRankAndCrowding(crowding_func="cd", eps_until=0.0, n_gen=10)
     plain = RankAndCrowding(crowding_func="cd")
+
     def pick(surv):
-        return sorted(map(tuple, surv.do(_P(), pop(), n_survive=4, algorithm=_Gen(1),
-                                         random_state=np.random.default_rng(0)).get("F")))
+        return sorted(
+            map(
+                tuple,
+                surv.do(_P(), pop(), n_survive=4, algorithm=_Gen(1), random_state=np.random.default_rng(0)).get("F"),
+            )
+        )
+
     assert pick(off) == pick(plain)
 
 
@@ -352,12 +384,16 @@ def test_every_setting_is_checked_by_the_settings_themselves():
     for n in names:
         assert sum(n in t for t in tables) == 1, n
     assert all(s.first_error() is None for s in A.PRESETS.values())
-    for bad, msg in [({"pop_size": 3}, "pop_size = 3 is not allowed; it must be an integer >= 4"),
-                     ({"eps_power": 30.0}, "eps_power = 30.0 is not allowed; it must be a number in [0.1, 20]"),
-                     ({"selection": "best"}, "selection = 'best' is not known; allowed: random, tournament"),
-                     ({"eliminate_duplicates": 1}, "eliminate_duplicates = 1 is not allowed; it must be true or false"),
-                     ({"polish_popsize": 1}, "polish_popsize = 1 is not allowed; it must be 0 (CMA-ES's default) or an "
-                                             "integer >= 2")]:
+    for bad, msg in [
+        ({"pop_size": 3}, "pop_size = 3 is not allowed; it must be an integer >= 4"),
+        ({"eps_power": 30.0}, "eps_power = 30.0 is not allowed; it must be a number in [0.1, 20]"),
+        ({"selection": "best"}, "selection = 'best' is not known; allowed: random, tournament"),
+        ({"eliminate_duplicates": 1}, "eliminate_duplicates = 1 is not allowed; it must be true or false"),
+        (
+            {"polish_popsize": 1},
+            "polish_popsize = 1 is not allowed; it must be 0 (CMA-ES's default) or an integer >= 2",
+        ),
+    ]:
         with pytest.raises(A.SettingsError) as e:
             A.AlgorithmSettings(**bad)
         assert str(e.value) == msg and e.value.setting == next(iter(bad))

@@ -32,8 +32,9 @@ RUN_FILE = '[algorithm]\ninitial_population = "feasible-designs"\n'
 
 def config(**kw):
     """The tests' run: fixed, POP x GENS, seed SEED, from the shipped feasible designs."""
-    return make_config(**{"mode": "fixed", "pop_size": POP, "n_gen": GENS, "seed": SEED, "algorithm": FEASIBLE_START,
-                          **kw})
+    return make_config(
+        **{"mode": "fixed", "pop_size": POP, "n_gen": GENS, "seed": SEED, "algorithm": FEASIBLE_START, **kw}
+    )
 
 
 def run_file(folder: Path) -> str:
@@ -60,8 +61,11 @@ def contents(run: Path) -> dict:
 
 def stamps(run: Path) -> dict[str, tuple[int, list]]:
     """Per stored generation file: its modification time (ns) and its rows' eval_time_s."""
-    return {str(f.relative_to(run)): (f.stat().st_mtime_ns, pq.read_table(f).column("eval_time_s").to_pylist())
-            for kind in ("evaluations", "population") for f in sorted((run / kind).glob("gen_*.parquet"))}
+    return {
+        str(f.relative_to(run)): (f.stat().st_mtime_ns, pq.read_table(f).column("eval_time_s").to_pylist())
+        for kind in ("evaluations", "population")
+        for f in sorted((run / kind).glob("gen_*.parquet"))
+    }
 
 
 def assert_resumed_after(run: Path, before: dict, kept: int, t_resume_ns: int, n_gen: int):
@@ -77,7 +81,8 @@ def assert_resumed_after(run: Path, before: dict, kept: int, t_resume_ns: int, n
     fresh = sum(len(st[1]) for name, st in after.items() if name.startswith("evaluations") and st[0] >= t_resume_ns)
     assert fresh == (n_gen - kept) * POP, (
         f"expected the resume to evaluate generations {kept}..{n_gen - 1} ({(n_gen - kept) * POP} designs), "
-        f"it wrote {fresh}")
+        f"it wrote {fresh}"
+    )
     assert store.read_status(run).evaluations == n_gen * POP
 
 
@@ -141,7 +146,9 @@ def test_stored_rows_hold_each_grasps_F_A_and_norm(reference):
     for i in feasible:
         assert (ev["box_F_A"][i], ev["cylinder_F_A"][i]) == (ev["f1"][i], ev["f2"][i]), i
         for o in ("box", "cylinder"):
-            assert abs(ev[f"{o}_norm"][i] - 2.0) <= 0.002, f"row {i} {o}: expected |F| = 2 ± 0.002 N, got {ev[f'{o}_norm'][i]}"
+            assert abs(ev[f"{o}_norm"][i] - 2.0) <= 0.002, (
+                f"row {i} {o}: expected |F| = 2 ± 0.002 N, got {ev[f'{o}_norm'][i]}"
+            )
 
 
 def _dominates(a, b):
@@ -157,13 +164,15 @@ def test_pareto_rows_known_answer():
     def row(x, f, feasible=True):
         return {**{n: float(x) for n in names}, "f1": f[0], "f2": f[1], "f3": f[2], "f4": f[3], "feasible": feasible}
 
-    rows = [row(1, (5, 5, 0.1, 0.1)),                 # 0 front
-            row(2, (6, 6, 0.2, 0.2)),                 # 1 dominated by 0
-            row(3, (1, 1, 0.0, 0.0), feasible=False),  # 2 infeasible (would dominate all)
-            row(4, (4, 9, 0.1, 0.1)),                 # 3 front
-            row(1, (5, 5, 0.1, 0.1)),                 # 4 duplicate design of 0
-            row(5, (math.nan, 1, 0.0, 0.0)),          # 5 non-finite
-            row(6, (5, 5, 0.1, 0.1))]                 # 6 same objectives, other design: front
+    rows = [
+        row(1, (5, 5, 0.1, 0.1)),  # 0 front
+        row(2, (6, 6, 0.2, 0.2)),  # 1 dominated by 0
+        row(3, (1, 1, 0.0, 0.0), feasible=False),  # 2 infeasible (would dominate all)
+        row(4, (4, 9, 0.1, 0.1)),  # 3 front
+        row(1, (5, 5, 0.1, 0.1)),  # 4 duplicate design of 0
+        row(5, (math.nan, 1, 0.0, 0.0)),  # 5 non-finite
+        row(6, (5, 5, 0.1, 0.1)),
+    ]  # 6 same objectives, other design: front
     got = optimize.pareto_rows(rows, "fixed")
     assert [r["L0"] for r in got] == [1.0, 4.0, 6.0], [r["L0"] for r in got]
 
@@ -196,8 +205,7 @@ def test_same_seed_same_result_and_pool_sizes(reference, tmp_path):
     ref = contents(reference)
     assert_same(ref, contents(tmp_path / "w1"))
     assert_same(ref, contents(tmp_path / "w2"))
-    run_optimization(config(seed=SEED + 1), tmp_path / "other",
-                     runner=SerialRunner(), progress=False)
+    run_optimization(config(seed=SEED + 1), tmp_path / "other", runner=SerialRunner(), progress=False)
     assert contents(tmp_path / "other") != ref
 
 
@@ -223,10 +231,11 @@ def test_a_prefetched_batch_is_the_one_asked_for_or_dropped():
 def test_dask_local_cluster_same_result(reference, tmp_path):
     from dask.distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster, \
-            Client(cluster) as client:
-        run_optimization(config(), tmp_path / "dask",
-                         runner=DaskRunner(client=client), progress=False)
+    with (
+        LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster,
+        Client(cluster) as client,
+    ):
+        run_optimization(config(), tmp_path / "dask", runner=DaskRunner(client=client), progress=False)
     assert_same(contents(reference), contents(tmp_path / "dask"))
 
 
@@ -291,8 +300,22 @@ def test_kill_9_after_a_chosen_generation_then_resume_evaluates_only_the_rest(tm
     the resume evaluates only the generations after the checkpoint and ends identical to an
     uninterrupted run."""
     gens = 6
-    args = ["optimize", "--mode", "fixed", "--pop", str(POP), "--gens", str(gens), "--seed", str(SEED),
-            "--workers", "1", "--quiet", "--config", run_file(tmp_path)]
+    args = [
+        "optimize",
+        "--mode",
+        "fixed",
+        "--pop",
+        str(POP),
+        "--gens",
+        str(gens),
+        "--seed",
+        str(SEED),
+        "--workers",
+        "1",
+        "--quiet",
+        "--config",
+        run_file(tmp_path),
+    ]
     full = tmp_path / "full"
     subprocess.run(CLI + args + ["--out", str(full)], check=True, capture_output=True)
     assert_feasible_fixture(full, gens)
@@ -310,7 +333,8 @@ def test_kill_9_after_a_chosen_generation_then_resume_evaluates_only_the_rest(tm
         p.send_signal(signal.SIGKILL)
         p.wait()
     assert KILL_AFTER <= kept < gens, (
-        f"expected the kill after generation {KILL_AFTER} and before the end ({gens}); the checkpoint holds {kept}")
+        f"expected the kill after generation {KILL_AFTER} and before the end ({gens}); the checkpoint holds {kept}"
+    )
     # whatever is there is complete: every Parquet file reads, the checkpoint loads
     for f in killed.rglob("*.parquet"):
         pq.read_table(f)
@@ -318,7 +342,9 @@ def test_kill_9_after_a_chosen_generation_then_resume_evaluates_only_the_rest(tm
     assert st is not None and kept - 1 <= st.generations_done <= kept  # status.json is written after the checkpoint
     (killed / "evaluations" / ".gen_00099.parquet.tmp").write_bytes(b"left by a kill during a write")
     t_resume = time.time_ns()
-    r = subprocess.run(CLI + ["optimize", "--resume", str(killed), "--workers", "1", "--quiet"], capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["optimize", "--resume", str(killed), "--workers", "1", "--quiet"], capture_output=True, text=True
+    )
     assert r.returncode == 0, r.stderr
     assert f"resumed after generation {kept} of {gens}" in (killed / "log.txt").read_text()
     assert_resumed_after(killed, before, kept, t_resume, gens)
@@ -329,8 +355,22 @@ def test_kill_9_after_a_chosen_generation_then_resume_evaluates_only_the_rest(tm
 
 def test_pool_workers_exit_when_the_run_is_killed(tmp_path):
     """kill -9 (or SIGTERM) of a run leaves no pool worker behind waiting for work forever."""
-    args = ["optimize", "--mode", "fixed", "--pop", "16", "--gens", "50", "--seed", str(SEED), "--workers", "2",
-            "--quiet", "--out", str(tmp_path / "run")]
+    args = [
+        "optimize",
+        "--mode",
+        "fixed",
+        "--pop",
+        "16",
+        "--gens",
+        "50",
+        "--seed",
+        str(SEED),
+        "--workers",
+        "2",
+        "--quiet",
+        "--out",
+        str(tmp_path / "run"),
+    ]
     p = subprocess.Popen(CLI + args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     t0 = time.time()
     workers: list[int] = []
@@ -369,21 +409,25 @@ def test_resume_in_process_matches(reference, tmp_path):
     resume(run, runner=counting, progress=False)
     assert (counting.generations, counting.designs) == ([GENS - 1], POP), (
         f"expected the resume to evaluate generation {GENS - 1} only ({POP} designs), got generations "
-        f"{counting.generations} ({counting.designs} designs)")
+        f"{counting.generations} ({counting.designs} designs)"
+    )
     assert f"resumed after generation {GENS - 1} of {GENS}" in (run / "log.txt").read_text()
     assert_resumed_after(run, before, GENS - 1, t_resume, GENS)
     assert_same(contents(reference), contents(run))
 
 
-@pytest.mark.parametrize("args, field", [
-    (["--mode", "sideways", "--out", "X"], "--mode"),
-    (["--mode", "fixed", "--out", "X", "--pop", "3"], "pop_size"),
-    (["--mode", "fixed", "--out", "X", "--gens", "0"], "n_gen"),
-    (["--mode", "fixed", "--out", "X", "--search", "huge"], "--search"),
-    (["--mode", "fixed", "--out", "X", "--config", "bad.toml"], "colour"),
-    (["--mode", "fixed", "--out", "RUN"], "already holds a run"),
-    (["--resume", "X"], "not a run folder"),
-])
+@pytest.mark.parametrize(
+    "args, field",
+    [
+        (["--mode", "sideways", "--out", "X"], "--mode"),
+        (["--mode", "fixed", "--out", "X", "--pop", "3"], "pop_size"),
+        (["--mode", "fixed", "--out", "X", "--gens", "0"], "n_gen"),
+        (["--mode", "fixed", "--out", "X", "--search", "huge"], "--search"),
+        (["--mode", "fixed", "--out", "X", "--config", "bad.toml"], "colour"),
+        (["--mode", "fixed", "--out", "RUN"], "already holds a run"),
+        (["--resume", "X"], "not a run folder"),
+    ],
+)
 def test_bad_settings_exit_2_one_line(tmp_path, reference, args, field):
     (tmp_path / "bad.toml").write_text('mode = "fixed"\ncolour = "red"\n')
     args = [str(reference) if a == "RUN" else str(tmp_path / a) if a in ("X", "bad.toml") else a for a in args]
@@ -396,16 +440,23 @@ def test_bad_settings_exit_2_one_line(tmp_path, reference, args, field):
 
 def test_run_file_sets_the_runner(tmp_path, reference):
     """workers / scheduler may come from the run file; the results do not depend on them."""
-    (tmp_path / "run.toml").write_text(f'mode = "fixed"\npreset = "quick"\npop_size = {POP}\nn_gen = {GENS}\n'
-                                       f'seed = {SEED}\nworkers = 2\n' + RUN_FILE)
-    r = subprocess.run(CLI + ["optimize", "--out", str(tmp_path / "r"), "--config", str(tmp_path / "run.toml"),
-                              "--quiet"], capture_output=True, text=True)
+    (tmp_path / "run.toml").write_text(
+        f'mode = "fixed"\npreset = "quick"\npop_size = {POP}\nn_gen = {GENS}\nseed = {SEED}\nworkers = 2\n' + RUN_FILE
+    )
+    r = subprocess.run(
+        CLI + ["optimize", "--out", str(tmp_path / "r"), "--config", str(tmp_path / "run.toml"), "--quiet"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     assert 'runner = "local:2"' in (tmp_path / "r" / "config.toml").read_text()
     assert_same(contents(reference), contents(tmp_path / "r"))
     (tmp_path / "bad.toml").write_text('mode = "fixed"\nscheduler = 8786\n')
-    r = subprocess.run(CLI + ["optimize", "--out", str(tmp_path / "b"), "--config", str(tmp_path / "bad.toml")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["optimize", "--out", str(tmp_path / "b"), "--config", str(tmp_path / "bad.toml")],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and "scheduler = 8786 is not allowed" in r.stderr, r.stderr
 
 
@@ -420,48 +471,73 @@ def test_physics_settings_are_recorded_run_settings(reference, tmp_path):
     from gripperopt import ConfigError, config_from_run
 
     assert tomllib.loads((reference / "config.toml").read_text())["physics"] == {
-        "force_norm": "total", "spring_torque_max": math.inf, "tendon_friction": 0.0,
-        "contact_friction": 0.0, "object_start": "palm"}
+        "force_norm": "total",
+        "spring_torque_max": math.inf,
+        "tendon_friction": 0.0,
+        "contact_friction": 0.0,
+        "object_start": "palm",
+    }
     run = tmp_path / "euclid"
-    physics = {"force_norm": "euclidean", "tendon_friction": 0.05, "spring_torque_max": 0.5, "contact_friction": 0.0,
-               "object_start": "palm"}
-    run_optimization(make_config(mode="fixed", pop_size=POP, n_gen=1, seed=SEED, physics=physics), run,
-                     runner=SerialRunner(), progress=False)
+    physics = {
+        "force_norm": "euclidean",
+        "tendon_friction": 0.05,
+        "spring_torque_max": 0.5,
+        "contact_friction": 0.0,
+        "object_start": "palm",
+    }
+    run_optimization(
+        make_config(mode="fixed", pop_size=POP, n_gen=1, seed=SEED, physics=physics),
+        run,
+        runner=SerialRunner(),
+        progress=False,
+    )
     assert config_from_run(run).physics == physics
     assert config_from_run(run).numerics.tendon_friction == 0.05
     from gripperopt import build_report
 
     md = build_report([run], tmp_path / "report", render=False).md_path.read_text()
-    for line in ("| physics: force_norm | Euclidean norm of (F0, FL1, FL2, FL3) |",
-                 "| physics: spring_torque_max | 0.5 N·m |", "| physics: tendon_friction | mu = 0.05 (capstan law) |"):
+    for line in (
+        "| physics: force_norm | Euclidean norm of (F0, FL1, FL2, FL3) |",
+        "| physics: spring_torque_max | 0.5 N·m |",
+        "| physics: tendon_friction | mu = 0.05 (capstan law) |",
+    ):
         assert line in md, f"the report should show the run's physics: {line}"
     rows = store.read_evaluations(run).to_pylist()
-    touched = [(r, o) for r in rows for o in ("box", "cylinder")
-               if sum(r[f"{o}_{k}"] for k in ("F0", "FL1", "FL2", "FL3")) > 0.1]
+    touched = [
+        (r, o)
+        for r in rows
+        for o in ("box", "cylinder")
+        if sum(r[f"{o}_{k}"] for k in ("F0", "FL1", "FL2", "FL3")) > 0.1
+    ]
     assert touched, "expected some grasp with contact forces"
     for r, o in touched:
         F = [r[f"{o}_{k}"] for k in ("F0", "FL1", "FL2", "FL3")]
         assert abs(r[f"{o}_norm"] - math.sqrt(sum(f * f for f in F))) < 1e-9, (o, r[f"{o}_norm"], F)
-    for bad, msg in (({"force_norm": "l2"}, "force_norm = 'l2' is not known; allowed: total, euclidean"),
-                     ({"tendon_friction": 2.0}, "tendon_friction = 2.0 is not allowed; it must be a number in [0, 1]"),
-                     ({"contact_friction": -0.1}, "contact_friction = -0.1 is not allowed; it must be a number in [0, 2]"),
-                     ({"contact_friction": "high"}, "contact_friction = 'high' is not allowed; it must be a number in [0, 2]"),
-                     ({"object_start": "air"}, "object_start = 'air' is not known; allowed: palm, pinch"),
-                     ({"spring_torque_max": 0}, "spring_torque_max = 0 is not allowed"),
-                     ({"spring": 1}, "physics.spring is not a known setting")):
+    for bad, msg in (
+        ({"force_norm": "l2"}, "force_norm = 'l2' is not known; allowed: total, euclidean"),
+        ({"tendon_friction": 2.0}, "tendon_friction = 2.0 is not allowed; it must be a number in [0, 1]"),
+        ({"contact_friction": -0.1}, "contact_friction = -0.1 is not allowed; it must be a number in [0, 2]"),
+        ({"contact_friction": "high"}, "contact_friction = 'high' is not allowed; it must be a number in [0, 2]"),
+        ({"object_start": "air"}, "object_start = 'air' is not known; allowed: palm, pinch"),
+        ({"spring_torque_max": 0}, "spring_torque_max = 0 is not allowed"),
+        ({"spring": 1}, "physics.spring is not a known setting"),
+    ):
         with pytest.raises(ConfigError, match=msg.replace("[", r"\[").replace("]", r"\]")):
             make_config(mode="fixed", physics=bad)
 
 
-@pytest.mark.parametrize("bad, msg", [
-    ({"elite_share": 0.7}, "elite_share = 0.7 is not allowed; it must be a number in [0, 0.5]"),
-    ({"eps_power": 0}, "eps_power = 0 is not allowed; it must be a number in [0.1, 20]"),
-    ({"selection": "roulette"}, "selection = 'roulette' is not known; allowed: random, tournament"),
-    ({"elites": 1}, "algorithm.elites is not a known setting"),
-    ({"stiffness_base": 0.5}, "stiffness_base = 0.5 is not allowed; it must be a number in [1, 1e+06]"),
-    ({"decision_crowding": -1}, "decision_crowding = -1 is not allowed; it must be a number in [0, 100]"),
-    ({"initial_population": "best"}, "initial_population = 'best' is not known; allowed: random, feasible-designs"),
-])
+@pytest.mark.parametrize(
+    "bad, msg",
+    [
+        ({"elite_share": 0.7}, "elite_share = 0.7 is not allowed; it must be a number in [0, 0.5]"),
+        ({"eps_power": 0}, "eps_power = 0 is not allowed; it must be a number in [0.1, 20]"),
+        ({"selection": "roulette"}, "selection = 'roulette' is not known; allowed: random, tournament"),
+        ({"elites": 1}, "algorithm.elites is not a known setting"),
+        ({"stiffness_base": 0.5}, "stiffness_base = 0.5 is not allowed; it must be a number in [1, 1e+06]"),
+        ({"decision_crowding": -1}, "decision_crowding = -1 is not allowed; it must be a number in [0, 100]"),
+        ({"initial_population": "best"}, "initial_population = 'best' is not known; allowed: random, feasible-designs"),
+    ],
+)
 def test_a_bad_algorithm_setting_is_one_line_naming_it(bad, msg):
     import re
 
@@ -478,7 +554,9 @@ def test_the_feasible_start_is_the_shipped_designs_seeded_and_refused_for_other_
 
     from gripperopt import ConfigError, feasible_designs, load_task
 
-    shipped = {tuple(round(d[p], 6) for p in ("L0", "L1", "S1", "theta")) for d in feasible_designs() if d.mode == "fixed"}
+    shipped = {
+        tuple(round(d[p], 6) for p in ("L0", "L1", "S1", "theta")) for d in feasible_designs() if d.mode == "fixed"
+    }
     picks = []
     for seed in (SEED, SEED + 1):
         run = tmp_path / f"s{seed}"
@@ -490,16 +568,22 @@ def test_the_feasible_start_is_the_shipped_designs_seeded_and_refused_for_other_
         picks.append(got)
     assert picks[0] != picks[1], "another seed should choose other shipped designs"
     task = load_task(Path(__file__).resolve().parent.parent / "examples" / "tasks" / "three_grasps.toml")
-    with pytest.raises(ConfigError, match=re.escape("initial_population = 'feasible-designs' is not allowed for the task")):
+    with pytest.raises(
+        ConfigError, match=re.escape("initial_population = 'feasible-designs' is not allowed for the task")
+    ):
         config(mode="variable", task=task)
     (tmp_path / "bad.toml").write_text('[algorithm]\ninitial_population = "best"\n')
-    r = subprocess.run(CLI + ["optimize", "--mode", "fixed", "--out", str(tmp_path / "x"), "--config",
-                              str(tmp_path / "bad.toml")], capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["optimize", "--mode", "fixed", "--out", str(tmp_path / "x"), "--config", str(tmp_path / "bad.toml")],
+        capture_output=True,
+        text=True,
+    )
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1 and "initial_population = 'best' is not known" in lines[0], r.stderr
 
 
 # ---------------------------------------------------------------- generations done, Ctrl-C, extend, study
+
 
 def test_status_and_runs_agree_on_generations_done(reference, tmp_path):
     """status.json, `gripperopt runs` and the report's reader count complete generations alike."""
@@ -551,7 +635,8 @@ def test_interrupted_run_logs_and_resumes(reference, tmp_path, monkeypatch):
     counting, t_resume = CountingRunner(), time.time_ns()
     resume(run, runner=counting, progress=False)
     assert counting.generations == list(range(1, GENS)) and counting.designs == (GENS - 1) * POP, (
-        f"expected the resume to evaluate generations 1..{GENS - 1}, got {counting.generations}")
+        f"expected the resume to evaluate generations 1..{GENS - 1}, got {counting.generations}"
+    )
     assert_resumed_after(run, before, 1, t_resume, GENS)
     assert_same(contents(reference), contents(run))
 
@@ -562,8 +647,7 @@ INT_GENS = 20
 @pytest.fixture(scope="module")
 def long_reference(tmp_path_factory):
     run = tmp_path_factory.mktemp("long") / "run"
-    run_optimization(config(n_gen=INT_GENS), run, runner=SerialRunner(),
-                     progress=False)
+    run_optimization(config(n_gen=INT_GENS), run, runner=SerialRunner(), progress=False)
     return run
 
 
@@ -576,12 +660,33 @@ def test_sigint_exits_130_with_one_line_and_resumes(long_reference, tmp_path, ta
     import os
 
     run = tmp_path / "run"
-    args = ["optimize", "--mode", "fixed", "--pop", str(POP), "--gens", str(INT_GENS), "--seed", str(SEED),
-            "--workers", str(workers), "--out", str(run), "--config", run_file(tmp_path)]
+    args = [
+        "optimize",
+        "--mode",
+        "fixed",
+        "--pop",
+        str(POP),
+        "--gens",
+        str(INT_GENS),
+        "--seed",
+        str(SEED),
+        "--workers",
+        str(workers),
+        "--out",
+        str(run),
+        "--config",
+        run_file(tmp_path),
+    ]
     # A foreground process gets SIGINT's default action; a test run from a background job of a
     # non-interactive shell (as CI may do) inherits SIGINT ignored, so restore the default in the child.
-    p = subprocess.Popen(CLI + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    p = subprocess.Popen(
+        CLI + args,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     t0 = time.time()
     while time.time() - t0 < 60:
         try:
@@ -608,7 +713,9 @@ def test_sigint_exits_130_with_one_line_and_resumes(long_reference, tmp_path, ta
     for f in run.rglob("*.parquet"):
         pq.read_table(f)
     before, t_resume = stamps(run), time.time_ns()
-    r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--workers", "1", "--quiet"], capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["optimize", "--resume", str(run), "--workers", "1", "--quiet"], capture_output=True, text=True
+    )
     assert r.returncode == 0, r.stderr
     assert_resumed_after(run, before, done, t_resume, INT_GENS)
     assert_same(contents(long_reference), contents(run))
@@ -619,18 +726,21 @@ def test_extend_a_finished_run(reference, tmp_path):
     a run asked for N from the start (for the paper's feasibility-first survival; an epsilon run
     keeps the eps schedule of its first length, see test_optimize_algorithm)."""
     reference = tmp_path / "reference"
-    run_optimization(config(preset="paper"), reference,
-                     runner=SerialRunner(), progress=False)
+    run_optimization(config(preset="paper"), reference, runner=SerialRunner(), progress=False)
     run = tmp_path / "run"
-    run_optimization(config(preset="paper", n_gen=GENS - 1), run,
-                     runner=SerialRunner(), progress=False)
+    run_optimization(config(preset="paper", n_gen=GENS - 1), run, runner=SerialRunner(), progress=False)
     assert store.open_run(run).finished
-    r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--gens", str(GENS - 2)], capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["optimize", "--resume", str(run), "--gens", str(GENS - 2)], capture_output=True, text=True
+    )
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert f"--gens (n_gen) = {GENS - 2} is not allowed" in r.stderr and f"at least its n_gen = {GENS - 1}" in r.stderr
     before, t_resume = stamps(run), time.time_ns()
-    r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--gens", str(GENS), "--workers", "1", "--quiet"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["optimize", "--resume", str(run), "--gens", str(GENS), "--workers", "1", "--quiet"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     assert_resumed_after(run, before, GENS - 1, t_resume, GENS)
     info = store.open_run(run)
@@ -647,14 +757,13 @@ def test_study_again_resumes_an_unfinished_run(reference, tmp_path, monkeypatch)
     study = tmp_path / "study"
     _interrupt_after_first_generation(monkeypatch)
     with pytest.raises(KeyboardInterrupt):
-        run_optimization(config(), study / "fixed",
-                         runner=SerialRunner())
+        run_optimization(config(), study / "fixed", runner=SerialRunner())
     monkeypatch.undo()
-    run_optimization(config(mode="variable", n_gen=2), study / "variable",
-                     runner=SerialRunner(), progress=False)
+    run_optimization(config(mode="variable", n_gen=2), study / "variable", runner=SerialRunner(), progress=False)
     before_fixed, before_variable, t_resume = stamps(study / "fixed"), stamps(study / "variable"), time.time_ns()
-    r = subprocess.run(CLI + ["study", "--out", str(study), "--no-render", "--workers", "1", "--quiet"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["study", "--out", str(study), "--no-render", "--workers", "1", "--quiet"], capture_output=True, text=True
+    )
     assert r.returncode == 0, r.stderr
     assert f"{study / 'fixed'}: resuming after generation 1 of {GENS}" in r.stdout
     assert_resumed_after(study / "fixed", before_fixed, 1, t_resume, GENS)
@@ -671,13 +780,18 @@ def test_study_again_with_other_settings_is_refused(tmp_path):
 
     study = tmp_path / "study"
     for mode in ("fixed", "variable"):
-        optimize.prepare_run(make_config(mode=mode, pop_size=POP, n_gen=GENS, seed=1), study / mode, runner_name="serial")
-    for args, words in [(["--gens", "7"], ["--gens = 7 differs from the run", "which has 3", "--resume"]),
-                        (["--pop", "10"], ["--pop = 10 differs", "which has 8"]),
-                        (["--search", "paper"], ["--search = paper differs", "which has quick"]),
-                        (["--robust-samples", "2"], ["--robust-samples = 2 differs", "which has 0"])]:
-        r = subprocess.run(CLI + ["study", "--out", str(study), "--no-render", "--quiet", *args],
-                           capture_output=True, text=True)
+        optimize.prepare_run(
+            make_config(mode=mode, pop_size=POP, n_gen=GENS, seed=1), study / mode, runner_name="serial"
+        )
+    for args, words in [
+        (["--gens", "7"], ["--gens = 7 differs from the run", "which has 3", "--resume"]),
+        (["--pop", "10"], ["--pop = 10 differs", "which has 8"]),
+        (["--search", "paper"], ["--search = paper differs", "which has quick"]),
+        (["--robust-samples", "2"], ["--robust-samples = 2 differs", "which has 0"]),
+    ]:
+        r = subprocess.run(
+            CLI + ["study", "--out", str(study), "--no-render", "--quiet", *args], capture_output=True, text=True
+        )
         lines = r.stderr.strip().splitlines()
         assert r.returncode == 2 and len(lines) == 1, (args, r.returncode, r.stderr)
         assert all(w in lines[0] for w in words), (words, lines[0])
@@ -695,10 +809,20 @@ def test_a_run_from_before_epsilon_reads_back_as_the_paper_operators(reference, 
     old = tmp_path / "old"
     shutil.copytree(reference, old)
     text = (old / "config.toml").read_text()
-    lines = [ln for ln in text.splitlines() if ln.split("=")[0].strip() not in ("selection", "constraint_handling",
-                                                                                "eps_until", "eps_power",
-                                                                                "elite_share", "stiffness_base",
-                                                                                "decision_crowding")]
+    lines = [
+        ln
+        for ln in text.splitlines()
+        if ln.split("=")[0].strip()
+        not in (
+            "selection",
+            "constraint_handling",
+            "eps_until",
+            "eps_power",
+            "elite_share",
+            "stiffness_base",
+            "decision_crowding",
+        )
+    ]
     (old / "config.toml").write_text("\n".join(lines) + "\n")
     assert 'constraint_handling = "epsilon"' in text and "constraint_handling" not in (old / "config.toml").read_text()
     assert config_from_run(old).algorithm.constraint_handling == "feasibility-first"
@@ -727,13 +851,16 @@ def test_resume_under_other_versions_or_cpu_class_warns_in_one_line(reference, t
     was = cfg[table][key]
     cfg[table][key] = value
     (run / "config.toml").write_text(tomli_w.dumps(cfg))
-    r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--gens", str(GENS + 1), "--workers", "1", "--quiet"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["optimize", "--resume", str(run), "--gens", str(GENS + 1), "--workers", "1", "--quiet"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     warnings = [line for line in r.stderr.splitlines() if line.startswith("warning:")]
     assert len(warnings) == 1, r.stderr
     assert f"{key} {value}" in warnings[0] and f"{key} {was}" in warnings[0], warnings[0]
-    assert warnings[0][len("warning: "):] in (run / "log.txt").read_text()
+    assert warnings[0][len("warning: ") :] in (run / "log.txt").read_text()
     assert store.open_run(run).finished
 
 
@@ -746,8 +873,11 @@ def test_a_damaged_checkpoint_is_one_line_exit_2(reference, tmp_path):
     shutil.copytree(reference, run)
     ck = run / store.CHECKPOINT
     ck.write_bytes(ck.read_bytes()[:1000])
-    r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--gens", str(GENS + 1), "--workers", "1", "--quiet"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["optimize", "--resume", str(run), "--gens", str(GENS + 1), "--workers", "1", "--quiet"],
+        capture_output=True,
+        text=True,
+    )
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1, (r.returncode, r.stderr)
     assert str(ck) in lines[0] and "damaged" in lines[0], lines[0]
@@ -792,9 +922,17 @@ def _old_checkpoints(monkeypatch):
         finally:
             problem.runner = runner
 
-    monkeypatch.setattr(opt, "capture", lambda algorithm, *, generation, elapsed_s, evaluations: {
-        "algorithm": snapshot(algorithm), "np_random_state": np.random.get_state(), "generation": generation,
-        "elapsed_s": elapsed_s, "evaluations": evaluations})
+    monkeypatch.setattr(
+        opt,
+        "capture",
+        lambda algorithm, *, generation, elapsed_s, evaluations: {
+            "algorithm": snapshot(algorithm),
+            "np_random_state": np.random.get_state(),
+            "generation": generation,
+            "elapsed_s": elapsed_s,
+            "evaluations": evaluations,
+        },
+    )
     monkeypatch.setattr(opt.store, "write_checkpoint", _write_pickled_checkpoint)
 
 
@@ -838,7 +976,9 @@ def _same_state(a, b, path="algorithm", seen=None):
         assert a == b, (path, a, b)
 
 
-@pytest.mark.parametrize("preset, start", [("quick", "random"), ("quick", "feasible-designs"), ("paper", "feasible-designs")])
+@pytest.mark.parametrize(
+    "preset, start", [("quick", "random"), ("quick", "feasible-designs"), ("paper", "feasible-designs")]
+)
 def test_the_checkpoint_restores_every_piece_of_the_algorithm(tmp_path, monkeypatch, preset, start):
     """The algorithm made again from config.toml with a checkpoint's data put back equals the one
     the old code pickled, in every attribute but the transient ones (the population member by
@@ -890,15 +1030,23 @@ def _full_and_stopped(tmp_path: Path, monkeypatch, cfg, *, stop_after: int) -> t
     return full, run
 
 
-@pytest.mark.parametrize("preset, start, pool", [("quick", "random", False), ("quick", "feasible-designs", False),
-                                               ("paper", "feasible-designs", False), ("quick", "feasible-designs", True),
-                                               ("paper", "feasible-designs", True)])
+@pytest.mark.parametrize(
+    "preset, start, pool",
+    [
+        ("quick", "random", False),
+        ("quick", "feasible-designs", False),
+        ("paper", "feasible-designs", False),
+        ("quick", "feasible-designs", True),
+        ("paper", "feasible-designs", True),
+    ],
+)
 def test_resume_after_generation_k_ends_identical(tmp_path, monkeypatch, preset, start, pool):
     """Runs of the quick (epsilon) and paper presets stopped after generation k = 2 of 4 and
     resumed from their data checkpoint, serially or on a local pool of 2, end identical to the
     uninterrupted run."""
-    full, run = _full_and_stopped(tmp_path, monkeypatch, config(preset=preset, n_gen=4,
-                                                                algorithm={"initial_population": start}), stop_after=1)
+    full, run = _full_and_stopped(
+        tmp_path, monkeypatch, config(preset=preset, n_gen=4, algorithm={"initial_population": start}), stop_after=1
+    )
     assert store.read_checkpoint(run)["generation"] == 1 and (run / store.CHECKPOINT).is_file()
     before, t_resume = stamps(run), time.time_ns()
     if pool:
@@ -923,26 +1071,39 @@ def test_an_old_pickled_checkpoint_resumes_only_with_trust_pickle(reference, tmp
         _stop_after(m, 0, config(), run)
     assert (run / "checkpoint.pkl").is_file() and not (run / store.CHECKPOINT).exists()
     before = stamps(run)
-    r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--workers", "1", "--quiet"], capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["optimize", "--resume", str(run), "--workers", "1", "--quiet"], capture_output=True, text=True
+    )
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1, (r.returncode, r.stderr)
-    assert str(run / "checkpoint.pkl") in lines[0] and "--trust-pickle" in lines[0] and "runs code" in lines[0], lines[0]
+    assert str(run / "checkpoint.pkl") in lines[0] and "--trust-pickle" in lines[0] and "runs code" in lines[0], lines[
+        0
+    ]
     assert stamps(run) == before
     t_resume = time.time_ns()
-    r = subprocess.run(CLI + ["optimize", "--resume", str(run), "--trust-pickle", "--workers", "1", "--quiet"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["optimize", "--resume", str(run), "--trust-pickle", "--workers", "1", "--quiet"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     assert f"resumed after generation 1 of {GENS}" in (run / "log.txt").read_text()
     assert_resumed_after(run, before, 1, t_resume, GENS)
     assert_same(contents(reference), contents(run))
     assert (run / store.CHECKPOINT).is_file() and not (run / "checkpoint.pkl").exists()
-    r = subprocess.run(CLI + ["optimize", "--mode", "fixed", "--out", str(tmp_path / "new"), "--trust-pickle"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["optimize", "--mode", "fixed", "--out", str(tmp_path / "new"), "--trust-pickle"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and r.stderr.strip().splitlines() == [
-        "error: --trust-pickle is allowed only with --resume DIR (it lets an older run's checkpoint.pkl be read)"], r.stderr
+        "error: --trust-pickle is allowed only with --resume DIR (it lets an older run's checkpoint.pkl be read)"
+    ], r.stderr
 
 
-@pytest.mark.parametrize("preset, start", [("quick", "random"), ("quick", "feasible-designs"), ("paper", "feasible-designs")])
+@pytest.mark.parametrize(
+    "preset, start", [("quick", "random"), ("quick", "feasible-designs"), ("paper", "feasible-designs")]
+)
 def test_without_a_checkpoint_the_state_is_rebuilt_from_the_parquet_files(tmp_path, monkeypatch, preset, start):
     """A run stopped after generation 2 of 4 whose checkpoint is gone (deleted, say after it was
     damaged) resumes from its Parquet files: the search is run again from the seed with each
@@ -955,8 +1116,9 @@ def test_without_a_checkpoint_the_state_is_rebuilt_from_the_parquet_files(tmp_pa
     from gripperopt import optimize
     from gripperopt import extend
 
-    full, run = _full_and_stopped(tmp_path, monkeypatch, config(preset=preset, n_gen=4,
-                                                                algorithm={"initial_population": start}), stop_after=1)
+    full, run = _full_and_stopped(
+        tmp_path, monkeypatch, config(preset=preset, n_gen=4, algorithm={"initial_population": start}), stop_after=1
+    )
     tampered = tmp_path / "tampered"
     shutil.copytree(run, tampered)
     (run / store.CHECKPOINT).unlink()
@@ -964,8 +1126,10 @@ def test_without_a_checkpoint_the_state_is_rebuilt_from_the_parquet_files(tmp_pa
     counting = CountingRunner()
     resume(run, runner=counting, progress=False)
     assert counting.generations == [2, 3]
-    assert "resumed after generation 2 of 4 with no checkpoint: its state rebuilt from the Parquet files" in \
-        (run / "log.txt").read_text()
+    assert (
+        "resumed after generation 2 of 4 with no checkpoint: its state rebuilt from the Parquet files"
+        in (run / "log.txt").read_text()
+    )
     assert_resumed_after(run, before, 2, t_resume, 4)
     ref4 = contents(full)
     assert_same(ref4, contents(run))

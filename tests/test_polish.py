@@ -14,7 +14,16 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from gripperopt import LocalPoolRunner, SerialRunner, best_member, make_config, read_run, resume, run_optimization, store
+from gripperopt import (
+    LocalPoolRunner,
+    SerialRunner,
+    best_member,
+    make_config,
+    read_run,
+    resume,
+    run_optimization,
+    store,
+)
 
 POP, GENS, SEED, POLISH, POLISH_POP = 8, 2, 5, 18, 6  # 2 generations of 8, then 3 polish steps of 6
 STEPS = -(-POLISH // POLISH_POP)
@@ -23,15 +32,26 @@ CLI = [sys.executable, "-m", "gripperopt"]
 
 def config(**alg):
     """The tests' run: fixed, POP x GENS from the shipped feasible designs, then the polish."""
-    return make_config(mode="fixed", pop_size=POP, n_gen=GENS, seed=SEED,
-                       algorithm={"initial_population": "feasible-designs", "polish_evaluations": POLISH,
-                                  "polish_popsize": POLISH_POP, **alg})
+    return make_config(
+        mode="fixed",
+        pop_size=POP,
+        n_gen=GENS,
+        seed=SEED,
+        algorithm={
+            "initial_population": "feasible-designs",
+            "polish_evaluations": POLISH,
+            "polish_popsize": POLISH_POP,
+            **alg,
+        },
+    )
 
 
 def contents(run: Path) -> dict:
     """Every Parquet file of a run but the timing column, the Pareto designs and the best design."""
-    out = {str(f.relative_to(run)): pq.read_table(f).drop_columns(["eval_time_s"]).to_pydict()
-           for f in sorted(run.rglob("*.parquet"))}
+    out = {
+        str(f.relative_to(run)): pq.read_table(f).drop_columns(["eval_time_s"]).to_pydict()
+        for f in sorted(run.rglob("*.parquet"))
+    }
     out.update({str(f.relative_to(run)): f.read_text() for f in sorted((run / "pareto").glob("design_*.json"))})
     r = read_run(run)
     b = best_member(r.last_population(), r.mode)
@@ -65,8 +85,9 @@ def stop_after(monkeypatch, gen: int, cfg, run: Path) -> None:
     from gripperopt import Interrupted, optimize
 
     with monkeypatch.context() as m:
-        m.setattr(optimize, "_progress",
-                  lambda g, *a, **k: (_ for _ in ()).throw(KeyboardInterrupt) if g == gen else None)
+        m.setattr(
+            optimize, "_progress", lambda g, *a, **k: (_ for _ in ()).throw(KeyboardInterrupt) if g == gen else None
+        )
         with pytest.raises(Interrupted) as e:
             run_optimization(cfg, run, runner=SerialRunner())
     assert e.value.done == gen + 1
@@ -81,8 +102,12 @@ def full(tmp_path_factory):
 
 def test_the_polish_steps_are_stored_as_the_generations_after_n_gen(full):
     st = store.read_status(full)
-    assert (st.generations_done, st.n_gen, st.finished, st.evaluations) == (GENS + STEPS, GENS + STEPS, True,
-                                                                             GENS * POP + STEPS * POLISH_POP)
+    assert (st.generations_done, st.n_gen, st.finished, st.evaluations) == (
+        GENS + STEPS,
+        GENS + STEPS,
+        True,
+        GENS * POP + STEPS * POLISH_POP,
+    )
     for g in range(GENS, GENS + STEPS):
         ev = pq.read_table(store.gen_file(full, "evaluations", g))
         assert ev.num_rows == POLISH_POP and set(ev.column("generation").to_pylist()) == {g}
@@ -150,21 +175,31 @@ def test_extend_is_refused_once_the_polish_has_started(full, tmp_path):
 
     with pytest.raises(Exception) as e:
         extend(full, GENS + 5)
-    assert str(e.value).splitlines() == [f"n_gen = {GENS + 5} is not allowed for the run '{full}': its polish has "
-                                         f"started (after generation {GENS - 1}); allowed: extend a run before its "
-                                         f"polish starts"]
+    assert str(e.value).splitlines() == [
+        f"n_gen = {GENS + 5} is not allowed for the run '{full}': its polish has "
+        f"started (after generation {GENS - 1}); allowed: extend a run before its "
+        f"polish starts"
+    ]
 
 
-@pytest.mark.parametrize("bad, msg", [
-    ({"polish_evaluations": -1}, "polish_evaluations = -1 is not allowed; it must be an integer >= 0"),
-    ({"polish_evaluations": 1.5}, "polish_evaluations = 1.5 is not allowed; it must be an integer >= 0"),
-    ({"polish_sigma": 0.0}, "polish_sigma = 0.0 is not allowed; it must be a number in [1e-06, 1]"),
-    ({"polish_sigma": "big"}, "polish_sigma = 'big' is not allowed; it must be a number in [1e-06, 1]"),
-    ({"polish_popsize": 1}, "polish_popsize = 1 is not allowed; it must be 0 (CMA-ES's default) or an integer >= 2"),
-    ({"polish_restarts": -2}, "polish_restarts = -2 is not allowed; it must be an integer >= 0"),
-    ({"polish_evaluations": 12, "polish_popsize": 6, "polish_restarts": 2},
-     "polish_restarts = 2 is not allowed for polish_evaluations = 12; it must leave every leg one step at least"),
-])
+@pytest.mark.parametrize(
+    "bad, msg",
+    [
+        ({"polish_evaluations": -1}, "polish_evaluations = -1 is not allowed; it must be an integer >= 0"),
+        ({"polish_evaluations": 1.5}, "polish_evaluations = 1.5 is not allowed; it must be an integer >= 0"),
+        ({"polish_sigma": 0.0}, "polish_sigma = 0.0 is not allowed; it must be a number in [1e-06, 1]"),
+        ({"polish_sigma": "big"}, "polish_sigma = 'big' is not allowed; it must be a number in [1e-06, 1]"),
+        (
+            {"polish_popsize": 1},
+            "polish_popsize = 1 is not allowed; it must be 0 (CMA-ES's default) or an integer >= 2",
+        ),
+        ({"polish_restarts": -2}, "polish_restarts = -2 is not allowed; it must be an integer >= 0"),
+        (
+            {"polish_evaluations": 12, "polish_popsize": 6, "polish_restarts": 2},
+            "polish_restarts = 2 is not allowed for polish_evaluations = 12; it must leave every leg one step at least",
+        ),
+    ],
+)
 def test_a_bad_polish_setting_is_one_line_naming_it(bad, msg):
     from gripperopt import ConfigError
 
@@ -204,19 +239,43 @@ def test_a_tiny_study_with_the_polish_and_its_report(tmp_path):
     """`gripperopt study --polish N` on a tiny budget: both runs polished, the report written, the
     progress lines name the polish steps; `optimize --resume` on the finished study says so."""
     out = tmp_path / "study"
-    r = subprocess.run(CLI + ["study", "--out", str(out), "--pop", "6", "--gens", "2", "--polish", "8",
-                              "--seed", "3", "--workers", "1", "--no-render"], capture_output=True, text=True)
+    r = subprocess.run(
+        CLI
+        + [
+            "study",
+            "--out",
+            str(out),
+            "--pop",
+            "6",
+            "--gens",
+            "2",
+            "--polish",
+            "8",
+            "--seed",
+            "3",
+            "--workers",
+            "1",
+            "--no-render",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     assert "polish 1/" in r.stderr and (out / "report" / "report.html").is_file(), r.stderr[-2000:]
-    assert "CMA-ES from the rule&#x27;s pick, 8 evaluations after generation 1" in \
-        (out / "report" / "report.html").read_text().replace("'", "&#x27;")
+    assert "CMA-ES from the rule&#x27;s pick, 8 evaluations after generation 1" in (
+        out / "report" / "report.html"
+    ).read_text().replace("'", "&#x27;")
     for mode in ("fixed", "variable"):
         st = store.read_status(out / mode)
         assert st.finished and st.generations_done > 2, st
         assert "polish_evaluations = 8" in (out / mode / "config.toml").read_text()
-    r = subprocess.run(CLI + ["optimize", "--resume", str(out / "fixed"), "--workers", "1", "--quiet"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["optimize", "--resume", str(out / "fixed"), "--workers", "1", "--quiet"], capture_output=True, text=True
+    )
     assert r.returncode == 0 and "already finished" in r.stdout, (r.stdout, r.stderr)
-    r = subprocess.run(CLI + ["study", "--out", str(out), "--polish", "9", "--workers", "1", "--no-render"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["study", "--out", str(out), "--polish", "9", "--workers", "1", "--no-render"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and "--polish = 9 differs" in r.stderr, r.stderr

@@ -21,11 +21,21 @@ def _row(f12: float, *, sigma: float = 0.1, feasible: bool = True, cv: float = 0
 
 
 def _polisher(restarts: int, n_steps: int, x0, seed: int = 7):
-    settings = dataclasses.replace(g.optimize.PRESETS["standard"], polish_restarts=restarts, polish_sigma=0.2, polish_popsize=8)
+    settings = dataclasses.replace(
+        g.optimize.PRESETS["standard"], polish_restarts=restarts, polish_sigma=0.2, polish_popsize=8
+    )
     n = len(x0)
-    return polish.CmaPolish(x0=np.asarray(x0, float), row0=_row(float(np.sum((np.asarray(x0) - 0.7) ** 2))),
-                            xl=np.zeros(n), xu=np.ones(n), settings=settings, seed=seed, n_steps=n_steps, task=PAPER,
-                            by_rule=True)
+    return polish.CmaPolish(
+        x0=np.asarray(x0, float),
+        row0=_row(float(np.sum((np.asarray(x0) - 0.7) ** 2))),
+        xl=np.zeros(n),
+        xu=np.ones(n),
+        settings=settings,
+        seed=seed,
+        n_steps=n_steps,
+        task=PAPER,
+        by_rule=True,
+    )
 
 
 def test_the_legs_start_where_the_restarts_put_them_at_the_best_so_far():

@@ -77,11 +77,14 @@ def test_permuting_the_population_does_not_change_the_picked_design(pop, rnd):
 
 
 _names = [p.name for p in g.parameters("fixed")]
-json_value = st.recursive(st.none() | st.booleans() | st.integers(-10 ** 6, 10 ** 6) | st.floats(allow_nan=True)
-                          | st.text(max_size=8), lambda c: st.lists(c, max_size=3) | st.dictionaries(st.text(max_size=6), c, max_size=3),
-                          max_leaves=6)
-design_like = st.dictionaries(st.sampled_from(_names + ["mode", "SE1", "SP1", "x"]), json_value | st.floats(0, 200),
-                              max_size=len(_names) + 2)
+json_value = st.recursive(
+    st.none() | st.booleans() | st.integers(-(10**6), 10**6) | st.floats(allow_nan=True) | st.text(max_size=8),
+    lambda c: st.lists(c, max_size=3) | st.dictionaries(st.text(max_size=6), c, max_size=3),
+    max_leaves=6,
+)
+design_like = st.dictionaries(
+    st.sampled_from(_names + ["mode", "SE1", "SP1", "x"]), json_value | st.floats(0, 200), max_size=len(_names) + 2
+)
 
 
 @FAST
@@ -97,14 +100,37 @@ def test_any_design_json_is_a_design_or_one_line(data):
     assert isinstance(d, g.Design)
 
 
-task_like = st.fixed_dictionaries({}, optional={
-    "name": json_value, "description": json_value,
-    "grasp": st.lists(st.dictionaries(st.sampled_from(["name", "object", "radius_mm", "width_mm", "height_mm", "type",
-                                                       "target_force_n", "min_contact_force_n", "objectives",
-                                                       "stiffness", "extra"]),
-                                      json_value | st.sampled_from(["cylinder", "box", "sphere", "pinch",
-                                                                    "enveloping", "c1", 40.0, 2.0, 0.4]),
-                                      max_size=9), max_size=3) | json_value})
+task_like = st.fixed_dictionaries(
+    {},
+    optional={
+        "name": json_value,
+        "description": json_value,
+        "grasp": st.lists(
+            st.dictionaries(
+                st.sampled_from(
+                    [
+                        "name",
+                        "object",
+                        "radius_mm",
+                        "width_mm",
+                        "height_mm",
+                        "type",
+                        "target_force_n",
+                        "min_contact_force_n",
+                        "objectives",
+                        "stiffness",
+                        "extra",
+                    ]
+                ),
+                json_value
+                | st.sampled_from(["cylinder", "box", "sphere", "pinch", "enveloping", "c1", 40.0, 2.0, 0.4]),
+                max_size=9,
+            ),
+            max_size=3,
+        )
+        | json_value,
+    },
+)
 
 
 @FAST
@@ -127,9 +153,12 @@ def test_to_si_and_back(mode, data):
     d = g.design_from_dict({"mode": mode, **values})
     for obj in ("box", "cylinder"):
         si = g.to_si(d, obj)
-        back = {**{f"L{i}": si.L[i] * 1e3 for i in range(7)}, **{f"{k}{i + 1}": getattr(si, k)[i] * 1e3
-                                                                 for k in "RHK" for i in range(3)},
-                "theta": math.degrees(si.theta), "W": si.W * 1e3}
+        back = {
+            **{f"L{i}": si.L[i] * 1e3 for i in range(7)},
+            **{f"{k}{i + 1}": getattr(si, k)[i] * 1e3 for k in "RHK" for i in range(3)},
+            "theta": math.degrees(si.theta),
+            "W": si.W * 1e3,
+        }
         for k, v in back.items():
             assert math.isclose(v, values[k], rel_tol=1e-12, abs_tol=1e-12), (k, v, values[k])
         S = d.stiffness(obj)
@@ -137,9 +166,23 @@ def test_to_si_and_back(mode, data):
 
 
 @FAST
-@given(st.dictionaries(st.sampled_from(["buildable", "pin_diameter_mm", "pin_clearance_mm", "min_wall_mm",
-                                        "tendon_diameter_mm", "tendon_clearance_mm", "pin"]),
-                       st.booleans() | st.floats(-1, 10) | st.text(max_size=3), max_size=4))
+@given(
+    st.dictionaries(
+        st.sampled_from(
+            [
+                "buildable",
+                "pin_diameter_mm",
+                "pin_clearance_mm",
+                "min_wall_mm",
+                "tendon_diameter_mm",
+                "tendon_clearance_mm",
+                "pin",
+            ]
+        ),
+        st.booleans() | st.floats(-1, 10) | st.text(max_size=3),
+        max_size=4,
+    )
+)
 def test_any_fabrication_table_is_a_rule_or_one_line(table):
     try:
         cfg = g.make_config(mode="fixed", fabrication=table)
@@ -150,8 +193,9 @@ def test_any_fabrication_table_is_a_rule_or_one_line(table):
 
 
 @FAST
-@given(st.floats(-30, 30), st.floats(-10, 80), st.floats(0.5, 6), st.sampled_from(["box", "cylinder"]),
-       st.floats(10, 60))
+@given(
+    st.floats(-30, 30), st.floats(-10, 80), st.floats(0.5, 6), st.sampled_from(["box", "cylinder"]), st.floats(10, 60)
+)
 def test_the_outline_depth_of_one_disc_is_its_radius_less_its_distance(x, z, r, shape, z_obj):
     """A single disc (the palm's frame is the world's) against the box (30 x 50 mm) or the cylinder
     (r = 40 mm) centred at (0, z_obj): depth = r - signed distance of its centre, by hand."""
@@ -173,8 +217,9 @@ def test_the_outline_depth_of_one_disc_is_its_radius_less_its_distance(x, z, r, 
 def test_any_design_file_is_one_line_and_exit_2_on_the_command_line(tmp_path_factory, blob):
     p = tmp_path_factory.mktemp("d") / "design.json"
     p.write_bytes(blob)
-    r = subprocess.run([sys.executable, "-m", "gripperopt", "evaluate", str(p)], capture_output=True, text=True,
-                       timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "gripperopt", "evaluate", str(p)], capture_output=True, text=True, timeout=120
+    )
     if r.returncode == 0:  # valid JSON of a valid design: nothing to check here
         json.loads(blob)
         return

@@ -12,16 +12,21 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def test_no_test_or_benchmark_imports_src():
     pattern = re.compile(r"gripperopt\._src")
-    offenders = [f"{p.relative_to(ROOT)}:{i}" for folder in ("tests", "benchmarks", "examples")
-                 for p in sorted((ROOT / folder).glob("*.py")) if p.name != Path(__file__).name
-                 for i, line in enumerate(p.read_text().splitlines(), 1) if pattern.search(line)]
+    offenders = [
+        f"{p.relative_to(ROOT)}:{i}"
+        for folder in ("tests", "benchmarks", "examples")
+        for p in sorted((ROOT / folder).glob("*.py"))
+        if p.name != Path(__file__).name
+        for i, line in enumerate(p.read_text().splitlines(), 1)
+        if pattern.search(line)
+    ]
     assert not offenders, offenders
 
 
 def _readme_api_names() -> set[str]:
     """The names in code spans of the README's "Python API" list (its "- " lines)."""
     text = (ROOT / "README.md").read_text()
-    api = text[text.index("## Python API"):text.index("## Documentation")]
+    api = text[text.index("## Python API") : text.index("## Documentation")]
     items = re.split(r"\n- ", api.split("```")[-1])[1:]
     return {m for item in items for m in re.findall(r"`(?:g\.)?([A-Za-z_][A-Za-z0-9_]*)(?:\(\))?`", item)}
 
@@ -51,8 +56,12 @@ def test_every_public_name_resolves():
 
 
 def test_the_example_runs(tmp_path):
-    r = subprocess.run([sys.executable, str(ROOT / "examples" / "api_tour.py"), str(tmp_path)],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "api_tour.py"), str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "report" / "report.html").is_file()
     assert "best design" in r.stdout

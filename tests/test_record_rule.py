@@ -21,9 +21,11 @@ def rows(*r):
 
 def test_the_limit_is_strict_a_row_at_exactly_0_3_n_is_out():
     assert STD_LIMIT_N == 0.3
-    F = rows([1.0, 1.0, 0.3, 0.1],    # sum 2, f3 exactly at the limit: not below it
-             [1.0, 1.0, 0.1, 0.3],    # sum 2, f4 exactly at the limit
-             [4.0, 4.0, 0.299, 0.299])  # sum 8, just below
+    F = rows(
+        [1.0, 1.0, 0.3, 0.1],  # sum 2, f3 exactly at the limit: not below it
+        [1.0, 1.0, 0.1, 0.3],  # sum 2, f4 exactly at the limit
+        [4.0, 4.0, 0.299, 0.299],
+    )  # sum 8, just below
     got = best_row(F, [True, True, True])
     assert got == (2, True), f"expected row 2 by the rule (rows 0, 1 sit at σ = 0.3 N, not < 0.3 N), got {got}"
     # with only the rows at the limit, none meets the rule: the marked fallback, the first least sum

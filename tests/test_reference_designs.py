@@ -18,14 +18,24 @@ RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
 REL_TOL = 5e-3
 
 
-@pytest.mark.parametrize("folder, mode", [("reference-1000x200", "fixed"), ("reference-1000x200", "variable"),
-                                          ("best-found", "fixed"), ("paper-scale", "fixed"), ("paper-scale", "variable")])
+@pytest.mark.parametrize(
+    "folder, mode",
+    [
+        ("reference-1000x200", "fixed"),
+        ("reference-1000x200", "variable"),
+        ("best-found", "fixed"),
+        ("paper-scale", "fixed"),
+        ("paper-scale", "variable"),
+    ],
+)
 def test_reference_best_designs_reproduce(folder, mode):
     want = json.loads((RESULTS / folder / "summary.json").read_text())[mode]
     ev = g.evaluate(g.load_design(RESULTS / folder / f"best_{mode}.json"))
     assert ev.feasible, ev.reason
     for k in ("f1", "f2", "f3", "f4"):
         got, exp = ev.objectives[k], want[f"{k}_N"]
-        assert abs(got - exp) <= REL_TOL * abs(exp), f"{mode} {k}: expected {exp:.9g} N ± {REL_TOL:g} rel, got {got:.9g} N"
+        assert abs(got - exp) <= REL_TOL * abs(exp), (
+            f"{mode} {k}: expected {exp:.9g} N ± {REL_TOL:g} rel, got {got:.9g} N"
+        )
     s = ev.objectives["f1"] + ev.objectives["f2"]
     assert abs(s - want["best_f1_plus_f2_N"]) <= REL_TOL * s

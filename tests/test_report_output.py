@@ -58,8 +58,9 @@ def test_run_without_generations(tmp_path):
 
 def test_cli_not_a_run_is_one_line_exit_2(tmp_path):
     (tmp_path / "x").mkdir()
-    p = subprocess.run(CLI + ["report", str(tmp_path / "x"), "--out", str(tmp_path / "o")],
-                       capture_output=True, text=True)
+    p = subprocess.run(
+        CLI + ["report", str(tmp_path / "x"), "--out", str(tmp_path / "o")], capture_output=True, text=True
+    )
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and "not a run folder" in lines[0]
@@ -67,19 +68,29 @@ def test_cli_not_a_run_is_one_line_exit_2(tmp_path):
 
 def test_cli_draw(tmp_path):
     out = tmp_path / "d.png"
-    p = subprocess.run(CLI + ["draw", "--design-name", "paper-fixed-best", "-o", str(out)], capture_output=True, text=True)
+    p = subprocess.run(
+        CLI + ["draw", "--design-name", "paper-fixed-best", "-o", str(out)], capture_output=True, text=True
+    )
     assert p.returncode == 0, p.stderr
     assert out.read_bytes()[:4] == b"\x89PNG"
 
 
 def _can_render() -> bool:
-    p = subprocess.run([sys.executable, "-c", "import os; os.environ.setdefault('MUJOCO_GL','egl'); import mujoco;"
-                        "m=mujoco.MjModel.from_xml_string('<mujoco/>'); mujoco.Renderer(m, 8, 8)"],
-                       capture_output=True)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import os; os.environ.setdefault('MUJOCO_GL','egl'); import mujoco;"
+            "m=mujoco.MjModel.from_xml_string('<mujoco/>'); mujoco.Renderer(m, 8, 8)",
+        ],
+        capture_output=True,
+    )
     return p.returncode == 0
 
 
-needs_gl = pytest.mark.skipif(not _can_render(), reason="no headless OpenGL (install libegl1 libegl-mesa0 libgl1-mesa-dri)")
+needs_gl = pytest.mark.skipif(
+    not _can_render(), reason="no headless OpenGL (install libegl1 libegl-mesa0 libgl1-mesa-dri)"
+)
 
 
 @needs_gl
@@ -189,8 +200,11 @@ def test_cli_render_and_report_with_renderings(tmp_path):
     from gripperopt import preset
 
     out = tmp_path / "g.png"
-    p = subprocess.run(CLI + ["render", "--design-name", "paper-variable-best", "--object", "cylinder", "-o", str(out)],
-                       capture_output=True, text=True)
+    p = subprocess.run(
+        CLI + ["render", "--design-name", "paper-variable-best", "--object", "cylinder", "-o", str(out)],
+        capture_output=True,
+        text=True,
+    )
     held = grasp(preset("paper-variable-best"), "cylinder").feasible  # whatever the current model computes
     assert p.returncode == (0 if held else 1), p.stderr
     assert out.read_bytes()[:4] == b"\x89PNG"
@@ -268,8 +282,11 @@ def test_render_of_a_failed_grasp_says_so_and_still_writes(tmp_path):
     d, g = _failing_design("cylinder")
     save_design(d, tmp_path / "bad.json")
     out = tmp_path / "bad.png"
-    p = subprocess.run(CLI + ["render", str(tmp_path / "bad.json"), "--object", "cylinder", "-o", str(out)],
-                       capture_output=True, text=True)
+    p = subprocess.run(
+        CLI + ["render", str(tmp_path / "bad.json"), "--object", "cylinder", "-o", str(out)],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 1, p.stderr
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and "the grasp failed" in lines[0] and g.reason in lines[0], p.stderr
@@ -309,12 +326,25 @@ def test_rendering_is_annotated_with_forces_and_a_true_scale():
         captured["texts"] = [t.get_text() for t in self.findobj(plt.Text)]
         return orig(self, *a, **k)
 
-    meta = {"feasible": False, "reason": "object ejected: test", "F_A": float("nan"), "forces": r.forces,
-            "mm_per_pixel": r.mm_per_pixel}
+    meta = {
+        "feasible": False,
+        "reason": "object ejected: test",
+        "F_A": float("nan"),
+        "forces": r.forces,
+        "mm_per_pixel": r.mm_per_pixel,
+    }
     plt.Figure.savefig = grab
     try:
-        for m in ({"feasible": r.feasible, "reason": r.reason, "F_A": r.F_A, "forces": r.forces,
-                   "mm_per_pixel": r.mm_per_pixel}, meta):
+        for m in (
+            {
+                "feasible": r.feasible,
+                "reason": r.reason,
+                "F_A": r.F_A,
+                "forces": r.forces,
+                "mm_per_pixel": r.mm_per_pixel,
+            },
+            meta,
+        ):
             annotate(r.image, m, title="paper-fixed-best", obj="cylinder")
             text = " | ".join(captured["texts"])
             assert "paper-fixed-best, cylinder: F_A = " in text and "10 mm" in text
@@ -423,8 +453,9 @@ def test_the_report_says_its_answer_first(report):
         best[run] = float(f1) + float(f2)
     said = [float(x) for x in re.findall(r"([0-9]+\.[0-9]+) N", summary)]
     for mode in ("fixed", "variable"):  # the CSV holds 4 significant digits of f1 and of f2
-        assert any(abs(v - best[mode]) <= 0.02 for v in said), \
+        assert any(abs(v - best[mode]) <= 0.02 for v in said), (
             f"the answer's numbers {said} lack the {mode} best f1 + f2 = {best[mode]:.2f} N"
+        )
     assert "rests on one run per mode" in summary or "rests on one seed" in summary
     assert md.index("## Appendix: run settings") > md.index("## Parameters of the last population")
 
@@ -438,10 +469,13 @@ def test_a_report_of_a_run_made_under_another_mujoco_warns_once(tmp_path):
     from report_fixtures import make_run
 
     run = make_run(tmp_path, "fixed", seed=1)
-    p = subprocess.run(CLI + ["report", str(run), "--out", str(tmp_path / "o"), "--no-render",
-                              "--robustness-samples", "0"], capture_output=True, text=True)
+    p = subprocess.run(
+        CLI + ["report", str(run), "--out", str(tmp_path / "o"), "--no-render", "--robustness-samples", "0"],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 0, p.stderr
     said = [line for line in (p.stdout + p.stderr).splitlines() if "mujoco 4.0.1" in line]
     assert said == [line for line in p.stderr.splitlines() if line.startswith("warning:")], (p.stdout, p.stderr)
     assert len(said) == 1 and f"mujoco {mujoco.__version__}" in said[0], said
-    assert said[0][len("warning: "):] in (tmp_path / "o" / "report.md").read_text().split("## Notes")[1]
+    assert said[0][len("warning: ") :] in (tmp_path / "o" / "report.md").read_text().split("## Notes")[1]

@@ -25,8 +25,10 @@ def cli(capsys, *args) -> tuple[int, str, str]:
 
 def contents(run: Path) -> dict:
     """Every Parquet file of a run without the timing column."""
-    return {str(f.relative_to(run)): repr(pq.read_table(f).drop_columns(["eval_time_s"]).to_pydict())
-            for f in sorted(run.rglob("*.parquet"))}
+    return {
+        str(f.relative_to(run)): repr(pq.read_table(f).drop_columns(["eval_time_s"]).to_pydict())
+        for f in sorted(run.rglob("*.parquet"))
+    }
 
 
 def config_toml(run: Path) -> dict:
@@ -51,8 +53,14 @@ def test_the_option_off_leaves_a_run_identical_to_one_without_it(tmp_path):
 def test_a_tiny_robust_run_records_the_share_and_constraint_and_a_seed_twice_is_identical(tmp_path):
     run = tiny(tmp_path, "a", {"samples": 2})
     table = config_toml(run)["robustness"]
-    assert table == {"samples": 2, "use": "constraint", "min_share": 0.5, "stiffness_rel": 0.1, "size_mm": 1.0,
-                     "force_n": 0.1}
+    assert table == {
+        "samples": 2,
+        "use": "constraint",
+        "min_share": 0.5,
+        "stiffness_rel": 0.1,
+        "size_mm": 1.0,
+        "force_n": 0.1,
+    }
     assert g.config_from_run(run).robust.samples == 2
     ev = g.read_evaluations(run).to_pydict()
     assert len(ev["robust_share"]) == POP * GENS and "f_robust" not in ev
@@ -73,8 +81,9 @@ def test_a_tiny_robust_run_records_the_share_and_constraint_and_a_seed_twice_is_
     assert "g_robust" not in ev and all(f == 1.0 for f, s in zip(ev["f_robust"], ev["robust_share"]) if math.isnan(s))
     md = g.build_report([obj], tmp_path / "report", render=False).md_path.read_text()
     assert "| robust designs | objective f_robust = 1 - feasible share, 2 perturbations" in md
-    prepared = g.optimize.prepare_run(g.make_config(mode="fixed", robustness={"samples": 2}), tmp_path / "p",
-                                      runner_name="serial")
+    prepared = g.optimize.prepare_run(
+        g.make_config(mode="fixed", robustness={"samples": 2}), tmp_path / "p", runner_name="serial"
+    )
     assert {"robust_share", "g_robust"} <= set(g.read_evaluations(prepared).column_names)  # none yet: the schema
 
 
@@ -102,14 +111,24 @@ def test_a_nominally_feasible_design_is_perturbed_seeded_by_its_vector_in_any_or
     assert F.shape == (3, 4) and G.shape == (3, len(g.CONSTRAINTS) + 1) and G[2, -1] == 0.5
     obj = g.make_config(mode="fixed", seed=SEED, robustness={"samples": 3, "use": "objective"}).robust
     F, G = g.problem.rows_to_FG(g.problem.evaluate_rows(X[:1], "fixed", robust=obj), None, obj)
-    assert F.shape == (1, 5) and G.shape == (1, len(g.CONSTRAINTS)) and F[0, -1] == pytest.approx(1 - rows[0]["robust_share"])
+    assert (
+        F.shape == (1, 5)
+        and G.shape == (1, len(g.CONSTRAINTS))
+        and F[0, -1] == pytest.approx(1 - rows[0]["robust_share"])
+    )
 
 
-@pytest.mark.parametrize("args, expected", [
-    (["optimize", "--mode", "fixed", "--robust-samples", "-1"], "--robust-samples (robustness.samples) = -1 is not allowed"),
-    (["study", "--robust-samples", "1001"], "--robust-samples (robustness.samples) = 1001 is not allowed"),
-    (["optimize", "--config", "{f}"], "robustness.use = 'both' is not known; allowed: constraint, objective"),
-])
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (
+            ["optimize", "--mode", "fixed", "--robust-samples", "-1"],
+            "--robust-samples (robustness.samples) = -1 is not allowed",
+        ),
+        (["study", "--robust-samples", "1001"], "--robust-samples (robustness.samples) = 1001 is not allowed"),
+        (["optimize", "--config", "{f}"], "robustness.use = 'both' is not known; allowed: constraint, objective"),
+    ],
+)
 def test_bad_values_get_one_line_and_exit_2(capsys, tmp_path, args, expected):
     f = tmp_path / "run.toml"
     f.write_text('mode = "fixed"\n[robustness]\nsamples = 2\nuse = "both"\n')
@@ -118,12 +137,15 @@ def test_bad_values_get_one_line_and_exit_2(capsys, tmp_path, args, expected):
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("table, expected", [
-    ({"min_share": 1.5}, "robustness.min_share = 1.5 is not allowed; it must be a number in [0, 1]"),
-    ({"size_mm": 11}, "robustness.size_mm = 11 is not allowed; it must be a number in [0, 10]"),
-    ({"samples": 2.5}, "robustness.samples = 2.5 is not allowed"),
-    ({"sample": 2}, "robustness.sample is not a known setting; allowed: samples, use, min_share"),
-])
+@pytest.mark.parametrize(
+    "table, expected",
+    [
+        ({"min_share": 1.5}, "robustness.min_share = 1.5 is not allowed; it must be a number in [0, 1]"),
+        ({"size_mm": 11}, "robustness.size_mm = 11 is not allowed; it must be a number in [0, 10]"),
+        ({"samples": 2.5}, "robustness.samples = 2.5 is not allowed"),
+        ({"sample": 2}, "robustness.sample is not a known setting; allowed: samples, use, min_share"),
+    ],
+)
 def test_a_bad_robustness_table_is_a_config_error_naming_the_field(table, expected):
     with pytest.raises(g.ConfigError) as e:
         g.make_config(mode="fixed", robustness=table)

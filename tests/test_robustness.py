@@ -34,11 +34,19 @@ def test_the_perturbations_have_the_asked_sizes():
     heights = np.array([2 * (s[1].grasp("box").object.half_z - box.half_z) for s in samples]) * 1e3
     forces = np.array([s[1].grasp("box").force_target - 2.0 for s in samples])
     assert all(s[1].grasp("cylinder").force_target == s[1].grasp("box").force_target for s in samples)
-    for name, v, lim in (("radius", radii, 2.0), ("width", widths, 2.0), ("height", heights, 2.0), ("F_C", forces, 0.3)):
+    for name, v, lim in (
+        ("radius", radii, 2.0),
+        ("width", widths, 2.0),
+        ("height", heights, 2.0),
+        ("F_C", forces, 0.3),
+    ):
         assert np.all(np.abs(v) <= lim) and np.ptp(v) > lim, f"{name}: range {v.min():.3g}..{v.max():.3g}"
     # each size is its own draw: independent (uniform draws of 200 samples: |r| < 0.3 by far)
-    for (na, a), (nb, b) in [(("radius", radii), ("width", widths)), (("width", widths), ("height", heights)),
-                             (("radius", radii), ("F_C", forces))]:
+    for (na, a), (nb, b) in [
+        (("radius", radii), ("width", widths)),
+        (("width", widths), ("height", heights)),
+        (("radius", radii), ("F_C", forces)),
+    ]:
         r = np.corrcoef(a, b)[0, 1]
         assert abs(r) < 0.3, f"{na} and {nb} changes should be independent draws, correlation {r:.2f}"
     assert samples[0][0]["SE2"] == 0.0  # a zero stiffness stays zero
@@ -57,27 +65,40 @@ def test_a_seed_run_twice_gives_the_same_samples_and_a_converged_design_spreads(
     s = a.summary()
     assert s["samples"] == 12 and a.feasible.shape == (12,)
     assert s["feasible_share"] == a.feasible_share == np.count_nonzero(a.feasible) / 12, (
-        f"expected the share {np.count_nonzero(a.feasible)} / 12 of feasible samples, got {s['feasible_share']}")
+        f"expected the share {np.count_nonzero(a.feasible)} / 12 of feasible samples, got {s['feasible_share']}"
+    )
     # a sample is feasible when every grasp reaches F_C and every contact and length constraint holds
     for k in (0, 1):
         sample, task = perturbed_samples(d, samples=12, seed=7, perturbation=Perturbation())[k]
         ev = evaluate(sample, task=task)
-        want = all(g.feasible for g in ev.grasps.values()) and all(v <= 0 for n, v in ev.constraints.items() if n != "bounds")
+        want = all(g.feasible for g in ev.grasps.values()) and all(
+            v <= 0 for n, v in ev.constraints.items() if n != "bounds"
+        )
         assert bool(a.feasible[k]) == want, (k, ev.reason)
 
 
 def test_cli_robustness_json_and_bad_input(tmp_path):
-    r = subprocess.run(CLI + ["robustness", "--design-name", "paper-fixed-best", "--samples", "4", "--json"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["robustness", "--design-name", "paper-fixed-best", "--samples", "4", "--json"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
     assert s["samples"] == 4 and set(s["grasps"]) == {"box", "cylinder"}
     png = tmp_path / "rob.png"
-    r = subprocess.run(CLI + ["robustness", "--design-name", "paper-fixed-best", "--samples", "3", "-o", str(png)],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["robustness", "--design-name", "paper-fixed-best", "--samples", "3", "-o", str(png)],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0 and png.read_bytes()[:4] == b"\x89PNG", r.stderr
-    for args, msg in ((["--samples", "0"], "--samples = 0 is not allowed"),
-                      (["--stiffness-rel", "1.5"], "--stiffness-rel = 1.5 is not allowed; it must be in [0, 0.9]"),
-                      (["--size-mm", "-1"], "--size-mm = -1 is not allowed")):
-        r = subprocess.run(CLI + ["robustness", "--design-name", "paper-fixed-best", *args], capture_output=True, text=True)
+    for args, msg in (
+        (["--samples", "0"], "--samples = 0 is not allowed"),
+        (["--stiffness-rel", "1.5"], "--stiffness-rel = 1.5 is not allowed; it must be in [0, 0.9]"),
+        (["--size-mm", "-1"], "--size-mm = -1 is not allowed"),
+    ):
+        r = subprocess.run(
+            CLI + ["robustness", "--design-name", "paper-fixed-best", *args], capture_output=True, text=True
+        )
         assert r.returncode == 2 and msg in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr

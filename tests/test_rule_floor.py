@@ -51,8 +51,10 @@ def test_feasible_box_grasps_rest_on_the_palm_with_F0_equal_to_what_the_fingerti
             continue
         f = g.forces
         got = f["F0"] - (f["FL3"] + f["FR3"])
-        assert abs(got) < BALANCE_TOL_N, (f"expected F0 = FL3 + FR3 within {BALANCE_TOL_N:g} N, got F0 = {f['F0']:.6f}, "
-                                          f"FL3 + FR3 = {f['FL3'] + f['FR3']:.6f} N")
+        assert abs(got) < BALANCE_TOL_N, (
+            f"expected F0 = FL3 + FR3 within {BALANCE_TOL_N:g} N, got F0 = {f['F0']:.6f}, "
+            f"FL3 + FR3 = {f['FL3'] + f['FR3']:.6f} N"
+        )
         assert f["FL1"] == 0.0, f"expected phalanx 1 free, got FL1 = {f['FL1']:.4g} N"
         assert g.std >= FLOOR * g.norm / 2 - 1e-9, f"expected σ >= {FLOOR * g.norm / 2:.5f} N, got {g.std:.5f} N"
         checked += 1

@@ -17,8 +17,12 @@ def friction_run(tmp_path_factory):
     from gripperopt import SerialRunner, make_config, run_optimization
 
     run = tmp_path_factory.mktemp("runphys") / "run"
-    run_optimization(make_config(mode="fixed", pop_size=8, n_gen=1, seed=4, physics={"tendon_friction": 0.1}), run,
-                     runner=SerialRunner(), progress=False)
+    run_optimization(
+        make_config(mode="fixed", pop_size=8, n_gen=1, seed=4, physics={"tendon_friction": 0.1}),
+        run,
+        runner=SerialRunner(),
+        progress=False,
+    )
     return run
 
 
@@ -42,19 +46,25 @@ def test_a_runs_render_and_its_record_agree_on_F_A(friction_run, tmp_path):
     assert physics["tendon_friction"] == 0.1
     want = row["box_F_A"]
     got = render.settled_data(design, "box", physics=physics)[2].F_A
-    assert abs(got - want) <= SAME_F_A_REL * want, f"expected the record's F_A = {want:.6f} N, render settled at {got:.6f} N"
+    assert abs(got - want) <= SAME_F_A_REL * want, (
+        f"expected the record's F_A = {want:.6f} N, render settled at {got:.6f} N"
+    )
     plain = evaluate(design).grasps["box"]
     assert not plain.feasible or abs(plain.F_A - want) > 1e-3 * want, "the run's physics should matter for this design"
     # the command line: evaluate --run gives the record's numbers; --task and --run together is refused
     f = tmp_path / "d.json"
     f.write_text(json.dumps(design.to_dict()))
-    p = subprocess.run(CLI + ["evaluate", str(f), "--object", "box", "--run", str(friction_run), "--json"],
-                       capture_output=True, text=True)
+    p = subprocess.run(
+        CLI + ["evaluate", str(f), "--object", "box", "--run", str(friction_run), "--json"],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 0, p.stderr
     got = json.loads(p.stdout)["grasps"]["box"]["F_A"]
     assert abs(got - want) <= SAME_F_A_REL * want, f"expected evaluate --run F_A = {want:.6f} N, got {got:.6f} N"
-    p = subprocess.run(CLI + ["evaluate", str(f), "--run", str(friction_run), "--task", "x.toml"],
-                       capture_output=True, text=True)
+    p = subprocess.run(
+        CLI + ["evaluate", str(f), "--run", str(friction_run), "--task", "x.toml"], capture_output=True, text=True
+    )
     assert p.returncode == 2 and "give --task or --run, not both" in p.stderr, p.stderr
     p = subprocess.run(CLI + ["evaluate", str(f), "--run", str(tmp_path / "nope")], capture_output=True, text=True)
     assert p.returncode == 2 and "is not a run folder" in p.stderr, p.stderr

@@ -26,8 +26,11 @@ def _float_arrays(m):
     return out
 
 
-@pytest.mark.parametrize("numerics", [default_config(), dataclasses.replace(default_config(), spring_torque_max=0.05)],
-                         ids=["linear springs", "saturating springs"])
+@pytest.mark.parametrize(
+    "numerics",
+    [default_config(), dataclasses.replace(default_config(), spring_torque_max=0.05)],
+    ids=["linear springs", "saturating springs"],
+)
 def test_model_does_not_depend_on_history_and_matches_fresh_compile(numerics):
     designs = random_designs(8, "variable", seed=21)
     for obj in ("box", "cylinder"):
@@ -40,7 +43,8 @@ def test_model_does_not_depend_on_history_and_matches_fresh_compile(numerics):
             for name in ma:
                 assert np.array_equal(ma[name], mb[name]), f"{obj}: {name} depends on the previous design"
                 assert np.allclose(ma[name], mf[name], rtol=FRESH_RTOL, atol=1e-12), (
-                    f"{obj}: {name} differs from a fresh compile by {np.abs(ma[name] - mf[name]).max():.3g}")
+                    f"{obj}: {name} differs from a fresh compile by {np.abs(ma[name] - mf[name]).max():.3g}"
+                )
 
 
 def test_cached_and_fresh_grasps_agree():

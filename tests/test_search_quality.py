@@ -9,10 +9,14 @@ from gripperopt import SerialRunner, search_quality
 
 
 def test_scores_on_planted_points():
-    F = np.array([[10.0, 5.0, 0.20, 0.25],   # feasible, meets the rule: f1 + f2 = 15
-                  [4.0, 6.0, 0.50, 0.10],    # feasible, f3 too high: best f1 + f2 = 10
-                  [1.0, 1.0, 0.10, 0.10],    # infeasible: must not count
-                  [np.nan, 3.0, 0.1, 0.1]])  # a failed grasp
+    F = np.array(
+        [
+            [10.0, 5.0, 0.20, 0.25],  # feasible, meets the rule: f1 + f2 = 15
+            [4.0, 6.0, 0.50, 0.10],  # feasible, f3 too high: best f1 + f2 = 10
+            [1.0, 1.0, 0.10, 0.10],  # infeasible: must not count
+            [np.nan, 3.0, 0.1, 0.1],
+        ]
+    )  # a failed grasp
     feasible = np.array([True, True, False, True])
     gen = np.array([3, 5, 0, 1])
     s = search_quality.score(F, feasible, gen, 0.75)
@@ -34,9 +38,13 @@ def test_scores_follow_the_selection_rule_for_any_task():
 
     task = g.load_task(Path(__file__).resolve().parent.parent / "examples" / "tasks" / "three_grasps.toml")
     lim = g.STD_LIMIT_N
-    F = np.array([[1.0, 1.0, 1.0, lim, 0.1, 0.1],          # sum 3, f4 at the limit: not by the rule
-                  [2.0, 2.0, 2.0, 0.1, 0.1, lim - 1e-3],  # sum 6, meets the rule
-                  [0.5, 0.5, 0.5, 0.1, 0.1, 0.1]])        # infeasible
+    F = np.array(
+        [
+            [1.0, 1.0, 1.0, lim, 0.1, 0.1],  # sum 3, f4 at the limit: not by the rule
+            [2.0, 2.0, 2.0, 0.1, 0.1, lim - 1e-3],  # sum 6, meets the rule
+            [0.5, 0.5, 0.5, 0.1, 0.1, 0.1],
+        ]
+    )  # infeasible
     feasible = np.array([True, True, False])
     s = search_quality.score(F, feasible, np.array([0, 1, 0]), 0.5, task)
     assert s["best_f1f2"] == 3.0 and s["best_f1f2_rule"] == 6.0 and s["first_feasible_gen"] == 0
@@ -46,8 +54,9 @@ def test_scores_follow_the_selection_rule_for_any_task():
 
 
 def test_a_tiny_comparison_with_random_sampling(tmp_path):
-    rows = search_quality.search_quality("fixed", pop=6, gens=2, seeds=[1], methods=["quick", "random"],
-                                         runner=SerialRunner(), work_dir=tmp_path)
+    rows = search_quality.search_quality(
+        "fixed", pop=6, gens=2, seeds=[1], methods=["quick", "random"], runner=SerialRunner(), work_dir=tmp_path
+    )
     assert [r["method"] for r in rows] == ["quick", "random"]
     table = search_quality.with_medians(rows)
     assert len(table) == 6 and table[2]["seed"] == "median"
@@ -70,7 +79,9 @@ def test_a_method_may_change_a_presets_settings():
     with pytest.raises(ValueError, match="is not SETTING=VALUE"):
         search_quality.parse_method("quick+decision_crowding")
     with pytest.raises(ConfigError, match="decision_crowding = -2 is not allowed"):
-        make_config(mode="fixed", preset="quick", algorithm=search_quality.parse_method("quick+decision_crowding=-2")[1])
+        make_config(
+            mode="fixed", preset="quick", algorithm=search_quality.parse_method("quick+decision_crowding=-2")[1]
+        )
 
 
 def test_a_bad_method_is_refused_before_any_run(tmp_path):
@@ -83,5 +94,6 @@ def test_a_bad_method_is_refused_before_any_run(tmp_path):
             raise AssertionError("no design may be evaluated before every method is checked")
 
     with pytest.raises(ConfigError, match="algorithm.x is not a known setting"):
-        search_quality.search_quality("fixed", pop=6, gens=1, seeds=[1], methods=["random", "quick+x=1"],
-                                      runner=_NoRuns(), work_dir=tmp_path)
+        search_quality.search_quality(
+            "fixed", pop=6, gens=1, seeds=[1], methods=["random", "quick+x=1"], runner=_NoRuns(), work_dir=tmp_path
+        )

@@ -23,9 +23,16 @@ def sv():
     return mod
 
 
-@pytest.mark.parametrize("variant, expected", [
-    ("quick", POP * GENS), ("islands=2@0.5", POP * GENS), ("preselect=3", POP * GENS),
-    ("mirror=0.5", POP * GENS), ("lpsr=12:4", 12 + 9 + 7 + 4)])
+@pytest.mark.parametrize(
+    "variant, expected",
+    [
+        ("quick", POP * GENS),
+        ("islands=2@0.5", POP * GENS),
+        ("preselect=3", POP * GENS),
+        ("mirror=0.5", POP * GENS),
+        ("lpsr=12:4", 12 + 9 + 7 + 4),
+    ],
+)
 def test_each_variant_spends_its_budget(sv, variant, expected):
     row = sv.score_variant(variant, "fixed", pop=POP, gens=GENS, seed=1, runner=SerialRunner())
     assert row["evaluations"] == expected, f"{variant}: expected {expected} evaluations, got {row['evaluations']}"
@@ -41,8 +48,9 @@ def test_lpsr_sizes_are_linear_and_keep_the_budget(sv):
 
 def test_quick_is_the_preset_as_a_run_makes_it(sv, tmp_path):
     """The benchmark's own loop over the problem gives the evaluations of `gripperopt optimize`."""
-    prob = sv.LoggedProblem("fixed", runner=SerialRunner(),
-                            stiffness_base=gripperopt.algorithm.PRESETS["quick"].stiffness_base)
+    prob = sv.LoggedProblem(
+        "fixed", runner=SerialRunner(), stiffness_base=gripperopt.algorithm.PRESETS["quick"].stiffness_base
+    )
     settings = dataclasses.replace(gripperopt.algorithm.PRESETS["quick"], pop_size=POP, n_gen=GENS)
     sv.run_quick(settings, prob, 3)
     cfg = gripperopt.make_config(mode="fixed", preset="quick", pop_size=POP, n_gen=GENS, seed=3)

@@ -44,8 +44,11 @@ def test_a_study_of_several_seeds_reports_over_them(tmp_path):
             src = make_run(tmp_path / f"src{s}", mode, seed=s)
             (out / f"seed{s}").mkdir(parents=True, exist_ok=True)
             shutil.move(str(src), str(out / f"seed{s}" / mode))
-    r = subprocess.run(CLI + ["study", "--out", str(out), "--seeds", "2", "--seed", "1", "--no-render", "--quiet"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["study", "--out", str(out), "--seeds", "2", "--seed", "1", "--no-render", "--quiet"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     assert r.stdout.count("already finished, kept") == 4, r.stdout
     md = (out / "report" / "report.md").read_text()

@@ -67,9 +67,29 @@ def test_a_sphere_is_modelled_as_a_sphere_and_grasped_like_the_cylinder_of_its_s
 
 def test_a_sphere_and_box_study_runs_at_a_tiny_budget(task_file, tmp_path):
     out = tmp_path / "study"
-    r = subprocess.run(CLI + ["study", "--task", str(task_file), "--pop", "8", "--gens", "2", "--seed", "1",
-                              "--out", str(out), "--workers", "1", "--no-render", "--quiet"],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        CLI
+        + [
+            "study",
+            "--task",
+            str(task_file),
+            "--pop",
+            "8",
+            "--gens",
+            "2",
+            "--seed",
+            "1",
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+            "--no-render",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     task = g.load_task(task_file)
     for mode in ("fixed", "variable"):

@@ -16,8 +16,12 @@ CLI = [sys.executable, "-m", "gripperopt"]
 
 
 def test_quick_study_reaches_feasible_designs_and_reports(tmp_path):
-    out = subprocess.run([*CLI, "study", "--search", "quick", "--out", str(tmp_path / "s"), "--quiet"],
-                         capture_output=True, text=True, timeout=1800)
+    out = subprocess.run(
+        [*CLI, "study", "--search", "quick", "--out", str(tmp_path / "s"), "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
     assert out.returncode == 0, out.stderr
     html = (tmp_path / "s" / "report" / "report.html").read_text()
     assert html.count("data:image/png;base64,") >= 6

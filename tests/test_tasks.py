@@ -43,8 +43,14 @@ def test_the_paper_task_file_is_the_built_in_task_and_evaluates_byte_identically
     assert g.record.schema("variable", g.paper_task()) == g.record.schema("variable")
 
 
-_GOOD = {"name": "a", "object": "cylinder", "radius_mm": 30, "type": "enveloping", "target_force_n": 2.0,
-         "min_contact_force_n": 0.4}
+_GOOD = {
+    "name": "a",
+    "object": "cylinder",
+    "radius_mm": 30,
+    "type": "enveloping",
+    "target_force_n": 2.0,
+    "min_contact_force_n": 0.4,
+}
 
 
 def _toml(grasps: list[dict]) -> str:
@@ -53,26 +59,44 @@ def _toml(grasps: list[dict]) -> str:
     return tomli_w.dumps({"name": "t", "grasp": grasps})
 
 
-@pytest.mark.parametrize("grasps, expected", [
-    ([{**_GOOD, "object": "cone"}], f"grasp 1 ('a'): field 'object' = 'cone' is not known; allowed: {', '.join(g.SHAPES)}"),
-    ([{**_GOOD, "radius_mm": 200}], "field 'radius_mm' = 200.0 is not allowed; allowed: a number in [5, 150] mm"),
-    ([{**_GOOD, "radius_mm": 4}], "field 'radius_mm' = 4.0 is not allowed; allowed: a number in [5, 150] mm"),
-    ([{**_GOOD, "object": "box", "radius_mm": None, "width_mm": 30, "height_mm": 151}],
-     "field 'height_mm' = 151.0 is not allowed; allowed: a number in [5, 150] mm"),
-    ([_GOOD, {**_GOOD, "radius_mm": 40}], "grasp 2: field 'name' = 'a' is used twice (grasps 1 and 2); allowed: a name "
-                                          "not used by another grasp"),
-    ([{k: v for k, v in _GOOD.items() if k != "type"}], "field 'type' is missing; allowed: enveloping, pinch"),
-    ([{k: v for k, v in _GOOD.items() if k != "radius_mm"}], "field 'radius_mm' is missing; allowed: a number in [5, 150]"),
-    ([{**_GOOD, "colour": "red"}], "field 'colour' is not known; allowed: name, object, radius_mm, width_mm"),
-    ([{**_GOOD, "type": "power"}], "field 'type' = 'power' is not known; allowed: enveloping, pinch"),
-    ([{**_GOOD, "target_force_n": 0}], "field 'target_force_n' = 0.0 is not allowed; allowed: a force > 0 N"),
-    ([{**_GOOD, "min_contact_force_n": -0.1}], "field 'min_contact_force_n' = -0.1 is not allowed; allowed: a force > 0 N"),
-    ([{**_GOOD, "objectives": ["F_A", "torque"]}], "field 'objectives' = ['F_A', 'torque'] is not allowed; a list of "
-                                                   "distinct entries of: F_A, sigma"),
-    ([{**_GOOD, "stiffness": "L"}], "field 'stiffness' = 'L' is not allowed"),
-    ([{**_GOOD, "width_mm": 30}], "field 'width_mm' is not a size of a cylinder; allowed: radius_mm"),
-    ([], "field 'grasp' has 0 entries; allowed: 1 to 8 [[grasp]] tables"),
-])
+@pytest.mark.parametrize(
+    "grasps, expected",
+    [
+        (
+            [{**_GOOD, "object": "cone"}],
+            f"grasp 1 ('a'): field 'object' = 'cone' is not known; allowed: {', '.join(g.SHAPES)}",
+        ),
+        ([{**_GOOD, "radius_mm": 200}], "field 'radius_mm' = 200.0 is not allowed; allowed: a number in [5, 150] mm"),
+        ([{**_GOOD, "radius_mm": 4}], "field 'radius_mm' = 4.0 is not allowed; allowed: a number in [5, 150] mm"),
+        (
+            [{**_GOOD, "object": "box", "radius_mm": None, "width_mm": 30, "height_mm": 151}],
+            "field 'height_mm' = 151.0 is not allowed; allowed: a number in [5, 150] mm",
+        ),
+        (
+            [_GOOD, {**_GOOD, "radius_mm": 40}],
+            "grasp 2: field 'name' = 'a' is used twice (grasps 1 and 2); allowed: a name not used by another grasp",
+        ),
+        ([{k: v for k, v in _GOOD.items() if k != "type"}], "field 'type' is missing; allowed: enveloping, pinch"),
+        (
+            [{k: v for k, v in _GOOD.items() if k != "radius_mm"}],
+            "field 'radius_mm' is missing; allowed: a number in [5, 150]",
+        ),
+        ([{**_GOOD, "colour": "red"}], "field 'colour' is not known; allowed: name, object, radius_mm, width_mm"),
+        ([{**_GOOD, "type": "power"}], "field 'type' = 'power' is not known; allowed: enveloping, pinch"),
+        ([{**_GOOD, "target_force_n": 0}], "field 'target_force_n' = 0.0 is not allowed; allowed: a force > 0 N"),
+        (
+            [{**_GOOD, "min_contact_force_n": -0.1}],
+            "field 'min_contact_force_n' = -0.1 is not allowed; allowed: a force > 0 N",
+        ),
+        (
+            [{**_GOOD, "objectives": ["F_A", "torque"]}],
+            "field 'objectives' = ['F_A', 'torque'] is not allowed; a list of distinct entries of: F_A, sigma",
+        ),
+        ([{**_GOOD, "stiffness": "L"}], "field 'stiffness' = 'L' is not allowed"),
+        ([{**_GOOD, "width_mm": 30}], "field 'width_mm' is not a size of a cylinder; allowed: radius_mm"),
+        ([], "field 'grasp' has 0 entries; allowed: 1 to 8 [[grasp]] tables"),
+    ],
+)
 def test_a_bad_task_file_gets_one_line_naming_field_value_and_allowed_and_exit_2(capsys, tmp_path, grasps, expected):
     grasps = [{k: v for k, v in gr.items() if v is not None} for gr in grasps]
     p = tmp_path / "bad.toml"
@@ -92,7 +116,9 @@ def test_a_missing_or_broken_task_file_and_a_design_of_another_task_are_one_line
         assert rc == 2 and len(err.strip().splitlines()) == 1 and expected in err, err
     rc, _, err = cli(capsys, "evaluate", "--design-name", "paper-variable-best", "--task", str(THREE))
     assert rc == 2 and "stiffness sets (SE, SP) are not those of the task 'three_grasps'" in err, err
-    rc, _, err = cli(capsys, "evaluate", "--design-name", "paper-fixed-best", "--task", str(THREE), "--object", "cylinder")
+    rc, _, err = cli(
+        capsys, "evaluate", "--design-name", "paper-fixed-best", "--task", str(THREE), "--object", "cylinder"
+    )
     assert rc == 2 and "--object 'cylinder' is not known; available: cyl30, cyl40, box, all" in err, err
 
 
@@ -103,8 +129,21 @@ def test_a_three_grasp_task_has_27_variable_parameters_and_its_own_objectives_an
     assert names[13:22] == [f"{s}_S{i}" for s in ("cyl30", "cyl40", "box") for i in (1, 2, 3)]
     assert task.objective_names == ("f1", "f2", "f3", "f4", "f5", "f6")
     assert task.objective_label("f3") == "f3 = F_A(box)" and task.objective_label("f4") == "f4 = σ(F, cyl30)"
-    assert task.constraint_names == ("L_F", "cyl30.FL2", "cyl30.FL3", "cyl30.F0", "cyl40.FL2", "cyl40.FL3", "cyl40.F0",
-                                     "box.FL2", "box.FL3", "cyl30.norm", "cyl40.norm", "box.norm", "bounds")
+    assert task.constraint_names == (
+        "L_F",
+        "cyl30.FL2",
+        "cyl30.FL3",
+        "cyl30.F0",
+        "cyl40.FL2",
+        "cyl40.FL3",
+        "cyl40.F0",
+        "box.FL2",
+        "box.FL3",
+        "cyl30.norm",
+        "cyl40.norm",
+        "box.norm",
+        "bounds",
+    )
     d = g.random_designs(1, "variable", seed=3, task=task)[0]
     g.save_design(d, tmp_path / "d.json")
     assert g.load_design(tmp_path / "d.json", task=task) == d
@@ -122,8 +161,14 @@ def test_a_three_grasp_task_has_27_variable_parameters_and_its_own_objectives_an
 
 def test_a_task_sets_each_grasps_target_force_minimum_force_and_objectives():
     cyl = {"name": "c", "object": "cylinder", "radius_mm": 40, "type": "enveloping", "min_contact_force_n": 0.2}
-    task = g.task_from_dict({"grasp": [{**cyl, "target_force_n": 3.0, "objectives": ["F_A"]},
-                                       {**cyl, "name": "c2", "target_force_n": 2.0, "objectives": ["sigma"]}]})
+    task = g.task_from_dict(
+        {
+            "grasp": [
+                {**cyl, "target_force_n": 3.0, "objectives": ["F_A"]},
+                {**cyl, "name": "c2", "target_force_n": 2.0, "objectives": ["sigma"]},
+            ]
+        }
+    )
     assert task.objectives == (("f1", "c", "F_A"), ("f2", "c2", "sigma"))
     d = g.preset("paper-fixed-best")
     ev = g.evaluate(d, task=task)
@@ -150,8 +195,18 @@ def test_robustness_perturbs_every_grasp_of_the_task():
 
 def test_export_and_render_take_the_task(capsys, tmp_path):
     xml = tmp_path / "m.xml"
-    rc, _, err = cli(capsys, "export-mjcf", "--design-name", "paper-fixed-best", "--task", str(THREE), "--object", "cyl30",
-                     "-o", str(xml))
+    rc, _, err = cli(
+        capsys,
+        "export-mjcf",
+        "--design-name",
+        "paper-fixed-best",
+        "--task",
+        str(THREE),
+        "--object",
+        "cyl30",
+        "-o",
+        str(xml),
+    )
     assert rc == 0, err
     import mujoco
 
@@ -165,8 +220,12 @@ def test_export_and_render_take_the_task(capsys, tmp_path):
 
 def test_a_run_keeps_its_task_resumes_with_it_and_a_run_without_one_is_the_papers(tmp_path):
     task = g.load_task(THREE)
-    run = g.run_optimization(g.make_config(mode="variable", pop_size=4, n_gen=1, seed=2, task=task), tmp_path / "v",
-                             runner=g.SerialRunner(), progress=False)
+    run = g.run_optimization(
+        g.make_config(mode="variable", pop_size=4, n_gen=1, seed=2, task=task),
+        tmp_path / "v",
+        runner=g.SerialRunner(),
+        progress=False,
+    )
     assert g.load_task(run / "task.toml") == task and g.open_run(run).task == task
     g.extend(run, 2)
     g.resume(run, runner=g.SerialRunner(), progress=False)
@@ -183,11 +242,22 @@ def test_a_run_file_names_its_task_relative_to_itself_and_a_runs_config_toml_car
     (tmp_path / "tasks" / "three.toml").write_text(THREE.read_text())
     runfile = tmp_path / "run.toml"
     runfile.write_text('mode = "fixed"\npop_size = 4\nn_gen = 1\ntask = "tasks/three.toml"\n')
-    rc, _, err = cli(capsys, "optimize", "--config", str(runfile), "--out", str(tmp_path / "a"), "--workers", "1", "--quiet")
+    rc, _, err = cli(
+        capsys, "optimize", "--config", str(runfile), "--out", str(tmp_path / "a"), "--workers", "1", "--quiet"
+    )
     assert rc == 0, err
     assert g.open_run(tmp_path / "a").task == g.load_task(THREE)
-    rc, _, err = cli(capsys, "optimize", "--config", str(tmp_path / "a" / "config.toml"), "--out", str(tmp_path / "b"),
-                     "--workers", "1", "--quiet")
+    rc, _, err = cli(
+        capsys,
+        "optimize",
+        "--config",
+        str(tmp_path / "a" / "config.toml"),
+        "--out",
+        str(tmp_path / "b"),
+        "--workers",
+        "1",
+        "--quiet",
+    )
     assert rc == 0, err
     assert g.open_run(tmp_path / "b").task == g.load_task(THREE)
     runfile.write_text('mode = "fixed"\ntask = "nowhere.toml"\n')
@@ -197,8 +267,23 @@ def test_a_run_file_names_its_task_relative_to_itself_and_a_runs_config_toml_car
 
 def test_a_three_grasp_study_runs_end_to_end_and_its_report_has_a_column_per_grasp(tmp_path):
     out = tmp_path / "study"
-    args = CLI + ["study", "--task", str(THREE), "--pop", "8", "--gens", "2", "--seed", "3", "--out", str(out),
-                  "--workers", "1", "--no-render", "--quiet"]
+    args = CLI + [
+        "study",
+        "--task",
+        str(THREE),
+        "--pop",
+        "8",
+        "--gens",
+        "2",
+        "--seed",
+        "3",
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+        "--no-render",
+        "--quiet",
+    ]
     r = subprocess.run(args, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     task = g.load_task(THREE)
@@ -216,8 +301,12 @@ def test_a_three_grasp_study_runs_end_to_end_and_its_report_has_a_column_per_gra
     again = subprocess.run(CLI + ["study", "--out", str(out), "--no-render", "--quiet"], capture_output=True, text=True)
     assert again.returncode == 2 and "has the task 'three_grasps', not 'paper'" in again.stderr, again.stderr
     with pytest.raises(g.RunError, match="different tasks"):
-        other = g.run_optimization(g.make_config(mode="fixed", pop_size=4, n_gen=1), tmp_path / "paper_run",
-                                   runner=g.SerialRunner(), progress=False)
+        other = g.run_optimization(
+            g.make_config(mode="fixed", pop_size=4, n_gen=1),
+            tmp_path / "paper_run",
+            runner=g.SerialRunner(),
+            progress=False,
+        )
         g.build_report([out / "fixed", other], tmp_path / "rep", render=False, robustness_samples=0)
 
 
@@ -225,10 +314,13 @@ def test_a_grasp_name_that_would_clash_with_constraint_columns_is_refused(tmp_pa
     """A grasp 'g_box' next to 'box' would give the force column g_box_FL2 and the constraint
     column g_ + box.FL2 the same name."""
     f = tmp_path / "t.toml"
-    f.write_text('[[grasp]]\nname = "g_box"\nobject = "box"\nwidth_mm = 30\nheight_mm = 50\ntype = "pinch"\n'
-                 'target_force_n = 2.0\nmin_contact_force_n = 0.4\n')
-    r = subprocess.run(CLI + ["evaluate", "--design-name", "paper-fixed-best", "--task", str(f)], capture_output=True,
-                       text=True)
+    f.write_text(
+        '[[grasp]]\nname = "g_box"\nobject = "box"\nwidth_mm = 30\nheight_mm = 50\ntype = "pinch"\n'
+        "target_force_n = 2.0\nmin_contact_force_n = 0.4\n"
+    )
+    r = subprocess.run(
+        CLI + ["evaluate", "--design-name", "paper-fixed-best", "--task", str(f)], capture_output=True, text=True
+    )
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert "'name' = 'g_box'" in r.stderr and "g_" in r.stderr, r.stderr
 

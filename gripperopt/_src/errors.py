@@ -24,7 +24,7 @@ class GripperoptError(Exception):
             return m
         if setting and m.startswith(f"{setting} "):
             label = flag if flag.lstrip("-") == setting else f"{flag} ({setting})"
-            return label + m[len(setting):]
+            return label + m[len(setting) :]
         return f"{flag}: {m}"
 
 

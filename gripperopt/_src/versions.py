@@ -41,8 +41,7 @@ def machine_info() -> dict[str, str]:
         cpu = platform.processor() or "unknown"
     simd = "avx512f" if "avx512f" in flags else ("avx2" if "avx2" in flags else ("sse" if flags else "unknown"))
     libc, libc_version = platform.libc_ver()
-    return {"arch": platform.machine(), "cpu": cpu, "simd": simd,
-            "libc": f"{libc} {libc_version}".strip() or "unknown"}
+    return {"arch": platform.machine(), "cpu": cpu, "simd": simd, "libc": f"{libc} {libc_version}".strip() or "unknown"}
 
 
 def _changed(recorded, now: Mapping[str, str], keys) -> tuple[str, str] | None:
@@ -63,8 +62,10 @@ def machine_drift(recorded: Mapping[str, str] | None, *, what: str = "this run")
     diff = _changed(recorded, machine_info(), ("arch", "simd", "libc"))
     if diff is None:
         return ""
-    return (f"{what} was made on a machine with {diff[0]} and is read on one with {diff[1]}; its numbers agree "
-            "to about 1e-11 relative per evaluation, but a resumed search can take another path")
+    return (
+        f"{what} was made on a machine with {diff[0]} and is read on one with {diff[1]}; its numbers agree "
+        "to about 1e-11 relative per evaluation, but a resumed search can take another path"
+    )
 
 
 def version_drift(recorded: Mapping[str, str] | None, *, what: str = "this run") -> str:
@@ -74,5 +75,7 @@ def version_drift(recorded: Mapping[str, str] | None, *, what: str = "this run")
     diff = _changed(recorded, package_versions(), WATCHED)
     if diff is None:
         return ""
-    return (f"{what} was made with {diff[0]} and is read now with {diff[1]}; a resumed or re-simulated run "
-            "need not reproduce its numbers bit for bit")
+    return (
+        f"{what} was made with {diff[0]} and is read now with {diff[1]}; a resumed or re-simulated run "
+        "need not reproduce its numbers bit for bit"
+    )

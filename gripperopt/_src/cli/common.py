@@ -38,8 +38,13 @@ def old_preset_option():
     """--preset, the old name of --design-name and --search: hidden, still accepted (:func:`renamed`)."""
     import typer
 
-    return typer.Option(None, OLD_PRESET, metavar="NAME", hidden=True,
-                        help="the old name of --design-name (here) or --search (optimize, study)")
+    return typer.Option(
+        None,
+        OLD_PRESET,
+        metavar="NAME",
+        hidden=True,
+        help="the old name of --design-name (here) or --search (optimize, study)",
+    )
 
 
 def renamed(value, old_value, *, new: str, old: str = OLD_PRESET):
@@ -47,14 +52,17 @@ def renamed(value, old_value, *, new: str, old: str = OLD_PRESET):
     if old_value is None:
         return value
     if value is not None:
-        raise UserError(f"both {new} '{value}' and {old} '{old_value}' were given; allowed: {new} ({old} is its "
-                        "old name)")
+        raise UserError(
+            f"both {new} '{value}' and {old} '{old_value}' were given; allowed: {new} ({old} is its old name)"
+        )
     print(f"note: {old} is now {new} here; {old} still works", file=sys.stderr)
     return old_value
 
 
-def object_option(default: str | None = None, allowed: str = "a grasp of the task (the paper's: box or cylinder); "
-                                                          "default: its first enveloping grasp (cylinder)"):
+def object_option(
+    default: str | None = None,
+    allowed: str = "a grasp of the task (the paper's: box or cylinder); default: its first enveloping grasp (cylinder)",
+):
     import typer
 
     return typer.Option(default, "--object", metavar="OBJECT", help=allowed)
@@ -63,9 +71,13 @@ def object_option(default: str | None = None, allowed: str = "a grasp of the tas
 def task_option():
     import typer
 
-    return typer.Option(None, "--task", metavar="TASK.toml",
-                        help=f"the grasps to simulate (see docs/tasks.md), objects of the shapes {describe_sizes()}; "
-                             "default: the paper's box and cylinder")
+    return typer.Option(
+        None,
+        "--task",
+        metavar="TASK.toml",
+        help=f"the grasps to simulate (see docs/tasks.md), objects of the shapes {describe_sizes()}; "
+        "default: the paper's box and cylinder",
+    )
 
 
 def resolve_task(path: Optional[Path]) -> Task:
@@ -83,9 +95,13 @@ def resolve_task(path: Optional[Path]) -> Task:
 def run_option():
     import typer
 
-    return typer.Option(None, "--run", metavar="RUN_DIR",
-                        help="simulate under a stored run's physics and task (its config.toml and task.toml), "
-                             "e.g. for a design of its pareto/ folder")
+    return typer.Option(
+        None,
+        "--run",
+        metavar="RUN_DIR",
+        help="simulate under a stored run's physics and task (its config.toml and task.toml), "
+        "e.g. for a design of its pareto/ folder",
+    )
 
 
 def resolve_run(run_dir: Optional[Path], task_file: Optional[Path]) -> tuple[Task, dict | None]:
@@ -178,13 +194,15 @@ def writable_dir(path: Path, flag: str = "--out") -> Path:
         os.close(fd)
         os.unlink(probe)
     except OSError as e:
-        raise UserError(f"{flag} '{path}' cannot be used as a folder: {e.strerror or e}; allowed: a folder you can "
-                        "create and write") from None
+        raise UserError(
+            f"{flag} '{path}' cannot be used as a folder: {e.strerror or e}; allowed: a folder you can create and write"
+        ) from None
     return path
 
 
-def resolve_design(design: Optional[Path], name: Optional[str], task: Task | None = None, *,
-                   old_name: Optional[str] = None) -> Design:
+def resolve_design(
+    design: Optional[Path], name: Optional[str], task: Task | None = None, *, old_name: Optional[str] = None
+) -> Design:
     """The design named on the command line: a JSON file or a shipped design's name (--design-name,
     or its old name --preset), not both; a variable design must have the stiffness sets of ``task``
     (default the paper's)."""

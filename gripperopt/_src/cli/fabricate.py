@@ -7,8 +7,15 @@ from typing import Optional
 
 import typer
 
-from .common import (UserError, design_argument, design_name_option, old_preset_option, resolve_design, resolve_task,
-                     task_option)
+from .common import (
+    UserError,
+    design_argument,
+    design_name_option,
+    old_preset_option,
+    resolve_design,
+    resolve_task,
+    task_option,
+)
 
 EXTRA_HINT = "fabricate needs the CAD extra: pip install 'gripperopt[fab]' (build123d, trimesh, manifold3d)"
 
@@ -28,8 +35,9 @@ def _check_extra() -> None:
 
 
 def register(app: typer.Typer) -> None:
-    app.command(short_help="Make a design into printable parts: STEP/STL, assembly, spring sheet, drawings, "
-                           "BOM.")(fabricate)
+    app.command(short_help="Make a design into printable parts: STEP/STL, assembly, spring sheet, drawings, BOM.")(
+        fabricate
+    )
 
 
 def _setting(flag: str, help_text: str):
@@ -41,18 +49,30 @@ def fabricate(
     design_name: Optional[str] = design_name_option(),
     old_preset: Optional[str] = old_preset_option(),
     task_file: Optional[Path] = task_option(),
-    out: Optional[Path] = typer.Option(None, "-o", "--out", metavar="DIR",
-                                       help="folder to write (created; files in it replaced); required unless --check"),
-    check: bool = typer.Option(False, "--check",
-                               help="write nothing: one line per reason the design cannot be built as simulated "
-                                    "(a part in an object at a settled grasp, a wall, a spring), exit 0 when it can "
-                                    "and 1 when it cannot"),
-    config: Optional[Path] = typer.Option(None, "--config", metavar="FILE.toml",
-                                          help="manufacturing settings from the file's [fabrication] table "
-                                               "(flags win over it)"),
+    out: Optional[Path] = typer.Option(
+        None,
+        "-o",
+        "--out",
+        metavar="DIR",
+        help="folder to write (created; files in it replaced); required unless --check",
+    ),
+    check: bool = typer.Option(
+        False,
+        "--check",
+        help="write nothing: one line per reason the design cannot be built as simulated "
+        "(a part in an object at a settled grasp, a wall, a spring), exit 0 when it can "
+        "and 1 when it cannot",
+    ),
+    config: Optional[Path] = typer.Option(
+        None,
+        "--config",
+        metavar="FILE.toml",
+        help="manufacturing settings from the file's [fabrication] table (flags win over it)",
+    ),
     pin_diameter: Optional[float] = _setting("--pin-diameter", "pin diameter (default 2.0)"),
-    pin_clearance: Optional[float] = _setting("--pin-clearance", "bore minus pin diameter; the gap between moving "
-                                                                "parts (default 0.3)"),
+    pin_clearance: Optional[float] = _setting(
+        "--pin-clearance", "bore minus pin diameter; the gap between moving parts (default 0.3)"
+    ),
     min_wall: Optional[float] = _setting("--min-wall", "thinnest wall allowed (default 1.2)"),
     tendon_diameter: Optional[float] = _setting("--tendon-diameter", "tendon diameter (default 0.8)"),
     tendon_clearance: Optional[float] = _setting("--tendon-clearance", "channel width minus tendon (default 0.4)"),
@@ -71,12 +91,23 @@ def fabricate(
     _check_extra()
     from ..fab.settings import FabSettings, load_settings, merge
 
-    flag_of = {"pin_diameter_mm": "--pin-diameter", "pin_clearance_mm": "--pin-clearance", "min_wall_mm": "--min-wall",
-               "tendon_diameter_mm": "--tendon-diameter", "tendon_clearance_mm": "--tendon-clearance"}
+    flag_of = {
+        "pin_diameter_mm": "--pin-diameter",
+        "pin_clearance_mm": "--pin-clearance",
+        "min_wall_mm": "--min-wall",
+        "tendon_diameter_mm": "--tendon-diameter",
+        "tendon_clearance_mm": "--tendon-clearance",
+    }
     base = load_settings(config) if config is not None else FabSettings()
     try:
-        st = merge(base, pin_diameter_mm=pin_diameter, pin_clearance_mm=pin_clearance, min_wall_mm=min_wall,
-                   tendon_diameter_mm=tendon_diameter, tendon_clearance_mm=tendon_clearance)
+        st = merge(
+            base,
+            pin_diameter_mm=pin_diameter,
+            pin_clearance_mm=pin_clearance,
+            min_wall_mm=min_wall,
+            tendon_diameter_mm=tendon_diameter,
+            tendon_clearance_mm=tendon_clearance,
+        )
     except GripperoptError as e:
         e.flag = flag_of.get(e.setting)
         raise

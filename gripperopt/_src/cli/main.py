@@ -10,9 +10,22 @@ from typing import Optional
 import typer
 
 from ..errors import GripperoptError
-from .common import (Stopped, UserError, check_object, check_out_file, design_argument, design_name_option,
-                     object_option, old_preset_option, resolve_design, resolve_run, resolve_task, run_option,
-                     task_option, write_out)
+from .common import (
+    Stopped,
+    UserError,
+    check_object,
+    check_out_file,
+    design_argument,
+    design_name_option,
+    object_option,
+    old_preset_option,
+    resolve_design,
+    resolve_run,
+    resolve_task,
+    run_option,
+    task_option,
+    write_out,
+)
 from .explore import register as register_explore
 from .fabricate import register as register_fabricate
 from .optimize import register as register_optimize
@@ -22,9 +35,15 @@ from .study import register as register_study
 from .usage import parser_errors, plain_argument_help, usage_error_line
 
 # Plain help (no rich markup): brackets in help texts stay as written, no type noise for flags.
-app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
-                  pretty_exceptions_enable=False, help="Design underactuated tendon-driven grippers by simulation.")
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    rich_markup_mode=None,
+    pretty_exceptions_enable=False,
+    help="Design underactuated tendon-driven grippers by simulation.",
+)
 plain_argument_help()
+
 
 def version_text() -> str:
     from ..versions import package_versions
@@ -41,8 +60,13 @@ def _show_version(value: bool) -> None:
 
 @app.callback()
 def _root(
-    version: bool = typer.Option(False, "--version", is_eager=True, callback=_show_version,
-                                 help="print the version (and those of MuJoCo, pymoo, Python) and exit"),
+    version: bool = typer.Option(
+        False,
+        "--version",
+        is_eager=True,
+        callback=_show_version,
+        help="print the version (and those of MuJoCo, pymoo, Python) and exit",
+    ),
 ) -> None:
     """Design underactuated tendon-driven grippers by simulation."""
 
@@ -105,8 +129,11 @@ def bench(
     designs: int = typer.Option(200, "--designs", metavar="N", help="number of random designs (seeded, >= 1)"),
     seed: int = typer.Option(0, "--seed", metavar="N", help="random seed of the designs"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object instead of the table"),
-    feasible: bool = typer.Option(False, "--feasible", help="time designs of a converged feasible population "
-                                  "(the shipped set of 100) instead of random ones"),
+    feasible: bool = typer.Option(
+        False,
+        "--feasible",
+        help="time designs of a converged feasible population (the shipped set of 100) instead of random ones",
+    ),
 ) -> None:
     """Time the evaluation of N random designs (both grasps) on one core."""
     from ..sim.bench import run_bench, format_bench

@@ -9,13 +9,28 @@ import typer
 
 from ..opt.algorithm_settings import DEFAULT_PRESET, PRESETS, preset_help
 from ..sim.design_space import MODES
-from .common import (UserError, flags, old_preset_option, renamed, resolve_task, run_or_resume, runner_spec,
-                     task_option, writable_dir)
+from .common import (
+    UserError,
+    flags,
+    old_preset_option,
+    renamed,
+    resolve_task,
+    run_or_resume,
+    runner_spec,
+    task_option,
+    writable_dir,
+)
 
 
 # the flags of the run settings (the messages of a bad setting name them)
-SETTING_FLAGS = {"pop_size": "--pop", "n_gen": "--gens", "seed": "--seed", "preset": "--search",
-                 "robustness.samples": "--robust-samples", "polish_evaluations": "--polish"}
+SETTING_FLAGS = {
+    "pop_size": "--pop",
+    "n_gen": "--gens",
+    "seed": "--seed",
+    "preset": "--search",
+    "robustness.samples": "--robust-samples",
+    "polish_evaluations": "--polish",
+}
 
 
 def search_option():
@@ -26,10 +41,14 @@ def search_option():
 def polish_option():
     """--polish N (optimize and study): the local polish after the generations (polish_evaluations)."""
     on = ", ".join(f"{name} {s.polish_evaluations}" for name, s in PRESETS.items() if s.polish_evaluations)
-    return typer.Option(None, "--polish", metavar="N",
-                        help="after the generations, polish the best f1 + f2 with N evaluations of CMA-ES "
-                             "(docs/optimisation.md; a run file's [algorithm] sets polish_sigma, polish_popsize, "
-                             f"polish_restarts); default: the preset's ({on}; the others 0: off)")
+    return typer.Option(
+        None,
+        "--polish",
+        metavar="N",
+        help="after the generations, polish the best f1 + f2 with N evaluations of CMA-ES "
+        "(docs/optimisation.md; a run file's [algorithm] sets polish_sigma, polish_popsize, "
+        f"polish_restarts); default: the preset's ({on}; the others 0: off)",
+    )
 
 
 def algorithm_table(file_table, polish: Optional[int]):
@@ -41,11 +60,15 @@ def algorithm_table(file_table, polish: Optional[int]):
 
 def robust_samples_option():
     """--robust-samples K (optimize and study): the robust-design option (docs/tasks.md)."""
-    return typer.Option(None, "--robust-samples", metavar="K",
-                        help="robust designs: evaluate each nominally feasible design under K seeded perturbations "
-                             "and require a feasible share >= 0.5 (a run file's [robustness] table can make it an "
-                             "objective and sets min_share and the perturbation sizes; "
-                             "0: off, the default)")
+    return typer.Option(
+        None,
+        "--robust-samples",
+        metavar="K",
+        help="robust designs: evaluate each nominally feasible design under K seeded perturbations "
+        "and require a feasible share >= 0.5 (a run file's [robustness] table can make it an "
+        "objective and sets min_share and the perturbation sizes; "
+        "0: off, the default)",
+    )
 
 
 def robustness_table(file_table, samples: Optional[int]):
@@ -57,11 +80,14 @@ def robustness_table(file_table, samples: Optional[int]):
 
 def buildable_option():
     """--buildable (optimize and study): only designs that can be built as simulated (docs/fabrication.md)."""
-    return typer.Option(False, "--buildable",
-                        help="only designs that can be built as simulated: no printed part reaches into a grasped "
-                             "object at the settled grasps, and every joint's stiffness is a catalogue spring that "
-                             "fits it (two constraints; a run file's [fabrication] table sets pin, clearance, wall "
-                             "and tendon; docs/fabrication.md)")
+    return typer.Option(
+        False,
+        "--buildable",
+        help="only designs that can be built as simulated: no printed part reaches into a grasped "
+        "object at the settled grasps, and every joint's stiffness is a catalogue spring that "
+        "fits it (two constraints; a run file's [fabrication] table sets pin, clearance, wall "
+        "and tendon; docs/fabrication.md)",
+    )
 
 
 def fabrication_table(file_table, buildable: Optional[bool]):
@@ -105,38 +131,56 @@ def register(app: typer.Typer) -> None:
 
 
 def optimize(
-    mode: Optional[str] = typer.Option(None, "--mode", metavar="MODE",
-                                       help="fixed, variable or both (required unless --config sets it)"),
-    out: Optional[Path] = typer.Option(None, "--out", metavar="DIR",
-                                       help="run folder to write, new or empty (both: DIR/fixed and DIR/variable)"),
+    mode: Optional[str] = typer.Option(
+        None, "--mode", metavar="MODE", help="fixed, variable or both (required unless --config sets it)"
+    ),
+    out: Optional[Path] = typer.Option(
+        None, "--out", metavar="DIR", help="run folder to write, new or empty (both: DIR/fixed and DIR/variable)"
+    ),
     search: Optional[str] = search_option(),
     old_preset: Optional[str] = old_preset_option(),
     pop: Optional[int] = typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's"),
-    gens: Optional[int] = typer.Option(None, "--gens", metavar="N",
-                                       help="generations (>= 1; generation 0 is the initial population); default: "
-                                            "the preset's. With --resume: extend a run to N generations"),
+    gens: Optional[int] = typer.Option(
+        None,
+        "--gens",
+        metavar="N",
+        help="generations (>= 1; generation 0 is the initial population); default: "
+        "the preset's. With --resume: extend a run to N generations",
+    ),
     seed: Optional[int] = typer.Option(None, "--seed", metavar="N", help="random seed (>= 0); default: 1"),
-    workers: Optional[int] = typer.Option(None, "--workers", metavar="N",
-                                          help="local worker processes (>= 1); default: one per core"),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
-                                            help="Dask scheduler tcp://HOST:PORT instead of local workers"),
-    config: Optional[Path] = typer.Option(None, "--config", metavar="RUN.toml",
-                                          help="run file with mode, preset, pop_size, n_gen, seed, task (a task "
-                                               "file's path, relative to it), workers or scheduler, and "
-                                               "[algorithm], [physics], [robustness] and [fabrication] tables; flags "
-                                               "given win "
-                                               "over it"),
-    resume_dir: Optional[Path] = typer.Option(None, "--resume", metavar="DIR",
-                                              help="continue the run in this folder (or the runs of a --mode both "
-                                                   "folder) from the last complete generation"),
+    workers: Optional[int] = typer.Option(
+        None, "--workers", metavar="N", help="local worker processes (>= 1); default: one per core"
+    ),
+    scheduler: Optional[str] = typer.Option(
+        None, "--scheduler", metavar="ADDRESS", help="Dask scheduler tcp://HOST:PORT instead of local workers"
+    ),
+    config: Optional[Path] = typer.Option(
+        None,
+        "--config",
+        metavar="RUN.toml",
+        help="run file with mode, preset, pop_size, n_gen, seed, task (a task "
+        "file's path, relative to it), workers or scheduler, and "
+        "[algorithm], [physics], [robustness] and [fabrication] tables; flags "
+        "given win "
+        "over it",
+    ),
+    resume_dir: Optional[Path] = typer.Option(
+        None,
+        "--resume",
+        metavar="DIR",
+        help="continue the run in this folder (or the runs of a --mode both folder) from the last complete generation",
+    ),
     task_file: Optional[Path] = task_option(),
     robust_samples: Optional[int] = robust_samples_option(),
     polish: Optional[int] = polish_option(),
     buildable: bool = buildable_option(),
-    trust_pickle: bool = typer.Option(False, "--trust-pickle",
-                                      help="with --resume: read a checkpoint.pkl written by a gripperopt before "
-                                           "2026-12-17; unpickling it runs code from the folder, so only for a "
-                                           "folder whose maker you trust"),
+    trust_pickle: bool = typer.Option(
+        False,
+        "--trust-pickle",
+        help="with --resume: read a checkpoint.pkl written by a gripperopt before "
+        "2026-12-17; unpickling it runs code from the folder, so only for a "
+        "folder whose maker you trust",
+    ),
     quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
 ) -> None:
     """Run NSGA-II over the grasp simulator (checkpointed every generation, resumable).
@@ -145,18 +189,47 @@ def optimize(
     continues it, and with --gens N extends a finished run to N generations."""
     preset = renamed(search, old_preset, new="--search")
     if resume_dir is not None:
-        _resume(resume_dir, {"--mode": mode, "--out": out, "--search": preset, "--pop": pop, "--seed": seed,
-                             "--config": config, "--task": task_file, "--robust-samples": robust_samples,
-                             "--polish": polish, "--buildable": buildable or None}, gens=gens, spec=runner_spec(workers, scheduler), quiet=quiet,
-                trust_pickle=trust_pickle)
+        _resume(
+            resume_dir,
+            {
+                "--mode": mode,
+                "--out": out,
+                "--search": preset,
+                "--pop": pop,
+                "--seed": seed,
+                "--config": config,
+                "--task": task_file,
+                "--robust-samples": robust_samples,
+                "--polish": polish,
+                "--buildable": buildable or None,
+            },
+            gens=gens,
+            spec=runner_spec(workers, scheduler),
+            quiet=quiet,
+            trust_pickle=trust_pickle,
+        )
         return
     if trust_pickle:
-        raise UserError("--trust-pickle is allowed only with --resume DIR (it lets an older run's "
-                        "checkpoint.pkl be read)")
+        raise UserError(
+            "--trust-pickle is allowed only with --resume DIR (it lets an older run's checkpoint.pkl be read)"
+        )
 
-    _new_runs(mode=mode, out=out, preset=preset, pop=pop, gens=gens, seed=seed, workers=workers, scheduler=scheduler,
-              config=config, task_file=task_file, robust_samples=robust_samples, polish=polish, buildable=buildable,
-              quiet=quiet)
+    _new_runs(
+        mode=mode,
+        out=out,
+        preset=preset,
+        pop=pop,
+        gens=gens,
+        seed=seed,
+        workers=workers,
+        scheduler=scheduler,
+        config=config,
+        task_file=task_file,
+        robust_samples=robust_samples,
+        polish=polish,
+        buildable=buildable,
+        quiet=quiet,
+    )
 
 
 def _resume(resume_dir: Path, given: dict, *, gens: Optional[int], spec: str, quiet: bool, trust_pickle: bool) -> None:
@@ -165,19 +238,37 @@ def _resume(resume_dir: Path, given: dict, *, gens: Optional[int], spec: str, qu
 
     extra = [k for k, v in given.items() if v is not None]
     if extra:
-        raise UserError(f"{extra[0]} cannot be combined with --resume (the run's config.toml decides); "
-                        f"allowed with --resume: --gens, --workers, --scheduler, --trust-pickle, --quiet")
+        raise UserError(
+            f"{extra[0]} cannot be combined with --resume (the run's config.toml decides); "
+            f"allowed with --resume: --gens, --workers, --scheduler, --trust-pickle, --quiet"
+        )
     folders = _run_folders(resume_dir, "--resume")
     if gens is not None:
         with flags(SETTING_FLAGS):
             for f in folders:
                 extend(f, gens)
-    _run_all(folders, spec, quiet, resume_command=f"gripperopt optimize --resume {resume_dir}",
-             trust_pickle=trust_pickle)
+    _run_all(
+        folders, spec, quiet, resume_command=f"gripperopt optimize --resume {resume_dir}", trust_pickle=trust_pickle
+    )
 
 
-def _new_runs(*, mode, out, preset, pop, gens, seed, workers, scheduler, config, task_file, robust_samples, polish,
-              buildable, quiet) -> None:
+def _new_runs(
+    *,
+    mode,
+    out,
+    preset,
+    pop,
+    gens,
+    seed,
+    workers,
+    scheduler,
+    config,
+    task_file,
+    robust_samples,
+    polish,
+    buildable,
+    quiet,
+) -> None:
     """``optimize --mode MODE --out DIR ...``: the run settings checked, every run folder made, then run."""
     from ..opt.optimize import ConfigError, check_out_dir, make_config, prepare_run, read_config_file
     from ..opt import store
@@ -201,14 +292,21 @@ def _new_runs(*, mode, out, preset, pop, gens, seed, workers, scheduler, config,
     modes = MODES if mode == "both" else (mode,)
     task = resolve_task(task_file) if task_file is not None else file_cfg.get("task")
     with flags(SETTING_FLAGS):
-        cfgs = [make_config(mode=m, preset=preset or file_cfg.get("preset", DEFAULT_PRESET),
-                            pop_size=pop if pop is not None else file_cfg.get("pop_size"),
-                            n_gen=gens if gens is not None else file_cfg.get("n_gen"),
-                            seed=seed if seed is not None else file_cfg.get("seed"),
-                            algorithm=algorithm_table(file_cfg.get("algorithm"), polish), physics=file_cfg.get("physics"), task=task,
-                            robustness=robustness_table(file_cfg.get("robustness"), robust_samples),
-                            fabrication=fabrication_table(file_cfg.get("fabrication"), buildable))
-                for m in modes]
+        cfgs = [
+            make_config(
+                mode=m,
+                preset=preset or file_cfg.get("preset", DEFAULT_PRESET),
+                pop_size=pop if pop is not None else file_cfg.get("pop_size"),
+                n_gen=gens if gens is not None else file_cfg.get("n_gen"),
+                seed=seed if seed is not None else file_cfg.get("seed"),
+                algorithm=algorithm_table(file_cfg.get("algorithm"), polish),
+                physics=file_cfg.get("physics"),
+                task=task,
+                robustness=robustness_table(file_cfg.get("robustness"), robust_samples),
+                fabrication=fabrication_table(file_cfg.get("fabrication"), buildable),
+            )
+            for m in modes
+        ]
         outs = [out / m for m in modes] if mode == "both" else [out]
         if mode == "both" and store.is_run(out):
             raise ConfigError(f"--out '{out}' already holds a run; allowed: a new or empty folder")
@@ -222,9 +320,11 @@ def _new_runs(*, mode, out, preset, pop, gens, seed, workers, scheduler, config,
     _run_all(outs, spec, quiet, resume_command=f"gripperopt optimize --resume {out}")
 
 
-
-def runs(path: Path = typer.Argument(..., metavar="DIR",
-                                     help="a run folder, or a folder of run folders (optimize --mode both)")) -> None:
+def runs(
+    path: Path = typer.Argument(
+        ..., metavar="DIR", help="a run folder, or a folder of run folders (optimize --mode both)"
+    ),
+) -> None:
     """List what a run folder holds and how far it got."""
     from ..opt import store
 

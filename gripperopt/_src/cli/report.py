@@ -8,9 +8,22 @@ from typing import List, Optional
 
 import typer
 
-from .common import (Stopped, UserError, check_object, check_out_file, design_argument, design_name_option,
-                     object_option, old_preset_option, resolve_design, resolve_run, run_option, task_option,
-                     write_out, writable_dir)
+from .common import (
+    Stopped,
+    UserError,
+    check_object,
+    check_out_file,
+    design_argument,
+    design_name_option,
+    object_option,
+    old_preset_option,
+    resolve_design,
+    resolve_run,
+    run_option,
+    task_option,
+    write_out,
+    writable_dir,
+)
 
 
 def register(app: typer.Typer) -> None:
@@ -20,13 +33,19 @@ def register(app: typer.Typer) -> None:
 
 
 def report(
-    run_dirs: List[Path] = typer.Argument(..., metavar="RUN_DIR",
-                                          help="one or more run folders (e.g. a fixed and a variable run)"),
-    out: Path = typer.Option(..., "--out", metavar="DIR",
-                             help="folder to write report.html, report.md, figures/, tables/ (created if needed)"),
+    run_dirs: List[Path] = typer.Argument(
+        ..., metavar="RUN_DIR", help="one or more run folders (e.g. a fixed and a variable run)"
+    ),
+    out: Path = typer.Option(
+        ...,
+        "--out",
+        metavar="DIR",
+        help="folder to write report.html, report.md, figures/, tables/ (created if needed)",
+    ),
     no_render: bool = typer.Option(False, "--no-render", help="skip the MuJoCo renderings of the best designs"),
-    robustness_samples: int = typer.Option(20, "--robustness-samples", metavar="N",
-                                           help="perturbed samples per best design for its robustness (0: skip)"),
+    robustness_samples: int = typer.Option(
+        20, "--robustness-samples", metavar="N", help="perturbed samples per best design for its robustness (0: skip)"
+    ),
 ) -> None:
     """Figures, tables and renderings of stored runs as report.html (self-contained) and report.md.
     The grasps are those of the runs' task (their task.toml; none: the paper's)."""
@@ -37,8 +56,9 @@ def report(
     t0 = time.perf_counter()
     writable_dir(out)
     res = build_report(run_dirs, out, render=not no_render, robustness_samples=robustness_samples)
-    typer.echo(f"wrote {res.html_path} and {res.md_path} ({len(res.figures)} figures, "
-               f"{time.perf_counter() - t0:.1f} s)")
+    typer.echo(
+        f"wrote {res.html_path} and {res.md_path} ({len(res.figures)} figures, {time.perf_counter() - t0:.1f} s)"
+    )
     for w in res.warnings:  # a run made under other versions or on another machine
         typer.echo(f"warning: {w}", err=True)
     for n in res.notes:

@@ -10,13 +10,24 @@ from typing import Optional
 import typer
 
 from ..sim.shapes import perturbed_sizes
-from .common import (UserError, check_out_file, design_argument, design_name_option, old_preset_option, resolve_design,
-                     resolve_run, run_option, task_option, write_out)
+from .common import (
+    UserError,
+    check_out_file,
+    design_argument,
+    design_name_option,
+    old_preset_option,
+    resolve_design,
+    resolve_run,
+    run_option,
+    task_option,
+    write_out,
+)
 
 
 def register(app: typer.Typer) -> None:
-    app.command(short_help="Evaluate a design under seeded perturbations: feasible share, spread of F_A and "
-                           "σ.")(robustness)
+    app.command(short_help="Evaluate a design under seeded perturbations: feasible share, spread of F_A and σ.")(
+        robustness
+    )
 
 
 def robustness(
@@ -27,14 +38,16 @@ def robustness(
     run_dir: Optional[Path] = run_option(),
     samples: int = typer.Option(100, "--samples", metavar="N", help="number of perturbed samples (>= 1)"),
     seed: int = typer.Option(0, "--seed", metavar="N", help="random seed of the perturbations (>= 0)"),
-    stiffness_rel: float = typer.Option(0.1, "--stiffness-rel", metavar="REL",
-                                        help="each joint stiffness x (1 + U(-REL, REL)); 0 <= REL <= 0.9"),
-    size_mm: float = typer.Option(1.0, "--size-mm", metavar="MM",
-                                  help=f"each object size ({perturbed_sizes()}) + U(-MM, MM); "
-                                       "0 <= MM <= 10"),
+    stiffness_rel: float = typer.Option(
+        0.1, "--stiffness-rel", metavar="REL", help="each joint stiffness x (1 + U(-REL, REL)); 0 <= REL <= 0.9"
+    ),
+    size_mm: float = typer.Option(
+        1.0, "--size-mm", metavar="MM", help=f"each object size ({perturbed_sizes()}) + U(-MM, MM); 0 <= MM <= 10"
+    ),
     force_n: float = typer.Option(0.1, "--force-n", metavar="N", help="target force F_C + U(-N, N); 0 <= N <= 1"),
-    out: Optional[Path] = typer.Option(None, "-o", "--out", metavar="FILE.png",
-                                       help="also write the histograms of F_A and σ to this PNG"),
+    out: Optional[Path] = typer.Option(
+        None, "-o", "--out", metavar="FILE.png", help="also write the histograms of F_A and σ to this PNG"
+    ),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object instead of the table"),
 ) -> None:
     """Evaluate a design under seeded perturbations of its springs, the objects and the target
@@ -56,8 +69,9 @@ def robustness(
         check_out_file(out)
     from ..sim.numerics import run_numerics
 
-    res = run_robustness(d, samples=samples, seed=seed, perturbation=Perturbation(**given), task=task,
-                         numerics=run_numerics(physics))
+    res = run_robustness(
+        d, samples=samples, seed=seed, perturbation=Perturbation(**given), task=task, numerics=run_numerics(physics)
+    )
     summary = res.summary()
     if out is not None:
         from ..report.figures import robustness_figure

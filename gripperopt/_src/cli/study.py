@@ -11,10 +11,27 @@ import typer
 
 from ..opt.algorithm_settings import DEFAULT_PRESET
 from ..sim.design_space import MODES
-from .common import (UserError, flags, old_preset_option, renamed, resolve_task, run_or_resume, runner_spec,
-                     task_option, writable_dir)
-from .optimize import (SETTING_FLAGS, algorithm_table, buildable_option, fabrication_table, polish_option,
-                       robust_samples_option, robustness_table, search_option)
+from .common import (
+    UserError,
+    flags,
+    old_preset_option,
+    renamed,
+    resolve_task,
+    run_or_resume,
+    runner_spec,
+    task_option,
+    writable_dir,
+)
+from .optimize import (
+    SETTING_FLAGS,
+    algorithm_table,
+    buildable_option,
+    fabrication_table,
+    polish_option,
+    robust_samples_option,
+    robustness_table,
+    search_option,
+)
 
 
 def register(app: typer.Typer) -> None:
@@ -28,22 +45,31 @@ def study(
     pop: Optional[int] = typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's"),
     gens: Optional[int] = typer.Option(None, "--gens", metavar="N", help="generations (>= 1); default: the preset's"),
     seed: int = typer.Option(1, "--seed", metavar="N", help="random seed (>= 0); the first one with --seeds"),
-    seeds: int = typer.Option(1, "--seeds", metavar="K",
-                              help="run K seeds per mode (seed, seed + 1, ...), in DIR/seedS/fixed and "
-                                   "DIR/seedS/variable; the report gives the comparison over them (>= 1)"),
-    workers: Optional[int] = typer.Option(None, "--workers", metavar="N",
-                                          help="local worker processes (>= 1); default: one per core"),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
-                                            help="Dask scheduler tcp://HOST:PORT instead of local workers"),
+    seeds: int = typer.Option(
+        1,
+        "--seeds",
+        metavar="K",
+        help="run K seeds per mode (seed, seed + 1, ...), in DIR/seedS/fixed and "
+        "DIR/seedS/variable; the report gives the comparison over them (>= 1)",
+    ),
+    workers: Optional[int] = typer.Option(
+        None, "--workers", metavar="N", help="local worker processes (>= 1); default: one per core"
+    ),
+    scheduler: Optional[str] = typer.Option(
+        None, "--scheduler", metavar="ADDRESS", help="Dask scheduler tcp://HOST:PORT instead of local workers"
+    ),
     task_file: Optional[Path] = task_option(),
     robust_samples: Optional[int] = robust_samples_option(),
     polish: Optional[int] = polish_option(),
     buildable: bool = buildable_option(),
     no_render: bool = typer.Option(False, "--no-render", help="skip the renderings in the report"),
     quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
-    fabricate: bool = typer.Option(False, "--fabricate",
-                                   help="also write each run's best design as parts, springs, drawings and BOM to "
-                                        "DIR/fabrication/<run> (gripperopt fabricate, ~15 s a design; the fab extra)"),
+    fabricate: bool = typer.Option(
+        False,
+        "--fabricate",
+        help="also write each run's best design as parts, springs, drawings and BOM to "
+        "DIR/fabrication/<run> (gripperopt fabricate, ~15 s a design; the fab extra)",
+    ),
 ) -> None:
     """Optimise fixed and variable stiffness with the same settings, then write the report.
 
@@ -64,21 +90,40 @@ def study(
         raise UserError(f"--seeds = {seeds} is not allowed; it must be at least 1")
     seed_list = [seed + k for k in range(seeds)]
     task = resolve_task(task_file)
-    asked = {"--search": preset, "--pop": pop, "--gens": gens, "--robust-samples": robust_samples, "--polish": polish,
-             "--buildable": buildable or None}
+    asked = {
+        "--search": preset,
+        "--pop": pop,
+        "--gens": gens,
+        "--robust-samples": robust_samples,
+        "--polish": polish,
+        "--buildable": buildable or None,
+    }
     with flags(SETTING_FLAGS):
-        configs = {(m, s): make_config(mode=m, preset=preset or DEFAULT_PRESET, seed=s, pop_size=pop, n_gen=gens, task=task,
-                                       algorithm=algorithm_table(None, polish),
-                                       robustness=robustness_table(None, robust_samples),
-                                       fabrication=fabrication_table(None, buildable))
-                   for s in seed_list for m in MODES}
+        configs = {
+            (m, s): make_config(
+                mode=m,
+                preset=preset or DEFAULT_PRESET,
+                seed=s,
+                pop_size=pop,
+                n_gen=gens,
+                task=task,
+                algorithm=algorithm_table(None, polish),
+                robustness=robustness_table(None, robust_samples),
+                fabrication=fabrication_table(None, buildable),
+            )
+            for s in seed_list
+            for m in MODES
+        }
     if store.is_run(out):
         raise UserError(f"--out '{out}' holds a single run; allowed: a new folder or a study folder")
     writable_dir(out)
     runs = _prepare_runs(out, configs, seeds, spec, asked)
     # the command that finds these runs again: the same folder, seeds and task
-    again = f"gripperopt study --out {out}" + (f" --seed {seed} --seeds {seeds}" if seeds > 1 else "") \
+    again = (
+        f"gripperopt study --out {out}"
+        + (f" --seed {seed} --seeds {seeds}" if seeds > 1 else "")
         + (f" --task {task_file}" if task_file is not None else "")
+    )
     for run in runs:
         info = store.open_run(run)
         if info.finished:
@@ -91,10 +136,16 @@ def study(
     from ..report.explorer import build_explorer
 
     (out / "report").mkdir(parents=True, exist_ok=True)
-    ex = build_explorer(runs, out / "report" / "explorer.html", render=not no_render,
-                        progress=None if quiet else lambda line: print(line, file=sys.stderr, flush=True))
-    typer.echo(f"explorer: {ex.path} ({ex.size_bytes / 1e6:.1f} MB, {ex.designs} designs, {ex.precomputed} "
-               f"{'with renderings and MJCF' if not no_render else 'with MJCF (renderings off)'})")
+    ex = build_explorer(
+        runs,
+        out / "report" / "explorer.html",
+        render=not no_render,
+        progress=None if quiet else lambda line: print(line, file=sys.stderr, flush=True),
+    )
+    typer.echo(
+        f"explorer: {ex.path} ({ex.size_bytes / 1e6:.1f} MB, {ex.designs} designs, {ex.precomputed} "
+        f"{'with renderings and MJCF' if not no_render else 'with MJCF (renderings off)'})"
+    )
     res = build_report(runs, out / "report", render=not no_render)
     typer.echo(f"study finished in {time.perf_counter() - t0:.0f} s: {res.html_path}")
     for w in res.warnings:  # a run made under other versions or on another machine
@@ -164,19 +215,26 @@ def _check_same_settings(run: Path, cfg, asked: dict) -> None:
     if (had.build is not None) != (cfg.task.build is not None) and asked.get("--buildable"):
         raise UserError(f"--buildable: the run '{run}' was made without it; allowed: a new --out folder")
     if had.without_build() != cfg.task.without_build():
-        raise UserError(f"--task: the run '{run}' has the task '{had.name}', not '{cfg.task.name}'; "
-                        "allowed: the study's own task (or a new --out folder)")
+        raise UserError(
+            f"--task: the run '{run}' has the task '{had.name}', not '{cfg.task.name}'; "
+            "allowed: the study's own task (or a new --out folder)"
+        )
     old = store.read_config(run)
-    have = {"--search": (old.get("preset"), cfg.preset), "--pop": (old.get("pop_size"), cfg.algorithm.pop_size),
-            "--gens": (old.get("n_gen"), cfg.n_gen),
-            "--robust-samples": ((old.get("robustness") or {}).get("samples", 0), cfg.robust.samples),
-            "--polish": ((old.get("algorithm") or {}).get("polish_evaluations", 0), cfg.algorithm.polish_evaluations),
-            "--buildable": (had.build is not None, cfg.task.build is not None)}
+    have = {
+        "--search": (old.get("preset"), cfg.preset),
+        "--pop": (old.get("pop_size"), cfg.algorithm.pop_size),
+        "--gens": (old.get("n_gen"), cfg.n_gen),
+        "--robust-samples": ((old.get("robustness") or {}).get("samples", 0), cfg.robust.samples),
+        "--polish": ((old.get("algorithm") or {}).get("polish_evaluations", 0), cfg.algorithm.polish_evaluations),
+        "--buildable": (had.build is not None, cfg.task.build is not None),
+    }
     for flag, value in asked.items():
         if value is None:
             continue
         was, now = have[flag]
         if was != now:
             hint = f"; to extend a run: gripperopt optimize --resume {run} --gens {now}" if flag == "--gens" else ""
-            raise UserError(f"{flag} = {value} differs from the run '{run}', which has {was}; allowed: its own "
-                            f"settings (or leave the flag out) to resume it, or a new --out folder{hint}")
+            raise UserError(
+                f"{flag} = {value} differs from the run '{run}', which has {was}; allowed: its own "
+                f"settings (or leave the flag out) to resume it, or a new --out folder{hint}"
+            )

@@ -37,7 +37,7 @@ def _given_value(param, argv: list[str]) -> str | None:
             if tok == opt and i + 1 < len(argv):
                 return argv[i + 1]
             if tok.startswith(opt + "="):
-                return tok[len(opt) + 1:]
+                return tok[len(opt) + 1 :]
     return None
 
 

@@ -47,27 +47,47 @@ def wall_problems(dm: Dims, st: FabSettings) -> list[Problem]:
         k = dm.n_p[i] - dm.n_c[i]  # K_i
         for side, wall in (("inner", dm.W / 2 - k - h), ("outer", dm.W / 2 + k - h)):
             if wall < w - 1e-9:
-                out.append(Problem("build.parts", w - wall,
-                                   f"phalanx{i + 1}: the wall between the tendon channel (K{i + 1} = {k:.1f} mm, channel "
-                                   f"{2 * h:.1f} mm) and the {side} face is {wall:.2f} mm, under min_wall_mm = {w:g} mm"))
+                out.append(
+                    Problem(
+                        "build.parts",
+                        w - wall,
+                        f"phalanx{i + 1}: the wall between the tendon channel (K{i + 1} = {k:.1f} mm, channel "
+                        f"{2 * h:.1f} mm) and the {side} face is {wall:.2f} mm, under min_wall_mm = {w:g} mm",
+                    )
+                )
     for j in range(3):
         part = "palm" if j == 0 else f"phalanx{j + 1}"
         boss = wrap_radius(dm, st, j)
         if boss - rb < w - 1e-9:
-            out.append(Problem("build.parts", w - (boss - rb),
-                               f"{part}: joint {j + 1}'s wrap disc (R{j + 1} = {dm.R[j]:.1f} mm less half the tendon) "
-                               f"leaves {boss - rb:.2f} mm around the {2 * rb:.1f} mm bore, under min_wall_mm = {w:g} mm"))
-    for name, wall in (("cheeks", DEPTH / 2 - TONGUE / 2 - st.pin_clearance_mm), ("tongue beside the tendon slot",
-                                                                                  TONGUE / 2 - h)):
+            out.append(
+                Problem(
+                    "build.parts",
+                    w - (boss - rb),
+                    f"{part}: joint {j + 1}'s wrap disc (R{j + 1} = {dm.R[j]:.1f} mm less half the tendon) "
+                    f"leaves {boss - rb:.2f} mm around the {2 * rb:.1f} mm bore, under min_wall_mm = {w:g} mm",
+                )
+            )
+    for name, wall in (
+        ("cheeks", DEPTH / 2 - TONGUE / 2 - st.pin_clearance_mm),
+        ("tongue beside the tendon slot", TONGUE / 2 - h),
+    ):
         if wall < w - 1e-9:
-            out.append(Problem("build.parts", w - wall,
-                               f"joints: the {name} are {wall:.2f} mm thick, under min_wall_mm = {w:g} mm"))
+            out.append(
+                Problem(
+                    "build.parts", w - wall, f"joints: the {name} are {wall:.2f} mm thick, under min_wall_mm = {w:g} mm"
+                )
+            )
     rl = lug_radius(st)
     for j in range(3):
         if rl + st.pin_clearance_mm > dm.gaps[j] - 1e-9:
-            out.append(Problem("build.parts", rl + st.pin_clearance_mm - dm.gaps[j],
-                               f"phalanx{j + 1} collides at rest with joint {j + 1}'s lug: lug radius {rl:.2f} mm + "
-                               f"clearance {st.pin_clearance_mm:g} mm reaches past L{2 * j + 1} = {dm.gaps[j]:.1f} mm"))
+            out.append(
+                Problem(
+                    "build.parts",
+                    rl + st.pin_clearance_mm - dm.gaps[j],
+                    f"phalanx{j + 1} collides at rest with joint {j + 1}'s lug: lug radius {rl:.2f} mm + "
+                    f"clearance {st.pin_clearance_mm:g} mm reaches past L{2 * j + 1} = {dm.gaps[j]:.1f} mm",
+                )
+            )
     out += symmetry_problems(dm, st)
     return out
 
@@ -89,19 +109,30 @@ def symmetry_problems(dm: Dims, st: FabSettings) -> list[Problem]:
             circles.append(x(*dm.next_joint[i]) - rl)
         x_min = min(corners + circles)
         if x_min < -1e-6:
-            out.append(Problem("build.parts", -x_min,
-                               f"phalanx{i + 1} collides with the other finger at rest: it reaches x = {x_min:.1f} mm, "
-                               f"across the symmetry plane x = 0 (L0 = {dm.L0:.1f} mm, theta = "
-                               f"{math.degrees(dm.theta):.1f} deg; a larger L0 or theta moves it out)"))
+            out.append(
+                Problem(
+                    "build.parts",
+                    -x_min,
+                    f"phalanx{i + 1} collides with the other finger at rest: it reaches x = {x_min:.1f} mm, "
+                    f"across the symmetry plane x = 0 (L0 = {dm.L0:.1f} mm, theta = "
+                    f"{math.degrees(dm.theta):.1f} deg; a larger L0 or theta moves it out)",
+                )
+            )
     return out
 
 
 def _settled(res) -> bool:
-    return (res is not None and res.feasible and all(math.isfinite(float(v)) for v in res.q[1])
-            and math.isfinite(float(res.object_z)))
+    return (
+        res is not None
+        and res.feasible
+        and all(math.isfinite(float(v)) for v in res.q[1])
+        and math.isfinite(float(res.object_z))
+    )
 
 
-def intrusions(design, task, grasps: Mapping[str, Any], st: FabSettings, *, dm: Dims | None = None) -> dict[str, dict[str, float]]:
+def intrusions(
+    design, task, grasps: Mapping[str, Any], st: FabSettings, *, dm: Dims | None = None
+) -> dict[str, dict[str, float]]:
     """grasp name -> part -> how deep (mm) the part's unmodelled material reaches into the object
     at the grasp's settled state, for every part deeper than OBJECT_SHRINK (grasps that did not
     settle are not looked at: they fail the grasp's own constraints)."""
@@ -114,8 +145,13 @@ def intrusions(design, task, grasps: Mapping[str, Any], st: FabSettings, *, dm: 
         res = grasps.get(g.name)
         if not _settled(res):
             continue
-        deep = depths(discs, dm.layout, tuple(float(v) for v in res.q[1]), shape_of(g.object).section(g.object),
-                      float(res.object_z) * 1e3)
+        deep = depths(
+            discs,
+            dm.layout,
+            tuple(float(v) for v in res.q[1]),
+            shape_of(g.object).section(g.object),
+            float(res.object_z) * 1e3,
+        )
         hit = {part: v for part, v in deep.items() if v > OBJECT_SHRINK}
         if hit:
             out[g.name] = hit
@@ -137,14 +173,23 @@ def problems(design, task, grasps: Mapping[str, Any], settings: FabSettings | No
     out = wall_problems(dm, st)
     for grasp, hit in intrusions(design, task, grasps, st, dm=dm).items():
         for part, depth in hit.items():
-            out.append(Problem("build.parts", depth - OBJECT_SHRINK,
-                               f"{grasp}: {part} reaches {depth:.2f} mm into the object (more than {OBJECT_SHRINK:g} mm) "
-                               "where the model has no material: the printed hand would not settle as simulated"))
+            out.append(
+                Problem(
+                    "build.parts",
+                    depth - OBJECT_SHRINK,
+                    f"{grasp}: {part} reaches {depth:.2f} mm into the object (more than {OBJECT_SHRINK:g} mm) "
+                    "where the model has no material: the printed hand would not settle as simulated",
+                )
+            )
     for r in spring_rows(design, task, grasps, st, dm=dm):
         if r.violation > 0:
-            out.append(Problem("build.springs", r.violation,
-                               f"spring joint {r.joint} ({r.stiffness_set}, S = {r.S:.4g} N·m/rad): "
-                               f"{' '.join(r.flags)}: {r.note}"))
+            out.append(
+                Problem(
+                    "build.springs",
+                    r.violation,
+                    f"spring joint {r.joint} ({r.stiffness_set}, S = {r.S:.4g} N·m/rad): {' '.join(r.flags)}: {r.note}",
+                )
+            )
     return out
 
 
@@ -178,9 +223,11 @@ class BuildRule:
 
     def summary(self) -> str:
         st = self.settings
-        return (f"buildable: parts clear of the objects (within {OBJECT_SHRINK:g} mm) and catalogue springs; pin "
-                f"{st.pin_diameter_mm:g} mm, clearance {st.pin_clearance_mm:g} mm, wall {st.min_wall_mm:g} mm, "
-                f"tendon {st.tendon_diameter_mm:g} mm")
+        return (
+            f"buildable: parts clear of the objects (within {OBJECT_SHRINK:g} mm) and catalogue springs; pin "
+            f"{st.pin_diameter_mm:g} mm, clearance {st.pin_clearance_mm:g} mm, wall {st.min_wall_mm:g} mm, "
+            f"tendon {st.tendon_diameter_mm:g} mm"
+        )
 
 
 def rule_from_table(table: Any, *, where: str = "[fabrication]") -> BuildRule | None:
@@ -191,9 +238,20 @@ def rule_from_table(table: Any, *, where: str = "[fabrication]") -> BuildRule | 
     on = table.get("buildable", False)
     if not isinstance(on, bool):
         raise FabricationError(f"buildable = {on!r} is not allowed; it must be true or false", setting="buildable")
-    settings = settings_from_dict({k: v for k, v in table.items() if k != "buildable"}, where=where, also=("buildable",))
+    settings = settings_from_dict(
+        {k: v for k, v in table.items() if k != "buildable"}, where=where, also=("buildable",)
+    )
     return BuildRule(settings) if on else None
 
 
-__all__ = ["rule_from_table", "BuildRule", "CONSTRAINTS", "OBJECT_SHRINK", "Problem", "intrusions", "problems", "spring_rows",
-           "wall_problems"]
+__all__ = [
+    "rule_from_table",
+    "BuildRule",
+    "CONSTRAINTS",
+    "OBJECT_SHRINK",
+    "Problem",
+    "intrusions",
+    "problems",
+    "spring_rows",
+    "wall_problems",
+]

@@ -16,7 +16,9 @@ class _Svg:
         self.z0, self.z1 = min(zs) - 8, max(zs) + 8
         self.w = max((self.x1 - self.x0) * SCALE + 2 * MARGIN, 860.0)  # room for the notes
         self.h = (self.z1 - self.z0) * SCALE + 2 * MARGIN + 30
-        self.items = [f'<text x="{MARGIN / 2:.1f}" y="24" font-size="15" font-family="sans-serif">{escape(title)}</text>']
+        self.items = [
+            f'<text x="{MARGIN / 2:.1f}" y="24" font-size="15" font-family="sans-serif">{escape(title)}</text>'
+        ]
 
     def p(self, x, z):
         return MARGIN + (x - self.x0) * SCALE, MARGIN + 30 + (self.z1 - z) * SCALE
@@ -35,8 +37,10 @@ class _Svg:
 
     def text(self, x, z, s, size=11, anchor="middle"):
         px, py = self.p(x, z)
-        self.items.append(f'<text x="{px:.2f}" y="{py:.2f}" font-size="{size}" font-family="sans-serif" '
-                          f'text-anchor="{anchor}">{escape(s)}</text>')
+        self.items.append(
+            f'<text x="{px:.2f}" y="{py:.2f}" font-size="{size}" font-family="sans-serif" '
+            f'text-anchor="{anchor}">{escape(s)}</text>'
+        )
 
     def dim(self, a, b, offset: float, label: str):
         """A dimension between points a and b, drawn ``offset`` mm to the left of a -> b."""
@@ -57,15 +61,19 @@ class _Svg:
     def note(self, lines):
         y = self.h - 12 * len(lines) - 6
         for k, s in enumerate(lines):
-            self.items.append(f'<text x="{MARGIN / 2:.1f}" y="{y + 12 * k:.1f}" font-size="10" '
-                              f'font-family="sans-serif">{escape(s)}</text>')
+            self.items.append(
+                f'<text x="{MARGIN / 2:.1f}" y="{y + 12 * k:.1f}" font-size="10" '
+                f'font-family="sans-serif">{escape(s)}</text>'
+            )
 
     def svg(self) -> str:
-        head = (f'<svg xmlns="http://www.w3.org/2000/svg" width="{self.w:.0f}" height="{self.h + 80:.0f}" '
-                f'viewBox="0 0 {self.w:.0f} {self.h + 80:.0f}">'
-                '<defs><marker id="arr" viewBox="0 0 10 10" refX="5" refY="5" markerWidth="6" markerHeight="6" '
-                'orient="auto-start-reverse"><path d="M0,2 L10,5 L0,8 z" fill="#1565c0"/></marker></defs>'
-                '<rect width="100%" height="100%" fill="white"/>')
+        head = (
+            f'<svg xmlns="http://www.w3.org/2000/svg" width="{self.w:.0f}" height="{self.h + 80:.0f}" '
+            f'viewBox="0 0 {self.w:.0f} {self.h + 80:.0f}">'
+            '<defs><marker id="arr" viewBox="0 0 10 10" refX="5" refY="5" markerWidth="6" markerHeight="6" '
+            'orient="auto-start-reverse"><path d="M0,2 L10,5 L0,8 z" fill="#1565c0"/></marker></defs>'
+            '<rect width="100%" height="100%" fill="white"/>'
+        )
         return head + "".join(self.items) + "</svg>\n"
 
 
@@ -85,8 +93,12 @@ def phalanx_svg(parts, i: int) -> str:
         if key in o:
             kind, polys = o[key]
             for hull in polys:
-                s.poly(hull, "fill:#eef1f4;stroke:#555;stroke-width:1;stroke-dasharray:4 2" if kind == "cheeks"
-                       else "fill:#cfd8e3;stroke:#333;stroke-width:1")
+                s.poly(
+                    hull,
+                    "fill:#eef1f4;stroke:#555;stroke-width:1;stroke-dasharray:4 2"
+                    if kind == "cheeks"
+                    else "fill:#cfd8e3;stroke:#333;stroke-width:1",
+                )
     s.poly(o["body"])
     if "wrap" in o:
         x, z, r = o["wrap"]
@@ -110,12 +122,16 @@ def phalanx_svg(parts, i: int) -> str:
     centre = -dm.n_c[k]
     s.line((centre, u0 - 1), (centre, u1 + 1), "stroke:#999;stroke-width:0.6;stroke-dasharray:8 2 2 2")
     s.text(centre, u0 - 1.5, "centre line", 9)
-    s.note([f"bores {mm(2 * st.bore_radius)} for {mm(st.pin_diameter_mm)} pins; joint {i} at the origin"
+    s.note(
+        [
+            f"bores {mm(2 * st.bore_radius)} for {mm(st.pin_diameter_mm)} pins; joint {i} at the origin"
             + (f"; wrap disc R{i} - tendon/2 = {mm(o['wrap'][2])}" if "wrap" in o else ""),
             f"tendon channel {mm(2 * st.channel_half)} wide (green), {mm(dm.n_p[k] - dm.n_c[k])} (K{i}) from the "
             f"centre line; the centre line is H{i} = {mm(dm.n_c[k])} from the joint (+: toward the inner side)",
             f"depth {mm(15.0)}; tongue {mm(7.5)} in the middle, cheeks (dashed) in the outer slabs;"
-            f" flexion range 0..{math.degrees(dm.q_max[k]):.1f} deg"])
+            f" flexion range 0..{math.degrees(dm.q_max[k]):.1f} deg",
+        ]
+    )
     return s.svg()
 
 
@@ -139,8 +155,12 @@ def palm_svg(parts) -> str:
     s.dim((-L0, -10.0), (-L0, 0.0), 8.0, mm(10.0))
     s.dim((L0 - dm.R[0], 0.0), (L0, 0.0), 4.0, mm(dm.R[0]) + " (R1)")
     s.text(L0 + 4, 6.0, f"stop: rest angle theta = {math.degrees(dm.theta):.1f} deg", 10, "start")
-    s.note([f"bores {mm(2 * st.bore_radius)} for {mm(st.pin_diameter_mm)} pins at (+-L0, 0); wrap discs "
+    s.note(
+        [
+            f"bores {mm(2 * st.bore_radius)} for {mm(st.pin_diameter_mm)} pins at (+-L0, 0); wrap discs "
             f"{mm(2 * r)} in the middle slab ({mm(7.5)}); tendon exits down at x = +-(L0 - R1)",
             "dashed: the joint stops in the outer slabs; phalanx 1's cheeks rest on them at theta",
-            f"depth {mm(15.0)}; flexion range of joint 1: 0..{math.degrees(dm.q_max[0]):.1f} deg"])
+            f"depth {mm(15.0)}; flexion range of joint 1: 0..{math.degrees(dm.q_max[0]):.1f} deg",
+        ]
+    )
     return s.svg()

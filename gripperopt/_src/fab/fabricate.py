@@ -56,13 +56,19 @@ def _mesh_check(stl: Path, volume: float) -> dict:
     import trimesh
 
     mesh = trimesh.load_mesh(stl, file_type="stl")
-    out = {"watertight": bool(mesh.is_watertight), "winding_consistent": bool(mesh.is_winding_consistent),
-           "volume_mm3": float(mesh.volume), "cad_volume_mm3": volume, "triangles": int(len(mesh.faces))}
+    out = {
+        "watertight": bool(mesh.is_watertight),
+        "winding_consistent": bool(mesh.is_winding_consistent),
+        "volume_mm3": float(mesh.volume),
+        "cad_volume_mm3": volume,
+        "triangles": int(len(mesh.faces)),
+    }
     try:
         import manifold3d
 
-        man = manifold3d.Manifold(manifold3d.Mesh(vert_properties=mesh.vertices.astype("float32"),
-                                                  tri_verts=mesh.faces.astype("uint32")))
+        man = manifold3d.Manifold(
+            manifold3d.Mesh(vert_properties=mesh.vertices.astype("float32"), tri_verts=mesh.faces.astype("uint32"))
+        )
         out["manifold"] = man.status() == manifold3d.Error.NoError
     except Exception as e:  # noqa: BLE001 - reported, not fatal: trimesh's checks stand
         out["manifold"] = f"not checked: {e}"
@@ -78,54 +84,86 @@ def _step_check(path: Path, volume: float) -> dict:
 
 
 def spring_sheet_md(design: Design, rows, settings: FabSettings) -> str:
-    lines = ["# Spring sheet", "",
-             f"Design mode: {design.mode}. Music wire (ASTM A228), E = 207 GPa; k = E d^4 / (64 D n) per radian; "
-             "bending stress K_i 32 M / (pi d^3) at the largest angle the simulation reached (Wahl's inner factor), "
-             "against 78 % of S_ut = 2211 MPa mm^0.145 / d^0.145.", "",
-             f"Each spring sits on its joint's {settings.pin_diameter_mm:.1f} mm pin: outside diameter <= 2 R_i, inside "
-             f"diameter under load >= the bore, body (n + 1) d <= {springs.SPRING_BODY_MAX:g} mm; legs reach "
-             f"{springs.LEG_EXTRA:g} mm past the next part's near end.", ""]
+    lines = [
+        "# Spring sheet",
+        "",
+        f"Design mode: {design.mode}. Music wire (ASTM A228), E = 207 GPa; k = E d^4 / (64 D n) per radian; "
+        "bending stress K_i 32 M / (pi d^3) at the largest angle the simulation reached (Wahl's inner factor), "
+        "against 78 % of S_ut = 2211 MPa mm^0.145 / d^0.145.",
+        "",
+        f"Each spring sits on its joint's {settings.pin_diameter_mm:.1f} mm pin: outside diameter <= 2 R_i, inside "
+        f"diameter under load >= the bore, body (n + 1) d <= {springs.SPRING_BODY_MAX:g} mm; legs reach "
+        f"{springs.LEG_EXTRA:g} mm past the next part's near end.",
+        "",
+    ]
     if design.mode == "variable":
-        lines += ["Variable mode: each joint has two spring seats, one on each side of the finger on its pin. The "
-                  "base spring (the softer set's stiffness) is engaged in every grasp; the lock spring (the stiffer "
-                  "set's S less the base's) sits in the other seat, and a lock (a pawl on the joint's parent part that "
-                  "holds the lock spring's free leg, engaged with the finger open) adds it for the stiffer set's grasps "
-                  "only. A set within 2 % of the base needs no lock spring. The pawl itself is not designed here (see "
-                  "the BOM); both springs are checked against the catalogue and at the largest angle of the grasps "
-                  "in which they are engaged.", ""]
-    lines += ["| joint | spring | S (N·m/rad) | engaged in | angle (deg) | torque (N·mm) | R (mm) | wire d (mm) | coil D (mm) | "
-              "coils | leg (mm) | k (N·m/rad) | stress / limit (MPa) | flags |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        lines += [
+            "Variable mode: each joint has two spring seats, one on each side of the finger on its pin. The "
+            "base spring (the softer set's stiffness) is engaged in every grasp; the lock spring (the stiffer "
+            "set's S less the base's) sits in the other seat, and a lock (a pawl on the joint's parent part that "
+            "holds the lock spring's free leg, engaged with the finger open) adds it for the stiffer set's grasps "
+            "only. A set within 2 % of the base needs no lock spring. The pawl itself is not designed here (see "
+            "the BOM); both springs are checked against the catalogue and at the largest angle of the grasps "
+            "in which they are engaged.",
+            "",
+        ]
+    lines += [
+        "| joint | spring | S (N·m/rad) | engaged in | angle (deg) | torque (N·mm) | R (mm) | wire d (mm) | coil D (mm) | "
+        "coils | leg (mm) | k (N·m/rad) | stress / limit (MPa) | flags |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         engaged = "every grasp" if r.stiffness_set in ("S", "base") else f"the {r.stiffness_set.split()[-1]} grasps"
         sp = r.spring
-        cells = [str(r.joint), r.stiffness_set, f"{r.S:g}", engaged, f"{r.angle_deg:.1f} ({r.grasp})", f"{1e3 * r.torque:.2f}",
-                 f"{r.radius_mm:.1f}"]
+        cells = [
+            str(r.joint),
+            r.stiffness_set,
+            f"{r.S:g}",
+            engaged,
+            f"{r.angle_deg:.1f} ({r.grasp})",
+            f"{1e3 * r.torque:.2f}",
+            f"{r.radius_mm:.1f}",
+        ]
         if sp is None:
             cells += ["-"] * 6
         else:
-            cells += [f"{sp.wire_mm:.2f}", f"{sp.coil_mm:.2f}", f"{sp.coils:g}", f"{sp.leg_mm:.1f}", f"{sp.rate:.4g}",
-                      f"{sp.stress_mpa:.0f} / {sp.limit_mpa:.0f}"]
+            cells += [
+                f"{sp.wire_mm:.2f}",
+                f"{sp.coil_mm:.2f}",
+                f"{sp.coils:g}",
+                f"{sp.leg_mm:.1f}",
+                f"{sp.rate:.4g}",
+                f"{sp.stress_mpa:.0f} / {sp.limit_mpa:.0f}",
+            ]
         cells.append(": ".join(t for t in (" ".join(r.flags), r.note) if t))
         lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "Flags: `no-fit` no catalogue spring fits the joint radius; `too-soft` S is below the softest spring "
-              "that fits; `too-stiff` above the stiffest; `stress` over the stress limit at the largest angle; `rate` "
-              f"no spring within {100 * springs.RATE_TOLERANCE:g} % of S; `no-seat` more springs than the joint's "
-              f"{springs.SEATS} seats.", ""]
+    lines += [
+        "",
+        "Flags: `no-fit` no catalogue spring fits the joint radius; `too-soft` S is below the softest spring "
+        "that fits; `too-stiff` above the stiffest; `stress` over the stress limit at the largest angle; `rate` "
+        f"no spring within {100 * springs.RATE_TOLERANCE:g} % of S; `no-seat` more springs than the joint's "
+        f"{springs.SEATS} seats.",
+        "",
+    ]
     return "\n".join(lines)
 
 
 def _readme(design, parts: Parts, files, checks, lengths, seconds, pose_name, warnings=()) -> str:
     st = parts.settings
-    lines = ["# Fabrication files", "",
-             f"Written by `gripperopt fabricate` in {seconds:.1f} s. Units: mm. CAD kernel: build123d "
-             "(OpenCASCADE).", "",
-             "The palm and the right finger's three phalanges; the left finger is the mirror image, and since "
-             "every phalanx is symmetric along its pins the left one is the same part turned over: print two of "
-             "each phalanx. Each part is in its MuJoCo body's frame (X = -n toward the outer side, Y along the "
-             "pins, Z along the finger from its joint), so the model's joint, site and geom positions apply "
-             "unchanged.", "",
-             "| file | what it is |", "|---|---|"]
+    lines = [
+        "# Fabrication files",
+        "",
+        f"Written by `gripperopt fabricate` in {seconds:.1f} s. Units: mm. CAD kernel: build123d (OpenCASCADE).",
+        "",
+        "The palm and the right finger's three phalanges; the left finger is the mirror image, and since "
+        "every phalanx is symmetric along its pins the left one is the same part turned over: print two of "
+        "each phalanx. Each part is in its MuJoCo body's frame (X = -n toward the outer side, Y along the "
+        "pins, Z along the finger from its joint), so the model's joint, site and geom positions apply "
+        "unchanged.",
+        "",
+        "| file | what it is |",
+        "|---|---|",
+    ]
     desc = {"palm": "the palm", "phalanx1": "phalanx 1", "phalanx2": "phalanx 2", "phalanx3": "phalanx 3"}
     for f in files:
         stem = Path(f).stem
@@ -136,31 +174,56 @@ def _readme(design, parts: Parts, files, checks, lengths, seconds, pose_name, wa
         elif f.endswith(".svg"):
             what = f"dimensioned drawing of {desc.get(stem.removesuffix('_drawing'), stem)}"
         else:
-            what = {"assembly_rest.step": "assembly at rest (both fingers)",
-                    f"assembly_{pose_name}.step": f"assembly at the {pose_name} grasp's settled angles",
-                    "assembly.png": f"picture of the assembly at rest and at the {pose_name} grasp's settled angles",
-                    "springs.csv": "spring sheet (one row per joint and stiffness set)",
-                    "springs.md": "spring sheet, readable", "bom.csv": "bill of materials",
-                    "design.json": "the design", "README.md": "this file"}.get(f, "")
+            what = {
+                "assembly_rest.step": "assembly at rest (both fingers)",
+                f"assembly_{pose_name}.step": f"assembly at the {pose_name} grasp's settled angles",
+                "assembly.png": f"picture of the assembly at rest and at the {pose_name} grasp's settled angles",
+                "springs.csv": "spring sheet (one row per joint and stiffness set)",
+                "springs.md": "spring sheet, readable",
+                "bom.csv": "bill of materials",
+                "design.json": "the design",
+                "README.md": "this file",
+            }.get(f, "")
         lines.append(f"| `{f}` | {what} |")
-    lines += ["", "Settings: " + ", ".join(f"{k} = {v:g}" for k, v in dataclasses.asdict(st).items()), "",
-              "Checks (run on the written files):", ""]
+    lines += [
+        "",
+        "Settings: " + ", ".join(f"{k} = {v:g}" for k, v in dataclasses.asdict(st).items()),
+        "",
+        "Checks (run on the written files):",
+        "",
+    ]
     for name, c in checks.items():
-        lines.append(f"- {name}: STL watertight {c['stl']['watertight']}, manifold {c['stl']['manifold']}, "
-                     f"volume {c['stl']['volume_mm3']:.1f} mm³ (CAD {c['stl']['cad_volume_mm3']:.1f}); STEP read back "
-                     f"{c['step']['volume_mm3']:.1f} mm³ ({100 * c['step']['rel_error']:.3g} %)")
-    lines += ["", "Built as simulated? The parts against the grasped objects at the simulation's settled states "
-              f"(deeper than {OBJECT_SHRINK:g} mm counts) and the springs against the catalogue "
-              "(`gripperopt fabricate --check`, the rule the optimiser's --buildable uses): "
-              + ("yes, no problem found." if not warnings else "no:")]
+        lines.append(
+            f"- {name}: STL watertight {c['stl']['watertight']}, manifold {c['stl']['manifold']}, "
+            f"volume {c['stl']['volume_mm3']:.1f} mm³ (CAD {c['stl']['cad_volume_mm3']:.1f}); STEP read back "
+            f"{c['step']['volume_mm3']:.1f} mm³ ({100 * c['step']['rel_error']:.3g} %)"
+        )
+    lines += [
+        "",
+        "Built as simulated? The parts against the grasped objects at the simulation's settled states "
+        f"(deeper than {OBJECT_SHRINK:g} mm counts) and the springs against the catalogue "
+        "(`gripperopt fabricate --check`, the rule the optimiser's --buildable uses): "
+        + ("yes, no problem found." if not warnings else "no:"),
+    ]
     lines += [f"- {w}" for w in warnings]
-    lines += ["", "Tendon (model path, fingertip to palm exit): " + ", ".join(f"{k} {v:.1f} mm" for k, v in lengths.items()),
-              ""]
+    lines += [
+        "",
+        "Tendon (model path, fingertip to palm exit): " + ", ".join(f"{k} {v:.1f} mm" for k, v in lengths.items()),
+        "",
+    ]
     return "\n".join(lines)
 
 
-def fabricate(design: Design, out: str | Path, *, settings: FabSettings | None = None, task: Task | None = None,
-              grasps: dict | None = None, check: bool = True, pose: str | None = None) -> FabResult:
+def fabricate(
+    design: Design,
+    out: str | Path,
+    *,
+    settings: FabSettings | None = None,
+    task: Task | None = None,
+    grasps: dict | None = None,
+    check: bool = True,
+    pose: str | None = None,
+) -> FabResult:
     """Builds the parts of ``design`` and writes them with the spring sheet, drawings and BOM into
     ``out`` (created). ``grasps`` (name -> GraspResult) saves simulating the task's grasps again;
     ``pose``: the grasp whose settled angles pose the second assembly (default: a pinch grasp of the
@@ -199,9 +262,14 @@ def fabricate(design: Design, out: str | Path, *, settings: FabSettings | None =
             bd.export_stl(shape, str(stl), tolerance=STL_TOLERANCE, angular_tolerance=STL_ANGULAR)
             files += [step.name, stl.name]
             if check:
-                checks[name] = {"stl": _mesh_check(stl, float(shape.volume)), "step": _step_check(step, float(shape.volume))}
+                checks[name] = {
+                    "stl": _mesh_check(stl, float(shape.volume)),
+                    "step": _step_check(step, float(shape.volume)),
+                }
                 c = checks[name]
-                if not (c["stl"]["watertight"] and c["stl"]["volume_mm3"] > 0 and c["step"]["rel_error"] <= STEP_VOLUME_REL):
+                if not (
+                    c["stl"]["watertight"] and c["stl"]["volume_mm3"] > 0 and c["step"]["rel_error"] <= STEP_VOLUME_REL
+                ):
                     raise FabricationError(f"{name}: the written files failed their checks ({c}); nothing was written")
         bd.export_step(assembly(parts), str(tmp / "assembly_rest.step"))
         bd.export_step(assembly(parts, q_pose), str(tmp / f"assembly_{pose}.step"))
@@ -229,8 +297,17 @@ def fabricate(design: Design, out: str | Path, *, settings: FabSettings | None =
         (tmp / "design.json").write_text(json.dumps(design.to_dict(), indent=2) + "\n")
         files += ["springs.csv", "springs.md", "bom.csv", "design.json", "README.md"]
         seconds = time.perf_counter() - t0
-        result = FabResult(out=out, files=files, parts=parts, springs=rows, tendon_mm=lengths, checks=checks,
-                           seconds=seconds, interference=interference, problems=problems)
+        result = FabResult(
+            out=out,
+            files=files,
+            parts=parts,
+            springs=rows,
+            tendon_mm=lengths,
+            checks=checks,
+            seconds=seconds,
+            interference=interference,
+            problems=problems,
+        )
         (tmp / "README.md").write_text(_readme(design, parts, files, checks, lengths, seconds, pose, result.warnings()))
         out.mkdir(parents=True, exist_ok=True)
         for f in files:
@@ -241,8 +318,14 @@ def fabricate(design: Design, out: str | Path, *, settings: FabSettings | None =
     return result
 
 
-def check(design: Design, *, settings: FabSettings | None = None, task: Task | None = None,
-          grasps: dict | None = None, cad: bool = True) -> list[Problem]:
+def check(
+    design: Design,
+    *,
+    settings: FabSettings | None = None,
+    task: Task | None = None,
+    grasps: dict | None = None,
+    cad: bool = True,
+) -> list[Problem]:
     """Why ``design`` cannot be built as simulated (empty: it can): buildable.problems at the task's
     grasps (simulated unless given) and, with ``cad``, the CAD parts themselves (a part that falls
     apart or collides at rest: build_parts' errors). Writes nothing."""

@@ -62,11 +62,19 @@ def dims(design: Design) -> Dims:
     lay = finger_layout(to_si(design, None))
     ph = lay.phalanges
     return Dims(
-        layout=lay, L0=lay.palm_half * MM, theta=lay.theta, W=lay.width * MM, R=tuple(r * MM for r in lay.radii),
-        u0=tuple(p.u0 * MM for p in ph), u1=tuple(p.u1 * MM for p in ph), n_c=tuple(p.n_centre * MM for p in ph),
+        layout=lay,
+        L0=lay.palm_half * MM,
+        theta=lay.theta,
+        W=lay.width * MM,
+        R=tuple(r * MM for r in lay.radii),
+        u0=tuple(p.u0 * MM for p in ph),
+        u1=tuple(p.u1 * MM for p in ph),
+        n_c=tuple(p.n_centre * MM for p in ph),
         n_p=tuple(p.n_pulley * MM for p in ph),
         next_joint=tuple(None if p.next_joint is None else (p.next_joint[0] * MM, p.next_joint[1] * MM) for p in ph),
-        q_max=lay.q_max, gaps=tuple(design[f"L{k}"] for k in (1, 3, 5)))
+        q_max=lay.q_max,
+        gaps=tuple(design[f"L{k}"] for k in (1, 3, 5)),
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -320,5 +328,21 @@ def depths(discs: Discs, layout: FingerLayout, q, section: tuple[bool, float, fl
     return out
 
 
-__all__ = ["Dims", "Discs", "Outline", "PART_NAMES", "Piece", "clip_half_plane", "convex_hull", "depths", "dims",
-           "lug_radius", "outline", "posed_centres", "sample_discs", "stop_polygon", "to_world", "wrap_radius"]
+__all__ = [
+    "Dims",
+    "Discs",
+    "Outline",
+    "PART_NAMES",
+    "Piece",
+    "clip_half_plane",
+    "convex_hull",
+    "depths",
+    "dims",
+    "lug_radius",
+    "outline",
+    "posed_centres",
+    "sample_discs",
+    "stop_polygon",
+    "to_world",
+    "wrap_radius",
+]

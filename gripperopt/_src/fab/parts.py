@@ -37,8 +37,7 @@ import numpy as np
 from ..sim.builder import build_spec
 from ..sim.design_space import Design, to_si
 from ..sim.geometry import finger_layout, phalanx_frames
-from .outline import (DEPTH, MM, PALM_T, TONGUE, Dims, Piece, circle_points, convex_hull, dims,
-                      outline, to_world)
+from .outline import DEPTH, MM, PALM_T, TONGUE, Dims, Piece, circle_points, convex_hull, dims, outline, to_world
 from .settings import FabricationError, FabSettings
 
 POSE_SAMPLES = 10  # poses per joint range for the tendon slots
@@ -50,8 +49,9 @@ def _bd():
     try:
         import build123d
     except ImportError:  # pragma: no cover - depends on the install
-        raise FabricationError("fabricate needs the CAD kernel: pip install 'gripperopt[fab]' "
-                               "(build123d, trimesh, manifold3d)") from None
+        raise FabricationError(
+            "fabricate needs the CAD kernel: pip install 'gripperopt[fab]' (build123d, trimesh, manifold3d)"
+        ) from None
     return build123d
 
 
@@ -87,8 +87,10 @@ def _one_solid(shape, name: str):
     bd = _bd()
     solids = shape.solids()
     if len(solids) != 1:
-        raise FabricationError(f"{name}: the part falls apart into {len(solids)} pieces; the tendon slots or "
-                               "reliefs cut it through (try a smaller tendon or pin clearance)")
+        raise FabricationError(
+            f"{name}: the part falls apart into {len(solids)} pieces; the tendon slots or "
+            "reliefs cut it through (try a smaller tendon or pin clearance)"
+        )
     s = solids[0]
     if not s.is_valid:
         raise FabricationError(f"{name}: the CAD kernel made an invalid solid")
@@ -121,7 +123,7 @@ def tendon_paths(design: Design, samples: int = POSE_SAMPLES) -> dict[str, list[
         world, sites = tendon_world_path(m, d, ten, sites=True)
         for name, b in bodies.items():
             first, last = SITE_RANGE[name]
-            piece = world[sites[first]:sites[last] + 1]
+            piece = world[sites[first] : sites[last] + 1]
             local = (piece - d.xpos[b]) @ d.xmat[b].reshape(3, 3)
             out[name].append(local[:, [0, 2]] * MM)
     return out
@@ -139,8 +141,8 @@ def tendon_world_path(m, d, ten: int, sites: bool = False):
     ``sites``, also the index in it of each site point (fingertip first)."""
     adr, num = d.ten_wrapadr[ten], d.ten_wrapnum[ten]
     # one point and one object per wrap point (MuJoCo 4 stores them two to a row)
-    pts = d.wrap_xpos.reshape(-1, 3)[adr:adr + num].copy()
-    obj = d.wrap_obj.reshape(-1)[adr:adr + num].copy()
+    pts = d.wrap_xpos.reshape(-1, 3)[adr : adr + num].copy()
+    obj = d.wrap_obj.reshape(-1)[adr : adr + num].copy()
     out, site_at = [], []
     k = 0
     while k < num:
@@ -216,8 +218,12 @@ def _slot_polygons(polylines, half: float, box, extend_last: float = 0.0) -> lis
             if key in seen:
                 continue
             seen.add(key)
-            if max(a[0], b[0]) + half < x0 or min(a[0], b[0]) - half > x1 or \
-                    max(a[1], b[1]) + half < z0 or min(a[1], b[1]) - half > z1:
+            if (
+                max(a[0], b[0]) + half < x0
+                or min(a[0], b[0]) - half > x1
+                or max(a[1], b[1]) + half < z0
+                or min(a[1], b[1]) - half > z1
+            ):
                 continue
             p = np.array([-e[1], e[0]]) * half
             a2, b2 = a - e * half, b + e * half
@@ -298,7 +304,10 @@ def _phalanx(ol, i: int, paths) -> tuple[object, dict]:
     (body,) = ol.of(name, "body")
     outline_ = {"body": list(body.points), "bores": [(0.0, 0.0)]}
     if i == 0:  # joint 1's tongue is the palm's: cheeks here (outline.py)
-        outline_["proximal"] = ("cheeks", [piece_polygon(p) for p in ol.of(name, "cheek") + ol.of(name, "cheek-triangle")])
+        outline_["proximal"] = (
+            "cheeks",
+            [piece_polygon(p) for p in ol.of(name, "cheek") + ol.of(name, "cheek-triangle")],
+        )
     else:
         (tongue,) = ol.of(name, "tongue")
         outline_["proximal"] = ("tongue", [piece_polygon(tongue)])
@@ -309,8 +318,12 @@ def _phalanx(ol, i: int, paths) -> tuple[object, dict]:
     parts = [s for p in pieces for s in _piece_solids(p, st)]
     solid = parts[0].fuse(*parts[1:]).clean()
     bb = solid.bounding_box()
-    tools = _slot_tools(paths[name], st.channel_half, (bb.min.X, bb.min.Z, bb.max.X, bb.max.Z),
-                        extend_last=2 * st.channel_half if i == 2 else 0.0)
+    tools = _slot_tools(
+        paths[name],
+        st.channel_half,
+        (bb.min.X, bb.min.Z, bb.max.X, bb.max.Z),
+        extend_last=2 * st.channel_half if i == 2 else 0.0,
+    )
     if tools:
         solid = solid.cut(*tools)
     if i > 0:  # the wrap disc stays whole: the tendon lies on it
@@ -342,21 +355,32 @@ def _palm(ol, paths, cheek: list) -> tuple[object, dict]:
             phi = dm.theta - t * dm.q_max[0]  # phalanx 1's axis from +z, outward positive
             relief_polys += [[to_world(p, phi, s, jx) for p in poly] for poly in grown]
     adds = [s for p in ol.of("palm", "wrap") + stops for s in _piece_solids(p, st)]
-    reliefs = [r for y0, y1 in ((TONGUE / 2, DEPTH / 2 + 1), (-DEPTH / 2 - 1, -TONGUE / 2))
-               for r in _region_solids(relief_polys, y0, y1)]
+    reliefs = [
+        r
+        for y0, y1 in ((TONGUE / 2, DEPTH / 2 + 1), (-DEPTH / 2 - 1, -TONGUE / 2))
+        for r in _region_solids(relief_polys, y0, y1)
+    ]
     solid = solid.cut(*reliefs).fuse(*adds).clean()
     mirrored = [np.column_stack([-p[:, 0], p[:, 1]]) for p in paths["palm"]]
     bb = solid.bounding_box()
     box2 = (bb.min.X, bb.min.Z, bb.max.X, bb.max.Z)
-    tools = _region_solids(_slot_polygons(paths["palm"], st.channel_half, box2)
-                           + _slot_polygons(mirrored, st.channel_half, box2), -st.channel_half, st.channel_half)
+    tools = _region_solids(
+        _slot_polygons(paths["palm"], st.channel_half, box2) + _slot_polygons(mirrored, st.channel_half, box2),
+        -st.channel_half,
+        st.channel_half,
+    )
     solid = solid.cut(*tools)
     wraps = ol.of("palm", "wrap")
     solid = solid.fuse(*[_disc(*w.circle, -TONGUE / 2, TONGUE / 2) for w in wraps])
     solid = solid.cut(*[_disc(s * L0, 0.0, st.bore_radius, -DEPTH / 2 - 1, DEPTH / 2 + 1) for s in (1, -1)]).clean()
     rb1 = wraps[0].circle[2]
-    out = {"body": box, "stop": list(stops[0].points), "bores": [(L0, 0.0), (-L0, 0.0)], "wrap": (L0, 0.0, rb1),
-           "exit": (L0 - dm.R[0], -PALM_T, 0.0)}
+    out = {
+        "body": box,
+        "stop": list(stops[0].points),
+        "bores": [(L0, 0.0), (-L0, 0.0)],
+        "wrap": (L0, 0.0, rb1),
+        "exit": (L0 - dm.R[0], -PALM_T, 0.0),
+    }
     return _one_solid(solid, "palm"), out
 
 
@@ -376,8 +400,15 @@ def build_parts(design: Design, settings: FabSettings | None = None) -> Parts:
     cheek = profiles["phalanx1"]["proximal"][1]
     palm, prof = _palm(ol, paths, cheek)
     profiles["palm"] = prof
-    parts = Parts(design=design, settings=st, dims=dm, palm=palm, phalanges=tuple(phalanges), cheek_profile=cheek,
-                  profiles=profiles)
+    parts = Parts(
+        design=design,
+        settings=st,
+        dims=dm,
+        palm=palm,
+        phalanges=tuple(phalanges),
+        cheek_profile=cheek,
+        profiles=profiles,
+    )
     check_collisions(parts)
     return parts
 
@@ -392,8 +423,11 @@ def placements(dm: Dims, q, side: int = +1):
     bd = _bd()
     locs = []
     for origin, u_dir, n_dir in phalanx_frames(dm.layout, q, side=+1):
-        plane = bd.Plane(origin=(origin[0] * MM, 0.0, origin[1] * MM), x_dir=(-n_dir[0], 0.0, -n_dir[1]),
-                         z_dir=(u_dir[0], 0.0, u_dir[1]))
+        plane = bd.Plane(
+            origin=(origin[0] * MM, 0.0, origin[1] * MM),
+            x_dir=(-n_dir[0], 0.0, -n_dir[1]),
+            z_dir=(u_dir[0], 0.0, u_dir[1]),
+        )
         locs.append(bd.Location(plane))
     return locs
 
@@ -430,7 +464,8 @@ def check_collisions(parts: Parts, q=(0.0, 0.0, 0.0)) -> None:
         if x_min < -1e-6:
             raise FabricationError(
                 f"phalanx{i} collides with the other finger at rest: it reaches x = {x_min:.1f} mm, across the "
-                "symmetry plane x = 0 (a larger L0 or theta, or a smaller H1, moves it out)")
+                "symmetry plane x = 0 (a larger L0 or theta, or a smaller H1, moves it out)"
+            )
 
 
 def assembly(parts: Parts, q=(0.0, 0.0, 0.0)):
@@ -465,8 +500,9 @@ def object_solid(obj, z_mm: float, shrink: float = OBJECT_SHRINK):
     if round_ and not sh.prism:  # a solid of revolution about z (the sphere)
         return bd.Solid.make_sphere(hx, bd.Plane(origin=(0, 0, z_mm)))
     if round_:
-        return bd.Solid.make_cylinder(hx, depth, bd.Plane(origin=(0, -depth / 2, z_mm),
-                                                          x_dir=(1, 0, 0), z_dir=(0, 1, 0)))
+        return bd.Solid.make_cylinder(
+            hx, depth, bd.Plane(origin=(0, -depth / 2, z_mm), x_dir=(1, 0, 0), z_dir=(0, 1, 0))
+        )
     return bd.Solid.make_box(2 * hx, depth, 2 * hz, bd.Plane(origin=(-hx, -depth / 2, z_mm - hz)))
 
 

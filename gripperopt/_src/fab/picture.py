@@ -9,8 +9,12 @@ import numpy as np
 
 from .parts import Parts, posed
 
-COLOURS = {"palm": (0.55, 0.57, 0.62), "phalanx1": (0.85, 0.35, 0.3), "phalanx2": (0.9, 0.55, 0.3),
-           "phalanx3": (0.95, 0.75, 0.35)}
+COLOURS = {
+    "palm": (0.55, 0.57, 0.62),
+    "phalanx1": (0.85, 0.35, 0.3),
+    "phalanx2": (0.9, 0.55, 0.3),
+    "phalanx3": (0.95, 0.75, 0.35),
+}
 LIGHT = np.array([0.3, -1.0, 0.6]) / np.linalg.norm([0.3, -1.0, 0.6])
 
 
@@ -35,8 +39,9 @@ def _draw(ax, shapes: dict, title: str, obj=None) -> list[float]:
     allpts = np.vstack(polys)
     ext = [allpts[:, 0].min(), allpts[:, 0].max(), allpts[:, 1].min(), allpts[:, 1].max()]
     order = np.argsort(-np.array(depth))  # far first
-    ax.add_collection(PolyCollection([polys[k] for k in order], facecolors=[colours[k] for k in order],
-                                     edgecolors="none"))
+    ax.add_collection(
+        PolyCollection([polys[k] for k in order], facecolors=[colours[k] for k in order], edgecolors="none")
+    )
     if obj is not None:
         round_, z, (half_w, half_h) = obj
         if round_:
@@ -46,8 +51,9 @@ def _draw(ax, shapes: dict, title: str, obj=None) -> list[float]:
         else:
             from matplotlib.patches import Rectangle
 
-            ax.add_patch(Rectangle((-half_w, z - half_h), 2 * half_w, 2 * half_h, fill=False,
-                                   ec=(0.2, 0.45, 0.85), lw=1.5))
+            ax.add_patch(
+                Rectangle((-half_w, z - half_h), 2 * half_w, 2 * half_h, fill=False, ec=(0.2, 0.45, 0.85), lw=1.5)
+            )
         ext = [min(ext[0], -half_w), max(ext[1], half_w), min(ext[2], z - half_h), max(ext[3], z + half_h)]
     ax.set_title(title, fontsize=10)
     ax.set_aspect("equal")
@@ -66,8 +72,10 @@ def assembly_png(parts: Parts, q_grasp, grasp_name: str, obj=None) -> bytes:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 5.2), dpi=130)
-    lims = [_draw(axes[0], posed(parts, (0.0, 0.0, 0.0)), "assembly at rest"),
-            _draw(axes[1], posed(parts, q_grasp), f"at the {grasp_name} grasp's settled angles", obj)]
+    lims = [
+        _draw(axes[0], posed(parts, (0.0, 0.0, 0.0)), "assembly at rest"),
+        _draw(axes[1], posed(parts, q_grasp), f"at the {grasp_name} grasp's settled angles", obj),
+    ]
     x0, x1 = min(lim[0] for lim in lims), max(lim[1] for lim in lims)
     z0, z1 = min(lim[2] for lim in lims), max(lim[3] for lim in lims)
     for ax in axes:

@@ -48,7 +48,9 @@ LIMITS: dict[str, tuple[float, float, str]] = {
 }
 
 
-def settings_from_dict(data: Mapping[str, Any], *, where: str = "[fabrication]", also: tuple[str, ...] = ()) -> FabSettings:
+def settings_from_dict(
+    data: Mapping[str, Any], *, where: str = "[fabrication]", also: tuple[str, ...] = ()
+) -> FabSettings:
     """Settings from a mapping (a TOML table); unknown keys, non-numbers and values outside
     :data:`LIMITS` raise :class:`FabricationError` naming the field, the value and what is allowed."""
     if not isinstance(data, Mapping):
@@ -56,13 +58,19 @@ def settings_from_dict(data: Mapping[str, Any], *, where: str = "[fabrication]",
     values = {}
     for key, value in data.items():
         if key not in LIMITS:
-            raise FabricationError(f"{where} {key} is not a setting; allowed: {', '.join(also + tuple(LIMITS))}",
-                                   setting=key)
+            raise FabricationError(
+                f"{where} {key} is not a setting; allowed: {', '.join(also + tuple(LIMITS))}", setting=key
+            )
         lo, hi, _ = LIMITS[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                or not lo <= value <= hi:
-            raise FabricationError(f"{key} = {value!r} is not allowed; it must be a number in [{lo:g}, {hi:g}] mm",
-                                   setting=key)
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+            or not lo <= value <= hi
+        ):
+            raise FabricationError(
+                f"{key} = {value!r} is not allowed; it must be a number in [{lo:g}, {hi:g}] mm", setting=key
+            )
         values[key] = float(value)
     return FabSettings(**values)
 
@@ -80,8 +88,10 @@ def load_settings(path: str | Path) -> FabSettings:
     if table is None:
         raise FabricationError(f"--config '{path}' has no [fabrication] table; allowed keys in it: {', '.join(LIMITS)}")
     try:  # a run file's switch for the optimiser (buildable.py) is no manufacturing setting
-        return settings_from_dict({k: v for k, v in table.items() if k != "buildable"} if isinstance(table, Mapping)
-                                  else table, also=("buildable",))
+        return settings_from_dict(
+            {k: v for k, v in table.items() if k != "buildable"} if isinstance(table, Mapping) else table,
+            also=("buildable",),
+        )
     except FabricationError as e:
         e.flag = f"--config {path} [fabrication]"
         raise

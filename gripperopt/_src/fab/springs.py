@@ -28,8 +28,7 @@ SUT_A = 2211e6  # Pa mm^m (music wire, Shigley Table 10-4)
 SUT_M = 0.145
 BENDING_SHARE = 0.78  # allowed bending stress of a torsion spring / S_ut (Shigley Table 10-6)
 # Music wire sizes a hobbyist can buy (mm)
-WIRE_MM = (0.10, 0.12, 0.15, 0.18, 0.20, 0.25, 0.30, 0.35, 0.40, 0.45, 0.50, 0.55, 0.60, 0.70, 0.80, 0.90, 1.00,
-           1.20)
+WIRE_MM = (0.10, 0.12, 0.15, 0.18, 0.20, 0.25, 0.30, 0.35, 0.40, 0.45, 0.50, 0.55, 0.60, 0.70, 0.80, 0.90, 1.00, 1.20)
 N_MIN = 1.5  # active coils
 N_STEP = 0.25  # coils are wound to a quarter turn
 INDEX_RANGE = (4.0, 20.0)
@@ -40,7 +39,7 @@ RATE_TOLERANCE = 0.02  # a spring within 2 % of the stiffness counts as realisin
 
 def torsion_rate(d: float, D: float, n: float, E: float = E_MUSIC_WIRE) -> float:
     """k = E d^4 / (64 D n), N·m/rad, for d, D in m."""
-    return E * d ** 4 / (64.0 * D * n)
+    return E * d**4 / (64.0 * D * n)
 
 
 def wahl_inner(C: float) -> float:
@@ -49,7 +48,7 @@ def wahl_inner(C: float) -> float:
 
 def bending_stress(M: float, d: float, D: float) -> float:
     """Pa at the inner fibre, M in N·m, d and D in m."""
-    return wahl_inner(D / d) * 32.0 * M / (math.pi * d ** 3)
+    return wahl_inner(D / d) * 32.0 * M / (math.pi * d**3)
 
 
 def stress_limit(d: float) -> float:
@@ -89,7 +88,7 @@ class SpringRow:
 _WIRE = np.array(WIRE_MM)
 _W4 = (_WIRE * 1e-3) ** 4  # per wire: d^4 (m), d^3 (m) and the stress limit / pi (Pa), each wire once
 _W3 = (_WIRE * 1e-3) ** 3
-_LIMIT = BENDING_SHARE * SUT_A / _WIRE ** SUT_M
+_LIMIT = BENDING_SHARE * SUT_A / _WIRE**SUT_M
 _GRID = np.arange(25.0)  # coil diameters per wire: np.linspace(D_lo, D_hi, 25), its arithmetic
 
 
@@ -108,8 +107,14 @@ def _best_many(S, theta, R_mm, bore_mm: float, leg_mm) -> list[Spring | None]:
     C = D / d
     n = np.maximum(N_STEP, np.round(E_MUSIC_WIRE * w4 / (64.0 * (D * 1e-3)) / S / N_STEP) * N_STEP)
     loaded_inner = D * n / (n + theta / (2 * math.pi)) - d
-    ok = ((D_hi >= D_lo) & (C >= INDEX_RANGE[0]) & (C <= INDEX_RANGE[1]) & (n >= N_MIN)
-          & ((n + 1) * d <= SPRING_BODY_MAX) & (loaded_inner >= bore_mm))
+    ok = (
+        (D_hi >= D_lo)
+        & (C >= INDEX_RANGE[0])
+        & (C <= INDEX_RANGE[1])
+        & (n >= N_MIN)
+        & ((n + 1) * d <= SPRING_BODY_MAX)
+        & (loaded_inner >= bore_mm)
+    )
     k = E_MUSIC_WIRE * w4 / (64.0 * (D * 1e-3) * n)
     err = np.abs((k - S) / S)
     wahl = (4 * C * C - C - 1) / (4 * C * (C - 1))
@@ -135,9 +140,20 @@ def _best_many(S, theta, R_mm, bore_mm: float, leg_mm) -> list[Spring | None]:
         dd, DD, nn = float(d[r, i]), float(D[r, i]), float(n[r, i])
         Sr, th = float(S[r, 0, 0]), float(theta[r, 0, 0])
         kk = torsion_rate(dd * 1e-3, DD * 1e-3, nn)
-        out.append(Spring(wire_mm=dd, coil_mm=DD, coils=nn, leg_mm=float(leg_mm[r]), rate=kk, rate_error=(kk - Sr) / Sr,
-                          stress_mpa=bending_stress(kk * th, dd * 1e-3, DD * 1e-3) / 1e6,
-                          limit_mpa=stress_limit(dd * 1e-3) / 1e6, outer_mm=DD + dd, body_mm=(nn + 1) * dd))
+        out.append(
+            Spring(
+                wire_mm=dd,
+                coil_mm=DD,
+                coils=nn,
+                leg_mm=float(leg_mm[r]),
+                rate=kk,
+                rate_error=(kk - Sr) / Sr,
+                stress_mpa=bending_stress(kk * th, dd * 1e-3, DD * 1e-3) / 1e6,
+                limit_mpa=stress_limit(dd * 1e-3) / 1e6,
+                outer_mm=DD + dd,
+                body_mm=(nn + 1) * dd,
+            )
+        )
     return out
 
 
@@ -184,17 +200,32 @@ def fit_springs(S, theta, R_mm, bore_mm: float, leg_mm) -> list[Fit]:
             continue
         rng = rate_range(Rr, bore_mm)
         if rng is None:
-            out.append(Fit(None, ("no-fit",), f"no music-wire spring fits R = {Rr:.1f} mm around a {bore_mm:.1f} mm bore",
-                           1.0))
+            out.append(
+                Fit(None, ("no-fit",), f"no music-wire spring fits R = {Rr:.1f} mm around a {bore_mm:.1f} mm bore", 1.0)
+            )
             continue
         soft, stiff = rng[0] * (1 - RATE_TOLERANCE), rng[1] * (1 + RATE_TOLERANCE)
         if Sr < soft:
-            out.append(Fit(None, ("too-soft",), (f"S is below the softest spring that fits ({rng[0]:.3g} N·m/rad): "
-                                                 "use a longer spring outside the joint, or an elastic band"),
-                           (soft - Sr) / soft))
+            out.append(
+                Fit(
+                    None,
+                    ("too-soft",),
+                    (
+                        f"S is below the softest spring that fits ({rng[0]:.3g} N·m/rad): "
+                        "use a longer spring outside the joint, or an elastic band"
+                    ),
+                    (soft - Sr) / soft,
+                )
+            )
         elif Sr > stiff:
-            out.append(Fit(None, ("too-stiff",), f"S is above the stiffest spring that fits ({rng[1]:.3g} N·m/rad)",
-                           Sr / stiff - 1.0))
+            out.append(
+                Fit(
+                    None,
+                    ("too-stiff",),
+                    f"S is above the stiffest spring that fits ({rng[1]:.3g} N·m/rad)",
+                    Sr / stiff - 1.0,
+                )
+            )
         else:
             out.append(None)
             todo.append(r)
@@ -207,7 +238,9 @@ def fit_springs(S, theta, R_mm, bore_mm: float, leg_mm) -> list[Fit]:
 
 def _fit_of(best: Spring | None) -> Fit:
     if best is None:
-        return Fit(None, ("no-fit",), "no spring of the catalogue meets the coil, index and body-length limits here", 1.0)
+        return Fit(
+            None, ("no-fit",), "no spring of the catalogue meets the coil, index and body-length limits here", 1.0
+        )
     flags, violation = [], 0.0
     if abs(best.rate_error) > RATE_TOLERANCE:
         flags.append("rate")
@@ -215,9 +248,17 @@ def _fit_of(best: Spring | None) -> Fit:
     if best.stress_mpa > best.limit_mpa:
         flags.append("stress")
         violation += best.stress_mpa / best.limit_mpa - 1.0
-    note = "" if not flags else "; ".join(
-        {"rate": f"nearest rate is {100 * best.rate_error:+.1f} %",
-         "stress": f"stress {best.stress_mpa:.0f} MPa over the limit {best.limit_mpa:.0f} MPa"}[f] for f in flags)
+    note = (
+        ""
+        if not flags
+        else "; ".join(
+            {
+                "rate": f"nearest rate is {100 * best.rate_error:+.1f} %",
+                "stress": f"stress {best.stress_mpa:.0f} MPa over the limit {best.limit_mpa:.0f} MPa",
+            }[f]
+            for f in flags
+        )
+    )
     return Fit(best, tuple(flags), note, violation)
 
 
@@ -226,7 +267,9 @@ def fit_spring(S: float, theta: float, R_mm: float, bore_mm: float, leg_mm: floa
     return fit_springs([S], [theta], [R_mm], bore_mm, [leg_mm])[0]
 
 
-def choose_spring(S: float, theta: float, R_mm: float, bore_mm: float, leg_mm: float) -> tuple[Spring | None, tuple[str, ...], str]:
+def choose_spring(
+    S: float, theta: float, R_mm: float, bore_mm: float, leg_mm: float
+) -> tuple[Spring | None, tuple[str, ...], str]:
     """The spring for stiffness S (N·m/rad) deflected to theta (rad) on a joint of radius R_mm:
     (spring or None, flags, note). Flags: 'no-fit' (no catalogue spring fits the joint at all),
     'too-soft' (S below the softest spring that fits), 'too-stiff' (above the stiffest),
@@ -257,15 +300,18 @@ def spring_rows(design, task, grasps: dict, radii_mm, leg_mm, bore_mm: float) ->
         sets.setdefault("S" if design.mode == "fixed" else g.object.stiffness, []).append(g.name)
 
     def largest(names, j):
-        angles = [(abs(float(grasps[n].q[1][j])), n) for n in names if n in grasps and
-                  math.isfinite(float(grasps[n].q[1][j]))]
+        angles = [
+            (abs(float(grasps[n].q[1][j])), n) for n in names if n in grasps and math.isfinite(float(grasps[n].q[1][j]))
+        ]
         return max(angles) if angles else (0.0, names[0] if names else "-")
 
     plan = []  # (joint, label, S, grasp names, note, seat)
     for j in range(3):
         S_of = {key: design.stiffness(None if key == "S" else key)[j] for key in sets}
         base = min(S_of.values())
-        springs_j = [("S" if design.mode == "fixed" else "base", base, [n for names in sets.values() for n in names], "")]
+        springs_j = [
+            ("S" if design.mode == "fixed" else "base", base, [n for names in sets.values() for n in names], "")
+        ]
         if design.mode == "variable":
             for key, names in sets.items():
                 extra = S_of[key] - base
@@ -273,23 +319,58 @@ def spring_rows(design, task, grasps: dict, radii_mm, leg_mm, bore_mm: float) ->
                     springs_j.append((f"lock {key}", extra, names, f"engaged for {key} = {S_of[key]:g}"))
         plan += [(j, *row, seat) for seat, row in enumerate(springs_j)]
     angles = [largest(names, j) for j, _, _, names, _, _ in plan]
-    fits = fit_springs([p[2] for p in plan], [a for a, _ in angles], [radii_mm[p[0]] for p in plan], bore_mm,
-                       [leg_mm[p[0]] for p in plan])
+    fits = fit_springs(
+        [p[2] for p in plan],
+        [a for a, _ in angles],
+        [radii_mm[p[0]] for p in plan],
+        bore_mm,
+        [leg_mm[p[0]] for p in plan],
+    )
     rows = []
     for (j, label, S, _, note, seat), (angle, name), f in zip(plan, angles, fits):
         flags, text, violation = f.flags, "; ".join(t for t in (note, f.note) if t), f.violation
         if seat >= SEATS:
             flags, violation = flags + ("no-seat",), violation + 1.0
             text = "; ".join(t for t in (text, f"a joint has {SEATS} spring seats") if t)
-        rows.append(SpringRow(joint=j + 1, stiffness_set=label, grasp=name, S=S, angle_deg=math.degrees(angle),
-                              torque=S * angle, radius_mm=radii_mm[j], spring=f.spring, flags=flags, note=text,
-                              violation=violation))
+        rows.append(
+            SpringRow(
+                joint=j + 1,
+                stiffness_set=label,
+                grasp=name,
+                S=S,
+                angle_deg=math.degrees(angle),
+                torque=S * angle,
+                radius_mm=radii_mm[j],
+                spring=f.spring,
+                flags=flags,
+                note=text,
+                violation=violation,
+            )
+        )
     return rows
 
 
-SHEET_FIELDS = ("joint", "set", "grasp", "S_Nm_per_rad", "angle_deg", "torque_Nmm", "R_mm", "wire_d_mm", "coil_D_mm",
-                "active_coils", "leg_mm", "rate_Nm_per_rad", "rate_error_pct", "outer_mm", "body_mm", "stress_MPa",
-                "limit_MPa", "flags", "note")
+SHEET_FIELDS = (
+    "joint",
+    "set",
+    "grasp",
+    "S_Nm_per_rad",
+    "angle_deg",
+    "torque_Nmm",
+    "R_mm",
+    "wire_d_mm",
+    "coil_D_mm",
+    "active_coils",
+    "leg_mm",
+    "rate_Nm_per_rad",
+    "rate_error_pct",
+    "outer_mm",
+    "body_mm",
+    "stress_MPa",
+    "limit_MPa",
+    "flags",
+    "note",
+)
 
 
 def sheet_records(rows: list[SpringRow]) -> list[dict]:
@@ -297,12 +378,27 @@ def sheet_records(rows: list[SpringRow]) -> list[dict]:
     for r in rows:
         sp = r.spring
         f = lambda v, nd: "" if sp is None else round(v, nd)  # noqa: E731
-        out.append({"joint": r.joint, "set": r.stiffness_set, "grasp": r.grasp, "S_Nm_per_rad": r.S,
-                    "angle_deg": round(r.angle_deg, 2), "torque_Nmm": round(r.torque * 1e3, 3), "R_mm": round(r.radius_mm, 2),
-                    "wire_d_mm": f(sp and sp.wire_mm, 2), "coil_D_mm": f(sp and sp.coil_mm, 2),
-                    "active_coils": f(sp and sp.coils, 2), "leg_mm": f(sp and sp.leg_mm, 1),
-                    "rate_Nm_per_rad": "" if sp is None else float(f"{sp.rate:.4g}"),
-                    "rate_error_pct": f(sp and 100 * sp.rate_error, 2), "outer_mm": f(sp and sp.outer_mm, 2),
-                    "body_mm": f(sp and sp.body_mm, 2), "stress_MPa": f(sp and sp.stress_mpa, 0),
-                    "limit_MPa": f(sp and sp.limit_mpa, 0), "flags": " ".join(r.flags), "note": r.note})
+        out.append(
+            {
+                "joint": r.joint,
+                "set": r.stiffness_set,
+                "grasp": r.grasp,
+                "S_Nm_per_rad": r.S,
+                "angle_deg": round(r.angle_deg, 2),
+                "torque_Nmm": round(r.torque * 1e3, 3),
+                "R_mm": round(r.radius_mm, 2),
+                "wire_d_mm": f(sp and sp.wire_mm, 2),
+                "coil_D_mm": f(sp and sp.coil_mm, 2),
+                "active_coils": f(sp and sp.coils, 2),
+                "leg_mm": f(sp and sp.leg_mm, 1),
+                "rate_Nm_per_rad": "" if sp is None else float(f"{sp.rate:.4g}"),
+                "rate_error_pct": f(sp and 100 * sp.rate_error, 2),
+                "outer_mm": f(sp and sp.outer_mm, 2),
+                "body_mm": f(sp and sp.body_mm, 2),
+                "stress_MPa": f(sp and sp.stress_mpa, 0),
+                "limit_MPa": f(sp and sp.limit_mpa, 0),
+                "flags": " ".join(r.flags),
+                "note": r.note,
+            }
+        )
     return out

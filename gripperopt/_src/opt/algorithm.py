@@ -34,11 +34,27 @@ from pymoo.operators.survival.rank_and_crowding import RankAndCrowding
 from ..sim.task import paper_task
 from .problem import PENALTY, free_mask
 from .selection import force_sum
+
 # the settings and the presets are data, without pymoo (the CLI's help reads them): algorithm_settings.py
-from .algorithm_settings import (CONSTRAINT_HANDLINGS, CROWDING_FUNCS, DEFAULT_PRESET, INITIAL_POPULATIONS,  # noqa: F401
-                                 MODE_BUDGETS, PRESETS, SELECTIONS, STANDARD, UNIQUE_CHECKS, AlgorithmSettings,
-                                 BOOLS, CHOICES, FLOAT_RANGE, INT_MIN, SettingsError)
+from .algorithm_settings import (  # re-exported: the names optimize.py and the CLI import from here
+    CONSTRAINT_HANDLINGS,  # noqa: F401
+    CROWDING_FUNCS,  # noqa: F401
+    DEFAULT_PRESET,  # noqa: F401
+    INITIAL_POPULATIONS,  # noqa: F401
+    MODE_BUDGETS,  # noqa: F401
+    PRESETS,  # noqa: F401
+    SELECTIONS,  # noqa: F401
+    STANDARD,  # noqa: F401
+    UNIQUE_CHECKS,  # noqa: F401
+    AlgorithmSettings,
+    BOOLS,  # noqa: F401
+    CHOICES,  # noqa: F401
+    FLOAT_RANGE,  # noqa: F401
+    INT_MIN,  # noqa: F401
+    SettingsError,  # noqa: F401
+)
 from .deferred_checks import CheckSurvivors
+
 
 class AtLeastOnePM(PM):
     """Polynomial mutation that changes at least one variable of every offspring.
@@ -118,8 +134,16 @@ class EpsilonRankAndCrowding(RankAndCrowding):
     the initial population.
     """
 
-    def __init__(self, *, crowding_func: str, eps_until: float, n_gen: int, eps_power: float = 1.0,
-                 elite_share: float = 0.0, decision_crowding: float = 0.0):
+    def __init__(
+        self,
+        *,
+        crowding_func: str,
+        eps_until: float,
+        n_gen: int,
+        eps_power: float = 1.0,
+        elite_share: float = 0.0,
+        decision_crowding: float = 0.0,
+    ):
         super().__init__(crowding_func=crowding_func)
         self.eps_until = float(eps_until)
         self.eps_power = float(eps_power)
@@ -144,15 +168,25 @@ class EpsilonRankAndCrowding(RankAndCrowding):
         n_survive = min(len(pop) if n_survive is None else n_survive, len(pop))
         elite = self._elite(problem, pop, cv, eps, n_survive)
         if len(elite) == 0:
-            return self._survive(problem, pop, cv, eps, n_survive, *args, algorithm=algorithm,
-                                 random_state=random_state, **kwargs)
+            return self._survive(
+                problem, pop, cv, eps, n_survive, *args, algorithm=algorithm, random_state=random_state, **kwargs
+            )
         rest = np.setdiff1d(np.arange(len(pop)), elite)
         kept = pop[elite]
         kept.set(rank=0, crowding=np.inf)
         if n_survive - len(elite) <= 0 or len(rest) == 0:
             return kept
-        others = self._survive(problem, pop[rest], cv[rest], eps, n_survive - len(elite), *args,
-                               algorithm=algorithm, random_state=random_state, **kwargs)
+        others = self._survive(
+            problem,
+            pop[rest],
+            cv[rest],
+            eps,
+            n_survive - len(elite),
+            *args,
+            algorithm=algorithm,
+            random_state=random_state,
+            **kwargs,
+        )
         return Population.merge(kept, others)
 
     def _elite(self, problem, pop, cv, eps, n_survive) -> np.ndarray:
@@ -163,10 +197,10 @@ class EpsilonRankAndCrowding(RankAndCrowding):
             return np.empty(0, dtype=int)
         task = getattr(problem, "task", None) or paper_task()  # a plain pymoo Problem: the paper's task
         F = pop.get("F")
-        total = force_sum(F[:, :len(task.objective_names)], task)
+        total = force_sum(F[:, : len(task.objective_names)], task)
         total = np.where((cv <= eps) & np.isfinite(total) & (total < PENALTY), total, np.inf)
         order = np.argsort(total, kind="stable")
-        return order[:min(k, int(np.isfinite(total).sum()))]
+        return order[: min(k, int(np.isfinite(total).sum()))]
 
     def _do(self, problem, pop, *args, random_state=None, n_survive=None, **kwargs):
         weight = self.decision_crowding
@@ -189,15 +223,23 @@ class EpsilonRankAndCrowding(RankAndCrowding):
 
     def _survive(self, problem, pop, cv, eps, n_survive, *args, algorithm=None, random_state=None, **kwargs):
         if eps <= 0.0:
-            return super().do(problem, pop, *args, n_survive=n_survive, algorithm=algorithm,
-                              random_state=random_state, **kwargs)
+            return super().do(
+                problem, pop, *args, n_survive=n_survive, algorithm=algorithm, random_state=random_state, **kwargs
+            )
         ok = np.flatnonzero(cv <= eps)
         rest = np.setdiff1d(np.arange(len(pop)), ok)
         rest = rest[np.argsort(cv[rest], kind="stable")]
         survivors = Population()
         if len(ok):
-            survivors = self._do(problem, pop[ok], *args, n_survive=min(len(ok), n_survive),
-                                 random_state=random_state, algorithm=algorithm, **kwargs)
+            survivors = self._do(
+                problem,
+                pop[ok],
+                *args,
+                n_survive=min(len(ok), n_survive),
+                random_state=random_state,
+                algorithm=algorithm,
+                **kwargs,
+            )
         n_left = n_survive - len(survivors)
         if n_left > 0:
             survivors = Population.merge(survivors, pop[rest[:n_left]])
@@ -239,16 +281,21 @@ def make_algorithm(settings: AlgorithmSettings) -> NSGA2:
     # (the settings are valid: AlgorithmSettings checks itself when made)
     if settings.constraint_handling == "epsilon" or settings.elite_share > 0 or settings.decision_crowding > 0:
         eps_until = settings.eps_until if settings.constraint_handling == "epsilon" else 0.0
-        survival = EpsilonRankAndCrowding(crowding_func=settings.crowding_func, eps_until=eps_until,
-                                          n_gen=settings.n_gen, eps_power=settings.eps_power,
-                                          elite_share=settings.elite_share,
-                                          decision_crowding=settings.decision_crowding)
+        survival = EpsilonRankAndCrowding(
+            crowding_func=settings.crowding_func,
+            eps_until=eps_until,
+            n_gen=settings.n_gen,
+            eps_power=settings.eps_power,
+            elite_share=settings.elite_share,
+            decision_crowding=settings.decision_crowding,
+        )
     else:
         survival = RankAndCrowding(crowding_func=settings.crowding_func)
     if settings.unique_check == "survivors":
         survival = CheckSurvivors(survival)
-    selection = (RandomSelection() if settings.selection == "random"
-                 else TournamentSelection(func_comp=binary_tournament))
+    selection = (
+        RandomSelection() if settings.selection == "random" else TournamentSelection(func_comp=binary_tournament)
+    )
     return NSGA2(
         pop_size=settings.pop_size,
         n_offsprings=settings.pop_size,

@@ -21,11 +21,26 @@ UNIQUE_CHECKS = ("all", "survivors")
 # What each setting may be, in one place (AlgorithmSettings checks itself against it): an integer
 # with its least value, a number with its closed range, one of a list of names, or true/false.
 INT_MIN = {"pop_size": 4, "n_gen": 1, "polish_evaluations": 0, "polish_restarts": 0}
-FLOAT_RANGE = {"sbx_prob": (0.0, 1.0), "sbx_prob_var": (0.0, 1.0), "sbx_eta": (1e-9, 1e3), "pm_eta": (1e-9, 1e3),
-               "pm_prob_var": (0.0, 1.0), "eps_until": (0.0, 1.0), "eps_power": (0.1, 20.0), "elite_share": (0.0, 0.5),
-               "stiffness_base": (1.0, 1e6), "decision_crowding": (0.0, 100.0), "polish_sigma": (1e-6, 1.0)}
-CHOICES = {"crowding_func": CROWDING_FUNCS, "selection": SELECTIONS, "constraint_handling": CONSTRAINT_HANDLINGS,
-           "initial_population": INITIAL_POPULATIONS, "unique_check": UNIQUE_CHECKS}
+FLOAT_RANGE = {
+    "sbx_prob": (0.0, 1.0),
+    "sbx_prob_var": (0.0, 1.0),
+    "sbx_eta": (1e-9, 1e3),
+    "pm_eta": (1e-9, 1e3),
+    "pm_prob_var": (0.0, 1.0),
+    "eps_until": (0.0, 1.0),
+    "eps_power": (0.1, 20.0),
+    "elite_share": (0.0, 0.5),
+    "stiffness_base": (1.0, 1e6),
+    "decision_crowding": (0.0, 100.0),
+    "polish_sigma": (1e-6, 1.0),
+}
+CHOICES = {
+    "crowding_func": CROWDING_FUNCS,
+    "selection": SELECTIONS,
+    "constraint_handling": CONSTRAINT_HANDLINGS,
+    "initial_population": INITIAL_POPULATIONS,
+    "unique_check": UNIQUE_CHECKS,
+}
 BOOLS = ("eliminate_duplicates",)
 
 
@@ -95,15 +110,25 @@ class AlgorithmSettings:
             if name in INT_MIN:
                 error = _int_error(name, v, INT_MIN[name])
             elif name == "polish_popsize":
-                error = None if v == 0 and not isinstance(v, bool) else _int_error(name, v, 2, "0 (CMA-ES's default) or ")
+                error = (
+                    None if v == 0 and not isinstance(v, bool) else _int_error(name, v, 2, "0 (CMA-ES's default) or ")
+                )
             elif name in FLOAT_RANGE:
                 error = None if name == "pm_prob_var" and v is None else _float_error(name, v, *FLOAT_RANGE[name])
             elif name in CHOICES:
-                error = None if v in CHOICES[name] else SettingsError(
-                    f"{name} = {v!r} is not known; allowed: {', '.join(CHOICES[name])}", setting=name)
+                error = (
+                    None
+                    if v in CHOICES[name]
+                    else SettingsError(
+                        f"{name} = {v!r} is not known; allowed: {', '.join(CHOICES[name])}", setting=name
+                    )
+                )
             elif name in BOOLS:
-                error = None if isinstance(v, bool) else SettingsError(
-                    f"{name} = {v!r} is not allowed; it must be true or false", setting=name)
+                error = (
+                    None
+                    if isinstance(v, bool)
+                    else SettingsError(f"{name} = {v!r} is not allowed; it must be true or false", setting=name)
+                )
             else:  # pragma: no cover - every field is in one of the tables (test_every_setting_is_checked)
                 raise KeyError(name)
             if error is not None:
@@ -146,19 +171,29 @@ PRESETS: dict[str, AlgorithmSettings] = {
     # the optimiser's range maps onto [0, 0.061] N·m/rad, where the good designs' stiffnesses lie;
     # problem.py): at 160 x 100 over seeds 1-5 the median best f1 + f2 fell from 17.33 to 12.49 N
     # (fixed) and from 12.18 to 10.48 N (variable) (docs/optimisation.md)
-    "epsilon-cp4-log-stiffness": AlgorithmSettings(constraint_handling="epsilon", eps_until=0.8, eps_power=4.0,
-                                                   stiffness_base=1000.0),
+    "epsilon-cp4-log-stiffness": AlgorithmSettings(
+        constraint_handling="epsilon", eps_until=0.8, eps_power=4.0, stiffness_base=1000.0
+    ),
     # the README's main job: "epsilon-cp4-log-stiffness" at 160 x 100 = 16 000 evaluations per mode,
     # about 5 minutes for both modes on 2 cores
-    DEFAULT_PRESET: AlgorithmSettings(pop_size=160, n_gen=100, constraint_handling="epsilon", eps_until=0.8,
-                               eps_power=4.0, stiffness_base=1000.0),
+    DEFAULT_PRESET: AlgorithmSettings(
+        pop_size=160, n_gen=100, constraint_handling="epsilon", eps_until=0.8, eps_power=4.0, stiffness_base=1000.0
+    ),
     # the preset whose answer holds across seeds (issue 10's criterion over 5 seeds, both modes; the
     # table in docs/optimisation.md): quick's search, uniqueness checks for the survivors only, a
     # larger budget per mode (MODE_BUDGETS; pop_size and n_gen here are the fixed mode's) and a
     # CMA-ES polish of 4,000 evaluations in two legs
-    STANDARD: AlgorithmSettings(pop_size=240, n_gen=150, constraint_handling="epsilon", eps_until=0.8,
-                                eps_power=4.0, stiffness_base=1000.0, unique_check="survivors",
-                                polish_evaluations=4000, polish_restarts=1),
+    STANDARD: AlgorithmSettings(
+        pop_size=240,
+        n_gen=150,
+        constraint_handling="epsilon",
+        eps_until=0.8,
+        eps_power=4.0,
+        stiffness_base=1000.0,
+        unique_check="survivors",
+        polish_evaluations=4000,
+        polish_restarts=1,
+    ),
 }
 
 
@@ -177,7 +212,7 @@ PRESET_NOTES: dict[str, str] = {
     "epsilon-cp4-log-stiffness": "epsilon-cp4, stiffness searched on a log scale",
     DEFAULT_PRESET: "epsilon-cp4-log-stiffness at a small budget, minutes on 2 cores",
     STANDARD: "quick's search, survivors-only uniqueness checks and a 4,000-evaluation polish; over 5 seeds "
-              "both modes' answers hold (issue 10's criterion); 8-10 minutes per seed for both modes on 2 cores",
+    "both modes' answers hold (issue 10's criterion); 8-10 minutes per seed for both modes on 2 cores",
 }
 assert list(PRESET_NOTES) == list(PRESETS), "every preset has its note"
 
@@ -199,6 +234,24 @@ def preset_help() -> str:
     return f"{', '.join(items[:-1])} or {items[-1]}; default: {DEFAULT_PRESET}"
 
 
-__all__ = ["BOOLS", "CHOICES", "FLOAT_RANGE", "INT_MIN", "SettingsError", "CONSTRAINT_HANDLINGS", "CROWDING_FUNCS", "DEFAULT_PRESET", "INITIAL_POPULATIONS", "MODE_BUDGETS", "POLISH_FIELDS",
-           "PRESETS", "PRESET_NOTES", "SELECTIONS", "STANDARD", "UNIQUE_CHECKS", "AlgorithmSettings", "mode_budget",
-           "preset_help"]
+__all__ = [
+    "BOOLS",
+    "CHOICES",
+    "FLOAT_RANGE",
+    "INT_MIN",
+    "SettingsError",
+    "CONSTRAINT_HANDLINGS",
+    "CROWDING_FUNCS",
+    "DEFAULT_PRESET",
+    "INITIAL_POPULATIONS",
+    "MODE_BUDGETS",
+    "POLISH_FIELDS",
+    "PRESETS",
+    "PRESET_NOTES",
+    "SELECTIONS",
+    "STANDARD",
+    "UNIQUE_CHECKS",
+    "AlgorithmSettings",
+    "mode_budget",
+    "preset_help",
+]

@@ -43,8 +43,9 @@ class CheckpointError(RuntimeError):
     """An algorithm state that :func:`capture` cannot store, or a stored one that does not fit."""
 
 
-def capture(algorithm, *, generation: int, elapsed_s: float, evaluations: int,
-            np_random_state: tuple | None = None) -> dict[str, Any]:
+def capture(
+    algorithm, *, generation: int, elapsed_s: float, evaluations: int, np_random_state: tuple | None = None
+) -> dict[str, Any]:
     """The algorithm's state after ``generation`` as a checkpoint dict: JSON-able values and, under
     ``"members"``, one numpy array per member field (store.write_checkpoint writes it)."""
     pop = algorithm.pop
@@ -52,7 +53,9 @@ def capture(algorithm, *, generation: int, elapsed_s: float, evaluations: int,
     if extra:
         raise CheckpointError(f"the population carries data a checkpoint does not store: {', '.join(extra)}")
     if algorithm.data:
-        raise CheckpointError(f"the algorithm carries data a checkpoint does not store: {', '.join(map(str, algorithm.data))}")
+        raise CheckpointError(
+            f"the algorithm carries data a checkpoint does not store: {', '.join(map(str, algorithm.data))}"
+        )
     members = {k: np.asarray(pop.get(k)) for k in MEMBER_ARRAYS}
     for k in MEMBER_DATA:  # a member the survival added past eps by CV alone may have no rank yet
         has = np.array([k in ind.data for ind in pop], dtype=bool)
@@ -115,8 +118,13 @@ def restore(algorithm, state: dict[str, Any], rows: list[dict]) -> None:
 def from_pickled(state: dict[str, Any]) -> dict[str, Any]:
     """A checkpoint dict from the pickled state an older gripperopt wrote ({"algorithm",
     "np_random_state", "generation", "elapsed_s", "evaluations"})."""
-    return capture(state["algorithm"], generation=state["generation"], elapsed_s=state["elapsed_s"],
-                   evaluations=state["evaluations"], np_random_state=state["np_random_state"])
+    return capture(
+        state["algorithm"],
+        generation=state["generation"],
+        elapsed_s=state["elapsed_s"],
+        evaluations=state["evaluations"],
+        np_random_state=state["np_random_state"],
+    )
 
 
 def _jsonable(v):

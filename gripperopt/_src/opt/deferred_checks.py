@@ -75,9 +75,15 @@ def as_evaluated(row: dict, *, numerics: Numerics, task: Task) -> dict:
             r[f] = row[f"{name}_F_A"] if kind == "F_A" else row[f"{name}_std"]
     if failed:
         others = [c for c in task.constraint_names if not c.endswith(".norm")]
-        r["feasible"] = all(r[f"{o}_feasible"] for o in task.names) and \
-            all(not (r[constraint_column(c)] > 0) for c in others)
-        r["cv"] = float(sum(max(0.0, r[constraint_column(c)]) for c in task.constraint_names
-                            if math.isfinite(r[constraint_column(c)])))
+        r["feasible"] = all(r[f"{o}_feasible"] for o in task.names) and all(
+            not (r[constraint_column(c)] > 0) for c in others
+        )
+        r["cv"] = float(
+            sum(
+                max(0.0, r[constraint_column(c)])
+                for c in task.constraint_names
+                if math.isfinite(r[constraint_column(c)])
+            )
+        )
     r[PENDING] = ("stored", row)
     return r

@@ -88,10 +88,19 @@ _RUNNER_KEYS = {"workers", "scheduler"}  # where to evaluate; results do not dep
 _IGNORED_KEYS = {"created", "runner", "versions", "machine", "penalty", "generation_meaning"}  # written by a run
 
 
-def make_config(*, mode: str, preset: str = DEFAULT_PRESET, pop_size: int | None = None, n_gen: int | None = None,
-                seed: int | None = None, algorithm: Mapping[str, Any] | None = None,
-                physics: Mapping[str, Any] | None = None, task: Task | None = None,
-                robustness: Mapping[str, Any] | None = None, fabrication: Mapping[str, Any] | None = None) -> RunConfig:
+def make_config(
+    *,
+    mode: str,
+    preset: str = DEFAULT_PRESET,
+    pop_size: int | None = None,
+    n_gen: int | None = None,
+    seed: int | None = None,
+    algorithm: Mapping[str, Any] | None = None,
+    physics: Mapping[str, Any] | None = None,
+    task: Task | None = None,
+    robustness: Mapping[str, Any] | None = None,
+    fabrication: Mapping[str, Any] | None = None,
+) -> RunConfig:
     """A checked :class:`RunConfig`; raises :class:`ConfigError` (one line). ``robustness`` is the
     [robustness] table (robust.py; None or samples 0: off); ``fabrication`` the [fabrication] table
     (``buildable = true`` and the manufacturing settings: the task then carries fab/buildable.py's
@@ -116,14 +125,27 @@ def make_config(*, mode: str, preset: str = DEFAULT_PRESET, pop_size: int | None
         settings = AlgorithmSettings(**alg)
     except SettingsError as e:
         raise ConfigError(str(e), setting=e.setting) from None
-    if alg["initial_population"] == "feasible-designs" and task is not None and isinstance(task, Task) and \
-            [p.name for p in parameters(mode, task)] != [p.name for p in parameters(mode)]:
-        raise ConfigError(f"initial_population = 'feasible-designs' is not allowed for the task '{task.name}': the "
-                          f"shipped designs have the paper's parameters; allowed: random", setting="initial_population")
-    if alg["polish_restarts"] and alg["polish_evaluations"] and \
-            alg["polish_restarts"] + 1 > polish.steps(settings, int(free_mask(mode, task).sum())):
-        raise ConfigError(f"polish_restarts = {alg['polish_restarts']!r} is not allowed for polish_evaluations = "
-                          f"{alg['polish_evaluations']}; it must leave every leg one step at least", setting="polish_restarts")
+    if (
+        alg["initial_population"] == "feasible-designs"
+        and task is not None
+        and isinstance(task, Task)
+        and [p.name for p in parameters(mode, task)] != [p.name for p in parameters(mode)]
+    ):
+        raise ConfigError(
+            f"initial_population = 'feasible-designs' is not allowed for the task '{task.name}': the "
+            f"shipped designs have the paper's parameters; allowed: random",
+            setting="initial_population",
+        )
+    if (
+        alg["polish_restarts"]
+        and alg["polish_evaluations"]
+        and alg["polish_restarts"] + 1 > polish.steps(settings, int(free_mask(mode, task).sum()))
+    ):
+        raise ConfigError(
+            f"polish_restarts = {alg['polish_restarts']!r} is not allowed for polish_evaluations = "
+            f"{alg['polish_evaluations']}; it must leave every leg one step at least",
+            setting="polish_restarts",
+        )
     seed = 1 if seed is None else seed
     _check_int("seed", seed, 0)
     if task is not None and not isinstance(task, Task):
@@ -141,8 +163,15 @@ def make_config(*, mode: str, preset: str = DEFAULT_PRESET, pop_size: int | None
             task = dataclasses.replace(task, build=rule_from_table(fabrication))
         except FabricationError as e:
             raise ConfigError(e.message, setting=e.setting) from None
-    return RunConfig(mode=mode, preset=preset, seed=int(seed), algorithm=settings,
-                     physics=_check_physics(physics or {}), task=task, robust=robust)
+    return RunConfig(
+        mode=mode,
+        preset=preset,
+        seed=int(seed),
+        algorithm=settings,
+        physics=_check_physics(physics or {}),
+        task=task,
+        robust=robust,
+    )
 
 
 CONTACT_FRICTION_MAX = 2.0  # Coulomb mu of the object's contacts; rubber on rubber is ~1-2
@@ -161,17 +190,22 @@ def _check_physics(physics: Mapping[str, Any]) -> dict[str, Any]:
             raise ConfigError(f"physics.{k} is not a known setting; allowed: {', '.join(RUN_SETTINGS)}", setting=k)
         out[k] = v
     if out["force_norm"] not in FORCE_NORMS:
-        raise ConfigError(f"force_norm = {out['force_norm']!r} is not known; allowed: {', '.join(FORCE_NORMS)}",
-                          setting="force_norm")
+        raise ConfigError(
+            f"force_norm = {out['force_norm']!r} is not known; allowed: {', '.join(FORCE_NORMS)}", setting="force_norm"
+        )
     t = out["spring_torque_max"]
     if isinstance(t, bool) or not isinstance(t, (int, float)) or not t > 0:
-        raise ConfigError(f"spring_torque_max = {t!r} is not allowed; it must be a torque > 0 N·m (inf: no limit)",
-                          setting="spring_torque_max")
+        raise ConfigError(
+            f"spring_torque_max = {t!r} is not allowed; it must be a torque > 0 N·m (inf: no limit)",
+            setting="spring_torque_max",
+        )
     _check_float("tendon_friction", out["tendon_friction"], 0.0, 1.0)
     _check_float("contact_friction", out["contact_friction"], 0.0, CONTACT_FRICTION_MAX)
     if out["object_start"] not in OBJECT_STARTS:
-        raise ConfigError(f"object_start = {out['object_start']!r} is not known; allowed: {', '.join(OBJECT_STARTS)}",
-                          setting="object_start")
+        raise ConfigError(
+            f"object_start = {out['object_start']!r} is not known; allowed: {', '.join(OBJECT_STARTS)}",
+            setting="object_start",
+        )
     return {k: (v if k in ("force_norm", "object_start") else float(v)) for k, v in out.items()}
 
 
@@ -196,7 +230,9 @@ def read_config_file(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"--config '{path}' is not valid TOML: {e}") from None
     for k in data:
         if k not in _TOP_KEYS | _RUNNER_KEYS | _IGNORED_KEYS:
-            raise ConfigError(f"'{path}': key '{k}' is not known; allowed: {', '.join(sorted(_TOP_KEYS | _RUNNER_KEYS))}")
+            raise ConfigError(
+                f"'{path}': key '{k}' is not known; allowed: {', '.join(sorted(_TOP_KEYS | _RUNNER_KEYS))}"
+            )
     out = {k: v for k, v in data.items() if k in _TOP_KEYS | _RUNNER_KEYS}
     if "algorithm" in out and not isinstance(out["algorithm"], dict):
         raise ConfigError(f"'{path}': 'algorithm' must be a table; allowed keys: {', '.join(_ALG_FIELDS)}")
@@ -207,12 +243,14 @@ def read_config_file(path: str | Path) -> dict[str, Any]:
     if "robustness" in out and not isinstance(out["robustness"], dict):
         raise ConfigError(f"'{path}': 'robustness' must be a table; allowed keys: {', '.join(ROBUST_KEYS)}")
     if "fabrication" in out and not isinstance(out["fabrication"], dict):
-        raise ConfigError(f"'{path}': 'fabrication' must be a table (buildable = true and the settings of "
-                          "docs/fabrication.md)")
+        raise ConfigError(
+            f"'{path}': 'fabrication' must be a table (buildable = true and the settings of docs/fabrication.md)"
+        )
     if "task" in out:  # a task file, relative to the run file (a run's config.toml names its task.toml)
         if not isinstance(out["task"], str):
-            raise ConfigError(f"'{path}': task = {out['task']!r} is not allowed; it must be a task file's path",
-                              setting="task")
+            raise ConfigError(
+                f"'{path}': task = {out['task']!r} is not allowed; it must be a task file's path", setting="task"
+            )
         out["task"] = load_task(path.parent / out["task"])
     return out
 
@@ -243,9 +281,18 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
 
 def config_from_run(run: Path) -> RunConfig:
     d = store.read_config(run)  # settings a run from before them did not write come back as it had them
-    return make_config(mode=d["mode"], preset=d.get("preset", DEFAULT_PRESET), pop_size=d["pop_size"], n_gen=d["n_gen"],
-                       seed=d["seed"], algorithm=d.get("algorithm"), physics=d.get("physics"),
-                       task=store.read_task(run), robustness=d.get("robustness"), fabrication=d.get("fabrication"))
+    return make_config(
+        mode=d["mode"],
+        preset=d.get("preset", DEFAULT_PRESET),
+        pop_size=d["pop_size"],
+        n_gen=d["n_gen"],
+        seed=d["seed"],
+        algorithm=d.get("algorithm"),
+        physics=d.get("physics"),
+        task=store.read_task(run),
+        robustness=d.get("robustness"),
+        fabrication=d.get("fabrication"),
+    )
 
 
 # --------------------------------------------------------------------------------------
@@ -256,7 +303,9 @@ def config_from_run(run: Path) -> RunConfig:
 def check_out_dir(out_dir: str | Path) -> Path:
     out = Path(out_dir)
     if store.is_run(out):
-        raise ConfigError(f"--out '{out}' already holds a run; allowed: a new or empty folder (or use --resume '{out}')")
+        raise ConfigError(
+            f"--out '{out}' already holds a run; allowed: a new or empty folder (or use --resume '{out}')"
+        )
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out '{out}' is a file; allowed: a new or empty folder")
     if out.is_dir() and any(out.iterdir()):
@@ -297,8 +346,11 @@ def run_optimization(config: RunConfig, out_dir: str | Path, *, runner, progress
 
 
 def _start_and_loop(out: Path, config: RunConfig, runner, *, progress: bool, event: str = "started") -> Path:
-    store.log_event(out, f"{event}: mode {config.mode}, pop {config.pop_size} x {config.n_gen}, seed {config.seed}, "
-                         f"runner {getattr(runner, 'name', runner)}")
+    store.log_event(
+        out,
+        f"{event}: mode {config.mode}, pop {config.pop_size} x {config.n_gen}, seed {config.seed}, "
+        f"runner {getattr(runner, 'name', runner)}",
+    )
     np.random.seed(config.seed)  # pymoo 0.6.2 uses algorithm.random_state, this is belt and braces
     algorithm = _algorithm(config, runner)
     store.write_status(out, _status(config, 0, False, 0.0, 0))
@@ -307,9 +359,15 @@ def _start_and_loop(out: Path, config: RunConfig, runner, *, progress: bool, eve
 
 def _algorithm(config: RunConfig, runner):
     """The run's NSGA-II, made from its config and set up with its problem (generation 0 next)."""
-    problem = GripperProblem(config.mode, runner=runner, numerics=config.numerics, task=config.task,
-                             robust=config.robust, stiffness_base=config.algorithm.stiffness_base,
-                             defer_unique=config.algorithm.unique_check == "survivors")
+    problem = GripperProblem(
+        config.mode,
+        runner=runner,
+        numerics=config.numerics,
+        task=config.task,
+        robust=config.robust,
+        stiffness_base=config.algorithm.stiffness_base,
+        defer_unique=config.algorithm.unique_check == "survivors",
+    )
     algorithm = make_algorithm(config.algorithm)
     algorithm.setup(problem, termination=("n_gen", config.n_gen), seed=config.seed, verbose=False)
     return algorithm
@@ -323,19 +381,28 @@ def extend(out_dir: str | Path, n_gen: int) -> Path:
     info = store.open_run(out)
     _check_int("n_gen", n_gen, 1)
     if n_gen < info.n_gen:
-        raise ConfigError(f"n_gen = {n_gen} is not allowed for the run '{out}'; it must be at least its "
-                          f"n_gen = {info.n_gen} (a run can be extended, not shortened)", setting="n_gen")
+        raise ConfigError(
+            f"n_gen = {n_gen} is not allowed for the run '{out}'; it must be at least its "
+            f"n_gen = {info.n_gen} (a run can be extended, not shortened)",
+            setting="n_gen",
+        )
     if n_gen == info.n_gen:
         return out
     if info.generations_done > info.n_gen:
-        raise ConfigError(f"n_gen = {n_gen} is not allowed for the run '{out}': its polish has started (after "
-                          f"generation {info.n_gen - 1}); allowed: extend a run before its polish starts",
-                          setting="n_gen")
+        raise ConfigError(
+            f"n_gen = {n_gen} is not allowed for the run '{out}': its polish has started (after "
+            f"generation {info.n_gen - 1}); allowed: extend a run before its polish starts",
+            setting="n_gen",
+        )
     cfg = store.read_config(out)
     store.write_config(out, {**cfg, "n_gen": n_gen})
     st = info.status or store.Status()
-    store.write_status(out, _status(config_from_run(out), info.generations_done, False, float(st.elapsed_s or 0.0),
-                                    int(st.evaluations or 0)))
+    store.write_status(
+        out,
+        _status(
+            config_from_run(out), info.generations_done, False, float(st.elapsed_s or 0.0), int(st.evaluations or 0)
+        ),
+    )
     store.log_event(out, f"extended from {info.n_gen} to {n_gen} generations")
     return out
 
@@ -350,8 +417,10 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True, trust_pickle: 
     config = config_from_run(out)
     store.remove_stale_temporaries(out)  # left by a kill between a write and its os.replace
     cfg = store.read_config(out)
-    for drift in (version_drift(cfg.get("versions"), what=f"the run '{out}'"),
-                  machine_drift(cfg.get("machine"), what=f"the run '{out}'")):
+    for drift in (
+        version_drift(cfg.get("versions"), what=f"the run '{out}'"),
+        machine_drift(cfg.get("machine"), what=f"the run '{out}'"),
+    ):
         if drift and not info.finished:
             store.log_event(out, f"warning: {drift}")
             print(f"warning: {drift}", file=sys.stderr, flush=True)
@@ -370,13 +439,23 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True, trust_pickle: 
             event = f"resumed with no checkpoint, and {e}: starting again from generation 0"
         else:
             algorithm.problem.runner = runner
-            store.log_event(out, f"resumed after generation {info.generations_done} of {config.n_gen} with no "
-                                 f"checkpoint: its state rebuilt from the Parquet files (runner {name})")
+            store.log_event(
+                out,
+                f"resumed after generation {info.generations_done} of {config.n_gen} with no "
+                f"checkpoint: its state rebuilt from the Parquet files (runner {name})",
+            )
             if polish_done:
                 evaluations = int(info.status.evaluations or 0)
-            return _loop(out, config, algorithm, start=min(info.generations_done, config.n_gen),
-                         elapsed=float(info.status.elapsed_s or 0.0), evaluations=evaluations, progress=progress,
-                         polish_done=polish_done)
+            return _loop(
+                out,
+                config,
+                algorithm,
+                start=min(info.generations_done, config.n_gen),
+                elapsed=float(info.status.elapsed_s or 0.0),
+                evaluations=evaluations,
+                progress=progress,
+                polish_done=polish_done,
+            )
         return _start_and_loop(out, config, runner, progress=progress, event=event)
     if state is None:
         event = "started" if info.status is None else "resumed with no checkpoint: starting again from generation 0"
@@ -388,20 +467,37 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True, trust_pickle: 
     except CheckpointError as e:
         raise store.RunError(f"the checkpoint '{out / store.CHECKPOINT}' does not fit the run: {e}") from None
     X = np.array([[r[p.name] for p in parameters(config.mode, config.task)] for r in rows], dtype=float)
-    if not np.array_equal(X, full_vector(algorithm.problem.design_vector(algorithm.pop.get("X")), config.mode,
-                                         config.task)):
-        raise store.RunError(f"the checkpoint '{out / store.CHECKPOINT}' does not fit the run: its population's "
-                             f"designs are not those of {store.gen_file(out, 'population', int(state['generation']))}")
+    if not np.array_equal(
+        X, full_vector(algorithm.problem.design_vector(algorithm.pop.get("X")), config.mode, config.task)
+    ):
+        raise store.RunError(
+            f"the checkpoint '{out / store.CHECKPOINT}' does not fit the run: its population's "
+            f"designs are not those of {store.gen_file(out, 'population', int(state['generation']))}"
+        )
     done = int(state["generation"]) + 1
-    where = f"generation {done} of {config.n_gen}" if not polish_done else \
-        f"polish step {polish_done} of {polish_steps(config)} (generation {info.generations_done} of " \
+    where = (
+        f"generation {done} of {config.n_gen}"
+        if not polish_done
+        else f"polish step {polish_done} of {polish_steps(config)} (generation {info.generations_done} of "
         f"{total_generations(config)})"
+    )
     store.log_event(out, f"resumed after {where} (runner {name})")
     if polish_done:  # the polish's steps come after the checkpoint: the run time and evaluations are the status's
-        state = {**state, "elapsed_s": float(info.status.elapsed_s or 0.0),
-                 "evaluations": int(info.status.evaluations or 0)}
-    return _loop(out, config, algorithm, start=done, elapsed=float(state["elapsed_s"]), polish_done=polish_done,
-                 evaluations=int(state["evaluations"]), progress=progress)
+        state = {
+            **state,
+            "elapsed_s": float(info.status.elapsed_s or 0.0),
+            "evaluations": int(info.status.evaluations or 0),
+        }
+    return _loop(
+        out,
+        config,
+        algorithm,
+        start=done,
+        elapsed=float(state["elapsed_s"]),
+        polish_done=polish_done,
+        evaluations=int(state["evaluations"]),
+        progress=progress,
+    )
 
 
 class _NoReplay(Exception):
@@ -425,8 +521,10 @@ class _StoredRows:
         names = [p.name for p in parameters(self.config.mode, self.config.task)]
         X = np.array([[r[n] for n in names] for r in rows], dtype=float).reshape(len(rows), len(names))
         if not np.array_equal(X, np.asarray(vectors, dtype=float)):
-            raise _NoReplay(f"the designs of {store.gen_file(self.out, 'evaluations', generation)} are not those "
-                            f"the search asks for again")
+            raise _NoReplay(
+                f"the designs of {store.gen_file(self.out, 'evaluations', generation)} are not those "
+                f"the search asks for again"
+            )
         if kw.get("defer_unique"):  # each row as the survival first saw it, its stored checks to come
             return [as_evaluated(r, numerics=self.config.numerics, task=self.config.task) for r in rows]
         return rows
@@ -469,8 +567,15 @@ def _replay(out: Path, config: RunConfig, done: int):
 
 
 def _status(config: RunConfig, done: int, finished: bool, elapsed: float, evaluations: int) -> store.Status:
-    return store.Status(mode=config.mode, generations_done=done, n_gen=total_generations(config), pop_size=config.pop_size,
-                        finished=finished, elapsed_s=round(elapsed, 3), evaluations=evaluations)
+    return store.Status(
+        mode=config.mode,
+        generations_done=done,
+        n_gen=total_generations(config),
+        pop_size=config.pop_size,
+        finished=finished,
+        elapsed_s=round(elapsed, 3),
+        evaluations=evaluations,
+    )
 
 
 def total_generations(config: RunConfig) -> int:
@@ -484,8 +589,17 @@ def polish_steps(config: RunConfig) -> int:
     return polish.steps(config.algorithm, int(free_mask(config.mode, config.task).sum()))
 
 
-def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float, evaluations: int,
-          progress: bool, polish_done: int = 0) -> Path:
+def _loop(
+    out: Path,
+    config: RunConfig,
+    algorithm,
+    *,
+    start: int,
+    elapsed: float,
+    evaluations: int,
+    progress: bool,
+    polish_done: int = 0,
+) -> Path:
     """The NSGA-II generations from ``start``, then the polish's steps (``polish_done`` of them
     stored already: they are replayed, not evaluated), then the Pareto files."""
     problem: GripperProblem = algorithm.problem
@@ -520,10 +634,14 @@ def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float
             if gen + 1 < config.n_gen:
                 infills = algorithm.ask()
                 problem.prefetch(infills.get("X"), generation=gen + 1)
-            store.write_table_atomic(store.gen_file(out, "evaluations", gen),
-                                     rows_to_table(rows, config.mode, gen, config.task, config.robust))
-            store.write_table_atomic(store.gen_file(out, "population", gen),
-                                     rows_to_table(survivors, config.mode, gen, config.task, config.robust))
+            store.write_table_atomic(
+                store.gen_file(out, "evaluations", gen),
+                rows_to_table(rows, config.mode, gen, config.task, config.robust),
+            )
+            store.write_table_atomic(
+                store.gen_file(out, "population", gen),
+                rows_to_table(survivors, config.mode, gen, config.task, config.robust),
+            )
             store.write_checkpoint(out, state)
             done, saved = gen + 1, (elapsed, evaluations)
             store.write_status(out, _status(config, done, False, elapsed, evaluations))
@@ -540,10 +658,14 @@ def _loop(out: Path, config: RunConfig, algorithm, *, start: int, elapsed: float
                 t_eval = time.perf_counter() - t0
                 survivors = [ind.get("row") for ind in algorithm.pop]
                 evaluations += len(rows)
-                store.write_table_atomic(store.gen_file(out, "evaluations", gen),
-                                         rows_to_table(rows, config.mode, gen, config.task, config.robust))
-                store.write_table_atomic(store.gen_file(out, "population", gen),
-                                         rows_to_table(survivors, config.mode, gen, config.task, config.robust))
+                store.write_table_atomic(
+                    store.gen_file(out, "evaluations", gen),
+                    rows_to_table(rows, config.mode, gen, config.task, config.robust),
+                )
+                store.write_table_atomic(
+                    store.gen_file(out, "population", gen),
+                    rows_to_table(survivors, config.mode, gen, config.task, config.robust),
+                )
                 dt = time.perf_counter() - t0
                 t0 = time.perf_counter()
                 elapsed += dt
@@ -578,13 +700,24 @@ def _start_polish(out: Path, config: RunConfig, algorithm, polish_done: int) -> 
         found = (int(np.argmin(cv)), False)
     i, by_rule = found
     n_steps = polish_steps(config)
-    search = polish.CmaPolish(x0=algorithm.pop[i].X, row0=rows[i], xl=problem.xl, xu=problem.xu,
-                              settings=config.algorithm, seed=config.seed, n_steps=n_steps, task=config.task,
-                              by_rule=by_rule)
+    search = polish.CmaPolish(
+        x0=algorithm.pop[i].X,
+        row0=rows[i],
+        xl=problem.xl,
+        xu=problem.xu,
+        settings=config.algorithm,
+        seed=config.seed,
+        n_steps=n_steps,
+        task=config.task,
+        by_rule=by_rule,
+    )
     if polish_done == 0:
-        store.log_event(out, f"polish: CMA-ES from member {i} of generation {config.n_gen - 1} (fitness "
-                             f"{search.best_fitness:.4g}), {n_steps} steps of {search.popsize}, sigma "
-                             f"{config.algorithm.polish_sigma:g}, {config.algorithm.polish_restarts} restarts")
+        store.log_event(
+            out,
+            f"polish: CMA-ES from member {i} of generation {config.n_gen - 1} (fitness "
+            f"{search.best_fitness:.4g}), {n_steps} steps of {search.popsize}, sigma "
+            f"{config.algorithm.polish_sigma:g}, {config.algorithm.polish_restarts} restarts",
+        )
         return search
     runner = problem.runner
     problem.runner = _StoredRows(out, config)
@@ -598,13 +731,16 @@ def _start_polish(out: Path, config: RunConfig, algorithm, polish_done: int) -> 
         problem.runner = runner
     names = [p.name for p in parameters(config.mode, config.task)]
     if [[r[n] for n in names] for r in kept] != [[ind.get("row")[n] for n in names] for ind in algorithm.pop]:
-        raise store.RunError(f"the polish of the run '{out}' cannot be resumed: its population is not that of "
-                             f"{store.gen_file(out, 'population', config.n_gen + polish_done - 1)}")
+        raise store.RunError(
+            f"the polish of the run '{out}' cannot be resumed: its population is not that of "
+            f"{store.gen_file(out, 'population', config.n_gen + polish_done - 1)}"
+        )
     return search
 
 
-def _polish_step(algorithm, search: polish.CmaPolish, config: RunConfig, gen: int, X: np.ndarray, *,
-                 ahead: bool) -> tuple[list[dict], np.ndarray | None]:
+def _polish_step(
+    algorithm, search: polish.CmaPolish, config: RunConfig, gen: int, X: np.ndarray, *, ahead: bool
+) -> tuple[list[dict], np.ndarray | None]:
     """One polish step as generation ``gen``: CMA-ES's batch ``X`` (its last ask) evaluated by the
     run's runner, told to CMA-ES, and the population chosen by the run's own survival from itself
     and the batch (with the rule's pick kept, polish.keep_best). With ``ahead``, CMA-ES's next
@@ -621,8 +757,9 @@ def _polish_step(algorithm, search: polish.CmaPolish, config: RunConfig, gen: in
         X_next = search.ask()
         problem.prefetch(X_next, generation=gen + 1)
     merged = Population.merge(algorithm.pop, infills)
-    survivors = algorithm.survival.do(problem, merged, n_survive=config.pop_size, algorithm=algorithm,
-                                      random_state=algorithm.random_state)
+    survivors = algorithm.survival.do(
+        problem, merged, n_survive=config.pop_size, algorithm=algorithm, random_state=algorithm.random_state
+    )
     while True:  # the pick kept must be checked too (unique_check = "survivors"): check it, pick again if it fails
         found = polish.start_row([ind.get("row") for ind in merged], config.task)
         if found is None or not pending(merged[found[0]]) or not problem.check_members([merged[found[0]]]):
@@ -634,12 +771,18 @@ def _polish_step(algorithm, search: polish.CmaPolish, config: RunConfig, gen: in
 def _progress(gen, config, rows, survivors, t_eval, gen_times, sigma: float | None = None) -> None:
     """One progress line per stored batch: "gen g/n_gen" for NSGA-II's, "polish k/steps" (with
     CMA-ES's step size) for the polish's."""
-    step = f"gen {gen + 1}/{config.n_gen}" if gen < config.n_gen else \
-        f"polish {gen - config.n_gen + 1}/{polish_steps(config)}"
+    step = (
+        f"gen {gen + 1}/{config.n_gen}"
+        if gen < config.n_gen
+        else f"polish {gen - config.n_gen + 1}/{polish_steps(config)}"
+    )
     extra = "" if sigma is None else f"  sigma {sigma:.3g}"
-    print(f"[{config.mode}] {step}  {len(rows) / max(t_eval, 1e-9):.0f} designs/s  "
-          f"{progress_state(survivors, config.task)}{extra}  left {_left(gen, config, gen_times)}",
-          file=sys.stderr, flush=True)
+    print(
+        f"[{config.mode}] {step}  {len(rows) / max(t_eval, 1e-9):.0f} designs/s  "
+        f"{progress_state(survivors, config.task)}{extra}  left {_left(gen, config, gen_times)}",
+        file=sys.stderr,
+        flush=True,
+    )
 
 
 def progress_state(survivors: list[dict], task: Task) -> str:
@@ -678,8 +821,9 @@ def _hms(s: float) -> str:
     return f"{s // 3600:d}:{s % 3600 // 60:02d}:{s % 60:02d}"
 
 
-def pareto_rows(rows: list[dict], mode: str, task: Task | None = None,
-                robust: RobustSetting | None = None) -> list[dict]:
+def pareto_rows(
+    rows: list[dict], mode: str, task: Task | None = None, robust: RobustSetting | None = None
+) -> list[dict]:
     """The non-dominated feasible rows (finite objectives; the robust option's objective too, if
     on), duplicate designs dropped."""
     from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
@@ -713,8 +857,13 @@ def pareto_index_csv(prows: list[dict], objectives: tuple[str, ...], force_objec
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["file", *objectives, "+".join(force_objectives) or "F_A_sum"])
     for k, r in enumerate(prows):
-        w.writerow([f"design_{k:03d}.json", *(repr(float(r[f])) for f in objectives),
-                    repr(float(sum(float(r[f]) for f in force_objectives)))])
+        w.writerow(
+            [
+                f"design_{k:03d}.json",
+                *(repr(float(r[f])) for f in objectives),
+                repr(float(sum(float(r[f]) for f in force_objectives))),
+            ]
+        )
     return buf.getvalue()
 
 
@@ -724,7 +873,9 @@ def finish(out: Path, config: RunConfig, final_rows: list[dict]) -> None:
     prows = pareto_rows(final_rows, config.mode, config.task, config.robust)
     names = [p.name for p in parameters(config.mode, config.task)]
     designs = [design_from_dict({"mode": config.mode, **{n: r[n] for n in names}}, task=config.task) for r in prows]
-    store.write_pareto(out, designs,
-                       rows_to_table(prows, config.mode, total_generations(config) - 1, config.task, config.robust),
-                       pareto_index_csv(prows, objective_columns(config.task, config.robust),
-                                        config.task.objectives_of("F_A")))
+    store.write_pareto(
+        out,
+        designs,
+        rows_to_table(prows, config.mode, total_generations(config) - 1, config.task, config.robust),
+        pareto_index_csv(prows, objective_columns(config.task, config.robust), config.task.objectives_of("F_A")),
+    )

@@ -56,7 +56,7 @@ def steps(settings: AlgorithmSettings, n_var: int) -> int:
 
 def _cma_seed(run_seed: int, leg: int) -> int:
     """cma's seed of a leg (1..2^31-1: cma reads 0 as "from the clock")."""
-    return 1 + (int(run_seed) * 1009 + int(leg)) % (2 ** 31 - 2)
+    return 1 + (int(run_seed) * 1009 + int(leg)) % (2**31 - 2)
 
 
 class CmaPolish:
@@ -64,10 +64,27 @@ class CmaPolish:
     :meth:`tell` their result rows; :attr:`best_x` is the best design it has seen (the start
     included)."""
 
-    def __init__(self, *, x0: np.ndarray, row0: dict, xl: np.ndarray, xu: np.ndarray, settings: AlgorithmSettings,
-                 seed: int, n_steps: int, task: Task, by_rule: bool):
+    def __init__(
+        self,
+        *,
+        x0: np.ndarray,
+        row0: dict,
+        xl: np.ndarray,
+        xu: np.ndarray,
+        settings: AlgorithmSettings,
+        seed: int,
+        n_steps: int,
+        task: Task,
+        by_rule: bool,
+    ):
         self.xl, self.xu = np.asarray(xl, dtype=float), np.asarray(xu, dtype=float)
-        self.settings, self.seed, self.n_steps, self.task, self.by_rule = settings, int(seed), int(n_steps), task, by_rule
+        self.settings, self.seed, self.n_steps, self.task, self.by_rule = (
+            settings,
+            int(seed),
+            int(n_steps),
+            task,
+            by_rule,
+        )
         self.popsize = popsize(settings, len(self.xl))
         self.best_z = self._unit(np.asarray(x0, dtype=float))
         self.best_fitness = float(self.fitness([row0])[0])
@@ -106,10 +123,23 @@ class CmaPolish:
         self.leg += 1
         self._global_state = None
         with self._own_rng():
-            self.es = cma.CMAEvolutionStrategy(self.best_z.tolist(), float(self.settings.polish_sigma), {
-                "bounds": [0.0, 1.0], "popsize": self.popsize, "seed": _cma_seed(self.seed, self.leg),
-                "verbose": -9, "verb_log": 0, "verb_disp": 0, "tolfun": 0.0, "tolfunhist": 0.0, "tolflatfitness": 10**9,
-                "maxiter": 10**9, "maxfevals": 10**12})
+            self.es = cma.CMAEvolutionStrategy(
+                self.best_z.tolist(),
+                float(self.settings.polish_sigma),
+                {
+                    "bounds": [0.0, 1.0],
+                    "popsize": self.popsize,
+                    "seed": _cma_seed(self.seed, self.leg),
+                    "verbose": -9,
+                    "verb_log": 0,
+                    "verb_disp": 0,
+                    "tolfun": 0.0,
+                    "tolfunhist": 0.0,
+                    "tolflatfitness": 10**9,
+                    "maxiter": 10**9,
+                    "maxfevals": 10**12,
+                },
+            )
 
     def _leg_of(self, step: int) -> int:
         legs = int(self.settings.polish_restarts) + 1
@@ -122,8 +152,7 @@ class CmaPolish:
         names = self.task.objective_names
         F = np.array([[float(r[o]) for o in names] for r in rows], dtype=float).reshape(len(rows), len(names))
         feas = np.array([bool(r["feasible"]) for r in rows], dtype=bool)
-        ok = meets_rule(F, feas, task=self.task) if self.by_rule else \
-            (feas & np.all(np.isfinite(F), axis=1))
+        ok = meets_rule(F, feas, task=self.task) if self.by_rule else (feas & np.all(np.isfinite(F), axis=1))
         total = force_sum(F, self.task)
         cv = np.array([float(r["cv"]) if math.isfinite(float(r["cv"])) else CV_CAP for r in rows], dtype=float)
         return np.where(ok & np.isfinite(total), total, INFEASIBLE + np.minimum(cv, CV_CAP))

@@ -43,8 +43,14 @@ from pymoo.core.problem import Problem
 from ..sim.design_space import bounds, design_from_vector, parameters
 from ..sim.numerics import Numerics
 from ..sim.task import Task, paper_task
-from .record import constraint_column, constraint_names, evaluation_fields, failed_row_fields, objective_columns, \
-    robust_fields
+from .record import (
+    constraint_column,
+    constraint_names,
+    evaluation_fields,
+    failed_row_fields,
+    objective_columns,
+    robust_fields,
+)
 from .robust import RobustSetting, feasible_share
 
 PENALTY = 1.0e4  # N (objectives) and constraint units; see the module docstring
@@ -92,9 +98,16 @@ def u_from_stiffness(S: np.ndarray, lo: np.ndarray, hi: np.ndarray, base: float)
 class Runner(Protocol):
     """Evaluates full design vectors; results in input order. See ``runners.py``."""
 
-    def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1,
-                 numerics: Numerics | None = None, task: Task | None = None,
-                 robust: RobustSetting | None = None) -> list[dict]: ...
+    def evaluate(
+        self,
+        vectors: np.ndarray,
+        mode: str,
+        *,
+        generation: int = -1,
+        numerics: Numerics | None = None,
+        task: Task | None = None,
+        robust: RobustSetting | None = None,
+    ) -> list[dict]: ...
 
 
 # --------------------------------------------------------------------------------------
@@ -122,9 +135,17 @@ def _test_hook(generation: int, index: int) -> None:
 PENDING = "_evaluation"  # a row's unfinished Evaluation while its uniqueness checks are deferred (not stored)
 
 
-def evaluate_rows(vectors: np.ndarray, mode: str, *, generation: int = -1, start: int = 0,
-                  numerics: Numerics | None = None, task: Task | None = None,
-                  robust: RobustSetting | None = None, defer_unique: bool = False) -> list[dict]:
+def evaluate_rows(
+    vectors: np.ndarray,
+    mode: str,
+    *,
+    generation: int = -1,
+    start: int = 0,
+    numerics: Numerics | None = None,
+    task: Task | None = None,
+    robust: RobustSetting | None = None,
+    defer_unique: bool = False,
+) -> list[dict]:
     """Evaluates full design vectors (k, n_full) of ``mode`` on ``task`` (None: the paper's);
     one row dict per design. With the robust option on (``robust``), a nominally feasible design
     is evaluated again under ``robust.samples`` perturbations seeded by its vector
@@ -183,7 +204,9 @@ def check_rows(rows: Sequence[dict], *, numerics: Numerics | None = None, task: 
         mode, grasps = pending
         row = {k: v for k, v in row.items() if k != PENDING}
         try:
-            design = design_from_dict({"mode": mode, **{p.name: row[p.name] for p in parameters(mode, task)}}, task=task)
+            design = design_from_dict(
+                {"mode": mode, **{p.name: row[p.name] for p in parameters(mode, task)}}, task=task
+            )
             row.update(evaluation_fields(checked_evaluation(design, grasps, numerics=numerics, task=task), task))
         except Exception as e:  # noqa: BLE001 - as evaluate_rows: a failed evaluation is an infeasible design
             row.update(failed_row_fields(f"evaluation failed: {type(e).__name__}: {e}".splitlines()[0], task))
@@ -192,8 +215,9 @@ def check_rows(rows: Sequence[dict], *, numerics: Numerics | None = None, task: 
     return out
 
 
-def rows_to_FG(rows: Sequence[dict], task: Task | None = None,
-               robust: RobustSetting | None = None) -> tuple[np.ndarray, np.ndarray]:
+def rows_to_FG(
+    rows: Sequence[dict], task: Task | None = None, robust: RobustSetting | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Rows -> (F (n, K), G (n, n_constr)) for pymoo, penalties applied (module docstring)."""
     task = task or paper_task()
     cons = constraint_names(task, robust)
@@ -208,8 +232,14 @@ def rows_to_FG(rows: Sequence[dict], task: Task | None = None,
         if not r["feasible"] and np.all(np.isfinite(G[i])) and np.all(G[i] <= 0):
             # infeasible for a reason no constraint carries (e.g. a grasp with violation 0):
             # put one unit on the norm constraint of the failing grasp so pymoo sees it
-            j = next((cons.index(f"{o}.norm") for o in task.names
-                      if not r.get(f"{o}_feasible", True) and f"{o}.norm" in cons), 0)
+            j = next(
+                (
+                    cons.index(f"{o}.norm")
+                    for o in task.names
+                    if not r.get(f"{o}_feasible", True) and f"{o}.norm" in cons
+                ),
+                0,
+            )
             G[i, j] = 1.0
         if r["feasible"] and bad:
             G[i, 0] = max(G[i, 0], 1.0) if np.isfinite(G[i, 0]) else PENALTY  # no numbers: not usable
@@ -228,9 +258,17 @@ class GripperProblem(Problem):
     run's config.
     """
 
-    def __init__(self, mode: str, *, runner: Runner | None, numerics: Numerics | None = None,
-                 task: Task | None = None, robust: RobustSetting | None = None, stiffness_base: float = 1.0,
-                 defer_unique: bool = False):
+    def __init__(
+        self,
+        mode: str,
+        *,
+        runner: Runner | None,
+        numerics: Numerics | None = None,
+        task: Task | None = None,
+        robust: RobustSetting | None = None,
+        stiffness_base: float = 1.0,
+        defer_unique: bool = False,
+    ):
         task = task or paper_task()
         xl, xu = optimiser_bounds(mode, task)
         self.stiffness_base = float(stiffness_base)
@@ -238,9 +276,14 @@ class GripperProblem(Problem):
         self.stiffness_bounds = (xl[self.stiffness_cols].copy(), xu[self.stiffness_cols].copy())
         xl, xu = xl.copy(), xu.copy()
         xl[self.stiffness_cols], xu[self.stiffness_cols] = 0.0, 1.0
-        super().__init__(n_var=len(xl), n_obj=len(objective_columns(task, robust)),
-                         n_ieq_constr=len(constraint_names(task, robust)), xl=xl, xu=xu,
-                         requires_kwargs=True)  # evaluator.eval(..., generation=g) reaches _evaluate
+        super().__init__(
+            n_var=len(xl),
+            n_obj=len(objective_columns(task, robust)),
+            n_ieq_constr=len(constraint_names(task, robust)),
+            xl=xl,
+            xu=xu,
+            requires_kwargs=True,
+        )  # evaluator.eval(..., generation=g) reaches _evaluate
         self.mode = mode
         self.task = task
         self.robust = robust if robust is not None and robust.on else None  # None: off

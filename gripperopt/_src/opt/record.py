@@ -35,9 +35,26 @@ OBJECTS = OBJECT_NAMES  # ("box", "cylinder")
 OBJECTIVES = OBJECTIVE_NAMES  # ("f1", "f2", "f3", "f4")
 CONSTRAINTS = CONSTRAINT_NAMES
 
-__all__ = ["OBJECTS", "OBJECTIVES", "CONSTRAINTS", "FORCE_KEYS", "STD_LIMIT_N", "CHECKED", "checked_feasible", "constraint_column", "schema",
-           "evaluation_fields", "failed_row_fields", "robust_fields", "objective_columns", "constraint_names",
-           "rows_to_table", "best_row", "force_sum", "rule_text"]
+__all__ = [
+    "OBJECTS",
+    "OBJECTIVES",
+    "CONSTRAINTS",
+    "FORCE_KEYS",
+    "STD_LIMIT_N",
+    "CHECKED",
+    "checked_feasible",
+    "constraint_column",
+    "schema",
+    "evaluation_fields",
+    "failed_row_fields",
+    "robust_fields",
+    "objective_columns",
+    "constraint_names",
+    "rows_to_table",
+    "best_row",
+    "force_sum",
+    "rule_text",
+]
 
 
 def constraint_column(name: str) -> str:
@@ -73,11 +90,21 @@ def schema(mode: str, task: Task | None = None, robust: RobustSetting | None = N
     f += [pa.field(p.name, pa.float64()) for p in parameters(mode, task)]
     f += [pa.field(o, pa.float64()) for o in task.objective_names]
     f += [pa.field(constraint_column(c), pa.float64()) for c in task.constraint_names]
-    f += [pa.field("cv", pa.float64()), pa.field("feasible", pa.bool_()), pa.field("reason", pa.string()),
-          pa.field(CHECKED, pa.bool_())]
+    f += [
+        pa.field("cv", pa.float64()),
+        pa.field("feasible", pa.bool_()),
+        pa.field("reason", pa.string()),
+        pa.field(CHECKED, pa.bool_()),
+    ]
     for o in task.names:
-        f += [pa.field(f"{o}_F_A", pa.float64()), pa.field(f"{o}_norm", pa.float64()), pa.field(f"{o}_std", pa.float64()),
-              pa.field(f"{o}_feasible", pa.bool_()), pa.field(f"{o}_reason", pa.string()), pa.field(f"{o}_steps", pa.int32())]
+        f += [
+            pa.field(f"{o}_F_A", pa.float64()),
+            pa.field(f"{o}_norm", pa.float64()),
+            pa.field(f"{o}_std", pa.float64()),
+            pa.field(f"{o}_feasible", pa.bool_()),
+            pa.field(f"{o}_reason", pa.string()),
+            pa.field(f"{o}_steps", pa.int32()),
+        ]
         f += [pa.field(f"{o}_{k}", pa.float64()) for k in FORCE_KEYS]
     if robust.on:
         f += [pa.field(SHARE, pa.float64())] + [pa.field(o, pa.float64()) for o in robust.objective_names]
@@ -127,8 +154,16 @@ def failed_row_fields(reason: str, task: Task | None = None) -> dict[str, Any]:
     row["reason"] = reason
     row[CHECKED] = True
     for o in task.names:
-        row.update({f"{o}_F_A": math.nan, f"{o}_norm": math.nan, f"{o}_std": math.nan,
-                    f"{o}_feasible": False, f"{o}_reason": reason, f"{o}_steps": -1})
+        row.update(
+            {
+                f"{o}_F_A": math.nan,
+                f"{o}_norm": math.nan,
+                f"{o}_std": math.nan,
+                f"{o}_feasible": False,
+                f"{o}_reason": reason,
+                f"{o}_steps": -1,
+            }
+        )
         row.update({f"{o}_{fk}": math.nan for fk in FORCE_KEYS})
     return row
 
@@ -150,8 +185,9 @@ def robust_fields(row: dict[str, Any], share: float, robust: RobustSetting) -> d
     return out
 
 
-def rows_to_table(rows: Sequence[dict], mode: str, generation: int, task: Task | None = None,
-                  robust: RobustSetting | None = None):
+def rows_to_table(
+    rows: Sequence[dict], mode: str, generation: int, task: Task | None = None, robust: RobustSetting | None = None
+):
     """Result rows (dicts) -> a pyarrow Table with :func:`schema` (``index`` = position in ``rows``)."""
     import pyarrow as pa
 

@@ -83,18 +83,27 @@ class RobustSetting:
         """The [robustness] table of config.toml (empty when off: the key is left out)."""
         if not self.on:
             return {}
-        return {"samples": self.samples, "use": self.use, "min_share": self.min_share,
-                **dataclasses.asdict(self.perturbation)}
+        return {
+            "samples": self.samples,
+            "use": self.use,
+            "min_share": self.min_share,
+            **dataclasses.asdict(self.perturbation),
+        }
 
     def describe(self) -> str:
         """One line for the report's settings."""
         if not self.on:
             return "off"
         p = self.perturbation
-        what = (f"constraint: feasible share >= {self.min_share:g}" if self.use == "constraint"
-                else "objective f_robust = 1 - feasible share")
-        return (f"{what}, {self.samples} perturbations per nominally feasible design (springs ±"
-                f"{p.stiffness_rel * 100:g} %, sizes ±{p.size_mm:g} mm, F_C ±{p.force_n:g} N)")
+        what = (
+            f"constraint: feasible share >= {self.min_share:g}"
+            if self.use == "constraint"
+            else "objective f_robust = 1 - feasible share"
+        )
+        return (
+            f"{what}, {self.samples} perturbations per nominally feasible design (springs ±"
+            f"{p.stiffness_rel * 100:g} %, sizes ±{p.size_mm:g} mm, F_C ±{p.force_n:g} N)"
+        )
 
     def share_value(self, share: float) -> float:
         """The constraint's or objective's value for a feasible share (NaN, not perturbed: 0)."""
@@ -111,23 +120,31 @@ def check_robust(table: Mapping[str, Any] | None, *, run_seed: int = 0) -> Robus
     base = RobustSetting()
     samples = table.get("samples", base.samples)
     if isinstance(samples, bool) or not isinstance(samples, int) or not 0 <= samples <= MAX_SAMPLES:
-        raise RobustError(f"robustness.samples = {samples!r} is not allowed; it must be an integer in "
-                          f"[0, {MAX_SAMPLES}] (0: off)", setting="robustness.samples")
+        raise RobustError(
+            f"robustness.samples = {samples!r} is not allowed; it must be an integer in [0, {MAX_SAMPLES}] (0: off)",
+            setting="robustness.samples",
+        )
     use = table.get("use", base.use)
     if use not in USES:
-        raise RobustError(f"robustness.use = {use!r} is not known; allowed: {', '.join(USES)}",
-                          setting="robustness.use")
+        raise RobustError(
+            f"robustness.use = {use!r} is not known; allowed: {', '.join(USES)}", setting="robustness.use"
+        )
     sizes = {}
-    for k, v in (("min_share", table.get("min_share", base.min_share)),
-                 *((k, table.get(k, getattr(base.perturbation, k))) for k in LIMITS)):
+    for k, v in (
+        ("min_share", table.get("min_share", base.min_share)),
+        *((k, table.get(k, getattr(base.perturbation, k))) for k in LIMITS),
+    ):
         lo, hi = (0.0, 1.0) if k == "min_share" else LIMITS[k]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
-            raise RobustError(f"robustness.{k} = {v!r} is not allowed; it must be a number in [{lo:g}, {hi:g}]",
-                              setting=f"robustness.{k}")
+            raise RobustError(
+                f"robustness.{k} = {v!r} is not allowed; it must be a number in [{lo:g}, {hi:g}]",
+                setting=f"robustness.{k}",
+            )
         sizes[k] = float(v)
     min_share = sizes.pop("min_share")
-    return RobustSetting(samples=samples, use=use, min_share=min_share, perturbation=Perturbation(**sizes),
-                         run_seed=int(run_seed))
+    return RobustSetting(
+        samples=samples, use=use, min_share=min_share, perturbation=Perturbation(**sizes), run_seed=int(run_seed)
+    )
 
 
 def design_seed(vector: np.ndarray, run_seed: int) -> int:
@@ -141,11 +158,26 @@ def feasible_share(design, vector: np.ndarray, robust: RobustSetting, *, numeric
     from ..sim.evaluate import evaluate
     from ..sim.robustness import feasible_ignoring_bounds, perturbed_samples
 
-    samples = perturbed_samples(design, samples=robust.samples, seed=design_seed(vector, robust.run_seed),
-                                perturbation=robust.perturbation, task=task)
+    samples = perturbed_samples(
+        design,
+        samples=robust.samples,
+        seed=design_seed(vector, robust.run_seed),
+        perturbation=robust.perturbation,
+        task=task,
+    )
     ok = [feasible_ignoring_bounds(evaluate(d, numerics=numerics, task=t)) for d, t in samples]
     return float(np.mean(ok))
 
 
-__all__ = ["CONSTRAINT", "KEYS", "OBJECTIVE", "SHARE", "USES", "RobustError", "RobustSetting", "check_robust",
-           "design_seed", "feasible_share"]
+__all__ = [
+    "CONSTRAINT",
+    "KEYS",
+    "OBJECTIVE",
+    "SHARE",
+    "USES",
+    "RobustError",
+    "RobustSetting",
+    "check_robust",
+    "design_seed",
+    "feasible_share",
+]

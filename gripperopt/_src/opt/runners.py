@@ -49,10 +49,26 @@ def _chunks(n: int, workers: int, chunks_per_worker: int) -> list[tuple[int, int
     return spans
 
 
-def _eval_chunk(vectors: np.ndarray, mode: str, generation: int, start: int, numerics=None, task=None,
-                robust=None, defer_unique=False) -> list[dict]:
-    return evaluate_rows(vectors, mode, generation=generation, start=start, numerics=numerics, task=task,
-                         robust=robust, defer_unique=defer_unique)
+def _eval_chunk(
+    vectors: np.ndarray,
+    mode: str,
+    generation: int,
+    start: int,
+    numerics=None,
+    task=None,
+    robust=None,
+    defer_unique=False,
+) -> list[dict]:
+    return evaluate_rows(
+        vectors,
+        mode,
+        generation=generation,
+        start=start,
+        numerics=numerics,
+        task=task,
+        robust=robust,
+        defer_unique=defer_unique,
+    )
 
 
 def _check_chunk(rows: list[dict], numerics=None, task=None) -> list[dict]:
@@ -79,8 +95,7 @@ def _worker_init(parent: int) -> None:
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     # ``parent`` is the pool's process id, passed in: a worker whose parent died while it was
     # starting already has another parent here
-    threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True,
-                     name="gripperopt-parent-watch").start()
+    threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True, name="gripperopt-parent-watch").start()
 
 
 @contextlib.contextmanager
@@ -134,10 +149,27 @@ class SerialRunner:
         self.log = log
         self._ahead: tuple[tuple, object] | None = None  # a prefetched batch: (its arguments, its handle)
 
-    def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
-                 robust=None, defer_unique: bool = False) -> list[dict]:
-        return evaluate_rows(vectors, mode, generation=generation, start=0, numerics=numerics, task=task,
-                             robust=robust, defer_unique=defer_unique)
+    def evaluate(
+        self,
+        vectors: np.ndarray,
+        mode: str,
+        *,
+        generation: int = -1,
+        numerics=None,
+        task=None,
+        robust=None,
+        defer_unique: bool = False,
+    ) -> list[dict]:
+        return evaluate_rows(
+            vectors,
+            mode,
+            generation=generation,
+            start=0,
+            numerics=numerics,
+            task=task,
+            robust=robust,
+            defer_unique=defer_unique,
+        )
 
     def check(self, rows: list[dict], *, generation: int = -1, numerics=None, task=None) -> list[dict]:
         """Runs the deferred uniqueness checks of ``rows`` (problem.check_rows); results in order."""
@@ -189,8 +221,9 @@ class LocalPoolRunner(SerialRunner):
     is raised.
     """
 
-    def __init__(self, workers: int | None = None, *, log: LogFn | None = None, chunks_per_worker: int = 2,
-                 max_rebuilds: int = 3):
+    def __init__(
+        self, workers: int | None = None, *, log: LogFn | None = None, chunks_per_worker: int = 2, max_rebuilds: int = 3
+    ):
         super().__init__(log=log)
         self.workers = int(workers or os.cpu_count() or 1)
         if self.workers < 1:
@@ -209,8 +242,12 @@ class LocalPoolRunner(SerialRunner):
 
     def _get_pool(self) -> cf.ProcessPoolExecutor:
         if self._pool is None:
-            self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
-                                                initializer=_worker_init, initargs=(os.getpid(),))
+            self._pool = cf.ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=mp.get_context("spawn"),
+                initializer=_worker_init,
+                initargs=(os.getpid(),),
+            )
         return self._pool
 
     def warm_up(self) -> None:
@@ -221,24 +258,50 @@ class LocalPoolRunner(SerialRunner):
         for f in futs:
             f.result()
 
-    def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
-                 robust=None, defer_unique: bool = False) -> list[dict]:
+    def evaluate(
+        self,
+        vectors: np.ndarray,
+        mode: str,
+        *,
+        generation: int = -1,
+        numerics=None,
+        task=None,
+        robust=None,
+        defer_unique: bool = False,
+    ) -> list[dict]:
         vectors = np.asarray(vectors, dtype=float)
         job = self._prefetched(_batch_key(vectors, mode, generation, numerics, task, robust, defer_unique))
         if job is not None:
             return self._collect(job, generation)
-        return self._map(lambda a, b: (_eval_chunk, vectors[a:b], mode, generation, a, numerics, task, robust,
-                                       defer_unique), len(vectors), generation)
+        return self._map(
+            lambda a, b: (_eval_chunk, vectors[a:b], mode, generation, a, numerics, task, robust, defer_unique),
+            len(vectors),
+            generation,
+        )
 
-    def prefetch(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
-                 robust=None, defer_unique: bool = False) -> None:
+    def prefetch(
+        self,
+        vectors: np.ndarray,
+        mode: str,
+        *,
+        generation: int = -1,
+        numerics=None,
+        task=None,
+        robust=None,
+        defer_unique: bool = False,
+    ) -> None:
         """Sends the batch to the workers now; the next :meth:`evaluate` with the same arguments
         collects it (a different one drops it). Chunks are queued in order, so work sent after it
         (a check) waits for it."""
         vectors = np.asarray(vectors, dtype=float)
         key = _batch_key(vectors, mode, generation, numerics, task, robust, defer_unique)
-        self._ahead = (key, self._submit(lambda a, b: (_eval_chunk, vectors[a:b], mode, generation, a, numerics, task,
-                                                       robust, defer_unique), len(vectors)))
+        self._ahead = (
+            key,
+            self._submit(
+                lambda a, b: (_eval_chunk, vectors[a:b], mode, generation, a, numerics, task, robust, defer_unique),
+                len(vectors),
+            ),
+        )
 
     def _drop(self, job: "_Job") -> None:
         for fut in job.futs:
@@ -284,8 +347,10 @@ class LocalPoolRunner(SerialRunner):
                     attempts += 1
                     self.rebuilds += 1
                     lost = len(job.spans) - len(job.done)
-                    msg = (f"worker process died in generation {generation}; pool rebuilt, "
-                           f"{lost} of {len(job.spans)} chunks evaluated again")
+                    msg = (
+                        f"worker process died in generation {generation}; pool rebuilt, "
+                        f"{lost} of {len(job.spans)} chunks evaluated again"
+                    )
                     if self.log:
                         self.log(msg)
                     self._pool.shutdown(wait=False, cancel_futures=True)
@@ -338,36 +403,66 @@ class DaskRunner(SerialRunner):
     def describe(self) -> str:
         return f"dask scheduler {self.address or self.client.scheduler.address}"
 
-    def evaluate(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
-                 robust=None, defer_unique: bool = False) -> list[dict]:
+    def evaluate(
+        self,
+        vectors: np.ndarray,
+        mode: str,
+        *,
+        generation: int = -1,
+        numerics=None,
+        task=None,
+        robust=None,
+        defer_unique: bool = False,
+    ) -> list[dict]:
         vectors = np.asarray(vectors, dtype=float)
         futs = self._prefetched(_batch_key(vectors, mode, generation, numerics, task, robust, defer_unique))
         if futs is None:
             futs = self._map(vectors, mode, generation, numerics, task, robust, defer_unique)
         return [row for part in self.client.gather(futs) for row in part]
 
-    def prefetch(self, vectors: np.ndarray, mode: str, *, generation: int = -1, numerics=None, task=None,
-                 robust=None, defer_unique: bool = False) -> None:
+    def prefetch(
+        self,
+        vectors: np.ndarray,
+        mode: str,
+        *,
+        generation: int = -1,
+        numerics=None,
+        task=None,
+        robust=None,
+        defer_unique: bool = False,
+    ) -> None:
         """Sends the batch to the cluster now; the next :meth:`evaluate` with the same arguments
         gathers it (a different one cancels it)."""
         vectors = np.asarray(vectors, dtype=float)
-        self._ahead = (_batch_key(vectors, mode, generation, numerics, task, robust, defer_unique),
-                       self._map(vectors, mode, generation, numerics, task, robust, defer_unique))
+        self._ahead = (
+            _batch_key(vectors, mode, generation, numerics, task, robust, defer_unique),
+            self._map(vectors, mode, generation, numerics, task, robust, defer_unique),
+        )
 
     def _drop(self, futs: list) -> None:
         self.client.cancel(futs)
 
     def _map(self, vectors, mode, generation, numerics, task, robust, defer_unique) -> list:
         spans = self._spans(len(vectors))
-        return self.client.map(_eval_chunk, [vectors[a:b] for a, b in spans], [mode] * len(spans),
-                               [generation] * len(spans), [a for a, _ in spans], [numerics] * len(spans), [task] * len(spans),
-                               [robust] * len(spans), [defer_unique] * len(spans), pure=False)
+        return self.client.map(
+            _eval_chunk,
+            [vectors[a:b] for a, b in spans],
+            [mode] * len(spans),
+            [generation] * len(spans),
+            [a for a, _ in spans],
+            [numerics] * len(spans),
+            [task] * len(spans),
+            [robust] * len(spans),
+            [defer_unique] * len(spans),
+            pure=False,
+        )
 
     def check(self, rows: list[dict], *, generation: int = -1, numerics=None, task=None) -> list[dict]:
         """Runs the deferred uniqueness checks of ``rows`` on the cluster; results in order."""
         spans = self._spans(len(rows))
-        futs = self.client.map(_check_chunk, [rows[a:b] for a, b in spans], [numerics] * len(spans),
-                               [task] * len(spans), pure=False)
+        futs = self.client.map(
+            _check_chunk, [rows[a:b] for a, b in spans], [numerics] * len(spans), [task] * len(spans), pure=False
+        )
         return [row for part in self.client.gather(futs) for row in part]
 
     def _spans(self, n: int) -> list[tuple[int, int]]:

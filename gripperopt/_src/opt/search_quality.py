@@ -52,8 +52,9 @@ REFERENCE_POINT = reference_point()  # the paper's: f1, f2 (F_A, box and cylinde
 METRICS = ("first_feasible_gen", "best_f1f2", "best_f1f2_rule", "feasible_share", "hypervolume")
 
 
-def score(F: np.ndarray, feasible: np.ndarray, generation: np.ndarray, last_feasible_share: float,
-          task: Task | None = None) -> dict:
+def score(
+    F: np.ndarray, feasible: np.ndarray, generation: np.ndarray, last_feasible_share: float, task: Task | None = None
+) -> dict:
     """The metrics of one method's evaluations: objectives ``F`` (n, K: the task's f1..fK; the
     paper's four by default), ``feasible`` (n,), ``generation`` (n,)."""
     from pymoo.indicators.hv import HV
@@ -102,8 +103,17 @@ def parse_method(method: str) -> tuple[str, dict]:
     return preset, settings
 
 
-def search_quality(mode: str, *, pop: int, gens: int, seeds: Sequence[int], methods: Sequence[str], runner,
-                   work_dir: str | Path | None = None, progress=None) -> list[dict]:
+def search_quality(
+    mode: str,
+    *,
+    pop: int,
+    gens: int,
+    seeds: Sequence[int],
+    methods: Sequence[str],
+    runner,
+    work_dir: str | Path | None = None,
+    progress=None,
+) -> list[dict]:
     """One row per (method, seed): the method, the seed and the METRICS. Every method is checked
     before the first run starts: an unknown preset or setting raises ``ValueError`` (a malformed
     method) or ``ConfigError`` (one line) at once."""
@@ -125,8 +135,7 @@ def search_quality(mode: str, *, pop: int, gens: int, seeds: Sequence[int], meth
                 else:
                     run = Path(tmp) / f"{method}_{seed}"
                     preset, settings = changes[method]
-                    cfg = make_config(mode=mode, preset=preset, pop_size=pop, n_gen=gens, seed=seed,
-                                      algorithm=settings)
+                    cfg = make_config(mode=mode, preset=preset, pop_size=pop, n_gen=gens, seed=seed, algorithm=settings)
                     run_optimization(cfg, run, runner=runner, progress=False)
                     m = _run_scores(run)
                 rows.append({"mode": mode, "method": method, "seed": seed, "pop": pop, "gens": gens, **m})
@@ -164,17 +173,33 @@ def write_csv(rows: list[dict], path: str | Path) -> Path:
 
 def format_table(rows: list[dict]) -> str:
     w = max([8, *(len(str(r["method"])) for r in rows)])
-    head = f"{'method':{w}s} {'seed':>7s} {'1st feas. gen':>13s} {'best f1+f2':>10s} {'rule f1+f2':>10s} " \
-           f"{'feasible':>8s} {'hypervolume':>18s}"
+    head = (
+        f"{'method':{w}s} {'seed':>7s} {'1st feas. gen':>13s} {'best f1+f2':>10s} {'rule f1+f2':>10s} "
+        f"{'feasible':>8s} {'hypervolume':>18s}"
+    )
     lines = [head]
     for r in rows:
+
         def f(k, fmt):
             v = r[k]
             return v if isinstance(v, str) else ("-" if not math.isfinite(v) else format(v, fmt))
-        lines.append(f"{r['method']:{w}s} {str(r['seed']):>7s} {f('first_feasible_gen', '.0f'):>13s} "
-                     f"{f('best_f1f2', '.2f'):>10s} {f('best_f1f2_rule', '.2f'):>10s} "
-                     f"{f('feasible_share', '.2f'):>8s} {f('hypervolume', '.4g'):>18s}")
+
+        lines.append(
+            f"{r['method']:{w}s} {str(r['seed']):>7s} {f('first_feasible_gen', '.0f'):>13s} "
+            f"{f('best_f1f2', '.2f'):>10s} {f('best_f1f2_rule', '.2f'):>10s} "
+            f"{f('feasible_share', '.2f'):>8s} {f('hypervolume', '.4g'):>18s}"
+        )
     return "\n".join(lines)
 
 
-__all__ = ["METRICS", "REFERENCE_POINT", "reference_point", "format_table", "parse_method", "score", "search_quality", "with_medians", "write_csv"]
+__all__ = [
+    "METRICS",
+    "REFERENCE_POINT",
+    "reference_point",
+    "format_table",
+    "parse_method",
+    "score",
+    "search_quality",
+    "with_medians",
+    "write_csv",
+]

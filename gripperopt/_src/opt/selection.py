@@ -39,8 +39,9 @@ def feasible_rows(F: np.ndarray, feasible: np.ndarray, task: Task | None = None)
     return np.asarray(feasible, dtype=bool) & np.all(np.isfinite(F), axis=1)
 
 
-def meets_rule(F: np.ndarray, feasible: np.ndarray, *, std_limit: float = STD_LIMIT_N,
-               task: Task | None = None) -> np.ndarray:
+def meets_rule(
+    F: np.ndarray, feasible: np.ndarray, *, std_limit: float = STD_LIMIT_N, task: Task | None = None
+) -> np.ndarray:
     """The rows that meet the rule's σ limit, shape (n,): feasible, finite, and every σ objective of
     the task < ``std_limit`` (N)."""
     task = _task(task)
@@ -51,9 +52,15 @@ def meets_rule(F: np.ndarray, feasible: np.ndarray, *, std_limit: float = STD_LI
     return ok
 
 
-def best_row(F: np.ndarray, feasible: np.ndarray, *, std_limit: float = STD_LIMIT_N,
-             fallback: bool = True, task: Task | None = None,
-             weights: Sequence[float] | None = None) -> tuple[int, bool] | None:
+def best_row(
+    F: np.ndarray,
+    feasible: np.ndarray,
+    *,
+    std_limit: float = STD_LIMIT_N,
+    fallback: bool = True,
+    task: Task | None = None,
+    weights: Sequence[float] | None = None,
+) -> tuple[int, bool] | None:
     """The paper's best design (Section III-A): among the rows of :func:`meets_rule` the one with the
     smallest sum of the F_A objectives (the paper: f1 + f2; with ``weights``, one per F_A objective
     in order, the smallest weighted sum, see :func:`force_sum`).

@@ -200,8 +200,15 @@ def read_task(run: Path) -> Task:
 # (the paper's operators; eps_power, added later that day: the linear schedule; elite_share and
 # stiffness_base, 2026-12-15: no elite, stiffness searched as itself; decision_crowding, 2026-12-15:
 # crowding in objective space only): a run's config.toml that does not name one ran with this value.
-SETTINGS_BEFORE_EPSILON = {"selection": "random", "constraint_handling": "feasibility-first", "eps_until": 0.5,
-                           "eps_power": 1.0, "elite_share": 0.0, "stiffness_base": 1.0, "decision_crowding": 0.0}
+SETTINGS_BEFORE_EPSILON = {
+    "selection": "random",
+    "constraint_handling": "feasibility-first",
+    "eps_until": 0.5,
+    "eps_power": 1.0,
+    "elite_share": 0.0,
+    "stiffness_base": 1.0,
+    "decision_crowding": 0.0,
+}
 
 
 def as_written_by_a_run(cfg: dict[str, Any]) -> dict[str, Any]:
@@ -218,8 +225,10 @@ def read_config(run: Path) -> dict[str, Any]:
     try:
         return as_written_by_a_run(tomllib.loads(p.read_text()))
     except FileNotFoundError:
-        raise RunError(f"'{run}' is not a run folder: it has no {CONFIG} "
-                       "(a run folder holds config.toml, status.json, population/, evaluations/)") from None
+        raise RunError(
+            f"'{run}' is not a run folder: it has no {CONFIG} "
+            "(a run folder holds config.toml, status.json, population/, evaluations/)"
+        ) from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise RunError(f"'{p}' is not valid TOML: {e}") from None
 
@@ -243,9 +252,16 @@ class Status:
             done = int(d["generations_done"])
         else:  # status files written before generations_done hold the last complete index
             done = int(d.get("generation", -1)) + 1
-        return cls(mode=d.get("mode"), generations_done=done, n_gen=d.get("n_gen"), pop_size=d.get("pop_size"),
-                   finished=bool(d.get("finished", False)), elapsed_s=d.get("elapsed_s"),
-                   evaluations=d.get("evaluations"), updated=d.get("updated"))
+        return cls(
+            mode=d.get("mode"),
+            generations_done=done,
+            n_gen=d.get("n_gen"),
+            pop_size=d.get("pop_size"),
+            finished=bool(d.get("finished", False)),
+            elapsed_s=d.get("elapsed_s"),
+            evaluations=d.get("evaluations"),
+            updated=d.get("updated"),
+        )
 
 
 def write_status(run: Path, status: Status) -> None:
@@ -288,10 +304,34 @@ def write_checkpoint(run: Path, state: dict[str, Any]) -> None:
     (Path(run) / PICKLED_CHECKPOINT).unlink(missing_ok=True)
 
 
-_CHECKPOINT_KEYS = ("format", "generation", "elapsed_s", "evaluations", "n_iter", "n_eval", "random_state",
-                    "np_random_state", "survival", "evaluated")
-_MEMBER_KEYS = ("X", "F", "G", "H", "CV", "rank", "crowding", "n_gen", "n_iter", "has_rank", "has_crowding",
-                "has_n_gen", "has_n_iter", "np_random_key")
+_CHECKPOINT_KEYS = (
+    "format",
+    "generation",
+    "elapsed_s",
+    "evaluations",
+    "n_iter",
+    "n_eval",
+    "random_state",
+    "np_random_state",
+    "survival",
+    "evaluated",
+)
+_MEMBER_KEYS = (
+    "X",
+    "F",
+    "G",
+    "H",
+    "CV",
+    "rank",
+    "crowding",
+    "n_gen",
+    "n_iter",
+    "has_rank",
+    "has_crowding",
+    "has_n_gen",
+    "has_n_iter",
+    "np_random_key",
+)
 
 
 def read_checkpoint(run: Path, *, trust_pickle: bool = False) -> dict[str, Any] | None:
@@ -312,17 +352,22 @@ def read_checkpoint(run: Path, *, trust_pickle: bool = False) -> dict[str, Any] 
             arrays = {k: z[k] for k in z.files}
         state = json.loads(str(arrays.pop("meta")))
     except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as e:
-        raise RunError(f"the checkpoint '{p}' is damaged and cannot be read ({type(e).__name__}: "
-                       f"{str(e).splitlines()[0] if str(e) else 'no detail'}); allowed: a complete checkpoint "
-                       f"(delete it to rebuild the state from the Parquet files)") from None
+        raise RunError(
+            f"the checkpoint '{p}' is damaged and cannot be read ({type(e).__name__}: "
+            f"{str(e).splitlines()[0] if str(e) else 'no detail'}); allowed: a complete checkpoint "
+            f"(delete it to rebuild the state from the Parquet files)"
+        ) from None
     missing = [k for k in _CHECKPOINT_KEYS if k not in state] if isinstance(state, dict) else ["meta"]
     missing += [k for k in _MEMBER_KEYS if k not in arrays]
     if missing:
-        raise RunError(f"the checkpoint '{p}' is damaged: it lacks {', '.join(missing)}; allowed: a complete "
-                       f"checkpoint (delete it to rebuild the state from the Parquet files)")
+        raise RunError(
+            f"the checkpoint '{p}' is damaged: it lacks {', '.join(missing)}; allowed: a complete "
+            f"checkpoint (delete it to rebuild the state from the Parquet files)"
+        )
     if state["format"] != CHECKPOINT_FORMAT:
-        raise RunError(f"the checkpoint '{p}' has format {state['format']!r}; this gripperopt reads format "
-                       f"{CHECKPOINT_FORMAT}")
+        raise RunError(
+            f"the checkpoint '{p}' has format {state['format']!r}; this gripperopt reads format {CHECKPOINT_FORMAT}"
+        )
     return {**state, "members": arrays}
 
 
@@ -331,17 +376,21 @@ def _read_pickled_checkpoint(run: Path, trust_pickle: bool) -> dict[str, Any] | 
     if not p.is_file():
         return None
     if not trust_pickle:
-        raise RunError(f"the checkpoint '{p}' is pickled (written by a gripperopt before 2026-12-17), and "
-                       f"reading it runs code from the folder; allowed: --trust-pickle if you trust who made "
-                       f"'{run}', or delete it to start the run again from generation 0")
+        raise RunError(
+            f"the checkpoint '{p}' is pickled (written by a gripperopt before 2026-12-17), and "
+            f"reading it runs code from the folder; allowed: --trust-pickle if you trust who made "
+            f"'{run}', or delete it to start the run again from generation 0"
+        )
     import pickle
 
     try:
         state = pickle.loads(p.read_bytes())
     except Exception as e:  # noqa: BLE001 - truncated or overwritten: any unpickling error
-        raise RunError(f"the checkpoint '{p}' is damaged and cannot be read ({type(e).__name__}: "
-                       f"{str(e).splitlines()[0] if str(e) else 'no detail'}); allowed: a complete checkpoint "
-                       f"(delete it to start the run again from generation 0)") from None
+        raise RunError(
+            f"the checkpoint '{p}' is damaged and cannot be read ({type(e).__name__}: "
+            f"{str(e).splitlines()[0] if str(e) else 'no detail'}); allowed: a complete checkpoint "
+            f"(delete it to start the run again from generation 0)"
+        ) from None
     if not isinstance(state, dict) or "algorithm" not in state or "generation" not in state:
         raise RunError(f"the checkpoint '{p}' is damaged: it does not hold a run's state")
     from .checkpoint import from_pickled
@@ -367,8 +416,9 @@ def gen_rows(run: Path, kind: str, generation: int) -> list[dict[str, Any]]:
     f = gen_file(run, kind, generation)
     if not f.is_file():
         raise RunError(f"run '{run}' has no {kind} file for generation {generation}")
-    return [{k: v for k, v in r.items() if k not in ("generation", "index", "mode")}
-            for r in _read_table(f).to_pylist()]
+    return [
+        {k: v for k, v in r.items() if k not in ("generation", "index", "mode")} for r in _read_table(f).to_pylist()
+    ]
 
 
 def population_rows(run: Path, generation: int) -> list[dict[str, Any]]:
@@ -403,7 +453,9 @@ class RunInfo:
 
     def summary(self) -> str:
         st = self.status or Status()
-        state = "finished" if self.finished else ("not started" if self.generations_done == 0 else "interrupted or running")
+        state = (
+            "finished" if self.finished else ("not started" if self.generations_done == 0 else "interrupted or running")
+        )
         lines = [
             f"run {self.path}: mode {self.mode}, preset {self.config.get('preset', '?')}, "
             f"pop {self.pop_size} x {self.n_gen} generations, seed {self.config.get('seed', '?')}",
@@ -416,9 +468,8 @@ class RunInfo:
         ]
         return "\n".join(lines)
 
-
     def _polish_progress(self, st: Status) -> str:
-        """", then P of Q polish steps" for a run with the polish on (its status counts the steps
+        """ ", then P of Q polish steps" for a run with the polish on (its status counts the steps
         as generations after the n_gen ones, optimize.total_generations); "" without."""
         steps = (st.n_gen or self.n_gen) - self.n_gen
         return f" and {max(0, self.generations_done - self.n_gen)} of {steps} polish steps" if steps > 0 else ""
@@ -439,7 +490,13 @@ def open_run(run: str | Path) -> RunInfo:
     if mode not in MODES:
         raise RunError(f"run '{run}' has mode {mode!r}; allowed: {', '.join(MODES)}")
     return RunInfo(
-        path=run, config=cfg, status=st, mode=mode, n_gen=n_gen, pop_size=pop, task=read_task(run),
+        path=run,
+        config=cfg,
+        status=st,
+        mode=mode,
+        n_gen=n_gen,
+        pop_size=pop,
+        task=read_task(run),
         generations_stored=gens,
         generations_done=st.generations_done if st else 0,
         finished=bool(st and st.finished),
@@ -552,6 +609,8 @@ class Run:
 def read_run(run: str | Path) -> Run:
     """Reads a run folder with the columns of its complete generations. Raises :class:`RunError`."""
     info = open_run(run)
-    return Run(info=info,
-               population={g: table_to_arrays(t) for g, t in _complete_tables(info, "population").items()},
-               evaluations={g: table_to_arrays(t) for g, t in _complete_tables(info, "evaluations").items()})
+    return Run(
+        info=info,
+        population={g: table_to_arrays(t) for g, t in _complete_tables(info, "population").items()},
+        evaluations={g: table_to_arrays(t) for g, t in _complete_tables(info, "evaluations").items()},
+    )

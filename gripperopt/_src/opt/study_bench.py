@@ -16,8 +16,9 @@ from pathlib import Path
 from typing import Sequence
 
 
-def run_study_bench(*, pop: int = 1000, gens: int = 2, workers: Sequence[int] = (1, 2), seed: int = 0,
-                    mode: str = "fixed") -> dict:
+def run_study_bench(
+    *, pop: int = 1000, gens: int = 2, workers: Sequence[int] = (1, 2), seed: int = 0, mode: str = "fixed"
+) -> dict:
     from . import store
     from .optimize import make_config, run_optimization
     from .runners import LocalPoolRunner, SerialRunner
@@ -37,21 +38,33 @@ def run_study_bench(*, pop: int = 1000, gens: int = 2, workers: Sequence[int] = 
             ev = store.table_to_arrays(store.read_evaluations(run))
             sim = float(ev["eval_time_s"].sum())
             n = len(ev["eval_time_s"])
-            results.append({
-                "workers": w, "designs": n, "wall_s": round(wall, 2), "designs_per_s": round(n / wall, 2),
-                "mean_eval_ms": round(1e3 * sim / n, 2),
-                "share_outside_simulator": round(1.0 - sim / (w * wall), 4),
-                "feasible_share": round(float(ev["feasible"].mean()), 4),
-            })
+            results.append(
+                {
+                    "workers": w,
+                    "designs": n,
+                    "wall_s": round(wall, 2),
+                    "designs_per_s": round(n / wall, 2),
+                    "mean_eval_ms": round(1e3 * sim / n, 2),
+                    "share_outside_simulator": round(1.0 - sim / (w * wall), 4),
+                    "feasible_share": round(float(ev["feasible"].mean()), 4),
+                }
+            )
     base = results[0]["designs_per_s"] / results[0]["workers"]
     for r in results:
         r["parallel_efficiency"] = round(r["designs_per_s"] / (base * r["workers"]), 3)
     best = max(results, key=lambda r: r["designs_per_s"])
     total = 1000 * 500
     return {
-        "machine_cpus": os.cpu_count(), "mode": mode, "pop": pop, "gens": gens, "runs": results,
-        "projection_1000x500": {"workers": best["workers"], "designs": total,
-                                "wall_h": round(total / best["designs_per_s"] / 3600, 2)},
+        "machine_cpus": os.cpu_count(),
+        "mode": mode,
+        "pop": pop,
+        "gens": gens,
+        "runs": results,
+        "projection_1000x500": {
+            "workers": best["workers"],
+            "designs": total,
+            "wall_h": round(total / best["designs_per_s"] / 3600, 2),
+        },
     }
 
 

@@ -26,8 +26,16 @@ from ..sim.task import is_paper
 from ..sim.design_space import MODES
 from ..errors import GripperoptError
 from ..opt.store import Run, RunError, read_run
-from .summary import (QUESTION, answer_summary, best_grasps, best_member, grasp_stats, parameter_stats, reductions,
-                      seed_comparison)
+from .summary import (
+    QUESTION,
+    answer_summary,
+    best_grasps,
+    best_member,
+    grasp_stats,
+    parameter_stats,
+    reductions,
+    seed_comparison,
+)
 from ..versions import machine_drift, version_drift
 
 
@@ -49,8 +57,10 @@ class ReportResult:
 
 def _physics_text(key: str, value) -> str:
     if key == "force_norm":
-        return {"total": "total contact force F0 + FL1 + FL2 + FL3",
-                "euclidean": "Euclidean norm of (F0, FL1, FL2, FL3)"}.get(value, str(value))
+        return {
+            "total": "total contact force F0 + FL1 + FL2 + FL3",
+            "euclidean": "Euclidean norm of (F0, FL1, FL2, FL3)",
+        }.get(value, str(value))
     if key == "spring_torque_max":
         return "no limit (linear springs)" if value == float("inf") else f"{value:g} N·m"
     if key == "tendon_friction":
@@ -73,9 +83,14 @@ def _polish_row(c: dict) -> list[tuple[str, str]]:
     alg = c.get("algorithm") or {}
     if not alg.get("polish_evaluations"):
         return []
-    return [("polish", f"CMA-ES from the rule's pick, {alg['polish_evaluations']} evaluations after generation "
-                       f"{int(c.get('n_gen', 0)) - 1} (stored as the generations after it), sigma "
-                       f"{alg.get('polish_sigma', 0.03):g}, {alg.get('polish_restarts', 0)} restarts")]
+    return [
+        (
+            "polish",
+            f"CMA-ES from the rule's pick, {alg['polish_evaluations']} evaluations after generation "
+            f"{int(c.get('n_gen', 0)) - 1} (stored as the generations after it), sigma "
+            f"{alg.get('polish_sigma', 0.03):g}, {alg.get('polish_restarts', 0)} restarts",
+        )
+    ]
 
 
 def _run_settings(run: Run) -> list[tuple[str, str]]:
@@ -110,8 +125,14 @@ def _run_settings(run: Run) -> list[tuple[str, str]]:
     robust = c.get("robustness")
     if isinstance(robust, dict):  # the robust-design option, when on (opt/robust.py)
         rows.append(("robust designs", _robust_text(robust)))
-    rows.append(("buildable designs", run.task.build.summary() if run.task.build is not None else
-                 "not asked (--buildable: no printed part in an object, catalogue springs)"))
+    rows.append(
+        (
+            "buildable designs",
+            run.task.build.summary()
+            if run.task.build is not None
+            else "not asked (--buildable: no printed part in an object, catalogue springs)",
+        )
+    )
     # any other scalar settings of config.toml
     shown = {"preset", "pop_size", "n_gen", "seed", "created", "versions", "machine", "mode", "task"}
     rows += [(k, str(v)) for k, v in c.items() if k not in shown and not isinstance(v, (dict, list))]
@@ -121,8 +142,13 @@ def _run_settings(run: Run) -> list[tuple[str, str]]:
 ROBUSTNESS_SAMPLES = 20  # per best design, in a report
 
 
-def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render: bool = True,
-                 robustness_samples: int = ROBUSTNESS_SAMPLES) -> ReportResult:
+def build_report(
+    run_dirs: Sequence[str | Path],
+    out_dir: str | Path,
+    *,
+    render: bool = True,
+    robustness_samples: int = ROBUSTNESS_SAMPLES,
+) -> ReportResult:
     """Writes the report of ``run_dirs`` into ``out_dir``; raises RunError (one line) for a non-run folder.
 
     The simulations the report needs (the best designs' robustness and renderings) run once, first
@@ -135,16 +161,34 @@ def build_report(run_dirs: Sequence[str | Path], out_dir: str | Path, *, render:
     task = runs[0].task
     for r in runs[1:]:
         if r.task.without_build() != task.without_build():
-            raise RunError(f"the runs '{runs[0].path}' and '{r.path}' have different tasks ('{task.name}' and "
-                           f"'{r.task.name}'); allowed: runs of one task in one report")
+            raise RunError(
+                f"the runs '{runs[0].path}' and '{r.path}' have different tasks ('{task.name}' and "
+                f"'{r.task.name}'); allowed: runs of one task in one report"
+            )
     limits, total = rule_text(task)
     labels = _unique_labels(runs)
     sim = _simulate(runs, task, labels, render=render, robustness_samples=robustness_samples)
     doc = _Doc(Path(out_dir), runs)
-    c = _Context(runs=runs, task=task, labels=labels, objectives=task.objective_names, limits=limits,
-                 total=total, robustness_samples=robustness_samples, sim=sim)
-    for section in (_preamble, _figures_section, _best_designs_section, _robustness_section, _comparison_sections,
-                    _parameters_section, _drawings_section, _appendix_and_summary):
+    c = _Context(
+        runs=runs,
+        task=task,
+        labels=labels,
+        objectives=task.objective_names,
+        limits=limits,
+        total=total,
+        robustness_samples=robustness_samples,
+        sim=sim,
+    )
+    for section in (
+        _preamble,
+        _figures_section,
+        _best_designs_section,
+        _robustness_section,
+        _comparison_sections,
+        _parameters_section,
+        _drawings_section,
+        _appendix_and_summary,
+    ):
         section(doc, c)
     return doc.write()
 
@@ -196,11 +240,18 @@ def _simulate(runs, task, labels, *, render: bool, robustness_samples: int) -> _
         st = r.task.build.settings if r.task.build is not None else FabSettings()
         built[id(r)] = [p.text for p in problems(b.design, task, ev.grasps, st)]
         if robustness_samples > 0:
-            robust[id(r)] = robustness(b.design, samples=robustness_samples, seed=0, perturbation=Perturbation(),
-                                       numerics=run_numerics(r.config.get("physics")), task=task)
+            robust[id(r)] = robustness(
+                b.design,
+                samples=robustness_samples,
+                seed=0,
+                perturbation=Perturbation(),
+                numerics=run_numerics(r.config.get("physics")),
+                task=task,
+            )
         if render:
-            renders[id(r)] = [_render(r, b, obj, task, labels)
-                              for obj in sorted(task.names, key=lambda n: task.grasp(n).type)]  # enveloping first
+            renders[id(r)] = [
+                _render(r, b, obj, task, labels) for obj in sorted(task.names, key=lambda n: task.grasp(n).type)
+            ]  # enveloping first
     return _Simulated(with_pop=with_pop, bests=bests, stored=stored, robust=robust, renders=renders, buildable=built)
 
 
@@ -208,8 +259,9 @@ def _render(r, b, obj: str, task, labels) -> _Rendered:
     try:
         from .render import render_grasp_annotated
 
-        rd = render_grasp_annotated(b.design, obj, title=f"best design, {labels[id(r)]}", task=task,
-                                    physics=r.config.get("physics"))
+        rd = render_grasp_annotated(
+            b.design, obj, title=f"best design, {labels[id(r)]}", task=task, physics=r.config.get("physics")
+        )
     except Exception as e:  # RenderError, or a design the simulator cannot settle
         return _Rendered(obj, None, str(e).splitlines()[0])
     return _Rendered(obj, rd)
@@ -267,8 +319,10 @@ class _Doc:
         (self.out / "figures" / f"{name}.png").write_bytes(data)
         self.md.extend([f"![{caption}](figures/{name}.png)", "", f"*{caption}*", ""])
         b64 = base64.b64encode(data).decode("ascii")
-        self.hb.append(f'<figure><img alt="{html.escape(name)}" src="data:image/png;base64,{b64}">'
-                       f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+        self.hb.append(
+            f'<figure><img alt="{html.escape(name)}" src="data:image/png;base64,{b64}">'
+            f"<figcaption>{html.escape(caption)}</figcaption></figure>"
+        )
 
     def write(self) -> ReportResult:
         """The notes, then report.md and report.html."""
@@ -284,8 +338,9 @@ class _Doc:
         md_path.write_text("\n".join(md))
         html_path = out / "report.html"
         html_path.write_text(_HTML.format(body="\n".join(hb)))
-        return ReportResult(html_path=html_path, md_path=md_path, figures=self.figs, notes=self.notes,
-                            warnings=self.warnings)
+        return ReportResult(
+            html_path=html_path, md_path=md_path, figures=self.figs, notes=self.notes, warnings=self.warnings
+        )
 
 
 def _preamble(doc: "_Doc", c: "_Context") -> None:
@@ -295,13 +350,17 @@ def _preamble(doc: "_Doc", c: "_Context") -> None:
     runs, labels = c.runs, c.labels
     summary_at = (len(md), len(hb))  # the summary goes first; it is written last, from what follows
     for run in runs:
-        for drift in (version_drift(run.config.get("versions"), what=f"the run {labels[id(run)]}"),
-                      machine_drift(run.config.get("machine"), what=f"the run {labels[id(run)]}")):
+        for drift in (
+            version_drift(run.config.get("versions"), what=f"the run {labels[id(run)]}"),
+            machine_drift(run.config.get("machine"), what=f"the run {labels[id(run)]}"),
+        ):
             if drift:
                 doc.warnings.append(drift)
         if not run.finished:
-            para(f"Note: the run {labels[id(run)]} is incomplete; {run.progress_text()}. The figures and tables use "
-                 f"the last stored population (generation {run.last_generation if run.population else 'none'}).")
+            para(
+                f"Note: the run {labels[id(run)]} is incomplete; {run.progress_text()}. The figures and tables use "
+                f"the last stored population (generation {run.last_generation if run.population else 'none'})."
+            )
     c.summary_at = summary_at
 
 
@@ -316,34 +375,59 @@ def _figures_section(doc: "_Doc", c: "_Context") -> None:
             para(f"{labels[id(r)]}: no generation has been stored yet, so it has no figures or tables.")
     if with_pop:
         section("Constraint violation (Fig. 3)")
-        figure("fig3_constraints", "Constraint violation over generations. cv is the sum of the positive "
-               "constraint values, in N for the force constraints (8)-(10) plus mm for the finger length (7) "
-               "(and the bounds' excess as a share of the range); zero means feasible. Top: mean and max cv of the "
-               "population and its feasible share; bottom, on its own log scale: max and mean cv of the offspring "
-               "evaluated in each generation.", figures.constraint_figure(with_pop, labels))
+        figure(
+            "fig3_constraints",
+            "Constraint violation over generations. cv is the sum of the positive "
+            "constraint values, in N for the force constraints (8)-(10) plus mm for the finger length (7) "
+            "(and the bounds' excess as a share of the range); zero means feasible. Top: mean and max cv of the "
+            "population and its feasible share; bottom, on its own log scale: max and mean cv of the offspring "
+            "evaluated in each generation.",
+            figures.constraint_figure(with_pop, labels),
+        )
         section("Objectives over generations (Figs 4, 5)")
         for r in with_pop:
-            figure(f"fig_objectives_{_slug(labels[id(r)])}",
-                   f"Objectives over generations, {labels[id(r)]}: min, median and inter-quartile band "
-                   "over the feasible members of the population.", figures.objectives_figure(r, labels[id(r)]))
+            figure(
+                f"fig_objectives_{_slug(labels[id(r)])}",
+                f"Objectives over generations, {labels[id(r)]}: min, median and inter-quartile band "
+                "over the feasible members of the population.",
+                figures.objectives_figure(r, labels[id(r)]),
+            )
         section("Last population (Fig. 6)")
-        figure("fig6_pareto", "Pairwise objectives of the last population: fixed stiffness cyan, variable "
-               "magenta (open circles: infeasible); best design red star (fixed) / blue square (variable).",
-               figures.pareto_figure(with_pop, labels))
+        figure(
+            "fig6_pareto",
+            "Pairwise objectives of the last population: fixed stiffness cyan, variable "
+            "magenta (open circles: infeasible); best design red star (fixed) / blue square (variable).",
+            figures.pareto_figure(with_pop, labels),
+        )
 
 
 def _best_designs_section(doc: "_Doc", c: "_Context") -> None:
     """The best design of each run (the paper's rule or its fallback) and the grasps behind it."""
     section, para, table = doc.section, doc.para, doc.table
     out, notes = doc.out, doc.notes
-    task, labels, objectives, limits, total, with_pop = c.task, c.labels, c.objectives, c.limits, c.total, c.sim.with_pop
+    task, labels, objectives, limits, total, with_pop = (
+        c.task,
+        c.labels,
+        c.objectives,
+        c.limits,
+        c.total,
+        c.sim.with_pop,
+    )
     section("Best designs")
     if not is_paper(task):
-        para(f"Task '{task.name}': " + "; ".join(g.describe() + f", F_C = {g.force_target:g} N, contact forces >= "
-                                               f"{g.force_min:g} N" for g in task.grasps) + ". Objectives: "
-             + ", ".join(task.objective_label(f) for f in objectives) + ".")
-    para(f"Rule (paper Section III-A): among feasible members of the last population with {limits}, "
-         f"the smallest {total}.")
+        para(
+            f"Task '{task.name}': "
+            + "; ".join(
+                g.describe() + f", F_C = {g.force_target:g} N, contact forces >= {g.force_min:g} N" for g in task.grasps
+            )
+            + ". Objectives: "
+            + ", ".join(task.objective_label(f) for f in objectives)
+            + "."
+        )
+    para(
+        f"Rule (paper Section III-A): among feasible members of the last population with {limits}, "
+        f"the smallest {total}."
+    )
     bests = c.sim.bests
     rows = []
     per_grasp = []
@@ -352,26 +436,43 @@ def _best_designs_section(doc: "_Doc", c: "_Context") -> None:
         if b is None:
             rows.append([labels[id(r)], "none feasible", *(float("nan") for _ in objectives), "-"])
             continue
-        rule = "yes" if b.by_rule else f"no: {b.why_not or 'no member meets the std limits'}; least {total} of the feasible"
+        rule = (
+            "yes"
+            if b.by_rule
+            else f"no: {b.why_not or 'no member meets the std limits'}; least {total} of the feasible"
+        )
         why = c.sim.buildable.get(id(r), [])
-        rows.append([labels[id(r)], rule, *(b.objectives[k] for k in objectives),
-                     "yes" if not why else "no: " + "; ".join(why)])
+        rows.append(
+            [labels[id(r)], rule, *(b.objectives[k] for k in objectives), "yes" if not why else "no: " + "; ".join(why)]
+        )
         slug = _slug(labels[id(r)])
         (out / f"best_{slug}.json").write_text(json.dumps(b.design.to_dict(), indent=2) + "\n")
         if not b.by_rule:
             notes.append(f"{labels[id(r)]}: no member meets {limits}")
         stored = c.sim.stored[id(r)]
         per_grasp.append([labels[id(r)], *(_grasp_cell(stored[g]) for g in task.names)])
-    table(tables.simple_table(["run", "by the rule", *(f"{f} (N)" for f in objectives), "built as simulated"], rows),
-          "best_designs")
-    para("Each grasp over the last population: the share of members whose grasp reaches F_C as a unique settled "
-         "state, and the lowest F_A and σ(F) among them (whether or not the member is feasible).")
+    table(
+        tables.simple_table(["run", "by the rule", *(f"{f} (N)" for f in objectives), "built as simulated"], rows),
+        "best_designs",
+    )
+    para(
+        "Each grasp over the last population: the share of members whose grasp reaches F_C as a unique settled "
+        "state, and the lowest F_A and σ(F) among them (whether or not the member is feasible)."
+    )
     stat_rows = []
     for r in with_pop:
         gs = grasp_stats(r.last_population(), task)
-        stat_rows.append([labels[id(r)], *(f"{100 * v['reached_share']:.0f} %; F_A >= {v['F_A_min']:.4g} N; "
-                                           f"σ >= {v['std_min']:.4g} N" if v["reached_share"] > 0 else
-                                           f"{100 * v['reached_share']:.0f} %" for v in gs.values())])
+        stat_rows.append(
+            [
+                labels[id(r)],
+                *(
+                    f"{100 * v['reached_share']:.0f} %; F_A >= {v['F_A_min']:.4g} N; σ >= {v['std_min']:.4g} N"
+                    if v["reached_share"] > 0
+                    else f"{100 * v['reached_share']:.0f} %"
+                    for v in gs.values()
+                ),
+            ]
+        )
     table(tables.simple_table(["run", *task.names], stat_rows), "grasps_last_population")
     if per_grasp:
         para("The best designs per grasp: F_A (N) / σ(F) (N) of each grasp of the task as stored by the run.")
@@ -382,13 +483,43 @@ def _best_designs_section(doc: "_Doc", c: "_Context") -> None:
         if b is None:
             continue
         for obj, g in c.sim.stored[id(r)].items():
-            grasp_rows.append([labels[id(r)], obj, g["F_A"], g["F0"], g["FL1"], g["FL2"], g["FL3"], g["norm"], g["std"],
-                               "yes" if g["feasible"] else f"no: {g['reason']}"])
+            grasp_rows.append(
+                [
+                    labels[id(r)],
+                    obj,
+                    g["F_A"],
+                    g["F0"],
+                    g["FL1"],
+                    g["FL2"],
+                    g["FL3"],
+                    g["norm"],
+                    g["std"],
+                    "yes" if g["feasible"] else f"no: {g['reason']}",
+                ]
+            )
     if grasp_rows:
-        para("The grasps of the best designs as stored by the run: the tendon tension F_A at |F| = F_C and the "
-             "contact forces on the palm (F0) and the left phalanges (FL1..FL3; the right ones mirror them).")
-        table(tables.simple_table(["run", "object", "F_A (N)", "F0 (N)", "FL1 (N)", "FL2 (N)", "FL3 (N)", "‖F‖ (N)",
-                                   "σ(F) (N)", "grasp held"], grasp_rows), "best_grasps")
+        para(
+            "The grasps of the best designs as stored by the run: the tendon tension F_A at |F| = F_C and the "
+            "contact forces on the palm (F0) and the left phalanges (FL1..FL3; the right ones mirror them)."
+        )
+        table(
+            tables.simple_table(
+                [
+                    "run",
+                    "object",
+                    "F_A (N)",
+                    "F0 (N)",
+                    "FL1 (N)",
+                    "FL2 (N)",
+                    "FL3 (N)",
+                    "‖F‖ (N)",
+                    "σ(F) (N)",
+                    "grasp held",
+                ],
+                grasp_rows,
+            ),
+            "best_grasps",
+        )
 
 
 def _robustness_section(doc: "_Doc", c: "_Context") -> None:
@@ -401,24 +532,59 @@ def _robustness_section(doc: "_Doc", c: "_Context") -> None:
 
         section("Robustness of the best designs")
         p = Perturbation()
-        para(f"Each best design evaluated under {robustness_samples} seeded perturbations (seed 0): every joint "
-             f"stiffness x (1 + U(-{p.stiffness_rel:g}, {p.stiffness_rel:g})), every object size "
-             f"({perturbed_sizes(g.object for g in task.grasps)}) + U(-{p.size_mm:g}, {p.size_mm:g}) mm, the target force "
-             f"F_C + U(-{p.force_n:g}, {p.force_n:g}) N. Feasible: every grasp reaches F_C and every contact and "
-             "length constraint holds. `gripperopt robustness DESIGN --samples N` does this for any design.")
+        para(
+            f"Each best design evaluated under {robustness_samples} seeded perturbations (seed 0): every joint "
+            f"stiffness x (1 + U(-{p.stiffness_rel:g}, {p.stiffness_rel:g})), every object size "
+            f"({perturbed_sizes(g.object for g in task.grasps)}) + U(-{p.size_mm:g}, {p.size_mm:g}) mm, the target force "
+            f"F_C + U(-{p.force_n:g}, {p.force_n:g}) N. Feasible: every grasp reaches F_C and every contact and "
+            "length constraint holds. `gripperopt robustness DESIGN --samples N` does this for any design."
+        )
         rob_rows = []
         for r, res in robust:
             summ = res.summary()
             for obj, g in summ["grasps"].items():
-                rob_rows.append([labels[id(r)], obj, 100 * summ["feasible_share"], 100 * g["reached_share"],
-                                 g["nominal_F_A"], g["F_A_median"], g["F_A_p5"], g["F_A_p95"],
-                                 g["nominal_std"], g["std_median"], g["std_p5"], g["std_p95"]])
-            figure(f"robustness_{_slug(labels[id(r)])}", f"Best design of {labels[id(r)]} under perturbations: "
-                   "F_A and σ(F) per grasp, the unperturbed design in red.",
-                   figures.robustness_figure(res, title=f"best design, {labels[id(r)]}"))
-        table(tables.simple_table(["run", "object", "feasible (%)", "reach F_C (%)", "F_A nominal (N)",
-                                   "F_A median (N)", "F_A 5 % (N)", "F_A 95 % (N)", "σ nominal (N)", "σ median (N)",
-                                   "σ 5 % (N)", "σ 95 % (N)"], rob_rows), "robustness")
+                rob_rows.append(
+                    [
+                        labels[id(r)],
+                        obj,
+                        100 * summ["feasible_share"],
+                        100 * g["reached_share"],
+                        g["nominal_F_A"],
+                        g["F_A_median"],
+                        g["F_A_p5"],
+                        g["F_A_p95"],
+                        g["nominal_std"],
+                        g["std_median"],
+                        g["std_p5"],
+                        g["std_p95"],
+                    ]
+                )
+            figure(
+                f"robustness_{_slug(labels[id(r)])}",
+                f"Best design of {labels[id(r)]} under perturbations: "
+                "F_A and σ(F) per grasp, the unperturbed design in red.",
+                figures.robustness_figure(res, title=f"best design, {labels[id(r)]}"),
+            )
+        table(
+            tables.simple_table(
+                [
+                    "run",
+                    "object",
+                    "feasible (%)",
+                    "reach F_C (%)",
+                    "F_A nominal (N)",
+                    "F_A median (N)",
+                    "F_A 5 % (N)",
+                    "F_A 95 % (N)",
+                    "σ nominal (N)",
+                    "σ median (N)",
+                    "σ 5 % (N)",
+                    "σ 95 % (N)",
+                ],
+                rob_rows,
+            ),
+            "robustness",
+        )
 
 
 def _comparison_sections(doc: "_Doc", c: "_Context") -> None:
@@ -433,18 +599,29 @@ def _comparison_sections(doc: "_Doc", c: "_Context") -> None:
     if comparison and len(comparison["seeds"]) > 1:
         seeds = comparison["seeds"]
         section("Variable vs fixed stiffness over seeds")
-        para(f"This comparison rests on {len(seeds)} seeds ({', '.join(map(str, seeds))}), each a fixed and a "
-             "variable run with the same settings. Per seed as in the paper: the F_A objectives of the design "
-             f"the paper's rule selects (\"(fallback)\": no member meets {limits}; the feasible member with the "
-             f"least {total}) and the mean F_A of the enveloping grasps over the feasible "
-             "members; reduction = (fixed - variable) / fixed. Then the median and range over the seeds.")
+        para(
+            f"This comparison rests on {len(seeds)} seeds ({', '.join(map(str, seeds))}), each a fixed and a "
+            "variable run with the same settings. Per seed as in the paper: the F_A objectives of the design "
+            f'the paper\'s rule selects ("(fallback)": no member meets {limits}; the feasible member with the '
+            f"least {total}) and the mean F_A of the enveloping grasps over the feasible "
+            "members; reduction = (fixed - variable) / fixed. Then the median and range over the seeds."
+        )
         seed_rows = []
         for seed, red in comparison["per_seed"]:
             for k, v in red.items():
-                seed_rows.append([seed, k, _marked(v["fixed"], v["fixed_source"]),
-                                  _marked(v["variable"], v["variable_source"]), v["reduction_pct"]])
-        table(tables.simple_table(["seed", "quantity", "fixed", "variable", "reduction (%)"], seed_rows),
-              "reductions_per_seed")
+                seed_rows.append(
+                    [
+                        seed,
+                        k,
+                        _marked(v["fixed"], v["fixed_source"]),
+                        _marked(v["variable"], v["variable_source"]),
+                        v["reduction_pct"],
+                    ]
+                )
+        table(
+            tables.simple_table(["seed", "quantity", "fixed", "variable", "reduction (%)"], seed_rows),
+            "reductions_per_seed",
+        )
         stat_rows = []
         for k, st in comparison["stats"].items():
             cells = [k]
@@ -453,8 +630,19 @@ def _comparison_sections(doc: "_Doc", c: "_Context") -> None:
                 cells.append(f"{c['median']:.4g} [{c['min']:.4g}, {c['max']:.4g}]" if c["n"] else "-")
             cells.append(min(st[col]["n"] for col in st))
             stat_rows.append(cells)
-        table(tables.simple_table(["quantity", "fixed: median [min, max]", "variable: median [min, max]",
-                                   "reduction (%): median [min, max]", "seeds"], stat_rows), "reductions_over_seeds")
+        table(
+            tables.simple_table(
+                [
+                    "quantity",
+                    "fixed: median [min, max]",
+                    "variable: median [min, max]",
+                    "reduction (%): median [min, max]",
+                    "seeds",
+                ],
+                stat_rows,
+            ),
+            "reductions_over_seeds",
+        )
     if len(fixed) == 1 and len(variable) == 1:
         red = reductions(fixed[0], variable[0])
         if red:
@@ -463,26 +651,47 @@ def _comparison_sections(doc: "_Doc", c: "_Context") -> None:
             sf, sv = fixed[0].config.get("seed", "?"), variable[0].config.get("seed", "?")
             which = f"seed {sf}" if sf == sv else f"seed {sf} for fixed, {sv} for variable"
             para(f"This comparison rests on one seed ({which}); `gripperopt study --seeds N` gives its spread.")
-            paper_says = (f"The paper reports best f1 {pf['f1']} -> {pv['f1']} N, best f2 {pf['f2']} -> {pv['f2']} N "
-                          f"and a mean f2 of the last population {PAPER_MEAN_F2_REDUCTION_PCT} % lower. {PAPER_DIFFERS} "
-                          if is_paper(task) else "")
-            para(f"Reduction = (fixed - variable) / fixed. {paper_says}A value marked "
-                 "\"(fallback)\" is not from a design the paper's rule selects: no member of that run meets "
-                 f"{limits}, so it is the feasible member with the least {total}.")
+            paper_says = (
+                f"The paper reports best f1 {pf['f1']} -> {pv['f1']} N, best f2 {pf['f2']} -> {pv['f2']} N "
+                f"and a mean f2 of the last population {PAPER_MEAN_F2_REDUCTION_PCT} % lower. {PAPER_DIFFERS} "
+                if is_paper(task)
+                else ""
+            )
+            para(
+                f"Reduction = (fixed - variable) / fixed. {paper_says}A value marked "
+                '"(fallback)" is not from a design the paper\'s rule selects: no member of that run meets '
+                f"{limits}, so it is the feasible member with the least {total}."
+            )
             red_rows = []
             for k, v in red.items():
                 how = [f"{m}: {_SOURCE[v[f'{m}_source']]}" for m in MODES]
-                red_rows.append([k, _marked(v["fixed"], v["fixed_source"]), _marked(v["variable"], v["variable_source"]),
-                                 v["reduction_pct"], "; ".join(how)])
+                red_rows.append(
+                    [
+                        k,
+                        _marked(v["fixed"], v["fixed_source"]),
+                        _marked(v["variable"], v["variable_source"]),
+                        v["reduction_pct"],
+                        "; ".join(how),
+                    ]
+                )
                 if "fallback" in (v["fixed_source"], v["variable_source"]):
-                    notes.append(f"variable vs fixed, {k}: compares a fallback design, not one the paper's rule selects")
-            table(tables.simple_table(["quantity", "fixed", "variable", "reduction (%)", "values from"], red_rows),
-                  "reductions")
-            shares = [f"{r.mode} {100 * robust_shares[id(r)]:.0f} %" for r in (fixed[0], variable[0])
-                      if id(r) in robust_shares]
+                    notes.append(
+                        f"variable vs fixed, {k}: compares a fallback design, not one the paper's rule selects"
+                    )
+            table(
+                tables.simple_table(["quantity", "fixed", "variable", "reduction (%)", "values from"], red_rows),
+                "reductions",
+            )
+            shares = [
+                f"{r.mode} {100 * robust_shares[id(r)]:.0f} %"
+                for r in (fixed[0], variable[0])
+                if id(r) in robust_shares
+            ]
             if shares:
-                para("The best designs compared here stay feasible under the perturbations of 'Robustness of the "
-                     f"best designs' in: {', '.join(shares)} of the samples.")
+                para(
+                    "The best designs compared here stay feasible under the perturbations of 'Robustness of the "
+                    f"best designs' in: {', '.join(shares)} of the samples."
+                )
 
 
 def _parameters_section(doc: "_Doc", c: "_Context") -> None:
@@ -491,10 +700,12 @@ def _parameters_section(doc: "_Doc", c: "_Context") -> None:
     md, hb = doc.md, doc.hb
     task, labels, with_pop, bests = c.task, c.labels, c.sim.with_pop, c.sim.bests
     section("Parameters of the last population (Tables II-V)")
-    para("Average and StdDev over all members of the last population (StdDev is the population standard "
-         "deviation, ddof = 0); Best is the best design above, marked where it lies within 1 % of its range "
-         "from a Table I bound. Stiffnesses (N·m/rad) with 3 significant digits: they are searched on a log "
-         "scale and span decades.")
+    para(
+        "Average and StdDev over all members of the last population (StdDev is the population standard "
+        "deviation, ddof = 0); Best is the best design above, marked where it lies within 1 % of its range "
+        "from a Table I bound. Stiffnesses (N·m/rad) with 3 significant digits: they are searched on a log "
+        "scale and span decades."
+    )
     for r in with_pop:
         st = parameter_stats(r.last_population(), r.mode, bests[id(r)], task)
         tabs = tables.parameter_tables(st, r.mode, task)
@@ -517,8 +728,11 @@ def _drawings_section(doc: "_Doc", c: "_Context") -> None:
         section("Best designs drawn and simulated (Figs 1, 7)")
         for r, b in drawn:
             slug = _slug(labels[id(r)])
-            figure(f"schematic_{slug}", f"Schematic of the best design of {labels[id(r)]}, to scale (rest pose).",
-                   design_png(b.design, title=f"best design, {labels[id(r)]}"))
+            figure(
+                f"schematic_{slug}",
+                f"Schematic of the best design of {labels[id(r)]}, to scale (rest pose).",
+                design_png(b.design, title=f"best design, {labels[id(r)]}"),
+            )
             for done in c.sim.renders.get(id(r), ()):
                 obj, rd = done.obj, done.result
                 if rd is None:
@@ -526,8 +740,10 @@ def _drawings_section(doc: "_Doc", c: "_Context") -> None:
                     notes.append(msg)
                     para(msg)
                     continue
-                caption = (f"Best design of {labels[id(r)]} grasping the {obj} (simulation; F_A and the forces "
-                           "in the header, 10 mm scale bar; orthographic view along +y).")
+                caption = (
+                    f"Best design of {labels[id(r)]} grasping the {obj} (simulation; F_A and the forces "
+                    "in the header, 10 mm scale bar; orthographic view along +y)."
+                )
                 note = shape_of(task.grasp(obj).object).render_note
                 if note:
                     caption += " " + note
@@ -549,28 +765,52 @@ def _appendix_and_summary(doc: "_Doc", c: "_Context") -> None:
         table(tables.simple_table(["setting", "value"], _run_settings(run)))
 
     # `gripperopt study` writes the explorer first (report/explorer.py); the summary links it
-    _insert_summary(md, hb, summary_at, runs, robust_shares, task, explorer=(out / "explorer.html").exists(),
-                    buildable=c.sim.buildable)
+    _insert_summary(
+        md,
+        hb,
+        summary_at,
+        runs,
+        robust_shares,
+        task,
+        explorer=(out / "explorer.html").exists(),
+        buildable=c.sim.buildable,
+    )
 
 
 # One line on why our numbers differ from the paper's, wherever the paper's are quoted.
-PAPER_DIFFERS = ("Ours differ because this model reads what the paper leaves open in its own way (frictionless "
-                 "contacts, the quasi-static grasp protocol, the force definition; docs/model.md), so the same "
-                 "design needs another F_A here.")
+PAPER_DIFFERS = (
+    "Ours differ because this model reads what the paper leaves open in its own way (frictionless "
+    "contacts, the quasi-static grasp protocol, the force definition; docs/model.md), so the same "
+    "design needs another F_A here."
+)
 
 
-def _insert_summary(md: list[str], hb: list[str], at: tuple[int, int], runs, robust_shares, task, *,
-                    explorer: bool = False, buildable: dict | None = None) -> None:
+def _insert_summary(
+    md: list[str],
+    hb: list[str],
+    at: tuple[int, int],
+    runs,
+    robust_shares,
+    task,
+    *,
+    explorer: bool = False,
+    buildable: dict | None = None,
+) -> None:
     """Puts the summary (question, answer with numbers, seeds, fallbacks, what next) right after
     the provenance line."""
-    text = answer_summary(runs, robust_shares=robust_shares,
-                          paper_mean_reduction_pct=PAPER_MEAN_F2_REDUCTION_PCT if is_paper(task) else None,
-                          buildable=buildable)
+    text = answer_summary(
+        runs,
+        robust_shares=robust_shares,
+        paper_mean_reduction_pct=PAPER_MEAN_F2_REDUCTION_PCT if is_paper(task) else None,
+        buildable=buildable,
+    )
     m = ["## Summary", "", f"**{QUESTION}**", ""]
     h = ['<section class="summary"><h2>Summary</h2>', f"<p><strong>{html.escape(QUESTION)}</strong></p>"]
     if text is None:
-        text = ["No answer in this report: it needs a fixed and a variable run of the same seed "
-                "(`gripperopt study` runs both)."]
+        text = [
+            "No answer in this report: it needs a fixed and a variable run of the same seed "
+            "(`gripperopt study` runs both)."
+        ]
     for k, t in enumerate(text):
         m.extend([f"**{t}**" if k == 0 else t, ""])
         h.append(f"<p><strong>{html.escape(t)}</strong></p>" if k == 0 else f"<p>{html.escape(t)}</p>")
@@ -578,12 +818,16 @@ def _insert_summary(md: list[str], hb: list[str], at: tuple[int, int], runs, rob
         m.extend(["[Explore the runs in the browser: explorer.html](explorer.html)", ""])
         h.append('<p><a href="explorer.html">Explore the runs in the browser: explorer.html</a></p>')
     h.append("</section>")
-    md[at[0]:at[0]] = m
-    hb[at[1]:at[1]] = h
+    md[at[0] : at[0]] = m
+    hb[at[1] : at[1]] = h
 
 
-_SOURCE = {"rule": "best by the rule", "fallback": "fallback, no member meets the rule",
-           "none": "no feasible member", "population": "mean of the feasible members"}
+_SOURCE = {
+    "rule": "best by the rule",
+    "fallback": "fallback, no member meets the rule",
+    "none": "no feasible member",
+    "population": "mean of the feasible members",
+}
 
 
 def _grasp_cell(g: dict) -> str:

@@ -116,7 +116,9 @@ def draw_design(
     else:
         fig = ax.figure
     L0 = lay.palm_half * MM
-    ax.add_patch(Rectangle((-L0, -PALM_THICKNESS_MM), 2 * L0, PALM_THICKNESS_MM, fc=PALM_GREY, ec="k", lw=0.8, alpha=0.6))
+    ax.add_patch(
+        Rectangle((-L0, -PALM_THICKNESS_MM), 2 * L0, PALM_THICKNESS_MM, fc=PALM_GREY, ec="k", lw=0.8, alpha=0.6)
+    )
     for side in (-1, +1):
         corners = phalanx_corners(lay, q, side) * MM
         for rect in corners:
@@ -201,9 +203,18 @@ def _label_column(ax, items: list[tuple[np.ndarray, str, str]], x_frac: float, s
     items = sorted(items, key=lambda it: float(to_axes.transform(it[0])[1]))
     ys = _spread([float(to_axes.transform(a)[1]) for a, _, _ in items], gap, gap, 1 - gap)
     for (anchor, text, color), y in zip(items, ys):
-        ax.annotate(text, xy=anchor, xycoords="data", xytext=(x_frac, y), textcoords="axes fraction",
-                    fontsize=LABEL_PT, color=color, ha=side, va="center",
-                    arrowprops=dict(arrowstyle="-", lw=0.45, color="0.55", shrinkA=2, shrinkB=1))
+        ax.annotate(
+            text,
+            xy=anchor,
+            xycoords="data",
+            xytext=(x_frac, y),
+            textcoords="axes fraction",
+            fontsize=LABEL_PT,
+            color=color,
+            ha=side,
+            va="center",
+            arrowprops=dict(arrowstyle="-", lw=0.45, color="0.55", shrinkA=2, shrinkB=1),
+        )
 
 
 def _label_fingers(ax, design: Design, lay: FingerLayout, q) -> None:
@@ -231,8 +242,9 @@ def _label_fingers(ax, design: Design, lay: FingerLayout, q) -> None:
                 off = n * (-(w2 - ph.n_centre) * MM - 4.0)  # the outer side of the phalanx, a little beyond
                 gap_name, half_name = f"L{2 * i + 1}", f"L{2 * i + 2}"
                 gaps.setdefault(gap_name, []).append(_dim(ax, at(0.0), at(ph.u0), offset=off))
-                right.append((_dim(ax, at(ph.u0), at(ph.u1), offset=off),
-                              f"2{half_name} = 2 × {v[half_name]:.1f} mm", "k"))
+                right.append(
+                    (_dim(ax, at(ph.u0), at(ph.u1), offset=off), f"2{half_name} = 2 × {v[half_name]:.1f} mm", "k")
+                )
                 if ph.next_joint is not None:  # L_{2i+3} also lies beyond this phalanx, before joint i+2
                     gaps.setdefault(f"L{2 * i + 3}", []).append(_dim(ax, at(ph.u1), at(ph.next_joint[0]), offset=off))
                 continue
@@ -244,8 +256,13 @@ def _label_fingers(ax, design: Design, lay: FingerLayout, q) -> None:
             left.append((tip, f"R{j} = {v[f'R{j}']:.1f} mm", "purple"))
             sets = ("S",) if design.mode == "fixed" else tuple(design.stiffness_sets)
             # the stiffness in the right column, at the right finger's (mirror) joint, where there is room
-            right.append((o_mm * np.array([-1.0, 1.0]),
-                          ", ".join(f"{st}{j} = {v[f'{st}{j}']:.3g}" for st in sets) + " N·m/rad", "purple"))
+            right.append(
+                (
+                    o_mm * np.array([-1.0, 1.0]),
+                    ", ".join(f"{st}{j} = {v[f'{st}{j}']:.3g}" for st in sets) + " N·m/rad",
+                    "purple",
+                )
+            )
             c = at(0.0, ph.n_centre)
             ax.plot([c[0], o_mm[0]], [c[1], o_mm[1]], color="k", lw=0.7, ls=":")
             left.append(((c + o_mm) / 2, f"H{j} = {v[f'H{j}']:.1f} mm", "k"))

@@ -65,9 +65,11 @@ class Pool:
         run = self.runs[int(self.run_of[i])]
         pop = run.last_population()
         row = int(self.row_of[i])
-        return design_from_dict({"mode": run.mode, **{p.name: float(pop[p.name][row])
-                                                      for p in parameters(run.mode, self.task)}},
-                                check_bounds=False, task=self.task)
+        return design_from_dict(
+            {"mode": run.mode, **{p.name: float(pop[p.name][row]) for p in parameters(run.mode, self.task)}},
+            check_bounds=False,
+            task=self.task,
+        )
 
 
 def read_runs(run_dirs: Sequence[str | Path]) -> list[Run]:
@@ -77,8 +79,10 @@ def read_runs(run_dirs: Sequence[str | Path]) -> list[Run]:
         raise RunError("give at least one run folder")
     for r in runs[1:]:
         if r.task.without_build() != runs[0].task.without_build():
-            raise RunError(f"the runs '{runs[0].path}' and '{r.path}' have different tasks ('{runs[0].task.name}' "
-                           f"and '{r.task.name}'); allowed: runs of one task")
+            raise RunError(
+                f"the runs '{runs[0].path}' and '{r.path}' have different tasks ('{runs[0].task.name}' "
+                f"and '{r.task.name}'); allowed: runs of one task"
+            )
     for r in runs:
         if r.last_population() is None:
             raise RunError(f"the run '{r.path}' has no complete generation yet; allowed: a run with at least one")
@@ -108,8 +112,10 @@ def check_rule(task: Task, max_sigma: float, weights: Sequence[float] | None) ->
     w = tuple(float(v) for v in weights) if weights is not None else (1.0,) * len(fa)
     shown = ",".join(f"{v:g}" for v in w)
     if len(w) != len(fa):
-        raise PickError(f"--weights = {shown} is not allowed; it must be {len(fa)} numbers >= 0, one per F_A "
-                        f"objective ({', '.join(fa)}), e.g. {','.join('1' for _ in fa)}")
+        raise PickError(
+            f"--weights = {shown} is not allowed; it must be {len(fa)} numbers >= 0, one per F_A "
+            f"objective ({', '.join(fa)}), e.g. {','.join('1' for _ in fa)}"
+        )
     if not all(math.isfinite(v) and v >= 0 for v in w) or not any(v > 0 for v in w):
         raise PickError(f"--weights = {shown} is not allowed; each must be a number >= 0 and one at least > 0")
     return float(max_sigma), w
@@ -120,8 +126,9 @@ def parse_weights(text: str) -> tuple[float, ...]:
     try:
         w = tuple(float(v) for v in text.split(","))
     except ValueError:
-        raise PickError(f"--weights = {text!r} is not allowed; it must be numbers >= 0 separated by commas, "
-                        "e.g. 1,1") from None
+        raise PickError(
+            f"--weights = {text!r} is not allowed; it must be numbers >= 0 separated by commas, e.g. 1,1"
+        ) from None
     return w
 
 
@@ -148,9 +155,15 @@ def pick(pool: Pool, max_sigma: float = STD_LIMIT_N, weights: Sequence[float] | 
     if found is None:
         return None
     i, by_rule = found
-    return Picked(index=i, run=pool.runs[int(pool.run_of[i])], row=int(pool.row_of[i]), design=pool.design(i),
-                  objectives=dict(zip(pool.task.objective_names, map(float, pool.F[i]))), by_rule=by_rule,
-                  total=float(force_sum(pool.F[i:i + 1], pool.task, w)[0]))
+    return Picked(
+        index=i,
+        run=pool.runs[int(pool.run_of[i])],
+        row=int(pool.row_of[i]),
+        design=pool.design(i),
+        objectives=dict(zip(pool.task.objective_names, map(float, pool.F[i]))),
+        by_rule=by_rule,
+        total=float(force_sum(pool.F[i : i + 1], pool.task, w)[0]),
+    )
 
 
 def design_label(run: Run) -> str:
@@ -177,21 +190,31 @@ def pick_text(pool: Pool, picked: Picked, max_sigma: float, weights: Sequence[fl
     fa, sig = task.objectives_of("F_A"), task.objectives_of("sigma")
     wsum = " + ".join(f"{w:g} {f}" for w, f in zip(weights, fa))
     limits = " and ".join(f"{f} < {max_sigma:g} N" for f in sig) or "no σ limit"
-    how = (f"by the rule ({limits}; least {wsum})" if picked.by_rule else
-           f"fallback: no feasible design meets {limits}; the feasible one with the least {wsum}")
-    lines = [f"picked: {picked.label} ({picked.run.path}), {how}",
-             "objectives: " + ", ".join(f"{task.objective_label(f)} = {v:.4f} N" for f, v in picked.objectives.items())
-             + f"; weighted sum {picked.total:.4f} N"]
+    how = (
+        f"by the rule ({limits}; least {wsum})"
+        if picked.by_rule
+        else f"fallback: no feasible design meets {limits}; the feasible one with the least {wsum}"
+    )
+    lines = [
+        f"picked: {picked.label} ({picked.run.path}), {how}",
+        "objectives: "
+        + ", ".join(f"{task.objective_label(f)} = {v:.4f} N" for f, v in picked.objectives.items())
+        + f"; weighted sum {picked.total:.4f} N",
+    ]
     pop = picked.run.last_population()
     flags = bound_flags(picked.design)
     lines.append("parameters:")
     for p in picked.design.space:
         flag = f"  at the {flags[p.name]} bound" if p.name in flags else ""
-        lines.append(f"  {p.name:>4} = {picked.design.values[p.name]:10.4f} {p.unit:<8} [{p.lower:g}, {p.upper:g}]{flag}")
+        lines.append(
+            f"  {p.name:>4} = {picked.design.values[p.name]:10.4f} {p.unit:<8} [{p.lower:g}, {p.upper:g}]{flag}"
+        )
     for g in task.names:
         forces = ", ".join(f"{k} = {float(pop[f'{g}_{k}'][picked.row]):.3f}" for k in SHOWN_FORCES)
-        lines.append(f"{g}: F_A = {float(pop[f'{g}_F_A'][picked.row]):.4f} N, σ = {float(pop[f'{g}_std'][picked.row]):.4f} N, "
-                     f"{forces} N")
+        lines.append(
+            f"{g}: F_A = {float(pop[f'{g}_F_A'][picked.row]):.4f} N, σ = {float(pop[f'{g}_std'][picked.row]):.4f} N, "
+            f"{forces} N"
+        )
     return "\n".join(lines)
 
 
@@ -293,11 +316,18 @@ def _run_data(run: Run, task: Task) -> dict[str, Any]:
     for g in task.names:
         data[f"{g}_feasible"] = [bool(v) for v in pop[f"{g}_feasible"]]
         data[f"{g}_reason"] = [str(v) for v in pop[f"{g}_reason"]]
-    return {"label": design_label(run), "mode": run.mode, "seed": run.config.get("seed"), "path": str(run.path),
-            "generation": run.last_generation, "n_gen": run.status.n_gen or run.config.get("n_gen"), "finished": run.finished,
-            "n": len(pop["feasible"]),
-            "params": [{"name": p.name, "unit": p.unit, "lo": p.lower, "hi": p.upper, "doc": p.doc} for p in params],
-            "cols": data}
+    return {
+        "label": design_label(run),
+        "mode": run.mode,
+        "seed": run.config.get("seed"),
+        "path": str(run.path),
+        "generation": run.last_generation,
+        "n_gen": run.status.n_gen or run.config.get("n_gen"),
+        "finished": run.finished,
+        "n": len(pop["feasible"]),
+        "params": [{"name": p.name, "unit": p.unit, "lo": p.lower, "hi": p.upper, "doc": p.doc} for p in params],
+        "cols": data,
+    }
 
 
 def _evaluations(run: Run, task: Task) -> list[list[float]]:
@@ -347,13 +377,24 @@ class ExplorerResult:
 
 def rule_spec(task: Task) -> dict[str, Any]:
     """What ``RULE_JS`` needs of the task: the objective names, which are σ and which F_A."""
-    return {"objectives": list(task.objective_names), "sigma": list(task.objectives_of("sigma")),
-            "force": list(task.objectives_of("F_A")), "std_limit": STD_LIMIT_N, "fallback": True}
+    return {
+        "objectives": list(task.objective_names),
+        "sigma": list(task.objectives_of("sigma")),
+        "force": list(task.objectives_of("F_A")),
+        "std_limit": STD_LIMIT_N,
+        "fallback": True,
+    }
 
 
-def build_explorer(run_dirs: Sequence[str | Path], out_path: str | Path, *, render: bool = True,
-                   cap: int = RENDER_CAP, evaluations: bool = False,
-                   progress: Callable[[str], None] | None = None) -> ExplorerResult:
+def build_explorer(
+    run_dirs: Sequence[str | Path],
+    out_path: str | Path,
+    *,
+    render: bool = True,
+    cap: int = RENDER_CAP,
+    evaluations: bool = False,
+    progress: Callable[[str], None] | None = None,
+) -> ExplorerResult:
     """Writes the explorer page of ``run_dirs`` to ``out_path`` (one self-contained HTML file).
 
     ``render``: renderings of the precomputed designs' grasps (MuJoCo, offscreen; MJCF is always
@@ -378,8 +419,10 @@ def build_explorer(run_dirs: Sequence[str | Path], out_path: str | Path, *, rend
     built = buildability(pool, designs)
     cannot = sum(1 for v in built.values() if not v[0])
     if cannot:
-        notes.append(f"{cannot} of {len(built)} feasible designs cannot be built as simulated (marked in the panel; "
-                     "gripperopt fabricate --check says why)")
+        notes.append(
+            f"{cannot} of {len(built)} feasible designs cannot be built as simulated (marked in the panel; "
+            "gripperopt fabricate --check says why)"
+        )
     pre = [i for i in precomputed_set(pool, cap) if i in designs]
     extra: dict[str, dict[str, Any]] = {}
     for k, i in enumerate(pre):
@@ -391,8 +434,9 @@ def build_explorer(run_dirs: Sequence[str | Path], out_path: str | Path, *, rend
 
             for g in task.names:
                 try:
-                    img = render_grasp(d, g, height=RENDER_SIZE[0], width=RENDER_SIZE[1], task=task,
-                                       physics=run.config.get("physics"))
+                    img = render_grasp(
+                        d, g, height=RENDER_SIZE[0], width=RENDER_SIZE[1], task=task, physics=run.config.get("physics")
+                    )
                     item["render"][g] = _jpeg_data_uri(img)
                 except Exception as e:  # noqa: BLE001  (RenderError: no OpenGL; or a grasp that cannot settle)
                     msg = f"rendering skipped: {str(e).splitlines()[0] if str(e) else type(e).__name__}"
@@ -404,27 +448,40 @@ def build_explorer(run_dirs: Sequence[str | Path], out_path: str | Path, *, rend
     data = {
         "title": "Gripper design explorer",
         "runs": [_run_data(r, task) for r in runs],
-        "task": {"name": task.name, "grasps": list(task.names),
-                 "labels": {f: task.objective_label(f) for f in task.objective_names},
-                 "contact_keys": {g.name: list(g.contact_keys) for g in task.grasps},
-                 "force_min": {g.name: g.force_min for g in task.grasps}},
+        "task": {
+            "name": task.name,
+            "grasps": list(task.names),
+            "labels": {f: task.objective_label(f) for f in task.objective_names},
+            "contact_keys": {g.name: list(g.contact_keys) for g in task.grasps},
+            "force_min": {g.name: g.force_min for g in task.grasps},
+        },
         "rule": rule_spec(task),
-        "forces": list(SHOWN_FORCES), "bound_tol": BOUND_TOL, "contact_min": CONTACT_MIN_N, "diff_tol": DIFF_TOL,
-        "cap": cap, "rendered": bool(render), "precomputed": extra, "schematics": schematics, "buildable": built,
+        "forces": list(SHOWN_FORCES),
+        "bound_tol": BOUND_TOL,
+        "contact_min": CONTACT_MIN_N,
+        "diff_tol": DIFF_TOL,
+        "cap": cap,
+        "rendered": bool(render),
+        "precomputed": extra,
+        "schematics": schematics,
+        "buildable": built,
         "evaluations": [_evaluations(r, task) for r in runs] if evaluations else None,
         "notes": notes,
     }
     payload = json.dumps(data, allow_nan=False, separators=(",", ":")).replace("</", "<\\/")
-    page = (_PAGE.replace("%%TITLE%%", html.escape(data["title"]))
-            .replace("%%STD_LIMIT%%", f"{STD_LIMIT_N:g}")
-            .replace("%%PLOTLY%%", get_plotlyjs())
-            .replace("%%DATA%%", payload)
-            .replace("%%RULE_JS%%", RULE_JS)
-            .replace("%%APP_JS%%", _APP_JS))
+    page = (
+        _PAGE.replace("%%TITLE%%", html.escape(data["title"]))
+        .replace("%%STD_LIMIT%%", f"{STD_LIMIT_N:g}")
+        .replace("%%PLOTLY%%", get_plotlyjs())
+        .replace("%%DATA%%", payload)
+        .replace("%%RULE_JS%%", RULE_JS)
+        .replace("%%APP_JS%%", _APP_JS)
+    )
     out = Path(out_path)
     out.write_text(page, encoding="utf-8")
-    return ExplorerResult(path=out, size_bytes=out.stat().st_size, designs=len(pool.F), precomputed=len(pre),
-                          notes=notes)
+    return ExplorerResult(
+        path=out, size_bytes=out.stat().st_size, designs=len(pool.F), precomputed=len(pre), notes=notes
+    )
 
 
 # ---------------------------------------------------------------- the page

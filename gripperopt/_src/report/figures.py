@@ -52,8 +52,9 @@ def constraint_figure(runs: Sequence[Run], labels: dict[int, str] | None = None)
 
     cv is pymoo's sum of the positive constraint values: N for the force constraints (8)-(10),
     mm for the finger length (7) and a share of the range for the bounds (11)."""
-    fig, axes = plt.subplots(2, len(runs), figsize=(5.4 * len(runs), 6.4), squeeze=False, sharex="col",
-                             gridspec_kw={"height_ratios": [3, 2]})
+    fig, axes = plt.subplots(
+        2, len(runs), figsize=(5.4 * len(runs), 6.4), squeeze=False, sharex="col", gridspec_kw={"height_ratios": [3, 2]}
+    )
     for col, (run, letter) in enumerate(zip(runs, "abcdefgh")):
         ax, axo = axes[0, col], axes[1, col]
         pop = generation_stats(run.population, run.task)
@@ -102,7 +103,7 @@ def objectives_figure(run: Run, label: str | None = None) -> bytes:
         ax.plot(g, st[f"{f}_min"], "b-", label="min")
         ax.set_ylabel(objective_label(task, f), fontsize=9)
         ax.grid(True, lw=0.3)
-    for ax in axes.ravel()[len(names):]:
+    for ax in axes.ravel()[len(names) :]:
         ax.axis("off")
     for ax in axes[-1]:
         ax.set_xlabel("generation")
@@ -124,7 +125,7 @@ def pareto_figure(runs: Sequence[Run], labels: dict[int, str] | None = None) -> 
     ncols = min(3, len(pairs))
     nrows = (len(pairs) + ncols - 1) // ncols
     fig, axes = plt.subplots(nrows, ncols, figsize=(4 * ncols, 3.6 * nrows), squeeze=False)
-    for ax in axes.ravel()[len(pairs):]:
+    for ax in axes.ravel()[len(pairs) :]:
         ax.axis("off")
     for run in runs:
         pop = run.last_population()
@@ -136,11 +137,25 @@ def pareto_figure(runs: Sequence[Run], labels: dict[int, str] | None = None) -> 
             x, y = np.asarray(pop[a], dtype=float), np.asarray(pop[b], dtype=float)
             ax.scatter(x[feas], y[feas], s=9, c=MODE_COLOUR.get(run.mode, "k"), alpha=0.7, label=_label(run, labels))
             if (~feas).any():
-                ax.scatter(x[~feas], y[~feas], s=9, facecolors="none", edgecolors=MODE_COLOUR.get(run.mode, "k"),
-                           alpha=0.5, label=f"{_label(run, labels)}, infeasible")
+                ax.scatter(
+                    x[~feas],
+                    y[~feas],
+                    s=9,
+                    facecolors="none",
+                    edgecolors=MODE_COLOUR.get(run.mode, "k"),
+                    alpha=0.5,
+                    label=f"{_label(run, labels)}, infeasible",
+                )
             if best is not None:
-                ax.scatter([best.objectives[a]], [best.objectives[b]], zorder=5, edgecolors="k", linewidths=0.5,
-                           label=f"best {run.mode}", **BEST_MARKER.get(run.mode, dict(marker="D", color="k", s=60)))
+                ax.scatter(
+                    [best.objectives[a]],
+                    [best.objectives[b]],
+                    zorder=5,
+                    edgecolors="k",
+                    linewidths=0.5,
+                    label=f"best {run.mode}",
+                    **BEST_MARKER.get(run.mode, dict(marker="D", color="k", s=60)),
+                )
             ax.set_xlabel(objective_label(task, a), fontsize=8)
             ax.set_ylabel(objective_label(task, b), fontsize=8)
             ax.grid(True, lw=0.3)
@@ -171,9 +186,11 @@ def robustness_figure(result, *, title: str = "") -> bytes:
             ax.set_ylabel("samples")
             ax.set_title(f"{g}: {100 * np.mean(result.reached[g]):.0f} % reach F_C", fontsize=10)
     p = result.perturbation
-    fig.suptitle((title + "\n" if title else "") +
-                 f"{result.samples} samples (seed {result.seed}): stiffness ±{100 * p.stiffness_rel:g} %, "
-                 f"object sizes ±{p.size_mm:g} mm, F_C ±{p.force_n:g} N; feasible {100 * result.feasible_share:.0f} %",
-                 fontsize=10)
+    fig.suptitle(
+        (title + "\n" if title else "")
+        + f"{result.samples} samples (seed {result.seed}): stiffness ±{100 * p.stiffness_rel:g} %, "
+        f"object sizes ±{p.size_mm:g} mm, F_C ±{p.force_n:g} N; feasible {100 * result.feasible_share:.0f} %",
+        fontsize=10,
+    )
     fig.tight_layout()
     return png(fig)

@@ -58,8 +58,9 @@ def _in_process_ok() -> bool:
     return _backend_in_process() in HEADLESS_BACKENDS or bool(os.environ.get("DISPLAY"))
 
 
-def settled_data(design: Design, obj: str, *, task: Task | None = None,
-                 physics: Mapping[str, Any] | None = None) -> tuple[mujoco.MjModel, mujoco.MjData, GraspResult]:
+def settled_data(
+    design: Design, obj: str, *, task: Task | None = None, physics: Mapping[str, Any] | None = None
+) -> tuple[mujoco.MjModel, mujoco.MjData, GraspResult]:
     """Solves the grasp ``obj`` of ``task`` (default the paper's: 'box' or 'cylinder') for
     ``design`` with a run's ``physics`` table (None: the defaults; see ``numerics.RUN_SETTINGS``)
     and returns (model, data at the settled pose, result)."""
@@ -102,13 +103,23 @@ class Rendering:
 def _meta(res: GraspResult, m: mujoco.MjModel, height: int, cam: int) -> dict:
     """The state shown and the scale of the rendering made with camera ``cam`` (its view height
     cam_fovy over ``height`` pixels)."""
-    return {"feasible": bool(res.feasible), "reason": res.reason, "F_A": float(res.F_A),
-            "forces": {k: float(v) for k, v in res.forces.items()},
-            "mm_per_pixel": float(m.cam_fovy[cam]) * 1e3 / height}
+    return {
+        "feasible": bool(res.feasible),
+        "reason": res.reason,
+        "F_A": float(res.F_A),
+        "forces": {k: float(v) for k, v in res.forces.items()},
+        "mm_per_pixel": float(m.cam_fovy[cam]) * 1e3 / height,
+    }
 
 
-def _render_array(design: Design, obj: str, height: int, width: int, task: Task | None = None,
-                  physics: Mapping[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+def _render_array(
+    design: Design,
+    obj: str,
+    height: int,
+    width: int,
+    task: Task | None = None,
+    physics: Mapping[str, Any] | None = None,
+) -> tuple[np.ndarray, dict]:
     m, d, res, gm = _settled(design, obj, task=task, physics=physics)
     m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), width)
     m.vis.global_.offheight = max(int(m.vis.global_.offheight), height)
@@ -152,8 +163,10 @@ def check_rendering(img: np.ndarray, seg: np.ndarray, gm, *, mm_per_pixel: float
     _, counts = np.unique(q, axis=0, return_counts=True)
     top = counts.max() / q.shape[0]
     if top > FLAT_SHARE:
-        raise RenderError(f"the rendering is nearly one colour ({100 * top:.1f} % of its pixels; allowed: at most "
-                          f"{100 * FLAT_SHARE:.0f} %); the camera does not frame the grasp")
+        raise RenderError(
+            f"the rendering is nearly one colour ({100 * top:.1f} % of its pixels; allowed: at most "
+            f"{100 * FLAT_SHARE:.0f} %); the camera does not frame the grasp"
+        )
     geom_type = int(mujoco.mjtObj.mjOBJ_GEOM)
     is_geom = seg[..., 1] == geom_type
     obj_px = is_geom & (seg[..., 0] == gm.object_geom)
@@ -161,9 +174,11 @@ def check_rendering(img: np.ndarray, seg: np.ndarray, gm, *, mm_per_pixel: float
     want_mm = 2e3 * gm.obj.half_width
     got_mm = (cols[-1] - cols[0] + 1) * mm_per_pixel if cols.size else 0.0
     if abs(got_mm - want_mm) > WIDTH_TOLERANCE * want_mm:
-        raise RenderError(f"the {gm.obj.name} measures {got_mm:.1f} mm wide in the rendering where it is "
-                          f"{want_mm:.1f} mm (allowed: within {100 * WIDTH_TOLERANCE:.0f} %); the camera's scale "
-                          "is wrong")
+        raise RenderError(
+            f"the {gm.obj.name} measures {got_mm:.1f} mm wide in the rendering where it is "
+            f"{want_mm:.1f} mm (allowed: within {100 * WIDTH_TOLERANCE:.0f} %); the camera's scale "
+            "is wrong"
+        )
     if not np.isin(seg[..., 0][is_geom], np.asarray(gm.phalanx_geoms).ravel()).any():
         raise RenderError("no phalanx is in view in the rendering; the camera does not frame the grasp")
 
@@ -204,16 +219,29 @@ def _framing_camera(m: mujoco.MjModel, d: mujoco.MjData, height: int, width: int
     return cam
 
 
-def render_grasp(design: Design, obj: str, *, height: int = DEFAULT_SIZE[0], width: int = DEFAULT_SIZE[1],
-                 task: Task | None = None, physics: Mapping[str, Any] | None = None) -> np.ndarray:
+def render_grasp(
+    design: Design,
+    obj: str,
+    *,
+    height: int = DEFAULT_SIZE[0],
+    width: int = DEFAULT_SIZE[1],
+    task: Task | None = None,
+    physics: Mapping[str, Any] | None = None,
+) -> np.ndarray:
     """RGB image of shape (height, width, 3), uint8, of ``design`` holding ``obj`` (a grasp of
     ``task``; the paper's: 'box'|'cylinder') in its settled grasp under a run's ``physics`` table
     (None: the defaults), seen by the model's "front" camera (along +y)."""
     return _render(design, obj, height, width, task, physics)[0]
 
 
-def _render(design: Design, obj: str, height: int, width: int, task: Task | None = None,
-            physics: Mapping[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+def _render(
+    design: Design,
+    obj: str,
+    height: int,
+    width: int,
+    task: Task | None = None,
+    physics: Mapping[str, Any] | None = None,
+) -> tuple[np.ndarray, dict]:
     task = task or paper_task()
     if obj not in task.names:
         raise ValueError(f"object '{obj}' is not known; available: {', '.join(task.names)}")
@@ -222,8 +250,9 @@ def _render(design: Design, obj: str, height: int, width: int, task: Task | None
     return _render_subprocess(design, obj, height, width, task, physics)
 
 
-def _render_subprocess(design: Design, obj: str, height: int, width: int, task: Task,
-                       physics: Mapping[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+def _render_subprocess(
+    design: Design, obj: str, height: int, width: int, task: Task, physics: Mapping[str, Any] | None = None
+) -> tuple[np.ndarray, dict]:
     import json
 
     env = dict(os.environ)
@@ -231,9 +260,18 @@ def _render_subprocess(design: Design, obj: str, height: int, width: int, task: 
         env["MUJOCO_GL"] = "egl"
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "img.npy"
-        args = [sys.executable, "-m", "gripperopt._src.report.render", json.dumps(design.to_dict()), obj,
-                str(height), str(width), str(out), json.dumps(task.to_dict()),
-                json.dumps(dict(physics or {}))]
+        args = [
+            sys.executable,
+            "-m",
+            "gripperopt._src.report.render",
+            json.dumps(design.to_dict()),
+            obj,
+            str(height),
+            str(width),
+            str(out),
+            json.dumps(task.to_dict()),
+            json.dumps(dict(physics or {})),
+        ]
         p = subprocess.run(args, env=env, capture_output=True, text=True)
         if p.returncode != 0:
             last = (p.stderr.strip().splitlines() or ["unknown error"])[-1]
@@ -265,14 +303,37 @@ def annotate(img: np.ndarray, meta: dict, *, title: str, obj: str) -> bytes:
     F = meta["forces"]
     ok = meta["feasible"]
     state = "" if ok else " (grasp failed)"
-    fig.text(0.012, 1 - 6 / (h + header), f"{title}, {obj}: F_A = {_fmt_N(meta['F_A'])} per tendon{state}",
-             fontsize=11, va="top", ha="left", color="k" if ok else "#b00000", weight="bold")
+    fig.text(
+        0.012,
+        1 - 6 / (h + header),
+        f"{title}, {obj}: F_A = {_fmt_N(meta['F_A'])} per tendon{state}",
+        fontsize=11,
+        va="top",
+        ha="left",
+        color="k" if ok else "#b00000",
+        weight="bold",
+    )
     forces = "   ".join(f"{k} = {_fmt_N(F.get(k, math.nan))}" for k in FORCE_KEYS[:4])
-    fig.text(0.012, 1 - 34 / (h + header), f"{forces}   (FR1..FR3 mirror FL1..FL3)" if ok else
-             f"last settled state: {forces}", fontsize=9.5, va="top", ha="left")
+    fig.text(
+        0.012,
+        1 - 34 / (h + header),
+        f"{forces}   (FR1..FR3 mirror FL1..FL3)" if ok else f"last settled state: {forces}",
+        fontsize=9.5,
+        va="top",
+        ha="left",
+    )
     if not ok:
-        ax.text(w / 2, 0.08 * h, f"GRASP FAILED: {meta['reason']}", color="white", fontsize=11, ha="center", va="top",
-                wrap=True, bbox=dict(boxstyle="round", fc="#b00000", ec="none", alpha=0.9))
+        ax.text(
+            w / 2,
+            0.08 * h,
+            f"GRASP FAILED: {meta['reason']}",
+            color="white",
+            fontsize=11,
+            ha="center",
+            va="top",
+            wrap=True,
+            bbox=dict(boxstyle="round", fc="#b00000", ec="none", alpha=0.9),
+        )
     # 10 mm scale bar, bottom left (orthographic camera: the same scale everywhere in the plane)
     px = 10.0 / meta["mm_per_pixel"]
     x0, y0 = 0.04 * w, 0.93 * h
@@ -284,24 +345,45 @@ def annotate(img: np.ndarray, meta: dict, *, title: str, obj: str) -> bytes:
     return buf.getvalue()
 
 
-def render_grasp_annotated(design: Design, obj: str, *, title: str | None = None, height: int = DEFAULT_SIZE[0],
-                           width: int = DEFAULT_SIZE[1], task: Task | None = None,
-                           physics: Mapping[str, Any] | None = None) -> Rendering:
+def render_grasp_annotated(
+    design: Design,
+    obj: str,
+    *,
+    title: str | None = None,
+    height: int = DEFAULT_SIZE[0],
+    width: int = DEFAULT_SIZE[1],
+    task: Task | None = None,
+    physics: Mapping[str, Any] | None = None,
+) -> Rendering:
     """The settled grasp of ``design`` on ``obj`` (a grasp of ``task``) under a run's ``physics``
     table (None: the defaults), rendered and annotated (see :class:`Rendering`)."""
     img, meta = _render(design, obj, height, width, task, physics)
     png = annotate(img, meta, title=title or f"{design.mode} stiffness design", obj=obj)
-    return Rendering(png=png, image=img, feasible=meta["feasible"], reason=meta["reason"], F_A=meta["F_A"],
-                     forces=meta["forces"], mm_per_pixel=meta["mm_per_pixel"])
+    return Rendering(
+        png=png,
+        image=img,
+        feasible=meta["feasible"],
+        reason=meta["reason"],
+        F_A=meta["F_A"],
+        forces=meta["forces"],
+        mm_per_pixel=meta["mm_per_pixel"],
+    )
 
 
-def render_grasp_png(design: Design, obj: str, path: str | Path | None = None, *, title: str | None = None,
-                     height: int = DEFAULT_SIZE[0], width: int = DEFAULT_SIZE[1], task: Task | None = None,
-                     physics: Mapping[str, Any] | None = None) -> bytes:
+def render_grasp_png(
+    design: Design,
+    obj: str,
+    path: str | Path | None = None,
+    *,
+    title: str | None = None,
+    height: int = DEFAULT_SIZE[0],
+    width: int = DEFAULT_SIZE[1],
+    task: Task | None = None,
+    physics: Mapping[str, Any] | None = None,
+) -> bytes:
     """The annotated rendering of :func:`render_grasp_annotated` as PNG bytes; also written to
     ``path`` when given."""
-    data = render_grasp_annotated(design, obj, title=title, height=height, width=width, task=task,
-                                  physics=physics).png
+    data = render_grasp_annotated(design, obj, title=title, height=height, width=width, task=task, physics=physics).png
     if path is not None:
         Path(path).write_bytes(data)
     return data
@@ -342,4 +424,15 @@ if __name__ == "__main__":
     sys.exit(_main(sys.argv[1:]))
 
 
-__all__ = ["render_grasp", "render_grasp_png", "render_grasp_annotated", "Rendering", "annotate", "settled_data", "object_pixel_fraction", "check_rendering", "RenderError", "OBJECT_RGB"]
+__all__ = [
+    "render_grasp",
+    "render_grasp_png",
+    "render_grasp_annotated",
+    "Rendering",
+    "annotate",
+    "settled_data",
+    "object_pixel_fraction",
+    "check_rendering",
+    "RenderError",
+    "OBJECT_RGB",
+]

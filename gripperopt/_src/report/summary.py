@@ -74,11 +74,15 @@ def best_member(pop: Columns, mode: str, *, std_limit: float = STD_LIMIT_N, task
     if found is None:
         return None
     row, by_rule = found
-    design = design_from_dict({"mode": mode, **{p.name: float(pop[p.name][row]) for p in parameters(mode, task)}},
-                              check_bounds=False, task=task)
+    design = design_from_dict(
+        {"mode": mode, **{p.name: float(pop[p.name][row]) for p in parameters(mode, task)}},
+        check_bounds=False,
+        task=task,
+    )
     why = "" if by_rule else rule_empty_reason(pop, task=task, std_limit=std_limit)
-    return Best(row=row, design=design, objectives={k: float(v[row]) for k, v in f.items()}, by_rule=by_rule,
-                why_not=why)
+    return Best(
+        row=row, design=design, objectives={k: float(v[row]) for k, v in f.items()}, by_rule=by_rule, why_not=why
+    )
 
 
 # The box pinch's floor (docs/model.md, "Why the paper's rule selects nothing"): with phalanx 1 free
@@ -116,8 +120,9 @@ def rule_empty_reason(pop: Columns, *, task: Task | None = None, std_limit: floa
         if not (v < std_limit).any():
             unmet.append((f, g, float(v.min())))
     if not unmet:
-        counts = ", ".join(f"{f} < {std_limit:g} N: {int((F[feas, names.index(f)] < std_limit).sum())}"
-                           for f, _ in sigmas)
+        counts = ", ".join(
+            f"{f} < {std_limit:g} N: {int((F[feas, names.index(f)] < std_limit).sum())}" for f, _ in sigmas
+        )
         return f"each σ limit is met by some of the {n} feasible members ({counts}), but none meets all at once"
     parts = []
     for f, g, low in unmet:
@@ -126,21 +131,30 @@ def rule_empty_reason(pop: Columns, *, task: Task | None = None, std_limit: floa
         balance = False
         if shape_of(spec.object).flat_sides and spec.type == "pinch" and f"{g}_F0" in pop:
             f0, fl1, down = col("F0"), col("FL1"), col("FL3") + col("FR3")
-            balance = bool(np.all(f0 > 0) and np.all(np.abs(fl1) < FREE_PHALANX_N)
-                           and np.all(np.abs(f0 - down) <= BALANCE_REL_TOL * f0))
+            balance = bool(
+                np.all(f0 > 0)
+                and np.all(np.abs(fl1) < FREE_PHALANX_N)
+                and np.all(np.abs(f0 - down) <= BALANCE_REL_TOL * f0)
+            )
         if balance:
             floor = PINCH_FLOOR_PER_N * spec.force_target
-            parts.append(f"every one of the {n} feasible {g} grasps rests on the palm with phalanx 1 free and "
-                         f"F0 = FL3 + FR3 (the box moves only along z, and the palm carries exactly what the "
-                         f"fingertips press down), which bounds {f} = σ(F) below by F_C √(3/28) / 2 = {floor:.4f} N "
-                         f"(lowest here {low:.4f} N), above the {std_limit:g} N limit")
+            parts.append(
+                f"every one of the {n} feasible {g} grasps rests on the palm with phalanx 1 free and "
+                f"F0 = FL3 + FR3 (the box moves only along z, and the palm carries exactly what the "
+                f"fingertips press down), which bounds {f} = σ(F) below by F_C √(3/28) / 2 = {floor:.4f} N "
+                f"(lowest here {low:.4f} N), above the {std_limit:g} N limit"
+            )
         else:
-            parts.append(f"no feasible member has {f} = σ(F, {g}) < {std_limit:g} N (lowest {low:.4g} N "
-                         f"over {n} feasible members)")
+            parts.append(
+                f"no feasible member has {f} = σ(F, {g}) < {std_limit:g} N (lowest {low:.4g} N "
+                f"over {n} feasible members)"
+            )
     return "; ".join(parts)
 
 
-def parameter_stats(pop: Columns, mode: str, best: Best | None, task: Task | None = None) -> dict[str, dict[str, float]]:
+def parameter_stats(
+    pop: Columns, mode: str, best: Best | None, task: Task | None = None
+) -> dict[str, dict[str, float]]:
     """``{parameter: {'mean', 'std', 'best'}}`` over the population (std: population std, ddof=0)."""
     out = {}
     for p in parameters(mode, task):
@@ -177,9 +191,13 @@ def reductions(fixed: Run, variable: Run) -> dict[str, dict[str, Any]] | None:
     out = {}
 
     def add(key, a, b, sa, sb):
-        out[key] = {"fixed": a, "variable": b,
-                    "reduction_pct": reduction_pct(a, b),
-                    "fixed_source": sa, "variable_source": sb}
+        out[key] = {
+            "fixed": a,
+            "variable": b,
+            "reduction_pct": reduction_pct(a, b),
+            "fixed_source": sa,
+            "variable_source": sb,
+        }
 
     def source(b):
         return "none" if b is None else ("rule" if b.by_rule else "fallback")
@@ -209,8 +227,11 @@ def seed_pairs(runs) -> list[tuple[int, Run, Run]]:
         if r.last_population() is None:
             continue
         by_seed.setdefault(int(r.config.get("seed", -1)), {}).setdefault(r.mode, []).append(r)
-    return [(seed, m["fixed"][0], m["variable"][0]) for seed, m in sorted(by_seed.items())
-            if len(m.get("fixed", [])) == 1 and len(m.get("variable", [])) == 1]
+    return [
+        (seed, m["fixed"][0], m["variable"][0])
+        for seed, m in sorted(by_seed.items())
+        if len(m.get("fixed", [])) == 1 and len(m.get("variable", [])) == 1
+    ]
 
 
 def seed_comparison(runs) -> dict[str, Any] | None:
@@ -229,9 +250,12 @@ def seed_comparison(runs) -> dict[str, Any] | None:
         for col in ("fixed", "variable", "reduction_pct"):
             v = np.array([red[k][col] for _, red in per_seed], dtype=float)
             v = v[np.isfinite(v)]
-            stats[k][col] = {"median": float(np.median(v)) if v.size else float("nan"),
-                             "min": float(v.min()) if v.size else float("nan"),
-                             "max": float(v.max()) if v.size else float("nan"), "n": int(v.size)}
+            stats[k][col] = {
+                "median": float(np.median(v)) if v.size else float("nan"),
+                "min": float(v.min()) if v.size else float("nan"),
+                "max": float(v.max()) if v.size else float("nan"),
+                "n": int(v.size),
+            }
     return {"seeds": [seed for seed, _ in per_seed], "per_seed": per_seed, "stats": stats}
 
 
@@ -254,14 +278,26 @@ def grasp_stats(pop: Columns, task: Task | None = None) -> dict[str, dict[str, f
     for o in (task or paper_task()).names:
         ok = np.asarray(pop[f"{o}_feasible"], dtype=bool)
         fa, sd = (np.asarray(pop[f"{o}_{k}"], dtype=float)[ok] for k in ("F_A", "std"))
-        out[o] = {"reached_share": float(np.mean(ok)) if ok.size else float("nan"),
-                  "F_A_min": float(np.nanmin(fa)) if fa.size else float("nan"),
-                  "std_min": float(np.nanmin(sd)) if sd.size else float("nan")}
+        out[o] = {
+            "reached_share": float(np.mean(ok)) if ok.size else float("nan"),
+            "F_A_min": float(np.nanmin(fa)) if fa.size else float("nan"),
+            "std_min": float(np.nanmin(sd)) if sd.size else float("nan"),
+        }
     return out
 
 
-__all__ = ["generation_stats", "grasp_stats", "best_member", "Best", "parameter_stats", "rule_empty_reason",
-           "reductions", "best_grasps", "OBJECTIVES", "STD_LIMIT_N"]
+__all__ = [
+    "generation_stats",
+    "grasp_stats",
+    "best_member",
+    "Best",
+    "parameter_stats",
+    "rule_empty_reason",
+    "reductions",
+    "best_grasps",
+    "OBJECTIVES",
+    "STD_LIMIT_N",
+]
 
 
 # ---------------------------------------------------------------- the answer, first
@@ -275,8 +311,12 @@ def _why_text(rows) -> str:
     'likewise' when they say the same but for their numbers."""
     import re
 
-    whys = [(f"{r.mode} (seed {seed})", b.why_not) for seed, _, _, _, *pair in rows for r, b in pair
-            if b and not b.by_rule and b.why_not]
+    whys = [
+        (f"{r.mode} (seed {seed})", b.why_not)
+        for seed, _, _, _, *pair in rows
+        for r, b in pair
+        if b and not b.by_rule and b.why_not
+    ]
     if not whys:
         return "Why: docs/model.md, 'Why the paper's rule selects nothing'."
     shape = lambda w: re.sub(r"[0-9.]+", "#", w)  # noqa: E731 - the reason with its numbers blanked
@@ -316,9 +356,13 @@ def _answer_rows(runs) -> list[tuple] | None:
     return rows
 
 
-def answer_summary(runs, *, robust_shares: dict[int, float] | None = None,
-                   paper_mean_reduction_pct: float | None = None,
-                   buildable: dict[int, list[str]] | None = None) -> list[str] | None:
+def answer_summary(
+    runs,
+    *,
+    robust_shares: dict[int, float] | None = None,
+    paper_mean_reduction_pct: float | None = None,
+    buildable: dict[int, list[str]] | None = None,
+) -> list[str] | None:
     """The report's first section as sentences: the answer to :data:`QUESTION` with its numbers
     (the best design's sum of F_A objectives, the paper's f1 + f2, fixed against variable; per
     seed and as a median over seeds), how the mean enveloping-grasp F_A reads beside it, how many
@@ -345,36 +389,50 @@ def answer_summary(runs, *, robust_shares: dict[int, float] | None = None,
         _, sf, sv, *_ = rows[0]
         verdict = "Yes" if med > 0 else "No"
         where = "on this seed" if not isinstance(rows[0][0], str) else f"on these runs (seeds {rows[0][0]})"
-        out.append(f"{verdict}, {where}: the best design needs {total} = {sv:.2f} N with variable stiffness "
-                   f"against {sf:.2f} N with fixed stiffness ({abs(med):.1f} % {'lower' if med > 0 else 'higher'}).")
+        out.append(
+            f"{verdict}, {where}: the best design needs {total} = {sv:.2f} N with variable stiffness "
+            f"against {sf:.2f} N with fixed stiffness ({abs(med):.1f} % {'lower' if med > 0 else 'higher'})."
+        )
     else:
         verdict = "Yes" if lower == ok.size else ("No" if lower == 0 else "Not on every seed")
         fx = np.array([r[1] for r in rows])
         vx = np.array([r[2] for r in rows])
-        out.append(f"{verdict}: with variable stiffness the best design's {total} is lower on {lower} of {ok.size} "
-                   f"seeds, by {med:.1f} % (median; range {ok.min():.1f} to {ok.max():.1f} %); median "
-                   f"{np.nanmedian(vx):.2f} N variable against {np.nanmedian(fx):.2f} N fixed.")
+        out.append(
+            f"{verdict}: with variable stiffness the best design's {total} is lower on {lower} of {ok.size} "
+            f"seeds, by {med:.1f} % (median; range {ok.min():.1f} to {ok.max():.1f} %); median "
+            f"{np.nanmedian(vx):.2f} N variable against {np.nanmedian(fx):.2f} N fixed."
+        )
     means = [m for r in rows for m in r[3] if np.isfinite(m)]
     if means:
         mm = float(np.median(means))
-        paper = (f" (the paper: {paper_mean_reduction_pct:g} % lower)" if paper_mean_reduction_pct is not None else "")
+        paper = f" (the paper: {paper_mean_reduction_pct:g} % lower)" if paper_mean_reduction_pct is not None else ""
         agree = (mm > 0) == (med > 0)
-        out.append(f"The mean F_A of the enveloping grasp over the feasible members of the last population is "
-                   f"{abs(mm):.1f} % {'lower' if mm > 0 else 'higher'} with variable stiffness{paper}"
-                   + ("." if agree else "; it reads the other way because it averages wherever the last population "
-                                        "sits on the front, while the best design is one point at its low-force end."))
+        out.append(
+            f"The mean F_A of the enveloping grasp over the feasible members of the last population is "
+            f"{abs(mm):.1f} % {'lower' if mm > 0 else 'higher'} with variable stiffness{paper}"
+            + (
+                "."
+                if agree
+                else "; it reads the other way because it averages wherever the last population "
+                "sits on the front, while the best design is one point at its low-force end."
+            )
+        )
     if n == 1:
         one = "one seed" if not isinstance(rows[0][0], str) else f"one run per mode (seeds {rows[0][0]})"
-        out.append(f"This rests on {one}. One seed's best design at a small budget is a draw between basins "
-                   "(docs/optimisation.md); `gripperopt study --seeds 5` gives the spread.")
+        out.append(
+            f"This rests on {one}. One seed's best design at a small budget is a draw between basins "
+            "(docs/optimisation.md); `gripperopt study --seeds 5` gives the spread."
+        )
     else:
         out.append(f"This rests on {n} seeds ({', '.join(str(r[0]) for r in rows)}).")
     fallback = [f"{r.mode} (seed {seed})" for seed, _, _, _, *pair in rows for r, b in pair if b and not b.by_rule]
     limits, _ = rule_text(task)
     if fallback:
-        out.append(f"Fallbacks: no member of {', '.join(fallback)} meets the paper's rule ({limits}), so the best "
-                   f"design there is the feasible member with the least {total}; the figures and tables marked "
-                   "'(fallback)' use it. " + _why_text(rows))
+        out.append(
+            f"Fallbacks: no member of {', '.join(fallback)} meets the paper's rule ({limits}), so the best "
+            f"design there is the feasible member with the least {total}; the figures and tables marked "
+            "'(fallback)' use it. " + _why_text(rows)
+        )
     else:
         out.append(f"Every best design is the one the paper's rule selects ({limits}, least {total}).")
     if robust_shares:
@@ -384,22 +442,36 @@ def answer_summary(runs, *, robust_shares: dict[int, float] | None = None,
                 if b is not None and id(r) in robust_shares:
                     parts.append(f"{r.mode} (seed {seed}) {100 * robust_shares[id(r)]:.0f} %")
         if parts:
-            out.append("How robust the best designs are (feasible share under the report's perturbations of "
-                       "stiffness, object size and target force): " + ", ".join(parts) + "; a design that rarely "
-                       "stays feasible is a weak basis for the comparison above.")
+            out.append(
+                "How robust the best designs are (feasible share under the report's perturbations of "
+                "stiffness, object size and target force): " + ", ".join(parts) + "; a design that rarely "
+                "stays feasible is a weak basis for the comparison above."
+            )
     if buildable:
         parts = []
         for seed, _, _, _, *pair in rows:
             for r, b in pair:
                 if b is not None and id(r) in buildable:
                     why = buildable[id(r)]
-                    parts.append(f"{r.mode} (seed {seed}) " + ("yes" if not why else f"no ({why[0]}"
-                                                               + (f"; {len(why) - 1} more" if len(why) > 1 else "") + ")"))
+                    parts.append(
+                        f"{r.mode} (seed {seed}) "
+                        + (
+                            "yes"
+                            if not why
+                            else f"no ({why[0]}" + (f"; {len(why) - 1} more" if len(why) > 1 else "") + ")"
+                        )
+                    )
         if parts:
             made = any(r.task.build is not None for r in runs)
-            out.append("Can the best designs be built as simulated (gripperopt fabricate --check: no printed part in "
-                       "an object at a settled grasp, catalogue springs)? " + "; ".join(parts) + "."
-                       + ("" if made else " These runs did not ask for it; --buildable makes it two constraints."))
-    out.append("Read next: Fig. 6 (the last populations' trade-offs), 'Best designs' (their forces), "
-               "'Robustness of the best designs', and the run settings in the appendix.")
+            out.append(
+                "Can the best designs be built as simulated (gripperopt fabricate --check: no printed part in "
+                "an object at a settled grasp, catalogue springs)? "
+                + "; ".join(parts)
+                + "."
+                + ("" if made else " These runs did not ask for it; --buildable makes it two constraints.")
+            )
+    out.append(
+        "Read next: Fig. 6 (the last populations' trade-offs), 'Best designs' (their forces), "
+        "'Robustness of the best designs', and the run settings in the appendix."
+    )
     return out

@@ -92,6 +92,7 @@ def to_html(table: Table) -> str:
 
 def simple_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> Table:
     """A table of arbitrary cells, formatted with str() (floats with 4 significant digits)."""
+
     def cell(v):
         if isinstance(v, float):
             return "n/a" if not math.isfinite(v) else f"{v:.4g}"

@@ -18,8 +18,13 @@ def evaluation_table(out: dict[str, Any]) -> str:
     grasps = out["grasps"]
     names = list(grasps)
     lines.append(f"{'grasp':<22}" + "".join(f"{n:>14}" for n in names))
-    rows = [("F_A per tendon (N)", "F_A"), ("actuator total (N)", "F_total_actuator"), ("|F| total contact force (N)", "norm"),
-            ("sigma(F) (N)", "std"), ("steps", "steps")]
+    rows = [
+        ("F_A per tendon (N)", "F_A"),
+        ("actuator total (N)", "F_total_actuator"),
+        ("|F| total contact force (N)", "norm"),
+        ("sigma(F) (N)", "std"),
+        ("steps", "steps"),
+    ]
     for label, key in rows:
         fmt = "{:d}" if key == "steps" else "{:.3f}"
         lines.append(f"{label:<22}" + "".join(f"{_f(grasps[n][key], fmt):>14}" for n in names))
@@ -42,15 +47,19 @@ def evaluation_table(out: dict[str, Any]) -> str:
 def robustness_table(summary: dict) -> str:
     """The text table of a robustness summary (RobustnessResult.summary())."""
     p = summary["perturbation"]
-    lines = [f"{summary['samples']} perturbed samples (seed {summary['seed']}): each joint stiffness "
-             f"±{100 * p['stiffness_rel']:g} %, each object size ±{p['size_mm']:g} mm, F_C ±{p['force_n']:g} N",
-             f"feasible (both grasps, every contact and length constraint): {100 * summary['feasible_share']:.1f} %",
-             "",
-             f"{'grasp':10s} {'reach F_C':>9s}  {'F_A nominal':>11s}  {'F_A median [5 %, 95 %] (N)':28s}  "
-             f"{'σ nominal':>9s}  {'σ median [5 %, 95 %] (N)':26s}"]
+    lines = [
+        f"{summary['samples']} perturbed samples (seed {summary['seed']}): each joint stiffness "
+        f"±{100 * p['stiffness_rel']:g} %, each object size ±{p['size_mm']:g} mm, F_C ±{p['force_n']:g} N",
+        f"feasible (both grasps, every contact and length constraint): {100 * summary['feasible_share']:.1f} %",
+        "",
+        f"{'grasp':10s} {'reach F_C':>9s}  {'F_A nominal':>11s}  {'F_A median [5 %, 95 %] (N)':28s}  "
+        f"{'σ nominal':>9s}  {'σ median [5 %, 95 %] (N)':26s}",
+    ]
     for g, r in summary["grasps"].items():
         fa = f"{r['F_A_median']:.3f} [{r['F_A_p5']:.3f}, {r['F_A_p95']:.3f}]"
         sd = f"{r['std_median']:.3f} [{r['std_p5']:.3f}, {r['std_p95']:.3f}]"
-        lines.append(f"{g:10s} {100 * r['reached_share']:8.0f}%  {r['nominal_F_A']:11.3f}  {fa:28s}  "
-                     f"{r['nominal_std']:9.3f}  {sd:26s}".rstrip())
+        lines.append(
+            f"{g:10s} {100 * r['reached_share']:8.0f}%  {r['nominal_F_A']:11.3f}  {fa:28s}  "
+            f"{r['nominal_std']:9.3f}  {sd:26s}".rstrip()
+        )
     return "\n".join(lines)

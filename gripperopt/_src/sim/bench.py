@@ -66,14 +66,18 @@ def run_bench(n: int, *, seed: int = 0, mode: str = "variable", feasible: bool =
 
 
 def format_bench(r: dict) -> str:
-    return "\n".join([
-        (f"{r['designs']} designs of a converged feasible population (shipped set), both grasps each, one core:"
-         if r["mode"] == "converged-population" else
-         f"{r['designs']} random {r['mode']} designs (seed {r['seed']}), both grasps each, one core:"),
-        f"  wall time per design: median {r['median_ms']:.2f} ms, 90th percentile {r['p90_ms']:.2f} ms",
-        f"  steps per grasp: median {r['median_steps_per_grasp']:.0f}, 90th percentile {r['p90_steps_per_grasp']:.0f}; "
-        f"mj_forward per grasp: median {r['median_forwards_per_grasp']:.0f}",
-        f"  feasible designs: {100 * r['feasible_share']:.1f} %; grasps reaching |F| = 2 N: "
-        + ", ".join(f"{k} {100 * v:.0f} %" for k, v in r["grasp_reached_target_share"].items()),
-        f"  {r['static_solve']}",
-    ])
+    return "\n".join(
+        [
+            (
+                f"{r['designs']} designs of a converged feasible population (shipped set), both grasps each, one core:"
+                if r["mode"] == "converged-population"
+                else f"{r['designs']} random {r['mode']} designs (seed {r['seed']}), both grasps each, one core:"
+            ),
+            f"  wall time per design: median {r['median_ms']:.2f} ms, 90th percentile {r['p90_ms']:.2f} ms",
+            f"  steps per grasp: median {r['median_steps_per_grasp']:.0f}, 90th percentile {r['p90_steps_per_grasp']:.0f}; "
+            f"mj_forward per grasp: median {r['median_forwards_per_grasp']:.0f}",
+            f"  feasible designs: {100 * r['feasible_share']:.1f} %; grasps reaching |F| = 2 N: "
+            + ", ".join(f"{k} {100 * v:.0f} %" for k, v in r["grasp_reached_target_share"].items()),
+            f"  {r['static_solve']}",
+        ]
+    )

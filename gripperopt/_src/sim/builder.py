@@ -153,7 +153,9 @@ def add_gripper(spec: mujoco.MjSpec, layout: FingerLayout, stiffness, num: Numer
     palm.add_geom(default=defaults["phalanx"], name="palm", size=size, pos=pos, rgba=[0.5, 0.5, 0.55, 1.0])
     for side_name, s in SIDES.items():
         size, pos = nums.geoms[f"{side_name}_circle1"]
-        palm.add_geom(default=defaults["joint_circle"], name=f"{side_name}_circle1", size=size, pos=pos, quat=_WRAP_QUAT)
+        palm.add_geom(
+            default=defaults["joint_circle"], name=f"{side_name}_circle1", size=size, pos=pos, quat=_WRAP_QUAT
+        )
         for site in ("side1", "exit"):
             palm.add_site(default=defaults["pulley"], name=f"{side_name}_{site}", pos=nums.sites[f"{side_name}_{site}"])
         parent = palm
@@ -162,11 +164,18 @@ def add_gripper(spec: mujoco.MjSpec, layout: FingerLayout, stiffness, num: Numer
             body = parent.add_body(name=f"{side_name}_phalanx{i}", pos=pos, quat=quat)
             rng, stiff = nums.joints[f"{side_name}_joint{i}"]
             joint_stiff, spring_gain = spring_split(stiff, num)
-            body.add_joint(default=defaults["finger_joint"], name=f"{side_name}_joint{i}", axis=[0, -s, 0],
-                           range=rng, stiffness=[joint_stiff, 0.0, 0.0], springref=0.0)
+            body.add_joint(
+                default=defaults["finger_joint"],
+                name=f"{side_name}_joint{i}",
+                axis=[0, -s, 0],
+                range=rng,
+                stiffness=[joint_stiff, 0.0, 0.0],
+                springref=0.0,
+            )
             if saturating_springs(num):
-                spring = spec.add_actuator(name=f"{side_name}_spring{i}", trntype=mujoco.mjtTrn.mjTRN_JOINT,
-                                           target=f"{side_name}_joint{i}")
+                spring = spec.add_actuator(
+                    name=f"{side_name}_spring{i}", trntype=mujoco.mjtTrn.mjTRN_JOINT, target=f"{side_name}_joint{i}"
+                )
                 spring.set_to_position(kp=spring_gain)
                 spring.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE  # ctrl stays 0: the rest angle
                 spring.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
@@ -174,12 +183,17 @@ def add_gripper(spec: mujoco.MjSpec, layout: FingerLayout, stiffness, num: Numer
             size, pos = nums.geoms[f"{side_name}_phalanx{i}"]
             body.add_geom(default=defaults["phalanx"], name=f"{side_name}_phalanx{i}", size=size, pos=pos)
             for end in ("a", "b"):
-                body.add_site(default=defaults["pulley"], name=f"{side_name}_p{i}{end}", pos=nums.sites[f"{side_name}_p{i}{end}"])
+                body.add_site(
+                    default=defaults["pulley"], name=f"{side_name}_p{i}{end}", pos=nums.sites[f"{side_name}_p{i}{end}"]
+                )
             if i > 1:
                 size, pos = nums.geoms[f"{side_name}_circle{i}"]
-                body.add_geom(default=defaults["joint_circle"], name=f"{side_name}_circle{i}", size=size, pos=pos,
-                              quat=_WRAP_QUAT)
-                body.add_site(default=defaults["pulley"], name=f"{side_name}_side{i}", pos=nums.sites[f"{side_name}_side{i}"])
+                body.add_geom(
+                    default=defaults["joint_circle"], name=f"{side_name}_circle{i}", size=size, pos=pos, quat=_WRAP_QUAT
+                )
+                body.add_site(
+                    default=defaults["pulley"], name=f"{side_name}_side{i}", pos=nums.sites[f"{side_name}_side{i}"]
+                )
             parent = body
         # The tendon, from the fingertip pulley down to the palm exit, wrapping each joint
         # circle on its inner side when the straight line would cut it.
@@ -200,9 +214,14 @@ def add_gripper(spec: mujoco.MjSpec, layout: FingerLayout, stiffness, num: Numer
         # Gear -1: a positive command shortens the tendon. The range is the search's own limit
         # (Numerics.tension_max), which the search never exceeds, so nothing is clamped.
         if num.tendon_friction == 0.0:
-            spec.add_actuator(name=f"{side_name}_pull", trntype=mujoco.mjtTrn.mjTRN_TENDON,
-                              target=f"{side_name}_tendon", gear=[-1, 0, 0, 0, 0, 0],
-                              ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE, ctrlrange=[0.0, num.tension_max])
+            spec.add_actuator(
+                name=f"{side_name}_pull",
+                trntype=mujoco.mjtTrn.mjTRN_TENDON,
+                target=f"{side_name}_tendon",
+                gear=[-1, 0, 0, 0, 0, 0],
+                ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                ctrlrange=[0.0, num.tension_max],
+            )
         else:
             add_tendon_segments(spec, side_name, num)
 
@@ -225,28 +244,48 @@ def add_tendon_segments(spec: mujoco.MjSpec, side_name: str, num: Numerics) -> N
         seg.wrap_geom(f"{side_name}_circle{circle}", f"{side_name}_side{circle}")
         seg.wrap_site(f"{side_name}_{end}")
         seg.rgba = [0, 0, 0, 0]
-        spec.add_actuator(name=f"{side_name}_pull{j}", trntype=mujoco.mjtTrn.mjTRN_TENDON, target=f"{side_name}_seg{j}",
-                          gear=[-1, 0, 0, 0, 0, 0], ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                          ctrlrange=[0.0, num.tension_max])
+        spec.add_actuator(
+            name=f"{side_name}_pull{j}",
+            trntype=mujoco.mjtTrn.mjTRN_TENDON,
+            target=f"{side_name}_seg{j}",
+            gear=[-1, 0, 0, 0, 0, 0],
+            ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
+            ctrlrange=[0.0, num.tension_max],
+        )
 
 
 def add_object(spec: mujoco.MjSpec, obj: GraspObject, z0: float, num: Numerics, defaults) -> None:
     body = spec.worldbody.add_body(name="object", pos=[0, 0, z0])
-    body.add_joint(name="object_z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1], damping=[num.object_damping, 0.0, 0.0])
-    body.add_geom(name="object", **shape_of(obj).geom(obj), contype=0, conaffinity=0, mass=obj.mass,
-                  rgba=list(OBJECT_RGBA))
+    body.add_joint(
+        name="object_z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1], damping=[num.object_damping, 0.0, 0.0]
+    )
+    body.add_geom(
+        name="object", **shape_of(obj).geom(obj), contype=0, conaffinity=0, mass=obj.mass, rgba=list(OBJECT_RGBA)
+    )
     spec.add_pair(default=defaults["object_contact"], name="object_palm", geomname1="object", geomname2="palm")
     for side in SIDES:
         for i in (1, 2, 3):
-            spec.add_pair(default=defaults["object_contact"], name=f"object_{side}{i}", geomname1="object",
-                          geomname2=f"{side}_phalanx{i}")
+            spec.add_pair(
+                default=defaults["object_contact"],
+                name=f"object_{side}{i}",
+                geomname1="object",
+                geomname2=f"{side}_phalanx{i}",
+            )
     # Force sensors for the viewer and for a cross-check (tests/test_grasp_physics.py): the net
     # contact force between the object and the palm / each phalanx. The grasp simulation
     # itself sums normal forces from the contact list and runs with sensors disabled.
-    for name, geom in [("F0", "palm")] + [(f"F{side}{i}", f"{side}_phalanx{i}") for side in ("L", "R") for i in (1, 2, 3)]:
-        spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj.mjOBJ_GEOM,
-                        objname="object", reftype=mujoco.mjtObj.mjOBJ_GEOM, refname=geom,
-                        intprm=[CONTACT_SENSOR_FORCE, CONTACT_SENSOR_NETFORCE, 1])
+    for name, geom in [("F0", "palm")] + [
+        (f"F{side}{i}", f"{side}_phalanx{i}") for side in ("L", "R") for i in (1, 2, 3)
+    ]:
+        spec.add_sensor(
+            name=name,
+            type=mujoco.mjtSensor.mjSENS_CONTACT,
+            objtype=mujoco.mjtObj.mjOBJ_GEOM,
+            objname="object",
+            reftype=mujoco.mjtObj.mjOBJ_GEOM,
+            refname=geom,
+            intprm=[CONTACT_SENSOR_FORCE, CONTACT_SENSOR_NETFORCE, 1],
+        )
 
 
 def add_finger_contacts(spec: mujoco.MjSpec, defaults) -> None:
@@ -261,11 +300,23 @@ def add_finger_contacts(spec: mujoco.MjSpec, defaults) -> None:
     """
     for side, s in SIDES.items():
         # A plane's normal is its local z: rotate z onto -s x (toward the finger's own side... of x = 0).
-        spec.worldbody.add_geom(name=f"mirror_{side}", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1],
-                                quat=_quat_y(s * math.pi / 2), contype=0, conaffinity=0, rgba=[0, 0, 0, 0], group=3)
+        spec.worldbody.add_geom(
+            name=f"mirror_{side}",
+            type=mujoco.mjtGeom.mjGEOM_PLANE,
+            size=[0, 0, 1],
+            quat=_quat_y(s * math.pi / 2),
+            contype=0,
+            conaffinity=0,
+            rgba=[0, 0, 0, 0],
+            group=3,
+        )
         for i in (1, 2, 3):
-            spec.add_pair(default=defaults["contact"], name=f"mirror_{side}{i}", geomname1=f"mirror_{side}",
-                          geomname2=f"{side}_phalanx{i}")
+            spec.add_pair(
+                default=defaults["contact"],
+                name=f"mirror_{side}{i}",
+                geomname1=f"mirror_{side}",
+                geomname2=f"{side}_phalanx{i}",
+            )
 
 
 def add_symmetry(spec: mujoco.MjSpec, num: Numerics) -> None:
@@ -277,9 +328,16 @@ def add_symmetry(spec: mujoco.MjSpec, num: Numerics) -> None:
     equilibrium the coupling carries no force.
     """
     for i in (1, 2, 3):
-        spec.add_equality(name=f"symmetry{i}", type=mujoco.mjtEq.mjEQ_JOINT, objtype=mujoco.mjtObj.mjOBJ_JOINT,
-                          name1=f"L_joint{i}", name2=f"R_joint{i}", data=[0, 1] + [0] * 10,
-                          solref=list(num.limit_solref), solimp=list(num.limit_solimp))
+        spec.add_equality(
+            name=f"symmetry{i}",
+            type=mujoco.mjtEq.mjEQ_JOINT,
+            objtype=mujoco.mjtObj.mjOBJ_JOINT,
+            name1=f"L_joint{i}",
+            name2=f"R_joint{i}",
+            data=[0, 1] + [0] * 10,
+            solref=list(num.limit_solref),
+            solimp=list(num.limit_solimp),
+        )
 
 
 def build_spec(design: Design, obj: GraspObject | str | None, *, numerics: Numerics | None = None) -> mujoco.MjSpec:
@@ -340,7 +398,9 @@ class GraspModel:
     actuators: np.ndarray  # (2,) the tendon actuators, or (2, 3) the segments' with tendon friction
 
 
-def compile_grasp_model(design: Design, obj: GraspObject | str | None, *, numerics: Numerics | None = None) -> GraspModel:
+def compile_grasp_model(
+    design: Design, obj: GraspObject | str | None, *, numerics: Numerics | None = None
+) -> GraspModel:
     if isinstance(obj, str):
         obj = get_object(obj)
     spec = build_spec(design, obj, numerics=numerics)
@@ -348,7 +408,12 @@ def compile_grasp_model(design: Design, obj: GraspObject | str | None, *, numeri
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR  # see add_object: forces come from the contact list
     si = to_si(design, obj)
     name = lambda t, n: mujoco.mj_name2id(m, t, n)  # noqa: E731
-    G, J, T, A = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_TENDON, mujoco.mjtObj.mjOBJ_ACTUATOR
+    G, J, T, A = (
+        mujoco.mjtObj.mjOBJ_GEOM,
+        mujoco.mjtObj.mjOBJ_JOINT,
+        mujoco.mjtObj.mjOBJ_TENDON,
+        mujoco.mjtObj.mjOBJ_ACTUATOR,
+    )
     joints = np.array([[name(J, f"{s}_joint{i}") for i in (1, 2, 3)] for s in ("L", "R")])
     has_obj = obj is not None
     ojnt = name(J, "object_z") if has_obj else -1
@@ -366,12 +431,17 @@ def compile_grasp_model(design: Design, obj: GraspObject | str | None, *, numeri
         object_qadr=int(m.jnt_qposadr[ojnt]) if has_obj else -1,
         object_dof=int(m.jnt_dofadr[ojnt]) if has_obj else -1,
         tendons=np.array([name(T, "L_tendon"), name(T, "R_tendon")]),
-        actuators=(np.array([name(A, "L_pull"), name(A, "R_pull")]) if name(A, "L_pull") >= 0 else
-                   np.array([[name(A, f"{s}_pull{j}") for j in (1, 2, 3)] for s in ("L", "R")])),
+        actuators=(
+            np.array([name(A, "L_pull"), name(A, "R_pull")])
+            if name(A, "L_pull") >= 0
+            else np.array([[name(A, f"{s}_pull{j}") for j in (1, 2, 3)] for s in ("L", "R")])
+        ),
     )
 
 
-def export_mjcf(design: Design, obj: GraspObject | str | None, path: str | Path, *, numerics: Numerics | None = None) -> Path:
+def export_mjcf(
+    design: Design, obj: GraspObject | str | None, path: str | Path, *, numerics: Numerics | None = None
+) -> Path:
     """Writes the scene as MJCF that opens in ``python -m mujoco.viewer``.
 
     Every number is written exactly (the shortest text that reads back as the same double), so
@@ -430,8 +500,11 @@ def _patch_numbers(spec: mujoco.MjSpec, xml: str) -> str:
     import xml.etree.ElementTree as ET
 
     root = ET.fromstring(xml)
-    kinds = {"body": (spec.bodies, ("pos", "quat")), "geom": (spec.geoms, ("pos", "quat", "size")),
-             "site": (spec.sites, ("pos", "quat", "size"))}
+    kinds = {
+        "body": (spec.bodies, ("pos", "quat")),
+        "geom": (spec.geoms, ("pos", "quat", "size")),
+        "site": (spec.sites, ("pos", "quat", "size")),
+    }
     for tag, (elements, attrs) in kinds.items():
         by_name = {e.name: e for e in elements if e.name}
         for node in root.iter(tag):

@@ -51,19 +51,13 @@ class Parameter:
     def check(self, value: Any) -> float:
         """Returns ``value`` as float, or raises :class:`DesignError`."""
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise DesignError(
-                f"design field '{self.name}' = {value!r} is not a number; "
-                f"allowed: {_fmt_range(self)}"
-            )
+            raise DesignError(f"design field '{self.name}' = {value!r} is not a number; allowed: {_fmt_range(self)}")
         v = float(value)
         if not math.isfinite(v):
-            raise DesignError(
-                f"design field '{self.name}' = {v} is not finite; allowed: {_fmt_range(self)}"
-            )
+            raise DesignError(f"design field '{self.name}' = {v} is not finite; allowed: {_fmt_range(self)}")
         if v < self.lower or v > self.upper:
             raise DesignError(
-                f"design field '{self.name}' = {v:g} {self.unit} is outside the bounds; "
-                f"allowed: {_fmt_range(self)}"
+                f"design field '{self.name}' = {v:g} {self.unit} is outside the bounds; allowed: {_fmt_range(self)}"
             )
         return v
 
@@ -105,7 +99,10 @@ _S_FIXED = tuple(_p(f"S{i}", "N·m/rad", *S_BOUNDS, f"stiffness of joint {i}, bo
 # and the pinch (box) grasp's (scenes.cylinder() and scenes.box() carry them).
 PAPER_STIFFNESS_SETS = ("SE", "SP")
 _SET_DOC = {"SE": "enveloping grasp", "SP": "pinch grasp"}
-PAPER_OBJECT_SETS = {"cylinder": "SE", "box": "SP"}  # the paper's objects' sets (scenes.cylinder, scenes.box carry them)
+PAPER_OBJECT_SETS = {
+    "cylinder": "SE",
+    "box": "SP",
+}  # the paper's objects' sets (scenes.cylinder, scenes.box carry them)
 GEOMETRY_NAMES = tuple(p.name for p in _GEOMETRY_HEAD + _S_FIXED + _GEOMETRY_TAIL)  # names no set may take
 
 
@@ -118,8 +115,11 @@ def stiffness_names(prefix: str) -> tuple[str, str, str]:
 def _space(mode: str, sets: tuple[str, ...]) -> tuple[Parameter, ...]:
     if mode == "fixed":
         return _GEOMETRY_HEAD + _S_FIXED + _GEOMETRY_TAIL
-    stiff = tuple(_p(name, "N·m/rad", *S_BOUNDS, f"stiffness of joint {i}, {_SET_DOC.get(prefix, f'grasp set {prefix}')}")
-                  for prefix in sets for i, name in zip((1, 2, 3), stiffness_names(prefix)))
+    stiff = tuple(
+        _p(name, "N·m/rad", *S_BOUNDS, f"stiffness of joint {i}, {_SET_DOC.get(prefix, f'grasp set {prefix}')}")
+        for prefix in sets
+        for i, name in zip((1, 2, 3), stiffness_names(prefix))
+    )
     return _GEOMETRY_HEAD + stiff + _GEOMETRY_TAIL
 
 
@@ -202,8 +202,9 @@ def finger_length_mm(design: Design) -> float:
     return v["L1"] + 2 * (v["L2"] + v["L3"] + v["L4"] + v["L5"] + v["L6"])
 
 
-def design_from_dict(data: Mapping[str, Any], *, task=None, check_bounds: bool = True,
-                     stiffness_sets: Sequence[str] | None = None) -> Design:
+def design_from_dict(
+    data: Mapping[str, Any], *, task=None, check_bounds: bool = True, stiffness_sets: Sequence[str] | None = None
+) -> Design:
     """A design from a mapping of names to values in the paper's units.
 
     ``mode`` may be given; otherwise it is ``fixed`` when ``S1..S3`` are
@@ -259,8 +260,9 @@ def design_from_vector(x: Sequence[float], mode: str, *, task=None, check_bounds
     x = np.asarray(x, dtype=float)
     if x.shape != (len(ps),):
         raise DesignError(f"a {mode} design vector has shape ({len(ps)},), got {x.shape}")
-    return design_from_dict({"mode": mode, **{p.name: float(v) for p, v in zip(ps, x)}}, task=task,
-                            check_bounds=check_bounds)
+    return design_from_dict(
+        {"mode": mode, **{p.name: float(v) for p, v in zip(ps, x)}}, task=task, check_bounds=check_bounds
+    )
 
 
 def design_to_vector(design: Design) -> np.ndarray:
@@ -276,12 +278,16 @@ def load_design(path: str | Path, *, task=None) -> Design:
     except OSError as e:
         raise DesignError(f"cannot read design file '{path}': {e.strerror}") from None
     except UnicodeDecodeError as e:
-        raise DesignError(f"design file '{path}' is not text (UTF-8): byte {e.start} is {e.object[e.start:e.start + 1]!r}; "
-                          "allowed: a JSON file") from None
+        raise DesignError(
+            f"design file '{path}' is not text (UTF-8): byte {e.start} is {e.object[e.start : e.start + 1]!r}; "
+            "allowed: a JSON file"
+        ) from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as e:
-        raise DesignError(f"design file '{path}' is not valid JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
+        raise DesignError(
+            f"design file '{path}' is not valid JSON: {e.msg} at line {e.lineno} column {e.colno}"
+        ) from None
     if isinstance(data, dict) and "design" in data and isinstance(data["design"], dict):
         data = data["design"]  # accept the output of `gripperopt evaluate --json`
     return design_from_dict(data, task=task)

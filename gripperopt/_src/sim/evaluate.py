@@ -86,8 +86,11 @@ def grasp_to_dict(g: GraspResult) -> dict[str, Any]:
         "gaps_mm": {k: _num(v * 1e3) for k, v in g.gaps.items()},
         "penetration_mm": _num(g.penetration * 1e3),
         # with contact friction: the spread of F_A over the perturbed loading paths (grasp.PATH_STARTS)
-        **({"path_spread": g.path_spread, "path_force_spread_n": _num(g.path_force_spread)}
-           if math.isfinite(g.path_spread) else {}),
+        **(
+            {"path_spread": g.path_spread, "path_force_spread_n": _num(g.path_force_spread)}
+            if math.isfinite(g.path_spread)
+            else {}
+        ),
     }
 
 
@@ -135,8 +138,9 @@ def _scene(obj: str | GraspObject | Grasp, num: Numerics) -> tuple[_Scene, Numer
     return scene, num
 
 
-def grasp(design: Design, obj: str | GraspObject | Grasp, *, numerics: Numerics | None = None,
-          defer_unique: bool = False) -> GraspResult:
+def grasp(
+    design: Design, obj: str | GraspObject | Grasp, *, numerics: Numerics | None = None, defer_unique: bool = False
+) -> GraspResult:
     """Loads ``design`` into this process's compiled scene of ``obj`` and runs the grasp protocol.
 
     ``obj`` is one of the paper's objects by name, a GraspObject, or a task's Grasp (its target
@@ -146,8 +150,9 @@ def grasp(design: Design, obj: str | GraspObject | Grasp, *, numerics: Numerics 
     return scene.simulator(design, num).solve(defer_unique=defer_unique)
 
 
-def check_grasp(design: Design, obj: str | GraspObject | Grasp, result: GraspResult, *,
-                numerics: Numerics | None = None) -> GraspResult:
+def check_grasp(
+    design: Design, obj: str | GraspObject | Grasp, result: GraspResult, *, numerics: Numerics | None = None
+) -> GraspResult:
     """Runs the uniqueness check that ``grasp(..., defer_unique=True)`` put off (in any process):
     the same result as ``grasp(design, obj)``. A result with nothing deferred is returned as is."""
     if result.deferred is None:
@@ -160,8 +165,9 @@ def _grasp_numerics(num: Numerics, g: Grasp) -> Numerics:
     return num if num.force_target == g.force_target else dataclasses.replace(num, force_target=g.force_target)
 
 
-def objectives_and_constraints(design: Design, grasps: dict[str, GraspResult], numerics: Numerics,
-                               task: Task | None = None, *, build_problems=None) -> tuple[dict, dict]:
+def objectives_and_constraints(
+    design: Design, grasps: dict[str, GraspResult], numerics: Numerics, task: Task | None = None, *, build_problems=None
+) -> tuple[dict, dict]:
     """The task's objectives (NaN for a grasp that failed) and constraints (g <= 0 satisfied).
     ``build_problems``: the task's build rule's problems when the caller has them already."""
     task = task or _PAPER
@@ -207,27 +213,39 @@ def describe_violation(name: str, design: Design, grasps: dict[str, GraspResult]
     """A violated constraint in words, with its value and its bound in their units."""
     if name == "L_F":
         length = finger_length_mm(design)
-        return (f"constraint L_F: the finger is {length:.1f} mm long, {length - L_FINGER_MAX_MM:.1f} mm over the "
-                f"limit of {L_FINGER_MAX_MM:g} mm")
+        return (
+            f"constraint L_F: the finger is {length:.1f} mm long, {length - L_FINGER_MAX_MM:.1f} mm over the "
+            f"limit of {L_FINGER_MAX_MM:g} mm"
+        )
     if name == "bounds":
         return "constraint bounds: a parameter lies outside its Table I range"
     grasp_name, key = name.rsplit(".", 1)
     spec, g = task.grasp(grasp_name), grasps[grasp_name]
     gap = g.gaps.get(key, 0.0)
     where = f" (it does not touch: {1e3 * gap:.1f} mm from the object)" if gap > 0 else ""
-    return (f"constraint {name}: the contact force {key} is {g.forces[key]:.3f} N, below the minimum of "
-            f"{spec.force_min:g} N{where}")
+    return (
+        f"constraint {name}: the contact force {key} is {g.forces[key]:.3f} N, below the minimum of "
+        f"{spec.force_min:g} N{where}"
+    )
 
 
 def check_design_for_task(design: Design, task: Task) -> None:
     """A variable design must have the task's stiffness sets; raises DesignError (one line)."""
     if design.mode == "variable" and tuple(design.stiffness_sets) != task.stiffness_sets:
-        raise DesignError(f"the design's stiffness sets ({', '.join(design.stiffness_sets)}) are not those of the "
-                          f"task '{task.name}'; allowed: {', '.join(task.stiffness_sets)}")
+        raise DesignError(
+            f"the design's stiffness sets ({', '.join(design.stiffness_sets)}) are not those of the "
+            f"task '{task.name}'; allowed: {', '.join(task.stiffness_sets)}"
+        )
 
 
-def evaluate(design: Design, *, numerics: Numerics | None = None, task: Task | None = None,
-             objects: Mapping[str, GraspObject] | None = None, defer_unique: bool = False) -> Evaluation:
+def evaluate(
+    design: Design,
+    *,
+    numerics: Numerics | None = None,
+    task: Task | None = None,
+    objects: Mapping[str, GraspObject] | None = None,
+    defer_unique: bool = False,
+) -> Evaluation:
     """Every grasp of ``task`` (default: the paper's two), its objectives and constraints.
     Never raises for a valid design of the task.
 
@@ -253,8 +271,14 @@ def finish_checks(ev: Evaluation, *, numerics: Numerics | None = None, task: Tas
     return checked_evaluation(ev.design, ev.grasps, numerics=numerics, task=task, wall_time=ev.wall_time)
 
 
-def checked_evaluation(design: Design, grasps: Mapping[str, GraspResult], *, numerics: Numerics | None = None,
-                       task: Task | None = None, wall_time: float = 0.0) -> Evaluation:
+def checked_evaluation(
+    design: Design,
+    grasps: Mapping[str, GraspResult],
+    *,
+    numerics: Numerics | None = None,
+    task: Task | None = None,
+    wall_time: float = 0.0,
+) -> Evaluation:
     """The evaluation of ``design`` from its grasps as ``evaluate(..., defer_unique=True)`` left
     them, their deferred checks run (a worker gets the grasps and the design's vector: a Design
     is rebuilt from its values, bit for bit)."""
@@ -265,14 +289,18 @@ def checked_evaluation(design: Design, grasps: Mapping[str, GraspResult], *, num
     return _evaluation(design, done, num, task, wall_time + time.perf_counter() - t0)
 
 
-def _evaluation(design: Design, grasps: dict[str, GraspResult], num: Numerics, task: Task,
-                wall_time: float) -> Evaluation:
+def _evaluation(
+    design: Design, grasps: dict[str, GraspResult], num: Numerics, task: Task, wall_time: float
+) -> Evaluation:
     found = task.build.problems(design, task, grasps) if task.build is not None else None
     objectives, constraints = objectives_and_constraints(design, grasps, num, task, build_problems=found)
     built = set(task.build.constraint_names) if task.build is not None else set()
     reasons = [f"{n}: {g.reason}" for n, g in grasps.items() if not g.feasible]
-    reasons += [describe_violation(k, design, grasps, task) for k, v in constraints.items()
-                if v > 0 and not k.endswith(".norm") and k not in built]
+    reasons += [
+        describe_violation(k, design, grasps, task)
+        for k, v in constraints.items()
+        if v > 0 and not k.endswith(".norm") and k not in built
+    ]
     if found:  # the build rule's problems, in its words
         reasons += [f"constraint {p.constraint}: {p.text}" for p in found]
     return Evaluation(
@@ -286,4 +314,14 @@ def _evaluation(design: Design, grasps: dict[str, GraspResult], num: Numerics, t
     )
 
 
-__all__ = ["Evaluation", "evaluate", "finish_checks", "checked_evaluation", "grasp", "check_grasp", "FORCE_KEYS", "CONSTRAINT_NAMES", "OBJECTIVE_NAMES"]
+__all__ = [
+    "Evaluation",
+    "evaluate",
+    "finish_checks",
+    "checked_evaluation",
+    "grasp",
+    "check_grasp",
+    "FORCE_KEYS",
+    "CONSTRAINT_NAMES",
+    "OBJECTIVE_NAMES",
+]

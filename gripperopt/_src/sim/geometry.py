@@ -103,7 +103,9 @@ def finger_layout(d: DesignSI) -> FingerLayout:
     )
 
 
-def _frames(layout: FingerLayout, q, side: int) -> list[tuple[tuple[float, float], tuple[float, float], tuple[float, float]]]:
+def _frames(
+    layout: FingerLayout, q, side: int
+) -> list[tuple[tuple[float, float], tuple[float, float], tuple[float, float]]]:
     """:func:`phalanx_frames` in Python floats (the same operations, so the same bits; a scene load
     computes the open hand's corners, where numpy's per-call cost on 2-vectors was ~50 us)."""
     ox, oz = side * layout.palm_half, 0.0
@@ -176,8 +178,9 @@ def _quad_quads_gaps_numpy(a: np.ndarray, shifts: np.ndarray, quads: np.ndarray)
     pa = _dot(a[None, :, None, :], axes[:, None, :, :])  # (R, 4 corners, 4 axes)
     pb = _dot(quads[:, :, None, :], axes[:, None, :, :])
     off = _dot(shifts[None, :, None, :], axes[:, None, :, :])  # (R, K, 4)
-    gaps = np.maximum(pb.min(1)[:, None, :] - (pa.max(1)[:, None, :] + off),
-                      (pa.min(1)[:, None, :] + off) - pb.max(1)[:, None, :])
+    gaps = np.maximum(
+        pb.min(1)[:, None, :] - (pa.max(1)[:, None, :] + off), (pa.min(1)[:, None, :] + off) - pb.max(1)[:, None, :]
+    )
     return gaps.max(axis=2).min(axis=0)
 
 

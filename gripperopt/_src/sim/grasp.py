@@ -58,7 +58,9 @@ class GraspResult:
     penetration: float  # deepest contact penetration at the reported state
     steps: int  # mj_step calls
     forwards: int  # mj_forward calls (static solves, measurement)
-    gaps: dict[str, float] = dataclasses.field(default_factory=dict)  # m, object to palm ('F0') / left phalanx ('FL1'..)
+    gaps: dict[str, float] = dataclasses.field(
+        default_factory=dict
+    )  # m, object to palm ('F0') / left phalanx ('FL1'..)
     # With contact friction: (max - min) / median of F_A over the perturbed loading paths
     # (PATH_STARTS); NaN without friction or when the search itself failed.
     path_spread: float = math.nan
@@ -271,8 +273,8 @@ class GraspSimulator:
         t = int(self.gm.tendons[side])
         adr, num = int(d.ten_wrapadr[t]), int(d.ten_wrapnum[t])
         # (the bindings shape these (nwrap, 2 x ...); ten_wrapadr indexes the flat arrays)
-        pts = d.wrap_xpos.reshape(-1, 3)[adr:adr + num][::-1][:, [0, 2]]  # actuator -> fingertip, (x, z)
-        objs = d.wrap_obj.reshape(-1)[adr:adr + num][::-1]
+        pts = d.wrap_xpos.reshape(-1, 3)[adr : adr + num][::-1][:, [0, 2]]  # actuator -> fingertip, (x, z)
+        objs = d.wrap_obj.reshape(-1)[adr : adr + num][::-1]
         # the path's sites, actuator -> fingertip: exit, p1a, p1b, p2a, p2b, p3a, p3b; the
         # others are tangent points on circles (wrap_obj = the geom id)
         site_at = np.flatnonzero(objs == -1)
@@ -354,14 +356,26 @@ class GraspSimulator:
         fw.value = 0
         basis, jp = self._native_args
         rc = self._native.gripperopt_static_solve(
-            self.m._address, self.d._address, basis, self._basis_c.shape[1], int(num.static_max_iter),
-            float(num.static_tol), float(num.fd_eps), PINV_RCOND, jp, ctypes.byref(have), ctypes.byref(fw))
+            self.m._address,
+            self.d._address,
+            basis,
+            self._basis_c.shape[1],
+            int(num.static_max_iter),
+            float(num.static_tol),
+            float(num.fd_eps),
+            PINV_RCOND,
+            jp,
+            ctypes.byref(have),
+            ctypes.byref(fw),
+        )
         self.forwards += fw.value
         if rc == -1:
             raise _Failure("simulation unstable: NaN in the static solve")
         if rc < 0:  # pragma: no cover - __init__ checks the sizes
-            raise RuntimeError(f"the compiled static solve refused nv = {self._nv}, basis width "
-                               f"{self._basis_c.shape[1]}: allowed nv <= {self._native.gripperopt_max_nv()}")
+            raise RuntimeError(
+                f"the compiled static solve refused nv = {self._nv}, basis width "
+                f"{self._basis_c.shape[1]}: allowed nv <= {self._native.gripperopt_max_nv()}"
+            )
         if rc == 1 and have.value:
             self._J_pinv = self._jp_c.copy()
         return rc == 1
@@ -480,8 +494,9 @@ class GraspSimulator:
         compiled (``_contacts_native.c``) where built, else :meth:`_contact_sums`; the same bits."""
         if self._lib is not None:
             buf, deepest = self._forces_c, self._deepest_c
-            self._lib.gripperopt_contact_forces(self.d._address, self._object_geom, self._slot_c.ctypes.data,
-                                                buf.ctypes.data, ctypes.addressof(deepest))
+            self._lib.gripperopt_contact_forces(
+                self.d._address, self._object_geom, self._slot_c.ctypes.data, buf.ctypes.data, ctypes.addressof(deepest)
+            )
             forces, deep = buf.tolist(), deepest.value
             pen = max(0.0, -deep) if deep < math.inf else 0.0
         else:
@@ -527,7 +542,7 @@ class GraspSimulator:
         dt = self._dt  # settle() applies the tension
         try:
             for attempt in range(3):
-                self._set_timestep(dt / 2 ** attempt)
+                self._set_timestep(dt / 2**attempt)
                 if self._contact_friction:
                     # No static solve: with friction the static equations leave the tangential forces
                     # undetermined (any within the cones), and Newton on MuJoCo's soft friction walks to
@@ -539,7 +554,7 @@ class GraspSimulator:
                         if self._stays_put():
                             return self.measure(F_A)
                     continue
-                settled = self.settle(F_A, self.num.settle_qvel / 10 ** attempt)
+                settled = self.settle(F_A, self.num.settle_qvel / 10**attempt)
                 if self.static_solve() and (settled or self._stays_put()):
                     return self.measure(F_A)
         finally:
@@ -575,11 +590,17 @@ class GraspSimulator:
                 # d is at the answer (its static solution, forwarded): what the check starts from
                 state = np.empty(mujoco.mj_stateSize(self.m, _INTEGRATION))
                 mujoco.mj_getState(self.m, self.d, state, _INTEGRATION)
-                deferred = DeferredCheck(F_A=found.F_A, qpos=tuple(found.qpos.tolist()),
-                                         forces=tuple(found.forces.tolist()), norm=found.norm,
-                                         penetration=found.penetration, state=tuple(state.tolist()))
-                return dataclasses.replace(self._result(found, feasible=True, reason="", violation=0.0),
-                                           deferred=deferred)
+                deferred = DeferredCheck(
+                    F_A=found.F_A,
+                    qpos=tuple(found.qpos.tolist()),
+                    forces=tuple(found.forces.tolist()),
+                    norm=found.norm,
+                    penetration=found.penetration,
+                    state=tuple(state.tolist()),
+                )
+                return dataclasses.replace(
+                    self._result(found, feasible=True, reason="", violation=0.0), deferred=deferred
+                )
             if num.check_unique:
                 if self._contact_friction:  # repeatability over perturbed loading paths
                     spread, force_spread, reason = self._path_spread(found)
@@ -591,8 +612,9 @@ class GraspSimulator:
                         raise _Failure(second)
                 # report the search's state (it meets ||F| - F_C| < eps) and leave d there
                 self._restore(found)
-            return self._result(found, feasible=True, reason="", violation=0.0, path_spread=spread,
-                                path_force_spread=force_spread)
+            return self._result(
+                found, feasible=True, reason="", violation=0.0, path_spread=spread, path_force_spread=force_spread
+            )
         except _Failure as e:
             best = self._best
             # How far from feasible: the gap between F_C and the closest |F| of a settled state,
@@ -602,8 +624,14 @@ class GraspSimulator:
                 # No contact at all: add the hand-object distance (1 N per mm), so that
                 # the search is guided toward designs that reach the object.
                 gap += GAP_SLOPE * self._object_distance(best)
-            return self._result(best, feasible=False, reason=e.reason, violation=float(max(gap, tol)),
-                                path_spread=spread, path_force_spread=force_spread)
+            return self._result(
+                best,
+                feasible=False,
+                reason=e.reason,
+                violation=float(max(gap, tol)),
+                path_spread=spread,
+                path_force_spread=force_spread,
+            )
 
     def check_deferred(self, result: GraspResult) -> GraspResult:
         """Runs the uniqueness check that ``solve(defer_unique=True)`` put off, on this
@@ -616,8 +644,9 @@ class GraspSimulator:
         self.forwards = 0
         mujoco.mj_setState(self.m, self.d, np.asarray(dc.state, dtype=float), _INTEGRATION)
         self._F_A = dc.F_A
-        found = _State(F_A=dc.F_A, qpos=np.array(dc.qpos), forces=np.array(dc.forces), norm=dc.norm,
-                       penetration=dc.penetration)
+        found = _State(
+            F_A=dc.F_A, qpos=np.array(dc.qpos), forces=np.array(dc.forces), norm=dc.norm, penetration=dc.penetration
+        )
         try:
             second = self._second_equilibrium(found)
         except _Failure as e:
@@ -626,13 +655,19 @@ class GraspSimulator:
             # as solve()'s failure branch: the answer is the closest settled state (the search's
             # own), its gaps measured there (a forward where the check left d elsewhere)
             forwards = self.forwards + (0 if np.array_equal(self.d.qpos, found.qpos) else 1)
-            return dataclasses.replace(result, feasible=False, reason=second,
-                                       violation=float(max(abs(self.num.force_target - dc.norm), self.num.force_tol)),
-                                       steps=result.steps + self.steps, forwards=result.forwards + forwards,
-                                       deferred=None)
+            return dataclasses.replace(
+                result,
+                feasible=False,
+                reason=second,
+                violation=float(max(abs(self.num.force_target - dc.norm), self.num.force_tol)),
+                steps=result.steps + self.steps,
+                forwards=result.forwards + forwards,
+                deferred=None,
+            )
         self._restore(found)
-        return dataclasses.replace(result, steps=result.steps + self.steps, forwards=result.forwards + self.forwards,
-                                   deferred=None)
+        return dataclasses.replace(
+            result, steps=result.steps + self.steps, forwards=result.forwards + self.forwards, deferred=None
+        )
 
     def _restore(self, st: _State) -> None:
         """Puts ``d`` at rest at the state ``st`` with its tension applied, forwarded."""
@@ -653,9 +688,15 @@ class GraspSimulator:
             try:
                 states.append(self._search(start))
             except _Failure as e:
-                return math.nan, math.nan, (f"more than one outcome along the loading path: F_A = {found.F_A:.4g} N "
-                                            f"starting at {self.num.tension_start:g} N, but starting at {start:g} N "
-                                            f"{e.reason}")
+                return (
+                    math.nan,
+                    math.nan,
+                    (
+                        f"more than one outcome along the loading path: F_A = {found.F_A:.4g} N "
+                        f"starting at {self.num.tension_start:g} N, but starting at {start:g} N "
+                        f"{e.reason}"
+                    ),
+                )
             finally:
                 self._best = best
         values = [st.F_A for st in states]
@@ -664,15 +705,27 @@ class GraspSimulator:
         df = forces.max(axis=0) - forces.min(axis=0)
         force_spread = float(df.max())
         if spread > PATH_SPREAD_MAX:
-            return spread, force_spread, (f"F_A depends on the loading path: {min(values):.4g} to {max(values):.4g} N "
-                                          f"over {len(values)} paths (spread {100 * spread:.2g} % > "
-                                          f"{100 * PATH_SPREAD_MAX:g} %)")
+            return (
+                spread,
+                force_spread,
+                (
+                    f"F_A depends on the loading path: {min(values):.4g} to {max(values):.4g} N "
+                    f"over {len(values)} paths (spread {100 * spread:.2g} % > "
+                    f"{100 * PATH_SPREAD_MAX:g} %)"
+                ),
+            )
         limit = PATH_FORCE_SPREAD_MAX * self.num.force_target
         if force_spread > limit:
             k = ("F0", "FL1", "FL2", "FL3")[int(np.argmax(df))]
-            return spread, force_spread, (f"the forces depend on the loading path: {k} from {forces[:, np.argmax(df)].min():.3g} "
-                                          f"to {forces[:, np.argmax(df)].max():.3g} N over {len(values)} paths "
-                                          f"(> {limit:.3g} N apart; F_A within {100 * spread:.2g} %)")
+            return (
+                spread,
+                force_spread,
+                (
+                    f"the forces depend on the loading path: {k} from {forces[:, np.argmax(df)].min():.3g} "
+                    f"to {forces[:, np.argmax(df)].max():.3g} N over {len(values)} paths "
+                    f"(> {limit:.3g} N apart; F_A within {100 * spread:.2g} %)"
+                ),
+            )
         return spread, force_spread, ""
 
     def _search(self, F: float) -> _State:
@@ -735,16 +788,17 @@ class GraspSimulator:
                     )
                 # Newton where it stays inside the bracket and moves at most half its width (else it
                 # is jumping across a change of the contacts), Illinois otherwise
-                if (F_newton is not None and lo.F_A < F_newton < hi.F_A
-                        and abs(F_newton - F) <= 0.5 * abs(hi.F_A - lo.F_A)):
+                if (
+                    F_newton is not None
+                    and lo.F_A < F_newton < hi.F_A
+                    and abs(F_newton - F) <= 0.5 * abs(hi.F_A - lo.F_A)
+                ):
                     F, newton_g = F_newton, g
                 else:
                     F, newton_g = (lo.F_A * ghi - hi.F_A * glo) / (ghi - glo), 0.0
             elif hi is None:  # still below the target: extrapolate
                 if F >= num.tension_max:
-                    raise _Failure(
-                        f"|F| never reaches {target:g} N: {st.norm:.3g} N at F_A = {F:.4g} N"
-                    )
+                    raise _Failure(f"|F| never reaches {target:g} N: {st.norm:.3g} N at F_A = {F:.4g} N")
                 if F_newton is not None:  # Newton, at most 4x
                     F, newton_g = min(num.tension_max, 4.0 * F, F_newton), g
                 else:
@@ -824,9 +878,11 @@ class GraspSimulator:
             dq = float(np.max(np.abs(other.qpos[fq] - found.qpos[fq])))
             df = float(np.max(np.abs(other.forces - found.forces)))
             if dq > UNIQUE_Q_TOL or df > tol:
-                return (f"{NOT_UNIQUE} settled state at F_A = {found.F_A:.4g} N: |F| = {found.norm:.4g} N "
-                        f"with the object at z = {z_found * 1e3:.2f} mm loading gradually, {other.norm:.4g} N "
-                        f"at z = {self._height_of(other) * 1e3:.2f} mm from {label}")
+                return (
+                    f"{NOT_UNIQUE} settled state at F_A = {found.F_A:.4g} N: |F| = {found.norm:.4g} N "
+                    f"with the object at z = {z_found * 1e3:.2f} mm loading gradually, {other.norm:.4g} N "
+                    f"at z = {self._height_of(other) * 1e3:.2f} mm from {label}"
+                )
         return ""
 
     def _gaps(self, st: _State) -> dict[str, float]:
@@ -840,10 +896,16 @@ class GraspSimulator:
             d.qvel[:] = 0.0
             mujoco.mj_forward(self.m, d)
             self.forwards += 1
-        geoms = {"F0": gm.palm_geom, "FL1": gm.phalanx_geoms[0, 0], "FL2": gm.phalanx_geoms[0, 1],
-                 "FL3": gm.phalanx_geoms[0, 2]}
-        st.gaps = {k: max(0.0, float(mujoco.mj_geomDistance(self.m, d, gm.object_geom, int(g), 0.5, None)))
-                   for k, g in geoms.items()}
+        geoms = {
+            "F0": gm.palm_geom,
+            "FL1": gm.phalanx_geoms[0, 0],
+            "FL2": gm.phalanx_geoms[0, 1],
+            "FL3": gm.phalanx_geoms[0, 2],
+        }
+        st.gaps = {
+            k: max(0.0, float(mujoco.mj_geomDistance(self.m, d, gm.object_geom, int(g), 0.5, None)))
+            for k, g in geoms.items()
+        }
         return st.gaps
 
     def _object_distance(self, st: _State) -> float:
@@ -851,8 +913,16 @@ class GraspSimulator:
         g = self._gaps(st)
         return min(g["FL1"], g["FL2"], g["FL3"])
 
-    def _result(self, st: _State | None, *, feasible: bool, reason: str, violation: float,
-                path_spread: float = math.nan, path_force_spread: float = math.nan) -> GraspResult:
+    def _result(
+        self,
+        st: _State | None,
+        *,
+        feasible: bool,
+        reason: str,
+        violation: float,
+        path_spread: float = math.nan,
+        path_force_spread: float = math.nan,
+    ) -> GraspResult:
         gm = self.gm
         if st is None:
             # No settled state at all: report the gaps of the open hand, so that the contact
@@ -862,15 +932,41 @@ class GraspSimulator:
             forces = {k: 0.0 for k in FORCE_KEYS}
             q = ((math.nan,) * 3, (math.nan,) * 3)
             gaps = self._gaps(self.measure(math.nan))
-            return GraspResult(gm.obj.name, feasible, reason, violation, math.nan, forces, 0.0, 0.0, q,
-                               math.nan, 0.0, self.steps, self.forwards, gaps)
+            return GraspResult(
+                gm.obj.name,
+                feasible,
+                reason,
+                violation,
+                math.nan,
+                forces,
+                0.0,
+                0.0,
+                q,
+                math.nan,
+                0.0,
+                self.steps,
+                self.forwards,
+                gaps,
+            )
         F = st.forces
         gaps = self._gaps(st)
         q = (tuple(float(v) for v in st.qpos[gm.finger_qadr[0]]), tuple(float(v) for v in st.qpos[gm.finger_qadr[1]]))
         z = self._height_of(st)
         return GraspResult(
-            object=gm.obj.name, feasible=feasible, reason=reason, violation=violation, F_A=float(st.F_A),
-            forces={k: float(v) for k, v in zip(FORCE_KEYS, F)}, norm=st.norm, std=float(np.std(F[:4])),
-            q=q, object_z=z, penetration=st.penetration, steps=self.steps, forwards=self.forwards, gaps=gaps,
-            path_spread=path_spread, path_force_spread=path_force_spread,
+            object=gm.obj.name,
+            feasible=feasible,
+            reason=reason,
+            violation=violation,
+            F_A=float(st.F_A),
+            forces={k: float(v) for k, v in zip(FORCE_KEYS, F)},
+            norm=st.norm,
+            std=float(np.std(F[:4])),
+            q=q,
+            object_z=z,
+            penetration=st.penetration,
+            steps=self.steps,
+            forwards=self.forwards,
+            gaps=gaps,
+            path_spread=path_spread,
+            path_force_spread=path_force_spread,
         )

@@ -26,7 +26,6 @@ _NAME = "_static_native"
 _HERE = Path(__file__).resolve().parent
 
 
-
 class NativeSettingError(GripperoptError, ValueError):
     """GRIPPEROPT_NATIVE has a value other than 0 or 1 (one line, exit code 2 from the CLI)."""
 
@@ -50,12 +49,15 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
     if flag in ("0", "false", "no", "off"):
         return None, f"{ENV}={os.environ[ENV]} forces it"
     if flag not in ("1", "true", "yes", "on", ""):
-        raise NativeSettingError(f"{ENV} = {os.environ[ENV]!r}: allowed are 0 (the Python static solve) or 1 (the compiled one "
-                         "where built)")
+        raise NativeSettingError(
+            f"{ENV} = {os.environ[ENV]!r}: allowed are 0 (the Python static solve) or 1 (the compiled one where built)"
+        )
     path = library_path()
     if path is None:
-        return None, (f"the compiled library {_NAME}*.so is not built (build it with "
-                      "`pip install --no-deps --no-build-isolation -e .` with gcc)")
+        return None, (
+            f"the compiled library {_NAME}*.so is not built (build it with "
+            "`pip install --no-deps --no-build-isolation -e .` with gcc)"
+        )
     try:
         lib = ctypes.CDLL(str(path))
     except OSError as e:
@@ -68,13 +70,25 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
     except AttributeError as e:
         return None, f"{path.name} is not gripperopt's static solve ({e})"
     if header != mujoco.mj_version() or linked != mujoco.mj_versionString():
-        return None, (f"{path.name} was built for mujoco {header} (linked {linked}), the bindings run "
-                      f"{mujoco.mj_versionString()}: rebuild it with `pip install --no-deps --no-build-isolation -e .`")
+        return None, (
+            f"{path.name} was built for mujoco {header} (linked {linked}), the bindings run "
+            f"{mujoco.mj_versionString()}: rebuild it with `pip install --no-deps --no-build-isolation -e .`"
+        )
     dbl = ctypes.POINTER(ctypes.c_double)
     lib.gripperopt_static_solve.restype = ctypes.c_int
-    lib.gripperopt_static_solve.argtypes = [ctypes.c_void_p, ctypes.c_void_p, dbl, ctypes.c_int, ctypes.c_int,
-                                            ctypes.c_double, ctypes.c_double, ctypes.c_double, dbl,
-                                            ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_longlong)]
+    lib.gripperopt_static_solve.argtypes = [
+        ctypes.c_void_p,
+        ctypes.c_void_p,
+        dbl,
+        ctypes.c_int,
+        ctypes.c_int,
+        ctypes.c_double,
+        ctypes.c_double,
+        ctypes.c_double,
+        dbl,
+        ctypes.POINTER(ctypes.c_int),
+        ctypes.POINTER(ctypes.c_longlong),
+    ]
     lib.gripperopt_pinv.restype = None
     lib.gripperopt_pinv.argtypes = [dbl, ctypes.c_int, ctypes.c_int, ctypes.c_double, dbl]
     lib.gripperopt_max_nv.restype = ctypes.c_int
@@ -87,7 +101,10 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
         lib.gripperopt_contact_forces.restype = None
         lib.gripperopt_contact_forces.argtypes = [ptr, ctypes.c_int, ptr, ptr, ptr]
     except AttributeError as e:
-        return None, f"{path.name} is built from older sources ({e}): rebuild it with `pip install --no-deps --no-build-isolation -e .`"
+        return (
+            None,
+            f"{path.name} is built from older sources ({e}): rebuild it with `pip install --no-deps --no-build-isolation -e .`",
+        )
     return lib, ""
 
 

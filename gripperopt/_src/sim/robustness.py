@@ -60,11 +60,19 @@ class RobustnessResult:
 
     def summary(self) -> dict:
         """Per grasp: share reaching F_C, and median, 5th and 95th percentile of F_A and sigma."""
-        out = {"samples": self.samples, "seed": self.seed, "feasible_share": self.feasible_share,
-               "perturbation": dataclasses.asdict(self.perturbation), "grasps": {}}
+        out = {
+            "samples": self.samples,
+            "seed": self.seed,
+            "feasible_share": self.feasible_share,
+            "perturbation": dataclasses.asdict(self.perturbation),
+            "grasps": {},
+        }
         for g in self.F_A:
-            row = {"reached_share": float(np.mean(self.reached[g])),
-                   "nominal_F_A": self.nominal.grasps[g].F_A, "nominal_std": self.nominal.grasps[g].std}
+            row = {
+                "reached_share": float(np.mean(self.reached[g])),
+                "nominal_F_A": self.nominal.grasps[g].F_A,
+                "nominal_std": self.nominal.grasps[g].std,
+            }
             for key, arr in (("F_A", self.F_A[g]), ("std", self.std[g])):
                 ok = arr[np.isfinite(arr)]
                 q = np.percentile(ok, [50, 5, 95]) if ok.size else [float("nan")] * 3
@@ -81,8 +89,9 @@ def _stiffness_names(design: Design) -> list[str]:
 MIN_SIZE_MM = 0.5  # a perturbed object dimension stays at least this
 
 
-def perturbed_samples(design: Design, *, samples: int, seed: int, perturbation: Perturbation,
-                      task: Task | None = None) -> list[tuple[Design, Task]]:
+def perturbed_samples(
+    design: Design, *, samples: int, seed: int, perturbation: Perturbation, task: Task | None = None
+) -> list[tuple[Design, Task]]:
     """The ``samples`` perturbed (design, task), drawn from one seeded generator.
 
     Per sample, in this order: the stiffness factors (in parameter order), the object sizes
@@ -100,16 +109,20 @@ def perturbed_samples(design: Design, *, samples: int, seed: int, perturbation: 
         factors = 1.0 + rng.uniform(-p.stiffness_rel, p.stiffness_rel, len(names))
         dims = rng.uniform(-p.size_mm, p.size_mm, sum(len(s.fields) for _, s in sized)) * MM
         df = rng.uniform(-p.force_n, p.force_n)
-        d = design_from_dict({**design.to_dict(), **{n: design[n] * f for n, f in zip(names, factors)}},
-                             check_bounds=False, stiffness_sets=design.stiffness_sets)
+        d = design_from_dict(
+            {**design.to_dict(), **{n: design[n] * f for n, f in zip(names, factors)}},
+            check_bounds=False,
+            stiffness_sets=design.stiffness_sets,
+        )
         objects, k = {}, 0
         for n, s in sized:
             o = task.grasp(n).object
-            objects[n] = dataclasses.replace(o, **s.perturbed(o, dims[k:k + len(s.fields)], floor))
+            objects[n] = dataclasses.replace(o, **s.perturbed(o, dims[k : k + len(s.fields)], floor))
             k += len(s.fields)
         moved = task.with_objects(objects)
-        moved = dataclasses.replace(moved, grasps=tuple(dataclasses.replace(g, force_target=g.force_target + df)
-                                                        for g in moved.grasps))
+        moved = dataclasses.replace(
+            moved, grasps=tuple(dataclasses.replace(g, force_target=g.force_target + df) for g in moved.grasps)
+        )
         out.append((d, moved))
     return out
 
@@ -117,11 +130,20 @@ def perturbed_samples(design: Design, *, samples: int, seed: int, perturbation: 
 def feasible_ignoring_bounds(ev: Evaluation) -> bool:
     """A perturbed sample's feasibility: every grasp and every constraint but the Table I bounds."""
     return all(g.feasible for g in ev.grasps.values()) and all(
-        v <= 0 for k, v in ev.constraints.items() if k != "bounds")
+        v <= 0 for k, v in ev.constraints.items() if k != "bounds"
+    )
 
 
-def robustness(design: Design, *, samples: int, seed: int = 0, perturbation: Perturbation | None = None,
-               numerics: Numerics | None = None, task: Task | None = None, progress=None) -> RobustnessResult:
+def robustness(
+    design: Design,
+    *,
+    samples: int,
+    seed: int = 0,
+    perturbation: Perturbation | None = None,
+    numerics: Numerics | None = None,
+    task: Task | None = None,
+    progress=None,
+) -> RobustnessResult:
     """Evaluates ``design`` under ``samples`` seeded perturbations of ``task`` (default: the paper's;
     see the module's text). ``progress``, if given, is called with the number of samples done."""
     num = numerics or default_config()
@@ -139,10 +161,16 @@ def robustness(design: Design, *, samples: int, seed: int = 0, perturbation: Per
         if progress is not None:
             progress(k + 1)
     arr = lambda v, t=float: np.array(v, dtype=t)  # noqa: E731
-    return RobustnessResult(design=design, perturbation=pert, seed=seed,
-                            nominal=evaluate(design, numerics=num, task=task),
-                            feasible=arr(feas, bool), reached={g: arr(v, bool) for g, v in reached.items()},
-                            F_A={g: arr(v) for g, v in F_A.items()}, std={g: arr(v) for g, v in std.items()})
+    return RobustnessResult(
+        design=design,
+        perturbation=pert,
+        seed=seed,
+        nominal=evaluate(design, numerics=num, task=task),
+        feasible=arr(feas, bool),
+        reached={g: arr(v, bool) for g, v in reached.items()},
+        F_A={g: arr(v) for g, v in F_A.items()},
+        std={g: arr(v) for g, v in std.items()},
+    )
 
 
 __all__ = ["LIMITS", "Perturbation", "RobustnessResult", "feasible_ignoring_bounds", "perturbed_samples", "robustness"]

@@ -64,21 +64,31 @@ class SceneCache:
         self._sites = ids(mujoco.mjtObj.mjOBJ_SITE, nums.sites)
         self._joints = ids(mujoco.mjtObj.mjOBJ_JOINT, nums.joints)
         if saturating_springs(self.num):  # the saturating springs' actuators, by joint name
-            self._springs = {j: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, j.replace("_joint", "_spring"))
-                             for j in nums.joints}
+            self._springs = {
+                j: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, j.replace("_joint", "_spring"))
+                for j in nums.joints
+            }
         self._object_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")
         # Each array is written with one indexed assignment per load, ids in the numbers' order (per
         # element, every access to a model array through the bindings costs ~1 us).
-        self._ix = {kind: np.array([ids_[n] for n in names], dtype=int) for kind, ids_, names in (
-            ("bodies", self._bodies, nums.bodies), ("geoms", self._geoms, nums.geoms), ("sites", self._sites, nums.sites),
-            ("joints", self._joints, nums.joints))}
+        self._ix = {
+            kind: np.array([ids_[n] for n in names], dtype=int)
+            for kind, ids_, names in (
+                ("bodies", self._bodies, nums.bodies),
+                ("geoms", self._geoms, nums.geoms),
+                ("sites", self._sites, nums.sites),
+                ("joints", self._joints, nums.joints),
+            )
+        }
         self._box = [int(m.geom_type[self._geoms[n]]) == mujoco.mjtGeom.mjGEOM_BOX for n in nums.geoms]
         # the bodies whose one massive geom is the box of the same name, and the palm: their ids and
         # the position of that geom in the numbers' order
         massive = [*nums.bodies, "palm"]
         geom_at = {n: k for k, n in enumerate(nums.geoms)}
-        self._massive_ix = (np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in massive], dtype=int),
-                            [geom_at[n] for n in massive])
+        self._massive_ix = (
+            np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in massive], dtype=int),
+            [geom_at[n] for n in massive],
+        )
         if saturating_springs(self.num):
             self._spring_ix = np.array([self._springs[n] for n in nums.joints], dtype=int)
 

@@ -47,14 +47,16 @@ class GraspObject:
 
 def cylinder() -> GraspObject:
     """Enveloping grasp: a cylinder of radius 40 mm, axis along y."""
-    return GraspObject(name="cylinder", shape="cylinder", radius=0.040, grasp="enveloping",
-                       stiffness=PAPER_OBJECT_SETS["cylinder"])
+    return GraspObject(
+        name="cylinder", shape="cylinder", radius=0.040, grasp="enveloping", stiffness=PAPER_OBJECT_SETS["cylinder"]
+    )
 
 
 def box() -> GraspObject:
     """Flat pinch: a box 30 mm wide (x) and 50 mm long (z)."""
-    return GraspObject(name="box", shape="box", half_x=0.015, half_z=0.025, grasp="pinch",
-                       stiffness=PAPER_OBJECT_SETS["box"])
+    return GraspObject(
+        name="box", shape="box", half_x=0.015, half_z=0.025, grasp="pinch", stiffness=PAPER_OBJECT_SETS["box"]
+    )
 
 
 OBJECTS = {"box": box, "cylinder": cylinder}  # the paper's two objects
@@ -76,7 +78,9 @@ def _open_hand(layout: FingerLayout) -> np.ndarray:
     return phalanx_corners(layout, (0.0, 0.0, 0.0), side=+1)
 
 
-def object_gaps(obj: GraspObject, layout: FingerLayout, z: np.ndarray, *, rects: np.ndarray | None = None) -> np.ndarray:
+def object_gaps(
+    obj: GraspObject, layout: FingerLayout, z: np.ndarray, *, rects: np.ndarray | None = None
+) -> np.ndarray:
     """Smallest gap (m) between the object centred at (0, z_k) and the rest-pose hand, shape (K,).
     ``rects``: ``layout``'s open hand (:func:`_open_hand`), when already computed."""
     z = np.atleast_1d(np.asarray(z, dtype=float))

@@ -213,5 +213,14 @@ def describe_sizes() -> str:
     return ", ".join(f"{s.name} ({', '.join(s.fields)})" for s in SHAPES.values())
 
 
-__all__ = ["SHAPES", "SIZE_RANGE_MM", "Shape", "ShapeError", "describe_sizes", "perturbed_sizes", "shape", "shape_of",
-           "size_fields"]
+__all__ = [
+    "SHAPES",
+    "SIZE_RANGE_MM",
+    "Shape",
+    "ShapeError",
+    "describe_sizes",
+    "perturbed_sizes",
+    "shape",
+    "shape_of",
+    "size_fields",
+]

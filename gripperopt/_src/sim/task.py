@@ -43,8 +43,16 @@ OBJECTIVE_KINDS = ("F_A", "sigma")  # the tendon tension at F_C, and σ(F) of th
 F_MIN_CONTACT = 0.4  # N, paper Section II-B
 F_TARGET = 2.0  # N, F_C
 MAX_GRASPS = 8
-_GRASP_FIELDS = ("name", "object", *size_fields(), "type", "target_force_n", "min_contact_force_n", "objectives",
-                 "stiffness")
+_GRASP_FIELDS = (
+    "name",
+    "object",
+    *size_fields(),
+    "type",
+    "target_force_n",
+    "min_contact_force_n",
+    "objectives",
+    "stiffness",
+)
 _REQUIRED = ("name", "object", "type", "target_force_n", "min_contact_force_n")
 _TOP_FIELDS = ("name", "description", "grasp")
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,31}$")
@@ -152,18 +160,38 @@ class Task:
         """The task with some grasps' objects replaced (by grasp name; name, type and stiffness set kept)."""
         for n in objects:
             self.grasp(n)
-        return dataclasses.replace(self, grasps=tuple(
-            dataclasses.replace(g, object=dataclasses.replace(objects[g.name], name=g.name, grasp=g.type,
-                                                              stiffness=g.object.stiffness))
-            if g.name in objects else g for g in self.grasps))
+        return dataclasses.replace(
+            self,
+            grasps=tuple(
+                dataclasses.replace(
+                    g,
+                    object=dataclasses.replace(
+                        objects[g.name], name=g.name, grasp=g.type, stiffness=g.object.stiffness
+                    ),
+                )
+                if g.name in objects
+                else g
+                for g in self.grasps
+            ),
+        )
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"name": self.name}
         if self.description:
             out["description"] = self.description
-        out["grasp"] = [{"name": g.name, "object": g.object.shape, **g.size_mm(), "type": g.type,
-                         "target_force_n": g.force_target, "min_contact_force_n": g.force_min,
-                         "objectives": list(g.objectives), "stiffness": g.object.stiffness} for g in self.grasps]
+        out["grasp"] = [
+            {
+                "name": g.name,
+                "object": g.object.shape,
+                **g.size_mm(),
+                "type": g.type,
+                "target_force_n": g.force_target,
+                "min_contact_force_n": g.force_min,
+                "objectives": list(g.objectives),
+                "stiffness": g.object.stiffness,
+            }
+            for g in self.grasps
+        ]
         return out
 
     def to_toml(self) -> str:
@@ -179,13 +207,17 @@ class Task:
 def paper_task() -> Task:
     """The paper's two grasps: the 30 x 50 mm box (pinch) and the 40 mm cylinder (enveloping),
     F_C = 2 N, contact forces >= 0.4 N, F_A and σ of both."""
-    return Task(name="paper", grasps=(Grasp(box()), Grasp(cylinder())),
-                description="the paper's grasps: a 30 x 50 mm box (pinch) and a 40 mm cylinder (enveloping)")
+    return Task(
+        name="paper",
+        grasps=(Grasp(box()), Grasp(cylinder())),
+        description="the paper's grasps: a 30 x 50 mm box (pinch) and a 40 mm cylinder (enveloping)",
+    )
 
 
 def is_paper(task: Task | None) -> bool:
-    return task is None or dataclasses.replace(task.without_build(), description="") == \
-        dataclasses.replace(paper_task(), description="")
+    return task is None or dataclasses.replace(task.without_build(), description="") == dataclasses.replace(
+        paper_task(), description=""
+    )
 
 
 # --------------------------------------------------------------------------------------
@@ -253,19 +285,27 @@ def _grasp_from_dict(d: Mapping[str, Any], where: str) -> Grasp:
         sizes[k] = _number(d[k], k, where, *kind.size_range_mm, "mm", allowed=kind.allowed(k))
     wrong = [k for k in size_fields() if k in d and k not in kind.fields]
     if wrong:
-        raise TaskError(f"{where}: field '{wrong[0]}' is not a size of a {kind.name}; "
-                        f"allowed: {', '.join(kind.fields)}")
+        raise TaskError(
+            f"{where}: field '{wrong[0]}' is not a size of a {kind.name}; allowed: {', '.join(kind.fields)}"
+        )
     gtype = d["type"]
     if gtype not in GRASP_TYPES:
         raise TaskError(f"{where}: field 'type' = {gtype!r} is not known; allowed: {', '.join(GRASP_TYPES)}")
     target = _number(d["target_force_n"], "target_force_n", where, 0.0, 100.0, "N", open_low=True)
     fmin = _number(d["min_contact_force_n"], "min_contact_force_n", where, 0.0, target, "N", open_low=True)
     objectives = d.get("objectives", list(OBJECTIVE_KINDS))
-    if (not isinstance(objectives, list) or len(set(map(str, objectives))) != len(objectives)
-            or any(o not in OBJECTIVE_KINDS for o in objectives)):
+    if (
+        not isinstance(objectives, list)
+        or len(set(map(str, objectives))) != len(objectives)
+        or any(o not in OBJECTIVE_KINDS for o in objectives)
+    ):
         raise TaskError(f"{where}: field 'objectives' = {objectives!r} is not allowed; {_allowed('objectives')}")
     stiffness = d.get("stiffness", f"{name}_S")
-    if not isinstance(stiffness, str) or not _PREFIX.match(stiffness) or set(stiffness_names(stiffness)) & set(GEOMETRY_NAMES):
+    if (
+        not isinstance(stiffness, str)
+        or not _PREFIX.match(stiffness)
+        or set(stiffness_names(stiffness)) & set(GEOMETRY_NAMES)
+    ):
         raise TaskError(f"{where}: field 'stiffness' = {stiffness!r} is not allowed; {_allowed('stiffness')}")
     obj = GraspObject(name=name, shape=kind.name, **kind.sizes(sizes), grasp=gtype, stiffness=stiffness)
     return Grasp(object=obj, force_target=target, force_min=fmin, objectives=tuple(objectives))
@@ -274,19 +314,28 @@ def _grasp_from_dict(d: Mapping[str, Any], where: str) -> Grasp:
 def _allowed(field: str) -> str:
     return {
         "name": "a name of letters, digits and _ (starting with a letter, at most 32, not 'all', not starting "
-                "with 'g_', the prefix of the record's constraint columns)",
+        "with 'g_', the prefix of the record's constraint columns)",
         "object": ", ".join(SHAPES),
         "type": ", ".join(GRASP_TYPES),
         "target_force_n": "a force > 0 N (the total contact force F_C, the paper's 2 N)",
         "min_contact_force_n": "a force > 0 N and at most target_force_n (the paper's 0.4 N)",
         "objectives": f"a list of distinct entries of: {', '.join(OBJECTIVE_KINDS)}",
         "stiffness": "a prefix of letters, digits and _ (starting with a letter) whose names PREFIX1..PREFIX3 "
-                     "are not Table I's",
+        "are not Table I's",
     }[field]
 
 
-def _number(v: Any, field: str, where: str, lo: float, hi: float, unit: str, *, open_low: bool = False,
-            allowed: str | None = None) -> float:
+def _number(
+    v: Any,
+    field: str,
+    where: str,
+    lo: float,
+    hi: float,
+    unit: str,
+    *,
+    open_low: bool = False,
+    allowed: str | None = None,
+) -> float:
     ok = not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
     if ok:
         v = float(v)
@@ -301,22 +350,28 @@ def check_task(task: Task, *, where: str = "task") -> Task:
     seen: dict[str, int] = {}
     for k, g in enumerate(task.grasps):
         if g.name in seen:
-            raise TaskError(f"{where}: grasp {k + 1}: field 'name' = '{g.name}' is used twice (grasps {seen[g.name] + 1} "
-                            f"and {k + 1}); allowed: a name not used by another grasp")
+            raise TaskError(
+                f"{where}: grasp {k + 1}: field 'name' = '{g.name}' is used twice (grasps {seen[g.name] + 1} "
+                f"and {k + 1}); allowed: a name not used by another grasp"
+            )
         seen[g.name] = k
     prefixes: dict[str, str] = {}
     for g in task.grasps:
         p = g.object.stiffness
         if p in prefixes:
-            raise TaskError(f"{where}: grasp '{g.name}': field 'stiffness' = '{p}' is used by grasp '{prefixes[p]}' too; "
-                            "allowed: a stiffness set of its own")
+            raise TaskError(
+                f"{where}: grasp '{g.name}': field 'stiffness' = '{p}' is used by grasp '{prefixes[p]}' too; "
+                "allowed: a stiffness set of its own"
+            )
         prefixes[p] = g.name
     names = [n for p in prefixes for n in stiffness_names(p)]
     if len(set(names)) != len(names):  # pragma: no cover - prefixes differ, names end in one digit
         raise TaskError(f"{where}: the stiffness sets' names collide: {', '.join(names)}")
     if not task.objectives:
-        raise TaskError(f"{where}: no grasp contributes an objective; allowed: 'objectives' with at least one of "
-                        f"{', '.join(OBJECTIVE_KINDS)} in some grasp")
+        raise TaskError(
+            f"{where}: no grasp contributes an objective; allowed: 'objectives' with at least one of "
+            f"{', '.join(OBJECTIVE_KINDS)} in some grasp"
+        )
     return task
 
 
@@ -331,5 +386,16 @@ def resolve_task(task: Task | str | Path | None) -> Task:
 
 assert paper_task().stiffness_sets == PAPER_STIFFNESS_SETS  # the paper's order is SE, SP
 
-__all__ = ["GRASP_TYPES", "OBJECTIVE_KINDS", "Grasp", "Task", "TaskError", "check_task", "is_paper", "load_task",
-           "paper_task", "resolve_task", "task_from_dict"]
+__all__ = [
+    "GRASP_TYPES",
+    "OBJECTIVE_KINDS",
+    "Grasp",
+    "Task",
+    "TaskError",
+    "check_task",
+    "is_paper",
+    "load_task",
+    "paper_task",
+    "resolve_task",
+    "task_from_dict",
+]
