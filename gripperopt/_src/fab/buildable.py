@@ -105,8 +105,9 @@ def symmetry_problems(dm: Dims, st: FabSettings) -> list[Problem]:
         corners = [x(dm.u0[i], nI), x(dm.u0[i], nO), x(dm.u1[i], nI), x(dm.u1[i], nO)]
         # a circle's leftmost point is its centre's x less its radius (u and n are unit vectors)
         circles = [x(0.0, 0.0) - (rl if i == 0 else wrap_radius(dm, st, i))]
-        if dm.next_joint[i] is not None:
-            circles.append(x(*dm.next_joint[i]) - rl)
+        nj = dm.next_joint[i]
+        if nj is not None:
+            circles.append(x(nj[0], nj[1]) - rl)
         x_min = min(corners + circles)
         if x_min < -1e-6:
             out.append(
@@ -143,7 +144,7 @@ def intrusions(
     out = {}
     for g in task.grasps:
         res = grasps.get(g.name)
-        if not _settled(res):
+        if res is None or not _settled(res):
             continue
         deep = depths(
             discs,

@@ -12,13 +12,15 @@ import os
 import shutil
 import tempfile
 import time
+from typing import Any
 from pathlib import Path
 
 from ..sim.design_space import Design
 from ..sim.task import Task, paper_task
 from . import bom, buildable, drawing, springs
 from .buildable import OBJECT_SHRINK, Problem
-from .parts import PART_NAMES, Parts, assembly, build_parts
+from .outline import PART_NAMES
+from .parts import Parts, assembly, build_parts
 from .settings import FabricationError, FabSettings
 
 STEP_VOLUME_REL = 1e-3  # a STEP read back must have its part's volume within 0.1 %
@@ -56,7 +58,7 @@ def _mesh_check(stl: Path, volume: float) -> dict:
     import trimesh
 
     mesh = trimesh.load_mesh(stl, file_type="stl")
-    out = {
+    out: dict[str, Any] = {
         "watertight": bool(mesh.is_watertight),
         "winding_consistent": bool(mesh.is_winding_consistent),
         "volume_mm3": float(mesh.volume),

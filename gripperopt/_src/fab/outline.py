@@ -48,14 +48,14 @@ class Dims:
     L0: float
     theta: float  # rad
     W: float
-    R: tuple[float, float, float]
-    u0: tuple[float, float, float]
-    u1: tuple[float, float, float]
-    n_c: tuple[float, float, float]
-    n_p: tuple[float, float, float]
+    R: tuple[float, ...]
+    u0: tuple[float, ...]
+    u1: tuple[float, ...]
+    n_c: tuple[float, ...]
+    n_p: tuple[float, ...]
     next_joint: tuple[tuple[float, float] | None, ...]  # (u, n) of joint i+1 in phalanx i's frame
-    q_max: tuple[float, float, float]
-    gaps: tuple[float, float, float]  # L1, L3, L5: joint to the next body
+    q_max: tuple[float, ...]
+    gaps: tuple[float, ...]  # L1, L3, L5: joint to the next body
 
 
 def dims(design: Design) -> Dims:
@@ -89,6 +89,13 @@ class Piece:
     slab: str
     modelled: bool = False
     left: bool = False  # the palm's left-finger half: the mirror image of a right one (the check skips it)
+
+    @property
+    def disc(self) -> tuple[float, float, float]:
+        """The piece's circle (cx, cz, r); for a piece that has one."""
+        if self.circle is None:
+            raise ValueError(f"{self.part} {self.role}: this piece has no circle")
+        return self.circle
 
 
 @dataclasses.dataclass(frozen=True)
@@ -127,7 +134,8 @@ def convex_hull(points) -> list[tuple[float, float]]:
     def cross(o, a, b):
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
-    lower, upper = [], []
+    lower: list[tuple[float, float]] = []
+    upper: list[tuple[float, float]] = []
     for p in pts:
         while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
             lower.pop()
@@ -284,7 +292,11 @@ def sample_discs(ol: Outline) -> Discs:
         if piece.modelled or piece.left:
             continue
         for oc, rc, ac, bc in _cones(piece):
-            o.append(oc), r.append(rc), a.append(ac), b.append(bc), part.append(PART_NAMES.index(piece.part))
+            o.append(oc)
+            r.append(rc)
+            a.append(ac)
+            b.append(bc)
+            part.append(PART_NAMES.index(piece.part))
     o, a, b = np.array(o, float), np.array(a, float), np.array(b, float)
     r, part = np.array(r, float), np.array(part)
     e = a[:, None, :] + _EDGE[None, :, None] * (b - a)[:, None, :]  # (P, E, 2) along the edge

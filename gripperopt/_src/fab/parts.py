@@ -31,13 +31,27 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 
 from ..sim.builder import build_spec
 from ..sim.design_space import Design, to_si
 from ..sim.geometry import finger_layout, phalanx_frames
-from .outline import DEPTH, MM, PALM_T, TONGUE, Dims, Piece, circle_points, convex_hull, dims, outline, to_world
+from .outline import (
+    DEPTH,
+    MM,
+    PALM_T,
+    TONGUE,
+    Dims,
+    Outline,
+    Piece,
+    circle_points,
+    convex_hull,
+    dims,
+    outline,
+    to_world,
+)
 from .settings import FabricationError, FabSettings
 
 POSE_SAMPLES = 10  # poses per joint range for the tendon slots
@@ -143,7 +157,8 @@ def tendon_world_path(m, d, ten: int, sites: bool = False):
     # one point and one object per wrap point (MuJoCo 4 stores them two to a row)
     pts = d.wrap_xpos.reshape(-1, 3)[adr : adr + num].copy()
     obj = d.wrap_obj.reshape(-1)[adr : adr + num].copy()
-    out, site_at = [], []
+    out: list[Any] = []
+    site_at: list[int] = []
     k = 0
     while k < num:
         if obj[k] < 0:
@@ -260,12 +275,12 @@ class Parts:
     design: Design
     settings: FabSettings
     dims: Dims
-    palm: object
-    phalanges: tuple[object, object, object]
+    palm: Any
+    phalanges: tuple[Any, ...]
     cheek_profile: list  # phalanx 1's proximal cheeks: [lug and outer edge, triangle] outlines (its frame)
     profiles: dict[str, dict]  # 2-D outlines for the drawings
 
-    def by_name(self) -> dict[str, object]:
+    def by_name(self) -> dict[str, Any]:
         return {"palm": self.palm, **{f"phalanx{i + 1}": p for i, p in enumerate(self.phalanges)}}
 
 
@@ -297,12 +312,12 @@ def piece_polygon(piece: Piece) -> list[tuple[float, float]]:
     return convex_hull(circle_points(*piece.circle) + list(piece.points))
 
 
-def _phalanx(ol, i: int, paths) -> tuple[object, dict]:
+def _phalanx(ol: Outline, i: int, paths) -> tuple[Any, dict]:
     dm, st = ol.dims, ol.settings
     name = f"phalanx{i + 1}"
     pieces = ol.of(name)
     (body,) = ol.of(name, "body")
-    outline_ = {"body": list(body.points), "bores": [(0.0, 0.0)]}
+    outline_: dict[str, Any] = {"body": list(body.points), "bores": [(0.0, 0.0)]}
     if i == 0:  # joint 1's tongue is the palm's: cheeks here (outline.py)
         outline_["proximal"] = (
             "cheeks",
@@ -311,10 +326,10 @@ def _phalanx(ol, i: int, paths) -> tuple[object, dict]:
     else:
         (tongue,) = ol.of(name, "tongue")
         outline_["proximal"] = ("tongue", [piece_polygon(tongue)])
-        outline_["wrap"] = tongue.circle
+        outline_["wrap"] = tongue.disc
     for lug in ol.of(name, "lug"):
         outline_["distal"] = ("cheeks", [piece_polygon(lug)])
-        outline_["bores"].append(lug.circle[:2])
+        outline_["bores"].append(lug.disc[:2])
     parts = [s for p in pieces for s in _piece_solids(p, st)]
     solid = parts[0].fuse(*parts[1:]).clean()
     bb = solid.bounding_box()
@@ -327,14 +342,15 @@ def _phalanx(ol, i: int, paths) -> tuple[object, dict]:
     if tools:
         solid = solid.cut(*tools)
     if i > 0:  # the wrap disc stays whole: the tendon lies on it
-        solid = solid.fuse(_disc(*outline_["wrap"], -TONGUE / 2, TONGUE / 2))
+        cx, cz, r = outline_["wrap"]
+        solid = solid.fuse(_disc(cx, cz, r, -TONGUE / 2, TONGUE / 2))
     bores = [_disc(x, z, st.bore_radius, -DEPTH / 2 - 1, DEPTH / 2 + 1) for x, z in outline_["bores"]]
     solid = solid.cut(*bores).clean()
     outline_["channel"] = (-dm.n_p[i], dm.u0[i], dm.u1[i])
     return _one_solid(solid, name), outline_
 
 
-def _palm(ol, paths, cheek: list) -> tuple[object, dict]:
+def _palm(ol: Outline, paths, cheek: list) -> tuple[Any, dict]:
     dm, st = ol.dims, ol.settings
     c, L0 = st.pin_clearance_mm, dm.L0
     (body,) = ol.of("palm", "body")
@@ -371,9 +387,9 @@ def _palm(ol, paths, cheek: list) -> tuple[object, dict]:
     )
     solid = solid.cut(*tools)
     wraps = ol.of("palm", "wrap")
-    solid = solid.fuse(*[_disc(*w.circle, -TONGUE / 2, TONGUE / 2) for w in wraps])
+    solid = solid.fuse(*[_disc(*w.disc, -TONGUE / 2, TONGUE / 2) for w in wraps])
     solid = solid.cut(*[_disc(s * L0, 0.0, st.bore_radius, -DEPTH / 2 - 1, DEPTH / 2 + 1) for s in (1, -1)]).clean()
-    rb1 = wraps[0].circle[2]
+    rb1 = wraps[0].disc[2]
     out = {
         "body": box,
         "stop": list(stops[0].points),
@@ -432,11 +448,11 @@ def placements(dm: Dims, q, side: int = +1):
     return locs
 
 
-def posed(parts: Parts, q=(0.0, 0.0, 0.0), *, both: bool = True) -> dict[str, object]:
+def posed(parts: Parts, q=(0.0, 0.0, 0.0), *, both: bool = True) -> dict[str, Any]:
     """Every part placed at joint angles ``q``: palm, R_phalanx1..3 and (``both``) their mirror
     images L_phalanx1..3."""
     bd = _bd()
-    out = {"palm": parts.palm}
+    out: dict[str, Any] = {"palm": parts.palm}
     for i, (p, loc) in enumerate(zip(parts.phalanges, placements(parts.dims, q)), start=1):
         out[f"R_phalanx{i}"] = p.moved(loc)
     if both:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -287,7 +288,7 @@ def choose_spring(
 SEATS = 2
 
 
-def spring_rows(design, task, grasps: dict, radii_mm, leg_mm, bore_mm: float) -> list[SpringRow]:
+def spring_rows(design, task, grasps: Mapping[str, Any], radii_mm, leg_mm, bore_mm: float) -> list[SpringRow]:
     """One row per joint and spring: a fixed design's one spring per joint (set "S"); a variable
     design's base spring ("base") and lock springs ("lock SP": engaged for that set's grasps).
     ``grasps``: grasp name -> GraspResult (its settled right-finger angles; the finite angles of a

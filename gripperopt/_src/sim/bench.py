@@ -34,13 +34,14 @@ def run_bench(n: int, *, seed: int = 0, mode: str = "variable", feasible: bool =
     else:
         designs = random_designs(n, mode, seed=seed)
     evaluate(designs[0])  # warm-up: imports, first compile
-    times, steps, forwards, feasible, grasp_ok = [], [], [], 0, {"box": 0, "cylinder": 0}
+    times, steps, forwards, grasp_ok = [], [], [], {"box": 0, "cylinder": 0}
+    n_feasible = 0
     t_start = time.perf_counter()
     for i, d in enumerate(designs):
         t0 = time.perf_counter()
         ev = evaluate(d)
         times.append(time.perf_counter() - t0)
-        feasible += ev.feasible
+        n_feasible += ev.feasible
         for name, g in ev.grasps.items():
             steps.append(g.steps)
             forwards.append(g.forwards)
@@ -58,7 +59,7 @@ def run_bench(n: int, *, seed: int = 0, mode: str = "variable", feasible: bool =
         "median_steps_per_grasp": float(np.median(steps)),
         "median_forwards_per_grasp": float(np.median(forwards)),
         "p90_steps_per_grasp": float(np.percentile(steps, 90)),
-        "feasible_share": feasible / n,
+        "feasible_share": n_feasible / n,
         "grasp_reached_target_share": {k: v / n for k, v in grasp_ok.items()},
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         "static_solve": native.status(),  # compiled or Python (and why): the timing depends on it

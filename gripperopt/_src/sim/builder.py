@@ -385,7 +385,7 @@ class GraspModel:
     model: mujoco.MjModel
     obj: GraspObject | None
     layout: FingerLayout
-    stiffness: tuple[float, float, float]
+    stiffness: tuple[float, ...]
     start_z: float
     palm_geom: int
     object_geom: int  # -1 without an object
@@ -512,8 +512,9 @@ def _patch_numbers(spec: mujoco.MjSpec, xml: str) -> str:
             if el is None:
                 continue
             for a in attrs:
-                if node.get(a) is not None:
-                    n = len(node.get(a).split())
+                value = node.get(a)
+                if value is not None:
+                    n = len(value.split())
                     node.set(a, " ".join(_exact(v) for v in np.asarray(getattr(el, a), dtype=float)[:n]))
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n"

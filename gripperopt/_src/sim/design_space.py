@@ -106,7 +106,7 @@ PAPER_OBJECT_SETS = {
 GEOMETRY_NAMES = tuple(p.name for p in _GEOMETRY_HEAD + _S_FIXED + _GEOMETRY_TAIL)  # names no set may take
 
 
-def stiffness_names(prefix: str) -> tuple[str, str, str]:
+def stiffness_names(prefix: str) -> tuple[str, ...]:
     """The parameter names of a variable-mode stiffness set: ``SE`` -> ``SE1, SE2, SE3``."""
     return tuple(f"{prefix}{i}" for i in (1, 2, 3))
 
@@ -167,7 +167,7 @@ class Design:
     def __getitem__(self, name: str) -> float:
         return self.values[name]
 
-    def stiffness(self, obj=None) -> tuple[float, float, float]:
+    def stiffness(self, obj=None) -> tuple[float, ...]:
         """Joint stiffnesses (N·m/rad) used when grasping ``obj``: a GraspObject (its stiffness set),
         a stiffness set's prefix, the name of one of the paper's objects ('box' or 'cylinder'), or
         None (the first set: the paper's cylinder's)."""
@@ -257,11 +257,11 @@ class _FrozenValues(dict):
 def design_from_vector(x: Sequence[float], mode: str, *, task=None, check_bounds: bool = True) -> Design:
     """A design from a vector of shape (n,) in the order of :func:`parameters`."""
     ps = parameters(mode, task)
-    x = np.asarray(x, dtype=float)
-    if x.shape != (len(ps),):
-        raise DesignError(f"a {mode} design vector has shape ({len(ps)},), got {x.shape}")
+    v = np.asarray(x, dtype=float)
+    if v.shape != (len(ps),):
+        raise DesignError(f"a {mode} design vector has shape ({len(ps)},), got {v.shape}")
     return design_from_dict(
-        {"mode": mode, **{p.name: float(v) for p, v in zip(ps, x)}}, task=task, check_bounds=check_bounds
+        {"mode": mode, **{p.name: float(e) for p, e in zip(ps, v)}}, task=task, check_bounds=check_bounds
     )
 
 
@@ -303,10 +303,10 @@ class DesignSI:
     """The geometry and stiffness of one grasp, in SI units (m, rad, N·m/rad)."""
 
     L: tuple[float, ...]  # L0..L6
-    R: tuple[float, float, float]
-    H: tuple[float, float, float]
-    K: tuple[float, float, float]
-    S: tuple[float, float, float]
+    R: tuple[float, ...]
+    H: tuple[float, ...]
+    K: tuple[float, ...]
+    S: tuple[float, ...]
     theta: float
     W: float
 

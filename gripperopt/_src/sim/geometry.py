@@ -46,9 +46,9 @@ class PhalanxLayout:
 class FingerLayout:
     """One finger of a design: phalanges, joint circles, limits, palm exit (SI)."""
 
-    phalanges: tuple[PhalanxLayout, PhalanxLayout, PhalanxLayout]
-    radii: tuple[float, float, float]
-    q_max: tuple[float, float, float]  # flexion limits, rad
+    phalanges: tuple[PhalanxLayout, ...]
+    radii: tuple[float, ...]
+    q_max: tuple[float, ...]  # flexion limits, rad
     width: float
     palm_half: float
     theta: float

@@ -235,6 +235,7 @@ class GraspSimulator:
         self._qrest = self.m.qpos0.copy()
         # The object is out of reach when its lowest point is above every point a finger can
         # reach from joint 1 (which is at z = 0), with 1 mm to spare.
+        assert gm.obj is not None, "a grasp needs an object in the scene"
         self._z_escape = gm.obj.bottom_offset + gm.layout.reach + 1e-3
         self._best: _State | None = None  # the settled state closest to F_C so far (solve)
         self._F_A = 0.0
@@ -355,7 +356,9 @@ class GraspSimulator:
         have, fw = self._native_have, self._native_forwards
         fw.value = 0
         basis, jp = self._native_args
-        rc = self._native.gripperopt_static_solve(
+        lib = self._native
+        assert lib is not None  # only called when the compiled solve is used
+        rc = lib.gripperopt_static_solve(
             self.m._address,
             self.d._address,
             basis,
@@ -374,7 +377,7 @@ class GraspSimulator:
         if rc < 0:  # pragma: no cover - __init__ checks the sizes
             raise RuntimeError(
                 f"the compiled static solve refused nv = {self._nv}, basis width "
-                f"{self._basis_c.shape[1]}: allowed nv <= {self._native.gripperopt_max_nv()}"
+                f"{self._basis_c.shape[1]}: allowed nv <= {lib.gripperopt_max_nv()}"
             )
         if rc == 1 and have.value:
             self._J_pinv = self._jp_c.copy()
@@ -414,6 +417,7 @@ class GraspSimulator:
                 # the operator basis @ pinv(J) so that chord steps cost a matrix-vector product
                 J_pinv = linalg.matmul_rows(basis_rows, linalg.pinv_rows(J.tolist(), PINV_RCOND))
                 have_J = fresh = True
+            assert J_pinv is not None  # made above on the first iteration (have_J)
             dq = np.array(linalg.neg_matvec(J_pinv, r.tolist()))
             step = 1.0
             for _ls in range(8):
@@ -716,12 +720,12 @@ class GraspSimulator:
             )
         limit = PATH_FORCE_SPREAD_MAX * self.num.force_target
         if force_spread > limit:
-            k = ("F0", "FL1", "FL2", "FL3")[int(np.argmax(df))]
+            key = ("F0", "FL1", "FL2", "FL3")[int(np.argmax(df))]
             return (
                 spread,
                 force_spread,
                 (
-                    f"the forces depend on the loading path: {k} from {forces[:, np.argmax(df)].min():.3g} "
+                    f"the forces depend on the loading path: {key} from {forces[:, np.argmax(df)].min():.3g} "
                     f"to {forces[:, np.argmax(df)].max():.3g} N over {len(values)} paths "
                     f"(> {limit:.3g} N apart; F_A within {100 * spread:.2g} %)"
                 ),
@@ -862,7 +866,7 @@ class GraspSimulator:
         tol = 10 * self.num.force_tol
         fq = self.gm.finger_qadr.ravel()
         z_found = self._height_of(found)
-        starts = [("loading at once from the open hand", None)]
+        starts: list[tuple[str, float | None]] = [("loading at once from the open hand", None)]
         height_matters = self._forces_depend_on_height(found)
         if height_matters:
             starts += [(f"object moved {dz * 1e3:+.1f} mm", dz) for dz in (-HEIGHT_PROBE, HEIGHT_PROBE)]
@@ -924,16 +928,18 @@ class GraspSimulator:
         path_force_spread: float = math.nan,
     ) -> GraspResult:
         gm = self.gm
+        assert gm.obj is not None  # __init__ refused a scene without one
+        name = gm.obj.name
         if st is None:
             # No settled state at all: report the gaps of the open hand, so that the contact
             # constraints still slope toward designs whose hand reaches the object.
             self.reset()
             mujoco.mj_forward(self.m, self.d)
             forces = {k: 0.0 for k in FORCE_KEYS}
-            q = ((math.nan,) * 3, (math.nan,) * 3)
+            q: tuple[tuple[float, ...], tuple[float, ...]] = ((math.nan,) * 3, (math.nan,) * 3)
             gaps = self._gaps(self.measure(math.nan))
             return GraspResult(
-                gm.obj.name,
+                name,
                 feasible,
                 reason,
                 violation,
@@ -953,7 +959,7 @@ class GraspSimulator:
         q = (tuple(float(v) for v in st.qpos[gm.finger_qadr[0]]), tuple(float(v) for v in st.qpos[gm.finger_qadr[1]]))
         z = self._height_of(st)
         return GraspResult(
-            object=gm.obj.name,
+            object=name,
             feasible=feasible,
             reason=reason,
             violation=violation,

@@ -127,6 +127,7 @@ def reload() -> ctypes.CDLL | None:
 
 def status() -> str:
     """One line for users: which static solve this process uses, and why not the compiled one."""
-    if library() is not None:
-        return f"static solve: compiled (C, {library_path().name}, mujoco {mujoco.mj_versionString()})"
+    path = library_path()
+    if library() is not None and path is not None:
+        return f"static solve: compiled (C, {path.name}, mujoco {mujoco.mj_versionString()})"
     return f"static solve: Python (the compiled one is not used: {_reason})"

@@ -15,6 +15,7 @@ Data flows one way: design -> perturbed designs, objects and numerics -> evaluat
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -60,7 +61,7 @@ class RobustnessResult:
 
     def summary(self) -> dict:
         """Per grasp: share reaching F_C, and median, 5th and 95th percentile of F_A and sigma."""
-        out = {
+        out: dict[str, Any] = {
             "samples": self.samples,
             "seed": self.seed,
             "feasible_share": self.feasible_share,
@@ -117,7 +118,7 @@ def perturbed_samples(
         objects, k = {}, 0
         for n, s in sized:
             o = task.grasp(n).object
-            objects[n] = dataclasses.replace(o, **s.perturbed(o, dims[k : k + len(s.fields)], floor))
+            objects[n] = dataclasses.replace(o, **s.perturbed(o, dims[k : k + len(s.fields)], floor))  # type: ignore[arg-type]
             k += len(s.fields)
         moved = task.with_objects(objects)
         moved = dataclasses.replace(
@@ -149,8 +150,10 @@ def robustness(
     num = numerics or default_config()
     pert = perturbation or Perturbation()
     task = task or paper_task()
-    feas, reached = [], {g: [] for g in task.names}
-    F_A, std = {g: [] for g in task.names}, {g: [] for g in task.names}
+    feas: list[bool] = []
+    reached: dict[str, list[bool]] = {g: [] for g in task.names}
+    F_A: dict[str, list[float]] = {g: [] for g in task.names}
+    std: dict[str, list[float]] = {g: [] for g in task.names}
     for k, (d, t) in enumerate(perturbed_samples(design, samples=samples, seed=seed, perturbation=pert, task=task)):
         ev = evaluate(d, numerics=num, task=t)
         feas.append(feasible_ignoring_bounds(ev))

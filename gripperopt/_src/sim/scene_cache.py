@@ -49,6 +49,7 @@ class SceneCache:
 
     # -- ids of everything that is rewritten ----------------------------------------------
     def _index(self) -> None:
+        assert self._gm is not None  # load() compiled it
         m = self._gm.model
         nums = gripper_numbers(self._gm.layout, self._gm.stiffness)
 
@@ -94,7 +95,9 @@ class SceneCache:
 
     # -- the numbers of one design ----------------------------------------------------------
     def _write(self, design: Design) -> GraspModel:
-        m, d = self._gm.model, self.data
+        gm = self._gm
+        assert gm is not None  # load() compiled it
+        m, d = gm.model, self.data
         si = to_si(design, self.obj)
         lay = finger_layout(si)
         nums = gripper_numbers(lay, si.S)
@@ -136,7 +139,7 @@ class SceneCache:
         # The tendons carry no spring (stiffness 0); keep their spring length equal to the rest
         # length as the compiler does, so that the model matches a fresh compile.
         m.tendon_lengthspring[:] = m.tendon_length0[:, None]
-        return dataclasses.replace(self._gm, layout=lay, stiffness=si.S, start_z=float(z0))
+        return dataclasses.replace(gm, layout=lay, stiffness=si.S, start_z=float(z0))
 
 
 def _box_inertia(hx: float, hy: float, hz: float) -> tuple[float, list[float]]:
