@@ -292,7 +292,7 @@ def make_algorithm(settings: AlgorithmSettings) -> NSGA2:
     else:
         survival = RankAndCrowding(crowding_func=settings.crowding_func)
     if settings.unique_check == "survivors":
-        survival = CheckSurvivors(survival)
+        survival = CheckSurvivors(survival)  # type: ignore[assignment]  # a survival that wraps the chosen one
     selection = (
         RandomSelection() if settings.selection == "random" else TournamentSelection(func_comp=binary_tournament)
     )

@@ -432,6 +432,7 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True, trust_pickle: 
     # polish steps stored after the generations (replayed from their evaluations, polish.py); the
     # checkpoint stays the last generation's, the run time and evaluations are then the status's
     polish_done = max(0, info.generations_done - config.n_gen)
+    st = info.status or store.Status()
     if state is None and info.generations_done > 0:  # deleted or never written: rebuild it from the Parquet files
         try:
             algorithm, evaluations = _replay(out, config, min(info.generations_done, config.n_gen))
@@ -445,13 +446,13 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True, trust_pickle: 
                 f"checkpoint: its state rebuilt from the Parquet files (runner {name})",
             )
             if polish_done:
-                evaluations = int(info.status.evaluations or 0)
+                evaluations = int(st.evaluations or 0)
             return _loop(
                 out,
                 config,
                 algorithm,
                 start=min(info.generations_done, config.n_gen),
-                elapsed=float(info.status.elapsed_s or 0.0),
+                elapsed=float(st.elapsed_s or 0.0),
                 evaluations=evaluations,
                 progress=progress,
                 polish_done=polish_done,
@@ -485,8 +486,8 @@ def resume(out_dir: str | Path, *, runner, progress: bool = True, trust_pickle: 
     if polish_done:  # the polish's steps come after the checkpoint: the run time and evaluations are the status's
         state = {
             **state,
-            "elapsed_s": float(info.status.elapsed_s or 0.0),
-            "evaluations": int(info.status.evaluations or 0),
+            "elapsed_s": float(st.elapsed_s or 0.0),
+            "evaluations": int(st.evaluations or 0),
         }
     return _loop(
         out,
@@ -605,7 +606,7 @@ def _loop(
     problem: GripperProblem = algorithm.problem
     runner = problem.runner
     if hasattr(runner, "log") and getattr(runner, "log", None) is None:
-        runner.log = lambda msg: store.log_event(out, msg)
+        setattr(runner, "log", lambda msg: store.log_event(out, msg))
     gen_times: list[float] = []
     done = start  # generations complete on disk (checkpoint written)
     saved = (elapsed, evaluations)  # their run time and evaluations

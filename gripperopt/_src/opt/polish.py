@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -90,7 +90,7 @@ class CmaPolish:
         self.best_fitness = float(self.fitness([row0])[0])
         self.step = 0
         self.leg = -1
-        self.es = None
+        self.es: Any = None  # the leg's cma.CMAEvolutionStrategy (_new_leg)
         self._global_state = None
         self._new_leg()
 

@@ -175,7 +175,7 @@ def evaluate_rows(
             row.update(evaluation_fields(ev, task))
             if ev.unchecked:  # the grasps as left (a Design does not pickle; the row has its values)
                 row[PENDING] = (mode, ev.grasps)
-            if robust_on:
+            if robust is not None and robust.on:
                 share = feasible_share(design, x, robust, numerics=numerics, task=task) if row["feasible"] else np.nan
                 row.update(robust_fields(row, share, robust))
         except Exception as e:  # noqa: BLE001 - a failed evaluation is an infeasible design
@@ -330,7 +330,7 @@ class GripperProblem(Problem):
 
     def _runner_args(self, X, generation: int) -> tuple:
         """The arguments of the runner's evaluate (and prefetch) for the optimiser's batch X."""
-        kw = {"generation": generation, "numerics": self.numerics, "task": self.task}
+        kw: dict[str, Any] = {"generation": generation, "numerics": self.numerics, "task": self.task}
         if self.robust is not None:  # off: the runner is called as before
             kw["robust"] = self.robust
         if self.defer_unique:
@@ -350,6 +350,8 @@ class GripperProblem(Problem):
         pending ``row``) through the runner and puts their checked rows, ``F``, ``G`` and CV back;
         returns how many changed (a check failed)."""
         rows = [ind.get("row") for ind in members]
+        if self.runner is None:
+            raise RuntimeError("GripperProblem has no runner; set problem.runner first")
         checked = self.runner.check(rows, generation=generation, numerics=self.numerics, task=self.task)
         if len(checked) != len(rows):
             raise RuntimeError(f"runner returned {len(checked)} rows for {len(rows)} checks")

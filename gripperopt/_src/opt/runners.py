@@ -131,7 +131,7 @@ class _Job:
         self.call, self.spans = call, spans
         self.done: dict[int, list[dict]] = {}
         self.futs: dict = {}
-        self.pool = None
+        self.pool: cf.ProcessPoolExecutor | None = None
 
 
 def _warm() -> int:
@@ -175,7 +175,17 @@ class SerialRunner:
         """Runs the deferred uniqueness checks of ``rows`` (problem.check_rows); results in order."""
         return check_rows(rows, numerics=numerics, task=task)
 
-    def prefetch(self, vectors: np.ndarray, mode: str, **kw) -> None:
+    def prefetch(
+        self,
+        vectors: np.ndarray,
+        mode: str,
+        *,
+        generation: int = -1,
+        numerics=None,
+        task=None,
+        robust=None,
+        defer_unique: bool = False,
+    ) -> None:
         """Here nothing: the batch is evaluated when :meth:`evaluate` asks for it."""
 
     def _prefetched(self, key: tuple):

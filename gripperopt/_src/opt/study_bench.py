@@ -30,7 +30,7 @@ def run_study_bench(
             run = Path(tmp) / f"w{w}"
             runner = SerialRunner() if w == 1 else LocalPoolRunner(w)
             with runner:
-                if w > 1:  # start the pool outside the timing
+                if isinstance(runner, LocalPoolRunner):  # start the pool outside the timing
                     runner.warm_up()
                 t0 = time.perf_counter()
                 run_optimization(cfg, run, runner=runner, progress=False)
