@@ -594,6 +594,13 @@ class Run:
         g = self.last_generation
         return None if g is None else self.population[g]
 
+    def final_population(self) -> Columns:
+        """The last complete generation's population, of a run known to have one (RunError if not)."""
+        g = self.last_generation
+        if g is None:
+            raise RunError(f"the run '{self.path}' has no complete generation yet; allowed: a run with at least one")
+        return self.population[g]
+
     def progress_text(self) -> str:
         """One line: how far the run got."""
         st = self.status

@@ -22,7 +22,7 @@ from ..sim.numerics import run_numerics
 from ..sim.presets import PAPER_MEAN_F2_REDUCTION_PCT, PAPER_REPORTED
 from ..opt.selection import rule_text
 from ..sim.shapes import perturbed_sizes, shape_of
-from ..sim.task import is_paper
+from ..sim.task import Task, is_paper
 from ..sim.design_space import MODES
 from ..errors import GripperoptError
 from ..opt.store import Run, RunError, read_run
@@ -231,11 +231,11 @@ def _simulate(runs, task, labels, *, render: bool, robustness_samples: int) -> _
     from ..sim.evaluate import evaluate
 
     for r in with_pop:
-        b = best_member(r.last_population(), r.mode, task=task)
+        b = best_member(r.final_population(), r.mode, task=task)
         bests[id(r)] = b
         if b is None:
             continue
-        stored[id(r)] = best_grasps(r.last_population(), b, task)
+        stored[id(r)] = best_grasps(r.final_population(), b, task)
         ev = evaluate(b.design, numerics=run_numerics(r.config.get("physics")), task=task)
         st = r.task.build.settings if r.task.build is not None else FabSettings()
         built[id(r)] = [p.text for p in problems(b.design, task, ev.grasps, st)]
@@ -273,7 +273,7 @@ class _Context:
     (:class:`_Simulated`), and where the summary goes."""
 
     runs: list
-    task: object
+    task: Task
     labels: dict
     objectives: tuple
     limits: str
@@ -461,7 +461,7 @@ def _best_designs_section(doc: "_Doc", c: "_Context") -> None:
     )
     stat_rows = []
     for r in with_pop:
-        gs = grasp_stats(r.last_population(), task)
+        gs = grasp_stats(r.final_population(), task)
         stat_rows.append(
             [
                 labels[id(r)],
@@ -626,8 +626,8 @@ def _comparison_sections(doc: "_Doc", c: "_Context") -> None:
         for k, st in comparison["stats"].items():
             cells = [k]
             for col in ("fixed", "variable", "reduction_pct"):
-                c = st[col]
-                cells.append(f"{c['median']:.4g} [{c['min']:.4g}, {c['max']:.4g}]" if c["n"] else "-")
+                cell = st[col]
+                cells.append(f"{cell['median']:.4g} [{cell['min']:.4g}, {cell['max']:.4g}]" if cell["n"] else "-")
             cells.append(min(st[col]["n"] for col in st))
             stat_rows.append(cells)
         table(
@@ -707,7 +707,7 @@ def _parameters_section(doc: "_Doc", c: "_Context") -> None:
         "scale and span decades."
     )
     for r in with_pop:
-        st = parameter_stats(r.last_population(), r.mode, bests[id(r)], task)
+        st = parameter_stats(r.final_population(), r.mode, bests[id(r)], task)
         tabs = tables.parameter_tables(st, r.mode, task)
         slug = _slug(labels[id(r)])
         for key, title in (("joints", "joint parameters"), ("lengths", "lengths and starting angle")):

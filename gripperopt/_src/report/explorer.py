@@ -63,7 +63,7 @@ class Pool:
 
     def design(self, i: int) -> Design:
         run = self.runs[int(self.run_of[i])]
-        pop = run.last_population()
+        pop = run.final_population()
         row = int(self.row_of[i])
         return design_from_dict(
             {"mode": run.mode, **{p.name: float(pop[p.name][row]) for p in parameters(run.mode, self.task)}},
@@ -94,7 +94,7 @@ def make_pool(runs: Sequence[Run]) -> Pool:
     names = task.objective_names
     F, feas, run_of, row_of = [], [], [], []
     for k, r in enumerate(runs):
-        pop = r.last_population()
+        pop = r.final_population()
         n = len(pop["feasible"])
         F.append(np.column_stack([np.asarray(pop[f], dtype=float) for f in names]).reshape(n, len(names)))
         feas.append(np.asarray(pop["feasible"], dtype=bool))
@@ -201,7 +201,7 @@ def pick_text(pool: Pool, picked: Picked, max_sigma: float, weights: Sequence[fl
         + ", ".join(f"{task.objective_label(f)} = {v:.4f} N" for f, v in picked.objectives.items())
         + f"; weighted sum {picked.total:.4f} N",
     ]
-    pop = picked.run.last_population()
+    pop = picked.run.final_population()
     flags = bound_flags(picked.design)
     lines.append("parameters:")
     for p in picked.design.space:
@@ -277,7 +277,7 @@ def precomputed_set(pool: Pool, cap: int) -> list[int]:
     front = []
     for ri, run in enumerate(pool.runs):
         base = int(np.flatnonzero(pool.run_of == ri)[0])
-        front += [base + row for row in pareto_rows(run.last_population(), pool.task)]
+        front += [base + row for row in pareto_rows(run.final_population(), pool.task)]
     total = force_sum(pool.F, pool.task)
     chosen += [i for i in sorted(front, key=lambda i: total[i]) if i not in chosen]
     return chosen[:cap]
@@ -303,7 +303,7 @@ def _mjcf_text(design: Design, task: Task, grasp: str) -> str:
 
 
 def _run_data(run: Run, task: Task) -> dict[str, Any]:
-    pop = run.last_population()
+    pop = run.final_population()
     params = parameters(run.mode, task)
     cols = [p.name for p in params] + list(task.objective_names) + ["cv"]
     for g in task.names:
@@ -470,7 +470,7 @@ def build_explorer(
     }
     payload = json.dumps(data, allow_nan=False, separators=(",", ":")).replace("</", "<\\/")
     page = (
-        _PAGE.replace("%%TITLE%%", html.escape(data["title"]))
+        _PAGE.replace("%%TITLE%%", html.escape(str(data["title"])))
         .replace("%%STD_LIMIT%%", f"{STD_LIMIT_N:g}")
         .replace("%%PLOTLY%%", get_plotlyjs())
         .replace("%%DATA%%", payload)

@@ -121,7 +121,7 @@ def pareto_figure(runs: Sequence[Run], labels: dict[int, str] | None = None) -> 
     pairs = list(itertools.combinations(task.objective_names, 2))
     if len(pairs) > MAX_PAIRS:
         by_grasp = {g: [f for f, name, _ in task.objectives if name == g] for g in task.names}
-        pairs = [tuple(fs) for fs in by_grasp.values() if len(fs) == 2] or pairs[:MAX_PAIRS]
+        pairs = [(fs[0], fs[1]) for fs in by_grasp.values() if len(fs) == 2] or pairs[:MAX_PAIRS]
     ncols = min(3, len(pairs))
     nrows = (len(pairs) + ncols - 1) // ncols
     fig, axes = plt.subplots(nrows, ncols, figsize=(4 * ncols, 3.6 * nrows), squeeze=False)

@@ -241,10 +241,10 @@ def seed_comparison(runs) -> dict[str, Any] | None:
     pairs = seed_pairs(runs)
     if not pairs:
         return None
-    per_seed = [(seed, reductions(f, v)) for seed, f, v in pairs]
-    per_seed = [(seed, red) for seed, red in per_seed if red]
+    computed = [(seed, reductions(f, v)) for seed, f, v in pairs]
+    per_seed = [(seed, red) for seed, red in computed if red is not None and red]
     keys = list(per_seed[0][1]) if per_seed else []
-    stats = {}
+    stats: dict[str, dict[str, Any]] = {}
     for k in keys:
         stats[k] = {}
         for col in ("fixed", "variable", "reduction_pct"):
@@ -264,7 +264,9 @@ def best_grasps(pop: Columns, best: Best, task: Task | None = None) -> dict[str,
     'norm', 'std', 'feasible', 'reason'}}`` from the population columns (no simulation)."""
     out = {}
     for o in (task or paper_task()).names:
-        g = {k: float(pop[f"{o}_{k}"][best.row]) for k in ("F_A", *FORCE_KEYS, "norm", "std")}
+        g: dict[str, float | bool | str] = {
+            k: float(pop[f"{o}_{k}"][best.row]) for k in ("F_A", *FORCE_KEYS, "norm", "std")
+        }
         g["feasible"] = bool(pop[f"{o}_feasible"][best.row])
         g["reason"] = str(pop[f"{o}_reason"][best.row])
         out[o] = g
@@ -334,7 +336,7 @@ def _answer_rows(runs) -> list[tuple] | None:
     """Per seed (or one run per mode of different seeds, labelled "f/v"): (seed, best sum of the
     F_A objectives fixed, variable, the mean-F_A reductions, (fixed run, its best), (variable run,
     its best)); None without a fixed/variable pair."""
-    pairs = seed_pairs(runs)
+    pairs: list[tuple[Any, Run, Run]] = list(seed_pairs(runs))
     if not pairs:  # one run per mode of different seeds: compare them, saying so
         with_pop = [r for r in runs if r.last_population() is not None]
         f = [r for r in with_pop if r.mode == "fixed"]
@@ -346,8 +348,8 @@ def _answer_rows(runs) -> list[tuple] | None:
     fa = task.objectives_of("F_A")
     rows = []
     for seed, rf, rv in pairs:
-        bf = best_member(rf.last_population(), "fixed", task=task)
-        bv = best_member(rv.last_population(), "variable", task=task)
+        bf = best_member(rf.final_population(), "fixed", task=task)
+        bv = best_member(rv.final_population(), "variable", task=task)
         sf = sum(bf.objectives[f] for f in fa) if bf else float("nan")
         sv = sum(bv.objectives[f] for f in fa) if bv else float("nan")
         red = reductions(rf, rv) or {}
