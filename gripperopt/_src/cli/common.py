@@ -165,7 +165,7 @@ def flags(setting_flags: Mapping[str, str]) -> Iterator[None]:
     try:
         yield
     except GripperoptError as e:
-        if e.flag is None and e.setting in setting_flags:
+        if e.flag is None and e.setting is not None and e.setting in setting_flags:
             e.flag = setting_flags[e.setting]
         raise
 
@@ -213,7 +213,11 @@ def resolve_design(
         raise UserError(f"both DESIGN.json ('{design}') and --design-name '{name}' were given; allowed: one of them")
     if design is None and name is None:
         raise UserError(f"give a DESIGN.json or --design-name NAME (one of: {', '.join(preset_names())})")
-    d = preset(name) if name is not None else load_design(design, task=task)
+    if name is not None:
+        d = preset(name)
+    else:
+        assert design is not None  # one of the two, checked above
+        d = load_design(design, task=task)
     check_design_for_task(d, task or paper_task())
     return d
 

@@ -109,7 +109,7 @@ def fabricate(
             tendon_clearance_mm=tendon_clearance,
         )
     except GripperoptError as e:
-        e.flag = flag_of.get(e.setting)
+        e.flag = flag_of.get(e.setting) if e.setting is not None else None
         raise
     if check:
         from ..fab.fabricate import check as check_design
@@ -123,6 +123,7 @@ def fabricate(
         return
     from ..fab.fabricate import fabricate as run
 
+    assert out is not None  # -o/--out is required unless --check, checked above
     try:
         res = run(d, out, settings=st, task=task)
     except OSError as e:

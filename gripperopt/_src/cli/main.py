@@ -175,7 +175,7 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(130)
     except parser_errors() as e:
         if type(e).__name__ == "NoArgsIsHelpError":  # bare `gripperopt` (or a bare group): its help, exit 0
-            typer.echo(e.ctx.get_help())
+            typer.echo(getattr(e, "ctx").get_help())
             sys.exit(0)
         typer.echo(f"error: {usage_error_line(e, argv)}", err=True)
         sys.exit(2)

@@ -91,7 +91,7 @@ def render_cmd(
         if not 16 <= v <= 4096:
             raise UserError(f"{name} = {v} is not allowed; it must be in [16, 4096] pixels")
     check_out_file(out)
-    title = design_name or old_preset or design.stem
+    title = design_name or old_preset or (design.stem if design is not None else d.mode)
     r = render_grasp_annotated(d, obj, title=title, height=height, width=width, task=task, physics=physics)
     write_out(out, lambda path: path.write_bytes(r.png))
     typer.echo(f"wrote {out}")

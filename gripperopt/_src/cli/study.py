@@ -186,7 +186,7 @@ def fabricate_best(runs, root: Path, task=None) -> list[tuple[Path, Path | None,
     from ..opt.store import read_run
     from ..report.summary import best_member
 
-    out = []
+    out: list[tuple[Path, Path | None, str]] = []
     for run in runs:
         run = Path(run)
         name = f"{run.parent.name}_{run.name}" if run.parent.name.startswith("seed") else run.name

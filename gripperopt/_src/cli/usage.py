@@ -4,6 +4,7 @@ and every usage error as one line naming the flag, the value and what is allowed
 from __future__ import annotations
 
 import importlib
+from typing import Any
 
 
 def plain_argument_help() -> None:
@@ -44,7 +45,7 @@ def _given_value(param, argv: list[str]) -> str | None:
 _TYPE_WORDS = {"<int>": "an integer", "<float>": "a number", "<path>": "a path", "<str>": "a text"}
 
 
-def usage_error_line(e: Exception, argv: list[str]) -> str:
+def usage_error_line(e: Any, argv: list[str]) -> str:
     """One line for a command-line usage error of the parser: the flag, the value, what is allowed."""
     ctx = getattr(e, "ctx", None)
     where = ctx.command_path if ctx is not None else "gripperopt"
@@ -79,9 +80,9 @@ def usage_error_line(e: Exception, argv: list[str]) -> str:
     return f"{where}: {message.rstrip('.')}; {see}"
 
 
-def parser_errors() -> tuple[type, ...]:
+def parser_errors() -> tuple[type[Exception], ...]:
     """The usage-error base classes of the click that typer runs on (vendored or not)."""
-    out = []
+    out: list[type[Exception]] = []
     for mod in ("typer._click.exceptions", "click.exceptions"):
         try:
             out.append(importlib.import_module(mod).ClickException)

@@ -109,6 +109,10 @@ class Runner(Protocol):
         robust: RobustSetting | None = None,
     ) -> list[dict]: ...
 
+    def check(
+        self, rows: list[dict], *, generation: int = -1, numerics: Numerics | None = None, task: Task | None = None
+    ) -> list[dict]: ...
+
 
 # --------------------------------------------------------------------------------------
 # What a worker runs

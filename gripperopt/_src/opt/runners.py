@@ -363,7 +363,8 @@ class LocalPoolRunner(SerialRunner):
                     )
                     if self.log:
                         self.log(msg)
-                    self._pool.shutdown(wait=False, cancel_futures=True)
+                    if self._pool is not None:
+                        self._pool.shutdown(wait=False, cancel_futures=True)
                     self._pool = None
                     if attempts > self.max_rebuilds:
                         raise WorkersLost(f"{msg}; gave up after {self.max_rebuilds} rebuilds") from None
