@@ -17,9 +17,9 @@ def plain_argument_help() -> None:
         return name + ("..." if self.nargs != 1 else "")
 
     if hasattr(TyperArgument, "_usage_display_name"):
-        TyperArgument._usage_display_name = usage_name
+        setattr(TyperArgument, "_usage_display_name", usage_name)
     if hasattr(TyperArgument, "display_type_rich"):
-        TyperArgument.display_type_rich = lambda self, ctx: None if self.metavar else self.display_type(ctx)
+        setattr(TyperArgument, "display_type_rich", lambda self, ctx: None if self.metavar else self.display_type(ctx))
 
 
 def _param_flag(param) -> str:

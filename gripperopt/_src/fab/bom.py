@@ -23,11 +23,11 @@ def tendon_lengths(design, grasps: dict) -> dict[str, float]:
     jid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)  # noqa: E731
     ten = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, "R_tendon")
     out = {}
-    poses = {"rest": (0.0, 0.0, 0.0)}
+    poses: dict[str, tuple[float, ...]] = {"rest": (0.0, 0.0, 0.0)}
     for name, g in grasps.items():
-        q = np.asarray(g.q[1], float)
-        if np.all(np.isfinite(q)):
-            poses[name] = tuple(q)
+        settled = np.asarray(g.q[1], float)
+        if np.all(np.isfinite(settled)):
+            poses[name] = tuple(float(v) for v in settled)
     for name, q in poses.items():
         for side in ("L", "R"):
             for i in (1, 2, 3):

@@ -297,13 +297,13 @@ def sample_discs(ol: Outline) -> Discs:
             a.append(ac)
             b.append(bc)
             part.append(PART_NAMES.index(piece.part))
-    o, a, b = np.array(o, float), np.array(a, float), np.array(b, float)
-    r, part = np.array(r, float), np.array(part)
-    e = a[:, None, :] + _EDGE[None, :, None] * (b - a)[:, None, :]  # (P, E, 2) along the edge
+    Oc, A, B = np.array(o, float), np.array(a, float), np.array(b, float)
+    R, P = np.array(r, float), np.array(part)
+    e = A[:, None, :] + _EDGE[None, :, None] * (B - A)[:, None, :]  # (P, E, 2) along the edge
     lam = _LAM[None, :, None, None]
-    centres = (1 - lam) * o[:, None, None, :] + lam * e[:, None, :, :]  # (P, L, E, 2)
-    radii = np.broadcast_to((1 - _LAM)[None, :, None] * r[:, None, None], centres.shape[:3])
-    parts = np.broadcast_to(part[:, None, None], centres.shape[:3])
+    centres = (1 - lam) * Oc[:, None, None, :] + lam * e[:, None, :, :]  # (P, L, E, 2)
+    radii = np.broadcast_to((1 - _LAM)[None, :, None] * R[:, None, None], centres.shape[:3])
+    parts = np.broadcast_to(P[:, None, None], centres.shape[:3])
     return Discs(centres=centres.reshape(-1, 2), radii=radii.reshape(-1), part=parts.reshape(-1))
 
 

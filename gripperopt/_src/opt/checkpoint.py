@@ -65,7 +65,7 @@ def capture(
     survival = {k: getattr(algorithm.survival, k) for k in SURVIVAL_STATE if hasattr(algorithm.survival, k)}
     if "eps0" in survival and survival["eps0"] is not None:
         survival["eps0"] = float(survival["eps0"])
-    rs = np.random.get_state() if np_random_state is None else np_random_state
+    rs: Any = np.random.get_state() if np_random_state is None else np_random_state
     return {
         "format": FORMAT,
         "generation": int(generation),

@@ -652,9 +652,10 @@ def _loop(
         if total > config.n_gen:
             done = config.n_gen + polish_done
             search = _start_polish(out, config, algorithm, polish_done)
-            X = search.ask()
+            X: np.ndarray | None = search.ask()
             t0 = time.perf_counter()
             for gen in range(done, total):
+                assert X is not None  # a step asks for the next batch but at the last one
                 rows, X = _polish_step(algorithm, search, config, gen, X, ahead=gen + 1 < total)
                 t_eval = time.perf_counter() - t0
                 survivors = [ind.get("row") for ind in algorithm.pop]

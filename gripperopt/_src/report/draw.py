@@ -125,7 +125,7 @@ def draw_design(
             ax.add_patch(Polygon(rect, closed=True, fc="none", ec=PHALANX_RED, lw=1.5))
         frames = phalanx_frames(lay, q, side)
         for (o, _, _), r in zip(frames, lay.radii):
-            ax.add_patch(Circle(o * MM, r * MM, fc="none", ec=JOINT_MAGENTA, lw=1.3))
+            ax.add_patch(Circle((float(o[0] * MM), float(o[1] * MM)), r * MM, fc="none", ec=JOINT_MAGENTA, lw=1.3))
             ax.plot(*(o * MM), "k.", ms=3)
         path = tendon_path(lay, q, side) * MM
         ax.plot(path[:, 0], path[:, 1], color=TENDON_GREEN, lw=1.1)
@@ -276,7 +276,17 @@ def _label_fingers(ax, design: Design, lay: FingerLayout, q) -> None:
     o, u, _ = phalanx_frames(lay, q, +1)[0]
     rr = 14.0
     phi = math.degrees(math.atan2(u[1], u[0]))
-    ax.add_patch(Arc(o * MM, 2 * rr, 2 * rr, theta1=min(phi, 90.0), theta2=max(phi, 90.0), color="b", lw=0.8))
+    ax.add_patch(
+        Arc(
+            (float(o[0] * MM), float(o[1] * MM)),
+            2 * rr,
+            2 * rr,
+            theta1=min(phi, 90.0),
+            theta2=max(phi, 90.0),
+            color="b",
+            lw=0.8,
+        )
+    )
     ax.plot([o[0] * MM, o[0] * MM], [0.0, rr + 4.0], color="b", lw=0.5, ls="--")
     mid = math.radians((phi + 90.0) / 2)
     right.append((o * MM + rr * np.array([math.cos(mid), math.sin(mid)]), f"θ = {design['theta']:.1f}°", "b"))

@@ -79,7 +79,7 @@ def _open_hand(layout: FingerLayout) -> np.ndarray:
 
 
 def object_gaps(
-    obj: GraspObject, layout: FingerLayout, z: np.ndarray, *, rects: np.ndarray | None = None
+    obj: GraspObject, layout: FingerLayout, z: np.ndarray | float, *, rects: np.ndarray | None = None
 ) -> np.ndarray:
     """Smallest gap (m) between the object centred at (0, z_k) and the rest-pose hand, shape (K,).
     ``rects``: ``layout``'s open hand (:func:`_open_hand`), when already computed."""
