@@ -170,8 +170,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "resume-evaluations-reset",
         OPT,
-        'evaluations=int(state["evaluations"]), progress=progress)',
-        "evaluations=0, progress=progress)",
+        'evaluations=int(state["evaluations"]),\n        progress=progress,',
+        "evaluations=0,\n        progress=progress,",
         RUN_TESTS,
         RESUME_K,
         "a resumed run counts only its own evaluations in status.json",
@@ -336,8 +336,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "fig6-best-swapped",
         FIG,
-        "ax.scatter([best.objectives[a]], [best.objectives[b]]",
-        "ax.scatter([best.objectives[b]], [best.objectives[a]]",
+        "[best.objectives[a]],\n                    [best.objectives[b]],",
+        "[best.objectives[b]],\n                    [best.objectives[a]],",
         FIG_TESTS,
         FIG_K,
         "Fig. 6's best-design marker at (b, a)",

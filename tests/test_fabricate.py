@@ -114,7 +114,7 @@ def test_parts_lie_where_the_model_puts_joints_sites_and_geoms(name):
         # limit the model's tendon runs straight from phalanx 1's pulley to the palm exit, through the
         # palm's corner)
         dm = ps.dims
-        reach = g.fab_parts.lug_radius(st) + st.pin_clearance_mm + 1.0
+        reach = g.fab_outline.lug_radius(st) + st.pin_clearance_mm + 1.0
         y_mid = st.channel_half + 0.5
         for y, x_max in (
             (-y_mid, dm.L0 - dm.R[0] - 1.5),
