@@ -8,6 +8,8 @@ import sys
 import pytest
 import typer
 
+import gripperopt
+
 from gripperopt import cli
 
 app, main = cli.app, cli.main
@@ -65,6 +67,7 @@ def test_the_installed_command_prints_no_traceback(tmp_path):
     from importlib.metadata import version
 
     assert r.returncode == 0 and r.stdout.startswith(f"gripperopt {version('gripperopt')} (mujoco "), r.stdout
+    assert r.stdout.splitlines()[1] == gripperopt.native.status(), r.stdout  # which kernels: compiled or Python, why
 
 
 def _commands():

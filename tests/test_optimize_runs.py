@@ -847,7 +847,8 @@ def test_resume_under_other_versions_or_cpu_class_warns_in_one_line(reference, t
     run = tmp_path / "run"
     shutil.copytree(reference, run)
     cfg = tomllib.loads((run / "config.toml").read_text())
-    assert set(cfg["machine"]) >= {"arch", "cpu", "simd", "libc"}, cfg.get("machine")
+    assert set(cfg["machine"]) >= {"arch", "cpu", "simd", "libc", "kernels"}, cfg.get("machine")
+    assert cfg["machine"]["kernels"].startswith("static solve: "), cfg["machine"]  # native.status() as run
     was = cfg[table][key]
     cfg[table][key] = value
     (run / "config.toml").write_text(tomli_w.dumps(cfg))

@@ -17,8 +17,10 @@ from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E
 
 import gripperopt as g  # noqa: E402
 
-FAST = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-SLOW = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# derandomize: the same examples on every run, so that CI's verdict does not depend on a draw (for a wider
+# search, set derandomize=False and max_examples higher locally: a random draw found the newline bug below)
+FAST = settings(max_examples=150, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+SLOW = settings(max_examples=12, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 PAPER = g.paper_task()
 LIMIT = g.STD_LIMIT_N
 

@@ -48,8 +48,13 @@ plain_argument_help()
 def version_text() -> str:
     from ..versions import package_versions
 
+    from ..sim.native import status
+
     v = package_versions()
-    return f"gripperopt {v['gripperopt']} (mujoco {v['mujoco']}, pymoo {v['pymoo']}, Python {sys.version.split()[0]})"
+    return (
+        f"gripperopt {v['gripperopt']} (mujoco {v['mujoco']}, pymoo {v['pymoo']}, Python {sys.version.split()[0]})\n"
+        f"{status()}"
+    )
 
 
 def _show_version(value: bool) -> None:

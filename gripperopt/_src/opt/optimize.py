@@ -37,6 +37,7 @@ from .algorithm_settings import DEFAULT_PRESET, PRESETS, AlgorithmSettings, Sett
 from ..sim.design_space import MODES, design_from_dict, parameters
 from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
 from ..sim.task import Task, load_task, paper_task
+from ..sim.native import status as native_status
 from ..sim.scenes import OBJECT_STARTS
 from .deferred_checks import as_evaluated, pending
 from .problem import PENALTY, PENDING, GripperProblem, free_mask, full_vector
@@ -270,7 +271,8 @@ def config_to_dict(config: RunConfig, *, runner: str) -> dict[str, Any]:
         "generation_meaning": "generation 0 is the random initial population; n_gen batches of pop_size designs",
         "algorithm": config.algorithm.to_dict(preset=PRESETS[config.preset]),
         "versions": package_versions(),
-        "machine": machine_info(),  # the CPU class and libc decide the last bits (docs/model.md)
+        # the CPU class and libc decide the last bits (docs/model.md); which kernels ran, its speed
+        "machine": {**machine_info(), "kernels": native_status()},
     }
     if config.robust.on:  # off: no table, config.toml as without the option
         out["robustness"] = config.robust.table()

@@ -227,9 +227,10 @@ def design_from_dict(
     unknown = sorted(set(data) - names)
     if unknown:
         where = f" with the task '{task.name}'" if task is not None and mode == "variable" else ""
+        k = unknown[0]
+        shown = f"'{k}'" if k.isprintable() else repr(k)  # a name with a newline stays on the line
         raise DesignError(
-            f"design field '{unknown[0]}' is not a parameter of mode '{mode}'{where}; "
-            f"allowed: {', '.join(p.name for p in ps)}"
+            f"design field {shown} is not a parameter of mode '{mode}'{where}; allowed: {', '.join(p.name for p in ps)}"
         )
     values = {}
     for p in ps:
