@@ -194,6 +194,15 @@ def problems(design, task, grasps: Mapping[str, Any], settings: FabSettings | No
     return out
 
 
+def simulated_problems(design, task, *, numerics=None, settings: FabSettings | None = None) -> list[Problem]:
+    """:func:`problems` at the grasps ``task``'s simulation settles in (with ``numerics``; None: the
+    defaults); a build rule the task carries is left out of that evaluation (it is what is asked here)."""
+    from ..sim.evaluate import evaluate
+
+    task = task.without_build()
+    return problems(design, task, evaluate(design, numerics=numerics, task=task).grasps, settings)
+
+
 @dataclasses.dataclass(frozen=True)
 class BuildRule:
     """The run's ask for buildable designs (``[fabrication] buildable = true``) with its
@@ -247,6 +256,7 @@ def rule_from_table(table: Any, *, where: str = "[fabrication]") -> BuildRule | 
 
 __all__ = [
     "rule_from_table",
+    "simulated_problems",
     "BuildRule",
     "CONSTRAINTS",
     "OBJECT_SHRINK",

@@ -331,13 +331,12 @@ def check(
     """Why ``design`` cannot be built as simulated (empty: it can): buildable.problems at the task's
     grasps (simulated unless given) and, with ``cad``, the CAD parts themselves (a part that falls
     apart or collides at rest: build_parts' errors). Writes nothing."""
-    from ..sim.evaluate import grasp as run_grasp
-
     st = settings or FabSettings()
     task = task or paper_task()
     if grasps is None:
-        grasps = {g.name: run_grasp(design, g) for g in task.grasps}
-    found = buildable.problems(design, task, grasps, st)
+        found = buildable.simulated_problems(design, task, settings=st)
+    else:
+        found = buildable.problems(design, task, grasps, st)
     if cad and not buildable.wall_problems(buildable.dims(design), st):  # else build_parts refuses with the first
         try:
             build_parts(design, st)

@@ -52,6 +52,7 @@ from .outline import (
     outline,
     to_world,
 )
+from .buildable import OBJECT_SHRINK, wall_problems  # the rule's walls, and its threshold (the CAD check below)
 from .settings import FabricationError, FabSettings
 
 POSE_SAMPLES = 10  # poses per joint range for the tendon slots
@@ -257,8 +258,6 @@ def _slot_tools(polylines, half: float, box, extend_last: float = 0.0) -> list:
 def check_walls(dm: Dims, st: FabSettings) -> None:
     """Walls under the minimum, lugs that reach the next part and a finger across the symmetry
     plane at rest (buildable.wall_problems): the first as one line."""
-    from .buildable import wall_problems
-
     found = wall_problems(dm, st)
     if found:
         raise FabricationError(found[0].text)
@@ -499,8 +498,6 @@ def assembly(parts: Parts, q=(0.0, 0.0, 0.0)):
 
 # ---------------------------------------------------------------------------------------------
 # the parts against the grasped object
-
-OBJECT_SHRINK = 0.2  # mm: deeper than the model's contact penetration (< 0.2 mm at 2 N, docs/model.md)
 
 
 def object_solid(obj, z_mm: float, shrink: float = OBJECT_SHRINK):

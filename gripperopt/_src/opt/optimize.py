@@ -291,7 +291,7 @@ def config_from_run(run: Path) -> RunConfig:
         seed=d["seed"],
         algorithm=d.get("algorithm"),
         physics=d.get("physics"),
-        task=store.read_task(run),
+        task=store.read_task(run, d),
         robustness=d.get("robustness"),
         fabrication=d.get("fabrication"),
     )

@@ -183,12 +183,15 @@ def write_task(run: Path, task: Task) -> None:
     write_text_atomic(Path(run) / TASK, task.to_toml())
 
 
-def read_task(run: Path) -> Task:
+def read_task(run: Path, config: dict[str, Any] | None = None) -> Task:
     """The run's task: its task.toml, or the paper's for a run written before tasks existed; with
-    the buildable rule of its config.toml's [fabrication] table, if it has one."""
+    the buildable rule of its config.toml's [fabrication] table, if it has one (``config``: the
+    run's config.toml as :func:`read_config` gave it, when the caller has it already)."""
     p = Path(run) / TASK
     task = load_task(p) if p.is_file() else paper_task()
-    table = read_config(run).get("fabrication") if (Path(run) / CONFIG).is_file() else None
+    if config is None and (Path(run) / CONFIG).is_file():
+        config = read_config(run)
+    table = (config or {}).get("fabrication")
     if table is not None:
         from ..fab.buildable import rule_from_table
 
@@ -496,7 +499,7 @@ def open_run(run: str | Path) -> RunInfo:
         mode=mode,
         n_gen=n_gen,
         pop_size=pop,
-        task=read_task(run),
+        task=read_task(run, cfg),
         generations_stored=gens,
         generations_done=st.generations_done if st else 0,
         finished=bool(st and st.finished),

@@ -226,9 +226,7 @@ def _simulate(runs, task, labels, *, render: bool, robustness_samples: int) -> _
     bests, stored, robust, renders, built = {}, {}, {}, {}, {}
     if robustness_samples > 0:
         from ..sim.robustness import Perturbation, robustness
-    from ..fab.buildable import problems
-    from ..fab.settings import FabSettings
-    from ..sim.evaluate import evaluate
+    from ..fab.buildable import simulated_problems
 
     for r in with_pop:
         b = best_member(r.final_population(), r.mode, task=task)
@@ -236,9 +234,9 @@ def _simulate(runs, task, labels, *, render: bool, robustness_samples: int) -> _
         if b is None:
             continue
         stored[id(r)] = best_grasps(r.final_population(), b, task)
-        ev = evaluate(b.design, numerics=run_numerics(r.config.get("physics")), task=task)
-        st = r.task.build.settings if r.task.build is not None else FabSettings()
-        built[id(r)] = [p.text for p in problems(b.design, task, ev.grasps, st)]
+        st = r.task.build.settings if r.task.build is not None else None  # None: the default settings
+        found = simulated_problems(b.design, task, numerics=run_numerics(r.config.get("physics")), settings=st)
+        built[id(r)] = [p.text for p in found]
         if robustness_samples > 0:
             robust[id(r)] = robustness(
                 b.design,

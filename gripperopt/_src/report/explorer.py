@@ -346,13 +346,11 @@ def buildability(pool: Pool, designs: dict[int, Design]) -> dict[str, list]:
     """index -> [can be built as simulated, the first reason it cannot, how many reasons] for every
     feasible design of the pool (fab/buildable.py): a run made with --buildable has it as constraints,
     so its feasible designs can; the others' are simulated again (~7 ms a design)."""
-    from ..fab.buildable import problems
-    from ..fab.settings import FabSettings
-    from ..sim.evaluate import evaluate
+    from ..fab.buildable import simulated_problems
     from ..sim.numerics import run_numerics
 
     out: dict[str, list] = {}
-    task = pool.task.without_build()
+    task = pool.task
     for i, d in designs.items():
         if not pool.feasible[i]:
             continue
@@ -360,8 +358,7 @@ def buildability(pool: Pool, designs: dict[int, Design]) -> dict[str, list]:
         if run.task.build is not None:
             out[str(i)] = [True, "", 0]
             continue
-        ev = evaluate(d, numerics=run_numerics(run.config.get("physics")), task=task)
-        found = problems(d, task, ev.grasps, FabSettings())
+        found = simulated_problems(d, task, numerics=run_numerics(run.config.get("physics")))
         out[str(i)] = [not found, found[0].text if found else "", len(found)]
     return out
 
