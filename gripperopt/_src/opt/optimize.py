@@ -35,10 +35,9 @@ from .algorithm import make_algorithm
 from .checkpoint import CheckpointError, capture, restore
 from .algorithm_settings import DEFAULT_PRESET, PRESETS, AlgorithmSettings, SettingsError, mode_budget
 from ..sim.design_space import MODES, design_from_dict, parameters
-from ..sim.numerics import FORCE_NORMS, RUN_SETTINGS, Numerics, default_config, run_numerics
+from ..sim.numerics import RUN_SETTINGS, Numerics, default_config, physics_option, run_numerics
 from ..sim.task import Task, load_task, paper_task
 from ..sim.native import status as native_status
-from ..sim.scenes import OBJECT_STARTS
 from .deferred_checks import as_evaluated, pending
 from .problem import PENALTY, PENDING, GripperProblem, free_mask, full_vector
 from . import polish
@@ -175,39 +174,25 @@ def make_config(
     )
 
 
-CONTACT_FRICTION_MAX = 2.0  # Coulomb mu of the object's contacts; rubber on rubber is ~1-2
-
-
 def _default_physics() -> dict[str, Any]:
     base = default_config()
     return {k: getattr(base, k) for k in RUN_SETTINGS}
 
 
 def _check_physics(physics: Mapping[str, Any]) -> dict[str, Any]:
-    """The complete [physics] table: the defaults, overridden by ``physics``, checked."""
+    """The complete [physics] table: the defaults, overridden by ``physics``, each checked by its
+    registry entry (numerics.PHYSICS_OPTIONS)."""
     out = _default_physics()
     for k, v in physics.items():
         if k not in out:
             raise ConfigError(f"physics.{k} is not a known setting; allowed: {', '.join(RUN_SETTINGS)}", setting=k)
         out[k] = v
-    if out["force_norm"] not in FORCE_NORMS:
-        raise ConfigError(
-            f"force_norm = {out['force_norm']!r} is not known; allowed: {', '.join(FORCE_NORMS)}", setting="force_norm"
-        )
-    t = out["spring_torque_max"]
-    if isinstance(t, bool) or not isinstance(t, (int, float)) or not t > 0:
-        raise ConfigError(
-            f"spring_torque_max = {t!r} is not allowed; it must be a torque > 0 N·m (inf: no limit)",
-            setting="spring_torque_max",
-        )
-    _check_float("tendon_friction", out["tendon_friction"], 0.0, 1.0)
-    _check_float("contact_friction", out["contact_friction"], 0.0, CONTACT_FRICTION_MAX)
-    if out["object_start"] not in OBJECT_STARTS:
-        raise ConfigError(
-            f"object_start = {out['object_start']!r} is not known; allowed: {', '.join(OBJECT_STARTS)}",
-            setting="object_start",
-        )
-    return {k: (v if k in ("force_norm", "object_start") else float(v)) for k, v in out.items()}
+    for k, v in out.items():
+        try:
+            out[k] = physics_option(k).check(v)
+        except ValueError as e:
+            raise ConfigError(str(e), setting=k) from None
+    return out
 
 
 def _check_int(name, v, lo, also=""):

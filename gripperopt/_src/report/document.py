@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Sequence
 
 from . import figures, tables
-from ..sim.numerics import run_numerics
+from ..sim.numerics import RUN_SETTINGS, physics_option, run_numerics
 from ..sim.presets import PAPER_MEAN_F2_REDUCTION_PCT, PAPER_REPORTED
 from ..opt.selection import rule_text
 from ..sim.shapes import perturbed_sizes, shape_of
@@ -53,19 +53,6 @@ class ReportResult:
     figures: list[Figure]
     notes: list[str]  # every note of the report's Notes section but the warnings
     warnings: list[str] = dataclasses.field(default_factory=list)  # runs made under other versions or machines
-
-
-def _physics_text(key: str, value) -> str:
-    if key == "force_norm":
-        return {
-            "total": "total contact force F0 + FL1 + FL2 + FL3",
-            "euclidean": "Euclidean norm of (F0, FL1, FL2, FL3)",
-        }.get(value, str(value))
-    if key == "spring_torque_max":
-        return "no limit (linear springs)" if value == float("inf") else f"{value:g} N·m"
-    if key == "tendon_friction":
-        return "none" if value == 0 else f"mu = {value:g} (capstan law)"
-    return str(value)
 
 
 def _robust_text(table: dict) -> str:
@@ -118,7 +105,9 @@ def _run_settings(run: Run) -> list[tuple[str, str]]:
         rows += [(f"machine: {k}", str(v)) for k, v in machine.items()]
     physics = c.get("physics", {})
     if isinstance(physics, dict):  # |F|'s definition, spring torque limit, tendon friction
-        rows += [(f"physics: {k}", _physics_text(k, v)) for k, v in physics.items()]
+        rows += [
+            (f"physics: {k}", physics_option(k).words(v) if k in RUN_SETTINGS else str(v)) for k, v in physics.items()
+        ]
     alg = c.get("algorithm")
     if isinstance(alg, dict):  # the GA's settings, as the run ran (store.read_config)
         rows += [(f"algorithm: {k}", str(v)) for k, v in alg.items()]

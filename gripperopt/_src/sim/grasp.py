@@ -36,9 +36,9 @@ import math
 import mujoco
 import numpy as np
 
-from . import linalg, native
+from . import linalg, loading_path, native
 from .builder import GraspModel
-from .numerics import Numerics, contact_force_norm, contact_friction_on, default_config
+from .numerics import Numerics, contact_force_norm, contact_friction_on, default_config, slow_closing
 
 
 @dataclasses.dataclass(frozen=True)
@@ -134,6 +134,9 @@ PINV_RCOND = 1e-10
 # The tension search's Newton step (GraspSimulator._tension_slope): d|F|/dF_A from the linearised
 # equilibrium at F_A (1 + SLOPE_STEP).
 SLOPE_STEP = 1e-2
+# The slow close's convergence check: at half its step control F_A must agree within this (0.5 %,
+# model-conventions.md's bound on the loading schedule).
+CLOSING_AGREE = 5e-3
 
 
 def _steps(duration: float, timestep: float) -> int:
@@ -183,6 +186,11 @@ class GraspSimulator:
         self._dt = float(self.m.opt.timestep)
         self._friction = self.num.tendon_friction > 0.0
         self._contact_friction = contact_friction_on(self.num)
+        self._slow = slow_closing(self.num)
+        self._object_dof = int(gm.object_dof)
+        # the static solve's finite-difference step: the slow close's is finer (its contacts carry
+        # from 0 N up, where 1e-7 crosses a contact's onset; docs/model.md, "The loading path")
+        self._fd_eps = self.num.closing_fd_eps if self._slow else self.num.fd_eps
         # Directions of the static solve's finite differences, (nv, k): every coordinate, or,
         # with the fingers coupled as mirror images, each joint pair moved together and the
         # object (4 instead of 7 forward passes per Jacobian; the coupled fingers never leave
@@ -240,6 +248,8 @@ class GraspSimulator:
         self._best: _State | None = None  # the settled state closest to F_C so far (solve)
         self._F_A = 0.0
         self._J_pinv = None
+        if self._slow:  # the slow close's object damping (numerics.closing_object_damping)
+            self.m.dof_damping[self._object_dof] = self.num.closing_object_damping
         self._jp_c[:] = 0.0
         self._native_have.value = 0
         self._native_forwards.value = 0
@@ -253,6 +263,8 @@ class GraspSimulator:
         """Applies the actuator tension F_A; with tendon friction, each segment's tension from the
         path at the current positions (computed here if the caller has not)."""
         self._F_A = F_A
+        if self._slow:
+            self.d.qfrc_applied[self._object_dof] = -loading_path.HOLD_DOWN
         if self._friction:
             mujoco.mj_fwdPosition(self.m, self.d)
             self.d.ctrl[self.gm.actuators] = self.segment_tensions(F_A)
@@ -365,7 +377,7 @@ class GraspSimulator:
             self._basis_c.shape[1],
             int(num.static_max_iter),
             float(num.static_tol),
-            float(num.fd_eps),
+            float(self._fd_eps),
             PINV_RCOND,
             jp,
             ctypes.byref(have),
@@ -412,7 +424,7 @@ class GraspSimulator:
                 break
             if not have_J:
                 for k in range(basis.shape[1]):
-                    J[:, k] = (self.residual(q + num.fd_eps * basis[:, k]) - r) / num.fd_eps
+                    J[:, k] = (self.residual(q + self._fd_eps * basis[:, k]) - r) / self._fd_eps
                 # the least-squares (minimum-norm) step of lstsq(J, r, rcond=PINV_RCOND), kept as
                 # the operator basis @ pinv(J) so that chord steps cost a matrix-vector product
                 J_pinv = linalg.matmul_rows(basis_rows, linalg.pinv_rows(J.tolist(), PINV_RCOND))
@@ -467,6 +479,12 @@ class GraspSimulator:
             self._restore(st)
         slope = (up.norm - st.norm) / dF
         return slope if math.isfinite(slope) else None
+
+    def _note_best(self, st: _State) -> None:
+        """Keeps ``st`` if it is the settled state closest to F_C so far (a failure reports it)."""
+        best = self._best
+        if best is None or abs(st.norm - self.num.force_target) < abs(best.norm - self.num.force_target):
+            self._best = st
 
     def _search_value(self, st: _State) -> float:
         """The function whose root the tension search finds, N: |F| - F_C in contact, and below
@@ -575,6 +593,11 @@ class GraspSimulator:
         self._settle_chunk = _steps(self.num.settle_check_time, dt)
         self._settle_limit = _steps(self.num.settle_max_time, dt)
         self._stays_put_steps = _steps(self.num.stays_put_time, dt)
+        self._short_settle_steps = _steps(loading_path.SHORT_SETTLE, dt)
+
+    def _forward(self) -> None:
+        mujoco.mj_forward(self.m, self.d)
+        self.forwards += 1
 
     # -- the protocol ------------------------------------------------------------------------
     def solve(self, *, defer_unique: bool = False) -> GraspResult:
@@ -589,6 +612,8 @@ class GraspSimulator:
         target, tol = num.force_target, num.force_tol
         spread = force_spread = math.nan
         try:
+            if self._slow:
+                return self._solve_slow(defer_unique=defer_unique)
             found = self._search(num.tension_start)
             if num.check_unique and defer_unique and not self._contact_friction:
                 # d is at the answer (its static solution, forwarded): what the check starts from
@@ -637,6 +662,49 @@ class GraspSimulator:
                 path_force_spread=force_spread,
             )
 
+    def _solve_slow(self, *, defer_unique: bool) -> GraspResult:
+        """The slow close (loading_path.py) and, with check_unique, its convergence check: the close
+        again at half the step control must give F_A within CLOSING_AGREE and the same outcome.
+        Raises _Failure (solve() reports it)."""
+        num = self.num
+        found = loading_path.slow_search(self, dq_max=num.closing_dq)
+        if num.check_unique and defer_unique:
+            deferred = DeferredCheck(
+                F_A=found.F_A,
+                qpos=tuple(found.qpos.tolist()),
+                forces=tuple(found.forces.tolist()),
+                norm=found.norm,
+                penetration=found.penetration,
+                state=(),
+            )
+            return dataclasses.replace(self._result(found, feasible=True, reason="", violation=0.0), deferred=deferred)
+        if num.check_unique:
+            reason = self._closing_converged(found)
+            if reason:
+                raise _Failure(reason)
+        self._restore(found)
+        return self._result(found, feasible=True, reason="", violation=0.0)
+
+    def _closing_converged(self, found: _State) -> str:
+        """The slow close again at half the step control; '' where it gives the same answer."""
+        best = self._best
+        half = 0.5 * self.num.closing_dq
+        try:
+            other = loading_path.slow_search(self, dq_max=half)
+        except _Failure as e:
+            return f"{NOT_UNIQUE} outcome of the slow close: F_A = {found.F_A:.4g} N, but at half its step {e.reason}"
+        finally:
+            self._best = best
+        tol = 10 * self.num.force_tol
+        df = float(np.max(np.abs(other.forces - found.forces)))
+        if abs(other.F_A - found.F_A) > CLOSING_AGREE * found.F_A or df > tol:
+            return (
+                f"{NOT_UNIQUE} answer of the slow close (not converged in its step): F_A = {found.F_A:.4g} N "
+                f"at {self.num.closing_dq:g} rad a step, {other.F_A:.4g} N at {half:g} rad "
+                f"(forces {df:.3g} N apart)"
+            )
+        return ""
+
     def check_deferred(self, result: GraspResult) -> GraspResult:
         """Runs the uniqueness check that ``solve(defer_unique=True)`` put off, on this
         simulator's scene loaded with the same design; returns the result ``solve()`` gives at
@@ -646,6 +714,8 @@ class GraspSimulator:
             return result
         self.steps = 0
         self.forwards = 0
+        if self._slow:
+            return self._check_deferred_slow(result, dc)
         mujoco.mj_setState(self.m, self.d, np.asarray(dc.state, dtype=float), _INTEGRATION)
         self._F_A = dc.F_A
         found = _State(
@@ -669,6 +739,31 @@ class GraspSimulator:
                 deferred=None,
             )
         self._restore(found)
+        return dataclasses.replace(
+            result, steps=result.steps + self.steps, forwards=result.forwards + self.forwards, deferred=None
+        )
+
+    def _check_deferred_slow(self, result: GraspResult, dc: DeferredCheck) -> GraspResult:
+        """check_deferred for the slow close: its convergence check, from the open hand."""
+        found = _State(
+            F_A=dc.F_A, qpos=np.array(dc.qpos), forces=np.array(dc.forces), norm=dc.norm, penetration=dc.penetration
+        )
+        self._best = found
+        try:
+            reason = self._closing_converged(found)
+        except _Failure as e:
+            reason = e.reason
+        self._restore(found)
+        if reason:
+            return dataclasses.replace(
+                result,
+                feasible=False,
+                reason=reason,
+                violation=float(max(abs(self.num.force_target - dc.norm), self.num.force_tol)),
+                steps=result.steps + self.steps,
+                forwards=result.forwards + self.forwards,
+                deferred=None,
+            )
         return dataclasses.replace(
             result, steps=result.steps + self.steps, forwards=result.forwards + self.forwards, deferred=None
         )

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,6 +61,17 @@ class Numerics:
     # allows) or "pinch" (between the pads, clear of the palm; held only with contact friction).
     object_start: str = "palm"
     friction_noslip_iterations: int = 0  # MuJoCo's NoSlip post-processing sweeps (0: off)
+    # How the tension reaches F_A (docs/model.md, "The loading path"): "fast", the protocol of every
+    # run so far (a first tension of tension_start at once, then jumps between settled states); "slow",
+    # the quasi-static loading path from the open hand (loading_path.py; model-conventions.md's
+    # definition since 2026-12-23), opt-in until it is fast and converged on every grasp (docs/model.md).
+    closing: str = "fast"
+    closing_start: float = 0.05  # N, the slow close's first tension (from the open hand)
+    closing_dq: float = 0.02  # rad, the most a finger joint moves in one step of the slow close
+    closing_fd_eps: float = 1e-8  # rad / m, the static solve's finite-difference step in the slow close
+    # N·s/m on the object's slide in the slow close, whose dynamics only finds the next state: an object
+    # held down by loading_path.HOLD_DOWN then slides to its support at 2 cm/s, not 20 um/s
+    closing_object_damping: float = 5.0
     force_target: float = 2.0  # N, F_C
     force_tol: float = 2e-3  # N, eps: ||F| - F_C| < force_tol (0.1 % of F_C)
     tension_start: float = 8.0  # N, first tension tried
@@ -68,8 +79,16 @@ class Numerics:
     search_max_iter: int = 30
     check_unique: bool = True  # re-settle from the rest pose at the answer
 
+    def __post_init__(self) -> None:
+        if self.closing not in CLOSINGS:
+            raise ValueError(f"closing = {self.closing!r} is not known; allowed: {', '.join(CLOSINGS)}")
+
 
 FORCE_NORMS = ("total", "euclidean")
+CLOSINGS = ("fast", "slow")
+# Where a pinch grasp's object starts (scenes.py places it): on the palm or between the pads.
+OBJECT_STARTS = ("palm", "pinch")
+CONTACT_FRICTION_MAX = 2.0  # Coulomb mu of the object's contacts; rubber on rubber is ~1-2
 
 
 def contact_force_norm(forces, kind: str) -> float:
@@ -81,8 +100,78 @@ def contact_force_norm(forces, kind: str) -> float:
     raise ValueError(f"force_norm = '{kind}' is not known; allowed: {', '.join(FORCE_NORMS)}")
 
 
+@dataclasses.dataclass(frozen=True)
+class PhysicsOption:
+    """One physics setting a run may choose (a [physics] key): its Numerics field, what is allowed
+    (``choices``, or a number in [low, high], ``low`` itself excluded where ``low_open``), and the
+    report's words for a value. The run-file check, the numerics and the report read it here."""
+
+    name: str
+    choices: tuple[str, ...] = ()
+    low: float = 0.0
+    high: float = math.inf
+    low_open: bool = False
+    rule: str = ""  # what is allowed, where the range's own words are not enough
+    words: Callable[[Any], str] = str
+
+    def check(self, value: Any) -> Any:
+        """``value`` as a run stores it (a float for a number); ValueError with one line otherwise."""
+        if self.choices:
+            if not isinstance(value, str) or value not in self.choices:
+                raise ValueError(f"{self.name} = {value!r} is not known; allowed: {', '.join(self.choices)}")
+            return value
+        number = not isinstance(value, bool) and isinstance(value, (int, float))
+        if not (number and (value > self.low if self.low_open else value >= self.low) and value <= self.high):
+            rule = self.rule or f"a number in [{self.low:g}, {self.high:g}]"
+            raise ValueError(f"{self.name} = {value!r} is not allowed; it must be {rule}")
+        return float(value)
+
+
+def _words(table: Mapping[Any, str]) -> Callable[[Any], str]:
+    return lambda v: table.get(v, str(v))
+
+
+PHYSICS_OPTIONS: tuple[PhysicsOption, ...] = (
+    PhysicsOption(
+        "force_norm",
+        choices=FORCE_NORMS,
+        words=_words(
+            {"total": "total contact force F0 + FL1 + FL2 + FL3", "euclidean": "Euclidean norm of (F0, FL1, FL2, FL3)"}
+        ),
+    ),
+    PhysicsOption(
+        "spring_torque_max",
+        low=0.0,
+        low_open=True,
+        rule="a torque > 0 N·m (inf: no limit)",
+        words=lambda v: "no limit (linear springs)" if v == math.inf else f"{v:g} N·m",
+    ),
+    PhysicsOption(
+        "tendon_friction", low=0.0, high=1.0, words=lambda v: "none" if v == 0 else f"mu = {v:g} (capstan law)"
+    ),
+    PhysicsOption("contact_friction", low=0.0, high=CONTACT_FRICTION_MAX),
+    PhysicsOption("object_start", choices=OBJECT_STARTS),
+    PhysicsOption(
+        "closing",
+        choices=CLOSINGS,
+        words=_words(
+            {
+                "fast": "fast (a first tension of 8 N at once, then jumps between settled states)",
+                "slow": "slow (the quasi-static loading path from the open hand)",
+            }
+        ),
+    ),
+)
 # The settings a run may choose (its [physics] table); everything else is the project's numerics.
-RUN_SETTINGS = ("force_norm", "spring_torque_max", "tendon_friction", "contact_friction", "object_start")
+RUN_SETTINGS = tuple(o.name for o in PHYSICS_OPTIONS)
+
+
+def physics_option(name: str) -> PhysicsOption:
+    """The registry entry of a [physics] key; KeyError naming the allowed ones."""
+    for o in PHYSICS_OPTIONS:
+        if o.name == name:
+            return o
+    raise KeyError(f"physics.{name} is not a known setting; allowed: {', '.join(RUN_SETTINGS)}")
 
 
 def run_numerics(physics: Mapping[str, Any] | None) -> Numerics:
@@ -98,8 +187,15 @@ def saturating_springs(num: Numerics) -> bool:
     return math.isfinite(num.spring_torque_max)
 
 
-def default_config() -> Numerics:
-    return Numerics()
+def slow_closing(num: Numerics) -> bool:
+    """True where the tension follows the quasi-static loading path (frictionless contacts; with
+    contact friction the search is its own staircase from below, loading_path.py's docstring)."""
+    return num.closing == "slow" and not contact_friction_on(num)
+
+
+def default_config(**changes: Any) -> Numerics:
+    """The project's numerics, with any field changed by name (``default_config(closing="fast")``)."""
+    return dataclasses.replace(Numerics(), **changes) if changes else Numerics()
 
 
 def tight_config(base: Numerics | None = None) -> Numerics:

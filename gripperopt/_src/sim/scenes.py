@@ -13,6 +13,7 @@ import numpy as np
 
 from .design_space import PAPER_OBJECT_SETS, DesignError
 from .geometry import FingerLayout, phalanx_corners
+from .numerics import OBJECT_STARTS
 from .shapes import shape_of
 
 
@@ -89,7 +90,6 @@ def object_gaps(
 
 # Where a pinch grasp's object starts (Numerics.object_start): "palm", as low as the open hand allows
 # (the default, model-conventions.md); "pinch", between the pads, clear of the palm (pinch_height).
-OBJECT_STARTS = ("palm", "pinch")
 PINCH_PALM_CLEARANCE = 1e-3  # m: with the pinch start, the object's bottom at least this far above the palm
 
 

@@ -1,0 +1,154 @@
+"""The reference for the slow close: a staircase of tensions, each settled from the last state.
+
+`python benchmarks/loading_path_reference.py [--ratios 1.004 1.002] [--random N] [--out FILE]`
+
+For each design and object: tensions F_k = F_0 r^k from F_0 = 0.05 N (the slow close's first
+tension), each reached by ``GraspSimulator.equilibrium_at`` (the dynamics from the last settled
+state, then the static solve) until |F| >= F_C; the reference F_A is the linear interpolation
+between the last state below and the first above. It shares no code with loading_path.py beyond
+the settled state itself. A grasp's staircase is *converged* where the two ratios agree (F_A
+within 0.5 %, or the same failure); the slow close must agree with the finer one there.
+Designs: the paper's four presets, the 100 shipped feasible designs and N random designs of each
+mode (seeded). Writes one JSON row per grasp (``--out``) and prints the counts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import gripperopt
+from gripperopt._src.sim import evaluate as _evaluate
+from gripperopt._src.sim import loading_path
+from gripperopt._src.sim.grasp import _Failure
+
+F0 = 0.05  # N
+REST_SETTLES = 32
+AGREE = 5e-3
+
+
+def staircase(design: gripperopt.Design, obj: str, ratio: float, num: gripperopt.Numerics) -> dict:
+    """The staircase's first crossing of F_C (F_A, N; NaN and the reason where it fails).
+
+    Each level: the tension raised by ``ratio`` on the last state as it is, the dynamics until every
+    velocity is below settle_qvel / 100 (up to REST_SETTLES x settle_max_time), an object that touches
+    nothing lowered onto its support (the slow close's hold-down, ``loading_path._drop``), and the
+    static solve from there; where it does not converge the dynamic rest state is kept."""
+    scene, n2 = _evaluate._scene(obj, num)
+    sim = scene.simulator(design, n2)
+    sim.steps = sim.forwards = 0
+    sim.reset()
+    target = n2.force_target
+    F = F0
+    prev = None
+    try:
+        while F <= n2.tension_max:
+            for _ in range(REST_SETTLES):
+                if sim.settle(F, n2.settle_qvel / 100):
+                    break
+            else:
+                raise _Failure(f"no rest at F_A = {F:.4g} N")
+            q = sim.d.qpos.copy()
+            if not _solved_here(sim):
+                sim.d.qpos[:] = q
+            sim.d.qvel[:] = 0.0
+            sim._forward()
+            st = sim.measure(F)
+            if st.norm >= target:
+                if prev is None:
+                    return {"F_A": F, "reason": "above the target at the first tension", "steps": sim.steps}
+                Fa = prev.F_A + (F - prev.F_A) * (target - prev.norm) / (st.norm - prev.norm)
+                return {"F_A": Fa, "reason": "", "steps": sim.steps}
+            prev = st
+            F *= ratio
+    except _Failure as e:
+        return {"F_A": math.nan, "reason": e.reason, "steps": sim.steps}
+    return {"F_A": math.nan, "reason": f"|F| never reaches {target:g} N", "steps": sim.steps}
+
+
+def _solved_here(sim) -> bool:
+    sim.d.qvel[:] = 0.0
+    sim._forward()
+    if not loading_path._touches(sim):
+        loading_path._drop(sim)
+    return sim.static_solve()
+
+
+def designs(n_random: int) -> list[tuple[str, gripperopt.Design]]:
+    out = [(name, gripperopt.preset(name)) for name in gripperopt.preset_names()]
+    out += [(f"shipped-{i}", d) for i, d in enumerate(gripperopt.feasible_designs())]
+    for mode, seed in (("fixed", 3301), ("variable", 3302)):
+        out += [(f"{mode}-{seed}-{i}", d) for i, d in enumerate(gripperopt.random_designs(n_random, mode, seed=seed))]
+    return out
+
+
+def _row(args: tuple[str, dict, str, tuple[float, ...]]) -> dict:
+    key, ddict, obj, ratios = args
+    d = gripperopt.design_from_dict(ddict)
+    base = gripperopt.default_config(closing="slow")
+    row: dict = {"key": key, "object": obj}
+    t = time.perf_counter()
+    for r in ratios:
+        row[f"stair_{r:g}"] = staircase(d, obj, r, base)
+    row["stair_s"] = time.perf_counter() - t
+    for closing in ("slow", "fast"):
+        t = time.perf_counter()
+        g = gripperopt.grasp(d, obj, numerics=gripperopt.default_config(closing=closing))
+        row[closing] = {
+            "F_A": g.F_A if g.feasible else math.nan,
+            "reason": g.reason,
+            "steps": g.steps,
+            "forwards": g.forwards,
+            "s": time.perf_counter() - t,
+        }
+    return row
+
+
+def agree(a: float, b: float) -> bool:
+    if math.isnan(a) or math.isnan(b):
+        return math.isnan(a) and math.isnan(b)
+    return abs(a - b) <= AGREE * max(a, b)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--ratios", type=float, nargs=2, default=(1.004, 1.002))
+    ap.add_argument("--random", type=int, default=100, help="random designs of each mode")
+    ap.add_argument("--only", type=int, default=None, help="the first N designs of the list")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", default=None)
+    a = ap.parse_args(argv)
+    ratios = tuple(a.ratios)
+    ds = designs(a.random)[: a.only]
+    jobs = [(k, d.to_dict(), obj, ratios) for k, d in ds for obj in ("box", "cylinder")]
+    rows = []
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(a.workers) as ex:
+        for i, row in enumerate(ex.map(_row, jobs, chunksize=2)):
+            rows.append(row)
+            if (i + 1) % 20 == 0:
+                print(f"{i + 1}/{len(jobs)} grasps, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+    coarse, fine = (f"stair_{r:g}" for r in ratios)
+    conv = [r for r in rows if agree(r[coarse]["F_A"], r[fine]["F_A"])]
+    slow_ok = [r for r in conv if agree(r["slow"]["F_A"], r[fine]["F_A"])]
+    fast_ok = [r for r in conv if agree(r["fast"]["F_A"], r[fine]["F_A"])]
+    print(f"{len(rows)} grasps; staircase converged ({coarse} vs {fine}) on {len(conv)}")
+    print(f"slow close agrees with the converged staircase on {len(slow_ok)} of {len(conv)}")
+    print(f"fast close agrees with the converged staircase on {len(fast_ok)} of {len(conv)}")
+    for k in ("slow", "fast"):
+        st = sorted(r[k]["steps"] for r in rows)
+        fw = sorted(r[k]["forwards"] for r in rows)
+        ms = sorted(r[k]["s"] * 1e3 for r in rows)
+        print(f"{k}: median steps {st[len(st) // 2]}, forwards {fw[len(fw) // 2]}, {ms[len(ms) // 2]:.1f} ms per grasp")
+    if a.out:
+        with open(a.out, "w") as f:
+            json.dump(rows, f, indent=1, default=lambda v: None)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,271 @@
+"""The slow close: F_A on the quasi-static loading path (docs/model.md, "The loading path").
+
+The tension rises monotonically from (nearly) the open hand, and each state is the stable
+equilibrium reached continuously from the one before; no tension is ever started from a state
+above the target or from the open hand once the hand has left it.
+
+- **A step** from the last state ``lo`` to a higher tension is first a static solve from the
+  branch's secant predictor (no dynamics); where that does not land near ``lo``, a short settle of
+  the dynamics from ``lo`` and the static solve. It is *continuous* when no finger joint moved more
+  than ``dq_max`` (FREE_DQ x that while no phalanx touches the object and the object has not
+  moved) and the object not more than DZ_MAX.
+- **A step that is not continuous** is retried from ``lo`` at half the tension step; where the step
+  is already below STEP_MIN (relative) the jump is the path's own (a fold of the equilibrium
+  branch, a contact that opens, a finger that collapses, an ejection): the dynamics runs from
+  ``lo`` until the hand is at rest again (a snap), and the path goes on from there.
+- **The target:** once a state above F_C is found, it is bracketed and refined (Illinois), every
+  trial again from the last state below it. The answer is the first state within ``force_tol``.
+  A snap from below to above F_C is a snap-through: no settled state has |F| = F_C.
+
+Two things make the quasi-static limit well posed in a model without gravity or friction
+(docs/model.md): the object is held down by HOLD_DOWN (0.1 mN, 0.05 % of its weight), so that it
+rests on whatever supports it instead of floating in neutral equilibrium, and lowered onto that
+support where it touches nothing (``_drop``: a free object has no stiffness along z for Newton).
+The static solve's finite-difference step is ``closing_fd_eps`` (1e-8), below the depth of a
+contact that carries that hold-down; where Newton still stalls at a constraint's onset (a kink),
+a state whose net generalized force is within KINK_TOL is at rest.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Callable
+
+import mujoco
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover - types only
+    from .grasp import GraspSimulator, _State
+
+# The tension step, relative to the last tension: at most STEP_MAX (the tension doubles at most),
+# and a jump that persists at STEP_MIN is a snap of the path itself.
+STEP_MAX = 1.0
+STEP_MIN = 1e-4
+FREE_DQ = 5.0  # the hand alone (no phalanx touches the object) may move FREE_DQ x dq_max a step
+DZ_MAX = 0.5e-3  # m: the most the object may move in one continuous step (~ dq_max x 25 mm)
+HOLD_DOWN = 1e-4  # N, on the object along -z (the slow close only)
+DROP_ITER = 50  # conservative-advancement moves of _drop
+DROP_TOL = 1e-8  # m: resting
+DROP_REACH = 0.05  # m: no part of the hand within this below the object: it is left where it is
+# N·m (N for the object): a static solve stalled at a constraint's onset with every net generalized
+# force within this is at rest. 1e-5 N·m over a 20 mm phalanx is 5e-4 N, a quarter of force_tol;
+# 1e-5 N on the object is a tenth of its hold-down.
+KINK_TOL = 1e-5
+LEVELS_MAX = 600  # steps (trials) per close; the close gives up beyond
+# A step's dynamics, where the static solve alone does not continue the branch: a continuous step
+# settles in a few checks; one still moving after SHORT_SETTLE s has begun a snap.
+SHORT_SETTLE = 0.2  # s
+# A snap's dynamics: settle_max_time at a time, each at a 10x finer rest than the last (down to
+# 1/1000 of settle_qvel), at most SNAP_SETTLES times; a finger whose spring is (nearly) zero folds
+# over the object at the speed its damping allows, ~25 s at 0.05 N.
+SNAP_SETTLES = 32
+
+
+def _moved(a: "_State", b: "_State", fq: np.ndarray, zq: int) -> tuple[float, float]:
+    """The largest finger-joint change (rad) and the object's change (m) from ``a`` to ``b``."""
+    return float(np.max(np.abs(b.qpos[fq] - a.qpos[fq]))), abs(float(b.qpos[zq] - a.qpos[zq]))
+
+
+def _step_ratio(a: "_State", b: "_State", fq: np.ndarray, zq: int, dq_max: float) -> float:
+    """How large the step from ``a`` to ``b`` is against its limits (<= 1: continuous): the finger
+    joints against ``dq_max`` (FREE_DQ x that where no phalanx touches the object in either state
+    and it has not moved: the hand alone), the object against DZ_MAX."""
+    dq, dz = _moved(a, b, fq, zq)
+    free = dz == 0.0 and not np.any(a.forces[1:]) and not np.any(b.forces[1:])
+    return max(dq / (dq_max * (FREE_DQ if free else 1.0)), dz / DZ_MAX)
+
+
+def _drop(sim: "GraspSimulator") -> None:
+    """Lowers the object, at rest and touching nothing, onto the first part of the hand below it
+    (where HOLD_DOWN would take it, which the static solve cannot: a free object has no stiffness
+    along z). Conservative advancement: each move is the distance to the nearest part, so nothing
+    is passed through; ``d`` is left forwarded."""
+    m, d = sim.m, sim.d
+    obj = sim._object_geom
+    zq = int(sim.gm.object_qadr)
+    pairs = {int(b) for a, b in zip(m.pair_geom1, m.pair_geom2) if a == obj}
+    pairs |= {int(a) for a, b in zip(m.pair_geom1, m.pair_geom2) if b == obj}
+    parts = sorted(pairs) or [
+        g
+        for g in range(m.ngeom)
+        if g != obj and (m.geom_contype[g] & m.geom_conaffinity[obj] or m.geom_contype[obj] & m.geom_conaffinity[g])
+    ]
+    for _ in range(DROP_ITER):
+        sim._forward()
+        gap = min(float(mujoco.mj_geomDistance(m, d, obj, g, DROP_REACH, None)) for g in parts)
+        if gap <= DROP_TOL or gap >= DROP_REACH:  # resting (or nothing below within reach)
+            return
+        d.qpos[zq] -= gap
+    sim._forward()
+
+
+def _touches(sim: "GraspSimulator") -> bool:
+    """True if a constraint row of the current contacts involves the object."""
+    d = sim.d
+    n = d.ncon
+    if not n:
+        return False
+    obj = sim._object_geom
+    geom = d.contact.geom[:n]
+    adr = d.contact.efc_address[:n]
+    return bool(np.any(((geom[:, 0] == obj) | (geom[:, 1] == obj)) & (adr >= 0)))
+
+
+def _solved(sim: "GraspSimulator", F: float) -> "_State | None":
+    """The static solve from where ``d`` is (the object first lowered onto its support where it
+    touches nothing); its state where it converged, or where it stalled at a constraint's onset (a
+    contact or a limit that starts to carry load is a kink Newton does not cross) with the net
+    generalized force within KINK_TOL. None otherwise."""
+    sim.d.qvel[:] = 0.0
+    sim._forward()
+    if not _touches(sim):
+        _drop(sim)
+    if sim.static_solve():
+        return sim.measure(F)
+    r = sim.residual(sim.d.qpos.copy())
+    zd = sim._object_dof
+    r_obj = abs(float(r[zd]))
+    r[zd] = 0.0
+    if float(np.max(np.abs(r))) <= KINK_TOL and r_obj <= HOLD_DOWN:
+        return sim.measure(F)
+    return None
+
+
+def _trial(
+    sim: "GraspSimulator", lo: "_State", F: float, near: "Callable[[_State], bool]", guess: np.ndarray | None
+) -> "_State | None":
+    """One step of the close from ``lo`` to the tension ``F``: the static solve from ``guess`` (the
+    branch's secant predictor; lo where None), no dynamics, where it lands ``near`` lo; else a
+    short settle from ``lo`` (SHORT_SETTLE s) and the static solve. None where the hand is still
+    moving after the short settle, or has no equilibrium near where it stopped (a snap has begun)."""
+    sim._restore(lo)
+    sim._set_tension(F)
+    if guess is not None:
+        sim.d.qpos[:] = guess
+    st = _solved(sim, F)
+    if st is not None and near(st):
+        return st
+    sim._restore(lo)
+    limit = sim._settle_limit
+    sim._settle_limit = sim._short_settle_steps
+    try:
+        settled = sim.settle(F)
+    finally:
+        sim._settle_limit = limit
+    if not settled:
+        return None
+    return _solved(sim, F)
+
+
+def _snap(sim: "GraspSimulator", lo: "_State", F: float) -> "_State":
+    """Where the branch ends: the dynamics from ``lo`` at ``F`` until the hand is at rest again
+    (settle_max_time at a time, at most SNAP_SETTLES times, each followed by the static solve).
+    Raises _Failure (an ejection is raised by the dynamics itself)."""
+    from .grasp import _Failure
+
+    sim._restore(lo)
+    for k in range(SNAP_SETTLES):
+        sim.settle(F, sim.num.settle_qvel / 10 ** min(k, 3))
+        q, v = sim.d.qpos.copy(), sim.d.qvel.copy()
+        st = _solved(sim, F)
+        if st is not None:
+            return st
+        sim.d.qpos[:] = q  # go on moving from where the dynamics was
+        sim.d.qvel[:] = v
+    raise _Failure(f"no settled state at F_A = {F:.4g} N on the loading path (the grasp keeps moving)")
+
+
+def slow_search(sim: "GraspSimulator", *, dq_max: float) -> "_State":
+    """The slow close of ``sim``'s design and object: the first state on the loading path within
+    ``force_tol`` of F_C. Raises grasp._Failure with the reason where the path never gets there."""
+    from .grasp import _Failure
+
+    num = sim.num
+    target, tol = num.force_target, num.force_tol
+    fq = sim.gm.finger_qadr.ravel()
+    zq = int(sim.gm.object_qadr)
+    sim.reset()
+    sim._set_tension(0.0)
+    lo = _snap(sim, sim.measure(0.0), num.closing_start)  # a finger softer than its tendon falls at once
+    sim._note_best(lo)
+    glo = sim._search_value(lo)
+    if abs(glo) < tol:
+        return lo
+    if glo > 0:
+        raise _Failure(f"|F| = {lo.norm:.3g} N > {target:g} N already at the close's first tension {lo.F_A:.3g} N")
+    prev: "_State | None" = None
+    gprev = 0.0
+    hi: "_State | None" = None
+    ghi = 0.0
+    side = ""  # Illinois: which end moved last
+    h = STEP_MAX
+    smooth = False  # prev -> lo was a continuous step (the secant predictor applies)
+    for _ in range(LEVELS_MAX):
+        F_lo = lo.F_A
+        F_cap = F_lo * (1.0 + h)
+        if hi is not None:  # refine inside the bracket (lo, hi), never beyond lo's continuous step
+            F = min((F_lo * ghi - hi.F_A * glo) / (ghi - glo), F_cap)
+        else:
+            F = F_cap
+            if prev is not None and glo > gprev and lo.norm > 0.0:  # the secant's crossing, +2 %
+                F_cross = F_lo + (F_lo - prev.F_A) * (-glo) / (glo - gprev)
+                if F_cross > F_lo:
+                    F = min(F, F_lo + 1.02 * (F_cross - F_lo))
+            if F > num.tension_max:
+                if F_lo >= num.tension_max:
+                    raise _Failure(f"|F| never reaches {target:g} N: {lo.norm:.3g} N at F_A = {F_lo:.4g} N")
+                F = num.tension_max
+        small = F - F_lo <= STEP_MIN * F_lo
+        guess = None
+        if prev is not None and smooth and F_lo > prev.F_A:
+            guess = lo.qpos + (lo.qpos - prev.qpos) * ((F - F_lo) / (F_lo - prev.F_A))
+            guess[zq] = lo.qpos[zq]  # the fingers only: the object moves where they push it
+        base = lo
+        st = _trial(sim, lo, F, lambda s: _step_ratio(base, s, fq, zq, dq_max) <= 1.0, guess)
+        ratio = math.inf if st is None else _step_ratio(lo, st, fq, zq, dq_max)
+        continuous = ratio <= 1.0
+        if not continuous:
+            if not small:
+                h = max(0.5 * (F - F_lo) / F_lo, 0.5 * STEP_MIN)
+                continue
+            st = _snap(sim, lo, F)  # the path's own jump (raises on an ejection, a hand that never stops)
+        assert st is not None
+        sim._note_best(st)
+        g = sim._search_value(st)
+        if abs(g) < tol:
+            return st
+        if g < 0:
+            prev, gprev = lo, glo
+            lo, glo = st, g
+            if side == "lo" and hi is not None:
+                ghi *= 0.5
+            side = "lo"
+            smooth = continuous
+            if continuous:  # the next step aims at half the limit
+                grow = 2.0 if ratio <= 0.25 else max(0.5, min(2.0, 0.5 / ratio))
+                h = min(STEP_MAX, max(STEP_MIN, h * grow))
+            else:
+                h = STEP_MIN * 4.0
+            if hi is not None and hi.F_A <= lo.F_A:  # pragma: no cover - a snap below lands past hi
+                hi = None
+        else:
+            if not continuous:
+                raise _Failure(
+                    f"|F| jumps from {lo.norm:.3g} to {st.norm:.3g} N at F_A = {F:.4g} N "
+                    f"(snap-through on the loading path): no settled state has |F| = {target:g} N"
+                )
+            hi, ghi = st, g
+            if side == "hi":
+                glo *= 0.5
+            side = "hi"
+            if hi.F_A - lo.F_A <= 1e-9 * hi.F_A:
+                raise _Failure(
+                    f"|F| jumps from {lo.norm:.3g} to {hi.norm:.3g} N at F_A = {hi.F_A:.4g} N "
+                    f"(snap-through on the loading path): no settled state has |F| = {target:g} N"
+                )
+    raise _Failure(f"the slow close did not reach |F| = {target:g} N in {LEVELS_MAX} settled states")
+
+
+def converged_within(a: "_State", b: "_State", *, rel: float) -> bool:
+    """True if two closes' answers agree: F_A within ``rel`` (relative)."""
+    return abs(a.F_A - b.F_A) <= rel * max(abs(a.F_A), abs(b.F_A)) and math.isfinite(a.F_A)

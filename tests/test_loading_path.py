@@ -1,0 +1,107 @@
+"""The closing speed (issue 33): ``closing = "slow"``, the quasi-static loading path, against a
+staircase computed here apart from loading_path.py; ``closing = "fast"`` the default, unchanged."""
+
+import dataclasses
+import math
+
+import pytest
+
+import gripperopt
+from gripperopt._src.opt.optimize import ConfigError, make_config
+
+FA_TOL = 5e-3  # relative: model-conventions.md's bound on the loading schedule (0.5 %)
+STAIR_RATIO = 1.004  # x per level
+STAIR_F0 = 0.05  # N
+
+
+def staircase_F_A(design: gripperopt.Design, obj: str) -> float:
+    """The first crossing of |F| = 2 N on a staircase of tensions x STAIR_RATIO from STAIR_F0 N,
+    each level the dynamics from the last state until every velocity is below 1e-3 rad/s, then the
+    static solve (the dynamic rest state kept where it does not converge); the crossing linearly
+    interpolated between the last level below and the first above. Only the settle, the static
+    solve and the contact sums are the simulator's; no step control, no search."""
+    num = gripperopt.default_config(closing="slow")
+    sim = gripperopt.GraspSimulator(gripperopt.compile_grasp_model(design, obj, numerics=num), numerics=num)
+    sim.reset()
+    F, prev = STAIR_F0, None
+    while F < 300.0:
+        for _ in range(32):
+            if sim.settle(F, 1e-3):
+                break
+        q = sim.d.qpos.copy()
+        if not sim.static_solve():
+            sim.d.qpos[:] = q
+        sim.d.qvel[:] = 0.0
+        sim._forward()
+        st = sim.measure(F)
+        if st.norm >= num.force_target:
+            assert prev is not None, f"|F| = {st.norm:.3g} N already at {F:.3g} N"
+            return prev.F_A + (F - prev.F_A) * (num.force_target - prev.norm) / (st.norm - prev.norm)
+        prev, F = st, F * STAIR_RATIO
+    return math.nan
+
+
+def test_fast_is_the_default_and_slow_is_named():
+    assert gripperopt.default_config().closing == "fast"
+    assert gripperopt.default_config(closing="slow").closing == "slow"
+    with pytest.raises(ValueError, match=r"closing = 'slwo' is not known; allowed: fast, slow"):
+        gripperopt.default_config(closing="slwo")
+
+
+@pytest.mark.parametrize("name", ["paper-variable-average", "paper-fixed-best"])
+def test_the_slow_close_of_a_box_is_the_staircase(name):
+    """The box on the loading path. paper-variable-average: 22.31 N at e7d0a87 (issue 33), where
+    today's fast search reports a snap-through; paper-fixed-best: the same on every path."""
+    d = gripperopt.preset(name)
+    want = staircase_F_A(d, "box")
+    got = gripperopt.grasp(d, "box", numerics=gripperopt.default_config(closing="slow"))
+    assert got.feasible, got.reason
+    assert abs(got.F_A - want) <= FA_TOL * want, (
+        f"{name} box: expected F_A = {want:.4f} N +- {100 * FA_TOL:g} % (staircase x{STAIR_RATIO}), "
+        f"got {got.F_A:.4f} N from the slow close"
+    )
+    assert abs(got.norm - 2.0) < 2e-3, f"|F| = {got.norm:.5f} N at the answer"
+
+
+def test_the_fast_close_of_paper_variable_average_box_is_the_old_snap_through():
+    """The reviewer's case (issue 33): loaded at once from the open hand the fast search lands
+    between two states that no slow close visits; the slow close finds 22.3 N."""
+    d = gripperopt.preset("paper-variable-average")
+    fast = gripperopt.grasp(d, "box", numerics=gripperopt.default_config(closing="fast"))
+    assert not fast.feasible and "snap-through" in fast.reason, fast.reason
+    slow = gripperopt.grasp(d, "box", numerics=gripperopt.default_config(closing="slow"))
+    assert slow.feasible and abs(slow.F_A - 22.31) <= 0.05, f"expected F_A = 22.31 +- 0.05 N, got {slow.F_A:.4f} N"
+
+
+def test_the_slow_close_is_checked_at_half_its_step_now_or_later():
+    """check_unique for the slow close is the close again at half closing_dq (F_A within 0.5 %);
+    deferred (the optimiser's way) and run later it gives what it gives at once, bit for bit."""
+    d = gripperopt.preset("paper-fixed-average")
+    num = gripperopt.default_config(closing="slow")
+    now = gripperopt.grasp(d, "cylinder", numerics=num)
+    assert now.feasible, now.reason
+    half = gripperopt.grasp(
+        d, "cylinder", numerics=dataclasses.replace(num, closing_dq=num.closing_dq / 2, check_unique=False)
+    )
+    assert abs(half.F_A - now.F_A) <= FA_TOL * now.F_A, (
+        f"F_A {now.F_A:.4f} N at {num.closing_dq} rad, {half.F_A:.4f} N at half"
+    )
+    deferred = gripperopt.grasp(d, "cylinder", numerics=num, defer_unique=True)
+    assert deferred.unchecked and deferred.F_A == now.F_A and deferred.steps < now.steps
+    later = gripperopt.check_grasp(d, "cylinder", deferred, numerics=num)
+    assert (later.feasible, later.reason, later.F_A, later.steps, later.forwards) == (
+        now.feasible,
+        now.reason,
+        now.F_A,
+        now.steps,
+        now.forwards,
+    )
+
+
+def test_a_run_names_its_closing_and_a_wrong_one_is_one_line():
+    cfg = make_config(mode="fixed", pop_size=8, n_gen=1, physics={"closing": "slow"})
+    assert cfg.physics["closing"] == "slow" and cfg.numerics.closing == "slow"
+    assert make_config(mode="fixed", pop_size=8, n_gen=1).physics["closing"] == "fast"
+    with pytest.raises(ConfigError) as e:
+        make_config(mode="fixed", pop_size=8, n_gen=1, physics={"closing": "quick"})
+    assert str(e.value) == "closing = 'quick' is not known; allowed: fast, slow"
