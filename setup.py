@@ -1,6 +1,6 @@
-"""The optional compiled static solve, start-height gaps and contact sums (one library from
-gripperopt/_src/sim/_static_native.c, _gaps_native.c and _contacts_native.c); everything else is
-in pyproject.toml.
+"""The optional compiled kernels: the static solve, contact sums and start-height gaps, one library
+(gripperopt/_src/sim/_kernels*.so, from _static_native.c, _contacts_native.c and _gaps_native.c;
+native.KERNELS); everything else is in pyproject.toml.
 
 Why a setuptools build step: the set-up (scripts/setup.sh, .ci/run) ends with
 ``pip install --no-deps --no-build-isolation -e .``, which runs it with the locked mujoco
@@ -20,7 +20,7 @@ import sys
 from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
 
-NATIVE = "gripperopt._src.sim._static_native"
+NATIVE = "gripperopt._src.sim._kernels"  # native.py's _NAME
 # The bits must be the Python path's (docs/model.md, "The BLAS-free static solve"): no fused
 # multiply-add contraction (gcc contracts by default where the CPU has FMA, e.g. on ARM), no
 # fast-math reassociation.
@@ -45,20 +45,22 @@ def _mujoco_paths() -> tuple[str, str]:
 
 
 class OptionalNativeBuild(build_ext):
-    """Builds the static solve against the installed mujoco, or skips it with one line."""
+    """Builds the kernels against the installed mujoco, or skips them with one line."""
 
     def build_extension(self, ext: Extension) -> None:
         try:
             include, lib = _mujoco_paths()
             ext.include_dirs = [include]
-            # link to the file itself, found at run time next to the bindings' copy of it
-            ext.extra_link_args = [lib, f"-Wl,-rpath,{os.path.dirname(lib)}"]
+            # link to the file itself (its soname: at run time the copy the bindings loaded); where it
+            # is looked up otherwise: next to an installed wheel's (site-packages/mujoco, $ORIGIN
+            # being site-packages/gripperopt/_src/sim), then the build's (an editable install)
+            ext.extra_link_args = [lib, "-Wl,-rpath,$ORIGIN/../../../mujoco", f"-Wl,-rpath,{os.path.dirname(lib)}"]
             ext.extra_compile_args = CFLAGS
             super().build_extension(ext)
         except Exception as e:  # noqa: BLE001 - optional: the Python path is the fallback
             print(
-                f"gripperopt: the compiled static solve was not built ({type(e).__name__}: {e}); "
-                "the Python static solve will be used",
+                f"gripperopt: the compiled kernels were not built ({type(e).__name__}: {e}); "
+                "the Python paths will be used",
                 file=sys.stderr,
             )
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import statistics
 import subprocess
@@ -47,7 +48,16 @@ for line in sys.stdin:
 """
 
 
-NATIVE_DIR = Path("gripperopt/_src/sim")  # the compiled library: _*_native.c, built to _static_native*.so
+NATIVE_DIR = Path("gripperopt/_src/sim")  # the compiled library: _*_native.c, built to _kernels*.so
+# native.py's name of the library ("_static_native" before 2026-12-23): a base looks for its own
+NATIVE_NAME = re.compile(r'^_NAME = "(\w+)"', re.M)
+
+
+def library_name(src: Path) -> str:
+    """The compiled library's name that ``src``'s native.py loads."""
+    native = src / NATIVE_DIR / "native.py"
+    m = NATIVE_NAME.search(native.read_text()) if native.exists() else None
+    return m.group(1) if m else "_static_native"
 
 
 def export(rev: str, dest: Path) -> Path:
@@ -61,13 +71,15 @@ def export(rev: str, dest: Path) -> Path:
     with tarfile.open(fileobj=BytesIO(blob)) as tf:
         tf.extractall(dest, filter="data")
     sources = sorted((dest / NATIVE_DIR).glob("_*_native.c"))
-    built = sorted((ROOT / NATIVE_DIR).glob("_static_native*.so"))
+    here = library_name(ROOT)
+    built = sorted((ROOT / NATIVE_DIR).glob(f"{here}*.so"))
     same = all(
         (ROOT / NATIVE_DIR / c.name).exists() and c.read_bytes() == (ROOT / NATIVE_DIR / c.name).read_bytes()
         for c in sources
     )
     if sources and built and same:
-        shutil.copy2(built[0], dest / NATIVE_DIR / built[0].name)
+        # under the name the base's native.py loads (the suffix, e.g. .cpython-311-...so, kept)
+        shutil.copy2(built[0], dest / NATIVE_DIR / (library_name(dest) + built[0].name[len(here) :]))
         print(
             f"base: the compiled library of this checkout ({built[0].name}; the same C sources: "
             f"{', '.join(c.name for c in sources)})",

@@ -42,7 +42,7 @@ from gripperopt._src.sim.grasp import GraspSimulator
 from gripperopt._src.sim.grasp import PATH_FORCE_SPREAD_MAX
 from gripperopt._src.sim.grasp import PATH_SPREAD_MAX
 from gripperopt._src.sim import linalg  # the static solve's BLAS-free pseudo-inverse
-from gripperopt._src.sim import native  # the compiled static solve: native.status()
+from gripperopt._src.sim import native  # the compiled kernels: native.status()
 from gripperopt._src.sim.evaluate import Evaluation
 from gripperopt._src.sim.evaluate import check_grasp
 from gripperopt._src.sim.evaluate import evaluate

@@ -3,11 +3,13 @@ pseudo-inverse against numpy's."""
 
 from __future__ import annotations
 
+import ast
 import ctypes
 import math
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,6 +24,7 @@ PINV_REL_TOL = 1e-11
 RCOND = 1e-10
 N_RANDOM = 14  # seeded random designs, with the first 6 shipped feasible ones: 20 designs x 2 grasps
 
+ROOT = Path(__file__).resolve().parents[1]
 needs_native = pytest.mark.skipif(native.library() is None, reason=native.status())
 
 
@@ -145,7 +148,10 @@ def test_python_path_is_forced_by_the_environment_variable():
         text=True,
         check=True,
     ).stdout.splitlines()
-    assert out[0] == "static solve: Python (the compiled one is not used: GRIPPEROPT_NATIVE=0 forces it)"
+    assert out[0] == (
+        "static solve, contact sums and start-height gaps: Python (the compiled ones are not used: "
+        "GRIPPEROPT_NATIVE=0 forces it)"
+    )
     forced_python, feasible, fa_hex, forwards = out[1].split()
     assert forced_python == "True" and feasible == "True"
     sim, r = _solve(gripperopt.feasible_designs()[0], "cylinder", native.library() is not None)
@@ -157,7 +163,10 @@ def test_missing_library_falls_back_with_one_line(monkeypatch):
     try:
         assert native.reload() is None
         line = native.status()
-        assert line.startswith("static solve: Python (the compiled one is not used: the compiled library")
+        assert line.startswith(
+            "static solve, contact sums and start-height gaps: Python (the compiled ones are not used: "
+            "the compiled library _kernels*.so is not built"
+        )
         assert "\n" not in line
         sim = GraspSimulator(compile_grasp_model(gripperopt.feasible_designs()[0], "box"))
         assert sim._native is None and sim.solve().feasible
@@ -179,6 +188,18 @@ def test_library_built_for_another_mujoco_is_not_used(monkeypatch):
         monkeypatch.undo()
         native.reload()
     assert native.library() is not None
+
+
+def test_setup_builds_every_kernel_into_the_library_native_loads():
+    """setup.py's one extension is named as native.py looks for it and compiles every C source of
+    native.KERNELS, which are the C files next to native.py (a new kernel is named in status())."""
+    tree = ast.parse((ROOT / "setup.py").read_text())
+    consts = [n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)]
+    assert f"gripperopt._src.sim.{native._NAME}" in consts
+    sim = Path(native.__file__).parent
+    sources = {Path(c).name for c in consts if c.startswith("gripperopt/_src/sim/") and c.endswith(".c")}
+    assert sources == {c for _, c in native.KERNELS} == {p.name for p in sim.glob("*.c")}
+    assert all(name in native.status() for name, _ in native.KERNELS)
 
 
 def test_bad_environment_value_is_refused(monkeypatch):

@@ -848,7 +848,9 @@ def test_resume_under_other_versions_or_cpu_class_warns_in_one_line(reference, t
     shutil.copytree(reference, run)
     cfg = tomllib.loads((run / "config.toml").read_text())
     assert set(cfg["machine"]) >= {"arch", "cpu", "simd", "libc", "kernels"}, cfg.get("machine")
-    assert cfg["machine"]["kernels"].startswith("static solve: "), cfg["machine"]  # native.status() as run
+    assert cfg["machine"]["kernels"].startswith(  # native.status() as run: each kernel named
+        "static solve, contact sums and start-height gaps: "
+    ), cfg["machine"]
     was = cfg[table][key]
     cfg[table][key] = value
     (run / "config.toml").write_text(tomli_w.dumps(cfg))

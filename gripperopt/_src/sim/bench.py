@@ -62,7 +62,7 @@ def run_bench(n: int, *, seed: int = 0, mode: str = "variable", feasible: bool =
         "feasible_share": n_feasible / n,
         "grasp_reached_target_share": {k: v / n for k, v in grasp_ok.items()},
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
-        "static_solve": native.status(),  # compiled or Python (and why): the timing depends on it
+        "kernels": native.status(),  # compiled or Python (and why): the timing depends on it
     }
 
 
@@ -79,6 +79,6 @@ def format_bench(r: dict) -> str:
             f"mj_forward per grasp: median {r['median_forwards_per_grasp']:.0f}",
             f"  feasible designs: {100 * r['feasible_share']:.1f} %; grasps reaching |F| = 2 N: "
             + ", ".join(f"{k} {100 * v:.0f} %" for k, v in r["grasp_reached_target_share"].items()),
-            f"  {r['static_solve']}",
+            f"  {r['kernels']}",
         ]
     )

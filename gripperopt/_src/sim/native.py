@@ -1,5 +1,6 @@
-"""The compiled static solve (``_static_native.c``), start-height gaps (``_gaps_native.c``) and
-contact sums (``_contacts_native.c``), one library loaded with ctypes, or the reason it is not.
+"""The compiled kernels: the static solve (``_static_native.c``), the contact sums
+(``_contacts_native.c``) and the start-height gaps (``_gaps_native.c``), one library
+(``_kernels*.so``, built by setup.py) loaded with ctypes, or the reason it is not.
 
 Why a fallback and not an error: the library is an optional build product (setup.py) and the
 Python paths (grasp.py + linalg.py; geometry.py's numpy gaps; grasp.py's measure) give the same bits, only slower, so a
@@ -22,7 +23,14 @@ import mujoco
 from ..errors import GripperoptError
 
 ENV = "GRIPPEROPT_NATIVE"
-_NAME = "_static_native"
+_NAME = "_kernels"  # setup.py's extension name; before 2026-12-23 "_static_native"
+# What the library holds: each kernel's name (the words of status()) and its C source; each one's
+# Python form runs where the library does not load (all three or none).
+KERNELS = (
+    ("static solve", "_static_native.c"),
+    ("contact sums", "_contacts_native.c"),
+    ("start-height gaps", "_gaps_native.c"),
+)
 _HERE = Path(__file__).resolve().parent
 
 
@@ -50,7 +58,7 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
         return None, f"{ENV}={os.environ[ENV]} forces it"
     if flag not in ("1", "true", "yes", "on", ""):
         raise NativeSettingError(
-            f"{ENV} = {os.environ[ENV]!r}: allowed are 0 (the Python static solve) or 1 (the compiled one where built)"
+            f"{ENV} = {os.environ[ENV]!r}: allowed are 0 (the Python kernels) or 1 (the compiled ones where built)"
         )
     path = library_path()
     if path is None:
@@ -68,7 +76,7 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
         header = int(lib.gripperopt_mujoco_header_version())
         linked = lib.gripperopt_mujoco_version_string().decode()
     except AttributeError as e:
-        return None, f"{path.name} is not gripperopt's static solve ({e})"
+        return None, f"{path.name} is not gripperopt's kernels ({e})"
     if header != mujoco.mj_version() or linked != mujoco.mj_versionString():
         return None, (
             f"{path.name} was built for mujoco {header} (linked {linked}), the bindings run "
@@ -125,9 +133,16 @@ def reload() -> ctypes.CDLL | None:
     return library()
 
 
+def kernel_names() -> str:
+    """``static solve, contact sums and start-height gaps``: the kernels, in words."""
+    names = [k for k, _ in KERNELS]
+    return ", ".join(names[:-1]) + " and " + names[-1]
+
+
 def status() -> str:
-    """One line for users: which static solve this process uses, and why not the compiled one."""
+    """One line for users: whether this process runs the kernels compiled or in Python, naming each,
+    and why not the compiled ones (config.toml's ``[machine]`` records it, ``--version`` prints it)."""
     path = library_path()
     if library() is not None and path is not None:
-        return f"static solve: compiled (C, {path.name}, mujoco {mujoco.mj_versionString()})"
-    return f"static solve: Python (the compiled one is not used: {_reason})"
+        return f"{kernel_names()}: compiled (C, {path.name}, mujoco {mujoco.mj_versionString()})"
+    return f"{kernel_names()}: Python (the compiled ones are not used: {_reason})"
