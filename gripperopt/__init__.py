@@ -61,6 +61,9 @@ from gripperopt._src.sim.scenes import GraspObject
 from gripperopt._src.sim.shapes import SHAPES
 from gripperopt._src.sim.shapes import Shape
 from gripperopt._src.sim.shapes import ShapeError
+from gripperopt._src.sim.grasp_types import GRASP_TYPES
+from gripperopt._src.sim.grasp_types import GraspType
+from gripperopt._src.sim.grasp_types import GraspTypeError
 from gripperopt._src.sim.scenes import get_object
 
 # the grasps of a study (tasks)

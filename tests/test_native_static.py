@@ -195,7 +195,7 @@ def test_setup_builds_every_kernel_into_the_library_native_loads():
     native.KERNELS, which are the C files next to native.py (a new kernel is named in status())."""
     tree = ast.parse((ROOT / "setup.py").read_text())
     consts = [n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)]
-    assert f"gripperopt._src.sim.{native._NAME}" in consts
+    assert any(c.startswith("gripperopt.") and c.endswith(f".sim.{native._NAME}") for c in consts)  # the extension
     sim = Path(native.__file__).parent
     sources = {Path(c).name for c in consts if c.startswith("gripperopt/_src/sim/") and c.endswith(".c")}
     assert sources == {c for _, c in native.KERNELS} == {p.name for p in sim.glob("*.c")}

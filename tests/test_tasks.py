@@ -83,6 +83,7 @@ def _toml(grasps: list[dict]) -> str:
         ),
         ([{**_GOOD, "colour": "red"}], "field 'colour' is not known; allowed: name, object, radius_mm, width_mm"),
         ([{**_GOOD, "type": "power"}], "field 'type' = 'power' is not known; allowed: enveloping, pinch"),
+        ([{**_GOOD, "type": ["pinch"]}], "field 'type' = ['pinch'] is not known; allowed: enveloping, pinch"),
         ([{**_GOOD, "target_force_n": 0}], "field 'target_force_n' = 0.0 is not allowed; allowed: a force > 0 N"),
         (
             [{**_GOOD, "min_contact_force_n": -0.1}],
@@ -157,6 +158,39 @@ def test_a_three_grasp_task_has_27_variable_parameters_and_its_own_objectives_an
     assert ev.grasps["cyl40"].F_A == paper.grasps["cylinder"].F_A and ev.grasps["box"].F_A == paper.grasps["box"].F_A
     assert ev.objectives["f2"] == paper.objectives["f2"] and ev.objectives["f6"] == paper.objectives["f3"]
     assert ev.grasps["cyl30"].feasible and abs(ev.grasps["cyl30"].F_A - ev.grasps["cyl40"].F_A) > 0.1
+
+
+def test_the_grasp_types_are_a_registry_the_task_asks():
+    """Each grasp type constrains its contact forces and orders the stiffness sets by the registry's
+    order, whatever the task's; a name not in it is one line naming the valid ones."""
+    assert list(g.GRASP_TYPES) == ["enveloping", "pinch"]
+    for name, t in g.GRASP_TYPES.items():
+        assert t.name == name and isinstance(t, g.GraspType)
+        assert {"FL2", "FL3"} <= set(t.contact_keys) <= set(g.FORCE_KEYS)
+    paper = g.paper_task()
+    assert [gr.grasp_type.name for gr in paper.grasps] == ["pinch", "enveloping"]  # the box first
+    assert [gr.name for gr in paper.by_type] == ["cylinder", "box"] and paper.stiffness_sets == ("SE", "SP")
+    assert paper.grasp("cylinder").contact_keys == ("FL2", "FL3", "F0")
+    with pytest.raises(g.GraspTypeError, match=r"^grasp type 'power' is not known; allowed: enveloping, pinch$"):
+        g.Grasp(g.GraspObject(name="x", shape="cylinder", radius=0.02, grasp="power")).grasp_type
+
+
+def test_a_new_grasp_type_is_one_registered_class(monkeypatch):
+    """A grasp type added to the registry is read from a task file, constrains what it names and
+    takes its place in the stiffness sets' order (docs/architecture.md, "Extension points")."""
+
+    class Hook(g.GraspType):
+        name = "hook"
+        description = "phalanx 3 hooks the object"
+        contact_keys = ("FL2", "FL3", "FL1")
+
+    monkeypatch.setitem(g.GRASP_TYPES, "hook", Hook())
+    task = g.task_from_dict(
+        {"grasp": [{**_GOOD, "name": "h", "type": "hook"}, {**_GOOD, "name": "e", "radius_mm": 40}]}
+    )
+    assert task.grasp("h").grasp_type is g.GRASP_TYPES["hook"]
+    assert [n for n in task.constraint_names if n.startswith("h.")] == ["h.FL2", "h.FL3", "h.FL1", "h.norm"]
+    assert task.stiffness_sets == ("e_S", "h_S")  # the registry's order: enveloping, pinch, hook
 
 
 def test_a_task_sets_each_grasps_target_force_minimum_force_and_objectives():

@@ -130,8 +130,8 @@ def check_object(obj: Optional[str], task: Task | None = None, *, all_allowed: b
     if obj is None:
         if all_allowed:
             return names
-        env = [g.name for g in task.grasps if g.type == "enveloping"]
-        return ((env or list(names))[0],)
+        shown = [g.name for g in task.grasps if g.grasp_type.headline]  # the enveloping grasps
+        return ((shown or list(names))[0],)
     allowed = (*names, "all") if all_allowed else names
     if obj not in allowed:
         raise UserError(f"--object '{obj}' is not known; available: {', '.join(allowed)}")

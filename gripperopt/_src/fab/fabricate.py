@@ -246,8 +246,8 @@ def fabricate(
     rows = buildable.spring_rows(design, task, grasps, st, dm=parts.dims)
     lengths = bom.tendon_lengths(design, grasps)
     if pose is None:
-        pinch = [g.name for g in task.grasps if g.type == "pinch"]
-        pose = (pinch or list(task.names))[0]
+        posing = [g.name for g in task.grasps if g.grasp_type.poses_assembly]  # the pinch grasps
+        pose = (posing or list(task.names))[0]
     interference = buildable.intrusions(design, task, grasps, st, dm=parts.dims)
     problems = buildable.problems(design, task, grasps, st)
     q_pose = tuple(float(v) for v in grasps[pose].q[1])

@@ -247,9 +247,7 @@ def _simulate(runs, task, labels, *, render: bool, robustness_samples: int) -> _
                 task=task,
             )
         if render:
-            renders[id(r)] = [
-                _render(r, b, obj, task, labels) for obj in sorted(task.names, key=lambda n: task.grasp(n).type)
-            ]  # enveloping first
+            renders[id(r)] = [_render(r, b, g.name, task, labels) for g in task.by_type]  # enveloping first
     return _Simulated(with_pop=with_pop, bests=bests, stored=stored, robust=robust, renders=renders, buildable=built)
 
 

@@ -129,7 +129,7 @@ def rule_empty_reason(pop: Columns, *, task: Task | None = None, std_limit: floa
         spec = task.grasp(g)
         col = lambda k: np.asarray(pop[f"{g}_{k}"], dtype=float)[feas]  # noqa: E731
         balance = False
-        if shape_of(spec.object).flat_sides and spec.type == "pinch" and f"{g}_F0" in pop:
+        if shape_of(spec.object).flat_sides and spec.grasp_type.balance_floor and f"{g}_F0" in pop:
             f0, fl1, down = col("F0"), col("FL1"), col("FL3") + col("FR3")
             balance = bool(
                 np.all(f0 > 0)
@@ -212,9 +212,9 @@ def reductions(fixed: Run, variable: Run) -> dict[str, dict[str, Any]] | None:
         v = np.asarray(pop[f], dtype=float)[feas]
         return float(np.mean(v)) if len(v) else nan
 
-    enveloping = {g.name for g in task.grasps if g.type == "enveloping"}
+    headline = {g.name for g in task.grasps if g.grasp_type.headline}  # the enveloping grasps
     for f, grasp, kind in task.objectives:
-        if kind == "F_A" and grasp in enveloping:
+        if kind == "F_A" and grasp in headline:
             add(f"mean {f} of the last population (N)", mean(pf, f), mean(pv, f), "population", "population")
     return out
 

@@ -13,6 +13,7 @@ import numpy as np
 
 from .design_space import PAPER_OBJECT_SETS, DesignError
 from .geometry import FingerLayout, phalanx_corners
+from .grasp_types import ENVELOPING, PINCH, grasp_type_of
 from .shapes import shape_of
 
 
@@ -28,7 +29,7 @@ class GraspObject:
     half_z: float = 0.0  # box half-height
     depth: float = 0.060  # deeper than the 15 mm fingers, as the conventions ask
     mass: float = 0.020  # kg; gravity is off, so mass only sets the settling dynamics
-    grasp: str = ""  # 'enveloping' or 'pinch'
+    grasp: str = ""  # a name of grasp_types.GRASP_TYPES
     stiffness: str = ""  # variable mode: the prefix of this grasp's stiffness parameters (SE -> SE1..SE3)
 
     def __post_init__(self):
@@ -48,14 +49,14 @@ class GraspObject:
 def cylinder() -> GraspObject:
     """Enveloping grasp: a cylinder of radius 40 mm, axis along y."""
     return GraspObject(
-        name="cylinder", shape="cylinder", radius=0.040, grasp="enveloping", stiffness=PAPER_OBJECT_SETS["cylinder"]
+        name="cylinder", shape="cylinder", radius=0.040, grasp=ENVELOPING.name, stiffness=PAPER_OBJECT_SETS["cylinder"]
     )
 
 
 def box() -> GraspObject:
     """Flat pinch: a box 30 mm wide (x) and 50 mm long (z)."""
     return GraspObject(
-        name="box", shape="box", half_x=0.015, half_z=0.025, grasp="pinch", stiffness=PAPER_OBJECT_SETS["box"]
+        name="box", shape="box", half_x=0.015, half_z=0.025, grasp=PINCH.name, stiffness=PAPER_OBJECT_SETS["box"]
     )
 
 
@@ -114,7 +115,7 @@ def start_height(obj: GraspObject, layout: FingerLayout, start: str = "palm") ->
     if start not in OBJECT_STARTS:
         raise ValueError(f"object_start = {start!r} is not known; allowed: {', '.join(OBJECT_STARTS)}")
     z0 = obj.bottom_offset
-    if start == "pinch" and obj.grasp == "pinch":
+    if start == "pinch" and grasp_type_of(obj).starts_between_pads:
         z0 = max(z0 + PINCH_PALM_CLEARANCE, pinch_height(layout))
     rects = _open_hand(layout)  # once for the three scans below
     if object_gaps(obj, layout, z0, rects=rects)[0] >= START_CLEARANCE:  # on the palm (most boxes): no scan

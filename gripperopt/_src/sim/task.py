@@ -3,7 +3,7 @@
 A :class:`Task` names its grasps (:class:`Grasp`): for each, the object (one of the shapes of
 ``shapes.SHAPES`` with its size fields: a cylinder of radius r or a box of width x height, 60 mm
 deep, so deeper than the fingers, ...), the grasp type
-(``enveloping`` or ``pinch``), the target total contact force F_C, the minimum contact force
+(one of ``grasp_types.GRASP_TYPES``), the target total contact force F_C, the minimum contact force
 of its contact constraints, the objectives it contributes (``F_A`` and/or ``sigma``) and, for
 variable stiffness, the name of its own stiffness set (prefix ``SE`` -> ``SE1..SE3``).
 
@@ -13,9 +13,10 @@ Everything that depends on the grasps is derived here, once:
   σ(F) of every grasp that contributes it (the paper: f1 = F_A(box), f2 = F_A(cylinder),
   f3 = σ(box), f4 = σ(cylinder));
 * constraints: ``L_F``; per grasp ``NAME.FL2``, ``NAME.FL3`` and, for an enveloping grasp,
-  ``NAME.F0`` (the palm); per grasp ``NAME.norm``; ``bounds``;
-* variable mode's stiffness sets: the enveloping grasps' first, then the pinch grasps', each
-  in task order (the paper's SE before SP): 18 geometry parameters + 3 per grasp.
+  ``NAME.F0`` (the palm; the grasp type's ``contact_keys``); per grasp ``NAME.norm``; ``bounds``;
+* variable mode's stiffness sets: by grasp type in the registry's order (the enveloping grasps'
+  first, then the pinch grasps'), each in task order (the paper's SE before SP): 18 geometry
+  parameters + 3 per grasp.
 
 The built-in :func:`paper_task` is the paper's two grasps (its evaluations are those of the
 tool before tasks existed, bit for bit). :func:`load_task` reads a TOML file (format in
@@ -35,10 +36,10 @@ from typing import Any, Mapping
 
 from ..errors import GripperoptError
 from .design_space import GEOMETRY_NAMES, PAPER_STIFFNESS_SETS, stiffness_names
+from .grasp_types import GRASP_TYPES, GraspType, grasp_type_of
 from .scenes import GraspObject, box, cylinder
 from .shapes import SHAPES, shape, shape_of, size_fields
 
-GRASP_TYPES = ("enveloping", "pinch")
 OBJECTIVE_KINDS = ("F_A", "sigma")  # the tendon tension at F_C, and σ(F) of the four contact forces
 F_MIN_CONTACT = 0.4  # N, paper Section II-B
 F_TARGET = 2.0  # N, F_C
@@ -79,13 +80,19 @@ class Grasp:
 
     @property
     def type(self) -> str:
+        """The grasp type's name (task files, records)."""
         return self.object.grasp
+
+    @property
+    def grasp_type(self) -> GraspType:
+        """The grasp type, from the registry (what it constrains and what is asked of it)."""
+        return grasp_type_of(self.object)
 
     @property
     def contact_keys(self) -> tuple[str, ...]:
         """The contact forces constrained to at least ``force_min``: phalanges 2 and 3, and the palm
-        for an enveloping grasp (constraints (8), (9))."""
-        return ("FL2", "FL3", "F0") if self.type == "enveloping" else ("FL2", "FL3")
+        for an enveloping grasp (constraints (8), (9); the grasp type's)."""
+        return self.grasp_type.contact_keys
 
     def size_mm(self) -> dict[str, float]:
         """The object's task-file size fields (mm)."""
@@ -148,9 +155,15 @@ class Task:
         return tuple(out) + (tuple(self.build.constraint_names) if self.build is not None else ())
 
     @property
+    def by_type(self) -> tuple[Grasp, ...]:
+        """The grasps by type in the registry's order (enveloping first, then pinch), each type's in
+        task order."""
+        return tuple(g for t in GRASP_TYPES.values() for g in self.grasps if g.grasp_type is t)
+
+    @property
     def stiffness_sets(self) -> tuple[str, ...]:
-        """Variable mode's stiffness sets in parameter order: enveloping grasps first, then pinch."""
-        return tuple(g.object.stiffness for t in GRASP_TYPES for g in self.grasps if g.type == t)
+        """Variable mode's stiffness sets in parameter order: by type (enveloping grasps first, then pinch)."""
+        return tuple(g.object.stiffness for g in self.by_type)
 
     def without_build(self) -> "Task":
         """The task's grasps alone (its ``build`` rule is the run's ask, not a grasp)."""
@@ -289,7 +302,7 @@ def _grasp_from_dict(d: Mapping[str, Any], where: str) -> Grasp:
             f"{where}: field '{wrong[0]}' is not a size of a {kind.name}; allowed: {', '.join(kind.fields)}"
         )
     gtype = d["type"]
-    if gtype not in GRASP_TYPES:
+    if not isinstance(gtype, str) or gtype not in GRASP_TYPES:
         raise TaskError(f"{where}: field 'type' = {gtype!r} is not known; allowed: {', '.join(GRASP_TYPES)}")
     target = _number(d["target_force_n"], "target_force_n", where, 0.0, 100.0, "N", open_low=True)
     fmin = _number(d["min_contact_force_n"], "min_contact_force_n", where, 0.0, target, "N", open_low=True)
