@@ -209,3 +209,31 @@ def test_help_shows_plain_metavars(capsys):
         usage = text.splitlines()[0]
         assert usage.endswith(f"[OPTIONS] {want}"), usage
         assert "{" not in text and "<list" not in text and "<path>" not in text, text
+
+
+def test_the_options_several_commands_take_are_declared_once():
+    """An option that several commands take (optimize and study: --pop, --gens, --workers,
+    --scheduler, --search, --quiet, ...; --json, --no-render) is declared in cli/common.py only;
+    -o/--out, --config and bench's and robustness's --seed differ between commands."""
+    import ast
+    from pathlib import Path
+
+    group = typer.main.get_command(app)
+    ctx = group.make_context("gripperopt", ["--help"], resilient_parsing=True)
+    takers: dict[str, set[str]] = {}
+    for name in group.list_commands(ctx):
+        for p in group.get_command(ctx, name).params:
+            for opt in p.opts:
+                takers.setdefault(opt, set()).add(name)
+    shared = {f for f, cmds in takers.items() if len(cmds) > 1} - {"--help", "-o", "--out", "--config", "--seed"}
+    assert {"--pop", "--gens", "--workers", "--scheduler", "--search", "--quiet", "--json", "--no-render"} <= shared
+    assert takers["--seed"] >= {"optimize", "study"}
+    declared = {}
+    for module in sorted(Path(cli.__file__).parent.glob("*.py")):
+        for node in ast.walk(ast.parse(module.read_text())):
+            if isinstance(node, ast.Call) and getattr(node.func, "attr", None) == "Option":
+                for a in node.args:
+                    if isinstance(a, ast.Constant) and isinstance(a.value, str) and a.value.startswith("-"):
+                        declared.setdefault(a.value, []).append(module.name)
+    twice = {f: where for f, where in declared.items() if f in shared | {"--seed"} and where != ["common.py"]}
+    assert twice == {"--seed": ["common.py", "main.py", "robustness.py"]}, twice  # bench's, robustness's own

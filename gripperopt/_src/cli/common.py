@@ -1,5 +1,6 @@
 """What the commands share: the user's-mistake error, the early stop, the design and output
-file arguments, the runner flags, and naming the flag a bad setting came from."""
+file arguments, the run settings' flags of optimize and study (each declared once), the runner
+flags, and naming the flag a bad setting came from."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from pathlib import Path
 from typing import Iterator, Mapping, Optional
 
 from ..errors import GripperoptError
+from ..opt.algorithm_settings import PRESETS, preset_help
 from ..sim.design_space import Design, load_design
 from ..sim.presets import preset, preset_names
 from ..sim.shapes import describe_sizes
@@ -90,6 +92,20 @@ def resolve_task(path: Optional[Path]) -> Task:
     except GripperoptError as e:
         e.flag = e.flag or "--task"
         raise
+
+
+def json_option(instead_of: str = "the table"):
+    """--json (evaluate, bench, robustness, pick): one JSON object on stdout."""
+    import typer
+
+    return typer.Option(False, "--json", help=f"print one JSON object instead of {instead_of}")
+
+
+def no_render_option(what: str):
+    """--no-render (study, report, explore): ``what`` says which renderings are skipped."""
+    import typer
+
+    return typer.Option(False, "--no-render", help=f"skip {what}")
 
 
 def run_option():
@@ -220,6 +236,142 @@ def resolve_design(
         d = load_design(design, task=task)
     check_design_for_task(d, task or paper_task())
     return d
+
+
+# --------------------------------------------------------------------------------------
+# the run settings of optimize and study: each flag declared once, here
+# --------------------------------------------------------------------------------------
+
+# the flags of the run settings (the messages of a bad setting name them)
+SETTING_FLAGS = {
+    "pop_size": "--pop",
+    "n_gen": "--gens",
+    "seed": "--seed",
+    "preset": "--search",
+    "robustness.samples": "--robust-samples",
+    "polish_evaluations": "--polish",
+}
+
+
+def search_option():
+    """--search NAME (optimize and study): the algorithm preset, its operators and budget."""
+    import typer
+
+    return typer.Option(None, "--search", metavar="NAME", help=preset_help())
+
+
+def polish_option():
+    """--polish N (optimize and study): the local polish after the generations (polish_evaluations)."""
+    import typer
+
+    on = ", ".join(f"{name} {s.polish_evaluations}" for name, s in PRESETS.items() if s.polish_evaluations)
+    return typer.Option(
+        None,
+        "--polish",
+        metavar="N",
+        help="after the generations, polish the best f1 + f2 with N evaluations of CMA-ES "
+        "(docs/optimisation.md; a run file's [algorithm] sets polish_sigma, polish_popsize, "
+        f"polish_restarts); default: the preset's ({on}; the others 0: off)",
+    )
+
+
+def algorithm_table(file_table, polish: Optional[int]):
+    """The [algorithm] table of a run: the run file's, with --polish winning."""
+    if polish is None:
+        return file_table
+    return {**(file_table or {}), "polish_evaluations": polish}
+
+
+def robust_samples_option():
+    """--robust-samples K (optimize and study): the robust-design option (docs/tasks.md)."""
+    import typer
+
+    return typer.Option(
+        None,
+        "--robust-samples",
+        metavar="K",
+        help="robust designs: evaluate each nominally feasible design under K seeded perturbations "
+        "and require a feasible share >= 0.5 (a run file's [robustness] table can make it an "
+        "objective and sets min_share and the perturbation sizes; "
+        "0: off, the default)",
+    )
+
+
+def robustness_table(file_table, samples: Optional[int]):
+    """The [robustness] table of a run: the run file's, with --robust-samples winning."""
+    if samples is None:
+        return file_table
+    return {**(file_table or {}), "samples": samples}
+
+
+def buildable_option():
+    """--buildable (optimize and study): only designs that can be built as simulated (docs/fabrication.md)."""
+    import typer
+
+    return typer.Option(
+        False,
+        "--buildable",
+        help="only designs that can be built as simulated: no printed part reaches into a grasped "
+        "object at the settled grasps, and every joint's stiffness is a catalogue spring that "
+        "fits it (two constraints; a run file's [fabrication] table sets pin, clearance, wall "
+        "and tendon; docs/fabrication.md)",
+    )
+
+
+def fabrication_table(file_table, buildable: Optional[bool]):
+    """The [fabrication] table of a run: the run file's, with --buildable winning."""
+    if not buildable:
+        return file_table
+    return {**(file_table or {}), "buildable": True}
+
+
+def pop_option():
+    """--pop N (optimize and study): the population size."""
+    import typer
+
+    return typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's")
+
+
+def gens_option(note: str = ""):
+    """--gens N (optimize and study): the generations; ``note``: what else it does in a command."""
+    import typer
+
+    return typer.Option(
+        None,
+        "--gens",
+        metavar="N",
+        help="generations (>= 1; generation 0 is the initial population); default: the preset's" + note,
+    )
+
+
+def seed_option(default: int | None = None, note: str = "default: 1"):
+    """--seed N (optimize and study); ``note`` says what happens without it."""
+    import typer
+
+    return typer.Option(default, "--seed", metavar="N", help=f"random seed (>= 0); {note}")
+
+
+def workers_option():
+    """--workers N (optimize and study; :func:`runner_spec`)."""
+    import typer
+
+    return typer.Option(None, "--workers", metavar="N", help="local worker processes (>= 1); default: one per core")
+
+
+def scheduler_option():
+    """--scheduler ADDRESS (optimize and study; :func:`runner_spec`)."""
+    import typer
+
+    return typer.Option(
+        None, "--scheduler", metavar="ADDRESS", help="Dask scheduler tcp://HOST:PORT instead of local workers"
+    )
+
+
+def quiet_option():
+    """--quiet (optimize and study): no progress lines."""
+    import typer
+
+    return typer.Option(False, "--quiet", help="no progress lines")
 
 
 def runner_spec(workers: Optional[int], scheduler: Optional[str]) -> str:

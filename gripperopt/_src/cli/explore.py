@@ -11,7 +11,7 @@ from typing import List, Optional
 import typer
 
 from ..opt.selection import STD_LIMIT_N
-from .common import UserError, check_out_file, write_out
+from .common import UserError, check_out_file, json_option, no_render_option, write_out
 
 MAX_SIGMA_HELP = "the σ limit of the rule (N, > 0): every σ objective (the paper's f3, f4) below it"
 WEIGHTS_HELP = (
@@ -32,7 +32,7 @@ def explore(
     out: Path = typer.Option(
         ..., "-o", "--out", metavar="FILE.html", help="HTML file to write (its folder must exist)"
     ),
-    no_render: bool = typer.Option(False, "--no-render", help="skip the renderings of the precomputed designs"),
+    no_render: bool = no_render_option("the renderings of the precomputed designs"),
     cap: int = typer.Option(
         None,
         "--cap",
@@ -83,7 +83,7 @@ def pick(
     out: Optional[Path] = typer.Option(
         None, "-o", "--out", metavar="FILE.json", help="write the design's JSON (what evaluate and export-mjcf accept)"
     ),
-    as_json: bool = typer.Option(False, "--json", help="print one JSON object instead of the text"),
+    as_json: bool = json_option("the text"),
 ) -> None:
     """Pick the design the selection rule gives: among the feasible designs of the runs' last
     populations with every σ objective below --max-sigma, the least weighted sum of the F_A

@@ -17,6 +17,7 @@ from .common import (
     check_out_file,
     design_argument,
     design_name_option,
+    json_option,
     object_option,
     old_preset_option,
     resolve_design,
@@ -84,7 +85,7 @@ def evaluate(
     obj: str = object_option("all", "a grasp of the task (the paper's: box, cylinder) or all"),
     task_file: Optional[Path] = task_option(),
     run_dir: Optional[Path] = run_option(),
-    as_json: bool = typer.Option(False, "--json", help="print one JSON object instead of the table"),
+    as_json: bool = json_option(),
 ) -> None:
     """Simulate the grasps of a design (those of --task, default the paper's, or of --run under its
     physics) and print forces, objectives and constraints."""
@@ -133,7 +134,7 @@ def export_mjcf_cmd(
 def bench(
     designs: int = typer.Option(200, "--designs", metavar="N", help="number of random designs (seeded, >= 1)"),
     seed: int = typer.Option(0, "--seed", metavar="N", help="random seed of the designs"),
-    as_json: bool = typer.Option(False, "--json", help="print one JSON object instead of the table"),
+    as_json: bool = json_option(),
     feasible: bool = typer.Option(
         False,
         "--feasible",

@@ -7,94 +7,33 @@ from typing import Optional
 
 import typer
 
-from ..opt.algorithm_settings import DEFAULT_PRESET, PRESETS, preset_help
+from ..opt.algorithm_settings import DEFAULT_PRESET
 from ..sim.design_space import MODES
 from .common import (
+    SETTING_FLAGS,
     UserError,
+    algorithm_table,
+    buildable_option,
+    fabrication_table,
     flags,
+    gens_option,
     old_preset_option,
+    polish_option,
+    pop_option,
+    quiet_option,
     renamed,
     resolve_task,
+    robust_samples_option,
+    robustness_table,
     run_or_resume,
     runner_spec,
+    scheduler_option,
+    search_option,
+    seed_option,
     task_option,
+    workers_option,
     writable_dir,
 )
-
-
-# the flags of the run settings (the messages of a bad setting name them)
-SETTING_FLAGS = {
-    "pop_size": "--pop",
-    "n_gen": "--gens",
-    "seed": "--seed",
-    "preset": "--search",
-    "robustness.samples": "--robust-samples",
-    "polish_evaluations": "--polish",
-}
-
-
-def search_option():
-    """--search NAME (optimize and study): the algorithm preset, its operators and budget."""
-    return typer.Option(None, "--search", metavar="NAME", help=preset_help())
-
-
-def polish_option():
-    """--polish N (optimize and study): the local polish after the generations (polish_evaluations)."""
-    on = ", ".join(f"{name} {s.polish_evaluations}" for name, s in PRESETS.items() if s.polish_evaluations)
-    return typer.Option(
-        None,
-        "--polish",
-        metavar="N",
-        help="after the generations, polish the best f1 + f2 with N evaluations of CMA-ES "
-        "(docs/optimisation.md; a run file's [algorithm] sets polish_sigma, polish_popsize, "
-        f"polish_restarts); default: the preset's ({on}; the others 0: off)",
-    )
-
-
-def algorithm_table(file_table, polish: Optional[int]):
-    """The [algorithm] table of a run: the run file's, with --polish winning."""
-    if polish is None:
-        return file_table
-    return {**(file_table or {}), "polish_evaluations": polish}
-
-
-def robust_samples_option():
-    """--robust-samples K (optimize and study): the robust-design option (docs/tasks.md)."""
-    return typer.Option(
-        None,
-        "--robust-samples",
-        metavar="K",
-        help="robust designs: evaluate each nominally feasible design under K seeded perturbations "
-        "and require a feasible share >= 0.5 (a run file's [robustness] table can make it an "
-        "objective and sets min_share and the perturbation sizes; "
-        "0: off, the default)",
-    )
-
-
-def robustness_table(file_table, samples: Optional[int]):
-    """The [robustness] table of a run: the run file's, with --robust-samples winning."""
-    if samples is None:
-        return file_table
-    return {**(file_table or {}), "samples": samples}
-
-
-def buildable_option():
-    """--buildable (optimize and study): only designs that can be built as simulated (docs/fabrication.md)."""
-    return typer.Option(
-        False,
-        "--buildable",
-        help="only designs that can be built as simulated: no printed part reaches into a grasped "
-        "object at the settled grasps, and every joint's stiffness is a catalogue spring that "
-        "fits it (two constraints; a run file's [fabrication] table sets pin, clearance, wall "
-        "and tendon; docs/fabrication.md)",
-    )
-
-
-def fabrication_table(file_table, buildable: Optional[bool]):
-    """The [fabrication] table of a run: the run file's, with --buildable winning."""
-    if not buildable:
-        return file_table
-    return {**(file_table or {}), "buildable": True}
 
 
 def _run_folders(path: Path, flag: str) -> list[Path]:
@@ -139,21 +78,11 @@ def optimize(
     ),
     search: Optional[str] = search_option(),
     old_preset: Optional[str] = old_preset_option(),
-    pop: Optional[int] = typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's"),
-    gens: Optional[int] = typer.Option(
-        None,
-        "--gens",
-        metavar="N",
-        help="generations (>= 1; generation 0 is the initial population); default: "
-        "the preset's. With --resume: extend a run to N generations",
-    ),
-    seed: Optional[int] = typer.Option(None, "--seed", metavar="N", help="random seed (>= 0); default: 1"),
-    workers: Optional[int] = typer.Option(
-        None, "--workers", metavar="N", help="local worker processes (>= 1); default: one per core"
-    ),
-    scheduler: Optional[str] = typer.Option(
-        None, "--scheduler", metavar="ADDRESS", help="Dask scheduler tcp://HOST:PORT instead of local workers"
-    ),
+    pop: Optional[int] = pop_option(),
+    gens: Optional[int] = gens_option(". With --resume: extend a run to N generations"),
+    seed: Optional[int] = seed_option(),
+    workers: Optional[int] = workers_option(),
+    scheduler: Optional[str] = scheduler_option(),
     config: Optional[Path] = typer.Option(
         None,
         "--config",
@@ -181,7 +110,7 @@ def optimize(
         "2026-12-17; unpickling it runs code from the folder, so only for a "
         "folder whose maker you trust",
     ),
-    quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
+    quiet: bool = quiet_option(),
 ) -> None:
     """Run NSGA-II over the grasp simulator (checkpointed every generation, resumable).
 

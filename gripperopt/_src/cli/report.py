@@ -15,6 +15,7 @@ from .common import (
     check_out_file,
     design_argument,
     design_name_option,
+    no_render_option,
     object_option,
     old_preset_option,
     resolve_design,
@@ -42,7 +43,7 @@ def report(
         metavar="DIR",
         help="folder to write report.html, report.md, figures/, tables/ (created if needed)",
     ),
-    no_render: bool = typer.Option(False, "--no-render", help="skip the MuJoCo renderings of the best designs"),
+    no_render: bool = no_render_option("the MuJoCo renderings of the best designs"),
     robustness_samples: int = typer.Option(
         20, "--robustness-samples", metavar="N", help="perturbed samples per best design for its robustness (0: skip)"
     ),

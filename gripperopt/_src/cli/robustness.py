@@ -15,6 +15,7 @@ from .common import (
     check_out_file,
     design_argument,
     design_name_option,
+    json_option,
     old_preset_option,
     resolve_design,
     resolve_run,
@@ -48,7 +49,7 @@ def robustness(
     out: Optional[Path] = typer.Option(
         None, "-o", "--out", metavar="FILE.png", help="also write the histograms of F_A and σ to this PNG"
     ),
-    as_json: bool = typer.Option(False, "--json", help="print one JSON object instead of the table"),
+    as_json: bool = json_option(),
 ) -> None:
     """Evaluate a design under seeded perturbations of its springs, the objects and the target
     force, and report the share that stays feasible and the spread of F_A and σ per grasp."""

@@ -12,25 +12,30 @@ import typer
 from ..opt.algorithm_settings import DEFAULT_PRESET
 from ..sim.design_space import MODES
 from .common import (
-    UserError,
-    flags,
-    old_preset_option,
-    renamed,
-    resolve_task,
-    run_or_resume,
-    runner_spec,
-    task_option,
-    writable_dir,
-)
-from .optimize import (
     SETTING_FLAGS,
+    UserError,
     algorithm_table,
     buildable_option,
     fabrication_table,
+    flags,
+    gens_option,
+    no_render_option,
+    old_preset_option,
     polish_option,
+    pop_option,
+    quiet_option,
+    renamed,
+    resolve_task,
     robust_samples_option,
     robustness_table,
+    run_or_resume,
+    runner_spec,
+    scheduler_option,
     search_option,
+    seed_option,
+    task_option,
+    workers_option,
+    writable_dir,
 )
 
 
@@ -42,9 +47,9 @@ def study(
     out: Path = typer.Option(..., "--out", metavar="DIR", help="study folder: DIR/fixed, DIR/variable, DIR/report"),
     search: Optional[str] = search_option(),
     old_preset: Optional[str] = old_preset_option(),
-    pop: Optional[int] = typer.Option(None, "--pop", metavar="N", help="population size (>= 4); default: the preset's"),
-    gens: Optional[int] = typer.Option(None, "--gens", metavar="N", help="generations (>= 1); default: the preset's"),
-    seed: int = typer.Option(1, "--seed", metavar="N", help="random seed (>= 0); the first one with --seeds"),
+    pop: Optional[int] = pop_option(),
+    gens: Optional[int] = gens_option(),
+    seed: int = seed_option(1, "the first one with --seeds"),
     seeds: int = typer.Option(
         1,
         "--seeds",
@@ -52,18 +57,14 @@ def study(
         help="run K seeds per mode (seed, seed + 1, ...), in DIR/seedS/fixed and "
         "DIR/seedS/variable; the report gives the comparison over them (>= 1)",
     ),
-    workers: Optional[int] = typer.Option(
-        None, "--workers", metavar="N", help="local worker processes (>= 1); default: one per core"
-    ),
-    scheduler: Optional[str] = typer.Option(
-        None, "--scheduler", metavar="ADDRESS", help="Dask scheduler tcp://HOST:PORT instead of local workers"
-    ),
+    workers: Optional[int] = workers_option(),
+    scheduler: Optional[str] = scheduler_option(),
     task_file: Optional[Path] = task_option(),
     robust_samples: Optional[int] = robust_samples_option(),
     polish: Optional[int] = polish_option(),
     buildable: bool = buildable_option(),
-    no_render: bool = typer.Option(False, "--no-render", help="skip the renderings in the report"),
-    quiet: bool = typer.Option(False, "--quiet", help="no progress lines"),
+    no_render: bool = no_render_option("the renderings in the report"),
+    quiet: bool = quiet_option(),
     fabricate: bool = typer.Option(
         False,
         "--fabricate",
