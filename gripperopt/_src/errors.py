@@ -4,6 +4,10 @@ catches it once, prints ``error: <message>`` and exits 2."""
 
 from __future__ import annotations
 
+from typing import Mapping, TypeVar
+
+T = TypeVar("T")
+
 
 class GripperoptError(Exception):
     """A user's mistake, as one line.
@@ -28,4 +32,13 @@ class GripperoptError(Exception):
         return f"{flag}: {m}"
 
 
-__all__ = ["GripperoptError"]
+def registered(registry: Mapping[str, T], name: str, what: str, error: type[GripperoptError]) -> T:
+    """The entry ``name`` of a registry (shapes.SHAPES, grasp_types.GRASP_TYPES); otherwise
+    ``error``, one line listing the valid names: "<what> 'cone' is not known; allowed: ..."."""
+    try:
+        return registry[name]
+    except (KeyError, TypeError):
+        raise error(f"{what} {name!r} is not known; allowed: {', '.join(registry)}") from None
+
+
+__all__ = ["GripperoptError", "registered"]

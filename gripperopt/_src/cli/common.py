@@ -275,11 +275,14 @@ def polish_option():
     )
 
 
+def _flag_wins(file_table, key: str, value):
+    """A run file's table with a flag's value for ``key`` winning (None: the flag not given)."""
+    return file_table if value is None else {**(file_table or {}), key: value}
+
+
 def algorithm_table(file_table, polish: Optional[int]):
     """The [algorithm] table of a run: the run file's, with --polish winning."""
-    if polish is None:
-        return file_table
-    return {**(file_table or {}), "polish_evaluations": polish}
+    return _flag_wins(file_table, "polish_evaluations", polish)
 
 
 def robust_samples_option():
@@ -299,9 +302,7 @@ def robust_samples_option():
 
 def robustness_table(file_table, samples: Optional[int]):
     """The [robustness] table of a run: the run file's, with --robust-samples winning."""
-    if samples is None:
-        return file_table
-    return {**(file_table or {}), "samples": samples}
+    return _flag_wins(file_table, "samples", samples)
 
 
 def buildable_option():
@@ -319,10 +320,8 @@ def buildable_option():
 
 
 def fabrication_table(file_table, buildable: Optional[bool]):
-    """The [fabrication] table of a run: the run file's, with --buildable winning."""
-    if not buildable:
-        return file_table
-    return {**(file_table or {}), "buildable": True}
+    """The [fabrication] table of a run: the run file's, with --buildable winning (absent: not given)."""
+    return _flag_wins(file_table, "buildable", True if buildable else None)
 
 
 def pop_option():

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from ..errors import GripperoptError
+from ..errors import GripperoptError, registered
 
 
 class GraspTypeError(GripperoptError, ValueError):
@@ -67,11 +67,8 @@ GRASP_TYPES: dict[str, GraspType] = {t.name: t for t in (ENVELOPING, PINCH)}
 
 
 def grasp_type(name: str) -> GraspType:
-    """The registered grasp type of this name; a GraspTypeError (one line) otherwise."""
-    try:
-        return GRASP_TYPES[name]
-    except (KeyError, TypeError):
-        raise GraspTypeError(f"grasp type {name!r} is not known; allowed: {', '.join(GRASP_TYPES)}") from None
+    """The registered grasp type of this name; a :class:`GraspTypeError` listing the valid names otherwise."""
+    return registered(GRASP_TYPES, name, "grasp type", GraspTypeError)
 
 
 def grasp_type_of(obj) -> GraspType:

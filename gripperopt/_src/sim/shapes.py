@@ -25,7 +25,7 @@ from typing import Any, ClassVar, Mapping
 import mujoco
 import numpy as np
 
-from ..errors import GripperoptError
+from ..errors import GripperoptError, registered
 from .design_space import MM
 from .geometry import circle_quads_gaps, quad_quads_gaps
 
@@ -185,10 +185,7 @@ SHAPES: dict[str, Shape] = {s.name: s for s in (Cylinder(), Box(), Sphere())}  #
 
 def shape(name: str) -> Shape:
     """The registered shape ``name``; a :class:`ShapeError` listing the valid names otherwise."""
-    try:
-        return SHAPES[name]
-    except (KeyError, TypeError):
-        raise ShapeError(f"shape {name!r} is not known; allowed: {', '.join(SHAPES)}") from None
+    return registered(SHAPES, name, "shape", ShapeError)
 
 
 def shape_of(obj) -> Shape:
