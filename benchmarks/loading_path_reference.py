@@ -27,55 +27,39 @@ from gripperopt._src.sim import loading_path
 from gripperopt._src.sim.grasp import _Failure
 
 F0 = 0.05  # N
-REST_SETTLES = 32
 AGREE = 5e-3
 
 
 def staircase(design: gripperopt.Design, obj: str, ratio: float, num: gripperopt.Numerics) -> dict:
     """The staircase's first crossing of F_C (F_A, N; NaN and the reason where it fails).
 
-    Each level: the tension raised by ``ratio`` on the last state as it is, the dynamics until every
-    velocity is below settle_qvel / 100 (up to REST_SETTLES x settle_max_time), an object that touches
-    nothing lowered onto its support (the slow close's hold-down, ``loading_path._drop``), and the
-    static solve from there; where it does not converge the dynamic rest state is kept."""
+    Each level: the tension raised by ``ratio``, and the state brought to rest from the last one by
+    the slow close's own definition of "at rest" (``loading_path._snap``: the dynamics from the last
+    state, the object lowered onto its support, the static solve); no step control, no continuation,
+    no bracketing. The crossing is interpolated linearly between the last level below and the first
+    above."""
     scene, n2 = _evaluate._scene(obj, num)
     sim = scene.simulator(design, n2)
     sim.steps = sim.forwards = 0
     sim.reset()
+    sim._set_tension(0.0)
     target = n2.force_target
     F = F0
-    prev = None
+    prev = sim.measure(0.0)
+    first = True
     try:
         while F <= n2.tension_max:
-            for _ in range(REST_SETTLES):
-                if sim.settle(F, n2.settle_qvel / 100):
-                    break
-            else:
-                raise _Failure(f"no rest at F_A = {F:.4g} N")
-            q = sim.d.qpos.copy()
-            if not _solved_here(sim):
-                sim.d.qpos[:] = q
-            sim.d.qvel[:] = 0.0
-            sim._forward()
-            st = sim.measure(F)
+            st = loading_path._snap(sim, prev, F)
             if st.norm >= target:
-                if prev is None:
+                if first:
                     return {"F_A": F, "reason": "above the target at the first tension", "steps": sim.steps}
                 Fa = prev.F_A + (F - prev.F_A) * (target - prev.norm) / (st.norm - prev.norm)
                 return {"F_A": Fa, "reason": "", "steps": sim.steps}
-            prev = st
+            prev, first = st, False
             F *= ratio
     except _Failure as e:
         return {"F_A": math.nan, "reason": e.reason, "steps": sim.steps}
     return {"F_A": math.nan, "reason": f"|F| never reaches {target:g} N", "steps": sim.steps}
-
-
-def _solved_here(sim) -> bool:
-    sim.d.qvel[:] = 0.0
-    sim._forward()
-    if not loading_path._touches(sim):
-        loading_path._drop(sim)
-    return sim.static_solve()
 
 
 def designs(n_random: int) -> list[tuple[str, gripperopt.Design]]:

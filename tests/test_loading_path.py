@@ -76,7 +76,7 @@ def test_the_fast_close_of_paper_variable_average_box_is_the_old_snap_through():
 def test_the_slow_close_is_checked_at_half_its_step_now_or_later():
     """check_unique for the slow close is the close again at half closing_dq (F_A within 0.5 %);
     deferred (the optimiser's way) and run later it gives what it gives at once, bit for bit."""
-    d = gripperopt.preset("paper-fixed-average")
+    d = gripperopt.preset("paper-fixed-best")
     num = gripperopt.default_config(closing="slow")
     now = gripperopt.grasp(d, "cylinder", numerics=num)
     assert now.feasible, now.reason

@@ -85,29 +85,56 @@ def evaluate(
     obj: str = object_option("all", "a grasp of the task (the paper's: box, cylinder) or all"),
     task_file: Optional[Path] = task_option(),
     run_dir: Optional[Path] = run_option(),
+    closing: Optional[str] = typer.Option(
+        None,
+        "--closing",
+        metavar="fast|slow|both",
+        help="how the tension reaches F_A (docs/model.md, 'The loading path'): fast, slow (the "
+        "quasi-static loading path) or both, each grasp compared; default: the run's, else fast",
+    ),
     as_json: bool = json_option(),
 ) -> None:
     """Simulate the grasps of a design (those of --task, default the paper's, or of --run under its
     physics) and print forces, objectives and constraints."""
+    import dataclasses
+
     from ..sim.evaluate import evaluate as run_eval, grasp, grasp_to_dict
-    from ..sim.numerics import run_numerics
+    from ..sim.numerics import CLOSINGS, run_numerics
 
     task, physics = resolve_run(run_dir, task_file)
     num = run_numerics(physics)
+    if closing is not None and closing not in (*CLOSINGS, "both"):
+        raise UserError(f"--closing '{closing}' is not known; allowed: {', '.join((*CLOSINGS, 'both'))}")
     d = resolve_design(design, design_name, task, old_name=old_preset)
     objects = check_object(obj, task, all_allowed=True)
-    if obj == "all":
-        ev = run_eval(d, task=task, numerics=num)
-        out = ev.to_dict()
-    else:
-        g = grasp(d, task.grasp(objects[0]), numerics=num)
-        out = {"design": d.to_dict(), "grasps": {objects[0]: grasp_to_dict(g)}}
-    if as_json:
-        typer.echo(json.dumps(out, indent=2, allow_nan=False))
-        return
-    from ..report.text_report import evaluation_table
 
-    typer.echo(evaluation_table(out))
+    def run(n) -> dict:
+        if obj == "all":
+            return run_eval(d, task=task, numerics=n).to_dict()
+        g = grasp(d, task.grasp(objects[0]), numerics=n)
+        return {"design": d.to_dict(), "grasps": {objects[0]: grasp_to_dict(g)}}
+
+    if closing != "both":
+        out = run(num if closing is None else dataclasses.replace(num, closing=closing))
+        if as_json:
+            typer.echo(json.dumps(out, indent=2, allow_nan=False))
+            return
+        from ..report.text_report import evaluation_table
+
+        typer.echo(evaluation_table(out))
+        return
+    from ..report.text_report import closing_comparison, evaluation_table
+    from ..sim.evaluate import closing_agreement
+
+    both = {c: run(dataclasses.replace(num, closing=c)) for c in CLOSINGS}
+    agree = {name: closing_agreement(both["fast"]["grasps"][name], both["slow"]["grasps"][name]) for name in objects}
+    if as_json:
+        typer.echo(json.dumps({**both, "closing_agreement": agree}, indent=2, allow_nan=False))
+        return
+    for c in CLOSINGS:
+        typer.echo(f"closing = {c}")
+        typer.echo(evaluation_table(both[c]))
+    typer.echo(closing_comparison(both["fast"]["grasps"], both["slow"]["grasps"], agree))
 
 
 @app.command("export-mjcf", short_help="Write a design's scene as MJCF for the MuJoCo viewer.")

@@ -63,3 +63,14 @@ def robustness_table(summary: dict) -> str:
             f"{r['nominal_std']:9.3f}  {sd:26s}".rstrip()
         )
     return "\n".join(lines)
+
+
+def closing_comparison(fast: dict[str, Any], slow: dict[str, Any], agree: dict[str, dict[str, Any]]) -> str:
+    """One line per grasp: F_A of the fast and the slow close and whether they agree."""
+    lines = ["closing speed (fast vs slow):"]
+    for name, a in agree.items():
+        f = "fails" if a["fast_F_A"] is None else f"{a['fast_F_A']:.4g} N"
+        s = "fails" if a["slow_F_A"] is None else f"{a['slow_F_A']:.4g} N"
+        verdict = "agree" if a["agree"] else f"DEPENDS ON THE CLOSING SPEED: {a['why']}"
+        lines.append(f"  {name}: fast {f}, slow {s}: {verdict}")
+    return "\n".join(lines)

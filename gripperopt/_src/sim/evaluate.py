@@ -69,6 +69,33 @@ class Evaluation:
         }
 
 
+# A grasp depends on the closing speed (issue 33) where its fast and slow closes disagree: F_A by more
+# than CLOSING_AGREE_MAX (relative), or one holds and the other does not.
+CLOSING_AGREE_MAX = 0.02
+
+
+def closing_agreement(fast: Mapping[str, Any], slow: Mapping[str, Any]) -> dict[str, Any]:
+    """Whether a grasp's fast and slow closes agree (``grasp_to_dict`` of each): ``agree``, the two
+    F_A (N, None where the grasp fails), their relative difference and, where they disagree, why."""
+    fa, sa = fast.get("F_A"), slow.get("F_A")
+    held = (bool(fast["feasible"]), bool(slow["feasible"]))
+    rel = None
+    if held == (True, True) and fa and sa:
+        rel = abs(sa - fa) / fa
+        why = "" if rel <= CLOSING_AGREE_MAX else f"F_A {100 * rel:.1f} % apart (> {100 * CLOSING_AGREE_MAX:g} %)"
+    elif held == (False, False):
+        why = ""
+    else:
+        why = "held by the fast close only" if held[0] else "held by the slow close only"
+    return {
+        "agree": not why,
+        "fast_F_A": fa if held[0] else None,
+        "slow_F_A": sa if held[1] else None,
+        "rel": rel,
+        "why": why,
+    }
+
+
 def grasp_to_dict(g: GraspResult) -> dict[str, Any]:
     return {
         "F_A": _num(g.F_A),

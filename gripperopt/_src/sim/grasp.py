@@ -323,6 +323,9 @@ class GraspSimulator:
         mujoco.mj_step(self.m, self.d, nstep=nstep)
         self.steps += nstep
         self._check_finite()
+        self._check_escape()
+
+    def _check_escape(self) -> None:
         if self.gm.start_z + self.d.qpos[self.gm.object_qadr] > self._z_escape:
             raise _Failure("object ejected: the fingers push it out of the hand")
 

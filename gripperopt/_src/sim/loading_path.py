@@ -8,7 +8,7 @@ above the target or from the open hand once the hand has left it.
   branch's secant predictor (no dynamics); where that does not land near ``lo``, a short settle of
   the dynamics from ``lo`` and the static solve. It is *continuous* when no finger joint moved more
   than ``dq_max`` (FREE_DQ x that while no phalanx touches the object and the object has not
-  moved) and the object not more than DZ_MAX.
+  moved) and the object not more than ``dq_max`` x DZ_PER_RAD.
 - **A step that is not continuous** is retried from ``lo`` at half the tension step; where the step
   is already below STEP_MIN (relative) the jump is the path's own (a fold of the equilibrium
   branch, a contact that opens, a finger that collapses, an ejection): the dynamics runs from
@@ -42,7 +42,7 @@ if TYPE_CHECKING:  # pragma: no cover - types only
 STEP_MAX = 1.0
 STEP_MIN = 1e-4
 FREE_DQ = 5.0  # the hand alone (no phalanx touches the object) may move FREE_DQ x dq_max a step
-DZ_MAX = 0.5e-3  # m: the most the object may move in one continuous step (~ dq_max x 25 mm)
+DZ_PER_RAD = 25e-3  # m: the object may move dq_max x this in one continuous step (a finger's lever)
 HOLD_DOWN = 1e-4  # N, on the object along -z (the slow close only)
 DROP_ITER = 50  # conservative-advancement moves of _drop
 DROP_TOL = 1e-8  # m: resting
@@ -51,7 +51,8 @@ DROP_REACH = 0.05  # m: no part of the hand within this below the object: it is 
 # force within this is at rest. 1e-5 N·m over a 20 mm phalanx is 5e-4 N, a quarter of force_tol;
 # 1e-5 N on the object is a tenth of its hold-down.
 KINK_TOL = 1e-5
-LEVELS_MAX = 600  # steps (trials) per close; the close gives up beyond
+CALM_STEPS = 3
+LEVELS_MAX = 1000  # steps (trials) per close; the close gives up beyond
 # A step's dynamics, where the static solve alone does not continue the branch: a continuous step
 # settles in a few checks; one still moving after SHORT_SETTLE s has begun a snap.
 SHORT_SETTLE = 0.2  # s
@@ -69,10 +70,10 @@ def _moved(a: "_State", b: "_State", fq: np.ndarray, zq: int) -> tuple[float, fl
 def _step_ratio(a: "_State", b: "_State", fq: np.ndarray, zq: int, dq_max: float) -> float:
     """How large the step from ``a`` to ``b`` is against its limits (<= 1: continuous): the finger
     joints against ``dq_max`` (FREE_DQ x that where no phalanx touches the object in either state
-    and it has not moved: the hand alone), the object against DZ_MAX."""
+    and it has not moved: the hand alone), the object against dq_max x DZ_PER_RAD."""
     dq, dz = _moved(a, b, fq, zq)
     free = dz == 0.0 and not np.any(a.forces[1:]) and not np.any(b.forces[1:])
-    return max(dq / (dq_max * (FREE_DQ if free else 1.0)), dz / DZ_MAX)
+    return max(dq / (dq_max * (FREE_DQ if free else 1.0)), dz / (dq_max * DZ_PER_RAD))
 
 
 def _drop(sim: "GraspSimulator") -> None:
@@ -126,7 +127,7 @@ def _solved(sim: "GraspSimulator", F: float) -> "_State | None":
     zd = sim._object_dof
     r_obj = abs(float(r[zd]))
     r[zd] = 0.0
-    if float(np.max(np.abs(r))) <= KINK_TOL and r_obj <= HOLD_DOWN:
+    if float(np.max(np.abs(r))) <= KINK_TOL and r_obj <= KINK_TOL:
         return sim.measure(F)
     return None
 
@@ -200,6 +201,7 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float) -> "_State":
     side = ""  # Illinois: which end moved last
     h = STEP_MAX
     smooth = False  # prev -> lo was a continuous step (the secant predictor applies)
+    calm = 0  # continuous steps since the last rejected one: the step grows x2 only after CALM_STEPS
     for _ in range(LEVELS_MAX):
         F_lo = lo.F_A
         F_cap = F_lo * (1.0 + h)
@@ -227,9 +229,11 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float) -> "_State":
         if not continuous:
             if not small:
                 h = max(0.5 * (F - F_lo) / F_lo, 0.5 * STEP_MIN)
+                calm = 0
                 continue
             st = _snap(sim, lo, F)  # the path's own jump (raises on an ejection, a hand that never stops)
         assert st is not None
+        sim._check_escape()  # a carry by static solves alone can take the object out of the hand too
         sim._note_best(st)
         g = sim._search_value(st)
         if abs(g) < tol:
@@ -242,8 +246,9 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float) -> "_State":
             side = "lo"
             smooth = continuous
             if continuous:  # the next step aims at half the limit
+                calm += 1
                 grow = 2.0 if ratio <= 0.25 else max(0.5, min(2.0, 0.5 / ratio))
-                h = min(STEP_MAX, max(STEP_MIN, h * grow))
+                h = min(STEP_MAX, max(STEP_MIN, h * min(grow, 2.0 if calm >= CALM_STEPS else 1.25)))
             else:
                 h = STEP_MIN * 4.0
             if hi is not None and hi.F_A <= lo.F_A:  # pragma: no cover - a snap below lands past hi

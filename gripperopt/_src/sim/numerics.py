@@ -71,7 +71,7 @@ class Numerics:
     closing_fd_eps: float = 1e-8  # rad / m, the static solve's finite-difference step in the slow close
     # N·s/m on the object's slide in the slow close, whose dynamics only finds the next state: an object
     # held down by loading_path.HOLD_DOWN then slides to its support at 2 cm/s, not 20 um/s
-    closing_object_damping: float = 5.0
+    closing_object_damping: float = 0.5
     force_target: float = 2.0  # N, F_C
     force_tol: float = 2e-3  # N, eps: ||F| - F_C| < force_tol (0.1 % of F_C)
     tension_start: float = 8.0  # N, first tension tried
