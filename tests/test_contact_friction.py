@@ -362,3 +362,19 @@ def test_forces_that_depend_on_the_loading_path_are_not_repeatable():
         r.path_spread,
         r.path_force_spread,
     )
+
+
+def test_a_pyramidal_cone_is_refused_by_name():
+    """The normal force of a contact is read as its first constraint row, which is the normal force
+    only under elliptic cones (a pyramidal cone's first row is one edge of the pyramid): a model
+    with contact friction and a pyramidal cone is refused, naming the cone."""
+    import mujoco
+
+    import gripperopt
+
+    num = gripperopt.default_config(contact_friction=0.5)
+    gm = gripperopt.compile_grasp_model(gripperopt.preset("paper-fixed-best"), "box", numerics=num)
+    assert gm.model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+    gm.model.opt.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+    with pytest.raises(ValueError, match="needs elliptic cones.*mjCONE_PYRAMIDAL"):
+        gripperopt.GraspSimulator(gm, numerics=num)

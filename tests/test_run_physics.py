@@ -68,3 +68,28 @@ def test_a_runs_render_and_its_record_agree_on_F_A(friction_run, tmp_path):
     assert p.returncode == 2 and "give --task or --run, not both" in p.stderr, p.stderr
     p = subprocess.run(CLI + ["evaluate", str(f), "--run", str(tmp_path / "nope")], capture_output=True, text=True)
     assert p.returncode == 2 and "is not a run folder" in p.stderr, p.stderr
+
+
+def test_export_mjcf_writes_the_runs_physics(friction_run, tmp_path):
+    """`export-mjcf --run` builds the scene under the run's physics: a run with contact friction
+    gets condim 3 and the elliptic cones its grasps were simulated with; without --run, condim 1."""
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(friction_run, run)
+    cfg = run / "config.toml"
+    text = cfg.read_text()
+    assert "contact_friction = 0.0" in text, "the run's config.toml should list contact_friction"
+    cfg.write_text(text.replace("contact_friction = 0.0", "contact_friction = 0.5"))
+    out = {}
+    for label, extra in (("run", ["--run", str(run)]), ("plain", [])):
+        path = tmp_path / f"{label}.xml"
+        r = subprocess.run(
+            [*CLI, "export-mjcf", "--design-name", "paper-fixed-best", "--object", "box", "-o", str(path), *extra],
+            capture_output=True,
+            text=True,
+        )
+        assert r.returncode == 0, r.stderr
+        out[label] = path.read_text()
+    assert 'cone="elliptic"' in out["run"] and 'condim="3"' in out["run"], "the run's contact friction is missing"
+    assert 'condim="3"' not in out["plain"], "the default physics is frictionless (condim 1)"

@@ -22,7 +22,6 @@ from .common import (
     old_preset_option,
     resolve_design,
     resolve_run,
-    resolve_task,
     run_option,
     task_option,
     write_out,
@@ -144,16 +143,20 @@ def export_mjcf_cmd(
     old_preset: Optional[str] = old_preset_option(),
     obj: Optional[str] = object_option(),
     task_file: Optional[Path] = task_option(),
+    run_dir: Optional[Path] = run_option(),
     out: Path = typer.Option(..., "-o", "--out", metavar="FILE.xml", help="MJCF file to write (its folder must exist)"),
 ) -> None:
-    """Write the scene of a design as MJCF (open it with `python -m mujoco.viewer --mjcf FILE`)."""
+    """Write the scene of a design as MJCF (open it with `python -m mujoco.viewer --mjcf FILE`);
+    with --run, under that run's task and physics (contact friction and its cones included)."""
     from ..sim.builder import export_mjcf
+    from ..sim.numerics import run_numerics
 
-    task = resolve_task(task_file)
+    task, physics = resolve_run(run_dir, task_file)
     d = resolve_design(design, design_name, task, old_name=old_preset)
     (name,) = check_object(obj, task)
     check_out_file(out)
-    write_out(out, lambda path: export_mjcf(d, task.grasp(name).object, path))
+    num = run_numerics(physics)
+    write_out(out, lambda path: export_mjcf(d, task.grasp(name).object, path, numerics=num))
     typer.echo(f"wrote {out}")
 
 

@@ -187,6 +187,13 @@ class GraspSimulator:
         self._friction = self.num.tendon_friction > 0.0
         self._contact_friction = contact_friction_on(self.num)
         self._slow = slow_closing(self.num)
+        if self._contact_friction and m.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:
+            # measure() reads each contact's normal force as its first constraint row: right for
+            # elliptic cones (and condim 1), a quarter of it for a pyramid's edge here (docs/model.md)
+            raise ValueError(
+                f"contact friction needs elliptic cones (the normal force is each contact's first "
+                f"constraint row); the model has cone = {mujoco.mjtCone(m.opt.cone).name}"
+            )
         self._object_dof = int(gm.object_dof)
         # the static solve's finite-difference step: the slow close's is finer (its contacts carry
         # from 0 N up, where 1e-7 crosses a contact's onset; docs/model.md, "The loading path")
