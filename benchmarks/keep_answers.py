@@ -6,7 +6,11 @@ reference (issue 9, "What it must show"):
 - ``seeded``: 100 fixed-stiffness and 100 variable-stiffness designs of
   ``random_designs(100, mode, seed=...)`` (400 grasps);
 - ``feasible``: the 100 shipped designs of a converged feasible population (``feasible_designs()``,
-  200 grasps), where every grasp runs the whole search and the uniqueness check.
+  200 grasps), where every grasp runs the whole search and the uniqueness check;
+- ``paper``: the paper's four designs (8 grasps; no feasibility flip allowed), since issue 33.
+
+``--closing slow`` evaluates with the slow close and compares with its own reference
+(``keep_answers_slow_reference.json``).
 
 For every grasp feasible before and after, the relative difference of F_A must be at most
 0.5 % (``--max-fa``); the grasps whose feasibility changed are listed with their reasons before
@@ -32,6 +36,8 @@ import gripperopt
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_REFERENCE = HERE / "keep_answers_reference.json"
+# the slow close's reference (issue 33), written by --closing slow --write-reference at 00fb4c8
+SLOW_REFERENCE = HERE / "keep_answers_slow_reference.json"
 SEEDS = {"fixed": 9101, "variable": 9102}
 PER_MODE = 100
 MAX_FA_REL = 5e-3  # 0.5 %
@@ -46,7 +52,8 @@ def design_sets(only: int | None = None) -> dict[str, list[tuple[str, gripperopt
         seeded += [(f"{mode}-{seed}-{i}", d) for i, d in enumerate(ds[:only])]
     feas = gripperopt.feasible_designs()
     feasible = [(f"shipped-{i}", d) for i, d in enumerate(feas[:only])]
-    return {"seeded": seeded, "feasible": feasible}
+    paper = [(name, gripperopt.preset(name)) for name in gripperopt.preset_names()][:only]
+    return {"seeded": seeded, "feasible": feasible, "paper": paper}
 
 
 def _r(v: float, digits: int = 12) -> float | None:
@@ -65,9 +72,11 @@ def grasp_record(g) -> dict:
     }
 
 
-def run(only: int | None = None, progress: bool = True, shuffle: int | None = None) -> dict:
+def run(only: int | None = None, progress: bool = True, shuffle: int | None = None, closing: str = "fast") -> dict:
     """Evaluates every design; returns {set: {design key: {"feasible": ..., "grasps": {...}}}}.
-    ``shuffle``: evaluate in an order shuffled with this seed (the answers must not depend on it)."""
+    ``shuffle``: evaluate in an order shuffled with this seed (the answers must not depend on it);
+    ``closing``: the closing speed (numerics.CLOSINGS)."""
+    num = gripperopt.default_config(closing=closing)
     out: dict = {}
     t0 = time.perf_counter()
     for name, designs in design_sets(only).items():
@@ -75,7 +84,7 @@ def run(only: int | None = None, progress: bool = True, shuffle: int | None = No
         if shuffle is not None:
             designs = [designs[i] for i in random.Random(shuffle).sample(range(len(designs)), len(designs))]
         for key, d in designs:
-            ev = gripperopt.evaluate(d)
+            ev = gripperopt.evaluate(d, numerics=num)
             rows[key] = {
                 "x": [_r(v, 10) for v in gripperopt.design_to_vector(d)],
                 "design_feasible": bool(ev.feasible),
@@ -90,7 +99,11 @@ def compare(reference: dict, current: dict, *, max_fa: float = MAX_FA_REL, max_f
     """The comparison of ``current`` against ``reference`` (only the designs in both), by set."""
     report = {"ok": True, "sets": {}}
     for name, rows in current.items():
-        ref_rows = reference["results"][name] if "results" in reference else reference[name]
+        results = reference["results"] if "results" in reference else reference
+        if name not in results:  # a set the reference predates (the paper's designs, before issue 33)
+            report["sets"][name] = {"ok": True, "skipped": "not in the reference"}
+            continue
+        ref_rows = results[name]
         n_grasps = 0
         fa_diffs = []
         flips = []
@@ -123,7 +136,7 @@ def compare(reference: dict, current: dict, *, max_fa: float = MAX_FA_REL, max_f
                     )
         fa_diffs.sort(reverse=True)
         worst = fa_diffs[0] if fa_diffs else (0.0, "", "", math.nan, math.nan)
-        allowed = math.floor(max_flips * n_grasps + 1e-9)
+        allowed = 0 if name == "paper" else math.floor(max_flips * n_grasps + 1e-9)  # the paper's: none
         ok = worst[0] <= max_fa and len(flips) <= allowed
         report["ok"] &= ok
         report["sets"][name] = {
@@ -160,24 +173,39 @@ def main(argv=None) -> int:
         help="evaluate the designs in an order shuffled with SEED (determinism check)",
     )
     ap.add_argument("--json", action="store_true", help="print the comparison as JSON")
+    ap.add_argument(
+        "--closing",
+        choices=("fast", "slow"),
+        default="fast",
+        help=f"the closing speed; the default reference is {DEFAULT_REFERENCE.name} (fast) or {SLOW_REFERENCE.name} (slow)",
+    )
     a = ap.parse_args(argv)
-    current = run(a.only, shuffle=a.shuffle)
+    current = run(a.only, shuffle=a.shuffle, closing=a.closing)
     if a.write_reference:
         doc = {
             "what": "benchmarks/keep_answers.py: every grasp of the seeded and shipped designs",
             "seeds": SEEDS,
             "per_mode": PER_MODE,
+            "closing": a.closing,
             "results": current,
         }
         a.write_reference.write_text(json.dumps(doc, separators=(",", ":")) + "\n")
         print(f"wrote {a.write_reference}")
         return 0
-    reference = json.loads((a.reference or DEFAULT_REFERENCE).read_text())
+    default = SLOW_REFERENCE if a.closing == "slow" else DEFAULT_REFERENCE
+    reference = json.loads((a.reference or default).read_text())
+    if reference.get("closing", "fast") != a.closing:
+        raise SystemExit(
+            f"the reference was written with closing = {reference.get('closing', 'fast')!r}, not {a.closing!r}"
+        )
     rep = compare(reference, current, max_fa=a.max_fa, max_flips=a.max_flips)
     if a.json:
         print(json.dumps(rep, indent=2))
     else:
         for name, s in rep["sets"].items():
+            if "skipped" in s:
+                print(f"{name}: skipped ({s['skipped']})")
+                continue
             w = s["worst"]
             print(
                 f"{name}: {s['grasps']} grasps, {s['feasible_both']} feasible before and after; "

@@ -16,7 +16,10 @@ def test_a_few_designs_keep_the_reference_answers():
     )
     assert r.returncode in (0, 1), r.stderr
     rep = json.loads(r.stdout)
+    assert rep["sets"]["paper"] == {"ok": True, "skipped": "not in the reference"}  # it predates issue 33
     for name, s in rep["sets"].items():
+        if name == "paper":
+            continue
         assert s["max_rel_F_A_diff"] <= 5e-3, (name, s["worst"])
         assert not s["flips"], (name, s["flips"])
     assert rep["ok"] and r.returncode == 0
