@@ -1,30 +1,22 @@
 """The grasp simulation: a compiled scene -> the tendon tension at |F| = F_C and the forces.
 
-Protocol (reasons and measurements in docs/model.md):
+``GraspSimulator`` is the physics of one grasp (reasons and measurements in docs/model.md): the
+tension applied, the damped dynamics run until every velocity is small (``settle``), the static
+solve (Newton on the net generalized force at zero velocity, compiled where built), the contact
+sums (``measure``), and ``solve``, which runs the grasp protocol and turns its outcome into a
+``GraspResult``. The protocol is in its own modules:
 
-1. The hand starts open, at rest, the object at its start height.
-2. For a tension F_A, the dynamics (damped, frictionless) runs until every
-   velocity is small, then a static solve (Newton on the net generalized
-   force at zero velocity) finds the equilibrium exactly. Only such settled
-   states are ever measured.
-3. The tension is searched for |F|(F_A) = F_C: from a settled state in contact,
-   a Newton step in F_A, d|F|/dF_A from the linearised equilibrium (the static
-   solve's last Jacobian, the tension raised by SLOPE_STEP); without a slope, or
-   where the Newton step would leave a bracket, extrapolation until the target
-   is bracketed by settled states on both sides, then Illinois regula falsi.
-   Each new tension starts from the last settled state.
-4. At the answer, the grasp is settled again from the open hand with the
-   final tension applied at once and, where the forces depend on the object's
-   height, from the answer with the object moved down and up; if any of these
-   lands on a different equilibrium, the design has more than one settled
-   state and is infeasible.
+- how the tension reaches F_A (``Numerics.closing``): fast_close.py (the default: a first
+  tension at once, then a Newton/Illinois search between settled states) or loading_path.py (the
+  slow close, the quasi-static loading path from the open hand);
+- the checks of the answer, grasp_checks.py: the fast close's uniqueness check (other starts at
+  the answer's tension), the repeatability over perturbed loading paths with contact friction,
+  the slow close's convergence in its step.
 
-With contact friction (``Numerics.contact_friction``) the loading path is part of
-the definition: no static solve and no Newton steps (the settled state of the dynamics, at rest, is
-the answer), every tension is loaded from the last settled state below the
-target, and step 4 becomes a repeatability check: the search again from two
-other first tensions, F_A and the forces compared (docs/model.md, "Contact
-friction and the pinch start").
+Only settled states are ever measured. With contact friction (``Numerics.contact_friction``)
+there is no static solve: the settled state of the dynamics, at rest, is the answer, and every
+tension is loaded from the last settled state below the target (docs/model.md, "Contact friction
+and the pinch start").
 """
 
 from __future__ import annotations
@@ -36,7 +28,7 @@ import math
 import mujoco
 import numpy as np
 
-from . import linalg, loading_path, native
+from . import fast_close, grasp_checks, linalg, loading_path, native
 from .builder import GraspModel
 from .numerics import Numerics, contact_force_norm, contact_friction_on, default_config, slow_closing
 
@@ -109,7 +101,7 @@ _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 # failed grasp's violation and of the contact constraints (evaluate.py) where nothing touches.
 GAP_SLOPE = 1e3
 FORCE_KEYS = ("F0", "FL1", "FL2", "FL3", "FR1", "FR2", "FR3")
-# The uniqueness check (GraspSimulator._second_equilibrium). HEIGHT_PROBE: how far the object is
+# The uniqueness check (grasp_checks.second_equilibrium). HEIGHT_PROBE: how far the object is
 # moved to look for an equilibrium at another height, 3x the deepest contact penetration at 2 N
 # (< 0.2 mm) and small against the objects; UNIQUE_Q_TOL: the same finger angles.
 HEIGHT_PROBE = 0.6e-3  # m
@@ -131,9 +123,6 @@ PATH_FORCE_SPREAD_MAX = 0.02  # x F_C
 # The static solve's least-squares step drops the singular values of the Jacobian at or below
 # PINV_RCOND x the largest (lstsq's rule; numpy's pinv default is 1e-15).
 PINV_RCOND = 1e-10
-# The tension search's Newton step (GraspSimulator._tension_slope): d|F|/dF_A from the linearised
-# equilibrium at F_A (1 + SLOPE_STEP).
-SLOPE_STEP = 1e-2
 # The slow close's convergence check: at half its step control F_A must agree within this (0.5 %,
 # model-conventions.md's bound on the loading schedule).
 CLOSING_AGREE = 5e-3
@@ -466,30 +455,6 @@ class GraspSimulator:
             self._J_pinv = np.array(J_pinv)
         return converged
 
-    def _tension_slope(self, st: _State) -> float | None:
-        """d|F|/dF_A at the settled state ``st`` (``d`` there, forwarded at st.F_A), from the static
-        solve's last Jacobian: the residual with the tension raised by SLOPE_STEP x F_A, one Newton
-        step from st.qpos, and |F| there. None where there is no Jacobian or no contact. Leaves ``d``
-        at ``st``, forwarded (3 forward passes in all)."""
-        J_pinv = self._J_pinv
-        if J_pinv is None or st.norm <= 0.0 or st.F_A <= 0.0:
-            return None
-        d = self.d
-        dF = SLOPE_STEP * st.F_A
-        if st.F_A + dF > self.num.tension_max:  # the actuator's ctrlrange: lower it instead
-            dF = -dF
-        try:
-            self._set_tension(st.F_A + dF)
-            mujoco.mj_forwardSkip(self.m, d, mujoco.mjtStage.mjSTAGE_VEL, 0)
-            self.forwards += 1
-            r = d.qfrc_smooth + d.qfrc_constraint
-            self.residual(st.qpos + np.array(linalg.neg_matvec(J_pinv.tolist(), r.tolist())))  # no BLAS
-            up = self.measure(st.F_A + dF)
-        finally:
-            self._restore(st)
-        slope = (up.norm - st.norm) / dF
-        return slope if math.isfinite(slope) else None
-
     def _note_best(self, st: _State) -> None:
         """Keeps ``st`` if it is the settled state closest to F_C so far (a failure reports it)."""
         best = self._best
@@ -624,7 +589,7 @@ class GraspSimulator:
         try:
             if self._slow:
                 return self._solve_slow(defer_unique=defer_unique)
-            found = self._search(num.tension_start)
+            found = fast_close.search(self, num.tension_start)
             if num.check_unique and defer_unique and not self._contact_friction:
                 # d is at the answer (its static solution, forwarded): what the check starts from
                 state = np.empty(mujoco.mj_stateSize(self.m, _INTEGRATION))
@@ -642,11 +607,11 @@ class GraspSimulator:
                 )
             if num.check_unique:
                 if self._contact_friction:  # repeatability over perturbed loading paths
-                    spread, force_spread, reason = self._path_spread(found)
+                    spread, force_spread, reason = grasp_checks.path_spread(self, found)
                     if reason:
                         raise _Failure(reason)
                 else:
-                    second = self._second_equilibrium(found)
+                    second = grasp_checks.second_equilibrium(self, found)
                     if second:
                         raise _Failure(second)
                 # report the search's state (it meets ||F| - F_C| < eps) and leave d there
@@ -689,31 +654,11 @@ class GraspSimulator:
             )
             return dataclasses.replace(self._result(found, feasible=True, reason="", violation=0.0), deferred=deferred)
         if num.check_unique:
-            reason = self._closing_converged(found)
+            reason = grasp_checks.closing_converged(self, found)
             if reason:
                 raise _Failure(reason)
         self._restore(found)
         return self._result(found, feasible=True, reason="", violation=0.0)
-
-    def _closing_converged(self, found: _State) -> str:
-        """The slow close again at half the step control; '' where it gives the same answer."""
-        best = self._best
-        half = 0.5 * self.num.closing_dq
-        try:
-            other = loading_path.slow_search(self, dq_max=half)
-        except _Failure as e:
-            return f"{NOT_UNIQUE} outcome of the slow close: F_A = {found.F_A:.4g} N, but at half its step {e.reason}"
-        finally:
-            self._best = best
-        tol = 10 * self.num.force_tol
-        df = float(np.max(np.abs(other.forces - found.forces)))
-        if abs(other.F_A - found.F_A) > CLOSING_AGREE * found.F_A or df > tol:
-            return (
-                f"{NOT_UNIQUE} answer of the slow close (not converged in its step): F_A = {found.F_A:.4g} N "
-                f"at {self.num.closing_dq:g} rad a step, {other.F_A:.4g} N at {half:g} rad "
-                f"(forces {df:.3g} N apart)"
-            )
-        return ""
 
     def check_deferred(self, result: GraspResult) -> GraspResult:
         """Runs the uniqueness check that ``solve(defer_unique=True)`` put off, on this
@@ -732,7 +677,7 @@ class GraspSimulator:
             F_A=dc.F_A, qpos=np.array(dc.qpos), forces=np.array(dc.forces), norm=dc.norm, penetration=dc.penetration
         )
         try:
-            second = self._second_equilibrium(found)
+            second = grasp_checks.second_equilibrium(self, found)
         except _Failure as e:
             second = e.reason
         if second:
@@ -760,7 +705,7 @@ class GraspSimulator:
         )
         self._best = found
         try:
-            reason = self._closing_converged(found)
+            reason = grasp_checks.closing_converged(self, found)
         except _Failure as e:
             reason = e.reason
         self._restore(found)
@@ -786,151 +731,6 @@ class GraspSimulator:
         mujoco.mj_forward(self.m, self.d)
         self.forwards += 1
 
-    def _path_spread(self, found: _State) -> tuple[float, float, str]:
-        """With contact friction: the search again from the open hand with its first tension scaled
-        by each of PATH_STARTS; returns (spread of F_A over the paths, largest spread of F0, FL1..FL3
-        (N), '' or the reason the grasp is not repeatable)."""
-        states = [found]
-        best = self._best
-        for k in PATH_STARTS:
-            start = self.num.tension_start * k
-            try:
-                states.append(self._search(start))
-            except _Failure as e:
-                return (
-                    math.nan,
-                    math.nan,
-                    (
-                        f"more than one outcome along the loading path: F_A = {found.F_A:.4g} N "
-                        f"starting at {self.num.tension_start:g} N, but starting at {start:g} N "
-                        f"{e.reason}"
-                    ),
-                )
-            finally:
-                self._best = best
-        values = [st.F_A for st in states]
-        spread = (max(values) - min(values)) / float(np.median(values))
-        forces = np.array([st.forces[:4] for st in states])
-        df = forces.max(axis=0) - forces.min(axis=0)
-        force_spread = float(df.max())
-        if spread > PATH_SPREAD_MAX:
-            return (
-                spread,
-                force_spread,
-                (
-                    f"F_A depends on the loading path: {min(values):.4g} to {max(values):.4g} N "
-                    f"over {len(values)} paths (spread {100 * spread:.2g} % > "
-                    f"{100 * PATH_SPREAD_MAX:g} %)"
-                ),
-            )
-        limit = PATH_FORCE_SPREAD_MAX * self.num.force_target
-        if force_spread > limit:
-            key = ("F0", "FL1", "FL2", "FL3")[int(np.argmax(df))]
-            return (
-                spread,
-                force_spread,
-                (
-                    f"the forces depend on the loading path: {key} from {forces[:, np.argmax(df)].min():.3g} "
-                    f"to {forces[:, np.argmax(df)].max():.3g} N over {len(values)} paths "
-                    f"(> {limit:.3g} N apart; F_A within {100 * spread:.2g} %)"
-                ),
-            )
-        return spread, force_spread, ""
-
-    def _search(self, F: float) -> _State:
-        """The tension search for |F| = F_C from the open hand, first tension ``F``. Raises _Failure.
-
-        Without contact friction each new tension starts from the last settled state. With it,
-        from the last settled state below the target (the open hand before any): every state is
-        then the end of a rising staircase of tensions from the open hand, a loading path."""
-        num = self.num
-        self.reset()
-        target, tol = num.force_target, num.force_tol
-        lo: _State | None = None
-        hi: _State | None = None
-        glo = ghi = 0.0
-        last = ""
-        found: _State | None = None
-        prev: _State | None = None
-        prev_g = 0.0
-        newton_g = 0.0  # g where the last step was a Newton step (0: it was not)
-        for _ in range(num.search_max_iter):
-            if lo is not None and hi is None:
-                prev, prev_g = lo, glo
-            if self._contact_friction:
-                if lo is None:
-                    self.reset()
-                else:
-                    self._place_object_moved(lo, 0.0)
-            st = self.equilibrium_at(F)
-            best = self._best
-            if best is None or abs(st.norm - target) < abs(best.norm - target):
-                self._best = st
-            g = self._search_value(st)
-            if abs(g) < tol:
-                found = st
-                break
-            # Illinois: when the same end of the bracket moves twice, halve the other's g.
-            if g < 0:
-                lo, glo = st, g
-                if last == "lo" and hi is not None:
-                    ghi *= 0.5
-                last = "lo"
-            else:
-                hi, ghi = st, g
-                if last == "hi" and lo is not None:
-                    glo *= 0.5
-                last = "hi"
-            F_newton = None
-            # Newton while each of its steps that stays on one side of the target at least halves g;
-            # after one that does not (a slope that is off), the next step is the one below
-            creeping = g * newton_g > 0.0 and abs(g) > 0.5 * abs(newton_g)
-            if not self._contact_friction and st.norm > 0.0 and not creeping:
-                slope = self._tension_slope(st)
-                if slope is not None and slope > 0.0:
-                    F_newton = F - g / slope
-            if lo is not None and hi is not None:
-                if abs(hi.F_A - lo.F_A) < 1e-6 * max(hi.F_A, lo.F_A):
-                    raise _Failure(
-                        f"|F| jumps from {lo.norm:.3g} to {hi.norm:.3g} N at F_A = {hi.F_A:.4g} N "
-                        f"(snap-through): no settled state has |F| = {target:g} N"
-                    )
-                # Newton where it stays inside the bracket and moves at most half its width (else it
-                # is jumping across a change of the contacts), Illinois otherwise
-                if (
-                    F_newton is not None
-                    and lo.F_A < F_newton < hi.F_A
-                    and abs(F_newton - F) <= 0.5 * abs(hi.F_A - lo.F_A)
-                ):
-                    F, newton_g = F_newton, g
-                else:
-                    F, newton_g = (lo.F_A * ghi - hi.F_A * glo) / (ghi - glo), 0.0
-            elif hi is None:  # still below the target: extrapolate
-                if F >= num.tension_max:
-                    raise _Failure(f"|F| never reaches {target:g} N: {st.norm:.3g} N at F_A = {F:.4g} N")
-                if F_newton is not None:  # Newton, at most 4x
-                    F, newton_g = min(num.tension_max, 4.0 * F, F_newton), g
-                else:
-                    newton_g = 0.0
-                    if prev is not None and g > prev_g:  # secant through the last two states
-                        F_new = F + (F - prev.F_A) * (-g) / (g - prev_g)
-                    elif st.norm > 1e-3:  # through the origin
-                        F_new = F * target / st.norm
-                    else:
-                        F_new = 4.0 * F
-                    F = min(num.tension_max, min(4.0 * F, max(1.25 * F, 1.02 * F_new)))
-            else:  # above the target from the first tension: come down
-                if F_newton is not None:  # Newton, at most to F / 4
-                    F, newton_g = max(0.25 * F, F_newton), g
-                else:
-                    newton_g = 0.0
-                    F = F * max(0.25, min(0.8, target / st.norm * 0.98))
-                if F < 1e-3:
-                    raise _Failure("|F| exceeds the target at any tension")
-        if found is None:
-            raise _Failure(f"the tension search did not converge in {num.search_max_iter} settled states")
-        return found
-
     def _height_of(self, st: _State) -> float:
         """The object's centre height (m) at the state ``st``."""
         return float(self.gm.start_z + st.qpos[self.gm.object_qadr])
@@ -940,59 +740,6 @@ class GraspSimulator:
         self.d.qpos[:] = st.qpos
         self.d.qpos[self.gm.object_qadr] += dz
         self.d.qvel[:] = 0.0
-
-    def _forces_depend_on_height(self, found: _State) -> bool:
-        """True if moving the object by +-HEIGHT_PROBE at fixed finger angles changes |F|.
-
-        False for a box squeezed between parallel faces: it is in neutral equilibrium along z
-        and any height gives the same forces."""
-        d = self.d
-        tol = 10 * self.num.force_tol
-        try:
-            for dz in (-HEIGHT_PROBE, HEIGHT_PROBE):
-                self._place_object_moved(found, dz)
-                mujoco.mj_forward(self.m, d)
-                self.forwards += 1
-                if abs(self.measure(found.F_A).norm - found.norm) > tol:
-                    return True
-            return False
-        finally:
-            d.qpos[:] = found.qpos
-
-    def _second_equilibrium(self, found: _State) -> str:
-        """Looks for another settled state at the answer's tension; '' if none, else the reason.
-
-        Three other starts, each settled and solved at found.F_A: the open hand with the final
-        tension applied at once, and (only where the forces depend on the object's height) the
-        answer with the object moved down and up by HEIGHT_PROBE. Each must land on the same
-        finger angles (within UNIQUE_Q_TOL) and the same forces (each within 10 eps). A state
-        at another height with the same forces and angles is the same answer (a box resting on
-        the palm with F0 = 0, or squeezed between parallel faces, is neutral along z)."""
-        tol = 10 * self.num.force_tol
-        fq = self.gm.finger_qadr.ravel()
-        z_found = self._height_of(found)
-        starts: list[tuple[str, float | None]] = [("loading at once from the open hand", None)]
-        height_matters = self._forces_depend_on_height(found)
-        if height_matters:
-            starts += [(f"object moved {dz * 1e3:+.1f} mm", dz) for dz in (-HEIGHT_PROBE, HEIGHT_PROBE)]
-        for label, dz in starts:
-            if dz is None:
-                self.reset()
-            else:
-                self._place_object_moved(found, dz)
-            try:
-                other = self.equilibrium_at(found.F_A)
-            except _Failure as e:
-                return f"{NOT_UNIQUE} outcome at F_A = {found.F_A:.4g} N: from {label}, {e.reason}"
-            dq = float(np.max(np.abs(other.qpos[fq] - found.qpos[fq])))
-            df = float(np.max(np.abs(other.forces - found.forces)))
-            if dq > UNIQUE_Q_TOL or df > tol:
-                return (
-                    f"{NOT_UNIQUE} settled state at F_A = {found.F_A:.4g} N: |F| = {found.norm:.4g} N "
-                    f"with the object at z = {z_found * 1e3:.2f} mm loading gradually, {other.norm:.4g} N "
-                    f"at z = {self._height_of(other) * 1e3:.2f} mm from {label}"
-                )
-        return ""
 
     def _gaps(self, st: _State) -> dict[str, float]:
         """Distances (m, >= 0) from the object to the palm and to each left phalanx at ``st``
