@@ -170,13 +170,19 @@ def bench(
         "--feasible",
         help="time designs of a converged feasible population (the shipped set of 100) instead of random ones",
     ),
+    closing: str = typer.Option(
+        "fast", "--closing", metavar="fast|slow", help="the closing speed (docs/model.md, 'The loading path')"
+    ),
 ) -> None:
     """Time the evaluation of N random designs (both grasps) on one core."""
     from ..sim.bench import run_bench, format_bench
+    from ..sim.numerics import CLOSINGS
 
     if designs < 1:
         raise UserError(f"--designs = {designs} is not allowed; it must be at least 1")
-    res = run_bench(designs, seed=seed, feasible=feasible, progress=not as_json)
+    if closing not in CLOSINGS:
+        raise UserError(f"--closing '{closing}' is not known; allowed: {', '.join(CLOSINGS)}")
+    res = run_bench(designs, seed=seed, feasible=feasible, progress=not as_json, closing=closing)
     typer.echo(json.dumps(res, indent=2) if as_json else format_bench(res))
 
 
