@@ -39,6 +39,8 @@ def call(capsys, *args) -> tuple[int, str, str]:
         (["render", "--design-name", "paper-fixed-best", "-o", "{missing}/g.png"], ["-o/--out", "does not exist"]),
         (["export-mjcf", "--design-name", "paper-fixed-best", "-o", "{missing}/m.xml"], ["-o/--out", "does not exist"]),
         (["export-mjcf", "--design-name", "paper-fixed-best", "-o", "{tmp}"], ["-o/--out", "is a folder"]),
+        (["bench", "--closing", "slw"], ["--closing 'slw' is not known", "allowed: fast, slow"]),
+        (["evaluate", "--design-name", "paper-fixed-best", "--closing", "x"], ["--closing 'x'", "fast, slow, both"]),
     ],
 )
 def test_usage_errors_are_one_line_exit_2(capsys, tmp_path, args, words):

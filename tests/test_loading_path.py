@@ -105,3 +105,24 @@ def test_a_run_names_its_closing_and_a_wrong_one_is_one_line():
     with pytest.raises(ConfigError) as e:
         make_config(mode="fixed", pop_size=8, n_gen=1, physics={"closing": "quick"})
     assert str(e.value) == "closing = 'quick' is not known; allowed: fast, slow"
+
+
+def test_evaluate_closing_both_says_where_the_closes_disagree():
+    """`evaluate --closing both`: paper-variable-average's box is held only by the slow close
+    (22.3 N; the fast close's snap-through), so it depends on the closing speed."""
+    import json
+    import subprocess
+    import sys
+
+    r = subprocess.run(
+        [sys.executable, "-m", "gripperopt", "evaluate", "--design-name", "paper-variable-average", "--object", "box"]
+        + ["--closing", "both", "--json"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    a = out["closing_agreement"]["box"]
+    assert a["agree"] is False and a["why"] == "held by the slow close only", a
+    assert a["fast_F_A"] is None and abs(a["slow_F_A"] - 22.31) <= 0.05, a
+    assert out["slow"]["grasps"]["box"]["feasible"] and not out["fast"]["grasps"]["box"]["feasible"]
