@@ -19,9 +19,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 import gripperopt
-from gripperopt._src.opt import store
-from gripperopt._src.sim.evaluate import closing_agreement, grasp_to_dict
-from gripperopt._src.sim.numerics import run_numerics
+from gripperopt import closing_agreement, grasp_to_dict, run_numerics, store
 
 
 def _member(args: tuple[dict, dict, str]) -> dict:

@@ -22,11 +22,11 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 
 import gripperopt
-from gripperopt._src.sim import evaluate as _evaluate
-from gripperopt._src.sim import loading_path
-from gripperopt._src.sim.grasp import _Failure
+
+loading_path = gripperopt.loading_path
 
 F0 = 0.05  # N
+_CACHES: dict = {}  # object name -> this process's compiled scene (as evaluate keeps it)
 AGREE = 5e-3
 
 
@@ -38,8 +38,11 @@ def staircase(design: gripperopt.Design, obj: str, ratio: float, num: gripperopt
     state, the object lowered onto its support, the static solve); no step control, no continuation,
     no bracketing. The crossing is interpolated linearly between the last level below and the first
     above."""
-    scene, n2 = _evaluate._scene(obj, num)
-    sim = scene.simulator(design, n2)
+    n2 = num
+    cache = _CACHES.get(obj)
+    if cache is None:
+        cache = _CACHES[obj] = gripperopt.SceneCache(gripperopt.get_object(obj), numerics=num)
+    sim = gripperopt.GraspSimulator(cache.load(design), numerics=num, data=cache.data)
     sim.steps = sim.forwards = 0
     sim.reset()
     sim._set_tension(0.0)
@@ -57,7 +60,9 @@ def staircase(design: gripperopt.Design, obj: str, ratio: float, num: gripperopt
                 return {"F_A": Fa, "reason": "", "steps": sim.steps}
             prev, first = st, False
             F *= ratio
-    except _Failure as e:
+    except Exception as e:  # the simulator's failures carry their reason
+        if not hasattr(e, "reason"):
+            raise
         return {"F_A": math.nan, "reason": e.reason, "steps": sim.steps}
     return {"F_A": math.nan, "reason": f"|F| never reaches {target:g} N", "steps": sim.steps}
 

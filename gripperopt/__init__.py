@@ -100,6 +100,9 @@ _LAZY = {
     "LocalPoolRunner": ("gripperopt._src.opt.runners", "LocalPoolRunner"),
     "SerialRunner": ("gripperopt._src.opt.runners", "SerialRunner"),
     "make_runner": ("gripperopt._src.opt.runners", "make_runner"),
+    # the closing speed (issue 33): do a grasp's fast and slow closes agree; a run's numerics
+    "closing_agreement": ("gripperopt._src.sim.evaluate", "closing_agreement"),
+    "run_numerics": ("gripperopt._src.sim.numerics", "run_numerics"),
     # reading a run (the run store)
     "Run": ("gripperopt._src.opt.store", "Run"),
     "RunError": ("gripperopt._src.opt.store", "RunError"),
@@ -138,6 +141,8 @@ _LAZY = {
     "builder": ("gripperopt._src.sim.builder", None),
     "geometry": ("gripperopt._src.sim.geometry", None),
     "scenes": ("gripperopt._src.sim.scenes", None),
+    "loading_path": ("gripperopt._src.sim.loading_path", None),
+    "grasp_checks": ("gripperopt._src.sim.grasp_checks", None),
     "algorithm": ("gripperopt._src.opt.algorithm", None),
     "checkpoint": ("gripperopt._src.opt.checkpoint", None),
     "deferred_checks": ("gripperopt._src.opt.deferred_checks", None),

@@ -9,10 +9,11 @@ import mujoco
 import numpy as np
 import pytest
 
+import gripperopt
+
 from gripperopt import compile_grasp_model
 from gripperopt import design_from_dict, random_designs
 from gripperopt import GraspSimulator
-from gripperopt._src.sim import grasp_checks
 from gripperopt import default_config, tight_config
 from gripperopt import preset
 from physics_checks import joint_balance, object_z_balance
@@ -402,7 +403,7 @@ def test_a_box_in_neutral_equilibrium_along_z_is_one_answer():
     assert r.feasible, r.reason
     assert r.forces["FL2"] > 1.99 and r.forces["F0"] == 0.0, r.forces
     st = sim.measure(r.F_A)
-    assert not grasp_checks.forces_depend_on_height(sim, st)
+    assert not gripperopt.grasp_checks.forces_depend_on_height(sim, st)
 
 
 def test_the_settle_budget_is_simulated_time():

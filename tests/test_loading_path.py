@@ -7,7 +7,7 @@ import math
 import pytest
 
 import gripperopt
-from gripperopt._src.opt.optimize import ConfigError, make_config
+from gripperopt import ConfigError, make_config
 
 FA_TOL = 5e-3  # relative: model-conventions.md's bound on the loading schedule (0.5 %)
 STAIR_RATIO = 1.004  # x per level

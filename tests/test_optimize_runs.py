@@ -476,6 +476,7 @@ def test_physics_settings_are_recorded_run_settings(reference, tmp_path):
         "tendon_friction": 0.0,
         "contact_friction": 0.0,
         "object_start": "palm",
+        "closing": "fast",
     }
     run = tmp_path / "euclid"
     physics = {
@@ -484,6 +485,7 @@ def test_physics_settings_are_recorded_run_settings(reference, tmp_path):
         "spring_torque_max": 0.5,
         "contact_friction": 0.0,
         "object_start": "palm",
+        "closing": "fast",
     }
     run_optimization(
         make_config(mode="fixed", pop_size=POP, n_gen=1, seed=SEED, physics=physics),
