@@ -1,0 +1,79 @@
+# The documentation site: `bash scripts/docs.sh` builds it offline into site/ (mkdocs build
+# --strict: a broken link, a missing page or a missing API reference fails); .ci/run runs it.
+site_name: gripperopt
+site_description: Simulation-based design optimisation of underactuated tendon-driven grippers (MuJoCo + NSGA-II)
+docs_dir: docs
+site_dir: site
+strict: true
+use_directory_urls: false   # the built site opens from file:// as well as from a server
+
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - navigation.indexes
+    - content.code.copy
+    - search.highlight
+
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: null        # the docstrings are prose (no Args:/Returns: sections)
+            show_root_heading: true
+            show_root_full_path: false
+            show_source: false
+            show_signature_annotations: true
+            separate_signature: true
+            members_order: source
+            filters: ["!^_"]
+            heading_level: 3
+
+hooks:
+  - scripts/mkdocs_api.py   # the API page's list of names, read from gripperopt/__init__.py
+
+# the paper-scale study's report as `gripperopt study` wrote it: its figures are not committed
+# (docs/results/paper-scale/README.md), so it is kept as a file, not built as a page
+exclude_docs: |
+  results/paper-scale/report.md
+
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+  - pymdownx.highlight
+  - pymdownx.inlinehilite
+
+nav:
+  - Getting started: index.md
+  - User guide:
+      - Evaluate a design and its pictures: guide/evaluate.md
+      - Optimise and run a study: guide/optimize.md
+      - The report, the explorer and pick: guide/report.md
+      - Fabricate: fabrication.md
+      - Your own tasks: tasks.md
+      - A Dask cluster on several machines: guide/cluster.md
+  - The model: model.md
+  - The search: optimisation.md
+  - API reference: api.md
+  - Development:
+      - Architecture: architecture.md
+      - Testing: testing.md
+  - Results:
+      - The paper-scale study: results/paper-scale/README.md
+      - The long reference run: results/reference-1000x200/README.md
+      - The best found since: results/best-found/README.md
+  - Lab notebook:
+      - notebook/index.md
