@@ -77,3 +77,34 @@ nav:
       - The best found since: results/best-found/README.md
   - Lab notebook:
       - notebook/index.md
+      - notebook/2026-12-13-speed-first-model.md
+      - notebook/2026-12-13-paper-preset-throughput.md
+      - notebook/2026-12-14-h-sign-and-total-force.md
+      - notebook/2026-12-14-paper-designs.md
+      - notebook/2026-12-14-numerical-convergence.md
+      - notebook/2026-12-14-speed-current-model.md
+      - notebook/2026-12-14-tendon-friction.md
+      - notebook/2026-12-14-robustness.md
+      - notebook/2026-12-14-studies-of-the-model.md
+      - notebook/2026-12-14-issue-9-speed-first-round.md
+      - notebook/2026-12-14-old-quick-five-seeds.md
+      - notebook/2026-12-14-search-quality-100x40.md
+      - notebook/2026-12-14-population-collapse-epsilon.md
+      - notebook/2026-12-14-quick-five-seeds-linear-eps.md
+      - notebook/2026-12-14-long-reference-run.md
+      - notebook/2026-12-14-eps-schedule-cp4.md
+      - notebook/2026-12-15-issue-9-speed-second-round.md
+      - notebook/2026-12-15-log-stiffness.md
+      - notebook/2026-12-15-decision-crowding.md
+      - notebook/2026-12-15-islands-surrogate-mirror-shrinking.md
+      - notebook/2026-12-15-budget-the-criterion-needs.md
+      - notebook/2026-12-16-contact-friction.md
+      - notebook/2026-12-16-last-bits.md
+      - notebook/2026-12-17-newton-steps.md
+      - notebook/2026-12-17-blas-free-static-solve.md
+      - notebook/2026-12-17-cmaes-polish.md
+      - notebook/2026-12-22-standard-preset-360x190.md
+      - notebook/2026-12-22-standard-preset-400x180.md
+      - notebook/2026-12-22-standard-inside-10-minutes.md
+      - notebook/2026-12-23-loading-path.md
+      - notebook/2026-12-23-buildable-designs.md
