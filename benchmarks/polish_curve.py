@@ -1,5 +1,4 @@
-"""The polish's gain, measured on finished quick runs (docs/optimisation.md, "A local polish of the
-f1 + f2 end").
+"""The polish's gain, measured on finished quick runs (docs/notebook/2026-12-17-cmaes-polish.md).
 
     python benchmarks/polish_curve.py add RUN OUT EVALS [polish_sigma=0.1 polish_restarts=5 ...]
     gripperopt optimize --resume OUT --workers 2

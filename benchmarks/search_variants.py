@@ -4,8 +4,8 @@
 Each variant changes how pymoo's NSGA-II (the `quick` preset's settings, `--pop` x `--gens`) is
 driven over `GripperProblem`, and is scored on its evaluations as `benchmarks/search_quality.py`
 scores a method (`gripperopt.search_quality.score`: best feasible f1 + f2 and the rest). The
-variants, measured and not adopted (docs/optimisation.md, "Islands, surrogate pre-selection,
-mirror mutation and a shrinking population"):
+variants, measured and not adopted (docs/notebook/
+2026-12-15-islands-surrogate-mirror-shrinking.md):
 
 * `quick`: the preset itself (as `gripperopt optimize --search quick` runs it);
 * `islands=K@T`: K populations of pop/K evolve apart (mating and survival within each) until

@@ -12,7 +12,7 @@ import gripperopt as g
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
 # Relative, on each objective (N). Evaluation is deterministic, but the recorded objectives predate
-# the tension search's Newton steps (issue 23, docs/model.md), which land on another point inside the
+# the tension search's Newton steps (issue 23, docs/notebook/2026-12-17-newton-steps.md), which land on another point inside the
 # search's band ||F| - F_C| < force_tol: the objectives moved by up to 1.6e-3 relative (f3 of the
 # paper-scale variable design). The bound is keep_answers.py's on F_A (0.5 %).
 REL_TOL = 5e-3

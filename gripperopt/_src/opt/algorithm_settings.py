@@ -160,17 +160,17 @@ PRESETS: dict[str, AlgorithmSettings] = {
     "paper": AlgorithmSettings(),
     # the paper's operators with epsilon constraint handling (EpsilonRankAndCrowding): at
     # 100 x 60, seeds 1 and 2, the best feasible f1 + f2 fell from 121 / 115 N (fixed) and
-    # 161 / 82 N (variable) to 22 / 47 N and 18 / 24 N (docs/optimisation.md)
+    # 161 / 82 N (variable) to 22 / 47 N and 18 / 24 N (docs/notebook/2026-12-14-population-collapse-epsilon.md)
     # (linear eps to 0 at half the run; the long reference run of docs/results/reference-1000x200)
     "epsilon": AlgorithmSettings(constraint_handling="epsilon"),
     # epsilon with Takahama and Sakai's cp = 4: eps0 (1 - t / 0.8)^4, so eps is small for longer
     # and 0 from 80 % of the run; at 160 x 100, seeds 1 and 2, the variable mode's best f1 + f2
-    # fell from 20.0 / 97.4 N (linear to 0.5) to 8.4 / 10.0 N (docs/optimisation.md)
+    # fell from 20.0 / 97.4 N (linear to 0.5) to 8.4 / 10.0 N (docs/notebook/2026-12-14-eps-schedule-cp4.md)
     "epsilon-cp4": AlgorithmSettings(constraint_handling="epsilon", eps_until=0.8, eps_power=4.0),
     # epsilon-cp4 searching each joint stiffness on a log-like scale (stiffness_base 1000: half of
     # the optimiser's range maps onto [0, 0.061] N·m/rad, where the good designs' stiffnesses lie;
     # problem.py): at 160 x 100 over seeds 1-5 the median best f1 + f2 fell from 17.33 to 12.49 N
-    # (fixed) and from 12.18 to 10.48 N (variable) (docs/optimisation.md)
+    # (fixed) and from 12.18 to 10.48 N (variable) (docs/notebook/2026-12-15-log-stiffness.md)
     "epsilon-cp4-log-stiffness": AlgorithmSettings(
         constraint_handling="epsilon", eps_until=0.8, eps_power=4.0, stiffness_base=1000.0
     ),
@@ -180,7 +180,7 @@ PRESETS: dict[str, AlgorithmSettings] = {
         pop_size=160, n_gen=100, constraint_handling="epsilon", eps_until=0.8, eps_power=4.0, stiffness_base=1000.0
     ),
     # the preset whose answer holds across seeds (issue 10's criterion over 5 seeds, both modes; the
-    # table in docs/optimisation.md): quick's search, uniqueness checks for the survivors only, a
+    # table in docs/notebook/2026-12-22-standard-inside-10-minutes.md): quick's search, uniqueness checks for the survivors only, a
     # larger budget per mode (MODE_BUDGETS; pop_size and n_gen here are the fixed mode's) and a
     # CMA-ES polish of 4,000 evaluations in two legs
     STANDARD: AlgorithmSettings(
@@ -198,8 +198,8 @@ PRESETS: dict[str, AlgorithmSettings] = {
 
 
 # Presets whose budget (pop_size, n_gen) differs by mode: the variable mode, with three more parameters,
-# needs more evaluations than the fixed mode for an answer that holds across seeds (docs/optimisation.md,
-# "The standard preset"). make_config takes the mode's budget; --pop/--gens still override it.
+# needs more evaluations than the fixed mode for an answer that holds across seeds (docs/notebook/
+# 2026-12-22-standard-preset-400x180.md). make_config takes the mode's budget; --pop/--gens still override it.
 MODE_BUDGETS: dict[str, dict[str, tuple[int, int]]] = {
     STANDARD: {"fixed": (240, 150), "variable": (400, 180)},
 }

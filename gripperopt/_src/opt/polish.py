@@ -4,8 +4,8 @@ Why. NSGA-II spreads its budget over the whole front, while the study's answer i
 the best feasible f1 + f2 (the selection rule's pick, selection.py; today its fallback). Offline,
 CMA-ES started at that pick of a quick run's last population and run for a few thousand
 evaluations took 12.74 N to 10.60 N (fixed) and 8.94 N to 7.23 N (variable), where the same
-evaluations spent on more NSGA-II generations gain much less (docs/optimisation.md, "A local
-polish of the f1 + f2 end").
+evaluations spent on more NSGA-II generations gain much less (docs/notebook/
+2026-12-17-cmaes-polish.md).
 
 What. :class:`CmaPolish` is the search only (no files): CMA-ES (the ``cma`` package) in the
 optimiser's unit box (the problem's own vector, normalised by ``xl``/``xu``; bounds [0, 1]),

@@ -10,7 +10,7 @@ Stiffness on a log-like scale (``stiffness_base`` b > 1, the ``quick`` preset's 
 optimiser may search every joint stiffness (unit N·m/rad, Table I's [0, 2]) as u in [0, 1] with
 ``S = lo + (hi - lo) (b^u - 1) / (b - 1)`` (:func:`stiffness_from_u`): the same bounds, 0 and 2
 reachable, but half of u maps onto [0, 0.061] for b = 1000, where the good designs' stiffnesses
-lie (docs/optimisation.md). b = 1 (the paper, and every run from before the setting) searches
+lie (docs/notebook/2026-12-15-log-stiffness.md). b = 1 (the paper, and every run from before the setting) searches
 S itself. Only the problem knows: what it evaluates and records is always S.
 
 How a population is evaluated is passed in: a *runner* (see ``runners.py``) maps a

@@ -423,7 +423,7 @@ def answer_summary(
         one = "one seed" if not isinstance(rows[0][0], str) else f"one run per mode (seeds {rows[0][0]})"
         out.append(
             f"This rests on {one}. One seed's best design at a small budget is a draw between basins "
-            "(docs/optimisation.md); `gripperopt study --seeds 5` gives the spread."
+            "(docs/optimisation.md, docs/notebook/); `gripperopt study --seeds 5` gives the spread."
         )
     else:
         out.append(f"This rests on {n} seeds ({', '.join(str(r[0]) for r in rows)}).")

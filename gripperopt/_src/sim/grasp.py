@@ -1,6 +1,6 @@
 """The grasp simulation: a compiled scene -> the tendon tension at |F| = F_C and the forces.
 
-Protocol (reasons and measurements in docs/model.md):
+Protocol (reasons in docs/model.md, the measurements in docs/notebook/):
 
 1. The hand starts open, at rest, the object at its start height.
 2. For a tension F_A, the dynamics (damped, frictionless) runs until every
@@ -126,7 +126,7 @@ NOT_UNIQUE = "more than one"
 PATH_SPREAD_MAX = 0.02
 # ... and each of the forces F0, FL1..FL3 (whose spread sets σ, an objective) may differ over those
 # paths by at most 2 % of F_C (0.04 N at 2 N): F_A alone can agree to 1 % while the split between the
-# palm and the phalanges, and σ with it, moves by 0.1 N (measured, docs/model.md).
+# palm and the phalanges, and σ with it, moves by 0.1 N (measured, docs/notebook/2026-12-16-contact-friction.md).
 PATH_FORCE_SPREAD_MAX = 0.02  # x F_C
 # The static solve's least-squares step drops the singular values of the Jacobian at or below
 # PINV_RCOND x the largest (lstsq's rule; numpy's pinv default is 1e-15).
