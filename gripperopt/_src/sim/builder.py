@@ -355,7 +355,8 @@ def build_spec(design: Design, obj: GraspObject | str | None, *, numerics: Numer
     spec.option.tolerance = num.solver_tolerance
     spec.option.iterations = num.solver_iterations
     spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
-    if contact_friction_on(num):  # MuJoCo's advice against slow slip in grasps (docs/model.md, docs/notebook/2026-12-16-contact-friction.md)
+    # MuJoCo's advice against slow slip in grasps (docs/model.md; docs/notebook/2026-12-16-contact-friction.md)
+    if contact_friction_on(num):
         spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
         spec.option.impratio = num.friction_impratio
         spec.option.noslip_iterations = num.friction_noslip_iterations
