@@ -9,6 +9,9 @@ if [ -n "${1:-}" ]; then
   echo "error: unknown argument '$1'; scripts/docs.sh takes none" >&2
   exit 2
 fi
+# mkdocs-material 9.8 prints a banner about its end of life (May 2027) on every build; the lock
+# pins it, so the banner says nothing new to a build and is left out
+export NO_MKDOCS_2_WARNING=1
 start=$(date +%s)
 mkdocs build --strict --quiet --site-dir site
 echo "docs: site/ built in $(( $(date +%s) - start )) s (mkdocs build --strict: 0 warnings)"
