@@ -26,6 +26,9 @@ import gripperopt
 loading_path = gripperopt.loading_path
 
 F0 = 0.05  # N
+# A crossing where |F| rises by more than SNAP_JUMP x F_C between two levels (x1.002 apart) is a
+# jump of the path, not a crossing: no settled state has |F| = F_C there (the slow close's snap-through).
+SNAP_JUMP = 0.25
 _CACHES: dict = {}  # object name -> this process's compiled scene (as evaluate keeps it)
 AGREE = 5e-3
 
@@ -56,6 +59,9 @@ def staircase(design: gripperopt.Design, obj: str, ratio: float, num: gripperopt
             if st.norm >= target:
                 if first:
                     return {"F_A": F, "reason": "above the target at the first tension", "steps": sim.steps}
+                if st.norm - prev.norm > SNAP_JUMP * target:  # no settled state has |F| = F_C
+                    reason = f"snap-through: |F| jumps from {prev.norm:.3g} to {st.norm:.3g} N at {F:.4g} N"
+                    return {"F_A": math.nan, "reason": reason, "steps": sim.steps}
                 Fa = prev.F_A + (F - prev.F_A) * (target - prev.norm) / (st.norm - prev.norm)
                 return {"F_A": Fa, "reason": "", "steps": sim.steps}
             prev, first = st, False
@@ -110,9 +116,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", type=int, default=None, help="the first N designs of the list")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--keys", nargs="*", default=None, help="only these designs (their keys in --out)")
     a = ap.parse_args(argv)
     ratios = tuple(a.ratios)
     ds = designs(a.random)[: a.only]
+    if a.keys:
+        ds = [(k, d) for k, d in ds if k in set(a.keys)]
     jobs = [(k, d.to_dict(), obj, ratios) for k, d in ds for obj in ("box", "cylinder")]
     rows = []
     t0 = time.perf_counter()
