@@ -90,7 +90,29 @@ class DeferredCheck:
     forces: tuple[float, ...]  # (7,) in FORCE_KEYS order
     norm: float
     penetration: float
-    state: tuple[float, ...]  # mj_getState(..., mjSTATE_INTEGRATION)
+    state: tuple[float, ...]  # mj_getState(..., mjSTATE_INTEGRATION); () for the slow close
+
+    @classmethod
+    def at(cls, st: "_State", state: tuple[float, ...] = ()) -> "DeferredCheck":
+        """What a check put off at the answer ``st`` needs (``state``: MuJoCo's, where it starts there)."""
+        return cls(
+            F_A=st.F_A,
+            qpos=tuple(st.qpos.tolist()),
+            forces=tuple(st.forces.tolist()),
+            norm=st.norm,
+            penetration=st.penetration,
+            state=state,
+        )
+
+    def answer(self) -> "_State":
+        """The search's answer, as the check sees it."""
+        return _State(
+            F_A=self.F_A,
+            qpos=np.array(self.qpos),
+            forces=np.array(self.forces),
+            norm=self.norm,
+            penetration=self.penetration,
+        )
 
 
 _INTEGRATION = int(mujoco.mjtState.mjSTATE_INTEGRATION)
@@ -594,14 +616,7 @@ class GraspSimulator:
                 # d is at the answer (its static solution, forwarded): what the check starts from
                 state = np.empty(mujoco.mj_stateSize(self.m, _INTEGRATION))
                 mujoco.mj_getState(self.m, self.d, state, _INTEGRATION)
-                deferred = DeferredCheck(
-                    F_A=found.F_A,
-                    qpos=tuple(found.qpos.tolist()),
-                    forces=tuple(found.forces.tolist()),
-                    norm=found.norm,
-                    penetration=found.penetration,
-                    state=tuple(state.tolist()),
-                )
+                deferred = DeferredCheck.at(found, tuple(state.tolist()))
                 return dataclasses.replace(
                     self._result(found, feasible=True, reason="", violation=0.0), deferred=deferred
                 )
@@ -644,14 +659,7 @@ class GraspSimulator:
         num = self.num
         found = loading_path.slow_search(self, dq_max=num.closing_dq)
         if num.check_unique and defer_unique:
-            deferred = DeferredCheck(
-                F_A=found.F_A,
-                qpos=tuple(found.qpos.tolist()),
-                forces=tuple(found.forces.tolist()),
-                norm=found.norm,
-                penetration=found.penetration,
-                state=(),
-            )
+            deferred = DeferredCheck.at(found)
             return dataclasses.replace(self._result(found, feasible=True, reason="", violation=0.0), deferred=deferred)
         if num.check_unique:
             reason = grasp_checks.closing_converged(self, found)
@@ -673,9 +681,7 @@ class GraspSimulator:
             return self._check_deferred_slow(result, dc)
         mujoco.mj_setState(self.m, self.d, np.asarray(dc.state, dtype=float), _INTEGRATION)
         self._F_A = dc.F_A
-        found = _State(
-            F_A=dc.F_A, qpos=np.array(dc.qpos), forces=np.array(dc.forces), norm=dc.norm, penetration=dc.penetration
-        )
+        found = dc.answer()
         try:
             second = grasp_checks.second_equilibrium(self, found)
         except _Failure as e:
@@ -684,44 +690,30 @@ class GraspSimulator:
             # as solve()'s failure branch: the answer is the closest settled state (the search's
             # own), its gaps measured there (a forward where the check left d elsewhere)
             forwards = self.forwards + (0 if np.array_equal(self.d.qpos, found.qpos) else 1)
-            return dataclasses.replace(
-                result,
-                feasible=False,
-                reason=second,
-                violation=float(max(abs(self.num.force_target - dc.norm), self.num.force_tol)),
-                steps=result.steps + self.steps,
-                forwards=result.forwards + forwards,
-                deferred=None,
-            )
+            return self._checked(result, dc, second, forwards)
         self._restore(found)
-        return dataclasses.replace(
-            result, steps=result.steps + self.steps, forwards=result.forwards + self.forwards, deferred=None
+        return self._checked(result, dc, "", self.forwards)
+
+    def _checked(self, result: GraspResult, dc: DeferredCheck, reason: str, forwards: int) -> GraspResult:
+        """``result`` once its deferred check has run: failed with ``reason`` (the violation as
+        solve()'s failure branch gives it) or as it was, the check's steps and forwards added."""
+        out = dataclasses.replace(
+            result, steps=result.steps + self.steps, forwards=result.forwards + forwards, deferred=None
         )
+        if not reason:
+            return out
+        violation = float(max(abs(self.num.force_target - dc.norm), self.num.force_tol))
+        return dataclasses.replace(out, feasible=False, reason=reason, violation=violation)
 
     def _check_deferred_slow(self, result: GraspResult, dc: DeferredCheck) -> GraspResult:
         """check_deferred for the slow close: its convergence check, from the open hand."""
-        found = _State(
-            F_A=dc.F_A, qpos=np.array(dc.qpos), forces=np.array(dc.forces), norm=dc.norm, penetration=dc.penetration
-        )
-        self._best = found
+        found = self._best = dc.answer()
         try:
             reason = grasp_checks.closing_converged(self, found)
         except _Failure as e:
             reason = e.reason
         self._restore(found)
-        if reason:
-            return dataclasses.replace(
-                result,
-                feasible=False,
-                reason=reason,
-                violation=float(max(abs(self.num.force_target - dc.norm), self.num.force_tol)),
-                steps=result.steps + self.steps,
-                forwards=result.forwards + self.forwards,
-                deferred=None,
-            )
-        return dataclasses.replace(
-            result, steps=result.steps + self.steps, forwards=result.forwards + self.forwards, deferred=None
-        )
+        return self._checked(result, dc, reason, self.forwards)
 
     def _restore(self, st: _State) -> None:
         """Puts ``d`` at rest at the state ``st`` with its tension applied, forwarded."""
