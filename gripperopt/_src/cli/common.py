@@ -101,6 +101,31 @@ def json_option(instead_of: str = "the table"):
     return typer.Option(False, "--json", help=f"print one JSON object instead of {instead_of}")
 
 
+def closing_option(*, both: bool = False, default: str | None = None):
+    """--closing (evaluate, bench): the closing speed (numerics.CLOSINGS; evaluate also "both")."""
+    import typer
+
+    from ..sim.numerics import CLOSINGS
+
+    names = (*CLOSINGS, "both") if both else CLOSINGS
+    note = ", each grasp compared; default: the run's, else fast" if both else ""
+    return typer.Option(
+        default,
+        "--closing",
+        metavar="|".join(names),
+        help=f"how the tension reaches F_A (docs/model.md, 'The loading path'): {', '.join(names)}{note}",
+    )
+
+
+def check_closing(value: str | None, *, both: bool = False) -> None:
+    """A --closing value, checked: one line naming the allowed ones."""
+    from ..sim.numerics import CLOSINGS
+
+    names = (*CLOSINGS, "both") if both else CLOSINGS
+    if value is not None and value not in names:
+        raise UserError(f"--closing '{value}' is not known; allowed: {', '.join(names)}")
+
+
 def no_render_option(what: str):
     """--no-render (study, report, explore): ``what`` says which renderings are skipped."""
     import typer

@@ -11,6 +11,8 @@ import typer
 
 from ..errors import GripperoptError
 from .common import (
+    check_closing,
+    closing_option,
     Stopped,
     UserError,
     check_object,
@@ -84,13 +86,7 @@ def evaluate(
     obj: str = object_option("all", "a grasp of the task (the paper's: box, cylinder) or all"),
     task_file: Optional[Path] = task_option(),
     run_dir: Optional[Path] = run_option(),
-    closing: Optional[str] = typer.Option(
-        None,
-        "--closing",
-        metavar="fast|slow|both",
-        help="how the tension reaches F_A (docs/model.md, 'The loading path'): fast, slow (the "
-        "quasi-static loading path) or both, each grasp compared; default: the run's, else fast",
-    ),
+    closing: Optional[str] = closing_option(both=True),
     as_json: bool = json_option(),
 ) -> None:
     """Simulate the grasps of a design (those of --task, default the paper's, or of --run under its
@@ -102,8 +98,7 @@ def evaluate(
 
     task, physics = resolve_run(run_dir, task_file)
     num = run_numerics(physics)
-    if closing is not None and closing not in (*CLOSINGS, "both"):
-        raise UserError(f"--closing '{closing}' is not known; allowed: {', '.join((*CLOSINGS, 'both'))}")
+    check_closing(closing, both=True)
     d = resolve_design(design, design_name, task, old_name=old_preset)
     objects = check_object(obj, task, all_allowed=True)
 
@@ -170,18 +165,14 @@ def bench(
         "--feasible",
         help="time designs of a converged feasible population (the shipped set of 100) instead of random ones",
     ),
-    closing: str = typer.Option(
-        "fast", "--closing", metavar="fast|slow", help="the closing speed (docs/model.md, 'The loading path')"
-    ),
+    closing: str = closing_option(default="fast"),
 ) -> None:
     """Time the evaluation of N random designs (both grasps) on one core."""
     from ..sim.bench import run_bench, format_bench
-    from ..sim.numerics import CLOSINGS
 
     if designs < 1:
         raise UserError(f"--designs = {designs} is not allowed; it must be at least 1")
-    if closing not in CLOSINGS:
-        raise UserError(f"--closing '{closing}' is not known; allowed: {', '.join(CLOSINGS)}")
+    check_closing(closing)
     res = run_bench(designs, seed=seed, feasible=feasible, progress=not as_json, closing=closing)
     typer.echo(json.dumps(res, indent=2) if as_json else format_bench(res))
 
