@@ -33,9 +33,10 @@ code swapped in memory):
 4. Each mutant of a function: a forked child swaps the mutated function's code into the live
    function (``__code__``), writes the mutated file into the copy (for processes the tests
    start) and runs, with ``pytest -x -n 0``, only the tests that executed the mutated line,
-   fastest first. A mutant of a module-level value runs the same tests in a fresh process.
-   Killed: a test failed (or it ran over 3x the baseline time + 20 s: "timeout"). Survived:
-   the tests passed, or no test executes its line ("not covered"; not run).
+   fastest first. A mutant of a module-level value (run at import) runs, in a fresh process,
+   every test that executes a line of the module. Killed: a test failed (or it ran over 3x the
+   baseline time + 20 s: "timeout"). Survived: the tests passed, or no test executes its line
+   ("not covered"; not run).
 5. Survivors listed in the equivalent-mutants table of docs/testing.md (by their id) are
    "equivalent"; any other survivor makes the exit status 1.
 
@@ -83,10 +84,15 @@ class Target:
 # The module -> tests map: the test files a maintainer would expect to notice a bug in the module.
 MODULES: dict[str, Target] = {
     "opt/store.py": Target(
-        ("tests/test_known_answers.py", "tests/test_properties.py", "tests/test_deferred_checks.py"),
+        (
+            "tests/test_checkpoint.py",
+            "tests/test_known_answers.py",
+            "tests/test_properties.py",
+            "tests/test_deferred_checks.py",
+        ),
     ),
     "opt/checkpoint.py": Target(
-        ("tests/test_known_answers.py", "tests/test_properties.py", "tests/test_deferred_checks.py"),
+        ("tests/test_checkpoint.py", "tests/test_known_answers.py", "tests/test_deferred_checks.py"),
     ),
     "opt/deferred_checks.py": Target(("tests/test_known_answers.py", "tests/test_deferred_checks.py")),
     "opt/polish.py": Target(("tests/test_polish_units.py", "tests/test_polish.py")),
@@ -101,7 +107,7 @@ MODULES: dict[str, Target] = {
     "sim/scenes.py": Target(("tests/test_known_answers.py", "tests/test_geometry.py", "tests/test_sphere.py")),
     "fab/springs.py": Target(("tests/test_known_answers.py", "tests/test_buildable.py", "tests/test_fabricate.py")),
     "fab/bom.py": Target(("tests/test_known_answers.py", "tests/test_fabricate.py")),
-    "versions.py": Target(("tests/test_known_answers.py", "tests/test_public_api.py")),
+    "versions.py": Target(("tests/test_versions.py", "tests/test_known_answers.py", "tests/test_public_api.py")),
     "report/explorer.py": Target(("tests/test_explorer.py",)),
 }
 
@@ -576,6 +582,8 @@ class Runner:
     def covering(self, m: Mutant) -> list[str]:
         lines = set(range(m.line, m.end_line + 1))
         hit = [t for t, d in self.tests.items() if lines & set(d["lines"])]
+        if not m.scope:  # a module-level value (run when imported): every test that runs the module's code
+            hit = [t for t, d in self.tests.items() if d["lines"]]
         files = [t.split("::")[0] for t in self.tests]  # pytest's order: files as given
         return sorted(hit, key=lambda t: (files.index(t.split("::")[0]), self.tests[t]["seconds"]))
 

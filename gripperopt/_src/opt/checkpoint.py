@@ -90,7 +90,8 @@ def restore(algorithm, state: dict[str, Any], rows: list[dict]) -> None:
     m = state["members"]
     n, n_var = len(m["X"]), algorithm.problem.n_var
     if m["X"].ndim != 2 or m["X"].shape[1] != n_var:
-        raise CheckpointError(f"its population has {m['X'].shape[1:] or 'no'} variables; the run's problem has {n_var}")
+        got = m["X"].shape[1] if m["X"].ndim == 2 else "no"  # (not the shape's tuple, "(3,)")
+        raise CheckpointError(f"its population has {got} variables; the run's problem has {n_var}")
     if len(rows) != n:
         raise CheckpointError(f"its population has {n} members; the population file has {len(rows)} rows")
     pop = Population.new(**{k: m[k] for k in MEMBER_ARRAYS})
