@@ -94,7 +94,9 @@ MODULES: dict[str, Target] = {
     "opt/checkpoint.py": Target(
         ("tests/test_checkpoint.py", "tests/test_known_answers.py", "tests/test_deferred_checks.py"),
     ),
-    "opt/deferred_checks.py": Target(("tests/test_known_answers.py", "tests/test_deferred_checks.py")),
+    "opt/deferred_checks.py": Target(
+        ("tests/test_deferred_checks_units.py", "tests/test_known_answers.py", "tests/test_deferred_checks.py")
+    ),
     "opt/polish.py": Target(("tests/test_polish_units.py", "tests/test_polish.py")),
     "opt/selection.py": Target(
         ("tests/test_record_rule.py", "tests/test_properties.py", "tests/test_optimize_algorithm.py"),
