@@ -33,8 +33,8 @@ code swapped in memory):
 4. Each mutant of a function: a forked child swaps the mutated function's code into the live
    function (``__code__``), writes the mutated file into the copy (for processes the tests
    start) and runs, with ``pytest -x -n 0``, only the tests that executed the mutated line,
-   fastest first. A mutant of a module-level value (run at import) runs, in a fresh process,
-   every test that executes a line of the module. Killed: a test failed (or it ran over 3x the
+   fastest first. A mutant of a module-level value (run at import, and read by tests that run
+   no line of the module) runs every test of the module's map, in a fresh process. Killed: a test failed (or it ran over 3x the
    baseline time + 20 s: "timeout"). Survived: the tests passed, or no test executes its line
    ("not covered"; not run).
 5. Survivors listed in the equivalent-mutants table of docs/testing.md (by their id) are
@@ -106,7 +106,9 @@ MODULES: dict[str, Target] = {
         functions=("_path_spread", "tendon_turns", "segment_tensions", "_second_equilibrium"),
         why="the checks and friction paths; the rest is the simulation every other test runs",
     ),
-    "sim/scenes.py": Target(("tests/test_known_answers.py", "tests/test_geometry.py", "tests/test_sphere.py")),
+    "sim/scenes.py": Target(
+        ("tests/test_objects.py", "tests/test_known_answers.py", "tests/test_geometry.py", "tests/test_sphere.py")
+    ),
     "fab/springs.py": Target(("tests/test_known_answers.py", "tests/test_buildable.py", "tests/test_fabricate.py")),
     "fab/bom.py": Target(("tests/test_known_answers.py", "tests/test_fabricate.py")),
     "versions.py": Target(("tests/test_versions.py", "tests/test_known_answers.py", "tests/test_public_api.py")),
@@ -584,8 +586,8 @@ class Runner:
     def covering(self, m: Mutant) -> list[str]:
         lines = set(range(m.line, m.end_line + 1))
         hit = [t for t, d in self.tests.items() if lines & set(d["lines"])]
-        if not m.scope:  # a module-level value (run when imported): every test that runs the module's code
-            hit = [t for t, d in self.tests.items() if d["lines"]]
+        if not m.scope:  # a module-level value (run when imported, read by any test): every test of the map
+            hit = list(self.tests)
         files = [t.split("::")[0] for t in self.tests]  # pytest's order: files as given
         return sorted(hit, key=lambda t: (files.index(t.split("::")[0]), self.tests[t]["seconds"]))
 

@@ -17,6 +17,8 @@ import gripperopt as g
 ANGLE_TOL_RAD = 1e-9  # the tendon's turning: the same path, two ways of adding it up
 HEIGHT_TOL_M = 1e-12  # the pinch start: the same corners, by hand
 LENGTH_TOL_MM = 1e-9
+BOX_HALF_HEIGHT_M = 0.025  # the paper's box is 50 mm high (docs/model.md)
+PALM_CLEARANCE_M = 1e-3  # docs/model.md: the pinch start's bottom at least 1 mm above the palm
 
 
 def _posed(design, q, obj="box"):
@@ -95,7 +97,7 @@ def test_the_pinch_start_is_phalanx_3s_inner_face_for_the_pinch_grasp_only():
     pad_z = u * u_dir[1] + n * n_dir[1]
     pinch = dataclasses.replace(g.default_config(), object_start="pinch")
     box = g.compile_grasp_model(design, "box", numerics=pinch)
-    expected = max(pad_z, g.scenes.get_object("box").bottom_offset + g.scenes.PINCH_PALM_CLEARANCE)
+    expected = max(pad_z, BOX_HALF_HEIGHT_M + PALM_CLEARANCE_M)
     assert abs(box.start_z - expected) <= HEIGHT_TOL_M, (
         f"expected the box at {expected * 1e3:.4f} mm, got {box.start_z * 1e3:.4f} mm"
     )
