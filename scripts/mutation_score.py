@@ -33,8 +33,8 @@ code swapped in memory):
 4. Each mutant of a function: a forked child swaps the mutated function's code into the live
    function (``__code__``), writes the mutated file into the copy (for processes the tests
    start) and runs, with ``pytest -x -n 0``, only the tests that executed the mutated line,
-   fastest first. A mutant of a module-level value (run at import, and read by tests that run
-   no line of the module) runs every test of the module's map, in a fresh process. Killed: a test failed (or it ran over 3x the
+   fastest first. A mutant of a module-level value (run at import) runs, in a fresh process,
+   the tests that execute a line of the module and those whose file names the value. Killed: a test failed (or it ran over 3x the
    baseline time + 20 s: "timeout"). Survived: the tests passed, or no test executes its line
    ("not covered"; not run).
 5. Survivors listed in the equivalent-mutants table of docs/testing.md (by their id) are
@@ -110,7 +110,7 @@ MODULES: dict[str, Target] = {
         ("tests/test_objects.py", "tests/test_known_answers.py", "tests/test_geometry.py", "tests/test_sphere.py")
     ),
     "fab/springs.py": Target(("tests/test_known_answers.py", "tests/test_buildable.py", "tests/test_fabricate.py")),
-    "fab/bom.py": Target(("tests/test_known_answers.py", "tests/test_fabricate.py")),
+    "fab/bom.py": Target(("tests/test_bom.py", "tests/test_known_answers.py", "tests/test_fabricate.py")),
     "versions.py": Target(("tests/test_versions.py", "tests/test_known_answers.py", "tests/test_public_api.py")),
     "report/explorer.py": Target(("tests/test_explorer.py",)),
 }
@@ -204,9 +204,10 @@ class _Finder:
                 self._toplevel(s, prefix=f"{prefix}{stmt.name}.")
         elif isinstance(stmt, (ast.Assign, ast.AnnAssign)) and stmt.value is not None and not self.functions:
             targets = stmt.targets if isinstance(stmt, ast.Assign) else [stmt.target]
-            if any(isinstance(t, ast.Name) and t.id == "__all__" for t in targets):
+            names = [t.id for t in targets if isinstance(t, ast.Name)]
+            if "__all__" in names:
                 return
-            self._expr(stmt.value, function="", scope="")
+            self._expr(stmt.value, function=prefix + (names[0] if names else "?"), scope="")
 
     def _body(self, body, function, scope):
         for stmt in _without_docstring(body):
@@ -433,6 +434,7 @@ class _Recorder:
     def __init__(self, lines: set | None):
         self.lines = lines
         self.tests: dict[str, dict] = {}
+        self._texts: dict[Path, str] = {}
         self.failed: list[str] = []
 
     @pytest.hookimpl(hookwrapper=True)
@@ -586,10 +588,17 @@ class Runner:
     def covering(self, m: Mutant) -> list[str]:
         lines = set(range(m.line, m.end_line + 1))
         hit = [t for t, d in self.tests.items() if lines & set(d["lines"])]
-        if not m.scope:  # a module-level value (run when imported, read by any test): every test of the map
-            hit = list(self.tests)
+        if not m.scope:  # a module-level value (run when imported): the tests that run the module or name it
+            name = m.function.split(".")[-1]
+            hit = [t for t, d in self.tests.items() if d["lines"] or name in self._test_text(t)]
         files = [t.split("::")[0] for t in self.tests]  # pytest's order: files as given
         return sorted(hit, key=lambda t: (files.index(t.split("::")[0]), self.tests[t]["seconds"]))
+
+    def _test_text(self, test: str) -> str:
+        path = self.copy / test.split("::")[0]
+        if path not in self._texts:
+            self._texts[path] = path.read_text() if path.is_file() else ""
+        return self._texts[path]
 
     def run(self, m: Mutant) -> None:
         tests = self.covering(m)

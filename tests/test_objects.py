@@ -47,3 +47,26 @@ def test_a_pinch_object_taller_than_the_pads_starts_1_mm_above_the_palm():
     assert scenes.pinch_height(layout) < 0.070, scenes.pinch_height(layout)  # the pads are lower than its centre
     got = scenes.start_height(tall, layout, "pinch")
     assert abs(got - 0.071) <= SIZE_TOL_M, f"got {got * 1e3:.4f} mm, expected 71 mm"
+
+
+@pytest.mark.parametrize("radius_mm, lifted", [(40.0, False), (43.0, True), (50.0, True)])
+def test_the_palm_start_is_the_lowest_height_on_a_1_um_grid_that_clears_the_open_hand(radius_mm, lifted):
+    """Cylinders on the fixed best design: 40 mm sits on the palm; 43 mm must be lifted by less than
+    the scan's first 0.5 mm step, 50 mm by several steps. The start clears the open hand by
+    START_CLEARANCE (0.2 mm) and 1 um lower does not (each gap from object_gaps)."""
+    import dataclasses
+
+    from gripperopt._src.sim import geometry, scenes
+    from gripperopt._src.sim.design_space import to_si
+
+    layout = geometry.finger_layout(to_si(g.preset("paper-fixed-best"), "cylinder"))
+    obj = dataclasses.replace(scenes.cylinder(), radius=radius_mm * 1e-3)
+    z = scenes.start_height(obj, layout)
+    gap = lambda h: float(scenes.object_gaps(obj, layout, h)[0])  # noqa: E731
+    assert gap(z) >= 0.2e-3, f"r {radius_mm} mm: the start {z * 1e3:.4f} mm is only {gap(z) * 1e3:.4f} mm clear"
+    if lifted:
+        assert z > obj.bottom_offset and gap(z - 1e-6) < 0.2e-3, (
+            f"r {radius_mm} mm: 1 um below the start {z * 1e3:.4f} mm is {gap(z - 1e-6) * 1e3:.4f} mm clear already"
+        )
+    else:
+        assert z == obj.bottom_offset, f"r {radius_mm} mm: got {z} m, expected the palm {obj.bottom_offset} m"
