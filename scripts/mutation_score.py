@@ -477,19 +477,21 @@ def _fork(fn, timeout: float, log: Path) -> tuple[int | None, float]:
             sys.stdout.flush()
             sys.stderr.flush()
             os._exit(code)
-    while True:
-        done, status = os.waitpid(pid, os.WNOHANG)
-        if done:
-            return os.waitstatus_to_exitcode(status), time.perf_counter() - t
-        if time.perf_counter() - t > timeout:
-            for sig in (signal.SIGKILL,):
-                try:
-                    os.killpg(pid, sig)
-                except ProcessLookupError:
-                    pass
+    try:
+        while True:
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                return os.waitstatus_to_exitcode(status), time.perf_counter() - t
+            if time.perf_counter() - t > timeout:
+                break
+            time.sleep(0.02)
+    finally:  # a timeout, or this process stopped (Ctrl-C, SIGTERM): the child's group goes too
+        try:
+            os.killpg(pid, signal.SIGKILL)
             os.waitpid(pid, 0)
-            return None, time.perf_counter() - t
-        time.sleep(0.02)
+        except (ProcessLookupError, ChildProcessError):
+            pass
+    return None, time.perf_counter() - t
 
 
 def _live_function(module, scope: str, firstlineno: int):
@@ -770,6 +772,7 @@ def main(argv=None) -> int:
             print(f"{mod}: {n} mutants{only}; tests: {', '.join(t.tests)}")
         return 0 if args.list else 2
     OUT.mkdir(exist_ok=True)
+    signal.signal(signal.SIGTERM, lambda *a: sys.exit(143))  # so that the copy and the children go
     bad = 0
     with tempfile.TemporaryDirectory(prefix="gripperopt-mutation-") as tmp:
         copy = Path(tmp) / "tree"
