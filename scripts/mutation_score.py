@@ -52,6 +52,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import dataclasses
 import hashlib
 import json
 import os
@@ -680,6 +681,10 @@ def score_module(copy: Path, module: str, args) -> tuple[list[Mutant], dict]:
     slug = module.replace("/", "_").removesuffix(".py")
     log_dir = OUT / slug
     log_dir.mkdir(parents=True, exist_ok=True)
+    missing = [t for t in target.tests if not (copy / t.split("::")[0]).is_file()]
+    if missing:  # an older tree (a score before its tests were written): the files it has
+        print(f"{module}: not in this tree, left out: {', '.join(missing)}")
+        target = dataclasses.replace(target, tests=tuple(t for t in target.tests if t not in missing))
     runner = Runner(copy, module, target, log_dir)
     ms = mutants(module, runner.source, target.functions)
     if args.ids:
