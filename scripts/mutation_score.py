@@ -435,7 +435,6 @@ class _Recorder:
     def __init__(self, lines: set | None):
         self.lines = lines
         self.tests: dict[str, dict] = {}
-        self._texts: dict[Path, str] = {}
         self.failed: list[str] = []
 
     @pytest.hookimpl(hookwrapper=True)
@@ -540,6 +539,7 @@ class Runner:
         if Path(self.live.__file__).resolve() != self.path.resolve():
             raise SystemExit(f"error: {self.modname} was imported from {self.live.__file__}, not the copy {self.path}")
         self.tests: dict[str, dict] = {}
+        self._texts: dict[Path, str] = {}
 
     def _pytest(self, args: list[str], plugin) -> int:
         os.chdir(self.copy)
