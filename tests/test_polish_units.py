@@ -87,3 +87,28 @@ def test_keep_best_puts_the_rules_pick_in_place_of_the_last_survivor():
     assert polish.keep_best(already, merged, PAPER) is already
     none = _pop([_row(1.0, feasible=False, cv=2.0)] * 3)
     assert polish.keep_best(none[[0, 1]], none, PAPER) is not None
+
+
+def test_the_step_size_is_cmas_own_default_and_the_budget_rounds_up_to_whole_steps():
+    """popsize: polish_popsize, or what cma itself takes for n variables (4 + floor(3 ln n)); steps:
+    the evaluations rounded up to whole batches, none when off."""
+    import cma
+
+    base = g.optimize.PRESETS["standard"]
+    for n in (2, 5, 13, 21):
+        cmas = cma.CMAEvolutionStrategy([0.5] * n, 0.1, {"verbose": -9}).popsize
+        got = polish.popsize(dataclasses.replace(base, polish_popsize=0), n)
+        assert got == cmas, f"n_var {n}: got {got} designs per step, cma's default is {cmas}"
+    assert polish.popsize(dataclasses.replace(base, polish_popsize=6), 13) == 6
+    eleven = dataclasses.replace(base, polish_popsize=11)
+    for evaluations, n_steps in ((0, 0), (1, 1), (11, 1), (12, 2), (25, 3)):
+        got = polish.steps(dataclasses.replace(eleven, polish_evaluations=evaluations), 13)
+        assert got == n_steps, f"{evaluations} evaluations of 11 per step: got {got} steps, expected {n_steps}"
+
+
+def test_every_leg_of_every_run_seed_has_its_own_cma_seed_in_cmas_range():
+    """cma reads seed 0 as "from the clock" and takes seeds below 2^32: every (run seed, leg) of
+    1,000 run seeds and 4 legs gets a different seed in 1..2^31 - 1."""
+    seeds = {(s, leg): polish._cma_seed(s, leg) for s in range(1000) for leg in range(4)}
+    assert all(isinstance(v, int) and 1 <= v <= 2**31 - 1 for v in seeds.values()), min(seeds.values())
+    assert len(set(seeds.values())) == len(seeds), f"{len(seeds) - len(set(seeds.values()))} seeds shared"
