@@ -49,10 +49,11 @@ def test_a_pinch_object_taller_than_the_pads_starts_1_mm_above_the_palm():
     assert abs(got - 0.071) <= SIZE_TOL_M, f"got {got * 1e3:.4f} mm, expected 71 mm"
 
 
-@pytest.mark.parametrize("radius_mm, lifted", [(40.0, False), (43.0, True), (50.0, True)])
+@pytest.mark.parametrize("radius_mm, lifted", [(40.0, False), (43.0, True), (43.1752, True), (50.0, True)])
 def test_the_palm_start_is_the_lowest_height_on_a_1_um_grid_that_clears_the_open_hand(radius_mm, lifted):
     """Cylinders on the fixed best design: 40 mm sits on the palm; 43 mm must be lifted by less than
-    the scan's first 0.5 mm step, 50 mm by several steps. The start clears the open hand by
+    the scan's first 0.5 mm step, 43.1752 mm by 0.501 mm (the first height of the fine scan after that
+    step), 50 mm by several steps. The start clears the open hand by
     START_CLEARANCE (0.2 mm) and 1 um lower does not (each gap from object_gaps)."""
     import dataclasses
 
