@@ -112,3 +112,31 @@ def test_every_leg_of_every_run_seed_has_its_own_cma_seed_in_cmas_range():
     seeds = {(s, leg): polish._cma_seed(s, leg) for s in range(1000) for leg in range(4)}
     assert all(isinstance(v, int) and 1 <= v <= 2**31 - 1 for v in seeds.values()), min(seeds.values())
     assert len(set(seeds.values())) == len(seeds), f"{len(seeds) - len(set(seeds.values()))} seeds shared"
+
+
+def test_the_polish_searches_the_problems_own_box_through_the_unit_box():
+    """Bounds xl = (-1, 2, 0), xu = (3, 10, 0.5): the start is x0 itself, every asked design lies in
+    the bounds and the steps are polish_sigma of each range (the unit box's sigma 0.2: a spread of
+    the first batch about 0.2 x (4, 8, 0.5)), and a planted optimum at 0.7 of each range is found."""
+    xl, xu = np.array([-1.0, 2.0, 0.0]), np.array([3.0, 10.0, 0.5])
+    target = xl + 0.7 * (xu - xl)
+    x0 = np.array([0.0, 4.0, 0.25])
+    settings = dataclasses.replace(
+        g.optimize.PRESETS["standard"], polish_restarts=0, polish_sigma=0.2, polish_popsize=12
+    )
+    unit_err = lambda x: float(np.sum(((x - target) / (xu - xl)) ** 2))  # noqa: E731
+    p = polish.CmaPolish(
+        x0=x0, row0=_row(unit_err(x0)), xl=xl, xu=xu, settings=settings, seed=3, n_steps=40, task=PAPER, by_rule=True
+    )
+    assert np.allclose(p.best_x, x0, atol=1e-12), f"the start: got {p.best_x}, expected {x0}"
+    first = p.ask()
+    assert np.all(first >= xl) and np.all(first <= xu), first
+    spread = first.std(axis=0) / (xu - xl)
+    assert np.all((spread > 0.05) & (spread < 0.5)), f"the first batch's spread per range: {spread}"
+    p.tell([_row(unit_err(x)) for x in first])
+    for _ in range(39):
+        X = p.ask()
+        assert np.all(X >= xl) and np.all(X <= xu), X
+        p.tell([_row(unit_err(x)) for x in X])
+    err = np.abs(p.best_x - target) / (xu - xl)
+    assert np.all(err < OPTIMUM_TOL), f"expected {target} within {OPTIMUM_TOL} of each range, got {p.best_x}"
