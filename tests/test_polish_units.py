@@ -140,3 +140,32 @@ def test_the_polish_searches_the_problems_own_box_through_the_unit_box():
         p.tell([_row(unit_err(x)) for x in X])
     err = np.abs(p.best_x - target) / (xu - xl)
     assert np.all(err < OPTIMUM_TOL), f"expected {target} within {OPTIMUM_TOL} of each range, got {p.best_x}"
+
+
+def test_the_polish_leaves_numpys_global_state_and_the_working_folder_as_they_were(tmp_path, monkeypatch):
+    """cma draws from numpy's global generator: the polish swaps in its own state for each call
+    and puts the process's back; and it writes no files (cma's logs are off)."""
+    monkeypatch.chdir(tmp_path)
+    np.random.seed(5)
+    np.random.random(3)
+    before = np.random.get_state()
+    p = _polisher(restarts=1, n_steps=4, x0=[0.2] * 5)
+    for _ in range(4):
+        X = p.ask()
+        p.tell([_row(float(np.sum((x - 0.7) ** 2))) for x in X])
+    after = np.random.get_state()
+    assert np.array_equal(after[1], before[1]) and after[2:] == before[2:], "numpy's global state moved"
+    assert list(tmp_path.iterdir()) == [], f"the polish wrote {sorted(p.name for p in tmp_path.iterdir())}"
+
+
+def test_cma_searches_the_unit_box_even_when_the_optimum_lies_beyond_a_bound():
+    """With the planted optimum at 1.3 of the first range (beyond xu), every point cma proposes is in
+    the unit box [0, 1] (cma's own bound handling, not a clip afterwards)."""
+    p = _polisher(restarts=0, n_steps=15, x0=[0.8, 0.5, 0.5, 0.5, 0.5])
+    target = np.array([1.3, 0.7, 0.7, 0.7, 0.7])
+    for _ in range(15):
+        X = p.ask()
+        z = np.array(p._asked)
+        assert z.min() >= 0.0 and z.max() <= 1.0, f"cma proposed points outside the unit box: {z.min()}..{z.max()}"
+        p.tell([_row(float(np.sum((x - target) ** 2))) for x in X])
+    assert p.best_x[0] > 0.95, p.best_x
