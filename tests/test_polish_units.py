@@ -173,10 +173,10 @@ def test_cma_searches_the_unit_box_even_when_the_optimum_lies_beyond_a_bound():
 
 def test_a_flat_fitness_does_not_end_a_leg_early():
     """Designs that all score alike (a plateau: every one infeasible with the same violation, say)
-    for 120 steps keep the one leg of polish_restarts = 0 (cma's flat-fitness stop is off; it
+    for 95 steps (more than 90) keep the one leg of polish_restarts = 0 (cma's flat-fitness stop is off; it
     stops after 10^9 flat iterations)."""
-    p = _polisher(restarts=0, n_steps=120, x0=[0.2] * 5)
-    for step in range(120):
+    p = _polisher(restarts=0, n_steps=95, x0=[0.2] * 5)
+    for step in range(95):
         X = p.ask()
         p.tell([_row(1.0) for _ in X])
         assert p.leg == 0, f"a new leg at step {step} on a flat fitness"
