@@ -180,3 +180,29 @@ def test_a_flat_fitness_does_not_end_a_leg_early():
         X = p.ask()
         p.tell([_row(1.0) for _ in X])
         assert p.leg == 0, f"a new leg at step {step} on a flat fitness"
+
+
+def test_the_fitness_ranks_by_the_sum_then_by_the_violation_and_keeps_the_first_of_equals():
+    """A design the rule may choose scores its f1 + f2; any other scores after every such one, the
+    larger its violation the later; without the rule's σ limit (the start was the fallback) an
+    infeasible design still may not be chosen; a later design no better than the best leaves it."""
+    p = _polisher(restarts=0, n_steps=2, x0=[0.2] * 5)
+    f = p.fitness([_row(3.5), _row(1.0, feasible=False, cv=1.0), _row(1.0, feasible=False, cv=2.0)])
+    assert f[0] == 3.5 and f[0] < f[1] < f[2], f"got {f}"
+    fallback = polish.CmaPolish(
+        x0=np.full(5, 0.2),
+        row0=_row(2.0, sigma=0.5),
+        xl=np.zeros(5),
+        xu=np.ones(5),
+        settings=p.settings,
+        seed=7,
+        n_steps=2,
+        task=PAPER,
+        by_rule=False,
+    )
+    f = fallback.fitness([_row(2.0, sigma=0.5), _row(1.0, feasible=False, cv=0.5)])
+    assert f[0] == 2.0 and f[1] >= polish.INFEASIBLE, f"without the σ limit: got {f}"
+    start = fallback.best_x.copy()
+    X = fallback.ask()
+    fallback.tell([_row(2.0, sigma=0.5) for _ in X])  # as good as the start, no better
+    assert np.array_equal(fallback.best_x, start), "a design only as good as the best replaced it"
