@@ -206,3 +206,20 @@ def test_the_fitness_ranks_by_the_sum_then_by_the_violation_and_keeps_the_first_
     X = fallback.ask()
     fallback.tell([_row(2.0, sigma=0.5) for _ in X])  # as good as the start, no better
     assert np.array_equal(fallback.best_x, start), "a design only as good as the best replaced it"
+
+
+def test_a_leg_whose_cma_stops_early_starts_again_at_the_best_but_not_after_the_last_step():
+    """cma's own stop (convergence: stood in for by its stop() answering) before the last step starts
+    a fresh leg at the best design so far with polish_sigma; at the last step nothing follows."""
+    p = _polisher(restarts=0, n_steps=3, x0=[0.2] * 5)
+    assert p.sigma == 0.2, f"the first leg's step: got {p.sigma}, polish_sigma is 0.2"
+    for step in range(3):
+        X = p.ask()
+        es = p.es
+        es.stop = lambda: {"tolx": 1e-11}  # noqa: B023  (this leg's cma says it has converged)
+        p.tell([_row(float(np.sum((x - 0.7) ** 2))) for x in X])
+        if step < 2:
+            assert p.es is not es and p.leg == step + 1, f"step {step}: no fresh leg after cma stopped"
+            assert np.allclose(p.es.mean, p.best_z, atol=1e-12) and p.sigma == 0.2, (p.es.mean, p.best_z, p.sigma)
+        else:
+            assert p.es is es and p.leg == 2, "a fresh leg after the last step"

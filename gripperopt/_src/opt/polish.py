@@ -89,7 +89,8 @@ class CmaPolish:
         self.best_z = self._unit(np.asarray(x0, dtype=float))
         self.best_fitness = float(self.fitness([row0])[0])
         self.step = 0
-        self.leg = -1
+        self.leg = -1  # legs made so far - 1: the planned ones and those after an early stop
+        self._planned = 0  # the planned leg (_leg_of) of the current step
         self.es: Any = None  # the leg's cma.CMAEvolutionStrategy (_new_leg)
         self._global_state = None
         self._new_leg()
@@ -159,7 +160,9 @@ class CmaPolish:
 
     def ask(self) -> np.ndarray:
         """The next batch: (popsize, n_var) optimiser vectors in the problem's bounds."""
-        if self._leg_of(self.step) != self.leg:
+        planned = self._leg_of(self.step)
+        if planned != self._planned:  # (not self.leg, which an early stop's fresh leg moves on)
+            self._planned = planned
             self._new_leg()
         with self._own_rng():
             self._asked = [np.asarray(z, dtype=float) for z in self.es.ask()]
