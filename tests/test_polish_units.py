@@ -108,8 +108,9 @@ def test_the_step_size_is_cmas_own_default_and_the_budget_rounds_up_to_whole_ste
 
 def test_every_leg_of_every_run_seed_has_its_own_cma_seed_in_cmas_range():
     """cma reads seed 0 as "from the clock" and takes seeds below 2^32: every (run seed, leg) of
-    1,000 run seeds and 4 legs gets a different seed in 1..2^31 - 1."""
-    seeds = {(s, leg): polish._cma_seed(s, leg) for s in range(1000) for leg in range(4)}
+    1,000 small and 1,000 large run seeds (from 2^40) and 4 legs gets a different seed in 1..2^31 - 1."""
+    runs = [*range(1000), *range(2**40, 2**40 + 1000 * 7919, 7919)]
+    seeds = {(s, leg): polish._cma_seed(s, leg) for s in runs for leg in range(4)}
     assert all(isinstance(v, int) and 1 <= v <= 2**31 - 1 for v in seeds.values()), min(seeds.values())
     assert len(set(seeds.values())) == len(seeds), f"{len(seeds) - len(set(seeds.values()))} seeds shared"
 
