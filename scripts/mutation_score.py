@@ -746,7 +746,8 @@ def score_module(copy: Path, module: str, args) -> tuple[list[Mutant], dict]:
     elif last.exists():  # a rerun of some: their new outcomes merged into the last full run's record
         prev = json.loads(last.read_text())
         new = {m.id: asdict(m) for m in ms}
-        prev["mutants"] = [new.get(d["id"], d) for d in prev["mutants"]]
+        known = {d["id"] for d in prev["mutants"]}
+        prev["mutants"] = [new.get(d["id"], d) for d in prev["mutants"]] + [d for i, d in new.items() if i not in known]
         prev.setdefault("reruns", []).append(summary)
         last.write_text(json.dumps(prev, indent=1))
     return ms, summary
