@@ -6,8 +6,9 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
-from gripperopt._src.fab.bom import bom_rows
-from gripperopt._src.fab.springs import Spring, SpringRow
+import gripperopt as g
+
+bom_rows, Spring, SpringRow = g.fab_bom.bom_rows, g.springs.Spring, g.springs.SpringRow
 
 PARTS = SimpleNamespace(
     settings=SimpleNamespace(bore_radius=1.6, pin_diameter_mm=3.0, tendon_diameter_mm=0.8),

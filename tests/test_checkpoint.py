@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 from pymoo.core.problem import Problem
 
-from gripperopt._src.opt import checkpoint, store
-from gripperopt._src.opt.algorithm import make_algorithm
-from gripperopt._src.opt.algorithm_settings import AlgorithmSettings
+import gripperopt as g
+from gripperopt import checkpoint, store
+
+make_algorithm, AlgorithmSettings = g.algorithm.make_algorithm, g.algorithm.AlgorithmSettings
 
 SETTINGS = AlgorithmSettings(pop_size=8, n_gen=4, constraint_handling="epsilon")
 

@@ -9,11 +9,10 @@ import math
 
 import pytest
 
-from gripperopt._src.opt import deferred_checks
-from gripperopt._src.opt.problem import PENDING
-from gripperopt._src.sim.grasp import NOT_UNIQUE
-from gripperopt._src.sim.numerics import Numerics
-from gripperopt._src.sim.task import paper_task
+import gripperopt as g
+
+deferred_checks, PENDING, NOT_UNIQUE = g.deferred_checks, g.problem.PENDING, g.deferred_checks.NOT_UNIQUE
+Numerics, paper_task = g.Numerics, g.paper_task
 
 TASK = paper_task()  # grasps box, cylinder; f1, f2 their F_A, f3, f4 their sigma; target |F| 2 N
 NUMERICS = Numerics()  # force_tol 0.002 N

@@ -8,7 +8,8 @@ import mujoco
 import pytest
 
 import gripperopt as g
-from gripperopt._src.sim.shapes import ShapeError
+
+ShapeError, geometry, scenes, to_si = g.ShapeError, g.geometry, g.scenes, g.to_si
 
 SIZE_TOL_M = 1e-12
 MASS_TOL_KG = 1e-12
@@ -39,9 +40,6 @@ def test_a_pinch_object_taller_than_the_pads_starts_1_mm_above_the_palm():
     with its centre at 70 + 1 mm (the open hand is clear of it there)."""
     import dataclasses
 
-    from gripperopt._src.sim import geometry, scenes
-    from gripperopt._src.sim.design_space import to_si
-
     layout = geometry.finger_layout(to_si(g.preset("paper-fixed-best"), "box"))
     tall = dataclasses.replace(scenes.box(), half_x=0.005, half_z=0.070)
     assert scenes.pinch_height(layout) < 0.070, scenes.pinch_height(layout)  # the pads are lower than its centre
@@ -56,9 +54,6 @@ def test_the_palm_start_is_the_lowest_height_on_a_1_um_grid_that_clears_the_open
     step), 50 mm by several steps. The start clears the open hand by
     START_CLEARANCE (0.2 mm) and 1 um lower does not (each gap from object_gaps)."""
     import dataclasses
-
-    from gripperopt._src.sim import geometry, scenes
-    from gripperopt._src.sim.design_space import to_si
 
     layout = geometry.finger_layout(to_si(g.preset("paper-fixed-best"), "cylinder"))
     obj = dataclasses.replace(scenes.cylinder(), radius=radius_mm * 1e-3)

@@ -83,7 +83,8 @@ def test_the_sum_is_f1_plus_f2():
 
 
 def test_the_rules_words_name_the_limit_and_the_sum():
-    from gripperopt._src.opt.selection import rule_text
+    from gripperopt import selection
 
+    rule_text = selection.rule_text
     assert rule_text() == ("f3 < 0.3 N and f4 < 0.3 N", "f1 + f2"), rule_text()
     assert rule_text(std_limit=0.25)[0] == "f3 < 0.25 N and f4 < 0.25 N", rule_text(std_limit=0.25)

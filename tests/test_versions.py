@@ -7,7 +7,9 @@ import io
 
 import pytest
 
-from gripperopt._src import versions
+import gripperopt as g
+
+versions = g.versions
 
 # the start of a real two-processor /proc/cpuinfo (its lines shortened): "processor" comes before
 # "model name", and the flags line ends each processor's block
