@@ -127,3 +127,25 @@ def test_a_checkpoint_that_does_not_fit_the_run_is_refused():
 def test_jsonable_turns_numpy_integers_and_keys_into_json():
     got = checkpoint._jsonable({1: np.int64(3), "a": {"b": np.uint32(2), "c": "x"}})
     assert got == {"1": 3, "a": {"b": 2, "c": "x"}} and type(got["1"]) is int and type(got["a"]["b"]) is int, got
+
+
+def test_an_atomic_write_makes_its_folders_leaves_no_descriptor_and_no_temporary(tmp_path):
+    """store's atomic write (every run file, the checkpoint included): into folders not made yet; 200
+    writes leave no file descriptor open; a write that fails leaves the old file and no .tmp."""
+    import os
+
+    target = tmp_path / "run" / "population" / "gen_00000.bin"
+    fds = len(os.listdir("/proc/self/fd"))
+    for i in range(200):
+        store.write_bytes_atomic(target, b"%d" % i)
+    assert target.read_bytes() == b"199"
+    assert len(os.listdir("/proc/self/fd")) <= fds, "the atomic writes left file descriptors open"
+
+    def fails(tmp):
+        with open(tmp, "wb") as f:
+            f.write(b"half")
+        raise OSError("disk full")
+
+    with pytest.raises(OSError, match="disk full"):
+        store._atomic(target, fails)
+    assert target.read_bytes() == b"199" and sorted(p.name for p in target.parent.iterdir()) == [target.name]
