@@ -149,3 +149,18 @@ def test_an_atomic_write_makes_its_folders_leaves_no_descriptor_and_no_temporary
     with pytest.raises(OSError, match="disk full"):
         store._atomic(target, fails)
     assert target.read_bytes() == b"199" and sorted(p.name for p in target.parent.iterdir()) == [target.name]
+
+
+def test_a_data_checkpoint_replaces_an_old_pickled_one_and_stale_temporaries_are_removed(tmp_path):
+    (tmp_path / store.PICKLED_CHECKPOINT).write_bytes(b"old")
+    alg = _algorithm(generations=1)
+    store.write_checkpoint(tmp_path, checkpoint.capture(alg, generation=0, elapsed_s=0.0, evaluations=8))
+    assert not (tmp_path / store.PICKLED_CHECKPOINT).exists() and (tmp_path / store.CHECKPOINT).is_file()
+    # what a kill between a write and its rename leaves: hidden .NAME.*.tmp files, anywhere in the run
+    (tmp_path / "population").mkdir()
+    stale = [tmp_path / ".status.json.x1.tmp", tmp_path / "population" / ".gen_00001.parquet.y2.tmp"]
+    kept = [tmp_path / "notes.tmp", tmp_path / "population" / "gen_00000.parquet"]
+    for p in stale + kept:
+        p.write_bytes(b"")
+    assert store.remove_stale_temporaries(tmp_path) == 2
+    assert not any(p.exists() for p in stale) and all(p.exists() for p in kept)
