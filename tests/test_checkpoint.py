@@ -164,3 +164,35 @@ def test_a_data_checkpoint_replaces_an_old_pickled_one_and_stale_temporaries_are
         p.write_bytes(b"")
     assert store.remove_stale_temporaries(tmp_path) == 2
     assert not any(p.exists() for p in stale) and all(p.exists() for p in kept)
+
+
+def test_a_checkpoint_holding_an_object_array_is_refused_unread(tmp_path):
+    """checkpoint.npz is read with allow_pickle=False: an object array (which unpickles code) in it
+    is a damaged checkpoint, one line."""
+    alg = _algorithm(generations=1)
+    state = checkpoint.capture(alg, generation=0, elapsed_s=0.0, evaluations=8)
+    store.write_checkpoint(tmp_path, state)
+    with np.load(tmp_path / store.CHECKPOINT) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["X"] = np.array([object()] * 2, dtype=object)
+    np.savez(tmp_path / store.CHECKPOINT, **arrays, allow_pickle=True)
+    with pytest.raises(store.RunError, match="is damaged and cannot be read") as e:
+        store.read_checkpoint(tmp_path)
+    assert "\n" not in str(e.value)
+
+
+def test_an_old_pickled_checkpoint_is_read_only_when_trusted(tmp_path):
+    import pickle
+
+    alg = _algorithm(generations=1)
+    np_state = _numpy_state_mid_stream()
+    old = {"algorithm": alg, "np_random_state": np_state, "generation": 0, "elapsed_s": 1.0, "evaluations": 8}
+    (tmp_path / store.PICKLED_CHECKPOINT).write_bytes(pickle.dumps(old))
+    with pytest.raises(store.RunError, match="--trust-pickle"):
+        store.read_checkpoint(tmp_path)
+    got = store.read_checkpoint(tmp_path, trust_pickle=True)
+    want = checkpoint.from_pickled(old)
+    assert got is not None and {k: v for k, v in got.items() if k != "members"} == {
+        k: v for k, v in want.items() if k != "members"
+    }
+    assert store.read_checkpoint(tmp_path / "nothing-here") is None
