@@ -196,3 +196,25 @@ def test_an_old_pickled_checkpoint_is_read_only_when_trusted(tmp_path):
         k: v for k, v in want.items() if k != "members"
     }
     assert store.read_checkpoint(tmp_path / "nothing-here") is None
+
+
+def test_an_extended_run_started_with_the_n_gen_of_its_first_extension(tmp_path):
+    """The epsilon schedule's length after extends: the N of log.txt's first "extended from N to M
+    generations"; config.toml's n_gen when the run was never extended or has no log."""
+    assert store.started_n_gen(tmp_path, 8) == 8  # no log.txt
+    (tmp_path / store.LOG).write_text("2026-12-23 10:00:00 started\n")
+    assert store.started_n_gen(tmp_path, 8) == 8
+    with open(tmp_path / store.LOG, "a") as f:
+        f.write(
+            "2026-12-23 10:05:00 extended from 4 to 6 generations\n2026-12-23 10:09:00 extended from 6 to 8 generations\n"
+        )
+    assert store.started_n_gen(tmp_path, 8) == 4, store.started_n_gen(tmp_path, 8)
+
+
+@pytest.mark.parametrize("state", [["not", "a", "dict"], {"generation": 0}, {"algorithm": None}])
+def test_a_pickled_checkpoint_without_a_runs_state_is_one_line(tmp_path, state):
+    import pickle
+
+    (tmp_path / store.PICKLED_CHECKPOINT).write_bytes(pickle.dumps(state))
+    with pytest.raises(store.RunError, match="does not hold a run's state"):
+        store.read_checkpoint(tmp_path, trust_pickle=True)
