@@ -117,8 +117,18 @@ MODULES: dict[str, Target] = {
     ),
     "sim/grasp.py": Target(
         ("tests/test_known_answers.py", "tests/test_contact_friction.py", "tests/test_grasp_physics.py"),
-        functions=("_path_spread", "tendon_turns", "segment_tensions", "_second_equilibrium"),
-        why="the checks and friction paths; the rest is the simulation every other test runs",
+        functions=("tendon_turns", "segment_tensions"),
+        why="the friction paths; the rest is the simulation every other test runs",
+    ),
+    "sim/grasp_checks.py": Target(
+        (
+            "tests/test_known_answers.py",
+            "tests/test_contact_friction.py",
+            "tests/test_grasp_physics.py",
+            "tests/test_loading_path.py",
+        ),
+        functions=("path_spread", "second_equilibrium", "forces_depend_on_height", "closing_converged"),
+        why="the answer's checks (issue 33 moved them here from grasp.py)",
     ),
     "sim/scenes.py": Target(
         ("tests/test_objects.py", "tests/test_known_answers.py", "tests/test_geometry.py", "tests/test_sphere.py")
