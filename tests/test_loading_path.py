@@ -126,3 +126,42 @@ def test_evaluate_closing_both_says_where_the_closes_disagree():
     assert a["agree"] is False and a["why"] == "held by the slow close only", a
     assert a["fast_F_A"] is None and abs(a["slow_F_A"] - 22.31) <= 0.05, a
     assert out["slow"]["grasps"]["box"]["feasible"] and not out["fast"]["grasps"]["box"]["feasible"]
+
+
+def test_the_half_step_check_refuses_what_it_says(monkeypatch):
+    """grasp_checks.closing_converged against planted half-step answers (the close at half its
+    step replaced): F_A 0.4 % apart and the same forces pass (''), F_A 0.6 % apart fails, forces
+    0.03 N apart (more than 10 eps = 0.02 N) fail with F_A equal, a failing half-step close is
+    named."""
+    import numpy as np
+
+    d = gripperopt.preset("paper-fixed-best")
+    num = gripperopt.default_config(closing="slow", check_unique=False)
+    sim = gripperopt.GraspSimulator(gripperopt.compile_grasp_model(d, "box", numerics=num), numerics=num)
+    found = gripperopt.loading_path.slow_search(sim, dq_max=num.closing_dq)
+    check = gripperopt.grasp_checks.closing_converged
+
+    def planted(dF_rel: float = 0.0, dforce: float = 0.0, fail: str = ""):
+        def fake(sim_, *, dq_max):
+            assert dq_max == num.closing_dq / 2, "the check runs the close at half its step"
+            if fail:
+                raise gripperopt.grasp_checks._g._Failure(fail)  # the simulator's failure
+            forces = found.forces.copy()
+            forces[2] += dforce
+            return dataclasses.replace(found, F_A=found.F_A * (1 + dF_rel), forces=np.array(forces))
+
+        monkeypatch.setattr(gripperopt.loading_path, "slow_search", fake)
+
+    planted(0.004)
+    assert check(sim, found) == ""
+    planted(0.006)
+    assert "not converged in its step" in check(sim, found)
+    planted(0.0, 0.03)
+    assert "not converged in its step" in check(sim, found) and "0.03 N apart" in check(sim, found)
+    planted(0.0, 0.01)
+    assert check(sim, found) == ""
+    planted(fail="object ejected: the fingers push it out of the hand")
+    got = check(sim, found)
+    assert got.startswith("more than one outcome of the slow close") and got.endswith(
+        "object ejected: the fingers push it out of the hand"
+    ), got
