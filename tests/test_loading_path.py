@@ -160,6 +160,8 @@ def test_the_half_step_check_refuses_what_it_says(monkeypatch):
     assert "not converged in its step" in check(sim, found) and "0.03 N apart" in check(sim, found)
     planted(0.0, 0.01)
     assert check(sim, found) == ""
+    planted(0.0, 0.021)  # just over 10 eps
+    assert "not converged in its step" in check(sim, found)
     planted(fail="object ejected: the fingers push it out of the hand")
     got = check(sim, found)
     assert got.startswith("more than one outcome of the slow close") and got.endswith(
