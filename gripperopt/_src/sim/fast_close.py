@@ -53,9 +53,7 @@ def search(sim: "GraspSimulator", F: float) -> "_State":
             else:
                 sim._place_object_moved(lo, 0.0)
         st = sim.equilibrium_at(F)
-        best = sim._best
-        if best is None or abs(st.norm - target) < abs(best.norm - target):
-            sim._best = st
+        sim._note_best(st)
         g = sim._search_value(st)
         if abs(g) < tol:
             found = st

@@ -369,7 +369,7 @@ class GraspSimulator:
         d = self.d
         d.qpos[:] = qpos
         d.qvel[:] = 0.0
-        mujoco.mj_forward(self.m, d)
+        mujoco.mj_forward(self.m, d)  # inline: the Python static solve's inner loop
         self.forwards += 1
         if self._friction:  # the tensions at this path, then the forces again
             self._update_friction()
@@ -504,8 +504,7 @@ class GraspSimulator:
         ok = float(np.max(np.abs(d.qpos[fq] - q0[fq]))) < tol
         d.qpos[:] = q0
         d.qvel[:] = 0.0
-        mujoco.mj_forward(self.m, d)
-        self.forwards += 1
+        self._forward()
         return ok
 
     def measure(self, F_A: float) -> _State:
@@ -593,6 +592,7 @@ class GraspSimulator:
         self._short_settle_steps = _steps(loading_path.SHORT_SETTLE, dt)
 
     def _forward(self) -> None:
+        """mj_forward at the current state, counted."""
         mujoco.mj_forward(self.m, self.d)
         self.forwards += 1
 
@@ -720,8 +720,7 @@ class GraspSimulator:
         self.d.qpos[:] = st.qpos
         self.d.qvel[:] = 0.0
         self._set_tension(st.F_A)
-        mujoco.mj_forward(self.m, self.d)
-        self.forwards += 1
+        self._forward()
 
     def _height_of(self, st: _State) -> float:
         """The object's centre height (m) at the state ``st``."""
@@ -742,8 +741,7 @@ class GraspSimulator:
         if not np.array_equal(d.qpos, st.qpos):
             d.qpos[:] = st.qpos
             d.qvel[:] = 0.0
-            mujoco.mj_forward(self.m, d)
-            self.forwards += 1
+            self._forward()
         geoms = {
             "F0": gm.palm_geom,
             "FL1": gm.phalanx_geoms[0, 0],

@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 
 from . import fast_close, loading_path
@@ -66,8 +65,7 @@ def forces_depend_on_height(sim: "GraspSimulator", found: "_State") -> bool:
     try:
         for dz in (-_g.HEIGHT_PROBE, _g.HEIGHT_PROBE):
             sim._place_object_moved(found, dz)
-            mujoco.mj_forward(sim.m, d)
-            sim.forwards += 1
+            sim._forward()
             if abs(sim.measure(found.F_A).norm - found.norm) > tol:
                 return True
         return False

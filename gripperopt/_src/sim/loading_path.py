@@ -254,23 +254,14 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float) -> "_State":
             if hi is not None and hi.F_A <= lo.F_A:  # pragma: no cover - a snap below lands past hi
                 hi = None
         else:
-            if not continuous:
+            # a jump of the path over the target, or a bracket shrunk onto one: a snap-through
+            if not continuous or st.F_A - lo.F_A <= 1e-9 * st.F_A:
                 raise _Failure(
-                    f"|F| jumps from {lo.norm:.3g} to {st.norm:.3g} N at F_A = {F:.4g} N "
+                    f"|F| jumps from {lo.norm:.3g} to {st.norm:.3g} N at F_A = {st.F_A:.4g} N "
                     f"(snap-through on the loading path): no settled state has |F| = {target:g} N"
                 )
             hi, ghi = st, g
             if side == "hi":
                 glo *= 0.5
             side = "hi"
-            if hi.F_A - lo.F_A <= 1e-9 * hi.F_A:
-                raise _Failure(
-                    f"|F| jumps from {lo.norm:.3g} to {hi.norm:.3g} N at F_A = {hi.F_A:.4g} N "
-                    f"(snap-through on the loading path): no settled state has |F| = {target:g} N"
-                )
     raise _Failure(f"the slow close did not reach |F| = {target:g} N in {LEVELS_MAX} settled states")
-
-
-def converged_within(a: "_State", b: "_State", *, rel: float) -> bool:
-    """True if two closes' answers agree: F_A within ``rel`` (relative)."""
-    return abs(a.F_A - b.F_A) <= rel * max(abs(a.F_A), abs(b.F_A)) and math.isfinite(a.F_A)
