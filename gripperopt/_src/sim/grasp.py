@@ -237,6 +237,7 @@ class GraspSimulator:
         # the compiled contact sums (measure), with or without tendon friction
         self._lib = lib
         self._object_geom = int(gm.object_geom)
+        self._object_parts = loading_path.object_parts(m, self._object_geom) if self._slow else ()
         self._slot_c = np.ascontiguousarray(slot, dtype=np.intc)
         self._forces_c = np.zeros(7)
         self._deepest_c = ctypes.c_double(0.0)

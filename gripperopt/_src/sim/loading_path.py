@@ -76,6 +76,19 @@ def _step_ratio(a: "_State", b: "_State", fq: np.ndarray, zq: int, dq_max: float
     return max(dq / (dq_max * (FREE_DQ if free else 1.0)), dz / (dq_max * DZ_PER_RAD))
 
 
+def object_parts(m: mujoco.MjModel, obj: int) -> tuple[int, ...]:
+    """The geoms the object geom ``obj`` can touch (its contact pairs, else by contype and
+    conaffinity): what ``_drop`` lowers it onto. The scene's structure only, so a simulator
+    computes it once (``GraspSimulator._object_parts``)."""
+    pairs = {int(b) for a, b in zip(m.pair_geom1, m.pair_geom2) if a == obj}
+    pairs |= {int(a) for a, b in zip(m.pair_geom1, m.pair_geom2) if b == obj}
+    return tuple(sorted(pairs)) or tuple(
+        g
+        for g in range(m.ngeom)
+        if g != obj and (m.geom_contype[g] & m.geom_conaffinity[obj] or m.geom_contype[obj] & m.geom_conaffinity[g])
+    )
+
+
 def _drop(sim: "GraspSimulator") -> None:
     """Lowers the object, at rest and touching nothing, onto the first part of the hand below it
     (where HOLD_DOWN would take it, which the static solve cannot: a free object has no stiffness
@@ -84,13 +97,7 @@ def _drop(sim: "GraspSimulator") -> None:
     m, d = sim.m, sim.d
     obj = sim._object_geom
     zq = int(sim.gm.object_qadr)
-    pairs = {int(b) for a, b in zip(m.pair_geom1, m.pair_geom2) if a == obj}
-    pairs |= {int(a) for a, b in zip(m.pair_geom1, m.pair_geom2) if b == obj}
-    parts = sorted(pairs) or [
-        g
-        for g in range(m.ngeom)
-        if g != obj and (m.geom_contype[g] & m.geom_conaffinity[obj] or m.geom_contype[obj] & m.geom_conaffinity[g])
-    ]
+    parts = sim._object_parts
     for _ in range(DROP_ITER):
         sim._forward()
         gap = min(float(mujoco.mj_geomDistance(m, d, obj, g, DROP_REACH, None)) for g in parts)
