@@ -8,7 +8,9 @@ above the target or from the open hand once the hand has left it.
   branch's secant predictor (no dynamics); where that does not land near ``lo``, a short settle of
   the dynamics from ``lo`` and the static solve. It is *continuous* when no finger joint moved more
   than ``dq_max`` (FREE_DQ x that while no phalanx touches the object and the object has not
-  moved) and the object not more than ``dq_max`` x DZ_PER_RAD.
+  moved) and the object not more than ``dq_max`` x DZ_PER_RAD; or, where the branch is smooth,
+  when the finger joints land within PRED_TOL x ``dq_max`` of the secant predictor, the step up to
+  PRED_DQ x ``dq_max`` (the object's limit the same).
 - **A step that is not continuous** is retried from ``lo`` at half the tension step; where the step
   is already below STEP_MIN (relative) the jump is the path's own (a fold of the equilibrium
   branch, a contact that opens, a finger that collapses, an ejection): the dynamics runs from
@@ -60,6 +62,13 @@ SHORT_SETTLE = 0.2  # s
 # 1/1000 of settle_qvel), at most SNAP_SETTLES times; a finger whose spring is (nearly) zero folds
 # over the object at the speed its damping allows, ~25 s at 0.05 N.
 SNAP_SETTLES = 32
+# A step whose static solve lands within PRED_TOL x dq_max of the branch's secant predictor (the
+# finger joints) continues the branch even where it moves more than dq_max: up to PRED_DQ x dq_max
+# (the object's limit unchanged). The predictor is first order, so its error shrinks as the step
+# squared where the branch is smooth, and grows at what ends it (a contact that closes or opens, a
+# fold, a jump to another branch), where the step falls back to dq_max.
+PRED_TOL = 0.25
+PRED_DQ = 5.0
 
 
 def _moved(a: "_State", b: "_State", fq: np.ndarray, zq: int) -> tuple[float, float]:
@@ -74,6 +83,21 @@ def _step_ratio(a: "_State", b: "_State", fq: np.ndarray, zq: int, dq_max: float
     dq, dz = _moved(a, b, fq, zq)
     free = dz == 0.0 and not np.any(a.forces[1:]) and not np.any(b.forces[1:])
     return max(dq / (dq_max * (FREE_DQ if free else 1.0)), dz / (dq_max * DZ_PER_RAD))
+
+
+def _branch_ratio(
+    a: "_State", b: "_State", guess: np.ndarray | None, fq: np.ndarray, zq: int, dq_max: float
+) -> float:
+    """How large the step from ``a`` to ``b`` is against the limits of a continuous step (<= 1:
+    continuous): the smaller of ``_step_ratio`` and, where the step had the secant predictor
+    ``guess``, its distance from the predictor against PRED_TOL x dq_max with the step itself
+    within PRED_DQ x dq_max (the object's limit as in ``_step_ratio``)."""
+    ratio = _step_ratio(a, b, fq, zq, dq_max)
+    if guess is None or PRED_TOL <= 0.0:
+        return ratio
+    dq, dz = _moved(a, b, fq, zq)
+    err = float(np.max(np.abs(b.qpos[fq] - guess[fq])))
+    return min(ratio, max(err / (PRED_TOL * dq_max), dq / (PRED_DQ * dq_max), dz / (dq_max * DZ_PER_RAD)))
 
 
 def object_parts(m: mujoco.MjModel, obj: int) -> tuple[int, ...]:
@@ -140,7 +164,11 @@ def _solved(sim: "GraspSimulator", F: float) -> "_State | None":
 
 
 def _trial(
-    sim: "GraspSimulator", lo: "_State", F: float, near: "Callable[[_State], bool]", guess: np.ndarray | None
+    sim: "GraspSimulator",
+    lo: "_State",
+    F: float,
+    near: "Callable[[_State], bool]",
+    guess: np.ndarray | None,
 ) -> "_State | None":
     """One step of the close from ``lo`` to the tension ``F``: the static solve from ``guess`` (the
     branch's secant predictor; lo where None), no dynamics, where it lands ``near`` lo; else a
@@ -229,9 +257,15 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float) -> "_State":
         if prev is not None and smooth and F_lo > prev.F_A:
             guess = lo.qpos + (lo.qpos - prev.qpos) * ((F - F_lo) / (F_lo - prev.F_A))
             guess[zq] = lo.qpos[zq]  # the fingers only: the object moves where they push it
-        base = lo
-        st = _trial(sim, lo, F, lambda s: _step_ratio(base, s, fq, zq, dq_max) <= 1.0, guess)
-        ratio = math.inf if st is None else _step_ratio(lo, st, fq, zq, dq_max)
+        base, pred = lo, guess
+        st = _trial(
+            sim,
+            lo,
+            F,
+            lambda s: _branch_ratio(base, s, pred, fq, zq, dq_max) <= 1.0,
+            guess,
+        )
+        ratio = math.inf if st is None else _branch_ratio(lo, st, guess, fq, zq, dq_max)
         continuous = ratio <= 1.0
         if not continuous:
             if not small:
