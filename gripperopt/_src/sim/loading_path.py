@@ -85,9 +85,7 @@ def _step_ratio(a: "_State", b: "_State", fq: np.ndarray, zq: int, dq_max: float
     return max(dq / (dq_max * (FREE_DQ if free else 1.0)), dz / (dq_max * DZ_PER_RAD))
 
 
-def _branch_ratio(
-    a: "_State", b: "_State", guess: np.ndarray | None, fq: np.ndarray, zq: int, dq_max: float
-) -> float:
+def _branch_ratio(a: "_State", b: "_State", guess: np.ndarray | None, fq: np.ndarray, zq: int, dq_max: float) -> float:
     """How large the step from ``a`` to ``b`` is against the limits of a continuous step (<= 1:
     continuous): the smaller of ``_step_ratio`` and, where the step had the secant predictor
     ``guess``, its distance from the predictor against PRED_TOL x dq_max with the step itself
