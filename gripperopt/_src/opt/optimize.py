@@ -192,6 +192,10 @@ def _check_physics(physics: Mapping[str, Any]) -> dict[str, Any]:
             out[k] = physics_option(k).check(v)
         except ValueError as e:
             raise ConfigError(str(e), setting=k) from None
+    try:  # the rules between settings (numerics.Numerics.__post_init__)
+        run_numerics(out)
+    except ValueError as e:
+        raise ConfigError(str(e), setting="physics") from None
     return out
 
 

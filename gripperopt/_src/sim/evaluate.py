@@ -23,7 +23,7 @@ import collections
 
 from .scene_cache import SceneCache
 from .design_space import L_FINGER_MAX_MM, Design, DesignError, finger_length_mm
-from .grasp import FORCE_KEYS, GAP_SLOPE, GraspResult, GraspSimulator
+from .grasp import FORCE_KEYS, GAP_SLOPE, NOT_UNIQUE, GraspResult, GraspSimulator
 from .numerics import Numerics, default_config
 from .scenes import GraspObject, get_object
 from .task import F_MIN_CONTACT, Grasp, Task, paper_task  # noqa: F401
@@ -174,7 +174,8 @@ def grasp(
     force then replaces ``numerics.force_target``). ``defer_unique``: the uniqueness check is put
     off (``GraspResult.deferred``; :func:`check_grasp` runs it)."""
     scene, num = _scene(obj, numerics or default_config())
-    return scene.simulator(design, num).solve(defer_unique=defer_unique)
+    result = scene.simulator(design, num).solve(defer_unique=defer_unique)
+    return result if result.deferred is not None else _closing_checked(design, obj, result, num)
 
 
 def check_grasp(
@@ -185,7 +186,32 @@ def check_grasp(
     if result.deferred is None:
         return result
     scene, num = _scene(obj, numerics or default_config())
-    return scene.simulator(design, num).check_deferred(result)
+    return _closing_checked(design, obj, scene.simulator(design, num).check_deferred(result), num)
+
+
+def _closing_checked(design: Design, obj: str | GraspObject | Grasp, result: GraspResult, num: Numerics) -> GraspResult:
+    """``result`` once the closing-speed check of ``num.closing_agree`` has run: a held grasp closed
+    again at the other speed (that close's own check not run: its answer is what is compared) must be
+    held there too with F_A within CLOSING_AGREE_MAX, else it is infeasible (a reason of the uniqueness
+    check's kind, NOT_UNIQUE, so that a run treats it as one). Its steps and forwards are added."""
+    if not num.closing_agree or not result.feasible:
+        return result
+    other_closing = "slow" if num.closing == "fast" else "fast"
+    other = grasp(
+        design, obj, numerics=dataclasses.replace(num, closing=other_closing, closing_agree=False), defer_unique=True
+    )
+    pair = {num.closing: grasp_to_dict(result), other_closing: grasp_to_dict(other)}
+    agree = closing_agreement(pair["fast"], pair["slow"])
+    counted = dataclasses.replace(result, steps=result.steps + other.steps, forwards=result.forwards + other.forwards)
+    if agree["agree"]:
+        return counted
+    there = f"{other.F_A:.4g} N {other_closing}" if other.feasible else f"not held {other_closing} ({other.reason})"
+    reason = (
+        f"{NOT_UNIQUE} answer at the two closing speeds ({agree['why']}): F_A = {result.F_A:.4g} N "
+        f"{num.closing}, {there}"
+    )
+    violation = float(max(abs(result.norm - num.force_target), num.force_tol))
+    return dataclasses.replace(counted, feasible=False, reason=reason, violation=violation)
 
 
 def _grasp_numerics(num: Numerics, g: Grasp) -> Numerics:

@@ -72,6 +72,10 @@ class Numerics:
     # N·s/m on the object's slide in the slow close, whose dynamics only finds the next state: an object
     # held down by loading_path.HOLD_DOWN then slides to its support at 2 cm/s, not 20 um/s
     closing_object_damping: float = 0.5
+    # A grasp must give the same answer at both closing speeds (evaluate.py, CLOSING_AGREE_MAX): a
+    # grasp held by this close is closed again at the other speed, and is infeasible where the other
+    # does not hold it or its F_A differs by more than 2 % (a check, put off with the uniqueness check).
+    closing_agree: bool = False
     force_target: float = 2.0  # N, F_C
     force_tol: float = 2e-3  # N, eps: ||F| - F_C| < force_tol (0.1 % of F_C)
     tension_start: float = 8.0  # N, first tension tried
@@ -82,6 +86,11 @@ class Numerics:
     def __post_init__(self) -> None:
         if self.closing not in CLOSINGS:
             raise ValueError(f"closing = {self.closing!r} is not known; allowed: {', '.join(CLOSINGS)}")
+        if self.closing_agree and self.contact_friction > 0.0:
+            raise ValueError(
+                f"closing_agree = true needs frictionless contacts (contact_friction = 0, not "
+                f"{self.contact_friction:g}): with contact friction there is one close, the staircase from below"
+            )
 
 
 FORCE_NORMS = ("total", "euclidean")
@@ -113,9 +122,14 @@ class PhysicsOption:
     low_open: bool = False
     rule: str = ""  # what is allowed, where the range's own words are not enough
     words: Callable[[Any], str] = str
+    flag: bool = False  # true or false (a TOML boolean), not a number
 
     def check(self, value: Any) -> Any:
         """``value`` as a run stores it (a float for a number); ValueError with one line otherwise."""
+        if self.flag:
+            if not isinstance(value, bool):
+                raise ValueError(f"{self.name} = {value!r} is not allowed; it must be true or false")
+            return value
         if self.choices:
             if not isinstance(value, str) or value not in self.choices:
                 raise ValueError(f"{self.name} = {value!r} is not known; allowed: {', '.join(self.choices)}")
@@ -160,6 +174,11 @@ PHYSICS_OPTIONS: tuple[PhysicsOption, ...] = (
                 "slow": "slow (the quasi-static loading path from the open hand)",
             }
         ),
+    ),
+    PhysicsOption(
+        "closing_agree",
+        flag=True,
+        words=_words({False: "no", True: "yes: a grasp must give the same F_A (within 2 %) at both closing speeds"}),
     ),
 )
 # The settings a run may choose (its [physics] table); everything else is the project's numerics.
