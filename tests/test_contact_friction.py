@@ -378,3 +378,57 @@ def test_a_pyramidal_cone_is_refused_by_name():
     gm.model.opt.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
     with pytest.raises(ValueError, match="needs elliptic cones.*mjCONE_PYRAMIDAL"):
         gripperopt.GraspSimulator(gm, numerics=num)
+
+
+def gripperopt_designs():
+    """The first 12 shipped feasible designs, then the paper's four."""
+    import gripperopt
+
+    return gripperopt.feasible_designs()[:12] + [preset(p) for p in gripperopt.preset_names()]
+
+
+def _normal_sum(sim) -> float:
+    """|F| (force_norm "total") read apart from GraspSimulator.measure: the normal component of
+    mj_contactForce over the object's contacts with the palm and the left phalanges (N)."""
+    m, d, gm = sim.m, sim.d, sim.gm
+    counted = {int(gm.palm_geom), *(int(g) for g in gm.phalanx_geoms[0])}
+    f6 = np.zeros(6)
+    total = 0.0
+    for i in range(d.ncon):
+        con = d.contact[i]
+        pair = {int(con.geom[0]), int(con.geom[1])}
+        if con.efc_address < 0 or int(gm.object_geom) not in pair or not (pair - {int(gm.object_geom)}) & counted:
+            continue
+        mujoco.mj_contactForce(m, d, i, f6)
+        total += float(f6[0])
+    return total
+
+
+CREEP_HOLD_S = 1.0  # the hold of the creep check
+CREEP_MAX = 5e-3  # |F| may move by 0.5 % of itself over it
+
+
+@pytest.mark.parametrize("index, obj", [(4, "box"), (12, "box")])
+def test_a_creeping_answer_is_not_settled_and_a_still_one_is(index, obj):
+    """Shipped feasible design 4's box at mu = 1 reaches |F| = 2 N and then creeps; paper-fixed-best's
+    box (the 13th design of this list: the 12 shipped ones, then the presets) does not. The hold is
+    done here with mj_step from the answer at rest and |F| read with mj_contactForce; the check
+    (check_unique) must refuse exactly the answer whose |F| moves by more than 0.5 % in 1 s."""
+    designs = gripperopt_designs()
+    num = dataclasses.replace(default_config(), contact_friction=1.0)
+    sim, r = _solved(designs[index], obj, dataclasses.replace(num, check_unique=False))
+    assert r.feasible, r.reason
+    sim.d.qvel[:] = 0.0
+    mujoco.mj_forward(sim.m, sim.d)
+    before = _normal_sum(sim)
+    assert before == pytest.approx(2.0, abs=2e-3), f"expected |F| = 2.000 +- 0.002 N at the answer, got {before:.4f} N"
+    mujoco.mj_step(sim.m, sim.d, nstep=int(round(CREEP_HOLD_S / sim.m.opt.timestep)))
+    mujoco.mj_forward(sim.m, sim.d)
+    drift = abs(_normal_sum(sim) - before) / before
+    _, checked = _solved(designs[index], obj, num)
+    creeps = checked.reason.startswith("the grasp creeps")
+    assert creeps == (drift > CREEP_MAX), f"|F| moved {100 * drift:.2f} % in 1 s; the check said: {checked.reason!r}"
+    if creeps:
+        assert f"{100 * drift:.2g} %" in checked.reason, checked.reason
+    else:
+        assert checked.feasible, checked.reason

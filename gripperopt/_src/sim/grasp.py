@@ -142,6 +142,11 @@ PATH_SPREAD_MAX = 0.02
 # paths by at most 2 % of F_C (0.04 N at 2 N): F_A alone can agree to 1 % while the split between the
 # palm and the phalanges, and σ with it, moves by 0.1 N (measured, docs/notebook/2026-12-16-contact-friction.md).
 PATH_FORCE_SPREAD_MAX = 0.02  # x F_C
+# With contact friction a state the settle test accepts may still creep (MuJoCo's friction is soft):
+# the answer is held CREEP_HOLD s more at its tension and |F| may move by at most CREEP_MAX of itself
+# (model-conventions.md's 0.5 %), else it is not settled (grasp_checks.creep).
+CREEP_HOLD = 1.0  # s
+CREEP_MAX = 5e-3
 # The static solve's least-squares step drops the singular values of the Jacobian at or below
 # PINV_RCOND x the largest (lstsq's rule; numpy's pinv default is 1e-15).
 PINV_RCOND = 1e-10
@@ -622,7 +627,10 @@ class GraspSimulator:
                     self._result(found, feasible=True, reason="", violation=0.0), deferred=deferred
                 )
             if num.check_unique:
-                if self._contact_friction:  # repeatability over perturbed loading paths
+                if self._contact_friction:  # no creep, and the same over perturbed loading paths
+                    creep = grasp_checks.creep(self, found)
+                    if creep:
+                        raise _Failure(creep)
                     spread, force_spread, reason = grasp_checks.path_spread(self, found)
                     if reason:
                         raise _Failure(reason)

@@ -1,5 +1,5 @@
-"""The checks of a grasp's answer: is it the only settled state (the fast close), the same over
-perturbed loading paths (contact friction), converged in its step (the slow close)?
+"""The checks of a grasp's answer: is it the only settled state (the fast close), settled for good
+and the same over perturbed loading paths (contact friction), converged in its step (the slow close)?
 
 docs/model.md, "The grasp protocol", step 5, "Contact friction" and "The loading path". Each takes
 the simulator at the answer and returns '' or the reason the grasp is infeasible.
@@ -123,6 +123,24 @@ def path_spread(sim: "GraspSimulator", found: "_State") -> tuple[float, float, s
             ),
         )
     return spread, force_spread, ""
+
+
+def creep(sim: "GraspSimulator", found: "_State") -> str:
+    """With contact friction: the answer held CREEP_HOLD s more at its tension (the dynamics from
+    it at rest); '' where |F| stays within CREEP_MAX of the answer's, else the reason. ``d`` is
+    left at the answer."""
+    sim._restore(found)
+    sim._advance(_g._steps(_g.CREEP_HOLD, sim.m.opt.timestep))
+    sim._forward()
+    held = sim.measure(found.F_A)
+    sim._restore(found)
+    drift = abs(held.norm - found.norm) / found.norm
+    if drift <= _g.CREEP_MAX:
+        return ""
+    return (
+        f"the grasp creeps: |F| = {found.norm:.4g} N at F_A = {found.F_A:.4g} N, {held.norm:.4g} N after "
+        f"{_g.CREEP_HOLD:g} s more at that tension ({100 * drift:.2g} % > {100 * _g.CREEP_MAX:g} %)"
+    )
 
 
 def closing_converged(sim: "GraspSimulator", found: "_State") -> str:
