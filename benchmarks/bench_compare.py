@@ -11,6 +11,10 @@ Prints, per design set (the 200 seeded random designs of `gripperopt bench`, and
 shipped designs of a converged feasible population): the median time per design of each
 version, the ratio of the medians and the median of the per-design ratios, and the median
 step and ``mj_forward`` counts per grasp.
+
+``--closing fast slow`` times this checkout once per closing speed (a worker each, all in the same
+rotation with the base, which runs its own default): the slow close beside the fast one and an
+older version in one run.
 """
 
 from __future__ import annotations
@@ -35,13 +39,14 @@ import json, sys, time
 import gripperopt
 sets = {"random": gripperopt.random_designs(int(sys.argv[1]), "variable", seed=0),
         "feasible": gripperopt.feasible_designs()}
-gripperopt.evaluate(sets["random"][0])
+num = gripperopt.default_config(closing=sys.argv[2]) if len(sys.argv) > 2 else None
+gripperopt.evaluate(sets["random"][0], numerics=num)
 print("ready", gripperopt.__file__, flush=True)
 for line in sys.stdin:
     name, i = line.split()
     d = sets[name][int(i)]
     t0 = time.perf_counter()
-    ev = gripperopt.evaluate(d)
+    ev = gripperopt.evaluate(d, numerics=num)
     t = time.perf_counter() - t0
     g = list(ev.grasps.values())
     print(json.dumps({"t": t, "steps": [x.steps for x in g], "forwards": [x.forwards for x in g]}), flush=True)
@@ -93,8 +98,8 @@ def export(rev: str, dest: Path) -> Path:
     return dest
 
 
-def start(src: Path, designs: int, pin: bool) -> subprocess.Popen:
-    cmd = [sys.executable, "-P", "-c", WORKER, str(designs)]  # -P: not the working directory first
+def start(src: Path, designs: int, pin: bool, closing: str | None = None) -> subprocess.Popen:
+    cmd = [sys.executable, "-P", "-c", WORKER, str(designs), *([closing] if closing else [])]  # -P: not the cwd first
     if pin and hasattr(os, "sched_getaffinity") and len(os.sched_getaffinity(0)) > 1:
         cmd = ["taskset", "-c", str(min(os.sched_getaffinity(0))), *cmd]
     p = subprocess.Popen(
@@ -119,25 +124,27 @@ def main() -> None:
     ap.add_argument("--designs", type=int, default=200, help="random designs (bench seed 0)")
     ap.add_argument("--feasible", type=int, default=100, help="shipped converged-population designs (at most 100)")
     ap.add_argument("--no-pin", action="store_true", help="do not pin both workers to one core")
+    ap.add_argument("--closing", nargs="+", default=None, help="this checkout's closing speeds, a worker each")
     a = ap.parse_args()
     sizes = {"random": a.designs, "feasible": min(a.feasible, 100)}
     with tempfile.TemporaryDirectory() as tmp:
-        workers = {
-            "base": start(export(a.base, Path(tmp)), a.designs, not a.no_pin),
-            "head": start(ROOT, a.designs, not a.no_pin),
-        }
+        workers = {"base": start(export(a.base, Path(tmp)), a.designs, not a.no_pin)}
+        for c in a.closing or [None]:
+            workers["head" if c is None else f"head {c}"] = start(ROOT, a.designs, not a.no_pin, c)
+        heads = [w for w in workers if w != "base"]
         try:
-            out = {}
             for name, n in sizes.items():
                 if n <= 0:
                     continue
-                t = {w: [] for w in workers}
-                steps = {w: [] for w in workers}
-                fwd = {w: [] for w in workers}
+                t: dict[str, list[float]] = {w: [] for w in workers}
+                steps: dict[str, list[int]] = {w: [] for w in workers}
+                fwd: dict[str, list[int]] = {w: [] for w in workers}
+                order = list(workers)
                 for i in range(n):
                     best = {w: float("inf") for w in workers}
                     for r in range(a.repeats):
-                        for w in ("base", "head") if (i + r) % 2 == 0 else ("head", "base"):
+                        k = (i + r) % len(order)  # each version first in turn
+                        for w in order[k:] + order[:k]:
                             res = ask(workers[w], name, i)
                             best[w] = min(best[w], res["t"])
                             if r == 0:
@@ -146,14 +153,18 @@ def main() -> None:
                     for w in workers:
                         t[w].append(best[w] * 1e3)
                 med = {w: statistics.median(v) for w, v in t.items()}
-                ratio = statistics.median(h / b for h, b in zip(t["head"], t["base"]))
-                out[name] = med
+                parts = []
+                for h in heads:
+                    ratio = statistics.median(x / b for x, b in zip(t[h], t["base"]))
+                    parts.append(
+                        f"{h} {med[h]:.2f} ms (x{med[h] / med['base']:.3f}; median of per-design ratios "
+                        f"{ratio:.3f}; steps/grasp {statistics.median(steps[h]):.0f}, mj_forward/grasp "
+                        f"{statistics.median(fwd[h]):.0f})"
+                    )
                 print(
-                    f"{name} ({n} designs, fastest of {a.repeats}): base ({a.base}) {med['base']:.2f} ms, "
-                    f"head {med['head']:.2f} ms per design (median); head/base {med['head'] / med['base']:.3f} "
-                    f"(median of per-design ratios {ratio:.3f}); steps/grasp {statistics.median(steps['base']):.0f} -> "
-                    f"{statistics.median(steps['head']):.0f}, mj_forward/grasp {statistics.median(fwd['base']):.0f} -> "
-                    f"{statistics.median(fwd['head']):.0f}",
+                    f"{name} ({n} designs, fastest of {a.repeats}, median per design): base ({a.base}) "
+                    f"{med['base']:.2f} ms (steps/grasp {statistics.median(steps['base']):.0f}, mj_forward/grasp "
+                    f"{statistics.median(fwd['base']):.0f}); " + "; ".join(parts),
                     flush=True,
                 )
         finally:
