@@ -53,6 +53,10 @@ DROP_REACH = 0.05  # m: no part of the hand within this below the object: it is 
 # force within this is at rest. 1e-5 N·m over a 20 mm phalanx is 5e-4 N, a quarter of force_tol;
 # 1e-5 N on the object is a tenth of its hold-down.
 KINK_TOL = 1e-5
+# N: an object whose contact forces sum to at most this bears nothing but HOLD_DOWN (``_light``);
+# LIGHT_LIFT (m) takes it out of the fingers' reach for their own static solve.
+LIGHT = 10 * HOLD_DOWN
+LIGHT_LIFT = 0.5
 CALM_STEPS = 3
 LEVELS_MAX = 1000  # steps (trials) per close; the close gives up beyond
 # A step's dynamics, where the static solve alone does not continue the branch: a continuous step
@@ -111,6 +115,12 @@ def object_parts(m: mujoco.MjModel, obj: int) -> tuple[int, ...]:
     )
 
 
+def _gap(sim: "GraspSimulator") -> float:
+    """The distance (m; < 0: depth) from the object to the nearest part it can touch, DROP_REACH at most."""
+    m, d, obj = sim.m, sim.d, sim._object_geom
+    return min(float(mujoco.mj_geomDistance(m, d, obj, g, DROP_REACH, None)) for g in sim._object_parts)
+
+
 def _drop(sim: "GraspSimulator") -> None:
     """Lowers the object, at rest and touching nothing, onto the first part of the hand below it
     (where HOLD_DOWN would take it, which the static solve cannot: a free object has no stiffness
@@ -157,6 +167,41 @@ def _solved(sim: "GraspSimulator", F: float) -> "_State | None":
     r_obj = abs(float(r[zd]))
     r[zd] = 0.0
     if float(np.max(np.abs(r))) <= KINK_TOL and r_obj <= KINK_TOL:
+        return sim.measure(F)
+    if float(np.sum(sim.measure(F).forces)) <= LIGHT:
+        return _light(sim, F)
+    return None
+
+
+def _light(sim: "GraspSimulator", F: float) -> "_State | None":
+    """The state where the object bears nothing but HOLD_DOWN (it rides on the fingertips, each
+    contact at its onset, where Newton crosses the kink at every step): the fingers' static solve
+    with the object out of their reach, then the object lowered (or raised) onto them. Its forces
+    are within HOLD_DOWN of the exact state's. None where the fingers have no equilibrium or the
+    object has nothing under it."""
+    d = sim.d
+    zq = int(sim.gm.object_qadr)
+    z = float(d.qpos[zq])
+    d.qpos[zq] = z + LIGHT_LIFT
+    d.qfrc_applied[sim._object_dof] = 0.0
+    try:
+        ok = sim.static_solve()
+    finally:
+        sim._set_tension(F)
+    if not ok:
+        return None
+    d.qpos[zq] = z
+    sim._forward()
+    depth = _gap(sim)
+    if depth < 0.0:  # the fingers moved up into it: onto them
+        d.qpos[zq] = z - depth
+        sim._forward()
+    _drop(sim)
+    if _gap(sim) > DROP_TOL:  # nothing under it
+        return None
+    r = sim.residual(d.qpos.copy())
+    r[sim._object_dof] = 0.0  # the object at its support's onset: HOLD_DOWN unbalanced, by design
+    if float(np.max(np.abs(r))) <= KINK_TOL:
         return sim.measure(F)
     return None
 
