@@ -10,6 +10,10 @@ the settled state itself. A grasp's staircase is *converged* where the two ratio
 within 0.5 %, or the same failure); the slow close must agree with the finer one there.
 Designs: the paper's four presets, the 100 shipped feasible designs and N random designs of each
 mode (seeded). Writes one JSON row per grasp (``--out``) and prints the counts.
+
+``--against FILE`` (the rows an earlier run wrote with ``--out``) reruns only the slow close, with
+its convergence check, on those grasps and compares with their staircases: a change to the slow
+close measured in minutes, not the staircase's hour.
 """
 
 from __future__ import annotations
@@ -103,6 +107,54 @@ def _row(args: tuple[str, dict, str, tuple[float, ...]]) -> dict:
     return row
 
 
+def _slow_row(args: tuple[str, dict, str]) -> dict:
+    key, ddict, obj = args
+    t = time.perf_counter()
+    g = gripperopt.grasp(gripperopt.design_from_dict(ddict), obj, numerics=gripperopt.default_config(closing="slow"))
+    return {
+        "key": key,
+        "object": obj,
+        "F_A": g.F_A if g.feasible else math.nan,
+        "reason": g.reason,
+        "steps": g.steps,
+        "forwards": g.forwards,
+        "s": time.perf_counter() - t,
+    }
+
+
+def against(path: str, fine: str, coarse: str, workers: int) -> int:
+    """The slow close rerun on the grasps of an earlier ``--out``, against their staircases."""
+    with open(path) as f:
+        old = {(r["key"], r["object"]): r for r in json.load(f)}
+    ds = dict(designs(100))
+    jobs = [(k, ds[k].to_dict(), obj) for k, obj in old]
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(workers) as ex:
+        rows = list(ex.map(_slow_row, jobs, chunksize=2))
+    conv = [r for r in rows if agree(_fa(old, r, coarse), _fa(old, r, fine))]
+    ok = [r for r in conv if agree(r["F_A"], _fa(old, r, fine))]
+    was = [r for r in conv if agree(_nan(old[(r["key"], r["object"])]["slow"]["F_A"]), _fa(old, r, fine))]
+    print(f"{len(rows)} grasps in {time.perf_counter() - t0:.0f} s; staircase converged on {len(conv)}")
+    print(f"slow close agrees with the converged staircase on {len(ok)} (in {path}: {len(was)})")
+    for k in ("steps", "forwards"):
+        v = sorted(r[k] for r in rows)
+        print(f"{k} per grasp: median {v[len(v) // 2]}, mean {sum(v) / len(v):.0f}")
+    for r in conv:
+        if r not in ok:
+            print(
+                f"  {r['key']} {r['object']}: staircase {_fa(old, r, fine):.4g} N, slow {r['F_A']:.4g} N {r['reason']}"
+            )
+    return 0
+
+
+def _nan(v: float | None) -> float:
+    return math.nan if v is None else v
+
+
+def _fa(old: dict, r: dict, stair: str) -> float:
+    return _nan(old[(r["key"], r["object"])][stair]["F_A"])
+
+
 def agree(a: float, b: float) -> bool:
     if math.isnan(a) or math.isnan(b):
         return math.isnan(a) and math.isnan(b)
@@ -117,8 +169,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default=None)
     ap.add_argument("--keys", nargs="*", default=None, help="only these designs (their keys in --out)")
+    ap.add_argument("--against", default=None, help="an earlier --out: rerun only the slow close against it")
     a = ap.parse_args(argv)
     ratios = tuple(a.ratios)
+    if a.against:
+        return against(a.against, *(f"stair_{r:g}" for r in ratios[::-1]), a.workers)
     ds = designs(a.random)[: a.only]
     if a.keys:
         ds = [(k, d) for k, d in ds if k in set(a.keys)]
