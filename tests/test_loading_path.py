@@ -167,3 +167,14 @@ def test_the_half_step_check_refuses_what_it_says(monkeypatch):
     assert got.startswith("more than one outcome of the slow close") and got.endswith(
         "object ejected: the fingers push it out of the hand"
     ), got
+
+
+def test_an_object_riding_on_the_fingertips_does_not_stall_the_close():
+    """Random fixed design 54 (seed 3301): the fingertips carry the box up at |F| ~ 0.1 mN (the
+    hold-down) all the way to the tension limit; the staircase of benchmarks/loading_path_reference.py
+    says "|F| never reaches 2 N" (x1.004 and x1.002 alike). Before the light-object solve the slow close
+    ran out of its 1,000 steps there (66,801 forwards); now it reaches the tension limit with that answer."""
+    d = gripperopt.random_designs(100, "fixed", seed=3301)[54]
+    g = gripperopt.grasp(d, "box", numerics=gripperopt.default_config(closing="slow"), defer_unique=True)
+    assert g.reason.startswith("|F| never reaches 2 N"), g.reason
+    assert g.forwards < 10_000, f"expected under 10,000 forwards (66,801 when it stalled), got {g.forwards}"
