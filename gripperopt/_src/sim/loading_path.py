@@ -25,7 +25,9 @@ rests on whatever supports it instead of floating in neutral equilibrium, and lo
 support where it touches nothing (``_drop``: a free object has no stiffness along z for Newton).
 The static solve's finite-difference step is ``closing_fd_eps`` (1e-8), below the depth of a
 contact that carries that hold-down; where Newton still stalls at a constraint's onset (a kink),
-a state whose net generalized force is within KINK_TOL is at rest.
+a state whose net generalized force is within KINK_TOL is at rest. An object that bears nothing but
+the hold-down (it rides on the fingertips, each contact at its onset) is placed onto the fingers'
+own static solution (``_light``).
 """
 
 from __future__ import annotations
@@ -95,7 +97,7 @@ def _branch_ratio(a: "_State", b: "_State", guess: np.ndarray | None, fq: np.nda
     ``guess``, its distance from the predictor against PRED_TOL x dq_max with the step itself
     within PRED_DQ x dq_max (the object's limit as in ``_step_ratio``)."""
     ratio = _step_ratio(a, b, fq, zq, dq_max)
-    if guess is None or PRED_TOL <= 0.0:
+    if guess is None:
         return ratio
     dq, dz = _moved(a, b, fq, zq)
     err = float(np.max(np.abs(b.qpos[fq] - guess[fq])))
@@ -126,13 +128,11 @@ def _drop(sim: "GraspSimulator") -> None:
     (where HOLD_DOWN would take it, which the static solve cannot: a free object has no stiffness
     along z). Conservative advancement: each move is the distance to the nearest part, so nothing
     is passed through; ``d`` is left forwarded."""
-    m, d = sim.m, sim.d
-    obj = sim._object_geom
+    d = sim.d
     zq = int(sim.gm.object_qadr)
-    parts = sim._object_parts
     for _ in range(DROP_ITER):
         sim._forward()
-        gap = min(float(mujoco.mj_geomDistance(m, d, obj, g, DROP_REACH, None)) for g in parts)
+        gap = _gap(sim)
         if gap <= DROP_TOL or gap >= DROP_REACH:  # resting (or nothing below within reach)
             return
         d.qpos[zq] -= gap
@@ -207,11 +207,7 @@ def _light(sim: "GraspSimulator", F: float) -> "_State | None":
 
 
 def _trial(
-    sim: "GraspSimulator",
-    lo: "_State",
-    F: float,
-    near: "Callable[[_State], bool]",
-    guess: np.ndarray | None,
+    sim: "GraspSimulator", lo: "_State", F: float, near: "Callable[[_State], bool]", guess: np.ndarray | None
 ) -> "_State | None":
     """One step of the close from ``lo`` to the tension ``F``: the static solve from ``guess`` (the
     branch's secant predictor; lo where None), no dynamics, where it lands ``near`` lo; else a
@@ -301,13 +297,7 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float) -> "_State":
             guess = lo.qpos + (lo.qpos - prev.qpos) * ((F - F_lo) / (F_lo - prev.F_A))
             guess[zq] = lo.qpos[zq]  # the fingers only: the object moves where they push it
         base, pred = lo, guess
-        st = _trial(
-            sim,
-            lo,
-            F,
-            lambda s: _branch_ratio(base, s, pred, fq, zq, dq_max) <= 1.0,
-            guess,
-        )
+        st = _trial(sim, lo, F, lambda s: _branch_ratio(base, s, pred, fq, zq, dq_max) <= 1.0, guess)
         ratio = math.inf if st is None else _branch_ratio(lo, st, guess, fq, zq, dq_max)
         continuous = ratio <= 1.0
         if not continuous:
