@@ -108,3 +108,4 @@ nav:
       - notebook/2026-12-22-standard-inside-10-minutes.md
       - notebook/2026-12-23-loading-path.md
       - notebook/2026-12-23-buildable-designs.md
+      - notebook/2026-12-23-closing-speed-constraint.md
