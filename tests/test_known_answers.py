@@ -271,12 +271,13 @@ def test_an_extended_run_reads_back_every_setting_but_its_length(tmp_path):
 def test_the_friction_repeatability_limits_decide_as_they_say():
     """With contact friction (mu = 0.5) a grasp is repeated from perturbed first tensions: it holds
     iff F_A spreads by at most 2 % over the paths and each contact force by at most 2 % of F_C; the
-    reason names the first limit passed. Shipped designs 14 (cylinder holds, 0.4 %), 24 (box: F_A
-    2.1 %, just over) and 48 (cylinder: F_A 1.9 %, forces 0.13 N apart) straddle them."""
+    reason names the first limit passed. Shipped designs 14 (cylinder holds, 0.4 %), 38 (box: F_A
+    2.09 %, just over) and 27 (box: F_A 0.08 %, forces 0.044 N apart, just over 0.04) straddle them
+    (24's box and 48's cylinder did until their answers were found to creep by 0.58 and 0.54 % in 1 s)."""
     num = dataclasses.replace(g.default_config(), contact_friction=0.5)
     designs = g.feasible_designs()
     seen = set()
-    for i, o in ((14, "cylinder"), (24, "box"), (48, "cylinder")):
+    for i, o in ((14, "cylinder"), (38, "box"), (27, "box")):
         r = g.grasp(designs[i], o, numerics=num)
         assert math.isfinite(r.path_spread), (i, o, r.reason)
         fa_ok, f_ok = r.path_spread <= 0.02, r.path_force_spread <= 0.02 * 2.0

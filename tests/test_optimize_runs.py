@@ -477,6 +477,7 @@ def test_physics_settings_are_recorded_run_settings(reference, tmp_path):
         "contact_friction": 0.0,
         "object_start": "palm",
         "closing": "fast",
+        "closing_agree": False,
     }
     run = tmp_path / "euclid"
     physics = {
@@ -486,6 +487,7 @@ def test_physics_settings_are_recorded_run_settings(reference, tmp_path):
         "contact_friction": 0.0,
         "object_start": "palm",
         "closing": "fast",
+        "closing_agree": False,
     }
     run_optimization(
         make_config(mode="fixed", pop_size=POP, n_gen=1, seed=SEED, physics=physics),
@@ -502,6 +504,7 @@ def test_physics_settings_are_recorded_run_settings(reference, tmp_path):
         "| physics: force_norm | Euclidean norm of (F0, FL1, FL2, FL3) |",
         "| physics: spring_torque_max | 0.5 N·m |",
         "| physics: tendon_friction | mu = 0.05 (capstan law) |",
+        "| physics: closing_agree | no |",
     ):
         assert line in md, f"the report should show the run's physics: {line}"
     rows = store.read_evaluations(run).to_pylist()
