@@ -378,3 +378,72 @@ def test_a_pyramidal_cone_is_refused_by_name():
     gm.model.opt.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
     with pytest.raises(ValueError, match="needs elliptic cones.*mjCONE_PYRAMIDAL"):
         gripperopt.GraspSimulator(gm, numerics=num)
+
+
+# docs/model.md, "Contact friction", step 3: the repeatability check
+PATH_FIRST_TENSIONS = (7.2, 8.8)  # N: the search again from the open hand, first tension 8 N x 0.9 and x 1.1
+F_A_SPREAD_MAX = 0.02  # (max - min) / median of the three F_A
+FORCE_SPREAD_MAX_N = 0.04  # N: each of F0, FL1..FL3 over the three paths (2 % of F_C = 2 N)
+
+
+def test_the_repeatability_check_refuses_what_it_says(monkeypatch):
+    """grasp_checks.path_spread against planted searches (fast_close.search replaced by one that
+    answers by its first tension): the searches start at 7.2 and 8.8 N; F_A 50, 50, 51 N (a spread
+    of exactly 2 %) and forces exactly 0.04 N apart pass (''); 51.01 N or FL2 0.041 N apart fail,
+    naming what moved; FR1 (the right finger, not in F) 0.5 N apart does not count; a search that
+    fails is named; the simulator's closest state is kept as it was before the searches."""
+    import gripperopt
+
+    check = gripperopt.grasp_checks
+    num = dataclasses.replace(default_config(), contact_friction=0.5)
+    sim = GraspSimulator(compile_grasp_model(preset("paper-fixed-best"), "box", numerics=num), numerics=num)
+    sim.reset()
+    mujoco.mj_forward(sim.m, sim.d)
+    forces = np.array([0.5, 0.0, 1.5, 0.0, 0.0, 1.5, 0.0])
+    found = dataclasses.replace(sim.measure(50.0), F_A=50.0, forces=forces, norm=2.0)
+    closest = sim._best = dataclasses.replace(found, norm=1.5)
+    starts: list[float] = []
+
+    def plant(F_A: tuple[float, float] = (50.0, 50.0), dforce: dict | None = None, fail: str = ""):
+        """F_A of the searches from 7.2 and 8.8 N; dforce: slot -> N added to that force from 8.8 N."""
+        starts.clear()
+
+        def search(sim_, start):
+            starts.append(start)
+            sim_._best = None  # a search keeps its own closest state
+            if fail and len(starts) == 2:
+                raise check._g._Failure(fail)
+            f = forces.copy()
+            for k, v in (dforce or {}).items():
+                f[k] += v if len(starts) == 2 else 0.0
+            return dataclasses.replace(found, F_A=F_A[len(starts) - 1], forces=f)
+
+        monkeypatch.setattr(check.fast_close, "search", search)
+
+    plant((50.0, 51.0))
+    spread, force_spread, reason = check.path_spread(sim, found)
+    assert reason == "" and spread == F_A_SPREAD_MAX and force_spread == 0.0, (spread, force_spread, reason)
+    assert starts == pytest.approx(PATH_FIRST_TENSIONS, rel=1e-12), starts
+    assert sim._best is closest, "the checks keep the search's closest state"
+    plant((51.01, 50.0))
+    spread, _, reason = check.path_spread(sim, found)
+    assert reason == "F_A depends on the loading path: 50 to 51.01 N over 3 paths (spread 2 % > 2 %)", reason
+    assert spread == pytest.approx(1.01 / 50.0, rel=1e-12), spread
+
+    plant(dforce={1: FORCE_SPREAD_MAX_N})  # FL1 0 -> 0.04 N: exactly the limit apart
+    assert check.path_spread(sim, found)[2] == "", "forces 0.04 N apart are within the limit"
+    plant(dforce={2: 0.041})
+    spread, force_spread, reason = check.path_spread(sim, found)
+    assert reason.startswith("the forces depend on the loading path: FL2 from 1.5 to 1.54 N over 3 paths"), reason
+    assert force_spread == pytest.approx(0.041, abs=1e-12) and spread == 0.0, (force_spread, spread)
+    plant(dforce={4: 0.5})  # FR1: the right finger's, not one of F0, FL1..FL3
+    assert check.path_spread(sim, found) == (0.0, 0.0, ""), "the right finger's forces are not compared"
+
+    plant(fail="|F| never reaches 2 N: 1.2 N at F_A = 300 N")
+    spread, force_spread, reason = check.path_spread(sim, found)
+    assert math.isnan(spread) and math.isnan(force_spread), (spread, force_spread)
+    assert reason == (
+        "more than one outcome along the loading path: F_A = 50 N starting at 8 N, but starting at 8.8 N "
+        "|F| never reaches 2 N: 1.2 N at F_A = 300 N"
+    ), reason
+    assert sim._best is closest, "a failed search leaves the closest state as it was"

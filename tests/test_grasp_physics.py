@@ -537,3 +537,137 @@ def test_joint_torque_balance_with_tendon_friction():
     seen = _assert_balance_on_the_cases(dataclasses.replace(default_config(), tendon_friction=0.1))
     for sim, _ in seen:
         assert np.all(np.diff(sim.d.ctrl[sim.gm.actuators[1]]) < 0), "tension must fall toward the fingertip"
+
+
+# docs/model.md, "The grasp protocol", step 5: the uniqueness check's limits
+SAME_ANGLES_TOL = 1e-4  # rad: every restart lands on the same finger angles within this
+HEIGHT_STEP = 0.6e-3  # m: the object moved down and up by this
+
+
+def _planted_answer():
+    """A simulator of the fixed best box and a planted answer: the fingers at 0 rad, the object
+    4 mm below its start (so not the open hand), F = (0.5, 0, 1.5, 0, 0, 1.5, 0) N at 8 N."""
+    sim = GraspSimulator(compile_grasp_model(preset("paper-fixed-best"), "box"))
+    sim.reset()
+    mujoco.mj_forward(sim.m, sim.d)
+    q = sim.m.qpos0.copy()
+    q[sim.gm.finger_qadr.ravel()] = 0.0
+    q[sim.gm.object_qadr] -= 4e-3
+    forces = np.array([0.5, 0.0, 1.5, 0.0, 0.0, 1.5, 0.0])
+    found = dataclasses.replace(sim.measure(8.0), F_A=8.0, qpos=q, forces=forces, norm=2.0)
+    return sim, found
+
+
+def _start_of(sim, found) -> str:
+    """Where a restart begins: 'open hand' or the object's move from the answer (mm, 1 decimal)."""
+    q = sim.d.qpos
+    if np.array_equal(q, sim.m.qpos0):
+        return "open hand"
+    oq = sim.gm.object_qadr
+    assert np.array_equal(np.delete(q, oq), np.delete(found.qpos, oq)), "a probe moves the object only"
+    return f"{(q[oq] - found.qpos[oq]) * 1e3:+.1f} mm"
+
+
+def test_the_uniqueness_check_refuses_what_it_says(monkeypatch):
+    """grasp_checks.second_equilibrium against planted restarts (the simulator's equilibrium_at
+    replaced by one that lands where the case says, by where it starts): the restarts are the
+    open hand, then -0.6 mm and +0.6 mm where the forces depend on the height (only the open hand
+    where not); all landing on the answer gives ''; forces 0.021 N apart (over 10 eps = 0.02 N)
+    or angles 2e-4 rad apart (over 1e-4 rad) fail naming the restart; exactly 0.02 N or exactly
+    1e-4 rad apart (within) pass; a restart that fails is named with its reason."""
+    check = gripperopt.grasp_checks
+    sim, found = _planted_answer()
+    fq = sim.gm.finger_qadr.ravel()
+    tol = 10 * sim.num.force_tol  # N, "10 eps"
+    starts: list[str] = []
+
+    def plant(lands: dict | None = None, height_matters: bool = True, fail: str = "", fail_at: str = ""):
+        """lands: start -> (dq added to the first finger angle (rad), dF added to FL1 (N))."""
+        starts.clear()
+
+        def equilibrium_at(F_A):
+            assert F_A == found.F_A, "every restart is solved at the answer's tension"
+            where = _start_of(sim, found)
+            starts.append(where)
+            if fail and where == fail_at:
+                raise check._g._Failure(fail)
+            dq, dF = (lands or {}).get(where, (0.0, 0.0))
+            q, f = found.qpos.copy(), found.forces.copy()
+            q[fq[0]] += dq
+            f[1] += dF
+            return dataclasses.replace(found, qpos=q, forces=f, norm=float(f[:4].sum()))
+
+        monkeypatch.setattr(sim, "equilibrium_at", equilibrium_at)
+        monkeypatch.setattr(check, "forces_depend_on_height", lambda sim_, found_: height_matters)
+
+    plant()
+    assert check.second_equilibrium(sim, found) == "", "every restart lands on the answer: one answer"
+    assert starts == ["open hand", "-0.6 mm", "+0.6 mm"], starts
+    plant(height_matters=False)
+    assert check.second_equilibrium(sim, found) == "" and starts == ["open hand"], starts
+
+    plant({"open hand": (0.0, 0.021)})
+    got = check.second_equilibrium(sim, found)
+    assert got.startswith("more than one settled state at F_A = 8 N") and got.endswith(
+        "2.021 N at z = 21.00 mm from loading at once from the open hand"
+    ), f"expected FL1 0.021 N apart (over 10 eps) to fail at the open hand, got {got!r}"
+    plant({"open hand": (0.0, 0.019)})
+    assert check.second_equilibrium(sim, found) == "", "forces 0.019 N apart are within 10 eps"
+    found.forces[1] = 0.0  # FL1 0 N at the answer from here on: a planted 10 eps is then exactly 10 eps apart
+    plant({"-0.6 mm": (0.0, tol)})
+    assert check.second_equilibrium(sim, found) == "", "forces exactly 10 eps apart are within it"
+
+    plant({"-0.6 mm": (2 * SAME_ANGLES_TOL, 0.0)})
+    got = check.second_equilibrium(sim, found)
+    assert got.startswith("more than one settled state") and got.endswith("from object moved -0.6 mm"), (
+        f"expected angles 2e-4 rad apart after the object moved down to fail, got {got!r}"
+    )
+    plant({"+0.6 mm": (0.5 * SAME_ANGLES_TOL, 0.0)})
+    assert check.second_equilibrium(sim, found) == "", "angles 0.5e-4 rad apart are the same answer"
+    plant({"+0.6 mm": (SAME_ANGLES_TOL, 0.0)})  # the answer's finger angles are 0 rad: exactly 1e-4 apart
+    assert check.second_equilibrium(sim, found) == "", "angles exactly 1e-4 rad apart are within it"
+
+    plant(fail="no settled state at F_A = 8 N (the grasp keeps moving)", fail_at="+0.6 mm")
+    got = check.second_equilibrium(sim, found)
+    assert got == (
+        "more than one outcome at F_A = 8 N: from object moved +0.6 mm, "
+        "no settled state at F_A = 8 N (the grasp keeps moving)"
+    ), got
+
+
+def test_the_height_probe_says_what_it_finds(monkeypatch):
+    """grasp_checks.forces_depend_on_height against planted measurements (|F| at the object moved
+    by -0.6 and +0.6 mm at the answer's angles): False (the bool) where both equal the answer's or
+    differ by 0.019 N or exactly 10 eps = 0.02 N (docs/model.md: "more than 10 eps"), True where
+    either differs by 0.021 N; the state is the answer's again afterwards."""
+    check = gripperopt.grasp_checks
+    sim, found = _planted_answer()
+    tol = 10 * sim.num.force_tol  # N
+    probes: list[str] = []
+
+    def plant(change: dict[str, float], norm: float = 2.0):
+        """change: probe ('-0.6 mm' / '+0.6 mm') -> |F| there minus the answer's (N)."""
+        probes.clear()
+        at = dataclasses.replace(found, norm=norm)
+
+        def measure(F_A):
+            assert F_A == found.F_A, "measured at the answer's tension"
+            where = _start_of(sim, found)
+            probes.append(where)
+            return dataclasses.replace(at, qpos=sim.d.qpos.copy(), norm=norm + change.get(where, 0.0))
+
+        monkeypatch.setattr(sim, "measure", measure)
+        return at
+
+    for change, norm, want in [
+        ({}, 2.0, False),
+        ({"-0.6 mm": 0.019, "+0.6 mm": -0.019}, 2.0, False),
+        ({"-0.6 mm": tol}, 0.0, False),  # exactly 10 eps (from 0 N)
+        ({"-0.6 mm": 0.021}, 2.0, True),
+        ({"+0.6 mm": -0.021}, 2.0, True),
+    ]:
+        at = plant(change, norm)
+        got = check.forces_depend_on_height(sim, at)
+        assert got is want, f"{change} from {norm} N: expected {want}, got {got!r}"
+        assert probes == (["-0.6 mm"] if want and "-0.6 mm" in change else ["-0.6 mm", "+0.6 mm"]), probes
+        assert np.array_equal(sim.d.qpos, found.qpos), "the probe leaves the state at the answer"

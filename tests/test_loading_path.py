@@ -131,8 +131,8 @@ def test_evaluate_closing_both_says_where_the_closes_disagree():
 def test_the_half_step_check_refuses_what_it_says(monkeypatch):
     """grasp_checks.closing_converged against planted half-step answers (the close at half its
     step replaced): F_A 0.4 % apart and the same forces pass (''), F_A 0.6 % apart fails, forces
-    0.03 N apart (more than 10 eps = 0.02 N) fail with F_A equal, a failing half-step close is
-    named."""
+    0.03 N apart (more than 10 eps = 0.02 N) fail with F_A equal, exact ties (F_A 0.25 N apart
+    at 50 N, forces exactly 10 eps apart) pass, a failing half-step close is named."""
     import numpy as np
 
     d = gripperopt.preset("paper-fixed-best")
@@ -141,14 +141,15 @@ def test_the_half_step_check_refuses_what_it_says(monkeypatch):
     found = gripperopt.loading_path.slow_search(sim, dq_max=num.closing_dq)
     check = gripperopt.grasp_checks.closing_converged
 
-    def planted(dF_rel: float = 0.0, dforce: float = 0.0, fail: str = ""):
+    def planted(dF_rel: float = 0.0, dforce: float = 0.0, fail: str = "", F_A: float | None = None):
         def fake(sim_, *, dq_max):
             assert dq_max == num.closing_dq / 2, "the check runs the close at half its step"
             if fail:
                 raise gripperopt.grasp_checks._g._Failure(fail)  # the simulator's failure
             forces = found.forces.copy()
             forces[2] += dforce
-            return dataclasses.replace(found, F_A=found.F_A * (1 + dF_rel), forces=np.array(forces))
+            F = found.F_A * (1 + dF_rel) if F_A is None else F_A
+            return dataclasses.replace(found, F_A=F, forces=np.array(forces))
 
         monkeypatch.setattr(gripperopt.loading_path, "slow_search", fake)
 
@@ -162,6 +163,16 @@ def test_the_half_step_check_refuses_what_it_says(monkeypatch):
     assert check(sim, found) == ""
     planted(0.0, 0.021)  # just over 10 eps
     assert "not converged in its step" in check(sim, found)
+    # exact ties are within (docs/model.md: F_A "within 0.5 %", forces "within 10 eps"): at 50 N,
+    # 0.5 % is 0.25 N to the last bit; with FL2 at 0 N a planted 10 eps is exactly 10 eps apart
+    at_50 = dataclasses.replace(found, F_A=50.0)
+    planted(F_A=50.25)
+    assert check(sim, at_50) == "", "F_A exactly 0.5 % apart is within"
+    planted(F_A=50.2501)
+    assert "not converged in its step" in check(sim, at_50)
+    found = dataclasses.replace(found, forces=np.where(np.arange(7) == 2, 0.0, found.forces))
+    planted(0.0, 10 * num.force_tol)
+    assert check(sim, found) == "", "forces exactly 10 eps apart are within"
     planted(fail="object ejected: the fingers push it out of the hand")
     got = check(sim, found)
     assert got.startswith("more than one outcome of the slow close") and got.endswith(
