@@ -26,7 +26,9 @@ code swapped in memory):
    x:`` (``x`` not already a comparison or ``not``), augmented assignments (``+=`` <-> ``-=``,
    ``*=`` <-> ``/=``), ``break`` <-> ``continue``. Not mutated: strings (messages, keys), f-strings,
    docstrings, annotations, decorators, default values, ``assert`` statements, logging calls.
-   Inside functions and methods; at module and class level only assigned values (constants).
+   Inside functions and methods; at module and class level only assigned values (constants). A
+   map limited to some functions (``Target.functions``) mutates the module and class values it
+   names as well, and no others.
 3. The module's tests (``MODULES``) run once, unmutated, with a line tracer (also in the
    processes they start, through a ``sitecustomize`` in the copy): which test executes which
    line of the module, and how long each test takes. The baseline must pass.
@@ -78,7 +80,7 @@ OUT = ROOT / ".mutation"
 @dataclass(frozen=True)
 class Target:
     tests: tuple[str, ...]  # test files (or node ids) that cover the module, fastest first
-    functions: tuple[str, ...] = ()  # only these functions (qualnames); empty: the whole module
+    functions: tuple[str, ...] = ()  # only these functions (qualnames) and values; empty: the whole module
     why: str = ""
 
 
@@ -117,8 +119,12 @@ MODULES: dict[str, Target] = {
     ),
     "sim/grasp.py": Target(
         ("tests/test_known_answers.py", "tests/test_contact_friction.py", "tests/test_grasp_physics.py"),
-        functions=("tendon_turns", "segment_tensions"),
-        why="the friction paths; the rest is the simulation every other test runs",
+        functions=(
+            *("GraspSimulator.tendon_turns", "GraspSimulator.segment_tensions"),
+            *("PATH_STARTS", "PATH_SPREAD_MAX", "PATH_FORCE_SPREAD_MAX"),
+        ),
+        why="the friction paths: the tendon's capstan paths and the contact-friction repeatability limits; the "
+        "rest is the simulation every other test runs",
     ),
     "sim/grasp_checks.py": Target(
         (
@@ -241,11 +247,13 @@ class _Finder:
         elif isinstance(stmt, ast.ClassDef):
             for s in _without_docstring(stmt.body):
                 self._toplevel(s, prefix=f"{prefix}{stmt.name}.")
-        elif isinstance(stmt, (ast.Assign, ast.AnnAssign)) and stmt.value is not None and not self.functions:
+        elif isinstance(stmt, (ast.Assign, ast.AnnAssign)) and stmt.value is not None:
             targets = stmt.targets if isinstance(stmt, ast.Assign) else [stmt.target]
             names = [t.id for t in targets if isinstance(t, ast.Name)]
             if "__all__" in names:
                 return
+            if self.functions and not any(prefix + n in self.functions for n in names):
+                return  # a limited map: only the values it names
             self._expr(stmt.value, function=prefix + (names[0] if names else "?"), scope="")
 
     def _body(self, body, function, scope):
