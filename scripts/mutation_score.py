@@ -462,7 +462,9 @@ def copy_tree(dst: Path) -> None:
         check=True,
         capture_output=True,
     ).stdout.split(b"\0")
-    names = [f.decode() for f in files if f] + [str(p.relative_to(ROOT)) for p in (ROOT / SRC).glob("sim/_*native*.so")]
+    # the compiled kernels (git-ignored): _kernels*.so, before 2026-12-23 _static_native*.so (native._NAME)
+    built = [p for pat in ("sim/_kernels*.so", "sim/_*native*.so") for p in (ROOT / SRC).glob(pat)]
+    names = [f.decode() for f in files if f] + [str(p.relative_to(ROOT)) for p in built]
     for name in names:
         src = ROOT / name
         if src.is_file():
