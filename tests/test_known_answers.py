@@ -82,6 +82,27 @@ def test_tendon_turning_at_each_joint_from_the_wrap_points(name):
             assert np.allclose(t[1], 10.0 * np.exp(-0.2 * want), rtol=1e-12, atol=0), (t[1], want)
 
 
+def test_each_fingers_tendon_turns_and_tensions_are_its_own():
+    """The two fingers posed apart (left at 0.2 q_max, right at 0.8 q_max): each side's Phi_j from
+    its own tendon's wrap points, and each row of segment_tensions F_A e^(-mu Phi_j) with its own
+    side's Phi (the turnings differ between the sides by more than the tolerance)."""
+    design = g.preset("paper-variable-best")
+    layout = g.geometry.finger_layout(g.to_si(design, None))
+    gm = g.compile_grasp_model(design, "box")
+    num = dataclasses.replace(g.default_config(), tendon_friction=0.2)
+    sim = g.GraspSimulator(gm, numerics=num)
+    for rows, frac in zip(gm.finger_qadr, (0.2, 0.8)):
+        sim.d.qpos[rows] = [frac * qm for qm in layout.q_max]
+    mujoco.mj_forward(gm.model, sim.d)
+    want = [_turnings_by_arcs(gm.model, sim.d, int(gm.tendons[side])) for side in (0, 1)]
+    assert np.all(np.abs(want[1] - want[0]) > 1e3 * ANGLE_TOL_RAD), f"the poses should differ: {want}"
+    t = sim.segment_tensions(10.0)
+    for side in (0, 1):
+        got = sim.tendon_turns(side)
+        assert np.all(np.abs(got - want[side]) <= ANGLE_TOL_RAD), f"side {side}: expected Phi = {want[side]}, got {got}"
+        assert np.allclose(t[side], 10.0 * np.exp(-0.2 * want[side]), rtol=1e-12, atol=0), (side, t, want)
+
+
 def test_the_pinch_start_is_phalanx_3s_inner_face_for_the_pinch_grasp_only():
     """object_start = "pinch": the box starts with its centre at the middle of phalanx 3's inner face
     in the open hand (by hand: joint 1 at (L0, 0), each joint L_{2i-1} + 2 L_{2i} + L_{2i+1} along the
