@@ -88,24 +88,14 @@ class Target:
 MODULES: dict[str, Target] = {
     "opt/store.py": Target(
         (
+            "tests/test_store.py",
             "tests/test_checkpoint.py",
             "tests/test_known_answers.py",
             "tests/test_properties.py",
             "tests/test_deferred_checks.py",
         ),
-        functions=(
-            *("write_checkpoint", "read_checkpoint", "_read_pickled_checkpoint", "population_rows"),
-            *(
-                "_atomic",
-                "write_bytes_atomic",
-                "remove_stale_temporaries",
-                "started_n_gen",
-                "read_config",
-                "write_config",
-            ),
-        ),
-        why="the checkpoint, the atomic writes and what an extended run reads back; the rest (Parquet, status, "
-        "the run's listing) not yet (time)",
+        why="the whole module: the checkpoint, the atomic writes, the config, the Parquet rows, the status, the "
+        "run's listing (test_optimize_runs.py reads runs too, but its 5 min would rerun for every survivor)",
     ),
     "opt/checkpoint.py": Target(
         ("tests/test_checkpoint.py", "tests/test_known_answers.py", "tests/test_deferred_checks.py"),
