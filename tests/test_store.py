@@ -157,6 +157,7 @@ def test_the_run_listing_says_what_the_run_holds(tmp_path):
     assert info.finished and info.has_checkpoint, info
     assert "  progress: 3 of 3 generations complete (finished); " in info.summary()
     assert store.read_run(done).progress_text() == "finished: 3 of 3 generations complete (100 %), 4 evaluations"
+    assert store.read_population(done).column("generation").to_pylist() == [2, 2], "the last complete: 2"
 
 
 def test_a_run_without_a_status_is_not_started(tmp_path):
@@ -171,14 +172,16 @@ def test_a_run_without_a_status_is_not_started(tmp_path):
 
 def test_the_listing_counts_the_polish_steps_after_the_generations(tmp_path):
     """A run of 3 generations with 2 polish steps: its status counts 5 generations
-    (optimize.total_generations); the listing says how many of each are done."""
-    for done, words in [
-        (2, "2 of 3 generations and 0 of 2 polish steps complete"),
-        (4, "3 of 3 generations and 1 of 2 polish steps complete"),
+    (optimize.total_generations); the listing says how many of each are done; with 1 step too."""
+    for done, total, words in [
+        (2, 5, "2 of 3 generations and 0 of 2 polish steps complete"),
+        (4, 5, "3 of 3 generations and 1 of 2 polish steps complete"),
+        (4, 4, "3 of 3 generations and 1 of 1 polish steps complete"),
     ]:
-        run = _run(tmp_path / f"polish{done}", done=done, status_n_gen=5)
+        run = _run(tmp_path / f"polish{done}-{total}", done=done, status_n_gen=total)
         assert f"  progress: {words} (interrupted or running)" in store.open_run(run).summary()
-        assert store.read_run(run).progress_text().startswith(f"incomplete (not finished): {done} of 5 generations")
+        progress = store.read_run(run).progress_text()
+        assert progress.startswith(f"incomplete (not finished): {done} of {total} generations"), progress
 
 
 def test_the_status_file_round_trips_and_old_ones_read_as_generations_done(tmp_path):
