@@ -26,7 +26,9 @@ code swapped in memory):
    x:`` (``x`` not already a comparison or ``not``), augmented assignments (``+=`` <-> ``-=``,
    ``*=`` <-> ``/=``), ``break`` <-> ``continue``. Not mutated: strings (messages, keys), f-strings,
    docstrings, annotations, decorators, default values, ``assert`` statements, logging calls.
-   Inside functions and methods; at module and class level only assigned values (constants).
+   Inside functions and methods; at module and class level only assigned values (constants). A
+   map limited to some functions (``Target.functions``) mutates the module and class values it
+   names as well, and no others.
 3. The module's tests (``MODULES``) run once, unmutated, with a line tracer (also in the
    processes they start, through a ``sitecustomize`` in the copy): which test executes which
    line of the module, and how long each test takes. The baseline must pass.
@@ -78,7 +80,7 @@ OUT = ROOT / ".mutation"
 @dataclass(frozen=True)
 class Target:
     tests: tuple[str, ...]  # test files (or node ids) that cover the module, fastest first
-    functions: tuple[str, ...] = ()  # only these functions (qualnames); empty: the whole module
+    functions: tuple[str, ...] = ()  # only these functions (qualnames) and values; empty: the whole module
     why: str = ""
 
 
@@ -86,24 +88,14 @@ class Target:
 MODULES: dict[str, Target] = {
     "opt/store.py": Target(
         (
+            "tests/test_store.py",
             "tests/test_checkpoint.py",
             "tests/test_known_answers.py",
             "tests/test_properties.py",
             "tests/test_deferred_checks.py",
         ),
-        functions=(
-            *("write_checkpoint", "read_checkpoint", "_read_pickled_checkpoint", "population_rows"),
-            *(
-                "_atomic",
-                "write_bytes_atomic",
-                "remove_stale_temporaries",
-                "started_n_gen",
-                "read_config",
-                "write_config",
-            ),
-        ),
-        why="the checkpoint, the atomic writes and what an extended run reads back; the rest (Parquet, status, "
-        "the run's listing) not yet (time)",
+        why="the whole module: the checkpoint, the atomic writes, the config, the Parquet rows, the status, the "
+        "run's listing (test_optimize_runs.py reads runs too, but its 5 min would rerun for every survivor)",
     ),
     "opt/checkpoint.py": Target(
         ("tests/test_checkpoint.py", "tests/test_known_answers.py", "tests/test_deferred_checks.py"),
@@ -117,8 +109,12 @@ MODULES: dict[str, Target] = {
     ),
     "sim/grasp.py": Target(
         ("tests/test_known_answers.py", "tests/test_contact_friction.py", "tests/test_grasp_physics.py"),
-        functions=("tendon_turns", "segment_tensions"),
-        why="the friction paths; the rest is the simulation every other test runs",
+        functions=(
+            *("GraspSimulator.tendon_turns", "GraspSimulator.segment_tensions"),
+            *("PATH_STARTS", "PATH_SPREAD_MAX", "PATH_FORCE_SPREAD_MAX"),
+        ),
+        why="the friction paths: the tendon's capstan paths and the contact-friction repeatability limits; the "
+        "rest is the simulation every other test runs",
     ),
     "sim/grasp_checks.py": Target(
         (
@@ -241,11 +237,13 @@ class _Finder:
         elif isinstance(stmt, ast.ClassDef):
             for s in _without_docstring(stmt.body):
                 self._toplevel(s, prefix=f"{prefix}{stmt.name}.")
-        elif isinstance(stmt, (ast.Assign, ast.AnnAssign)) and stmt.value is not None and not self.functions:
+        elif isinstance(stmt, (ast.Assign, ast.AnnAssign)) and stmt.value is not None:
             targets = stmt.targets if isinstance(stmt, ast.Assign) else [stmt.target]
             names = [t.id for t in targets if isinstance(t, ast.Name)]
             if "__all__" in names:
                 return
+            if self.functions and not any(prefix + n in self.functions for n in names):
+                return  # a limited map: only the values it names
             self._expr(stmt.value, function=prefix + (names[0] if names else "?"), scope="")
 
     def _body(self, body, function, scope):
@@ -454,7 +452,9 @@ def copy_tree(dst: Path) -> None:
         check=True,
         capture_output=True,
     ).stdout.split(b"\0")
-    names = [f.decode() for f in files if f] + [str(p.relative_to(ROOT)) for p in (ROOT / SRC).glob("sim/_*native*.so")]
+    # the compiled kernels (git-ignored): _kernels*.so, before 2026-12-23 _static_native*.so (native._NAME)
+    built = [p for pat in ("sim/_kernels*.so", "sim/_*native*.so") for p in (ROOT / SRC).glob(pat)]
+    names = [f.decode() for f in files if f] + [str(p.relative_to(ROOT)) for p in built]
     for name in names:
         src = ROOT / name
         if src.is_file():
