@@ -501,3 +501,26 @@ def test_the_repeatability_check_refuses_what_it_says(monkeypatch):
         "|F| never reaches 2 N: 1.2 N at F_A = 300 N"
     ), reason
     assert sim._best is closest, "a failed search leaves the closest state as it was"
+
+
+def test_the_creep_check_starts_from_the_answer_and_leaves_it_there():
+    """grasp_checks.creep on a search's answer (mu = 1): from wherever ``d`` is, the hold starts at the
+    answer at rest (the same reason from the open hand as from the answer itself), ``d`` is left at
+    the answer, and an answer that does not creep gives exactly ''."""
+    import gripperopt
+
+    check = gripperopt.grasp_checks
+    num = dataclasses.replace(default_config(), contact_friction=1.0)
+    designs = gripperopt_designs()
+    got = {}
+    for index in (4, 12):  # shipped 4's box creeps, paper-fixed-best's does not
+        sim = GraspSimulator(compile_grasp_model(designs[index], "box", numerics=num), numerics=num)
+        found = check.fast_close.search(sim, num.tension_start)
+        at_answer = check.creep(sim, found)
+        assert np.array_equal(sim.d.qpos, found.qpos) and not np.any(sim.d.qvel), "d is left at the answer"
+        sim.reset()
+        mujoco.mj_forward(sim.m, sim.d)
+        assert check.creep(sim, found) == at_answer, "the hold starts at the answer, not where d was"
+        got[index] = at_answer
+    assert got[4].startswith("the grasp creeps: |F| = "), got[4]
+    assert got[12] == "", f"expected exactly '' for a still answer, got {got[12]!r}"
