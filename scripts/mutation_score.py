@@ -135,12 +135,6 @@ MODULES: dict[str, Target] = {
     ),
     "fab/springs.py": Target(
         ("tests/test_known_answers.py", "tests/test_buildable.py", "tests/test_fabricate.py"),
-        functions=(
-            *("torsion_rate", "wahl_inner", "bending_stress", "stress_limit", "rate_range"),
-            *("_fit_of", "fit_spring", "choose_spring"),
-        ),
-        why="the spring formulas and limits; _best_many (117 mutants), fit_springs, spring_rows, sheet_records "
-        "and the module's constants not yet (time)",
     ),
     "fab/bom.py": Target(("tests/test_bom.py", "tests/test_known_answers.py", "tests/test_fabricate.py")),
     "versions.py": Target(("tests/test_versions.py", "tests/test_known_answers.py", "tests/test_public_api.py")),
