@@ -95,8 +95,9 @@ _GRID = np.arange(25.0)  # coil diameters per wire: np.linspace(D_lo, D_hi, 25),
 
 def _best_many(S, theta, R_mm, bore_mm: float, leg_mm) -> list[Spring | None]:
     """For each row (S, theta, R_mm, leg_mm), the catalogue spring that fits and gives S to a
-    quarter turn with the least key (within RATE_TOLERANCE first, then stress / limit, then the
-    rate's error), the first of equals in catalogue order (wire, then coil diameter); None if
+    quarter turn with the least key: within RATE_TOLERANCE first, then stress / limit, then the
+    rate's error; when none is within RATE_TOLERANCE, the nearest rate (the least error), then
+    stress / limit; the first of equals in catalogue order (wire, then coil diameter); None if
     none fits. All rows x 18 wires x 25 coil diameters in one batch of array operations."""
     S, theta, R = (np.asarray(v, float)[:, None, None] for v in (S, theta, R_mm))
     d = _WIRE[None, :, None]
@@ -127,10 +128,12 @@ def _best_many(S, theta, R_mm, bore_mm: float, leg_mm) -> list[Spring | None]:
     ok, flag, ratio, err = ok.reshape(shape), flag.reshape(shape), ratio.reshape(shape), err.reshape(shape)
     best_flag = np.where(ok, flag, True).min(axis=1, keepdims=True)
     keep = ok & (flag == best_flag)
-    r_keep = np.where(keep, ratio, inf)
-    keep &= r_keep == r_keep.min(axis=1, keepdims=True)
-    e_keep = np.where(keep, err, inf)
-    keep &= e_keep == e_keep.min(axis=1, keepdims=True)
+    # a row's kept springs share its flag: past RATE_TOLERANCE the nearest rate comes before the stress
+    key2, key3 = np.where(flag, err, ratio), np.where(flag, ratio, err)
+    k2 = np.where(keep, key2, inf)
+    keep &= k2 == k2.min(axis=1, keepdims=True)
+    k3 = np.where(keep, key3, inf)
+    keep &= k3 == k3.min(axis=1, keepdims=True)
     first = keep.argmax(axis=1)
     d, D, n = d.reshape(shape), D.reshape(shape), n.reshape(shape)
     out: list[Spring | None] = []
