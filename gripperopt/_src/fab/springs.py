@@ -121,7 +121,7 @@ def _best_many(S, theta, R_mm, bore_mm: float, leg_mm) -> list[Spring | None]:
     err = np.abs((k - S) / S)
     wahl = (4 * C * C - C - 1) / (4 * C * (C - 1))
     ratio = (wahl * 32.0 * k * theta / (math.pi * w3)) / limit
-    # the least (flag, ratio, err), the first of equals: narrowed one key at a time, as a sort would
+    # the least key, the first of equals: narrowed one key at a time, as a sort would
     flag = err > RATE_TOLERANCE
     inf = np.inf
     shape = (len(ok), -1)
