@@ -23,6 +23,9 @@ from report_fixtures import make_run
 import gripperopt as g
 from gripperopt import cli
 
+CONTACT_MIN_N = 1e-6  # a force above this is a contact (the panel's contact set)
+RENDER_PX = (320, 240)  # width, height of each rendering (docs/guide/report.md)
+
 CHROME_FLAGS = [
     "--headless",
     "--no-sandbox",
@@ -150,6 +153,14 @@ def test_page_is_one_file_with_plotly_and_the_precomputed_designs(page, runs):
     assert page.size_bytes < 10e6
     assert "Plotly" in text and "<script src" not in text and "<link" not in text
     assert page.precomputed == 2 and text.count("data:image/jpeg;base64,") == 2 * 2  # 2 designs x 2 grasps
+    import base64
+    import io
+
+    from PIL import Image
+
+    start = text.index("data:image/jpeg;base64,") + len("data:image/jpeg;base64,")
+    img = Image.open(io.BytesIO(base64.b64decode(text[start : text.index('"', start)])))
+    assert (img.format, img.size) == ("JPEG", RENDER_PX), f"expected a {RENDER_PX} px JPEG, got {img.format} {img.size}"
     assert '"cap":2,' in text and page.designs == 32
 
 
@@ -257,6 +268,13 @@ def test_page_in_chromium(browser, page, runs, capsys, tmp_path):
         assert fl2.text == f"{pop[f'{grasp}_FL2'][row]:.4f}"
         assert float(fl2.get_attribute("data-value")) == pop[f"{grasp}_FL2"][row]
     assert d.find_element("id", "pick-p-L1").text == f"{pop['L1'][row]:.3f}"
+    # the contact set: the shown forces that carry more than 1e-6 N (the fixture's are 0..1.5 N)
+    for grasp in g.OBJECTS:
+        carried = [k for k in ("F0", "FL1", "FL2", "FL3") if pop[f"{grasp}_{k}"][row] > CONTACT_MIN_N]
+        got = d.find_element("id", f"pick-{grasp}-contacts").text
+        assert got == "{" + ", ".join(carried) + "}" and carried, (
+            f"{grasp}: expected the contact set {carried}, got {got}"
+        )
 
     # 2. move the σ threshold with the keyboard: the pick changes to what `gripperopt pick` gives
     F, feas, where = pool_arrays(runs)
