@@ -162,15 +162,22 @@ def _solved(sim: "GraspSimulator", F: float) -> "_State | None":
         _drop(sim)
     if sim.static_solve():
         return sim.measure(F)
-    r = sim.residual(sim.d.qpos.copy())
-    zd = sim._object_dof
-    r_obj = abs(float(r[zd]))
-    r[zd] = 0.0
-    if float(np.max(np.abs(r))) <= KINK_TOL and r_obj <= KINK_TOL:
+    r_hand, r_obj = _net_forces(sim)
+    if r_hand <= KINK_TOL and r_obj <= KINK_TOL:
         return sim.measure(F)
     if float(np.sum(sim.measure(F).forces)) <= LIGHT:
         return _light(sim, F)
     return None
+
+
+def _net_forces(sim: "GraspSimulator") -> tuple[float, float]:
+    """The largest net generalized force on the hand's joints (N·m) and the object's (N), at rest
+    where ``d`` is."""
+    r = sim.residual(sim.d.qpos.copy())
+    zd = sim._object_dof
+    r_obj = abs(float(r[zd]))
+    r[zd] = 0.0
+    return float(np.max(np.abs(r))), r_obj
 
 
 def _light(sim: "GraspSimulator", F: float) -> "_State | None":
@@ -199,9 +206,7 @@ def _light(sim: "GraspSimulator", F: float) -> "_State | None":
     _drop(sim)
     if _gap(sim) > DROP_TOL:  # nothing under it
         return None
-    r = sim.residual(d.qpos.copy())
-    r[sim._object_dof] = 0.0  # the object at its support's onset: HOLD_DOWN unbalanced, by design
-    if float(np.max(np.abs(r))) <= KINK_TOL:
+    if _net_forces(sim)[0] <= KINK_TOL:  # the object at its support's onset: HOLD_DOWN unbalanced, by design
         return sim.measure(F)
     return None
 
