@@ -134,18 +134,11 @@ MODULES: dict[str, Target] = {
         ("tests/test_objects.py", "tests/test_known_answers.py", "tests/test_geometry.py", "tests/test_sphere.py")
     ),
     "fab/springs.py": Target(
-        ("tests/test_known_answers.py", "tests/test_buildable.py", "tests/test_fabricate.py"),
+        ("tests/test_springs.py", "tests/test_known_answers.py", "tests/test_buildable.py", "tests/test_fabricate.py"),
     ),
     "fab/bom.py": Target(("tests/test_bom.py", "tests/test_known_answers.py", "tests/test_fabricate.py")),
     "versions.py": Target(("tests/test_versions.py", "tests/test_known_answers.py", "tests/test_public_api.py")),
-    "report/explorer.py": Target(
-        ("tests/test_explorer.py",),
-        functions=(
-            *("make_pool", "Pool.design", "check_rule", "parse_weights", "pick", "Picked.label"),
-            *("bound_flags", "pick_text", "pareto_rows", "precomputed_set"),
-        ),
-        why="the pool, the rule's settings and pick; the page's building (HTML, renderings) not yet (time)",
-    ),
+    "report/explorer.py": Target(("tests/test_explorer_units.py", "tests/test_explorer.py")),
 }
 
 PYTEST_OPTS = ["-x", "-q", "-n", "0", "-p", "no:cacheprovider", "--no-header", "-m", "not slow"]
