@@ -1,6 +1,7 @@
 """Property-based tests (hypothesis; issue 34), bounded so that CI stays fast: the best-design
 rule's invariants, design JSON and task TOML parsing of any input, to_si and back, the run file's
-[fabrication] table, and the outline check's depth against a single disc computed by hand."""
+[fabrication] table, the outline check's depth against a single disc computed by hand, and a
+checkpoint's round trip through its file."""
 
 from __future__ import annotations
 
@@ -11,11 +12,13 @@ import sys
 
 import numpy as np
 import pytest
+from pymoo.core.problem import Problem
 
 hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
 
 import gripperopt as g  # noqa: E402
+from gripperopt import checkpoint, store  # noqa: E402
 
 # derandomize: the same examples on every run, so that CI's verdict does not depend on a draw (for a wider
 # search, set derandomize=False and max_examples higher locally: a random draw found the newline bug below)
@@ -228,3 +231,51 @@ def test_any_design_file_is_one_line_and_exit_2_on_the_command_line(tmp_path_fac
     assert r.returncode == 2, (blob, r.returncode, r.stderr)
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+
+
+class _Toy(Problem):
+    """Two objectives and one constraint on n variables in [0, 1], no simulation: the checkpoint's
+    state is the same kind of data whatever the problem."""
+
+    def __init__(self, n_var: int):
+        super().__init__(n_var=n_var, n_obj=2, n_ieq_constr=1, xl=0.0, xu=1.0)
+
+    def _evaluate(self, X, out, *args, **kwargs):
+        out["F"] = np.column_stack([X.sum(axis=1), ((1 - X) ** 2).sum(axis=1)])
+        out["G"] = (0.99 - X[:, 0])[:, None]  # most of the first members infeasible: the epsilon level matters
+
+
+def _toy_algorithm(settings_, n_var: int, seed: int, generations: int):
+    alg = g.algorithm.make_algorithm(settings_)
+    alg.setup(_Toy(n_var), termination=("n_gen", settings_.n_gen), seed=seed)
+    for _ in range(generations):
+        alg.next()
+    return alg
+
+
+@settings(max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.integers(1, 2**31 - 1),
+    st.integers(4, 12),
+    st.integers(1, 5),
+    st.integers(0, 3),
+    st.sampled_from(g.algorithm.CONSTRAINT_HANDLINGS),
+)
+def test_a_checkpoint_through_its_file_continues_as_the_run_it_was_taken_from(
+    tmp_path_factory, seed, pop_size, n_var, generations, handling
+):
+    """capture -> store.write_checkpoint -> read_checkpoint -> restore into an algorithm made fresh with
+    another seed: its next generation is the uninterrupted run's, member for member, bit for bit."""
+    s = g.algorithm.AlgorithmSettings(pop_size=pop_size, n_gen=generations + 10, constraint_handling=handling)
+    run = _toy_algorithm(s, n_var, seed, generations + 1)
+    folder = tmp_path_factory.mktemp("ckpt")
+    store.write_checkpoint(folder, checkpoint.capture(run, generation=generations, elapsed_s=1.0, evaluations=0))
+    back = store.read_checkpoint(folder)
+    assert back is not None
+    resumed = _toy_algorithm(s, n_var, seed + 1, 0)
+    checkpoint.restore(resumed, back, [{"i": i} for i in range(len(run.pop))])
+    run.next()
+    resumed.next()
+    for k in ("X", "F", "G", "CV"):
+        a, b = run.pop.get(k), resumed.pop.get(k)
+        assert a.shape == b.shape and np.array_equal(a, b), f"{k} after the resumed generation: got {b}, expected {a}"
