@@ -189,3 +189,64 @@ def test_an_object_riding_on_the_fingertips_does_not_stall_the_close():
     g = gripperopt.grasp(d, "box", numerics=gripperopt.default_config(closing="slow"), defer_unique=True)
     assert g.reason.startswith("|F| never reaches 2 N"), g.reason
     assert g.forwards < 10_000, f"expected under 10,000 forwards (66,801 when it stalled), got {g.forwards}"
+
+
+def test_a_close_that_its_first_half_step_disagrees_with_is_refined_to_the_staircase():
+    """Shipped feasible design 33's cylinder: the slow close at closing_dq (0.02 rad) and at half
+    of it disagree (15.99 N at 0.02 rad a step, 12.04 N at 0.01 rad), so the check used to refuse the
+    grasp; the closes at 0.01 and 0.005 rad agree, and that pair's answer is the staircase's (12.04 N
+    on benchmarks/loading_path_reference.py's x1.004 and x1.002 alike)."""
+    d = gripperopt.feasible_designs()[33]
+    num = gripperopt.default_config(closing="slow")
+    got = gripperopt.grasp(d, "cylinder", numerics=num)
+    assert got.feasible, got.reason
+    want = staircase_F_A(d, "cylinder")
+    assert abs(got.F_A - want) <= FA_TOL * want, (
+        f"shipped 33 cylinder: expected F_A = {want:.4f} N +- {100 * FA_TOL:g} % (staircase x{STAIR_RATIO}), "
+        f"got {got.F_A:.4f} N from the refined slow close"
+    )
+    sim = gripperopt.GraspSimulator(gripperopt.compile_grasp_model(d, "cylinder", numerics=num), numerics=num)
+    first = gripperopt.loading_path.slow_search(sim, dq_max=num.closing_dq)
+    assert gripperopt.grasp_checks.closing_converged(sim, first) != "", "the first half step agreed: nothing refined"
+
+
+def test_the_refinement_halves_while_two_closes_disagree(monkeypatch):
+    """grasp_checks.closing_refined against planted closes (F_A by step): the first pair that
+    agrees gives its coarser answer; a finer close that fails, or CLOSING_HALVINGS pairs that all
+    disagree, leave the first answer refused with the last pair's reason."""
+    import numpy as np
+
+    d = gripperopt.preset("paper-fixed-best")
+    num = gripperopt.default_config(closing="slow", check_unique=False)
+    sim = gripperopt.GraspSimulator(gripperopt.compile_grasp_model(d, "box", numerics=num), numerics=num)
+    found = gripperopt.loading_path.slow_search(sim, dq_max=num.closing_dq)
+    dq = num.closing_dq
+    asked: list[float] = []
+
+    def planted(by_step: dict):
+        def fake(sim_, *, dq_max):
+            asked.append(dq_max)
+            F = by_step[dq_max]
+            if isinstance(F, str):
+                raise gripperopt.grasp_checks._g._Failure(F)
+            return dataclasses.replace(found, F_A=F, forces=np.array(found.forces))
+
+        asked.clear()
+        monkeypatch.setattr(gripperopt.loading_path, "slow_search", fake)
+
+    refine = gripperopt.grasp_checks.closing_refined
+    F0 = found.F_A
+    planted({dq / 2: F0 * 1.001})
+    answer, why = refine(sim, found)
+    assert answer is found and why == "" and asked == [dq / 2]
+    planted({dq / 2: F0 * 1.10, dq / 4: F0 * 1.102})
+    answer, why = refine(sim, found)
+    assert why == "" and answer.F_A == F0 * 1.10 and asked == [dq / 2, dq / 4], (answer.F_A, why, asked)
+    planted({dq / 2: F0 * 1.10, dq / 4: F0 * 1.20})
+    answer, why = refine(sim, found)
+    assert gripperopt.grasp_checks._g.CLOSING_HALVINGS == 2 and asked == [dq / 2, dq / 4]
+    assert answer is found and "not converged in its step" in why and f"at {dq / 2:g} rad a step" in why, why
+    planted({dq / 2: F0 * 1.10, dq / 4: "object ejected: the fingers push it out of the hand"})
+    answer, why = refine(sim, found)
+    assert answer is found and why.startswith("more than one outcome of the slow close"), why
+    assert why.endswith("object ejected: the fingers push it out of the hand"), why

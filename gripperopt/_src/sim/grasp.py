@@ -153,6 +153,9 @@ PINV_RCOND = 1e-10
 # The slow close's convergence check: at half its step control F_A must agree within this (0.5 %,
 # model-conventions.md's bound on the loading schedule).
 CLOSING_AGREE = 5e-3
+# The slow close's convergence check halves its step while the last two closes disagree, at most this
+# many times (closing_dq / 2, / 4): the answer is the coarser of the first two that agree.
+CLOSING_HALVINGS = 2
 
 
 def _steps(duration: float, timestep: float) -> int:
@@ -662,18 +665,16 @@ class GraspSimulator:
             )
 
     def _solve_slow(self, *, defer_unique: bool) -> GraspResult:
-        """The slow close (loading_path.py) and, with check_unique, its convergence check: the close
-        again at half the step control must give F_A within CLOSING_AGREE and the same outcome.
+        """The slow close (loading_path.py) and, with check_unique, its convergence check
+        (grasp_checks.closing_refined: the close again at half the step, and at half that while two
+        disagree); run at once, the check is the deferred one run now, so both give the same bits.
         Raises _Failure (solve() reports it)."""
         num = self.num
         found = loading_path.slow_search(self, dq_max=num.closing_dq)
-        if num.check_unique and defer_unique:
-            deferred = DeferredCheck.at(found)
-            return dataclasses.replace(self._result(found, feasible=True, reason="", violation=0.0), deferred=deferred)
         if num.check_unique:
-            reason = grasp_checks.closing_converged(self, found)
-            if reason:
-                raise _Failure(reason)
+            result = self._result(found, feasible=True, reason="", violation=0.0)
+            result = dataclasses.replace(result, deferred=DeferredCheck.at(found))
+            return result if defer_unique else self.check_deferred(result)
         self._restore(found)
         return self._result(found, feasible=True, reason="", violation=0.0)
 
@@ -715,13 +716,18 @@ class GraspSimulator:
         return dataclasses.replace(out, feasible=False, reason=reason, violation=violation)
 
     def _check_deferred_slow(self, result: GraspResult, dc: DeferredCheck) -> GraspResult:
-        """check_deferred for the slow close: its convergence check, from the open hand."""
+        """check_deferred for the slow close: its convergence check, from the open hand. Where the
+        first half step disagrees and a finer pair agrees, the answer is that pair's (the result is
+        made again from it, with the first close's steps and forwards)."""
         found = self._best = dc.answer()
         try:
-            reason = grasp_checks.closing_converged(self, found)
+            answer, reason = grasp_checks.closing_refined(self, found)
         except _Failure as e:
-            reason = e.reason
-        self._restore(found)
+            answer, reason = found, e.reason
+        self._restore(answer)
+        if answer is not found:
+            again = self._result(answer, feasible=True, reason="", violation=0.0)
+            result = dataclasses.replace(again, steps=result.steps, forwards=result.forwards)
         return self._checked(result, dc, reason, self.forwards)
 
     def _restore(self, st: _State) -> None:

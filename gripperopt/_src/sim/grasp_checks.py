@@ -143,22 +143,48 @@ def creep(sim: "GraspSimulator", found: "_State") -> str:
     )
 
 
-def closing_converged(sim: "GraspSimulator", found: "_State") -> str:
-    """The slow close again at half the step control; '' where it gives the same answer."""
+def closing_converged(sim: "GraspSimulator", found: "_State", *, dq: float | None = None) -> str:
+    """The slow close again at half the step control ``dq`` (the run's ``closing_dq`` unless given);
+    '' where it gives the same answer."""
+    return _at_half_step(sim, found, sim.num.closing_dq if dq is None else dq)[0]
+
+
+def closing_refined(sim: "GraspSimulator", found: "_State") -> "tuple[_State, str]":
+    """The slow close's convergence in its step: the close again at half the step and, while the
+    last two closes disagree and both held, again at half that, at most CLOSING_HALVINGS times.
+    Returns ``(answer, '')`` with the coarser of the first two successive closes that agree (``found``
+    itself where the first half step agrees), else ``(found, reason)`` with the last disagreement."""
+    dq, coarse = sim.num.closing_dq, found
+    reason = ""
+    for _ in range(_g.CLOSING_HALVINGS):
+        reason, finer = _at_half_step(sim, coarse, dq)
+        if not reason:
+            return coarse, ""
+        if finer is None:  # the finer close did not hold: more than one outcome
+            break
+        coarse, dq = finer, 0.5 * dq
+    return found, reason
+
+
+def _at_half_step(sim: "GraspSimulator", found: "_State", dq: float) -> "tuple[str, _State | None]":
+    """``found`` (the slow close's answer at ``dq`` rad a step) against the close at ``dq`` / 2: the
+    reason they differ ('' where they agree) and the finer close's answer (None where it failed)."""
     best = sim._best
-    half = 0.5 * sim.num.closing_dq
+    half = 0.5 * dq
     try:
         other = loading_path.slow_search(sim, dq_max=half)
     except _g._Failure as e:
-        return f"{_g.NOT_UNIQUE} outcome of the slow close: F_A = {found.F_A:.4g} N, but at half its step {e.reason}"
+        why = f"{_g.NOT_UNIQUE} outcome of the slow close: F_A = {found.F_A:.4g} N, but at half its step {e.reason}"
+        return why, None
     finally:
         sim._best = best
     tol = 10 * sim.num.force_tol
     df = float(np.max(np.abs(other.forces - found.forces)))
     if abs(other.F_A - found.F_A) > _g.CLOSING_AGREE * found.F_A or df > tol:
-        return (
+        why = (
             f"{_g.NOT_UNIQUE} answer of the slow close (not converged in its step): F_A = {found.F_A:.4g} N "
-            f"at {sim.num.closing_dq:g} rad a step, {other.F_A:.4g} N at {half:g} rad "
+            f"at {dq:g} rad a step, {other.F_A:.4g} N at {half:g} rad "
             f"(forces {df:.3g} N apart)"
         )
-    return ""
+        return why, other
+    return "", other

@@ -60,7 +60,9 @@ KINK_TOL = 1e-5
 LIGHT = 10 * HOLD_DOWN
 LIGHT_LIFT = 0.5
 CALM_STEPS = 3
-LEVELS_MAX = 1000  # steps (trials) per close; the close gives up beyond
+# Steps (trials) per close at closing_dq a step, and as many times more at a finer step (the
+# convergence check's); the close gives up beyond.
+LEVELS_MAX = 5000
 # A step's dynamics, where the static solve alone does not continue the branch: a continuous step
 # settles in a few checks; one still moving after SHORT_SETTLE s has begun a snap.
 SHORT_SETTLE = 0.2  # s
@@ -281,7 +283,8 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float) -> "_State":
     h = STEP_MAX
     smooth = False  # prev -> lo was a continuous step (the secant predictor applies)
     calm = 0  # continuous steps since the last rejected one: the step grows x2 only after CALM_STEPS
-    for _ in range(LEVELS_MAX):
+    levels = LEVELS_MAX * max(1, round(num.closing_dq / dq_max))
+    for _ in range(levels):
         F_lo = lo.F_A
         F_cap = F_lo * (1.0 + h)
         if hi is not None:  # refine inside the bracket (lo, hi), never beyond lo's continuous step
@@ -343,4 +346,4 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float) -> "_State":
             if side == "hi":
                 glo *= 0.5
             side = "hi"
-    raise _Failure(f"the slow close did not reach |F| = {target:g} N in {LEVELS_MAX} settled states")
+    raise _Failure(f"the slow close did not reach |F| = {target:g} N in {levels} settled states")
