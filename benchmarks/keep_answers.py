@@ -36,7 +36,7 @@ import gripperopt
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_REFERENCE = HERE / "keep_answers_reference.json"
-# the slow close's reference (issue 33), written by --closing slow --write-reference at 00fb4c8
+# the slow close's reference (issue 33), written by --closing slow --write-reference at 25bd590 (its refined check)
 SLOW_REFERENCE = HERE / "keep_answers_slow_reference.json"
 SEEDS = {"fixed": 9101, "variable": 9102}
 PER_MODE = 100

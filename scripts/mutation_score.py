@@ -123,7 +123,15 @@ MODULES: dict[str, Target] = {
             "tests/test_grasp_physics.py",
             "tests/test_loading_path.py",
         ),
-        functions=("path_spread", "second_equilibrium", "forces_depend_on_height", "closing_converged", "creep"),
+        functions=(
+            "path_spread",
+            "second_equilibrium",
+            "forces_depend_on_height",
+            "closing_converged",
+            "closing_refined",
+            "_at_half_step",
+            "creep",
+        ),
         why="the answer's checks (issue 33 moved them here from grasp.py)",
     ),
     "sim/scenes.py": Target(
