@@ -102,6 +102,7 @@ _LAZY = {
     "make_runner": ("gripperopt._src.opt.runners", "make_runner"),
     # the closing speed (issue 33): do a grasp's fast and slow closes agree; a run's numerics
     "closing_agreement": ("gripperopt._src.sim.evaluate", "closing_agreement"),
+    "closing_check": ("gripperopt._src.sim.evaluate", "closing_check"),
     "run_numerics": ("gripperopt._src.sim.numerics", "run_numerics"),
     # reading a run (the run store)
     "Run": ("gripperopt._src.opt.store", "Run"),

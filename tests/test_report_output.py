@@ -4,6 +4,7 @@ import re
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from report_fixtures import make_run
@@ -479,3 +480,52 @@ def test_a_report_of_a_run_made_under_another_mujoco_warns_once(tmp_path):
     assert said == [line for line in p.stderr.splitlines() if line.startswith("warning:")], (p.stdout, p.stderr)
     assert len(said) == 1 and f"mujoco {mujoco.__version__}" in said[0], said
     assert said[0][len("warning: ") :] in (tmp_path / "o" / "report.md").read_text().split("## Notes")[1]
+
+
+def test_the_best_designs_are_closed_at_both_speeds(tmp_path):
+    """A fast-closing run whose best member is shipped feasible design 2, stored with its fast
+    answers: the report's closing_speeds table gives the slow close's F_A of each grasp as a slow
+    evaluate computes it apart, the box the same at both speeds (7.39 N), the cylinder not (10.48 N
+    fast, 15.41 N slow: the two branches of benchmarks/loading_path_reference.py's staircases at
+    x1.004 and x1.002), and a note names the grasp."""
+    import csv as csvmod
+
+    import gripperopt
+    import pyarrow.parquet as pq
+
+    from report_fixtures import write_gen
+
+    d = gripperopt.feasible_designs()[2]
+    fast = gripperopt.evaluate(d)
+    slow = gripperopt.evaluate(d, numerics=gripperopt.default_config(closing="slow"))
+    assert fast.feasible, fast.reason
+    assert all(g.feasible for g in slow.grasps.values()), {o: g.reason for o, g in slow.grasps.items()}
+    run = make_run(tmp_path, "fixed", seed=1)
+    last = sorted((run / "population").glob("gen_*.parquet"))[-1]
+    cols = {
+        k: np.array(v, dtype=object if isinstance(v[0], str) else None)
+        for k, v in pq.read_table(last).to_pydict().items()
+    }
+    for k, v in d.to_dict().items():
+        if k in cols:
+            cols[k][0] = v
+    for o, f in (("box", "f1"), ("cylinder", "f2")):
+        g = fast.grasps[o]
+        cols[f][0] = cols[f"{o}_F_A"][0] = g.F_A
+        cols[f"{o}_feasible"][0], cols[f"{o}_reason"][0] = True, ""
+    cols["f3"][0] = cols["f4"][0] = 0.1
+    cols["feasible"][0], cols["cv"][0], cols["reason"][0] = True, 0.0, ""
+    write_gen(run, "population", int(cols["generation"][0]), cols)
+    res = build_report([run], tmp_path / "out", render=False)
+    rows = list(csvmod.reader((res.md_path.parent / "tables" / "closing_speeds.csv").read_text().splitlines()))
+    assert rows[0] == ["run", "object", "run's closing", "F_A fast (N)", "F_A slow (N)", "the same at both speeds"]
+    got = {r[1]: r for r in rows[1:]}
+    for o in ("box", "cylinder"):
+        assert got[o][2] == "fast"
+        assert float(got[o][3]) == pytest.approx(fast.grasps[o].F_A, rel=1e-3), got[o]
+        assert float(got[o][4]) == pytest.approx(slow.grasps[o].F_A, rel=1e-3), (
+            f"{o}: expected the slow close's F_A = {slow.grasps[o].F_A:.4f} N, got {got[o][4]}"
+        )
+    assert got["box"][5] == "yes" and abs(float(got["box"][4]) - 7.39) < 0.01, got["box"]
+    assert got["cylinder"][5].startswith("no: F_A 47.0 % apart"), got["cylinder"]
+    assert any("cylinder grasp depends on the closing speed" in n for n in res.notes), res.notes

@@ -3,8 +3,10 @@ written as ``report.html`` (self-contained, images base64-embedded) and
 ``report.md`` (images under ``figures/``), with the tables also as CSV.
 
 Everything comes from the run folders; the only simulations are the renderings
-of the best designs (skipped with ``render=False``) and their robustness under
-seeded perturbations (``robustness_samples`` per design; 0 skips it).
+of the best designs (skipped with ``render=False``), their robustness under
+seeded perturbations (``robustness_samples`` per design; 0 skips it), their
+printed parts against the grasped objects, and their grasps closed at the other
+closing speed (``evaluate.closing_check``; issue 33).
 """
 
 from __future__ import annotations
@@ -201,6 +203,9 @@ class _Simulated:
     robust: dict  # -> the best member's RobustnessResult (robustness_samples > 0)
     renders: dict  # -> the best member's renderings, enveloping grasps first (render)
     buildable: dict = dataclasses.field(default_factory=dict)  # -> why the best member cannot be built ([]: it can)
+    closing: dict = dataclasses.field(
+        default_factory=dict
+    )  # -> the best member at the other closing speed (evaluate.closing_check)
 
     @property
     def robust_shares(self) -> dict:
@@ -212,7 +217,9 @@ def _simulate(runs, task, labels, *, render: bool, robustness_samples: int) -> _
     """The best member of each run, its stored grasps, and the simulations of it the report shows:
     robustness under seeded perturbations and the settled grasps rendered; each once."""
     with_pop = [r for r in runs if r.population]
-    bests, stored, robust, renders, built = {}, {}, {}, {}, {}
+    bests, stored, robust, renders, built, closing = {}, {}, {}, {}, {}, {}
+    from ..sim.evaluate import closing_check
+
     if robustness_samples > 0:
         from ..sim.robustness import Perturbation, robustness
     from ..fab.buildable import simulated_problems
@@ -226,6 +233,9 @@ def _simulate(runs, task, labels, *, render: bool, robustness_samples: int) -> _
         st = r.task.build.settings if r.task.build is not None else None  # None: the default settings
         found = simulated_problems(b.design, task, numerics=run_numerics(r.config.get("physics")), settings=st)
         built[id(r)] = [p.text for p in found]
+        closing[id(r)] = closing_check(
+            b.design, stored[id(r)], numerics=run_numerics(r.config.get("physics")), task=task
+        )
         if robustness_samples > 0:
             robust[id(r)] = robustness(
                 b.design,
@@ -237,7 +247,9 @@ def _simulate(runs, task, labels, *, render: bool, robustness_samples: int) -> _
             )
         if render:
             renders[id(r)] = [_render(r, b, g.name, task, labels) for g in task.by_type]  # enveloping first
-    return _Simulated(with_pop=with_pop, bests=bests, stored=stored, robust=robust, renders=renders, buildable=built)
+    return _Simulated(
+        with_pop=with_pop, bests=bests, stored=stored, robust=robust, renders=renders, buildable=built, closing=closing
+    )
 
 
 def _render(r, b, obj: str, task, labels) -> _Rendered:
@@ -505,6 +517,42 @@ def _best_designs_section(doc: "_Doc", c: "_Context") -> None:
             ),
             "best_grasps",
         )
+    _closing_table(doc, c)
+
+
+def _closing_table(doc: "_Doc", c: "_Context") -> None:
+    """The best designs' grasps at both closing speeds (issue 33): the run's own answer against the
+    other close's (evaluate.closing_check), and whether they agree (F_A within 2 %, both held or both not)."""
+    rows = []
+    for r in c.sim.with_pop:
+        for obj, a in c.sim.closing.get(id(r), {}).items():
+            rows.append(
+                [
+                    c.labels[id(r)],
+                    obj,
+                    a["closing"],
+                    a["fast_F_A"] if a["fast_F_A"] is not None else "not held",
+                    a["slow_F_A"] if a["slow_F_A"] is not None else "not held",
+                    "yes" if a["agree"] else f"no: {a['why']}",
+                ]
+            )
+            if not a["agree"]:
+                doc.notes.append(
+                    f"{c.labels[id(r)]}: the best design's {obj} grasp depends on the closing speed ({a['why']})"
+                )
+    if not rows:
+        return
+    doc.para(
+        'The best designs at both closing speeds (docs/model.md, "The loading path"): each grasp as the run '
+        "closed it and closed again at the other speed, with all its checks; they agree where both hold "
+        "with F_A within 2 % or neither holds. A grasp that does not agree depends on how fast the hand closes."
+    )
+    doc.table(
+        tables.simple_table(
+            ["run", "object", "run's closing", "F_A fast (N)", "F_A slow (N)", "the same at both speeds"], rows
+        ),
+        "closing_speeds",
+    )
 
 
 def _robustness_section(doc: "_Doc", c: "_Context") -> None:

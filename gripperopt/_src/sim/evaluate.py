@@ -24,7 +24,7 @@ import collections
 from .scene_cache import SceneCache
 from .design_space import L_FINGER_MAX_MM, Design, DesignError, finger_length_mm
 from .grasp import FORCE_KEYS, GAP_SLOPE, NOT_UNIQUE, GraspResult, GraspSimulator
-from .numerics import Numerics, default_config
+from .numerics import Numerics, contact_friction_on, default_config
 from .scenes import GraspObject, get_object
 from .task import F_MIN_CONTACT, Grasp, Task, paper_task  # noqa: F401
 
@@ -94,6 +94,26 @@ def closing_agreement(fast: Mapping[str, Any], slow: Mapping[str, Any]) -> dict[
         "rel": rel,
         "why": why,
     }
+
+
+def closing_check(
+    design: Design, held: Mapping[str, Mapping[str, Any]], *, numerics: Numerics, task: Task | None = None
+) -> dict[str, dict[str, Any]]:
+    """Each grasp of ``design`` at the other closing speed than ``numerics.closing``, against ``held``
+    (grasp name -> the run's own answer, with at least ``F_A`` and ``feasible``: a stored row's or
+    ``grasp_to_dict``'s): grasp name -> :func:`closing_agreement`, plus ``closing``, the speed of
+    ``held``. The other close runs the whole evaluation, its own checks included. With contact
+    friction there is one close (the staircase from below): ``{}``."""
+    if contact_friction_on(numerics):
+        return {}
+    other = "slow" if numerics.closing == "fast" else "fast"
+    ev = evaluate(design, numerics=dataclasses.replace(numerics, closing=other, closing_agree=False), task=task)
+    out = {}
+    for name, mine in held.items():
+        theirs = grasp_to_dict(ev.grasps[name])
+        pair = {numerics.closing: mine, other: theirs}
+        out[name] = {**closing_agreement(pair["fast"], pair["slow"]), "closing": numerics.closing}
+    return out
 
 
 def grasp_to_dict(g: GraspResult) -> dict[str, Any]:
