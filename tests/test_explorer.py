@@ -250,6 +250,15 @@ def test_page_in_chromium(browser, page, runs, capsys, tmp_path):
     assert "precomputed for 2 designs" in d.find_element("id", "capnote").text
     assert "cap: 2 designs per page" in d.find_element("id", "capnote").text
     assert picked(d)[1:] == first  # the first view shows the rule's pick at its defaults (0.3 N, 1 f1 + 1 f2)
+    # the pick is precomputed and feasible: the panel gives each grasp's F_A at both closing speeds
+    closing = d.execute_script("return window.explorer.data.precomputed[String(arguments[0])].closing", picked(d)[0])
+    text = d.find_element("id", "pick-closing").text
+    for grasp in g.OBJECTS:
+        a = closing[grasp]
+        fast = f"{a['fast_F_A']:.4f} N" if a["fast_F_A"] is not None else "not held"
+        slow = f"{a['slow_F_A']:.4f} N" if a["slow_F_A"] is not None else "not held"
+        verdict = "the same" if a["agree"] else f"not the same ({a['why']})"
+        assert f"closing speeds, {grasp}: fast {fast}, slow {slow}: {verdict}" in text, (grasp, a, text)
 
     # 1. click a point: the panel shows that design's f1 and FL2 as the run's Parquet has them
     target, x, y, gap = d.execute_script(_ISOLATED)

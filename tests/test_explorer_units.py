@@ -316,6 +316,23 @@ def test_the_page_holds_each_runs_population_evaluations_scenes_and_build_marks(
         assert item["render"] == {} and sorted(item["mjcf"]) == ["box", "cylinder"], item
         assert all(isinstance(x, str) and x.lstrip().startswith("<mujoco") for x in item["mjcf"].values()), i
 
+    # each feasible precomputed design at the other closing speed: the run's stored F_A (a fast run's)
+    # against the F_A of a slow evaluate here, the same where both hold within 2 %; none for the others
+    slow_num = g.default_config(closing="slow")
+    for i in want_pre:
+        item = data["precomputed"][str(i)]
+        if not pool.feasible[i]:
+            assert "closing" not in item, i
+            continue
+        pop, row = pool.runs[int(pool.run_of[i])].final_population(), int(pool.row_of[i])
+        slow = g.evaluate(pool.design(i), numerics=slow_num, task=pool.task).grasps
+        for o in ("box", "cylinder"):
+            a, stored = item["closing"][o], float(pop[f"{o}_F_A"][row])
+            want_slow = slow[o].F_A if slow[o].feasible else None
+            assert a["closing"] == "fast" and a["fast_F_A"] == stored and a["slow_F_A"] == want_slow, (i, o, a)
+            same = want_slow is not None and abs(want_slow - stored) <= 0.02 * stored
+            assert a["agree"] is same and (a["why"] == "") is same, (i, o, a)
+
     # a feasible design's mark is what fabricate's check finds at its simulated grasps; infeasible
     # designs (the pool has some before feasible ones) get none
     feasible = [i for i in range(len(pool.F)) if pool.feasible[i]]

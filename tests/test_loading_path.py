@@ -246,6 +246,10 @@ def test_the_refinement_halves_while_two_closes_disagree(monkeypatch):
     answer, why = refine(sim, found)
     assert gripperopt.grasp_checks._g.CLOSING_HALVINGS == 2 and asked == [dq / 2, dq / 4]
     assert answer is found and "not converged in its step" in why and f"at {dq / 2:g} rad a step" in why, why
+    planted({dq / 2: "object ejected: the fingers push it out of the hand"})
+    answer, why = refine(sim, found)
+    assert answer is found and why.startswith("more than one outcome of the slow close"), why
+    assert asked == [dq / 2], f"a finer close that fails ends the refinement: asked {asked}"
     planted({dq / 2: F0 * 1.10, dq / 4: "object ejected: the fingers push it out of the hand"})
     answer, why = refine(sim, found)
     assert answer is found and why.startswith("more than one outcome of the slow close"), why

@@ -6,7 +6,8 @@ The page holds plotly.js (inlined, so it works offline from ``file://``), the la
 every run (parameters, objectives, constraints' outcome, per grasp F_A, σ and the contact
 forces), each design's schematic as geometry (drawn in the browser, so two can be overlaid) and,
 for a capped set of designs (the runs' Pareto sets and the rule's picks), the renderings of its
-grasps and its MJCF scenes.
+grasps, its MJCF scenes and, for the feasible ones, its grasps closed at the other closing speed
+(:func:`closing_speeds`: do they depend on how fast the hand closes; issue 33).
 
 The selection rule is the project's one (``opt/selection.py``: :func:`best_row`, ``STD_LIMIT_N``)
 with a σ limit and weights of the F_A objectives as parameters. :func:`pick` calls it; the page
@@ -363,6 +364,22 @@ def buildability(pool: Pool, designs: dict[int, Design]) -> dict[str, list]:
     return out
 
 
+def closing_speeds(pool: Pool, i: int, design: Design) -> dict[str, dict[str, Any]]:
+    """The pool's design ``i`` (``design``) closed again at the other closing speed than its run's,
+    against the run's stored answers (evaluate.closing_check: grasp -> agree, fast_F_A, slow_F_A, why,
+    closing); ``{}`` for a run with contact friction."""
+    from ..sim.evaluate import closing_check
+    from ..sim.numerics import run_numerics
+
+    run = pool.runs[int(pool.run_of[i])]
+    pop, row = run.final_population(), int(pool.row_of[i])
+    held = {
+        g: {"F_A": float(pop[f"{g}_F_A"][row]), "feasible": bool(pop[f"{g}_feasible"][row])} for g in pool.task.names
+    }
+    found = closing_check(design, held, numerics=run_numerics(run.config.get("physics")), task=pool.task)
+    return {g: {k: (_num(v) if isinstance(v, float) else v) for k, v in a.items()} for g, a in found.items()}
+
+
 @dataclasses.dataclass(frozen=True)
 class ExplorerResult:
     path: Path
@@ -426,6 +443,8 @@ def build_explorer(
         d = designs[i]
         run = runs[int(pool.run_of[i])]
         item: dict[str, Any] = {"mjcf": {g: _mjcf_text(d, task, g) for g in task.names}, "render": {}}
+        if pool.feasible[i]:
+            item["closing"] = closing_speeds(pool, i, d)
         if render:
             from .render import render_grasp
 
@@ -814,6 +833,11 @@ function renderPanel(i) {
   });
   h += "</table><div class='small'>" + GR.map(g => `contact set, ${esc(g)}: <span id="pick-${g}-contacts">{${contactSet(i, g).join(", ")}}</span>`
     + ` (constrained: ${D.task.contact_keys[g].join(", ")} >= ${D.task.force_min[g]} N)`).join("<br>") + "</div>";
+  h += "<div class='small' id='pick-closing'>" + (pre && pre.closing ? GR.filter(g => pre.closing[g]).map(g => {
+      const a = pre.closing[g], fa = v => v === null ? "not held" : fmt(v) + " N";
+      return `closing speeds, ${esc(g)}: fast ${fa(a.fast_F_A)}, slow ${fa(a.slow_F_A)}: `
+        + (a.agree ? `<span class="ok">the same</span>` : `<span class="bad">not the same (${esc(a.why)})</span>`);
+    }).join("<br>") : `closing speeds: checked for the feasible precomputed designs only`) + "</div>";
   h += "<h3 style='font-size:13px;margin:6px 0 2px'>Renderings of the settled grasps (" + GR.map(esc).join(", ") + ") and the schematic (to scale, rest pose)</h3>";
   h += `<div class="imgs">` + (pre && Object.keys(pre.render).length ? GR.map(g => pre.render[g] ?
     `<img alt="${esc(g)}" title="settled grasp: ${esc(g)}" src="${pre.render[g]}">` : "").join("") :
