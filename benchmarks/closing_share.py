@@ -68,6 +68,12 @@ def main(argv: list[str] | None = None) -> int:
                 f"by the slow only {slow_only}; mean F_A of the held grasps fast {np.mean(fa):.2f} N "
                 f"({len(fa)}), slow {np.mean(sa):.2f} N ({len(sa)})"
             )
+        feasible = np.asarray(pop["feasible"], dtype=bool)[: len(rows)]
+        every = [all(r[g.name]["agree"] for g in info.task.grasps) for r in rows]
+        print(
+            f"  members whose every grasp agrees: {sum(every)} of {len(rows)}; of the run's feasible members "
+            f"{sum(e for e, f in zip(every, feasible) if f)} of {int(feasible.sum())}"
+        )
     return 0
 
 
