@@ -72,3 +72,20 @@ def test_a_run_file_sets_it_and_bad_values_are_one_line():
         make_config(mode="fixed", pop_size=8, n_gen=1, physics={"closing_agree": True, "contact_friction": 0.5})
     assert "closing_agree = true needs frictionless contacts (contact_friction = 0, not 0.5)" in str(e.value)
     assert "\n" not in str(e.value)
+
+
+def test_closing_check_closes_at_the_other_speed_and_not_with_contact_friction():
+    """evaluate.closing_check for a slow run: its stored answers against a fast evaluate made here
+    apart (paper-fixed-best: the same at both speeds); with contact friction there is one close: {}."""
+    d = gripperopt.preset("paper-fixed-best")
+    slow_num = gripperopt.default_config(closing="slow")
+    slow = gripperopt.evaluate(d, numerics=slow_num).grasps
+    fast = gripperopt.evaluate(d).grasps
+    held = {o: {"F_A": g.F_A, "feasible": g.feasible} for o, g in slow.items()}
+    got = gripperopt.closing_check(d, held, numerics=slow_num)
+    assert sorted(got) == ["box", "cylinder"]
+    for o, a in got.items():
+        assert a["closing"] == "slow" and a["slow_F_A"] == slow[o].F_A and a["fast_F_A"] == fast[o].F_A, (o, a)
+        rel = abs(slow[o].F_A - fast[o].F_A) / fast[o].F_A
+        assert a["agree"] is (rel <= 0.02) and a["rel"] == pytest.approx(rel), (o, a, rel)
+    assert gripperopt.closing_check(d, held, numerics=gripperopt.default_config(contact_friction=0.5)) == {}
