@@ -203,9 +203,8 @@ class _Simulated:
     robust: dict  # -> the best member's RobustnessResult (robustness_samples > 0)
     renders: dict  # -> the best member's renderings, enveloping grasps first (render)
     buildable: dict = dataclasses.field(default_factory=dict)  # -> why the best member cannot be built ([]: it can)
-    closing: dict = dataclasses.field(
-        default_factory=dict
-    )  # -> the best member at the other closing speed (evaluate.closing_check)
+    # -> the best member's grasps at the other closing speed (evaluate.closing_check)
+    closing: dict = dataclasses.field(default_factory=dict)
 
     @property
     def robust_shares(self) -> dict:
@@ -230,20 +229,14 @@ def _simulate(runs, task, labels, *, render: bool, robustness_samples: int) -> _
         if b is None:
             continue
         stored[id(r)] = best_grasps(r.final_population(), b, task)
+        num = run_numerics(r.config.get("physics"))
         st = r.task.build.settings if r.task.build is not None else None  # None: the default settings
-        found = simulated_problems(b.design, task, numerics=run_numerics(r.config.get("physics")), settings=st)
+        found = simulated_problems(b.design, task, numerics=num, settings=st)
         built[id(r)] = [p.text for p in found]
-        closing[id(r)] = closing_check(
-            b.design, stored[id(r)], numerics=run_numerics(r.config.get("physics")), task=task
-        )
+        closing[id(r)] = closing_check(b.design, stored[id(r)], numerics=num, task=task)
         if robustness_samples > 0:
             robust[id(r)] = robustness(
-                b.design,
-                samples=robustness_samples,
-                seed=0,
-                perturbation=Perturbation(),
-                numerics=run_numerics(r.config.get("physics")),
-                task=task,
+                b.design, samples=robustness_samples, seed=0, perturbation=Perturbation(), numerics=num, task=task
             )
         if render:
             renders[id(r)] = [_render(r, b, g.name, task, labels) for g in task.by_type]  # enveloping first

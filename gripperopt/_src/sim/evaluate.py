@@ -96,6 +96,16 @@ def closing_agreement(fast: Mapping[str, Any], slow: Mapping[str, Any]) -> dict[
     }
 
 
+def _other_closing(closing: str) -> str:
+    return "slow" if closing == "fast" else "fast"
+
+
+def _agreement(closing: str, mine: Mapping[str, Any], theirs: Mapping[str, Any]) -> dict[str, Any]:
+    """:func:`closing_agreement` of ``mine`` (a grasp closed at ``closing``) and ``theirs`` (at the other speed)."""
+    fast, slow = (mine, theirs) if closing == "fast" else (theirs, mine)
+    return closing_agreement(fast, slow)
+
+
 def closing_check(
     design: Design, held: Mapping[str, Mapping[str, Any]], *, numerics: Numerics, task: Task | None = None
 ) -> dict[str, dict[str, Any]]:
@@ -106,14 +116,12 @@ def closing_check(
     friction there is one close (the staircase from below): ``{}``."""
     if contact_friction_on(numerics):
         return {}
-    other = "slow" if numerics.closing == "fast" else "fast"
+    other = _other_closing(numerics.closing)
     ev = evaluate(design, numerics=dataclasses.replace(numerics, closing=other, closing_agree=False), task=task)
-    out = {}
-    for name, mine in held.items():
-        theirs = grasp_to_dict(ev.grasps[name])
-        pair = {numerics.closing: mine, other: theirs}
-        out[name] = {**closing_agreement(pair["fast"], pair["slow"]), "closing": numerics.closing}
-    return out
+    return {
+        name: {**_agreement(numerics.closing, mine, grasp_to_dict(ev.grasps[name])), "closing": numerics.closing}
+        for name, mine in held.items()
+    }
 
 
 def grasp_to_dict(g: GraspResult) -> dict[str, Any]:
@@ -216,12 +224,11 @@ def _closing_checked(design: Design, obj: str | GraspObject | Grasp, result: Gra
     check's kind, NOT_UNIQUE, so that a run treats it as one). Its steps and forwards are added."""
     if not num.closing_agree or not result.feasible:
         return result
-    other_closing = "slow" if num.closing == "fast" else "fast"
+    other_closing = _other_closing(num.closing)
     other = grasp(
         design, obj, numerics=dataclasses.replace(num, closing=other_closing, closing_agree=False), defer_unique=True
     )
-    pair = {num.closing: grasp_to_dict(result), other_closing: grasp_to_dict(other)}
-    agree = closing_agreement(pair["fast"], pair["slow"])
+    agree = _agreement(num.closing, grasp_to_dict(result), grasp_to_dict(other))
     counted = dataclasses.replace(result, steps=result.steps + other.steps, forwards=result.forwards + other.forwards)
     if agree["agree"]:
         return counted

@@ -143,10 +143,9 @@ def creep(sim: "GraspSimulator", found: "_State") -> str:
     )
 
 
-def closing_converged(sim: "GraspSimulator", found: "_State", *, dq: float | None = None) -> str:
-    """The slow close again at half the step control ``dq`` (the run's ``closing_dq`` unless given);
-    '' where it gives the same answer."""
-    return _at_half_step(sim, found, sim.num.closing_dq if dq is None else dq)[0]
+def closing_converged(sim: "GraspSimulator", found: "_State") -> str:
+    """The slow close again at half the step control; '' where it gives the same answer."""
+    return _at_half_step(sim, found, sim.num.closing_dq)[0]
 
 
 def closing_refined(sim: "GraspSimulator", found: "_State") -> "tuple[_State, str]":
