@@ -5,7 +5,9 @@ with the slow one (the run's physics and task otherwise; the uniqueness / conver
 close included), and counted as in ``gripperopt evaluate --closing both``
 (``sim.evaluate.closing_agreement``: F_A more than 2 % apart, or one holds and the other does not).
 Prints per run and grasp the members that agree, the ones that disagree and how, and the mean F_A
-of the held grasps under each close; ``--workers`` processes (default 2); ``--only N`` members.
+of the held grasps under each close; ``--workers`` processes (default 2); ``--only N`` members;
+``--weight W`` gives the object a weight of W N in both closes (``object_weight``, docs/model.md,
+"The object's weight"; the run's own physics otherwise).
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("runs", nargs="+")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--only", type=int, default=None)
+    ap.add_argument("--weight", type=float, default=None, help="the object's weight (N) in both closes")
     a = ap.parse_args(argv)
     for run in a.runs:
         info = store.open_run(run)
@@ -51,10 +54,13 @@ def main(argv: list[str] | None = None) -> int:
         n = len(pop[names[0]])
         members = [{"mode": info.mode, **{k: float(pop[k][i]) for k in names}} for i in range(n)][: a.only]
         physics = dict(info.config.get("physics") or {})
+        if a.weight is not None:
+            physics["object_weight"] = a.weight
         t0 = time.perf_counter()
         with ProcessPoolExecutor(a.workers) as ex:
             rows = list(ex.map(_member, [(m, physics, run) for m in members], chunksize=4))
-        print(f"{run}: {len(rows)} members of the last population, {time.perf_counter() - t0:.0f} s")
+        weight = f", object weight {a.weight:g} N" if a.weight is not None else ""
+        print(f"{run}: {len(rows)} members of the last population{weight}, {time.perf_counter() - t0:.0f} s")
         for g in info.task.grasps:
             got = [r[g.name] for r in rows]
             agree = sum(x["agree"] for x in got)

@@ -477,6 +477,7 @@ def test_physics_settings_are_recorded_run_settings(reference, tmp_path):
         "contact_friction": 0.0,
         "object_start": "palm",
         "closing": "fast",
+        "object_weight": 0.0,
         "closing_agree": False,
     }
     run = tmp_path / "euclid"
@@ -487,6 +488,7 @@ def test_physics_settings_are_recorded_run_settings(reference, tmp_path):
         "contact_friction": 0.0,
         "object_start": "palm",
         "closing": "fast",
+        "object_weight": 0.0,
         "closing_agree": False,
     }
     run_optimization(
@@ -505,6 +507,7 @@ def test_physics_settings_are_recorded_run_settings(reference, tmp_path):
         "| physics: spring_torque_max | 0.5 N·m |",
         "| physics: tendon_friction | mu = 0.05 (capstan law) |",
         "| physics: closing_agree | no |",
+        "| physics: object_weight | none (gravity off) |",
     ):
         assert line in md, f"the report should show the run's physics: {line}"
     rows = store.read_evaluations(run).to_pylist()
@@ -524,6 +527,14 @@ def test_physics_settings_are_recorded_run_settings(reference, tmp_path):
         ({"contact_friction": -0.1}, "contact_friction = -0.1 is not allowed; it must be a number in [0, 2]"),
         ({"contact_friction": "high"}, "contact_friction = 'high' is not allowed; it must be a number in [0, 2]"),
         ({"object_start": "air"}, "object_start = 'air' is not known; allowed: palm, pinch"),
+        (
+            {"object_weight": -0.1},
+            "object_weight = -0.1 is not allowed; it must be a weight in [0, 1] N (0: gravity off)",
+        ),
+        (
+            {"object_weight": 2.0},
+            "object_weight = 2.0 is not allowed; it must be a weight in [0, 1] N (0: gravity off)",
+        ),
         ({"spring_torque_max": 0}, "spring_torque_max = 0 is not allowed"),
         ({"spring": 1}, "physics.spring is not a known setting"),
     ):

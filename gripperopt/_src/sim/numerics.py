@@ -76,6 +76,10 @@ class Numerics:
     # grasp held by this close is closed again at the other speed, and is infeasible where the other
     # does not hold it or its F_A differs by more than 2 % (a check, put off with the uniqueness check).
     closing_agree: bool = False
+    # N on the object along -z in both closes (its weight, the object alone: the hand stays weightless).
+    # 0 (the default): gravity off, as model-conventions.md decides; the slow close then holds the
+    # object down by loading_path.HOLD_DOWN instead (docs/model.md, "The object's weight").
+    object_weight: float = 0.0
     force_target: float = 2.0  # N, F_C
     force_tol: float = 2e-3  # N, eps: ||F| - F_C| < force_tol (0.1 % of F_C)
     tension_start: float = 8.0  # N, first tension tried
@@ -86,6 +90,11 @@ class Numerics:
     def __post_init__(self) -> None:
         if self.closing not in CLOSINGS:
             raise ValueError(f"closing = {self.closing!r} is not known; allowed: {', '.join(CLOSINGS)}")
+        if not 0.0 <= self.object_weight <= OBJECT_WEIGHT_MAX:  # also NaN
+            raise ValueError(
+                f"object_weight = {self.object_weight!r} is not allowed; it must be a weight in "
+                f"[0, {OBJECT_WEIGHT_MAX:g}] N (0: gravity off)"
+            )
         if self.closing_agree and self.contact_friction > 0.0:
             raise ValueError(
                 f"closing_agree = true needs frictionless contacts (contact_friction = 0, not "
@@ -97,6 +106,9 @@ FORCE_NORMS = ("total", "euclidean")
 CLOSINGS = ("fast", "slow")
 # Where a pinch grasp's object starts (scenes.py places it): on the palm or between the pads.
 OBJECT_STARTS = ("palm", "pinch")
+# N: the heaviest object weight a run may choose; |F| = F_C = 2 N must carry it (F0 + the phalanges'
+# vertical components), and the paper's 20 g objects weigh 0.196 N.
+OBJECT_WEIGHT_MAX = 1.0
 CONTACT_FRICTION_MAX = 2.0  # Coulomb mu of the object's contacts; rubber on rubber is ~1-2
 
 
@@ -174,6 +186,12 @@ PHYSICS_OPTIONS: tuple[PhysicsOption, ...] = (
                 "slow": "slow (the quasi-static loading path from the open hand)",
             }
         ),
+    ),
+    PhysicsOption(
+        "object_weight",
+        high=OBJECT_WEIGHT_MAX,
+        rule=f"a weight in [0, {OBJECT_WEIGHT_MAX:g}] N (0: gravity off)",
+        words=lambda v: "none (gravity off)" if v == 0 else f"{v:g} N on the object along -z",
     ),
     PhysicsOption(
         "closing_agree",

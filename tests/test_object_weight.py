@@ -1,0 +1,45 @@
+"""The object's weight (numerics.object_weight, docs/model.md "The object's weight"): off by
+default (model-conventions.md: gravity off), a [physics] setting a run may choose, carried by
+the contacts in both closes."""
+
+import math
+
+import pytest
+
+import gripperopt
+
+# N: the force search's tolerance on |F| (numerics.force_tol is 2 mN); the palm's share of a
+# weight is read at the reported state, so it is known to about that.
+BALANCE_TOL = 2e-3
+WEIGHT = 0.1  # N, about half the paper's 20 g objects
+
+
+def test_no_weight_is_the_default():
+    assert gripperopt.default_config().object_weight == 0.0
+    assert gripperopt.run_numerics(None).object_weight == 0.0
+
+
+@pytest.mark.parametrize("closing", ["fast", "slow"])
+def test_the_palm_carries_a_boxs_weight_in_a_pinch(closing):
+    """paper-variable-best pinches the box between the second phalanges, whose faces are vertical:
+    their normal forces are horizontal, so the palm carries the whole weight (F0 = W), known apart
+    from the simulator by the box's vertical balance; without a weight F0 = 0."""
+    d = gripperopt.preset("paper-variable-best")
+    for weight in (0.0, WEIGHT):
+        num = gripperopt.default_config(closing=closing, object_weight=weight)
+        g = gripperopt.evaluate(d, numerics=num).grasps["box"]
+        assert g.feasible, g.reason
+        F0 = g.force_vector[0]
+        assert math.isclose(F0, weight, abs_tol=BALANCE_TOL), (
+            f"{closing} close, weight {weight:g} N: expected F0 = {weight:g} ± {BALANCE_TOL:g} N, got {F0:.4g} N"
+        )
+        assert abs(sum(g.force_vector) - 2.0) < num.force_tol, f"|F| = {sum(g.force_vector):.4f} N, expected 2 N"
+
+
+@pytest.mark.parametrize("bad", [-0.1, 2.0, math.nan])
+def test_a_weight_out_of_range_is_refused_in_one_line(bad):
+    with pytest.raises(ValueError) as e:
+        gripperopt.default_config(object_weight=bad)
+    msg = str(e.value)
+    assert "\n" not in msg and msg.startswith(f"object_weight = {bad!r} is not allowed"), msg
+    assert "[0, 1] N" in msg, msg
