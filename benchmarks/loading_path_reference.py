@@ -13,7 +13,8 @@ mode (seeded). Writes one JSON row per grasp (``--out``) and prints the counts.
 
 ``--against FILE`` (the rows an earlier run wrote with ``--out``) reruns only the slow close, with
 its convergence check, on those grasps and compares with their staircases: a change to the slow
-close measured in minutes, not the staircase's hour.
+close measured in minutes, not the staircase's hour. ``--weight W`` gives the object a weight of
+W N (``object_weight``) in the staircase and both closes (with ``--against``: in the slow close).
 """
 
 from __future__ import annotations
@@ -85,10 +86,10 @@ def designs(n_random: int) -> list[tuple[str, gripperopt.Design]]:
     return out
 
 
-def _row(args: tuple[str, dict, str, tuple[float, ...]]) -> dict:
-    key, ddict, obj, ratios = args
+def _row(args: tuple[str, dict, str, tuple[float, ...], float]) -> dict:
+    key, ddict, obj, ratios, weight = args
     d = gripperopt.design_from_dict(ddict)
-    base = gripperopt.default_config(closing="slow")
+    base = gripperopt.default_config(closing="slow", object_weight=weight)
     row: dict = {"key": key, "object": obj}
     t = time.perf_counter()
     for r in ratios:
@@ -96,7 +97,7 @@ def _row(args: tuple[str, dict, str, tuple[float, ...]]) -> dict:
     row["stair_s"] = time.perf_counter() - t
     for closing in ("slow", "fast"):
         t = time.perf_counter()
-        g = gripperopt.grasp(d, obj, numerics=gripperopt.default_config(closing=closing))
+        g = gripperopt.grasp(d, obj, numerics=gripperopt.default_config(closing=closing, object_weight=weight))
         row[closing] = {
             "F_A": g.F_A if g.feasible else math.nan,
             "reason": g.reason,
@@ -107,10 +108,11 @@ def _row(args: tuple[str, dict, str, tuple[float, ...]]) -> dict:
     return row
 
 
-def _slow_row(args: tuple[str, dict, str]) -> dict:
-    key, ddict, obj = args
+def _slow_row(args: tuple[str, dict, str, float]) -> dict:
+    key, ddict, obj, weight = args
     t = time.perf_counter()
-    g = gripperopt.grasp(gripperopt.design_from_dict(ddict), obj, numerics=gripperopt.default_config(closing="slow"))
+    num = gripperopt.default_config(closing="slow", object_weight=weight)
+    g = gripperopt.grasp(gripperopt.design_from_dict(ddict), obj, numerics=num)
     return {
         "key": key,
         "object": obj,
@@ -122,12 +124,12 @@ def _slow_row(args: tuple[str, dict, str]) -> dict:
     }
 
 
-def against(path: str, fine: str, coarse: str, workers: int) -> int:
+def against(path: str, fine: str, coarse: str, workers: int, weight: float = 0.0) -> int:
     """The slow close rerun on the grasps of an earlier ``--out``, against their staircases."""
     with open(path) as f:
         old = {(r["key"], r["object"]): r for r in json.load(f)}
     ds = dict(designs(100))
-    jobs = [(k, ds[k].to_dict(), obj) for k, obj in old]
+    jobs = [(k, ds[k].to_dict(), obj, weight) for k, obj in old]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(workers) as ex:
         rows = list(ex.map(_slow_row, jobs, chunksize=2))
@@ -170,14 +172,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=None)
     ap.add_argument("--keys", nargs="*", default=None, help="only these designs (their keys in --out)")
     ap.add_argument("--against", default=None, help="an earlier --out: rerun only the slow close against it")
+    ap.add_argument(
+        "--weight", type=float, default=0.0, help="the object's weight (N; object_weight), staircase and closes"
+    )
     a = ap.parse_args(argv)
     ratios = tuple(a.ratios)
     if a.against:
-        return against(a.against, *(f"stair_{r:g}" for r in ratios[::-1]), a.workers)
+        return against(a.against, *(f"stair_{r:g}" for r in ratios[::-1]), a.workers, a.weight)
     ds = designs(a.random)[: a.only]
     if a.keys:
         ds = [(k, d) for k, d in ds if k in set(a.keys)]
-    jobs = [(k, d.to_dict(), obj, ratios) for k, d in ds for obj in ("box", "cylinder")]
+    jobs = [(k, d.to_dict(), obj, ratios, a.weight) for k, d in ds for obj in ("box", "cylinder")]
     rows = []
     t0 = time.perf_counter()
     with ProcessPoolExecutor(a.workers) as ex:

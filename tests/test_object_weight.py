@@ -43,3 +43,28 @@ def test_a_weight_out_of_range_is_refused_in_one_line(bad):
     msg = str(e.value)
     assert "\n" not in msg and msg.startswith(f"object_weight = {bad!r} is not allowed"), msg
     assert "[0, 1] N" in msg, msg
+
+
+def test_the_exported_mjcf_carries_the_weight_on_the_object_alone(tmp_path):
+    """export-mjcf writes the weight as the model's gravity with every other body compensated, so
+    the viewer simulates what the run did: the object's gravity force is W, the hand's none."""
+    import mujoco
+    import numpy as np
+
+    d = gripperopt.preset("paper-fixed-best")
+    path = gripperopt.export_mjcf(
+        d, "box", tmp_path / "box.xml", numerics=gripperopt.default_config(object_weight=WEIGHT)
+    )
+    m = mujoco.MjModel.from_xml_path(str(path))
+    data = mujoco.MjData(m)
+    mujoco.mj_forward(m, data)
+    obj = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "object_z")
+    dof = m.jnt_dofadr[obj]
+    weight = float(data.qfrc_bias[dof] - data.qfrc_passive[dof])
+    assert math.isclose(weight, WEIGHT, rel_tol=1e-9), f"expected the object's weight {WEIGHT} N, got {weight:.6g} N"
+    hand = np.delete(data.qfrc_bias - data.qfrc_passive, dof)
+    assert np.max(np.abs(hand)) < 1e-12, (
+        f"the hand must stay weightless: gravity torques up to {np.max(np.abs(hand)):.3g} N·m"
+    )
+    plain = mujoco.MjModel.from_xml_path(str(gripperopt.export_mjcf(d, "box", tmp_path / "plain.xml")))
+    assert not np.any(plain.opt.gravity), f"no weight: gravity off, got {plain.opt.gravity}"

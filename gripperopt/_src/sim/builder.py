@@ -254,6 +254,15 @@ def add_tendon_segments(spec: mujoco.MjSpec, side_name: str, num: Numerics) -> N
         )
 
 
+def add_weight(spec: mujoco.MjSpec, obj: GraspObject, weight: float) -> None:
+    """The object's weight (N) as gravity on it alone: g = weight / its mass along -z, and every
+    other body compensated (gravcomp 1, the hand stays weightless), so that exported MJCF carries it."""
+    spec.option.gravity = [0, 0, -weight / obj.mass]
+    for body in spec.bodies:
+        if body.name != "object":
+            body.gravcomp = 1.0
+
+
 def add_object(spec: mujoco.MjSpec, obj: GraspObject, z0: float, num: Numerics, defaults) -> None:
     body = spec.worldbody.add_body(name="object", pos=[0, 0, z0])
     body.add_joint(
@@ -374,6 +383,8 @@ def build_spec(design: Design, obj: GraspObject | str | None, *, numerics: Numer
         add_symmetry(spec, num)
     if obj is not None:
         add_object(spec, obj, start_height(obj, layout, num.object_start), num, defaults)
+        if num.object_weight > 0.0:
+            add_weight(spec, obj, num.object_weight)
     spec.worldbody.add_light(name="key", pos=[0, -0.4, 0.4], dir=[0, 1, -1])
     spec.worldbody.add_camera(name="front", pos=[0, -0.45, 0.06], xyaxes=[1, 0, 0, 0, 0, 1])
     return spec

@@ -206,8 +206,9 @@ class GraspSimulator:
         self._friction = self.num.tendon_friction > 0.0
         self._contact_friction = contact_friction_on(self.num)
         self._slow = slow_closing(self.num)
-        # N along -z on the object: its weight where the numerics give one, else the slow close's hold-down
-        self._hold_down = self.num.object_weight or (loading_path.HOLD_DOWN if self._slow else 0.0)
+        # N along -z on the object in the slow close, where it has no weight (numerics.object_weight,
+        # which the model carries as gravity on the object alone: builder.add_weight)
+        self._hold_down = loading_path.HOLD_DOWN if self._slow and not self.num.object_weight else 0.0
         if self._contact_friction and m.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:
             # measure() reads each contact's normal force as its first constraint row: right for
             # elliptic cones (and condim 1), a quarter of it for a pyramid's edge here (docs/model.md)
@@ -292,7 +293,7 @@ class GraspSimulator:
         """Applies the actuator tension F_A; with tendon friction, each segment's tension from the
         path at the current positions (computed here if the caller has not)."""
         self._F_A = F_A
-        if self._hold_down:  # the object's weight, or the slow close's hold-down (numerics.object_weight)
+        if self._hold_down:
             self.d.qfrc_applied[self._object_dof] = -self._hold_down
         if self._friction:
             mujoco.mj_fwdPosition(self.m, self.d)
