@@ -110,3 +110,4 @@ nav:
       - notebook/2026-12-23-buildable-designs.md
       - notebook/2026-12-23-closing-speed-constraint.md
       - notebook/2026-12-24-closing-speed-of-the-answers.md
+      - notebook/2026-12-24-the-objects-weight.md
