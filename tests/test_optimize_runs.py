@@ -529,11 +529,11 @@ def test_physics_settings_are_recorded_run_settings(reference, tmp_path):
         ({"object_start": "air"}, "object_start = 'air' is not known; allowed: palm, pinch"),
         (
             {"object_weight": -0.1},
-            "object_weight = -0.1 is not allowed; it must be a weight in [0, 1] N (0: gravity off)",
+            "object_weight = -0.1 is not allowed; it must be a weight in [0, 1] N",
         ),
         (
             {"object_weight": 2.0},
-            "object_weight = 2.0 is not allowed; it must be a weight in [0, 1] N (0: gravity off)",
+            "object_weight = 2.0 is not allowed; it must be a weight in [0, 1] N",
         ),
         ({"spring_torque_max": 0}, "spring_torque_max = 0 is not allowed"),
         ({"spring": 1}, "physics.spring is not a known setting"),
