@@ -12,6 +12,7 @@ import gripperopt
 # weight is read at the reported state, so it is known to about that.
 BALANCE_TOL = 2e-3
 WEIGHT = 0.1  # N, about half the paper's 20 g objects
+HOLD_DOWN = 1e-4  # N: docs/model.md's hold-down of the weightless slow close (loading_path.HOLD_DOWN)
 
 
 def test_no_weight_is_the_default():
@@ -68,3 +69,25 @@ def test_the_exported_mjcf_carries_the_weight_on_the_object_alone(tmp_path):
     )
     plain = mujoco.MjModel.from_xml_path(str(gripperopt.export_mjcf(d, "box", tmp_path / "plain.xml")))
     assert not np.any(plain.opt.gravity), f"no weight: gravity off, got {plain.opt.gravity}"
+
+
+def test_a_weight_as_small_as_the_hold_down_is_the_weightless_slow_close():
+    """Without a weight the slow close holds the object down by 0.1 mN (docs/model.md); a weight of
+    that size, carried by the model's gravity instead, must give the same close: shipped feasible
+    designs 2 (its cylinder rides on the fingertips before the palm takes it) and 3 (its cylinder
+    is never held), F_A within 0.5 % or the same failure."""
+    designs = gripperopt.feasible_designs()[2:4]
+    for i, d in enumerate(designs, start=2):
+        plain, heavy = (
+            gripperopt.evaluate(d, numerics=gripperopt.default_config(closing="slow", object_weight=w)).grasps
+            for w in (0.0, HOLD_DOWN)
+        )
+        for name, g in plain.items():
+            h = heavy[name]
+            assert g.feasible == h.feasible, f"shipped {i} {name}: {g.reason!r} without a weight, {h.reason!r} with it"
+            if g.feasible:
+                assert math.isclose(g.F_A, h.F_A, rel_tol=5e-3), (
+                    f"shipped {i} {name}: expected F_A = {g.F_A:.4g} N ± 0.5 %, got {h.F_A:.4g} N"
+                )
+            else:
+                assert g.reason.split(":")[0] == h.reason.split(":")[0], (g.reason, h.reason)

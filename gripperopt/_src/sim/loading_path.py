@@ -55,7 +55,8 @@ DROP_REACH = 0.05  # m: no part of the hand within this below the object: it is 
 # force within this is at rest. 1e-5 N·m over a 20 mm phalanx is 5e-4 N, a quarter of force_tol;
 # 1e-5 N on the object is a tenth of its hold-down.
 KINK_TOL = 1e-5
-# N: an object whose contact forces sum to at most this bears nothing but HOLD_DOWN (``_light``);
+# N: an object whose contact forces sum to at most this bears nothing but HOLD_DOWN (``_light``;
+# or a weight of at most HOLD_DOWN: a heavier object left unbalanced is not at rest);
 # LIGHT_LIFT (m) takes it out of the fingers' reach for their own static solve.
 LIGHT = 10 * HOLD_DOWN
 LIGHT_LIFT = 0.5
@@ -167,7 +168,7 @@ def _solved(sim: "GraspSimulator", F: float) -> "_State | None":
     r_hand, r_obj = _net_forces(sim)
     if r_hand <= KINK_TOL and r_obj <= KINK_TOL:
         return sim.measure(F)
-    if float(np.sum(sim.measure(F).forces)) <= LIGHT:
+    if sim.num.object_weight <= HOLD_DOWN and float(np.sum(sim.measure(F).forces)) <= LIGHT:
         return _light(sim, F)
     return None
 
@@ -192,10 +193,12 @@ def _light(sim: "GraspSimulator", F: float) -> "_State | None":
     zq = int(sim.gm.object_qadr)
     z = float(d.qpos[zq])
     d.qpos[zq] = z + LIGHT_LIFT
-    d.qfrc_applied[sim._object_dof] = 0.0
+    # out of reach and weightless: the hold-down off, or the model's weight (object_weight) cancelled
+    d.qfrc_applied[sim._object_dof] = sim.num.object_weight
     try:
         ok = sim.static_solve()
     finally:
+        d.qfrc_applied[sim._object_dof] = 0.0
         sim._set_tension(F)
     if not ok:
         return None
