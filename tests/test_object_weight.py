@@ -91,3 +91,35 @@ def test_a_weight_as_small_as_the_hold_down_is_the_weightless_slow_close():
                 )
             else:
                 assert g.reason.split(":")[0] == h.reason.split(":")[0], (g.reason, h.reason)
+
+
+def test_a_study_takes_its_physics_from_the_command_line(tmp_path):
+    """study --physics KEY=VALUE: recorded in each run's config.toml and named in the report; a bad
+    key, value or form is one line naming --physics (exit 2), and a resume that asks for another
+    weight is refused."""
+    import subprocess
+    import sys
+    import tomllib
+
+    cli = [sys.executable, "-m", "gripperopt", "study", "--out", str(tmp_path / "s"), "--pop", "4", "--gens", "1"]
+    r = subprocess.run(
+        cli + ["--physics", "object_weight=0.196", "--no-render", "--quiet"], capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stderr
+    for mode in ("fixed", "variable"):
+        physics = tomllib.loads((tmp_path / "s" / mode / "config.toml").read_text())["physics"]
+        assert physics["object_weight"] == 0.196 and physics["closing"] == "fast", physics
+    assert (
+        "| physics: object_weight | 0.196 N on the object along -z |"
+        in (tmp_path / "s" / "report" / "report.md").read_text()
+    )
+    for args, msg in (
+        (["object_weight=5"], "--physics (object_weight) = 5 is not allowed; it must be a weight in [0, 1] N"),
+        (["weight=5"], "--physics: physics.weight is not a known setting; allowed: force_norm,"),
+        (["weight"], "--physics 'weight' is not KEY=VALUE"),
+    ):
+        bad = [sys.executable, "-m", "gripperopt", "study", "--out", str(tmp_path / "b"), "--physics", *args]
+        r = subprocess.run(bad, capture_output=True, text=True)
+        assert r.returncode == 2 and msg in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    r = subprocess.run(cli + ["--physics", "object_weight=0.1", "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 2 and "differs from the run" in r.stderr, r.stderr

@@ -8,7 +8,7 @@ import contextlib
 import os
 import sys
 from pathlib import Path
-from typing import Iterator, Mapping, Optional
+from typing import Any, Iterator, Mapping, Optional
 
 from ..errors import GripperoptError
 from ..opt.algorithm_settings import PRESETS, preset_help
@@ -328,6 +328,50 @@ def robust_samples_option():
 def robustness_table(file_table, samples: Optional[int]):
     """The [robustness] table of a run: the run file's, with --robust-samples winning."""
     return _flag_wins(file_table, "samples", samples)
+
+
+def physics_option():
+    """--physics KEY=VALUE (optimize and study, repeatable): one [physics] setting (numerics.RUN_SETTINGS)."""
+    import typer
+
+    from ..sim.numerics import RUN_SETTINGS
+
+    return typer.Option(
+        None,
+        "--physics",
+        metavar="KEY=VALUE",
+        help="a [physics] setting, repeatable, as in a run file (e.g. object_weight=0.196, closing=slow); "
+        f'keys: {", ".join(RUN_SETTINGS)} (docs/model.md, "Physics options"); default: the model\'s',
+    )
+
+
+def physics_table(file_table: Optional[Mapping[str, Any]], values: Optional[list[str]]) -> Optional[dict[str, Any]]:
+    """A run file's [physics] table with each --physics KEY=VALUE over it; a VALUE reads as TOML (a
+    number, true / false, inf), else as a string. Each setting is checked by make_config."""
+    import math
+    import tomllib
+
+    if not values:
+        return None if file_table is None else dict(file_table)
+    out = dict(file_table or {})
+    for text in values:
+        key, sep, raw = text.partition("=")
+        key, raw = key.strip(), raw.strip()
+        if not sep or not key or not raw:
+            raise UserError(f"--physics '{text}' is not KEY=VALUE (e.g. object_weight=0.196)")
+        if raw in ("inf", "+inf"):
+            out[key] = math.inf
+            continue
+        try:
+            out[key] = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key] = raw
+    return out
+
+
+def physics_flags(values: Optional[list[str]]) -> dict[str, str]:
+    """SETTING_FLAGS with every key given by --physics named as that flag."""
+    return {**SETTING_FLAGS, **{v.partition("=")[0].strip(): "--physics" for v in values or ()}}
 
 
 def buildable_option():

@@ -14,6 +14,9 @@ from .common import (
     UserError,
     algorithm_table,
     buildable_option,
+    physics_flags,
+    physics_option,
+    physics_table,
     fabrication_table,
     flags,
     gens_option,
@@ -103,6 +106,7 @@ def optimize(
     robust_samples: Optional[int] = robust_samples_option(),
     polish: Optional[int] = polish_option(),
     buildable: bool = buildable_option(),
+    physics: Optional[list[str]] = physics_option(),
     trust_pickle: bool = typer.Option(
         False,
         "--trust-pickle",
@@ -131,6 +135,7 @@ def optimize(
                 "--robust-samples": robust_samples,
                 "--polish": polish,
                 "--buildable": buildable or None,
+                "--physics": physics or None,
             },
             gens=gens,
             spec=runner_spec(workers, scheduler),
@@ -157,6 +162,7 @@ def optimize(
         robust_samples=robust_samples,
         polish=polish,
         buildable=buildable,
+        physics=physics,
         quiet=quiet,
     )
 
@@ -196,6 +202,7 @@ def _new_runs(
     robust_samples,
     polish,
     buildable,
+    physics,
     quiet,
 ) -> None:
     """``optimize --mode MODE --out DIR ...``: the run settings checked, every run folder made, then run."""
@@ -220,7 +227,7 @@ def _new_runs(
         raise UserError("--out DIR is missing (a new or empty folder)")
     modes = MODES if mode == "both" else (mode,)
     task = resolve_task(task_file) if task_file is not None else file_cfg.get("task")
-    with flags(SETTING_FLAGS):
+    with flags(physics_flags(physics)):
         cfgs = [
             make_config(
                 mode=m,
@@ -229,7 +236,7 @@ def _new_runs(
                 n_gen=gens if gens is not None else file_cfg.get("n_gen"),
                 seed=seed if seed is not None else file_cfg.get("seed"),
                 algorithm=algorithm_table(file_cfg.get("algorithm"), polish),
-                physics=file_cfg.get("physics"),
+                physics=physics_table(file_cfg.get("physics"), physics),
                 task=task,
                 robustness=robustness_table(file_cfg.get("robustness"), robust_samples),
                 fabrication=fabrication_table(file_cfg.get("fabrication"), buildable),

@@ -12,10 +12,12 @@ import typer
 from ..opt.algorithm_settings import DEFAULT_PRESET
 from ..sim.design_space import MODES
 from .common import (
-    SETTING_FLAGS,
     UserError,
     algorithm_table,
     buildable_option,
+    physics_flags,
+    physics_option,
+    physics_table,
     fabrication_table,
     flags,
     gens_option,
@@ -63,6 +65,7 @@ def study(
     robust_samples: Optional[int] = robust_samples_option(),
     polish: Optional[int] = polish_option(),
     buildable: bool = buildable_option(),
+    physics: Optional[list[str]] = physics_option(),
     no_render: bool = no_render_option("the renderings in the report"),
     quiet: bool = quiet_option(),
     fabricate: bool = typer.Option(
@@ -99,7 +102,10 @@ def study(
         "--polish": polish,
         "--buildable": buildable or None,
     }
-    with flags(SETTING_FLAGS):
+    physics_given = physics_table(None, physics)
+    if physics_given is not None:
+        asked["--physics"] = physics_given
+    with flags(physics_flags(physics)):
         configs = {
             (m, s): make_config(
                 mode=m,
@@ -111,6 +117,7 @@ def study(
                 algorithm=algorithm_table(None, polish),
                 robustness=robustness_table(None, robust_samples),
                 fabrication=fabrication_table(None, buildable),
+                physics=physics_given,
             )
             for s in seed_list
             for m in MODES
@@ -228,6 +235,10 @@ def _check_same_settings(run: Path, cfg, asked: dict) -> None:
         "--robust-samples": ((old.get("robustness") or {}).get("samples", 0), cfg.robust.samples),
         "--polish": ((old.get("algorithm") or {}).get("polish_evaluations", 0), cfg.algorithm.polish_evaluations),
         "--buildable": (had.build is not None, cfg.task.build is not None),
+        "--physics": (
+            {k: v for k, v in (old.get("physics") or {}).items() if k in (asked.get("--physics") or {})},
+            {k: v for k, v in cfg.physics.items() if k in (asked.get("--physics") or {})},
+        ),
     }
     for flag, value in asked.items():
         if value is None:
