@@ -122,4 +122,5 @@ def test_a_study_takes_its_physics_from_the_command_line(tmp_path):
         r = subprocess.run(bad, capture_output=True, text=True)
         assert r.returncode == 2 and msg in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     r = subprocess.run(cli + ["--physics", "object_weight=0.1", "--quiet"], capture_output=True, text=True)
-    assert r.returncode == 2 and "differs from the run" in r.stderr, r.stderr
+    assert r.returncode == 2 and "--physics object_weight=0.1 differs from the run" in r.stderr, r.stderr
+    assert "which has object_weight=0.196;" in r.stderr, r.stderr

@@ -214,6 +214,15 @@ def fabricate_best(runs, root: Path, task=None) -> list[tuple[Path, Path | None,
     return out
 
 
+def _physics_words(physics: dict, keys) -> str:
+    """The [physics] settings named by ``keys`` as the flag gives them ("object_weight=0.196"); a
+    key that an older run's table lacks has the default it ran with (numerics.run_numerics)."""
+    from ..sim.numerics import RUN_SETTINGS, run_numerics
+
+    num = run_numerics(physics)
+    return ", ".join(f"{k}={getattr(num, k) if k in RUN_SETTINGS else physics.get(k)}" for k in keys or ())
+
+
 def _check_same_settings(run: Path, cfg, asked: dict) -> None:
     """A study folder resumes with its runs' own settings: a task or a flag given now that asks
     for other ones is refused (one line), rather than silently ignored."""
@@ -236,8 +245,8 @@ def _check_same_settings(run: Path, cfg, asked: dict) -> None:
         "--polish": ((old.get("algorithm") or {}).get("polish_evaluations", 0), cfg.algorithm.polish_evaluations),
         "--buildable": (had.build is not None, cfg.task.build is not None),
         "--physics": (
-            {k: v for k, v in (old.get("physics") or {}).items() if k in (asked.get("--physics") or {})},
-            {k: v for k, v in cfg.physics.items() if k in (asked.get("--physics") or {})},
+            _physics_words(old.get("physics") or {}, asked.get("--physics")),
+            _physics_words(cfg.physics, asked.get("--physics")),
         ),
     }
     for flag, value in asked.items():
@@ -246,7 +255,8 @@ def _check_same_settings(run: Path, cfg, asked: dict) -> None:
         was, now = have[flag]
         if was != now:
             hint = f"; to extend a run: gripperopt optimize --resume {run} --gens {now}" if flag == "--gens" else ""
+            given = f"{flag} {now}" if flag == "--physics" else f"{flag} = {value}"
             raise UserError(
-                f"{flag} = {value} differs from the run '{run}', which has {was}; allowed: its own "
+                f"{given} differs from the run '{run}', which has {was}; allowed: its own "
                 f"settings (or leave the flag out) to resume it, or a new --out folder{hint}"
             )
