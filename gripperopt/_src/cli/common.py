@@ -348,7 +348,6 @@ def physics_option():
 def physics_table(file_table: Optional[Mapping[str, Any]], values: Optional[list[str]]) -> Optional[dict[str, Any]]:
     """A run file's [physics] table with each --physics KEY=VALUE over it; a VALUE reads as TOML (a
     number, true / false, inf), else as a string. Each setting is checked by make_config."""
-    import math
     import tomllib
 
     if not values:
@@ -359,9 +358,6 @@ def physics_table(file_table: Optional[Mapping[str, Any]], values: Optional[list
         key, raw = key.strip(), raw.strip()
         if not sep or not key or not raw:
             raise UserError(f"--physics '{text}' is not KEY=VALUE (e.g. object_weight=0.196)")
-        if raw in ("inf", "+inf"):
-            out[key] = math.inf
-            continue
         try:
             out[key] = tomllib.loads(f"v = {raw}")["v"]
         except tomllib.TOMLDecodeError:

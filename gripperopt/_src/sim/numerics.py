@@ -90,11 +90,7 @@ class Numerics:
     def __post_init__(self) -> None:
         if self.closing not in CLOSINGS:
             raise ValueError(f"closing = {self.closing!r} is not known; allowed: {', '.join(CLOSINGS)}")
-        if not 0.0 <= self.object_weight <= OBJECT_WEIGHT_MAX:  # also NaN
-            raise ValueError(
-                f"object_weight = {self.object_weight!r} is not allowed; it must be a weight in "
-                f"[0, {OBJECT_WEIGHT_MAX:g}] N (0: gravity off)"
-            )
+        physics_option("object_weight").check(self.object_weight)  # the registry's rule (NaN too)
         if self.closing_agree and self.contact_friction > 0.0:
             raise ValueError(
                 f"closing_agree = true needs frictionless contacts (contact_friction = 0, not "
