@@ -13,8 +13,9 @@ version, the ratio of the medians and the median of the per-design ratios, and t
 step and ``mj_forward`` counts per grasp.
 
 ``--closing fast slow`` times this checkout once per closing speed (a worker each, all in the same
-rotation with the base, which runs its own default): the slow close beside the fast one and an
-older version in one run.
+rotation with the base, which runs its own default, or ``--base-closing``): the slow close beside
+the fast one and an older version in one run. ``--weight W`` gives the object a weight of W N
+(``object_weight``) in every worker, the base's too (a base from 806e826 on).
 """
 
 from __future__ import annotations
@@ -39,7 +40,10 @@ import json, sys, time
 import gripperopt
 sets = {"random": gripperopt.random_designs(int(sys.argv[1]), "variable", seed=0),
         "feasible": gripperopt.feasible_designs()}
-num = gripperopt.default_config(closing=sys.argv[2]) if len(sys.argv) > 2 else None
+kw = {"closing": sys.argv[2]} if len(sys.argv) > 2 and sys.argv[2] != "-" else {}
+if len(sys.argv) > 3:
+    kw["object_weight"] = float(sys.argv[3])
+num = gripperopt.default_config(**kw) if kw else None
 gripperopt.evaluate(sets["random"][0], numerics=num)
 print("ready", gripperopt.__file__, flush=True)
 for line in sys.stdin:
@@ -98,8 +102,11 @@ def export(rev: str, dest: Path) -> Path:
     return dest
 
 
-def start(src: Path, designs: int, pin: bool, closing: str | None = None) -> subprocess.Popen:
-    cmd = [sys.executable, "-P", "-c", WORKER, str(designs), *([closing] if closing else [])]  # -P: not the cwd first
+def start(
+    src: Path, designs: int, pin: bool, closing: str | None = None, weight: float | None = None
+) -> subprocess.Popen:
+    extra = [closing or "-", repr(weight)] if weight is not None else ([closing] if closing else [])
+    cmd = [sys.executable, "-P", "-c", WORKER, str(designs), *extra]  # -P: not the cwd first
     if pin and hasattr(os, "sched_getaffinity") and len(os.sched_getaffinity(0)) > 1:
         cmd = ["taskset", "-c", str(min(os.sched_getaffinity(0))), *cmd]
     p = subprocess.Popen(
@@ -125,12 +132,14 @@ def main() -> None:
     ap.add_argument("--feasible", type=int, default=100, help="shipped converged-population designs (at most 100)")
     ap.add_argument("--no-pin", action="store_true", help="do not pin both workers to one core")
     ap.add_argument("--closing", nargs="+", default=None, help="this checkout's closing speeds, a worker each")
+    ap.add_argument("--base-closing", default=None, help="the base's closing speed (default: its own default)")
+    ap.add_argument("--weight", type=float, default=None, help="object_weight (N) in every worker, the base's too")
     a = ap.parse_args()
     sizes = {"random": a.designs, "feasible": min(a.feasible, 100)}
     with tempfile.TemporaryDirectory() as tmp:
-        workers = {"base": start(export(a.base, Path(tmp)), a.designs, not a.no_pin)}
+        workers = {"base": start(export(a.base, Path(tmp)), a.designs, not a.no_pin, a.base_closing, a.weight)}
         for c in a.closing or [None]:
-            workers["head" if c is None else f"head {c}"] = start(ROOT, a.designs, not a.no_pin, c)
+            workers["head" if c is None else f"head {c}"] = start(ROOT, a.designs, not a.no_pin, c, a.weight)
         heads = [w for w in workers if w != "base"]
         try:
             for name, n in sizes.items():

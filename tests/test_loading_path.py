@@ -14,13 +14,14 @@ STAIR_RATIO = 1.004  # x per level
 STAIR_F0 = 0.05  # N
 
 
-def staircase_F_A(design: gripperopt.Design, obj: str) -> float:
+def staircase_F_A(design: gripperopt.Design, obj: str, *, weight: float = 0.0) -> float:
     """The first crossing of |F| = 2 N on a staircase of tensions x STAIR_RATIO from STAIR_F0 N,
     each level the dynamics from the last state until every velocity is below 1e-3 rad/s, then the
     static solve (the dynamic rest state kept where it does not converge); the crossing linearly
     interpolated between the last level below and the first above. Only the settle, the static
-    solve and the contact sums are the simulator's; no step control, no search."""
-    num = gripperopt.default_config(closing="slow")
+    solve and the contact sums are the simulator's; no step control, no search. ``weight``: the
+    object's (N, object_weight)."""
+    num = gripperopt.default_config(closing="slow", object_weight=weight)
     sim = gripperopt.GraspSimulator(gripperopt.compile_grasp_model(design, obj, numerics=num), numerics=num)
     sim.reset()
     F, prev = STAIR_F0, None
@@ -142,7 +143,7 @@ def test_the_half_step_check_refuses_what_it_says(monkeypatch):
     check = gripperopt.grasp_checks.closing_converged
 
     def planted(dF_rel: float = 0.0, dforce: float = 0.0, fail: str = "", F_A: float | None = None):
-        def fake(sim_, *, dq_max):
+        def fake(sim_, *, dq_max, start=None):
             assert dq_max == num.closing_dq / 2, "the check runs the close at half its step"
             if fail:
                 raise gripperopt.grasp_checks._g._Failure(fail)  # the simulator's failure
@@ -224,7 +225,7 @@ def test_the_refinement_halves_while_two_closes_disagree(monkeypatch):
     asked: list[float] = []
 
     def planted(by_step: dict):
-        def fake(sim_, *, dq_max):
+        def fake(sim_, *, dq_max, start=None):
             asked.append(dq_max)
             F = by_step[dq_max]
             if isinstance(F, str):
@@ -254,3 +255,46 @@ def test_the_refinement_halves_while_two_closes_disagree(monkeypatch):
     answer, why = refine(sim, found)
     assert answer is found and why.startswith("more than one outcome of the slow close"), why
     assert why.endswith("object ejected: the fingers push it out of the hand"), why
+
+
+def test_a_cylinder_the_fingertips_carry_up_is_the_staircase_in_longer_steps():
+    """paper-fixed-average's cylinder with the paper's 20 g (0.196 N): the fingertips lift it off
+    the palm and carry it up, where the object's height follows the branch's predictor as the
+    fingers' angles do; the close takes the object more than 0.5 mm a step there (25 of its steps;
+    before, 0.5 mm at most: 13,249 forwards for the close alone) and still lands on the staircase."""
+    d = gripperopt.preset("paper-fixed-average")
+    num = gripperopt.default_config(closing="slow", object_weight=0.196)
+    want = staircase_F_A(d, "cylinder", weight=0.196)
+    got = gripperopt.grasp(d, "cylinder", numerics=num)
+    assert got.feasible, got.reason
+    assert abs(got.F_A - want) <= FA_TOL * want, (
+        f"paper-fixed-average cylinder at 0.196 N: expected F_A = {want:.4f} N +- {100 * FA_TOL:g} % "
+        f"(staircase x{STAIR_RATIO}), got {got.F_A:.4f} N from the slow close"
+    )
+    alone = gripperopt.grasp(d, "cylinder", numerics=num, defer_unique=True)
+    assert alone.forwards < 12_000, f"expected under 12,000 forwards (13,249 a step of 0.5 mm), got {alone.forwards}"
+
+
+def test_the_checks_closes_start_from_the_closes_own_first_state_bit_for_bit():
+    """The path's first state does not depend on the step control: the convergence check's closes
+    start from the close's own (its integration state restored), and give the same answer, bit for
+    bit, as closes that make it again from the open hand, in fewer steps."""
+    import numpy as np
+
+    d = gripperopt.preset("paper-variable-average")
+    num = gripperopt.default_config(closing="slow", check_unique=False)
+    sim = gripperopt.GraspSimulator(gripperopt.compile_grasp_model(d, "box", numerics=num), numerics=num)
+    start = gripperopt.loading_path.first_state(sim)
+    found = gripperopt.loading_path.slow_search(sim, dq_max=num.closing_dq, start=start)
+    half = num.closing_dq / 2
+    runs = {}
+    for label, s in (("made again", None), ("the close's", start)):
+        sim.steps = 0
+        st = gripperopt.loading_path.slow_search(sim, dq_max=half, start=s)
+        runs[label] = (st, sim.steps)
+    (a, steps_a), (b, steps_b) = runs["made again"], runs["the close's"]
+    assert a.F_A == b.F_A and np.array_equal(a.qpos, b.qpos) and np.array_equal(a.forces, b.forces), (
+        f"F_A {a.F_A!r} made again, {b.F_A!r} from the close's first state"
+    )
+    assert steps_b < steps_a, f"the shared start saves the first snap's steps: {steps_b} against {steps_a}"
+    assert abs(found.F_A - a.F_A) <= FA_TOL * found.F_A

@@ -91,10 +91,13 @@ class DeferredCheck:
     norm: float
     penetration: float
     state: tuple[float, ...]  # mj_getState(..., mjSTATE_INTEGRATION); () for the slow close
+    # the slow close: its path's first state (loading_path.first_state), where the check's closes start
+    start: "DeferredCheck | None" = None
 
     @classmethod
-    def at(cls, st: "_State", state: tuple[float, ...] = ()) -> "DeferredCheck":
-        """What a check put off at the answer ``st`` needs (``state``: MuJoCo's, where it starts there)."""
+    def at(cls, st: "_State", state: tuple[float, ...] = (), start: "DeferredCheck | None" = None) -> "DeferredCheck":
+        """What a check put off at the answer ``st`` needs (``state``: MuJoCo's, where it starts
+        there; ``start``: the slow close's first state, with its ``state``)."""
         return cls(
             F_A=st.F_A,
             qpos=tuple(st.qpos.tolist()),
@@ -102,7 +105,14 @@ class DeferredCheck:
             norm=st.norm,
             penetration=st.penetration,
             state=state,
+            start=start,
         )
+
+    def path_start(self) -> "tuple[_State, np.ndarray] | None":
+        """The slow close's first state as ``loading_path.slow_search`` takes it (None: made again)."""
+        if self.start is None:
+            return None
+        return self.start.answer(), np.asarray(self.start.state, dtype=float)
 
     def answer(self) -> "_State":
         """The search's answer, as the check sees it."""
@@ -673,10 +683,12 @@ class GraspSimulator:
         disagree); run at once, the check is the deferred one run now, so both give the same bits.
         Raises _Failure (solve() reports it)."""
         num = self.num
-        found = loading_path.slow_search(self, dq_max=num.closing_dq)
+        first, state = loading_path.first_state(self)
+        found = loading_path.slow_search(self, dq_max=num.closing_dq, start=(first, state))
         if num.check_unique:
             result = self._result(found, feasible=True, reason="", violation=0.0)
-            result = dataclasses.replace(result, deferred=DeferredCheck.at(found))
+            start = DeferredCheck.at(first, tuple(state.tolist()))
+            result = dataclasses.replace(result, deferred=DeferredCheck.at(found, start=start))
             return result if defer_unique else self.check_deferred(result)
         self._restore(found)
         return self._result(found, feasible=True, reason="", violation=0.0)
@@ -724,7 +736,7 @@ class GraspSimulator:
         made again from it, with the first close's steps and forwards)."""
         found = self._best = dc.answer()
         try:
-            answer, reason = grasp_checks.closing_refined(self, found)
+            answer, reason = grasp_checks.closing_refined(self, found, start=dc.path_start())
         except _Failure as e:
             answer, reason = found, e.reason
         self._restore(answer)

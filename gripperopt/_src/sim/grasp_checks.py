@@ -16,7 +16,11 @@ from . import fast_close, loading_path
 from . import grasp as _g
 
 if TYPE_CHECKING:  # pragma: no cover - types only
+    import numpy.typing as npt
+
     from .grasp import GraspSimulator, _State
+
+    PathStart = tuple[_State, npt.NDArray[np.float64]]  # loading_path.first_state's
 
 
 def second_equilibrium(sim: "GraspSimulator", found: "_State") -> str:
@@ -143,20 +147,24 @@ def creep(sim: "GraspSimulator", found: "_State") -> str:
     )
 
 
-def closing_converged(sim: "GraspSimulator", found: "_State") -> str:
+def closing_converged(sim: "GraspSimulator", found: "_State", start: "PathStart | None" = None) -> str:
     """The slow close again at half the step control; '' where it gives the same answer."""
-    return _at_half_step(sim, found, sim.num.closing_dq)[0]
+    return _at_half_step(sim, found, sim.num.closing_dq, start)[0]
 
 
-def closing_refined(sim: "GraspSimulator", found: "_State") -> "tuple[_State, str]":
+def closing_refined(
+    sim: "GraspSimulator", found: "_State", *, start: "PathStart | None" = None
+) -> "tuple[_State, str]":
     """The slow close's convergence in its step: the close again at half the step and, while the
-    last two closes disagree and both held, again at half that, at most CLOSING_HALVINGS times.
-    Returns ``(answer, '')`` with the coarser of the first two successive closes that agree (``found``
-    itself where the first half step agrees), else ``(found, reason)`` with the last disagreement."""
+    last two closes disagree and both held, again at half that, at most CLOSING_HALVINGS times,
+    each from ``start`` (the close's first state, ``loading_path.first_state``; made again where
+    None). Returns ``(answer, '')`` with the coarser of the first two successive closes that agree
+    (``found`` itself where the first half step agrees), else ``(found, reason)`` with the last
+    disagreement."""
     dq, coarse = sim.num.closing_dq, found
     reason = ""
     for _ in range(_g.CLOSING_HALVINGS):
-        reason, finer = _at_half_step(sim, coarse, dq)
+        reason, finer = _at_half_step(sim, coarse, dq, start)
         if not reason:
             return coarse, ""
         if finer is None:  # the finer close did not hold: more than one outcome
@@ -165,13 +173,15 @@ def closing_refined(sim: "GraspSimulator", found: "_State") -> "tuple[_State, st
     return found, reason
 
 
-def _at_half_step(sim: "GraspSimulator", found: "_State", dq: float) -> "tuple[str, _State | None]":
+def _at_half_step(
+    sim: "GraspSimulator", found: "_State", dq: float, start: "PathStart | None"
+) -> "tuple[str, _State | None]":
     """``found`` (the slow close's answer at ``dq`` rad a step) against the close at ``dq`` / 2: the
     reason they differ ('' where they agree) and the finer close's answer (None where it failed)."""
     best = sim._best
     half = 0.5 * dq
     try:
-        other = loading_path.slow_search(sim, dq_max=half)
+        other = loading_path.slow_search(sim, dq_max=half, start=start)
     except _g._Failure as e:
         why = f"{_g.NOT_UNIQUE} outcome of the slow close: F_A = {found.F_A:.4g} N, but at half its step {e.reason}"
         return why, None

@@ -10,11 +10,16 @@ above the target or from the open hand once the hand has left it.
   than ``dq_max`` (FREE_DQ x that while no phalanx touches the object and the object has not
   moved) and the object not more than ``dq_max`` x DZ_PER_RAD; or, where the branch is smooth,
   when the finger joints land within PRED_TOL x ``dq_max`` of the secant predictor, the step up to
-  PRED_DQ x ``dq_max`` (the object's limit the same).
+  PRED_DQ x ``dq_max`` (the object's limit the same; where the object has a weight, its height
+  follows the predictor by the same rule in metres, so that a hand carrying it up is not held to
+  DZ_PER_RAD x ``dq_max`` a step).
 - **A step that is not continuous** is retried from ``lo`` at half the tension step; where the step
   is already below STEP_MIN (relative) the jump is the path's own (a fold of the equilibrium
   branch, a contact that opens, a finger that collapses, an ejection): the dynamics runs from
   ``lo`` until the hand is at rest again (a snap), and the path goes on from there.
+- **The first state** (``first_state``) is the hand at rest at ``closing_start`` from the open
+  hand; it does not depend on the step, so the convergence check's closes start from the close's
+  own, MuJoCo's integration state and all (the same bits as making it again, without its snap).
 - **The target:** once a state above F_C is found, it is bracketed and refined (Illinois), every
   trial again from the last state below it. The answer is the first state within ``force_tol``.
   A snap from below to above F_C is a snap-through: no settled state has |F| = F_C.
@@ -61,6 +66,7 @@ KINK_TOL = 1e-5
 LIGHT = 10 * HOLD_DOWN
 LIGHT_LIFT = 0.5
 CALM_STEPS = 3
+_INTEGRATION = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 # Steps (trials) per close at closing_dq a step, and as many times more at a finer step (the
 # convergence check's); the close gives up beyond.
 LEVELS_MAX = 5000
@@ -82,29 +88,42 @@ PRED_DQ = 5.0
 
 def _moved(a: "_State", b: "_State", fq: np.ndarray, zq: int) -> tuple[float, float]:
     """The largest finger-joint change (rad) and the object's change (m) from ``a`` to ``b``."""
-    return float(np.max(np.abs(b.qpos[fq] - a.qpos[fq]))), abs(float(b.qpos[zq] - a.qpos[zq]))
+    return float(np.abs(b.qpos[fq] - a.qpos[fq]).max()), abs(float(b.qpos[zq] - a.qpos[zq]))
 
 
 def _step_ratio(a: "_State", b: "_State", fq: np.ndarray, zq: int, dq_max: float) -> float:
     """How large the step from ``a`` to ``b`` is against its limits (<= 1: continuous): the finger
     joints against ``dq_max`` (FREE_DQ x that where no phalanx touches the object in either state
     and it has not moved: the hand alone), the object against dq_max x DZ_PER_RAD."""
-    dq, dz = _moved(a, b, fq, zq)
-    free = dz == 0.0 and not np.any(a.forces[1:]) and not np.any(b.forces[1:])
+    return _ratio_moved(a, b, *_moved(a, b, fq, zq), dq_max)
+
+
+def _ratio_moved(a: "_State", b: "_State", dq: float, dz: float, dq_max: float) -> float:
+    """``_step_ratio`` of a step that moved the fingers ``dq`` and the object ``dz``."""
+    free = dz == 0.0 and not a.forces[1:].any() and not b.forces[1:].any()
     return max(dq / (dq_max * (FREE_DQ if free else 1.0)), dz / (dq_max * DZ_PER_RAD))
 
 
-def _branch_ratio(a: "_State", b: "_State", guess: np.ndarray | None, fq: np.ndarray, zq: int, dq_max: float) -> float:
+def _branch_ratio(
+    a: "_State", b: "_State", guess: np.ndarray | None, fq: np.ndarray, zq: int, dq_max: float, carry: bool
+) -> float:
     """How large the step from ``a`` to ``b`` is against the limits of a continuous step (<= 1:
     continuous): the smaller of ``_step_ratio`` and, where the step had the secant predictor
     ``guess``, its distance from the predictor against PRED_TOL x dq_max with the step itself
-    within PRED_DQ x dq_max (the object's limit as in ``_step_ratio``)."""
-    ratio = _step_ratio(a, b, fq, zq, dq_max)
+    within PRED_DQ x dq_max. The object's limit is ``_step_ratio``'s, or where it is ``carry``-ied
+    (it has a weight: the hand lifts it along a branch of its own) the fingers' rule in m: within
+    PRED_TOL x dq_max x DZ_PER_RAD of its predicted height, the step within PRED_DQ x that."""
+    dq, dz = _moved(a, b, fq, zq)
+    ratio = _ratio_moved(a, b, dq, dz, dq_max)
     if guess is None:
         return ratio
-    dq, dz = _moved(a, b, fq, zq)
-    err = float(np.max(np.abs(b.qpos[fq] - guess[fq])))
-    return min(ratio, max(err / (PRED_TOL * dq_max), dq / (PRED_DQ * dq_max), dz / (dq_max * DZ_PER_RAD)))
+    err = float(np.abs(b.qpos[fq] - guess[fq]).max())
+    zmax = dq_max * DZ_PER_RAD
+    if not carry:
+        return min(ratio, max(err / (PRED_TOL * dq_max), dq / (PRED_DQ * dq_max), dz / zmax))
+    ez = abs(float(b.qpos[zq] - guess[zq]))
+    pred = max(err / (PRED_TOL * dq_max), ez / (PRED_TOL * zmax), dq / (PRED_DQ * dq_max), dz / (PRED_DQ * zmax))
+    return min(ratio, pred)
 
 
 def object_parts(m: mujoco.MjModel, obj: int) -> tuple[int, ...]:
@@ -217,19 +236,22 @@ def _light(sim: "GraspSimulator", F: float) -> "_State | None":
 
 
 def _trial(
-    sim: "GraspSimulator", lo: "_State", F: float, near: "Callable[[_State], bool]", guess: np.ndarray | None
-) -> "_State | None":
+    sim: "GraspSimulator", lo: "_State", F: float, ratio_of: "Callable[[_State], float]", guess: np.ndarray | None
+) -> "tuple[_State | None, float]":
     """One step of the close from ``lo`` to the tension ``F``: the static solve from ``guess`` (the
-    branch's secant predictor; lo where None), no dynamics, where it lands ``near`` lo; else a
-    short settle from ``lo`` (SHORT_SETTLE s) and the static solve. None where the hand is still
-    moving after the short settle, or has no equilibrium near where it stopped (a snap has begun)."""
+    branch's predictor; lo where None), no dynamics, where it lands within the step's limits
+    (``ratio_of`` its state <= 1); else a short settle from ``lo`` (SHORT_SETTLE s) and the static
+    solve. Returns the state and its ``ratio_of`` (None and inf where the hand is still moving
+    after the short settle, or has no equilibrium near where it stopped: a snap has begun)."""
     sim._restore(lo)
     sim._set_tension(F)
     if guess is not None:
         sim.d.qpos[:] = guess
     st = _solved(sim, F)
-    if st is not None and near(st):
-        return st
+    if st is not None:
+        ratio = ratio_of(st)
+        if ratio <= 1.0:
+            return st, ratio
     sim._restore(lo)
     limit = sim._settle_limit
     sim._settle_limit = sim._short_settle_steps
@@ -238,8 +260,9 @@ def _trial(
     finally:
         sim._settle_limit = limit
     if not settled:
-        return None
-    return _solved(sim, F)
+        return None, math.inf
+    st = _solved(sim, F)
+    return (None, math.inf) if st is None else (st, ratio_of(st))
 
 
 def _snap(sim: "GraspSimulator", lo: "_State", F: float) -> "_State":
@@ -260,18 +283,37 @@ def _snap(sim: "GraspSimulator", lo: "_State", F: float) -> "_State":
     raise _Failure(f"no settled state at F_A = {F:.4g} N on the loading path (the grasp keeps moving)")
 
 
-def slow_search(sim: "GraspSimulator", *, dq_max: float) -> "_State":
+def first_state(sim: "GraspSimulator") -> "tuple[_State, np.ndarray]":
+    """The path's first state: the hand at rest at ``closing_start`` from the open hand (a snap: a
+    finger softer than its tendon falls at once), and MuJoCo's whole integration state there
+    (``mjSTATE_INTEGRATION``). It does not depend on the step control, so the convergence check's
+    closes start from the close's own (``slow_search``'s ``start``), bit for bit where they would
+    have made it again. Raises grasp._Failure (an ejection, a hand that never stops)."""
+    sim.reset()
+    sim._set_tension(0.0)
+    lo = _snap(sim, sim.measure(0.0), sim.num.closing_start)
+    state = np.empty(mujoco.mj_stateSize(sim.m, _INTEGRATION))
+    mujoco.mj_getState(sim.m, sim.d, state, _INTEGRATION)
+    return lo, state
+
+
+def slow_search(sim: "GraspSimulator", *, dq_max: float, start: "tuple[_State, np.ndarray] | None" = None) -> "_State":
     """The slow close of ``sim``'s design and object: the first state on the loading path within
-    ``force_tol`` of F_C. Raises grasp._Failure with the reason where the path never gets there."""
+    ``force_tol`` of F_C, from ``start`` (``first_state``'s; made here where None). Raises
+    grasp._Failure with the reason where the path never gets there."""
     from .grasp import _Failure
 
     num = sim.num
     target, tol = num.force_target, num.force_tol
     fq = sim.gm.finger_qadr.ravel()
     zq = int(sim.gm.object_qadr)
-    sim.reset()
-    sim._set_tension(0.0)
-    lo = _snap(sim, sim.measure(0.0), num.closing_start)  # a finger softer than its tendon falls at once
+    if start is None:
+        lo = first_state(sim)[0]
+    else:  # d exactly as first_state left it: the same integration state, forwarded
+        lo = start[0]
+        mujoco.mj_setState(sim.m, sim.d, start[1], _INTEGRATION)
+        sim._set_tension(lo.F_A)
+        sim._forward()
     sim._note_best(lo)
     glo = sim._search_value(lo)
     if abs(glo) < tol:
@@ -286,6 +328,7 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float) -> "_State":
     h = STEP_MAX
     smooth = False  # prev -> lo was a continuous step (the secant predictor applies)
     calm = 0  # continuous steps since the last rejected one: the step grows x2 only after CALM_STEPS
+    carry = num.object_weight > HOLD_DOWN
     levels = LEVELS_MAX * max(1, round(num.closing_dq / dq_max))
     for _ in range(levels):
         F_lo = lo.F_A
@@ -306,10 +349,12 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float) -> "_State":
         guess = None
         if prev is not None and smooth and F_lo > prev.F_A:
             guess = lo.qpos + (lo.qpos - prev.qpos) * ((F - F_lo) / (F_lo - prev.F_A))
-            guess[zq] = lo.qpos[zq]  # the fingers only: the object moves where they push it
+        q0 = guess  # where the static solve starts: the predictor, the object at lo's height unless carried
+        if guess is not None and not carry:
+            q0 = guess.copy()
+            q0[zq] = lo.qpos[zq]
         base, pred = lo, guess
-        st = _trial(sim, lo, F, lambda s: _branch_ratio(base, s, pred, fq, zq, dq_max) <= 1.0, guess)
-        ratio = math.inf if st is None else _branch_ratio(lo, st, guess, fq, zq, dq_max)
+        st, ratio = _trial(sim, lo, F, lambda s: _branch_ratio(base, s, pred, fq, zq, dq_max, carry), q0)
         continuous = ratio <= 1.0
         if not continuous:
             if not small:
