@@ -15,7 +15,10 @@ step and ``mj_forward`` counts per grasp.
 ``--closing fast slow`` times this checkout once per closing speed (a worker each, all in the same
 rotation with the base, which runs its own default, or ``--base-closing``): the slow close beside
 the fast one and an older version in one run. ``--weight W`` gives the object a weight of W N
-(``object_weight``) in every worker, the base's too (a base from 806e826 on).
+(``object_weight``) in every worker, the base's too (a base from 806e826 on). ``--population
+RUN/MODE/evaluations/gen_00011.parquet ...`` adds the designs a study evaluated (the first
+``--population-size`` of each file) as sets of their own: the workload of a run, not of random or
+converged designs.
 """
 
 from __future__ import annotations
@@ -36,10 +39,16 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 WORKER = r"""
-import json, sys, time
+import json, os, sys, time
 import gripperopt
 sets = {"random": gripperopt.random_designs(int(sys.argv[1]), "variable", seed=0),
         "feasible": gripperopt.feasible_designs()}
+for path in filter(None, os.environ.get("BENCH_POPULATIONS", "").split(os.pathsep)):
+    import pyarrow.parquet as pq
+    t = pq.read_table(path)
+    cols = t.column_names
+    names = cols[cols.index("mode") + 1 : cols.index("f1")]  # the design's parameters, as the store writes them
+    sets[path] = [gripperopt.design_from_dict({"mode": r["mode"], **{n: r[n] for n in names}}) for r in t.to_pylist()]
 kw = {"closing": sys.argv[2]} if len(sys.argv) > 2 and sys.argv[2] != "-" else {}
 if len(sys.argv) > 3:
     kw["object_weight"] = float(sys.argv[3])
@@ -47,7 +56,7 @@ num = gripperopt.default_config(**kw) if kw else None
 gripperopt.evaluate(sets["random"][0], numerics=num)
 print("ready", gripperopt.__file__, flush=True)
 for line in sys.stdin:
-    name, i = line.split()
+    name, i = line.rsplit(" ", 1)
     d = sets[name][int(i)]
     t0 = time.perf_counter()
     ev = gripperopt.evaluate(d, numerics=num)
@@ -134,8 +143,24 @@ def main() -> None:
     ap.add_argument("--closing", nargs="+", default=None, help="this checkout's closing speeds, a worker each")
     ap.add_argument("--base-closing", default=None, help="the base's closing speed (default: its own default)")
     ap.add_argument("--weight", type=float, default=None, help="object_weight (N) in every worker, the base's too")
+    ap.add_argument(
+        "--population",
+        nargs="+",
+        default=[],
+        metavar="PARQUET",
+        help="a run's evaluations file (RUN/MODE/evaluations/gen_*.parquet): its designs as one more set",
+    )
+    ap.add_argument("--population-size", type=int, default=40, help="the first N designs of each --population")
     a = ap.parse_args()
     sizes = {"random": a.designs, "feasible": min(a.feasible, 100)}
+    pops = [str(Path(p).resolve()) for p in a.population]
+    for p in pops:
+        if not Path(p).is_file():
+            raise SystemExit(f"--population {p}: no such file")
+        import pyarrow.parquet as pq
+
+        sizes[p] = min(a.population_size, pq.read_metadata(p).num_rows)
+    os.environ["BENCH_POPULATIONS"] = os.pathsep.join(pops)
     with tempfile.TemporaryDirectory() as tmp:
         workers = {"base": start(export(a.base, Path(tmp)), a.designs, not a.no_pin, a.base_closing, a.weight)}
         for c in a.closing or [None]:

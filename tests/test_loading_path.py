@@ -298,3 +298,39 @@ def test_the_checks_closes_start_from_the_closes_own_first_state_bit_for_bit():
     )
     assert steps_b < steps_a, f"the shared start saves the first snap's steps: {steps_b} against {steps_a}"
     assert abs(found.F_A - a.F_A) <= FA_TOL * found.F_A
+
+
+def test_a_joint_that_moves_nothing_touching_is_held_by_conservative_advancement():
+    """loading_path._swing_ratio on planted states (numbers worked by hand): phalanx 1 of each
+    finger touches the object, joint 3 curls 0.3 rad and joint 1 (left) turns 0.01 rad. Joints 2
+    and 3 move nothing that touches, so only their phalanges' sweep counts, against half their
+    distance from the object: the left phalanx 3 sweeps 0.01 x 80 + 0.3 x 20 = 6.8 mm of 0.5 x 20 mm
+    (0.68); joint 1 is held to closing_dq (0.01 of 0.02 rad: 0.5). The old rule refuses the step
+    (0.3 rad, 15 x closing_dq); 5 mm from the object it is refused (2.72); a phalanx at the surface
+    that carries nothing may not move (inf); with every joint behind a contact the rule does not apply."""
+    import numpy as np
+
+    lp = gripperopt.loading_path
+    num = gripperopt.default_config(closing="slow")
+    sim = gripperopt.GraspSimulator(
+        gripperopt.compile_grasp_model(gripperopt.preset("paper-fixed-best"), "box", numerics=num), numerics=num
+    )
+    lo = lp.first_state(sim)[0]
+    fq2, zq, dq = sim.gm.finger_qadr, int(sim.gm.object_qadr), num.closing_dq
+    a = dataclasses.replace(lo, forces=np.array([0.1, 0.5, 0.0, 0.0, 0.5, 0.0, 0.0]))
+    qb = a.qpos.copy()
+    qb[fq2[:, 2]] += 0.3
+    qb[fq2[0, 0]] += 0.01
+    b = dataclasses.replace(a, qpos=qb)
+    reach = np.array([0.08, 0.04, 0.02])
+    gaps = np.array([[0.0, 0.02, 0.02], [0.0, 0.02, 0.02]])
+
+    def swing(gaps_, a_=a, b_=b):
+        return lp._swing_ratio(a_, b_, None, fq2, zq, dq, False, reach, gaps_)
+
+    assert swing(gaps) == pytest.approx(0.68, rel=1e-9), swing(gaps)
+    assert lp._branch_ratio(a, b, None, fq2.ravel(), zq, dq, False) == pytest.approx(15.0, rel=1e-9)
+    assert swing(gaps / 4) == pytest.approx(2.72, rel=1e-9)
+    assert swing(np.where(np.arange(3) == 2, 0.0, gaps)) == math.inf
+    every = dataclasses.replace(a, forces=np.array([0.1, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]))
+    assert swing(gaps, every, dataclasses.replace(every, qpos=qb)) == math.inf

@@ -58,8 +58,12 @@ class FingerLayout:
     def reach(self) -> float:
         """An upper bound (m) on the distance from joint 1 to any point of the finger, in any pose:
         the joint-to-joint distances up to a phalanx plus that phalanx's farthest corner."""
+        return self.reach_from(0)
+
+    def reach_from(self, joint: int) -> float:
+        """``reach`` from joint ``joint`` + 1 (0-based) to any point of the phalanges it moves."""
         best = along = 0.0
-        for ph in self.phalanges:
+        for ph in self.phalanges[joint:]:
             corner = math.hypot(max(abs(ph.u0), abs(ph.u1)), abs(ph.n_centre) + self.width / 2)
             best = max(best, along + corner)
             if ph.next_joint is not None:

@@ -51,6 +51,11 @@ if TYPE_CHECKING:  # pragma: no cover - types only
 STEP_MAX = 1.0
 STEP_MIN = 1e-4
 FREE_DQ = 5.0  # the hand alone (no phalanx touches the object) may move FREE_DQ x dq_max a step
+# ... or, wherever no phalanx touches the object before or after the step, as far as conservative
+# advancement allows: no point of a finger may sweep more than FREE_GAP x the object's distance
+# from the fingers before the step (each joint's turn times the finger's reach, summed, and the
+# object's own move), so the step cannot have passed through a contact
+FREE_GAP = 0.5
 DZ_PER_RAD = 25e-3  # m: the object may move dq_max x this in one continuous step (a finger's lever)
 HOLD_DOWN = 1e-4  # N, on the object along -z (the slow close only)
 DROP_ITER = 50  # conservative-advancement moves of _drop
@@ -124,6 +129,65 @@ def _branch_ratio(
     ez = abs(float(b.qpos[zq] - guess[zq]))
     pred = max(err / (PRED_TOL * dq_max), ez / (PRED_TOL * zmax), dq / (PRED_DQ * dq_max), dz / (PRED_DQ * zmax))
     return min(ratio, pred)
+
+
+def _phalanx_gaps(sim: "GraspSimulator") -> np.ndarray:
+    """(2, 3), rows L, R: the object's distance (m) from each phalanx where ``d`` is, at most
+    DROP_REACH."""
+    m, d, obj = sim.m, sim.d, sim._object_geom
+    return np.array(
+        [
+            [float(mujoco.mj_geomDistance(m, d, obj, int(g), DROP_REACH, None)) for g in row]
+            for row in sim.gm.phalanx_geoms
+        ]
+    )
+
+
+def _swing_ratio(
+    a: "_State",
+    b: "_State",
+    guess: np.ndarray | None,
+    fq2: np.ndarray,
+    zq: int,
+    dq_max: float,
+    carry: bool,
+    reach: np.ndarray,
+    gaps: np.ndarray,
+) -> float:
+    """How large the step from ``a`` to ``b`` is where part of the hand swings free (<= 1:
+    continuous): a joint none of whose phalanges touches the object at ``a`` or ``b`` is held only by
+    conservative advancement (no phalanx that touches nothing may sweep more than FREE_GAP x its
+    distance ``gaps`` from the object at ``a``: each joint's turn times its ``reach``, summed from the
+    base, plus the object's move), so no contact can have closed on the way; the others, and the
+    object, by ``_branch_ratio``'s limits over them alone."""
+    touch = (a.forces[1:] > 0.0).reshape(2, 3) | (b.forces[1:] > 0.0).reshape(2, 3)
+    free = ~np.logical_or.accumulate(touch[:, ::-1], axis=1)[:, ::-1]  # nothing it moves touches
+    if not free.any():
+        return math.inf
+    turn = np.abs(b.qpos[fq2] - a.qpos[fq2])
+    dz = abs(float(b.qpos[zq] - a.qpos[zq]))
+    sweep = np.cumsum(turn * reach, axis=1) + dz
+    room = FREE_GAP * gaps
+    # a phalanx at (or inside) the object's surface that carries nothing may not move at all
+    over = np.divide(sweep, room, out=np.where(sweep > 0.0, np.inf, 0.0), where=room > 0.0)
+    ratio = float(np.where(touch, 0.0, over).max())
+    held = ~free
+    zmax = dq_max * DZ_PER_RAD
+    if not held.any():
+        return max(ratio, dz / zmax)
+    dq = float(turn[held].max())
+    step = max(dq / dq_max, dz / zmax)
+    if guess is not None:
+        err = float(np.abs(b.qpos[fq2][held] - guess[fq2][held]).max())
+        if carry:
+            ez = abs(float(b.qpos[zq] - guess[zq]))
+            pred = max(
+                err / (PRED_TOL * dq_max), ez / (PRED_TOL * zmax), dq / (PRED_DQ * dq_max), dz / (PRED_DQ * zmax)
+            )
+        else:
+            pred = max(err / (PRED_TOL * dq_max), dq / (PRED_DQ * dq_max), dz / zmax)
+        step = min(step, pred)
+    return max(ratio, step)
 
 
 def object_parts(m: mujoco.MjModel, obj: int) -> tuple[int, ...]:
@@ -306,6 +370,9 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float, start: "tuple[_State, n
     num = sim.num
     target, tol = num.force_target, num.force_tol
     fq = sim.gm.finger_qadr.ravel()
+    fq2 = sim.gm.finger_qadr  # (2, 3): rows L, R
+    reach = np.array([sim.gm.layout.reach_from(i) for i in range(3)])
+    lo_gaps: np.ndarray | None = None
     zq = int(sim.gm.object_qadr)
     if start is None:
         lo = first_state(sim)[0]
@@ -354,7 +421,19 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float, start: "tuple[_State, n
             q0 = guess.copy()
             q0[zq] = lo.qpos[zq]
         base, pred = lo, guess
-        st, ratio = _trial(sim, lo, F, lambda s: _branch_ratio(base, s, pred, fq, zq, dq_max, carry), q0)
+        if lo_gaps is None:  # the first state's, or a snap's (a continuous step's come with its trial)
+            sim._restore(lo)
+            lo_gaps = _phalanx_gaps(sim)
+        base_gaps = lo_gaps
+        trial_gaps: list[np.ndarray] = []
+
+        def ratio_of(s: "_State") -> float:
+            trial_gaps.append(_phalanx_gaps(sim))  # d is at s
+            swing = _swing_ratio(base, s, pred, fq2, zq, dq_max, carry, reach, base_gaps)
+            return min(_branch_ratio(base, s, pred, fq, zq, dq_max, carry), swing)
+
+        st, ratio = _trial(sim, lo, F, ratio_of, q0)
+        st_gaps = trial_gaps[-1] if trial_gaps else None
         continuous = ratio <= 1.0
         if not continuous:
             if not small:
@@ -362,6 +441,7 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float, start: "tuple[_State, n
                 calm = 0
                 continue
             st = _snap(sim, lo, F)  # the path's own jump (raises on an ejection, a hand that never stops)
+            st_gaps = None
         assert st is not None
         sim._check_escape()  # a carry by static solves alone can take the object out of the hand too
         sim._note_best(st)
@@ -370,7 +450,7 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float, start: "tuple[_State, n
             return st
         if g < 0:
             prev, gprev = lo, glo
-            lo, glo = st, g
+            lo, glo, lo_gaps = st, g, st_gaps
             if side == "lo" and hi is not None:
                 ghi *= 0.5
             side = "lo"
