@@ -307,10 +307,10 @@ def _trial(
     (``ratio_of`` its state <= 1); else a short settle from ``lo`` (SHORT_SETTLE s) and the static
     solve. Returns the state and its ``ratio_of`` (None and inf where the hand is still moving
     after the short settle, or has no equilibrium near where it stopped: a snap has begun)."""
-    sim._restore(lo)
+    d = sim.d
+    d.qpos[:] = lo.qpos if guess is None else guess  # _solved forwards it
+    d.qvel[:] = 0.0
     sim._set_tension(F)
-    if guess is not None:
-        sim.d.qpos[:] = guess
     st = _solved(sim, F)
     if st is not None:
         ratio = ratio_of(st)
