@@ -111,3 +111,4 @@ nav:
       - notebook/2026-12-23-closing-speed-constraint.md
       - notebook/2026-12-24-closing-speed-of-the-answers.md
       - notebook/2026-12-24-the-objects-weight.md
+      - notebook/2026-12-24-a-cheaper-slow-close.md

@@ -53,7 +53,7 @@ kw = {"closing": sys.argv[2]} if len(sys.argv) > 2 and sys.argv[2] != "-" else {
 if len(sys.argv) > 3:
     kw["object_weight"] = float(sys.argv[3])
 num = gripperopt.default_config(**kw) if kw else None
-gripperopt.evaluate(sets["random"][0], numerics=num)
+gripperopt.evaluate(sets["feasible"][0], numerics=num)  # warm: the first design of any set
 print("ready", gripperopt.__file__, flush=True)
 for line in sys.stdin:
     name, i = line.rsplit(" ", 1)

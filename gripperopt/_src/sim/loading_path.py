@@ -51,10 +51,9 @@ if TYPE_CHECKING:  # pragma: no cover - types only
 STEP_MAX = 1.0
 STEP_MIN = 1e-4
 FREE_DQ = 5.0  # the hand alone (no phalanx touches the object) may move FREE_DQ x dq_max a step
-# ... or, wherever no phalanx touches the object before or after the step, as far as conservative
-# advancement allows: no point of a finger may sweep more than FREE_GAP x the object's distance
-# from the fingers before the step (each joint's turn times the finger's reach, summed, and the
-# object's own move), so the step cannot have passed through a contact
+# ... or, for the joints that move no phalanx touching the object before or after the step, as far
+# as conservative advancement allows (``_swing_ratio``): no phalanx that touches nothing may sweep
+# more than FREE_GAP x its distance from the object before the step, so no contact can have closed
 FREE_GAP = 0.5
 DZ_PER_RAD = 25e-3  # m: the object may move dq_max x this in one continuous step (a finger's lever)
 HOLD_DOWN = 1e-4  # N, on the object along -z (the slow close only)
@@ -172,22 +171,10 @@ def _swing_ratio(
     over = np.divide(sweep, room, out=np.where(sweep > 0.0, np.inf, 0.0), where=room > 0.0)
     ratio = float(np.where(touch, 0.0, over).max())
     held = ~free
-    zmax = dq_max * DZ_PER_RAD
     if not held.any():
-        return max(ratio, dz / zmax)
-    dq = float(turn[held].max())
-    step = max(dq / dq_max, dz / zmax)
-    if guess is not None:
-        err = float(np.abs(b.qpos[fq2][held] - guess[fq2][held]).max())
-        if carry:
-            ez = abs(float(b.qpos[zq] - guess[zq]))
-            pred = max(
-                err / (PRED_TOL * dq_max), ez / (PRED_TOL * zmax), dq / (PRED_DQ * dq_max), dz / (PRED_DQ * zmax)
-            )
-        else:
-            pred = max(err / (PRED_TOL * dq_max), dq / (PRED_DQ * dq_max), dz / zmax)
-        step = min(step, pred)
-    return max(ratio, step)
+        return max(ratio, dz / (dq_max * DZ_PER_RAD))
+    # a phalanx touches, so _branch_ratio's hand-alone allowance does not apply to the held joints
+    return max(ratio, _branch_ratio(a, b, guess, fq2[held], zq, dq_max, carry))
 
 
 def object_parts(m: mujoco.MjModel, obj: int) -> tuple[int, ...]:
