@@ -45,6 +45,7 @@ import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover - types only
     from .grasp import GraspSimulator, _State
+    from .numerics import Numerics
 
 # The tension step, relative to the last tension: at most STEP_MAX (the tension doubles at most),
 # and a jump that persists at STEP_MIN is a snap of the path itself.
@@ -95,15 +96,11 @@ def _moved(a: "_State", b: "_State", fq: np.ndarray, zq: int) -> tuple[float, fl
     return float(np.abs(b.qpos[fq] - a.qpos[fq]).max()), abs(float(b.qpos[zq] - a.qpos[zq]))
 
 
-def _step_ratio(a: "_State", b: "_State", fq: np.ndarray, zq: int, dq_max: float) -> float:
-    """How large the step from ``a`` to ``b`` is against its limits (<= 1: continuous): the finger
-    joints against ``dq_max`` (FREE_DQ x that where no phalanx touches the object in either state
-    and it has not moved: the hand alone), the object against dq_max x DZ_PER_RAD."""
-    return _ratio_moved(a, b, *_moved(a, b, fq, zq), dq_max)
-
-
-def _ratio_moved(a: "_State", b: "_State", dq: float, dz: float, dq_max: float) -> float:
-    """``_step_ratio`` of a step that moved the fingers ``dq`` and the object ``dz``."""
+def _step_ratio(a: "_State", b: "_State", dq: float, dz: float, dq_max: float) -> float:
+    """How large the step from ``a`` to ``b``, which moved the finger joints ``dq`` (rad, the
+    largest) and the object ``dz`` (m), is against its limits (<= 1: continuous): the finger joints
+    against ``dq_max`` (FREE_DQ x that where no phalanx touches the object in either state and it
+    has not moved: the hand alone), the object against dq_max x DZ_PER_RAD."""
     free = dz == 0.0 and not a.forces[1:].any() and not b.forces[1:].any()
     return max(dq / (dq_max * (FREE_DQ if free else 1.0)), dz / (dq_max * DZ_PER_RAD))
 
@@ -118,7 +115,7 @@ def _branch_ratio(
     (it has a weight: the hand lifts it along a branch of its own) the fingers' rule in m: within
     PRED_TOL x dq_max x DZ_PER_RAD of its predicted height, the step within PRED_DQ x that."""
     dq, dz = _moved(a, b, fq, zq)
-    ratio = _ratio_moved(a, b, dq, dz, dq_max)
+    ratio = _step_ratio(a, b, dq, dz, dq_max)
     if guess is None:
         return ratio
     err = float(np.abs(b.qpos[fq] - guess[fq]).max())
@@ -128,6 +125,12 @@ def _branch_ratio(
     ez = abs(float(b.qpos[zq] - guess[zq]))
     pred = max(err / (PRED_TOL * dq_max), ez / (PRED_TOL * zmax), dq / (PRED_DQ * dq_max), dz / (PRED_DQ * zmax))
     return min(ratio, pred)
+
+
+def _weighted(num: "Numerics") -> bool:
+    """True where the object weighs more than HOLD_DOWN: the hand carries it along a branch of its
+    own (``_branch_ratio``'s ``carry``), and ``_light``'s solve does not apply."""
+    return num.object_weight > HOLD_DOWN
 
 
 def _phalanx_gaps(sim: "GraspSimulator") -> np.ndarray:
@@ -238,7 +241,7 @@ def _solved(sim: "GraspSimulator", F: float) -> "_State | None":
     r_hand, r_obj = _net_forces(sim)
     if r_hand <= KINK_TOL and r_obj <= KINK_TOL:
         return sim.measure(F)
-    if sim.num.object_weight <= HOLD_DOWN and float(np.sum(sim.measure(F).forces)) <= LIGHT:
+    if not _weighted(sim.num) and float(np.sum(sim.measure(F).forces)) <= LIGHT:
         return _light(sim, F)
     return None
 
@@ -359,7 +362,6 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float, start: "tuple[_State, n
     fq = sim.gm.finger_qadr.ravel()
     fq2 = sim.gm.finger_qadr  # (2, 3): rows L, R
     reach = np.array([sim.gm.layout.reach_from(i) for i in range(3)])
-    lo_gaps: np.ndarray | None = None
     zq = int(sim.gm.object_qadr)
     if start is None:
         lo = first_state(sim)[0]
@@ -368,6 +370,7 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float, start: "tuple[_State, n
         mujoco.mj_setState(sim.m, sim.d, start[1], _INTEGRATION)
         sim._set_tension(lo.F_A)
         sim._forward()
+    lo_gaps = _phalanx_gaps(sim)  # d is at lo
     sim._note_best(lo)
     glo = sim._search_value(lo)
     if abs(glo) < tol:
@@ -382,7 +385,7 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float, start: "tuple[_State, n
     h = STEP_MAX
     smooth = False  # prev -> lo was a continuous step (the secant predictor applies)
     calm = 0  # continuous steps since the last rejected one: the step grows x2 only after CALM_STEPS
-    carry = num.object_weight > HOLD_DOWN
+    carry = _weighted(num)
     levels = LEVELS_MAX * max(1, round(num.closing_dq / dq_max))
     for _ in range(levels):
         F_lo = lo.F_A
@@ -407,20 +410,13 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float, start: "tuple[_State, n
         if guess is not None and not carry:
             q0 = guess.copy()
             q0[zq] = lo.qpos[zq]
-        base, pred = lo, guess
-        if lo_gaps is None:  # the first state's, or a snap's (a continuous step's come with its trial)
-            sim._restore(lo)
-            lo_gaps = _phalanx_gaps(sim)
-        base_gaps = lo_gaps
-        trial_gaps: list[np.ndarray] = []
+        base, pred, base_gaps = lo, guess, lo_gaps
 
         def ratio_of(s: "_State") -> float:
-            trial_gaps.append(_phalanx_gaps(sim))  # d is at s
             swing = _swing_ratio(base, s, pred, fq2, zq, dq_max, carry, reach, base_gaps)
             return min(_branch_ratio(base, s, pred, fq, zq, dq_max, carry), swing)
 
         st, ratio = _trial(sim, lo, F, ratio_of, q0)
-        st_gaps = trial_gaps[-1] if trial_gaps else None
         continuous = ratio <= 1.0
         if not continuous:
             if not small:
@@ -428,8 +424,8 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float, start: "tuple[_State, n
                 calm = 0
                 continue
             st = _snap(sim, lo, F)  # the path's own jump (raises on an ejection, a hand that never stops)
-            st_gaps = None
         assert st is not None
+        st_gaps = _phalanx_gaps(sim)  # d is at st, as the trial or the snap left it
         sim._check_escape()  # a carry by static solves alone can take the object out of the hand too
         sim._note_best(st)
         g = sim._search_value(st)
