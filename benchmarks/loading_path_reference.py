@@ -13,7 +13,8 @@ mode (seeded). Writes one JSON row per grasp (``--out``) and prints the counts.
 
 ``--against FILE`` (the rows an earlier run wrote with ``--out``) reruns only the slow close, with
 its convergence check, on those grasps and compares with their staircases: a change to the slow
-close measured in minutes, not the staircase's hour. ``--weight W`` gives the object a weight of
+close measured in minutes, not the staircase's hour (``--out``: its rows, to compare two versions
+grasp by grasp). ``--weight W`` gives the object a weight of
 W N (``object_weight``) in the staircase and both closes (with ``--against``: in the slow close).
 """
 
@@ -124,8 +125,9 @@ def _slow_row(args: tuple[str, dict, str, float]) -> dict:
     }
 
 
-def against(path: str, fine: str, coarse: str, workers: int, weight: float = 0.0) -> int:
-    """The slow close rerun on the grasps of an earlier ``--out``, against their staircases."""
+def against(path: str, fine: str, coarse: str, workers: int, weight: float = 0.0, rows_out: str | None = None) -> int:
+    """The slow close rerun on the grasps of an earlier ``--out``, against their staircases (its
+    rows written to ``rows_out``: two versions of the close compared grasp by grasp)."""
     with open(path) as f:
         old = {(r["key"], r["object"]): r for r in json.load(f)}
     ds = dict(designs(100))
@@ -133,6 +135,9 @@ def against(path: str, fine: str, coarse: str, workers: int, weight: float = 0.0
     t0 = time.perf_counter()
     with ProcessPoolExecutor(workers) as ex:
         rows = list(ex.map(_slow_row, jobs, chunksize=2))
+    if rows_out:
+        with open(rows_out, "w") as f:
+            json.dump(rows, f, indent=1, default=lambda v: None)
     conv = [r for r in rows if agree(_fa(old, r, coarse), _fa(old, r, fine))]
     ok = [r for r in conv if agree(r["F_A"], _fa(old, r, fine))]
     was = [r for r in conv if agree(_nan(old[(r["key"], r["object"])]["slow"]["F_A"]), _fa(old, r, fine))]
@@ -169,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--random", type=int, default=100, help="random designs of each mode")
     ap.add_argument("--only", type=int, default=None, help="the first N designs of the list")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--out", default=None)
+    ap.add_argument("--out", default=None, help="the rows as JSON (with --against: the slow close's alone)")
     ap.add_argument("--keys", nargs="*", default=None, help="only these designs (their keys in --out)")
     ap.add_argument("--against", default=None, help="an earlier --out: rerun only the slow close against it")
     ap.add_argument(
@@ -178,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     ratios = tuple(a.ratios)
     if a.against:
-        return against(a.against, *(f"stair_{r:g}" for r in ratios[::-1]), a.workers, a.weight)
+        return against(a.against, *(f"stair_{r:g}" for r in ratios[::-1]), a.workers, a.weight, a.out)
     ds = designs(a.random)[: a.only]
     if a.keys:
         ds = [(k, d) for k, d in ds if k in set(a.keys)]

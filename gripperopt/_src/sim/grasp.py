@@ -288,8 +288,9 @@ class GraspSimulator:
         self._best: _State | None = None  # the settled state closest to F_C so far (solve)
         self._F_A = 0.0
         self._J_pinv = None
-        if self._slow:  # the slow close's object damping (numerics.closing_object_damping)
+        if self._slow:  # the slow close's dampings (numerics.closing_object_damping, closing_joint_damping)
             self.m.dof_damping[self._object_dof] = self.num.closing_object_damping
+            self.m.dof_damping[gm.finger_dofs.ravel()] = self.num.closing_joint_damping
         self._jp_c[:] = 0.0
         self._native_have.value = 0
         self._native_forwards.value = 0

@@ -47,9 +47,12 @@ if TYPE_CHECKING:  # pragma: no cover - types only
     from .grasp import GraspSimulator, _State
     from .numerics import Numerics
 
-# The tension step, relative to the last tension: at most STEP_MAX (the tension doubles at most),
-# and a jump that persists at STEP_MIN is a snap of the path itself.
-STEP_MAX = 1.0
+# The tension step, relative to the last tension: at most STEP_MAX (x1.5 a step), and a jump that
+# persists at STEP_MIN is a snap of the path itself. A step that doubled the tension (STEP_MAX = 1
+# before 2026-12-24) could land on another branch within the joints' limits: random variable 56's
+# box (keep_answers' seeded set) went 7 -> 14 N onto a branch 0.3 mm lower with phalanx 2 bearing
+# 0.27 N, and gave 19.22 N where the staircase gives 24.05 N.
+STEP_MAX = 0.5
 STEP_MIN = 1e-4
 FREE_DQ = 5.0  # the hand alone (no phalanx touches the object) may move FREE_DQ x dq_max a step
 # ... or, for the joints that move no phalanx touching the object before or after the step, as far
@@ -406,17 +409,16 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float, start: "tuple[_State, n
         guess = None
         if prev is not None and smooth and F_lo > prev.F_A:
             guess = lo.qpos + (lo.qpos - prev.qpos) * ((F - F_lo) / (F_lo - prev.F_A))
-        q0 = guess  # where the static solve starts: the predictor, the object at lo's height unless carried
-        if guess is not None and not carry:
-            q0 = guess.copy()
-            q0[zq] = lo.qpos[zq]
+        # the static solve starts from the predictor, the object's height included: from lo's height
+        # (before 2026-12-24) a weightless object pressed into its support left the solve 0.3 mm from
+        # its answer, where a contact at its onset sent Newton off (3 in 4 predicted trials failed)
         base, pred, base_gaps = lo, guess, lo_gaps
 
         def ratio_of(s: "_State") -> float:
             swing = _swing_ratio(base, s, pred, fq2, zq, dq_max, carry, reach, base_gaps)
             return min(_branch_ratio(base, s, pred, fq, zq, dq_max, carry), swing)
 
-        st, ratio = _trial(sim, lo, F, ratio_of, q0)
+        st, ratio = _trial(sim, lo, F, ratio_of, guess)
         continuous = ratio <= 1.0
         if not continuous:
             if not small:

@@ -72,6 +72,11 @@ class Numerics:
     # N·s/m on the object's slide in the slow close, whose dynamics only finds the next state: an object
     # held down by loading_path.HOLD_DOWN then slides to its support at 2 cm/s, not 20 um/s
     closing_object_damping: float = 0.5
+    # N·m·s/rad on the finger joints in the slow close (a quarter of joint_damping): a finger on a
+    # near-zero spring folds at tension / damping, 0.035 rad/s at 0.05 N, and its first state took
+    # 3,000 steps (12 s) on a study's designs; at this damping the same states in a third of the steps
+    # (docs/model.md, "The slow close's dynamics")
+    closing_joint_damping: float = 1e-3
     # A grasp must give the same answer at both closing speeds (evaluate.py, CLOSING_AGREE_MAX): a
     # grasp held by this close is closed again at the other speed, and is infeasible where the other
     # does not hold it or its F_A differs by more than 2 % (a check, put off with the uniqueness check).
