@@ -334,3 +334,45 @@ def test_a_joint_that_moves_nothing_touching_is_held_by_conservative_advancement
     assert swing(np.where(np.arange(3) == 2, 0.0, gaps)) == math.inf
     every = dataclasses.replace(a, forces=np.array([0.1, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]))
     assert swing(gaps, every, dataclasses.replace(every, qpos=qb)) == math.inf
+
+
+def test_a_step_of_the_close_stays_on_the_staircases_branch():
+    """Random variable design 56 of keep_answers' seeded set (seed 9102), box: between 7 and 14 N a
+    step that doubled the tension (STEP_MAX = 1 before 2026-12-24) landed, within the joints' limits,
+    on another branch (the box 0.3 mm lower, phalanx 2 bearing 0.27 N instead of 0.002 N) and the
+    close alone gave 19.22 N; the staircase stays on its branch up to 24.05 N. The close without its
+    convergence check must follow the staircase."""
+    d = gripperopt.random_designs(100, "variable", seed=9102)[56]
+    want = staircase_F_A(d, "box")
+    got = gripperopt.grasp(d, "box", numerics=gripperopt.default_config(closing="slow", check_unique=False))
+    assert got.feasible, got.reason
+    assert abs(got.F_A - want) <= FA_TOL * want, (
+        f"random variable 56 box: expected F_A = {want:.4f} N +- {100 * FA_TOL:g} % (staircase x{STAIR_RATIO}), "
+        f"got {got.F_A:.4f} N from the slow close alone"
+    )
+
+
+def test_the_first_state_is_the_same_at_a_quarter_of_the_damping_in_under_a_third_of_the_steps():
+    """The slow close's dynamics only finds the next state (closing_joint_damping, 1e-3 N·m·s/rad):
+    shipped design 3's fingers fold onto the box at 0.05 N at the speed their damping allows, 5,220
+    steps at joint_damping's 4e-3 and 1,480 at a quarter of it; the state they land in is the same
+    (joint angles within Q_TOL, contact forces within F_TOL)."""
+    import numpy as np
+
+    Q_TOL = 1e-6  # rad (and m for the object)
+    F_TOL = 1e-6  # N
+    d = gripperopt.feasible_designs()[3]
+    runs = {}
+    for jd in (4e-3, 1e-3):
+        num = gripperopt.default_config(closing="slow", closing_joint_damping=jd)
+        sim = gripperopt.GraspSimulator(gripperopt.compile_grasp_model(d, "box", numerics=num), numerics=num)
+        fd = sim.gm.finger_dofs.ravel()
+        assert np.all(sim.m.dof_damping[fd] == jd), f"finger joints damped at {sim.m.dof_damping[fd]}, not {jd}"
+        sim.steps = 0
+        runs[jd] = (gripperopt.loading_path.first_state(sim)[0], sim.steps)
+    (a, steps_a), (b, steps_b) = runs[4e-3], runs[1e-3]
+    dq, df = float(np.abs(a.qpos - b.qpos).max()), float(np.abs(a.forces - b.forces).max())
+    assert dq <= Q_TOL and df <= F_TOL, f"first states {dq:.3g} rad and {df:.3g} N apart (allowed {Q_TOL}, {F_TOL})"
+    assert steps_b * 3 < steps_a, f"expected under a third of {steps_a} steps at a quarter of the damping, got {steps_b}"
+    fast = gripperopt.GraspSimulator(gripperopt.compile_grasp_model(d, "box"))
+    assert np.all(fast.m.dof_damping[fast.gm.finger_dofs.ravel()] == gripperopt.default_config().joint_damping)
