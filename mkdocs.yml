@@ -112,3 +112,4 @@ nav:
       - notebook/2026-12-24-closing-speed-of-the-answers.md
       - notebook/2026-12-24-the-objects-weight.md
       - notebook/2026-12-24-a-cheaper-slow-close.md
+      - notebook/2026-12-24-the-weightless-slow-close.md

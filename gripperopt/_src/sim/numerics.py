@@ -75,7 +75,7 @@ class Numerics:
     # N·m·s/rad on the finger joints in the slow close (a quarter of joint_damping): a finger on a
     # near-zero spring folds at tension / damping, 0.035 rad/s at 0.05 N, and its first state took
     # 3,000 steps (12 s) on a study's designs; at this damping the same states in a third of the steps
-    # (docs/model.md, "The slow close's dynamics")
+    # (docs/model.md, "The weightless slow close")
     closing_joint_damping: float = 1e-3
     # A grasp must give the same answer at both closing speeds (evaluate.py, CLOSING_AGREE_MAX): a
     # grasp held by this close is closed again at the other speed, and is infeasible where the other
