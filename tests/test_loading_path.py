@@ -373,6 +373,8 @@ def test_the_first_state_is_the_same_at_a_quarter_of_the_damping_in_under_a_thir
     (a, steps_a), (b, steps_b) = runs[4e-3], runs[1e-3]
     dq, df = float(np.abs(a.qpos - b.qpos).max()), float(np.abs(a.forces - b.forces).max())
     assert dq <= Q_TOL and df <= F_TOL, f"first states {dq:.3g} rad and {df:.3g} N apart (allowed {Q_TOL}, {F_TOL})"
-    assert steps_b * 3 < steps_a, f"expected under a third of {steps_a} steps at a quarter of the damping, got {steps_b}"
+    assert steps_b * 3 < steps_a, (
+        f"expected under a third of {steps_a} steps at a quarter of the damping, got {steps_b}"
+    )
     fast = gripperopt.GraspSimulator(gripperopt.compile_grasp_model(d, "box"))
     assert np.all(fast.m.dof_damping[fast.gm.finger_dofs.ravel()] == gripperopt.default_config().joint_damping)
