@@ -108,7 +108,7 @@ class DeferredCheck:
             start=start,
         )
 
-    def path_start(self) -> "tuple[_State, np.ndarray] | None":
+    def path_start(self) -> "loading_path.PathStart | None":
         """The slow close's first state as ``loading_path.slow_search`` takes it (None: made again)."""
         if self.start is None:
             return None

@@ -16,11 +16,8 @@ from . import fast_close, loading_path
 from . import grasp as _g
 
 if TYPE_CHECKING:  # pragma: no cover - types only
-    import numpy.typing as npt
-
     from .grasp import GraspSimulator, _State
-
-    PathStart = tuple[_State, npt.NDArray[np.float64]]  # loading_path.first_state's
+    from .loading_path import PathStart
 
 
 def second_equilibrium(sim: "GraspSimulator", found: "_State") -> str:

@@ -47,6 +47,9 @@ if TYPE_CHECKING:  # pragma: no cover - types only
     from .grasp import GraspSimulator, _State
     from .numerics import Numerics
 
+    # first_state's: the path's first state and MuJoCo's integration state there (slow_search's start)
+    PathStart = tuple[_State, np.ndarray]
+
 # The tension step, relative to the last tension: at most STEP_MAX (x1.5 a step), and a jump that
 # persists at STEP_MIN is a snap of the path itself. A step that doubled the tension (STEP_MAX = 1
 # before 2026-12-24) could land on another branch within the joints' limits: random variable 56's
@@ -340,7 +343,7 @@ def _snap(sim: "GraspSimulator", lo: "_State", F: float) -> "_State":
     raise _Failure(f"no settled state at F_A = {F:.4g} N on the loading path (the grasp keeps moving)")
 
 
-def first_state(sim: "GraspSimulator") -> "tuple[_State, np.ndarray]":
+def first_state(sim: "GraspSimulator") -> "PathStart":
     """The path's first state: the hand at rest at ``closing_start`` from the open hand (a snap: a
     finger softer than its tendon falls at once), and MuJoCo's whole integration state there
     (``mjSTATE_INTEGRATION``). It does not depend on the step control, so the convergence check's
@@ -354,7 +357,7 @@ def first_state(sim: "GraspSimulator") -> "tuple[_State, np.ndarray]":
     return lo, state
 
 
-def slow_search(sim: "GraspSimulator", *, dq_max: float, start: "tuple[_State, np.ndarray] | None" = None) -> "_State":
+def slow_search(sim: "GraspSimulator", *, dq_max: float, start: "PathStart | None" = None) -> "_State":
     """The slow close of ``sim``'s design and object: the first state on the loading path within
     ``force_tol`` of F_C, from ``start`` (``first_state``'s; made here where None). Raises
     grasp._Failure with the reason where the path never gets there."""
