@@ -121,12 +121,14 @@ void gripperopt_pinv(const double* a, int m, int n, double rcond, double* out) {
 /* grasp.GraspSimulator.static_solve without tendon friction, from d's qpos.
  *
  * basis: nv x nb, row-major (the finite-difference directions). jpinv: nv x nv out, the last
- * operator basis @ pinv(J) used; *have_jpinv: 1 if one was built. *forwards: mj_forward calls
+ * operator basis @ pinv(J) used (warm != 0: in too, the operator to start from, kept like a chord
+ * step's: rebuilt where it stops the residual falling fast); *have_jpinv: 1 if one was built (or the
+ * warm one used to converge). *forwards: mj_forward calls
  * added. Returns 1 converged, 0 not converged, -1 a non-finite residual (the Python path raises
  * "simulation unstable"), -2 nv or nb out of range (nothing done). */
 int gripperopt_static_solve(const mjModel* m, mjData* d, const double* basis, int nb, int max_iter,
-                            double tol, double fd_eps, double rcond, double* jpinv, int* have_jpinv,
-                            long long* forwards) {
+                            double tol, double fd_eps, double rcond, double* jpinv, int warm,
+                            int* have_jpinv, long long* forwards) {
   int nv = m->nv;
   *have_jpinv = 0;
   if (nv < 1 || nv > GO_MAXV || nb < 1 || nb > nv || m->nq != nv) return -2;
@@ -135,7 +137,7 @@ int gripperopt_static_solve(const mjModel* m, mjData* d, const double* basis, in
   double J[GO_MAXV * GO_MAXV], P[GO_MAXV * GO_MAXV];
   memcpy(q, d->qpos, sizeof(double) * nv);
   residual(m, d, q, r, forwards);
-  int fresh = 0, have_J = 0, built = 0;
+  int fresh = 0, have_J = warm != 0, built = warm != 0;
   for (int it = 0; it < max_iter; it++) {
     double rn = absmax(r, nv);
     if (!isfinite(rn)) return -1;

@@ -259,6 +259,7 @@ class GraspSimulator:
         self._lib = lib
         self._object_geom = int(gm.object_geom)
         self._object_parts = loading_path.object_parts(m, self._object_geom) if self._slow else ()
+        self._drop_fromto = np.zeros(6)  # loading_path._drop_move's nearest-point segment
         self._slot_c = np.ascontiguousarray(slot, dtype=np.intc)
         self._forces_c = np.zeros(7)
         self._deepest_c = ctypes.c_double(0.0)
@@ -399,15 +400,17 @@ class GraspSimulator:
             mujoco.mj_forwardSkip(self.m, d, mujoco.mjtStage.mjSTAGE_VEL, 0)
         return d.qfrc_smooth + d.qfrc_constraint
 
-    def static_solve(self) -> bool:
+    def static_solve(self, warm: np.ndarray | None = None) -> bool:
         """The static solve (``_static_solve_python``), compiled where available: True if converged."""
         if self._native is not None:
-            return self._static_solve_native()
-        return self._static_solve_python()
+            return self._static_solve_native(warm)
+        return self._static_solve_python(warm)
 
-    def _static_solve_native(self) -> bool:
+    def _static_solve_native(self, warm: np.ndarray | None = None) -> bool:
         """``_static_solve_python`` in C (``_static_native.c``): the same steps, bits and counts."""
         self._J_pinv = None
+        if warm is not None:
+            self._jp_c[:] = warm
         num = self.num
         have, fw = self._native_have, self._native_forwards
         fw.value = 0
@@ -424,6 +427,7 @@ class GraspSimulator:
             float(self._fd_eps),
             PINV_RCOND,
             jp,
+            int(warm is not None),
             ctypes.byref(have),
             ctypes.byref(fw),
         )
@@ -439,13 +443,15 @@ class GraspSimulator:
             self._J_pinv = self._jp_c.copy()
         return rc == 1
 
-    def _static_solve_python(self) -> bool:
+    def _static_solve_python(self, warm: np.ndarray | None = None) -> bool:
         """Newton on the net generalized force from the current state. True if converged.
 
         The finite-difference Jacobian is kept while it keeps the residual falling fast
         (chord steps) and rebuilt when it does not. On success ``d`` is at the solution and
         ``_J_pinv`` is the last least-squares operator used, (nv, nv): basis @ pinv(J), or None
-        if none was built. The linear algebra is linalg's, not BLAS: the same bits on every
+        if none was built. ``warm``: an operator to start from (an earlier solve's ``_J_pinv``,
+        near this state), kept as a chord step's is: rebuilt where it stops the residual falling
+        fast or its step fails; None (the default) builds one first. The linear algebra is linalg's, not BLAS: the same bits on every
         machine (docs/model.md, "The BLAS-free static solve").
         """
         self._J_pinv = None
@@ -456,8 +462,8 @@ class GraspSimulator:
         basis_rows = self._fd_basis_rows
         J = np.empty((self._nv, basis.shape[1]))
         fresh = False
-        have_J = False
-        J_pinv = None
+        have_J = warm is not None
+        J_pinv = None if warm is None else warm.tolist()
         converged = False
         for _ in range(num.static_max_iter):
             rn = np.abs(r).max()

@@ -205,19 +205,41 @@ def _gap(sim: "GraspSimulator") -> float:
     return min(float(mujoco.mj_geomDistance(m, d, obj, g, DROP_REACH, None)) for g in sim._object_parts)
 
 
+def _drop_move(sim: "GraspSimulator") -> tuple[float, float]:
+    """The object's distance (m) from the nearest part it can touch (DROP_REACH at most), and how far
+    it may be lowered without passing into any: for each part below it, the root of the distance's
+    tangent along -z (its gap over the descent's rate, the segment's z over its length). A convex
+    part's distance is a convex function of the object's descent, so its tangent lies below it and
+    its root is never past contact; the move is the least root over the parts, at most DROP_REACH
+    (which no part out of reach can close), and never less than the gap (the conservative
+    advancement it replaces: a part straight below gives the gap itself)."""
+    m, d, obj = sim.m, sim.d, sim._object_geom
+    seg = sim._drop_fromto
+    gap, move = DROP_REACH, DROP_REACH
+    for g in sim._object_parts:
+        dist = float(mujoco.mj_geomDistance(m, d, obj, g, DROP_REACH, seg))
+        if dist <= 0.0:  # touching: it rests (the caller stops)
+            return dist, 0.0
+        gap = min(gap, dist)
+        fall = float(seg[2] - seg[5])  # the object's nearest point above the part's: the rate x dist
+        if dist < DROP_REACH and fall > 0.0:  # a part beside or above it never comes closer
+            move = min(move, dist * dist / fall)
+    return gap, max(move, gap)
+
+
 def _drop(sim: "GraspSimulator") -> None:
     """Lowers the object, at rest and touching nothing, onto the first part of the hand below it
     (where HOLD_DOWN would take it, which the static solve cannot: a free object has no stiffness
-    along z). Conservative advancement: each move is the distance to the nearest part, so nothing
-    is passed through; ``d`` is left forwarded."""
+    along z). Each move is ``_drop_move``'s, so nothing is passed through; ``d`` is left
+    forwarded."""
     d = sim.d
     zq = int(sim.gm.object_qadr)
     for _ in range(DROP_ITER):
         sim._forward()
-        gap = _gap(sim)
+        gap, move = _drop_move(sim)
         if gap <= DROP_TOL or gap >= DROP_REACH:  # resting (or nothing below within reach)
             return
-        d.qpos[zq] -= gap
+        d.qpos[zq] -= move
     sim._forward()
 
 
@@ -233,7 +255,7 @@ def _touches(sim: "GraspSimulator") -> bool:
     return bool(np.any(((geom[:, 0] == obj) | (geom[:, 1] == obj)) & (adr >= 0)))
 
 
-def _solved(sim: "GraspSimulator", F: float) -> "_State | None":
+def _solved(sim: "GraspSimulator", F: float, warm: np.ndarray | None = None) -> "_State | None":
     """The static solve from where ``d`` is (the object first lowered onto its support where it
     touches nothing); its state where it converged, or where it stalled at a constraint's onset (a
     contact or a limit that starts to carry load is a kink Newton does not cross) with the net
@@ -242,13 +264,15 @@ def _solved(sim: "GraspSimulator", F: float) -> "_State | None":
     sim._forward()
     if not _touches(sim):
         _drop(sim)
-    if sim.static_solve():
+    if sim.static_solve(warm):
         return sim.measure(F)
     r_hand, r_obj = _net_forces(sim)
     if r_hand <= KINK_TOL and r_obj <= KINK_TOL:
         return sim.measure(F)
     if not _weighted(sim.num) and float(np.sum(sim.measure(F).forces)) <= LIGHT:
-        return _light(sim, F)
+        st = _light(sim, F)
+        sim._J_pinv = None  # the fingers' alone, the object out of reach: not this state's
+        return st
     return None
 
 
@@ -296,10 +320,16 @@ def _light(sim: "GraspSimulator", F: float) -> "_State | None":
 
 
 def _trial(
-    sim: "GraspSimulator", lo: "_State", F: float, ratio_of: "Callable[[_State], float]", guess: np.ndarray | None
+    sim: "GraspSimulator",
+    lo: "_State",
+    F: float,
+    ratio_of: "Callable[[_State], float]",
+    guess: np.ndarray | None,
+    warm: np.ndarray | None = None,
 ) -> "tuple[_State | None, float]":
     """One step of the close from ``lo`` to the tension ``F``: the static solve from ``guess`` (the
-    branch's predictor; lo where None), no dynamics, where it lands within the step's limits
+    branch's predictor; lo where None; its Newton operator ``warm``, lo's, where it has one: the
+    branch's slope changes little in a step, and a stale one is rebuilt), no dynamics, where it lands within the step's limits
     (``ratio_of`` its state <= 1); else a short settle from ``lo`` (SHORT_SETTLE s) and the static
     solve. Returns the state and its ``ratio_of`` (None and inf where the hand is still moving
     after the short settle, or has no equilibrium near where it stopped: a snap has begun)."""
@@ -307,7 +337,7 @@ def _trial(
     d.qpos[:] = lo.qpos if guess is None else guess  # _solved forwards it
     d.qvel[:] = 0.0
     sim._set_tension(F)
-    st = _solved(sim, F)
+    st = _solved(sim, F, warm)
     if st is not None:
         ratio = ratio_of(st)
         if ratio <= 1.0:
@@ -377,6 +407,7 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float, start: "PathStart | Non
         sim._set_tension(lo.F_A)
         sim._forward()
     lo_gaps = _phalanx_gaps(sim)  # d is at lo
+    lo_J = None
     sim._note_best(lo)
     glo = sim._search_value(lo)
     if abs(glo) < tol:
@@ -421,7 +452,7 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float, start: "PathStart | Non
             swing = _swing_ratio(base, s, pred, fq2, zq, dq_max, carry, reach, base_gaps)
             return min(_branch_ratio(base, s, pred, fq, zq, dq_max, carry), swing)
 
-        st, ratio = _trial(sim, lo, F, ratio_of, guess)
+        st, ratio = _trial(sim, lo, F, ratio_of, guess, lo_J)
         continuous = ratio <= 1.0
         if not continuous:
             if not small:
@@ -430,6 +461,7 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float, start: "PathStart | Non
                 continue
             st = _snap(sim, lo, F)  # the path's own jump (raises on an ejection, a hand that never stops)
         assert st is not None
+        st_J = sim._J_pinv
         st_gaps = _phalanx_gaps(sim)  # d is at st, as the trial or the snap left it
         sim._check_escape()  # a carry by static solves alone can take the object out of the hand too
         sim._note_best(st)
@@ -438,7 +470,7 @@ def slow_search(sim: "GraspSimulator", *, dq_max: float, start: "PathStart | Non
             return st
         if g < 0:
             prev, gprev = lo, glo
-            lo, glo, lo_gaps = st, g, st_gaps
+            lo, glo, lo_gaps, lo_J = st, g, st_gaps, st_J
             if side == "lo" and hi is not None:
                 ghi *= 0.5
             side = "lo"

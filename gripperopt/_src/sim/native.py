@@ -94,6 +94,7 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
         ctypes.c_double,
         ctypes.c_double,
         dbl,
+        ctypes.c_int,
         ctypes.POINTER(ctypes.c_int),
         ctypes.POINTER(ctypes.c_longlong),
     ]
