@@ -378,3 +378,48 @@ def test_the_first_state_is_the_same_at_a_quarter_of_the_damping_in_under_a_thir
     )
     fast = gripperopt.GraspSimulator(gripperopt.compile_grasp_model(d, "box"))
     assert np.all(fast.m.dof_damping[fast.gm.finger_dofs.ravel()] == gripperopt.default_config().joint_damping)
+
+
+@pytest.mark.parametrize("design,fingers", [(0, (0.3, 0.3, 0.3)), (15, (0.5, 0.2, 0.1))])
+def test_the_drop_lands_the_object_where_bisection_finds_its_support(design, fingers):
+    """loading_path._drop of the cylinder from 80 mm above its start height onto fingers closed to
+    ``fingers`` (rad; shipped design ``design``): it comes to rest where a bisection on its height
+    (the least distance to the parts it can touch, mj_geomDistance, computed here) puts the first
+    contact, within Z_TOL, passing into no part, in at most MOVES moves. Each move is the root of the
+    distance's tangent, which meets a slanted phalanx at once; the conservative advancement it
+    replaced (each move the distance itself) took 7-8 moves here and stopped up to 8.5e-9 m above it."""
+    import mujoco
+
+    Z_TOL = 1e-9  # m
+    MOVES = 3
+    lp = gripperopt.loading_path
+    num = gripperopt.default_config(closing="slow")
+    sim = gripperopt.GraspSimulator(
+        gripperopt.compile_grasp_model(gripperopt.feasible_designs()[design], "cylinder", numerics=num), numerics=num
+    )
+    sim.reset()
+    zq = int(sim.gm.object_qadr)
+    m, d, geom = sim.m, sim.d, sim._object_geom
+    for row in sim.gm.finger_qadr:
+        d.qpos[row] = fingers
+    parts = lp.object_parts(m, geom)
+
+    def gap_at(z: float) -> float:
+        d.qpos[zq] = z
+        mujoco.mj_forward(m, d)
+        return min(float(mujoco.mj_geomDistance(m, d, geom, g, 1.0, None)) for g in parts)
+
+    z0 = float(d.qpos[zq]) + 0.08
+    hi, lo = z0, z0 - 0.08
+    assert 1e-3 < gap_at(hi) < lp.DROP_REACH and gap_at(lo) < 0.0, "the bisection needs a bracket within reach"
+    for _ in range(80):
+        mid = 0.5 * (hi + lo)
+        hi, lo = (mid, lo) if gap_at(mid) > 0.0 else (hi, mid)
+    d.qpos[zq] = z0
+    d.qvel[:] = 0.0
+    before = sim.forwards
+    lp._drop(sim)
+    z, moves = float(d.qpos[zq]), sim.forwards - before - 1
+    assert abs(z - hi) <= Z_TOL, f"expected z = {hi * 1e3:.7f} mm +- {Z_TOL * 1e3:g} mm, got {z * 1e3:.7f} mm"
+    assert gap_at(z) >= -Z_TOL, f"the drop went {-gap_at(z):.3g} m into a part"
+    assert moves <= MOVES, f"{moves} moves (allowed {MOVES})"

@@ -90,6 +90,60 @@ def test_compiled_static_solve_keeps_the_same_operator_and_state():
 
 
 @needs_native
+def test_a_warm_static_solve_is_the_same_in_both_kernels_and_lands_where_a_cold_one_does():
+    """The slow close starts each step's static solve from the last state's Newton operator
+    (``static_solve(warm=...)``): from a settled state at 5 N solved cold, the tension raised 2 %,
+    the warm solve gives the same qpos, forwards and operator in C and in Python, lands within Q_TOL
+    of the cold solve from the same start, and needs fewer mj_forward calls than it (it skips the
+    Jacobian's finite differences)."""
+    Q_TOL = 1e-7  # rad (m for the object): both stop within static_tol (1e-8 N·m), got 1.7e-8 apart
+    design = gripperopt.feasible_designs()[0]
+    out = {}
+    for use_native in (True, False):
+        sim = GraspSimulator(compile_grasp_model(design, "cylinder"))
+        if not use_native:
+            sim._native = None
+        sim.reset()
+        sim.settle(5.0)
+        assert sim.static_solve()
+        warm, start = sim._J_pinv.copy(), sim.d.qpos.copy()
+        sim._set_tension(5.1)
+        runs = {}
+        for name, op in (("cold", None), ("warm", warm)):
+            sim.d.qpos[:] = start
+            before = sim.forwards
+            ok = sim.static_solve(op)
+            assert ok, f"{name} solve did not converge ({'C' if use_native else 'Python'})"
+            runs[name] = (sim.forwards - before, sim.d.qpos.copy(), sim._J_pinv.copy())
+        out[use_native] = runs
+    c, p = out[True]["warm"], out[False]["warm"]
+    assert c[0] == p[0] and _bits(c[1]) == _bits(p[1]) and _bits(c[2]) == _bits(p[2]), "C and Python warm solves differ"
+    cold = out[True]["cold"]
+    dq = float(np.abs(c[1] - cold[1]).max())
+    assert dq <= Q_TOL, f"warm and cold solves {dq:.3g} apart (allowed {Q_TOL})"
+    assert c[0] < cold[0], f"the warm solve took {c[0]} forwards, the cold one {cold[0]}"
+
+
+@needs_native
+@pytest.mark.parametrize("obj", ["box", "cylinder"])
+def test_the_slow_close_gives_the_same_bits_with_either_kernel(obj):
+    """The slow close (warm static solves, drops, light states) on 3 shipped designs: the same F_A,
+    forces, state, forwards and steps from the compiled kernels and from Python."""
+    num = gripperopt.default_config(closing="slow", check_unique=False)
+    for i, design in enumerate(gripperopt.feasible_designs()[:3]):
+        got = []
+        for use_native in (True, False):
+            sim = GraspSimulator(compile_grasp_model(design, obj, numerics=num), numerics=num)
+            if not use_native:
+                sim._native = None
+            r = sim.solve()
+            got.append((r.feasible, r.reason, _bits(r.F_A), _bits(r.q), _bits(r.object_z), r.forwards, r.steps))
+        assert got[0] == got[1], (
+            f"shipped {i}, {obj}: C {got[0][:3]} / {got[0][5:]}, Python {got[1][:3]} / {got[1][5:]}"
+        )
+
+
+@needs_native
 def test_compiled_pinv_is_the_python_pinv_bit_for_bit():
     lib = native.library()
     rng = np.random.default_rng(5)
