@@ -104,10 +104,19 @@ def export(rev: str, dest: Path) -> Path:
             flush=True,
         )
     elif sources:
-        print(
-            "base: its C sources differ from this checkout's or are not built here; the base runs the Python paths",
-            flush=True,
-        )
+        # its own C sources: built there with its own setup.py (as `pip install` would), so that
+        # the base times its compiled paths too, not its Python ones
+        blob = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "setup.py"], capture_output=True).stdout
+        if blob:
+            with tarfile.open(fileobj=BytesIO(blob)) as tf:
+                tf.extractall(dest, filter="data")
+            build = subprocess.run(
+                [sys.executable, "setup.py", "build_ext", "--inplace", "-q"], cwd=dest, capture_output=True, text=True
+            )
+        if blob and build.returncode == 0 and sorted((dest / NATIVE_DIR).glob(f"{library_name(dest)}*.so")):
+            print(f"base: its own C sources ({', '.join(c.name for c in sources)}), built for it", flush=True)
+        else:
+            print("base: its C sources differ from this checkout's and did not build; the base runs the Python paths")
     return dest
 
 
