@@ -36,7 +36,11 @@ import gripperopt
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_REFERENCE = HERE / "keep_answers_reference.json"
-# the slow close's reference (issue 33), written by --closing slow --write-reference at 25bd590 (its refined check)
+# the slow close's reference (issue 33), written by --closing slow --write-reference at 25bd590 (its refined check),
+# again at b055fa8 (warm static solves, tangent drops): against 25bd590's, shipped 37's cylinder moved to the
+# staircase's answer (15.29 -> 10.57 N), random variable 18's (seed 9102) 70.25 -> 69.20 N where the staircase is not
+# converged (x1.004 never reaches 2 N, x1.002 70.25 N), shipped 6 and 24's are refused by the check (3 closes, 2 answers),
+# random variable 74's holds at 62.59 N (25bd590: not 2 N in 5,000 states)
 SLOW_REFERENCE = HERE / "keep_answers_slow_reference.json"
 SEEDS = {"fixed": 9101, "variable": 9102}
 PER_MODE = 100
