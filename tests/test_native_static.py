@@ -244,6 +244,22 @@ def test_library_built_for_another_mujoco_is_not_used(monkeypatch):
     assert native.library() is not None
 
 
+@needs_native
+def test_library_built_from_older_sources_is_not_called(monkeypatch):
+    """A library whose calling convention is not the one native.py declares (built before a
+    signature changed, e.g. the static solve's ``warm``) is refused with one line, never called."""
+    monkeypatch.setattr(native, "ABI", native.ABI + 1)
+    try:
+        assert native.reload() is None
+        line = native.status()
+        assert f"calling convention {native.ABI - 1}, this code needs {native.ABI}" in line, line
+        assert "rebuild it" in line and "\n" not in line
+    finally:
+        monkeypatch.undo()
+        native.reload()
+    assert native.library() is not None
+
+
 def test_setup_builds_every_kernel_into_the_library_native_loads():
     """setup.py's one extension is named as native.py looks for it and compiles every C source of
     native.KERNELS, which are the C files next to native.py (a new kernel is named in status())."""

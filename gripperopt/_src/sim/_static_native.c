@@ -26,6 +26,10 @@
 int gripperopt_mujoco_header_version(void) { return mjVERSION_HEADER; }
 const char* gripperopt_mujoco_version_string(void) { return mj_versionString(); }
 int gripperopt_max_nv(void) { return GO_MAXV; }
+/* The calling convention native.py declares (native.ABI): raised where a signature changes, so
+ * that a library built from older sources is refused instead of called with the wrong arguments.
+ * 2: gripperopt_static_solve takes ``warm`` (2026-12-24). */
+int gripperopt_abi(void) { return 2; }
 
 /* max |x_i|, NaN if any is NaN (numpy's max) */
 static double absmax(const double* x, int n) {

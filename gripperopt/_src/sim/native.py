@@ -23,6 +23,9 @@ import mujoco
 from ..errors import GripperoptError
 
 ENV = "GRIPPEROPT_NATIVE"
+# The library's calling convention (_static_native.c's gripperopt_abi): a library built from older
+# sources, whose functions take other arguments, is refused (2: the static solve's ``warm``).
+ABI = 2
 _NAME = "_kernels"  # setup.py's extension name; before 2026-12-23 "_static_native"
 # What the library holds: each kernel's name (the words of status()) and its C source; each one's
 # Python form runs where the library does not load (all three or none).
@@ -77,6 +80,16 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
         linked = lib.gripperopt_mujoco_version_string().decode()
     except AttributeError as e:
         return None, f"{path.name} is not gripperopt's kernels ({e})"
+    try:
+        lib.gripperopt_abi.restype = ctypes.c_int
+        abi = int(lib.gripperopt_abi())
+    except AttributeError:
+        abi = 1  # before the calling convention had a number
+    if abi != ABI:
+        return None, (
+            f"{path.name} is built from older sources (calling convention {abi}, this code needs {ABI}): "
+            "rebuild it with `pip install --no-deps --no-build-isolation -e .`"
+        )
     if header != mujoco.mj_version() or linked != mujoco.mj_versionString():
         return None, (
             f"{path.name} was built for mujoco {header} (linked {linked}), the bindings run "
