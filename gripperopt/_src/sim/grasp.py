@@ -451,8 +451,9 @@ class GraspSimulator:
         ``_J_pinv`` is the last least-squares operator used, (nv, nv): basis @ pinv(J), or None
         if none was built. ``warm``: an operator to start from (an earlier solve's ``_J_pinv``,
         near this state), kept as a chord step's is: rebuilt where it stops the residual falling
-        fast or its step fails; None (the default) builds one first. The linear algebra is linalg's, not BLAS: the same bits on every
-        machine (docs/model.md, "The BLAS-free static solve").
+        fast or its step fails; None (the default) builds one first. The linear algebra is
+        linalg's, not BLAS: the same bits on every machine (docs/model.md, "The BLAS-free static
+        solve").
         """
         self._J_pinv = None
         num = self.num

@@ -27,8 +27,9 @@ above the target or from the open hand once the hand has left it.
 Two things make the quasi-static limit well posed in a model without gravity or friction
 (docs/model.md): the object is held down by HOLD_DOWN (0.1 mN, 0.05 % of its weight), so that it
 rests on whatever supports it instead of floating in neutral equilibrium, and lowered onto that
-support where it touches nothing (``_drop``: a free object has no stiffness along z for Newton).
-The static solve's finite-difference step is ``closing_fd_eps`` (1e-8), below the depth of a
+support where it touches nothing (``_drop``, each move the root of its distance's tangent: a free
+object has no stiffness along z for Newton). Each step's static solve starts from the Newton
+operator of the last state's (``static_solve(warm=...)``). The static solve's finite-difference step is ``closing_fd_eps`` (1e-8), below the depth of a
 contact that carries that hold-down; where Newton still stalls at a constraint's onset (a kink),
 a state whose net generalized force is within KINK_TOL is at rest. An object that bears nothing but
 the hold-down (it rides on the fingertips, each contact at its onset) is placed onto the fingers'
@@ -329,9 +330,9 @@ def _trial(
 ) -> "tuple[_State | None, float]":
     """One step of the close from ``lo`` to the tension ``F``: the static solve from ``guess`` (the
     branch's predictor; lo where None; its Newton operator ``warm``, lo's, where it has one: the
-    branch's slope changes little in a step, and a stale one is rebuilt), no dynamics, where it lands within the step's limits
-    (``ratio_of`` its state <= 1); else a short settle from ``lo`` (SHORT_SETTLE s) and the static
-    solve. Returns the state and its ``ratio_of`` (None and inf where the hand is still moving
+    branch's slope changes little in a step, and a stale one is rebuilt), no dynamics, where it
+    lands within the step's limits (``ratio_of`` its state <= 1); else a short settle from ``lo``
+    (SHORT_SETTLE s) and the static solve. Returns the state and its ``ratio_of`` (None and inf where the hand is still moving
     after the short settle, or has no equilibrium near where it stopped: a snap has begun)."""
     d = sim.d
     d.qpos[:] = lo.qpos if guess is None else guess  # _solved forwards it
