@@ -41,11 +41,25 @@ def _bits(x) -> list[str]:
     return [float(v).hex() for v in np.ravel(np.asarray(x, dtype=float))]
 
 
-def _solve(design, obj, use_native: bool):
-    sim = GraspSimulator(compile_grasp_model(design, obj))
+def _simulator(design, obj, use_native: bool, numerics=None) -> GraspSimulator:
+    """A simulator of ``design`` and ``obj`` on the compiled static solve or the Python one."""
+    sim = GraspSimulator(compile_grasp_model(design, obj, numerics=numerics), numerics=numerics)
     if not use_native:
         sim._native = None
     assert (sim._native is not None) == use_native
+    return sim
+
+
+def _settled(design, use_native: bool) -> GraspSimulator:
+    """``_simulator`` of the cylinder, settled at 5 N from the open hand."""
+    sim = _simulator(design, "cylinder", use_native)
+    sim.reset()
+    sim.settle(5.0)
+    return sim
+
+
+def _solve(design, obj, use_native: bool):
+    sim = _simulator(design, obj, use_native)
     return sim, sim.solve()
 
 
@@ -77,11 +91,7 @@ def test_compiled_static_solve_keeps_the_same_operator_and_state():
     design = gripperopt.feasible_designs()[0]
     out = []
     for use_native in (True, False):
-        sim = GraspSimulator(compile_grasp_model(design, "cylinder"))
-        if not use_native:
-            sim._native = None
-        sim.reset()
-        sim.settle(5.0)
+        sim = _settled(design, use_native)
         before = sim.forwards
         ok = sim.static_solve()
         assert sim._J_pinv is not None and sim._J_pinv.shape == (sim._nv, sim._nv)
@@ -100,11 +110,7 @@ def test_a_warm_static_solve_is_the_same_in_both_kernels_and_lands_where_a_cold_
     design = gripperopt.feasible_designs()[0]
     out = {}
     for use_native in (True, False):
-        sim = GraspSimulator(compile_grasp_model(design, "cylinder"))
-        if not use_native:
-            sim._native = None
-        sim.reset()
-        sim.settle(5.0)
+        sim = _settled(design, use_native)
         assert sim.static_solve()
         warm, start = sim._J_pinv.copy(), sim.d.qpos.copy()
         sim._set_tension(5.1)
@@ -133,10 +139,7 @@ def test_the_slow_close_gives_the_same_bits_with_either_kernel(obj):
     for i, design in enumerate(gripperopt.feasible_designs()[:3]):
         got = []
         for use_native in (True, False):
-            sim = GraspSimulator(compile_grasp_model(design, obj, numerics=num), numerics=num)
-            if not use_native:
-                sim._native = None
-            r = sim.solve()
+            r = _simulator(design, obj, use_native, num).solve()
             got.append((r.feasible, r.reason, _bits(r.F_A), _bits(r.q), _bits(r.object_z), r.forwards, r.steps))
         assert got[0] == got[1], (
             f"shipped {i}, {obj}: C {got[0][:3]} / {got[0][5:]}, Python {got[1][:3]} / {got[1][5:]}"
