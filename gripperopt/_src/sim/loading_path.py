@@ -29,11 +29,12 @@ Two things make the quasi-static limit well posed in a model without gravity or 
 rests on whatever supports it instead of floating in neutral equilibrium, and lowered onto that
 support where it touches nothing (``_drop``, each move the root of its distance's tangent: a free
 object has no stiffness along z for Newton). Each step's static solve starts from the Newton
-operator of the last state's (``static_solve(warm=...)``). The static solve's finite-difference step is ``closing_fd_eps`` (1e-8), below the depth of a
-contact that carries that hold-down; where Newton still stalls at a constraint's onset (a kink),
-a state whose net generalized force is within KINK_TOL is at rest. An object that bears nothing but
-the hold-down (it rides on the fingertips, each contact at its onset) is placed onto the fingers'
-own static solution (``_light``).
+operator of the last state's (``static_solve(warm=...)``). The static solve's finite-difference
+step is ``closing_fd_eps`` (1e-8), below the depth of a contact that carries that hold-down;
+where Newton still stalls at a constraint's onset (a kink), a state whose net generalized force is
+within KINK_TOL is at rest. An object that bears nothing but the hold-down (it rides on the
+fingertips, each contact at its onset) is placed onto the fingers' own static solution
+(``_light``).
 """
 
 from __future__ import annotations
@@ -332,8 +333,9 @@ def _trial(
     branch's predictor; lo where None; its Newton operator ``warm``, lo's, where it has one: the
     branch's slope changes little in a step, and a stale one is rebuilt), no dynamics, where it
     lands within the step's limits (``ratio_of`` its state <= 1); else a short settle from ``lo``
-    (SHORT_SETTLE s) and the static solve. Returns the state and its ``ratio_of`` (None and inf where the hand is still moving
-    after the short settle, or has no equilibrium near where it stopped: a snap has begun)."""
+    (SHORT_SETTLE s) and the static solve. Returns the state and its ``ratio_of`` (None and inf
+    where the hand is still moving after the short settle, or has no equilibrium near where it
+    stopped: a snap has begun)."""
     d = sim.d
     d.qpos[:] = lo.qpos if guess is None else guess  # _solved forwards it
     d.qvel[:] = 0.0
