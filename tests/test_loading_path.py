@@ -243,10 +243,13 @@ def test_the_refinement_halves_while_two_closes_disagree(monkeypatch):
     planted({dq / 2: F0 * 1.10, dq / 4: F0 * 1.102})
     answer, why = refine(sim, found)
     assert why == "" and answer.F_A == F0 * 1.10 and asked == [dq / 2, dq / 4], (answer.F_A, why, asked)
-    planted({dq / 2: F0 * 1.10, dq / 4: F0 * 1.20})
+    planted({dq / 2: F0 * 1.10, dq / 4: F0 * 1.20, dq / 8: F0 * 1.201})
     answer, why = refine(sim, found)
-    assert gripperopt.grasp_checks._g.CLOSING_HALVINGS == 2 and asked == [dq / 2, dq / 4]
-    assert answer is found and "not converged in its step" in why and f"at {dq / 2:g} rad a step" in why, why
+    assert why == "" and answer.F_A == F0 * 1.20 and asked == [dq / 2, dq / 4, dq / 8], (answer.F_A, why, asked)
+    planted({dq / 2: F0 * 1.10, dq / 4: F0 * 1.20, dq / 8: F0 * 1.10})
+    answer, why = refine(sim, found)
+    assert gripperopt.grasp_checks._g.CLOSING_HALVINGS == 3 and asked == [dq / 2, dq / 4, dq / 8]
+    assert answer is found and "not converged in its step" in why and f"at {dq / 4:g} rad a step" in why, why
     planted({dq / 2: "object ejected: the fingers push it out of the hand"})
     answer, why = refine(sim, found)
     assert answer is found and why.startswith("more than one outcome of the slow close"), why

@@ -164,8 +164,10 @@ PINV_RCOND = 1e-10
 # model-conventions.md's bound on the loading schedule).
 CLOSING_AGREE = 5e-3
 # The slow close's convergence check halves its step while the last two closes disagree, at most this
-# many times (closing_dq / 2, / 4): the answer is the coarser of the first two that agree.
-CLOSING_HALVINGS = 2
+# many times (closing_dq / 2, / 4, / 8): the answer is the coarser of the first two that agree. 3 since
+# 2026-12-24 (2 before): shipped 24's cylinder gives 15.55 N at 0.01 rad a step and 10.69 N at 0.005
+# and 0.0025 rad, the staircase's 10.69 N at x1.004 down to x1.0005 (docs/model.md).
+CLOSING_HALVINGS = 3
 
 
 def _steps(duration: float, timestep: float) -> int:
