@@ -41,6 +41,7 @@ DEFAULT_REFERENCE = HERE / "keep_answers_reference.json"
 # staircase's answer (15.29 -> 10.57 N), random variable 18's (seed 9102) 70.25 -> 69.20 N where the staircase is not
 # converged (x1.004 never reaches 2 N, x1.002 70.25 N), shipped 6 and 24's are refused by the check (3 closes, 2 answers),
 # random variable 74's holds at 62.59 N (25bd590: not 2 N in 5,000 states)
+# and at fdb3e7d (the check's third halving): shipped 24's cylinder holds at 10.69 N, the staircase's
 SLOW_REFERENCE = HERE / "keep_answers_slow_reference.json"
 SEEDS = {"fixed": 9101, "variable": 9102}
 PER_MODE = 100
