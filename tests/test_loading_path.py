@@ -211,6 +211,21 @@ def test_a_close_that_its_first_half_step_disagrees_with_is_refined_to_the_stair
     assert gripperopt.grasp_checks.closing_converged(sim, first) != "", "the first half step agreed: nothing refined"
 
 
+
+def test_a_close_refined_to_its_third_half_step_is_the_staircase():
+    """Shipped feasible design 24's cylinder: 15.55 N at 0.01 rad a step, 10.69 N at 0.005 and 0.0025
+    rad, so only the third halving (CLOSING_HALVINGS = 3, closing_dq / 8) finds two closes that
+    agree; their answer is this file's staircase's (10.69 N; benchmarks/loading_path_reference.py's
+    10.69 N at x1.004 down to x1.0005)."""
+    d = gripperopt.feasible_designs()[24]
+    got = gripperopt.grasp(d, "cylinder", numerics=gripperopt.default_config(closing="slow"))
+    assert got.feasible, f"shipped 24 cylinder: expected a held grasp at the staircase's F_A, got {got.reason}"
+    want = staircase_F_A(d, "cylinder")
+    assert abs(got.F_A - want) <= FA_TOL * want, (
+        f"shipped 24 cylinder: expected F_A = {want:.4f} N +- {100 * FA_TOL:g} % (staircase x{STAIR_RATIO}), "
+        f"got {got.F_A:.4f} N from the refined slow close"
+    )
+
 def test_the_refinement_halves_while_two_closes_disagree(monkeypatch):
     """grasp_checks.closing_refined against planted closes (F_A by step): the first pair that
     agrees gives its coarser answer; a finer close that fails, or CLOSING_HALVINGS pairs that all
