@@ -114,3 +114,4 @@ nav:
       - notebook/2026-12-24-a-cheaper-slow-close.md
       - notebook/2026-12-24-the-weightless-slow-close.md
       - notebook/2026-12-24-warm-solves-and-tangent-drops.md
+      - notebook/2026-12-24-the-reference-remade.md
