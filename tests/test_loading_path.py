@@ -211,7 +211,6 @@ def test_a_close_that_its_first_half_step_disagrees_with_is_refined_to_the_stair
     assert gripperopt.grasp_checks.closing_converged(sim, first) != "", "the first half step agreed: nothing refined"
 
 
-
 def test_a_close_refined_to_its_third_half_step_is_the_staircase():
     """Shipped feasible design 24's cylinder: 15.55 N at 0.01 rad a step, 10.69 N at 0.005 and 0.0025
     rad, so only the third halving (CLOSING_HALVINGS = 3, closing_dq / 8) finds two closes that
@@ -225,6 +224,7 @@ def test_a_close_refined_to_its_third_half_step_is_the_staircase():
         f"shipped 24 cylinder: expected F_A = {want:.4f} N +- {100 * FA_TOL:g} % (staircase x{STAIR_RATIO}), "
         f"got {got.F_A:.4f} N from the refined slow close"
     )
+
 
 def test_the_refinement_halves_while_two_closes_disagree(monkeypatch):
     """grasp_checks.closing_refined against planted closes (F_A by step): the first pair that
