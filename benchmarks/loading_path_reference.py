@@ -9,7 +9,10 @@ between the last state below and the first above. It shares no code with loading
 the settled state itself. A grasp's staircase is *converged* where the two ratios agree (F_A
 within 0.5 %, or the same failure); the slow close must agree with the finer one there.
 Designs: the paper's four presets, the 100 shipped feasible designs and N random designs of each
-mode (seeded). Writes one JSON row per grasp (``--out``) and prints the counts.
+mode (seeded). Writes one JSON row per grasp (``--out``) and prints the counts: the loose one (F_A
+within 0.5 %, or both fail) and the strict one (``strict``: over the grasps whose staircase is
+converged and rests at every level, a failure agreeing only with a failure of its kind), the count
+docs/model.md quotes.
 
 ``--against FILE`` (the rows an earlier run wrote with ``--out``) reruns only the slow close, with
 its convergence check, on those grasps and compares with their staircases: a change to the slow
@@ -151,6 +154,8 @@ def against(path: str, fine: str, coarse: str, workers: int, weight: float = 0.0
             print(
                 f"  {r['key']} {r['object']}: staircase {_fa(old, r, fine):.4g} N, slow {r['F_A']:.4g} N {r['reason']}"
             )
+    cases = [(f"{r['key']} {r['object']}", *(old[(r["key"], r["object"])][s] for s in (coarse, fine)), r) for r in rows]
+    print_strict("slow", cases, listed=True)
     return 0
 
 
@@ -166,6 +171,53 @@ def agree(a: float, b: float) -> bool:
     if math.isnan(a) or math.isnan(b):
         return math.isnan(a) and math.isnan(b)
     return abs(a - b) <= AGREE * max(a, b)
+
+
+def kind(reason: str) -> str:
+    """A result's kind for the strict count: "held", "snap-through", "no rest" (the dynamics never
+    comes to rest), "never" (|F| never reaches F_C; an ejection counts as that), else the reason's
+    first 30 characters (a refusal of the slow close's check agrees with nothing)."""
+    if not reason:
+        return "held"
+    if "jumps" in reason or "snap-through" in reason:
+        return "snap-through"
+    if "keeps moving" in reason or "no settled state" in reason:
+        return "no rest"
+    if "never reaches" in reason or "ejected" in reason:
+        return "never"
+    return reason[:30]
+
+
+def strict(cases: list[tuple[str, dict, dict, dict]]) -> tuple[int, list[str]]:
+    """The strict count over ``cases`` (label, coarse staircase, fine staircase, close; each a row's
+    ``{"F_A", "reason"}``): the grasps whose staircase is converged (F_A within AGREE, or failures of
+    one kind) and rests at every level (neither staircase "no rest"), and among them the close's
+    disagreements (F_A not within AGREE of the fine staircase's, or a failure of another kind).
+    Returns (how many such grasps, the disagreements as lines)."""
+    n, bad = 0, []
+    for label, coarse, fine, close in cases:
+        a, b, mine = (_nan(x["F_A"]) for x in (coarse, fine, close))
+        if not agree(a, b) or "no rest" in (kind(coarse["reason"]), kind(fine["reason"])):
+            continue
+        if math.isnan(a) and kind(coarse["reason"]) != kind(fine["reason"]):
+            continue
+        n += 1
+        if not agree(mine, b) or (math.isnan(b) and kind(close["reason"]) != kind(fine["reason"])):
+            bad.append(f"  {label}: staircase {b:.4g} N ({kind(fine['reason'])}), close {mine:.4g} N {close['reason']}")
+    return n, bad
+
+
+def print_strict(name: str, cases: list[tuple[str, dict, dict, dict]], *, listed: bool) -> None:
+    """One line of ``strict``'s count for the close ``name`` (its disagreements below where ``listed``)."""
+    n, bad = strict(cases)
+    ok = n - len(bad)
+    print(
+        f"{name} close, strictly (a failure agrees only with one of its kind), over the {n} grasps whose "
+        f"staircase is converged and rests at every level: {ok} ({100 * ok / max(n, 1):.2f} %)"
+    )
+    if listed:
+        for line in bad:
+            print(line)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -202,6 +254,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{len(rows)} grasps; staircase converged ({coarse} vs {fine}) on {len(conv)}")
     print(f"slow close agrees with the converged staircase on {len(slow_ok)} of {len(conv)}")
     print(f"fast close agrees with the converged staircase on {len(fast_ok)} of {len(conv)}")
+    for k in ("slow", "fast"):
+        print_strict(k, [(f"{r['key']} {r['object']}", r[coarse], r[fine], r[k]) for r in rows], listed=k == "slow")
     for k in ("slow", "fast"):
         st = sorted(r[k]["steps"] for r in rows)
         fw = sorted(r[k]["forwards"] for r in rows)
