@@ -1178,3 +1178,26 @@ def test_without_a_checkpoint_the_state_is_rebuilt_from_the_parquet_files(tmp_pa
     log = (tampered / "log.txt").read_text()
     assert "resumed with no checkpoint, and the designs of" in log and "starting again from generation 0" in log
     assert_same(ref4, contents(tampered))
+
+
+def test_each_progress_line_is_written_whole(tmp_path, monkeypatch):
+    """Every progress line reaches stderr in one write with its newline: print() writes the text and
+    its end apart, and a Ctrl-C between the two glued the interruption's message onto the line's end
+    (test_sigint_exits_130_with_one_line_and_resumes failed so once in a .ci/run, 2026-12-24)."""
+    writes: list[str] = []
+
+    class Recorder:
+        def write(self, s: str) -> int:
+            writes.append(s)
+            return len(s)
+
+        def flush(self) -> None:
+            pass
+
+    monkeypatch.setattr(sys, "stderr", Recorder())
+    run_optimization(config(), tmp_path / "run", runner=SerialRunner(), progress=True)
+    monkeypatch.undo()
+    lines = [w for w in writes if "[fixed] gen " in w]
+    assert len(lines) == GENS, f"expected {GENS} progress lines, got {len(lines)}: {writes}"
+    bad = [w for w in writes if w and not w.endswith("\n")]
+    assert not bad, f"expected every write to stderr to end its line, got {bad}"

@@ -770,12 +770,14 @@ def _progress(gen, config, rows, survivors, t_eval, gen_times, sigma: float | No
         else f"polish {gen - config.n_gen + 1}/{polish_steps(config)}"
     )
     extra = "" if sigma is None else f"  sigma {sigma:.3g}"
-    print(
+    line = (
         f"[{config.mode}] {step}  {len(rows) / max(t_eval, 1e-9):.0f} designs/s  "
-        f"{progress_state(survivors, config.task)}{extra}  left {_left(gen, config, gen_times)}",
-        file=sys.stderr,
-        flush=True,
+        f"{progress_state(survivors, config.task)}{extra}  left {_left(gen, config, gen_times)}"
     )
+    # one write, newline included: print() writes the text and its end separately, and a Ctrl-C between
+    # the two left the interruption's message on the progress line's end (a flaky SIGINT test)
+    sys.stderr.write(line + "\n")
+    sys.stderr.flush()
 
 
 def progress_state(survivors: list[dict], task: Task) -> str:
