@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import json
-import sys
 import time
 from pathlib import Path
 from typing import List, Optional
 
 import typer
 
+from ..console import progress_line
 from ..opt.selection import STD_LIMIT_N
 from .common import UserError, check_out_file, json_option, no_render_option, write_out
 
@@ -61,7 +61,7 @@ def explore(
         render=not no_render,
         cap=cap,
         evaluations=evaluations,
-        progress=lambda line: print(line, file=sys.stderr, flush=True),
+        progress=progress_line,
     )
     what = "with renderings and MJCF" if not no_render else "with MJCF (renderings off)"
     typer.echo(

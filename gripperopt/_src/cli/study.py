@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
 from typing import Optional
 
 import typer
 
+from ..console import progress_line
 from ..opt.algorithm_settings import DEFAULT_PRESET
 from ..sim.design_space import MODES
 from .common import (
@@ -148,7 +148,7 @@ def study(
         runs,
         out / "report" / "explorer.html",
         render=not no_render,
-        progress=None if quiet else lambda line: print(line, file=sys.stderr, flush=True),
+        progress=None if quiet else progress_line,
     )
     typer.echo(
         f"explorer: {ex.path} ({ex.size_bytes / 1e6:.1f} MB, {ex.designs} designs, {ex.precomputed} "

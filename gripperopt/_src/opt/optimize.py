@@ -30,6 +30,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..console import progress_line
 from ..errors import GripperoptError
 from .algorithm import make_algorithm
 from .checkpoint import CheckpointError, capture, restore
@@ -774,10 +775,7 @@ def _progress(gen, config, rows, survivors, t_eval, gen_times, sigma: float | No
         f"[{config.mode}] {step}  {len(rows) / max(t_eval, 1e-9):.0f} designs/s  "
         f"{progress_state(survivors, config.task)}{extra}  left {_left(gen, config, gen_times)}"
     )
-    # one write, newline included: print() writes the text and its end separately, and a Ctrl-C between
-    # the two left the interruption's message on the progress line's end (a flaky SIGINT test)
-    sys.stderr.write(line + "\n")
-    sys.stderr.flush()
+    progress_line(line)  # one write, newline included (console.py)
 
 
 def progress_state(survivors: list[dict], task: Task) -> str:
